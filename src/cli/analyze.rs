@@ -1,0 +1,141 @@
+//! `deixis analyze`: the pipeline on images, one JSON line or table row per frame.
+
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use serde::Serialize;
+
+use crate::imageio::{file_name, is_image_path, list_images, load_rgb};
+use crate::params::Params;
+use crate::pipeline::{Analyzer, FrameAnalysis, Tracker};
+
+#[derive(Args, Debug)]
+pub struct AnalyzeArgs {
+    /// Images or folders of images (natural order).
+    #[arg(required = true)]
+    paths: Vec<PathBuf>,
+    /// Skin model (deixis JSON, or a folder with the authors' npy files); default: built-in.
+    #[arg(long)]
+    skin: Option<PathBuf>,
+    /// Pipeline parameters as JSON (see `Params`); unknown fields are errors.
+    #[arg(long)]
+    params: Option<PathBuf>,
+    /// Treat the frames of each folder as a recording: track the hand from frame to frame.
+    #[arg(long)]
+    track: bool,
+    /// One JSON object per frame per line.
+    #[arg(long)]
+    json: bool,
+}
+
+/// The stable per-frame JSON that scripts rely on.
+#[derive(Serialize)]
+pub struct FrameRecord {
+    pub source: String,
+    pub frame: usize,
+    pub hand: Option<HandRecord>,
+    pub objects: Vec<ObjectRecord>,
+    pub array: Option<ArrayRecord>,
+}
+
+#[derive(Serialize)]
+pub struct HandRecord {
+    pub bbox: [u32; 4],
+    pub centroid: [f64; 2],
+    pub fingertips: Vec<[f64; 2]>,
+    pub pointing: bool,
+    pub alpha_deg: Option<f64>,
+}
+
+#[derive(Serialize)]
+pub struct ObjectRecord {
+    pub color: String,
+    #[serde(rename = "box")]
+    pub bbox: [f64; 4],
+}
+
+#[derive(Serialize)]
+pub struct ArrayRecord {
+    pub target: Option<String>,
+    pub phi: Option<f64>,
+}
+
+impl FrameRecord {
+    pub fn new(source: String, frame: usize, fa: &FrameAnalysis) -> Self {
+        let hand = fa.hand.as_ref().map(|h| HandRecord {
+            bbox: h.hand.bbox,
+            centroid: [h.hand.centroid.x, h.hand.centroid.y],
+            fingertips: h.clusters.iter().map(|c| [c.rho.x, c.rho.y]).collect(),
+            pointing: h.pointing,
+            alpha_deg: h.alpha_smoothed_deg,
+        });
+        let objects = fa.objects.iter().map(|o| ObjectRecord { color: o.color.clone(), bbox: o.bbox.into() }).collect();
+        let array = fa.array.as_ref().map(|a| ArrayRecord { target: a.target.clone(), phi: a.phi });
+        FrameRecord { source, frame, hand, objects, array }
+    }
+}
+
+/// Expands the arguments into groups of frames: a folder is one group (a
+/// recording), each single image its own.
+fn frame_groups(paths: &[PathBuf]) -> anyhow::Result<Vec<Vec<PathBuf>>> {
+    paths
+        .iter()
+        .map(|p| {
+            if p.is_dir() {
+                Ok(list_images(p)?)
+            } else if p.is_file() && is_image_path(p) {
+                Ok(vec![p.clone()])
+            } else if p.exists() {
+                anyhow::bail!("{}: not an image (.png, .jpg, .jpeg, .bmp) or a folder of images", p.display())
+            } else {
+                anyhow::bail!("{}: no such file or folder", p.display())
+            }
+        })
+        .collect()
+}
+
+pub fn load_params(path: Option<&Path>) -> anyhow::Result<Params> {
+    Ok(match path {
+        Some(p) => Params::load(p)?,
+        None => Params::default(),
+    })
+}
+
+pub fn run(a: AnalyzeArgs) -> anyhow::Result<()> {
+    let analyzer = Analyzer::new(load_params(a.params.as_deref())?, super::load_skin_model(a.skin.as_ref())?);
+    let groups = frame_groups(&a.paths)?;
+    if !a.json {
+        println!("{:<20} {:>5} {:>20} {:>16} {:>5} {:>6} {:>8} {:>6}", "source", "frame", "hand [x,y,w,h]", "fingertip", "point", "α°", "target", "φ");
+    }
+    for group in groups {
+        let mut tracker = Tracker::new();
+        for (i, path) in group.iter().enumerate() {
+            let img = load_rgb(path)?;
+            let fa = if a.track { tracker.step(&analyzer, &img) } else { analyzer.analyze(&img, None) };
+            let rec = FrameRecord::new(file_name(path), i, &fa);
+            if a.json {
+                println!("{}", serde_json::to_string(&rec)?);
+            } else {
+                print_row(&rec);
+            }
+        }
+    }
+    Ok(())
+}
+
+fn print_row(r: &FrameRecord) {
+    let (hand, tip, point, alpha) = match &r.hand {
+        None => ("-".to_string(), "-".to_string(), "-".to_string(), "-".to_string()),
+        Some(h) => (
+            format!("{:?}", h.bbox),
+            h.fingertips.first().map_or("-".into(), |t| format!("({:.0}, {:.0})", t[0], t[1])),
+            if h.pointing { "yes" } else { "no" }.to_string(),
+            h.alpha_deg.map_or("-".into(), |v| format!("{v:.1}")),
+        ),
+    };
+    let (target, phi) = match &r.array {
+        None => ("-".to_string(), "-".to_string()),
+        Some(a) => (a.target.clone().unwrap_or("none".into()), a.phi.map_or("-".into(), |p| format!("{p:.2}"))),
+    };
+    println!("{:<20} {:>5} {:>20} {:>16} {:>5} {:>6} {:>8} {:>6}", r.source, r.frame, hand, tip, point, alpha, target, phi);
+}

@@ -1,0 +1,86 @@
+//! `deixis bench`: median per-frame times of the pipeline and its stages,
+//! with `image::imageops::grayscale` on the same frame as an in-run yardstick.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::Args;
+use serde_json::json;
+
+use crate::imageio::load_rgb;
+use crate::pipeline::Analyzer;
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// A frame to time on (default: a built-in synthetic 700×950 frame).
+    image: Option<PathBuf>,
+    /// Skin model (default: built-in).
+    #[arg(long)]
+    skin: Option<PathBuf>,
+    /// Timed runs per measurement.
+    #[arg(long, default_value_t = 60)]
+    repeats: usize,
+    #[arg(long)]
+    json: bool,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        (v[n / 2 - 1] + v[n / 2]) / 2.0
+    }
+}
+
+pub fn run(a: BenchArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(a.repeats >= 1, "--repeats must be at least 1");
+    let img = match &a.image {
+        Some(p) => load_rgb(p)?,
+        None => crate::synth::scene::render(&crate::synth::scene::Scene::sample()),
+    };
+    let analyzer = Analyzer::new(Default::default(), super::load_skin_model(a.skin.as_ref())?);
+    for _ in 0..5 {
+        std::hint::black_box(analyzer.analyze(&img, None));
+        std::hint::black_box(image::imageops::grayscale(&img));
+    }
+    let (mut total, mut stages, mut gray) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..a.repeats {
+        let t = Instant::now();
+        let fa = std::hint::black_box(analyzer.analyze(&img, None));
+        total.push(t.elapsed().as_secs_f64() * 1e3);
+        stages.push(fa.times);
+        let t = Instant::now();
+        std::hint::black_box(image::imageops::grayscale(&img));
+        gray.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    let stage = |f: fn(&crate::pipeline::StageTimes) -> f64| median(stages.iter().map(f).collect());
+    let (frame_ms, grayscale_ms) = (median(total), median(gray));
+    let out = json!({
+        "frame_ms": frame_ms,
+        "stages": {
+            "skin_ms": stage(|s| s.skin_ms),
+            "hand_ms": stage(|s| s.hand_ms),
+            "objects_ms": stage(|s| s.objects_ms),
+            "intention_ms": stage(|s| s.intention_ms),
+            "array_ms": stage(|s| s.array_ms),
+            "features_ms": stage(|s| s.features_ms),
+        },
+        "grayscale_ms": grayscale_ms,
+        "frame_over_grayscale": frame_ms / grayscale_ms,
+        "width": img.width(),
+        "height": img.height(),
+        "repeats": a.repeats,
+        "threads": rayon::current_num_threads(),
+    });
+    if a.json {
+        println!("{out}");
+    } else {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    }
+    Ok(())
+}

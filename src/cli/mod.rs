@@ -1,0 +1,63 @@
+//! The `deixis` command line: argument parsing and one module per command.
+
+mod analyze;
+mod bench;
+mod skin;
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser, Debug)]
+#[command(name = "deixis", version, about = "Pointing-gesture analysis after Jirak et al. (2020)")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Train, score and import skin models.
+    #[command(subcommand)]
+    Skin(skin::SkinCommand),
+    /// Run the per-frame pipeline on images or folders of images.
+    Analyze(analyze::AnalyzeArgs),
+    /// Time the pipeline and its stages on one frame.
+    Bench(bench::BenchArgs),
+}
+
+/// Where a skin model comes from: a deixis JSON model, a folder with the
+/// authors' `cr_cb_skin.npy` and `cr_cb_no_skin.npy`, or the built-in one.
+pub fn load_skin_model(path: Option<&PathBuf>) -> anyhow::Result<crate::vision::skin::SkinModel> {
+    use crate::vision::skin_file;
+    match path {
+        None => Ok(crate::vision::skin::builtin_model()),
+        Some(p) if p.is_dir() => Ok(skin_file::import_authors_npy(&p.join("cr_cb_skin.npy"), &p.join("cr_cb_no_skin.npy"))?),
+        Some(p) => Ok(skin_file::load(p)?),
+    }
+}
+
+/// Parses arguments, runs the command and returns the process exit code;
+/// errors print one line naming the problem.
+pub fn main() -> i32 {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return code;
+        }
+    };
+    let result = match cli.command {
+        Command::Skin(c) => skin::run(c),
+        Command::Analyze(a) => analyze::run(a),
+        Command::Bench(b) => bench::run(b),
+    };
+    match result {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("deixis: error: {}", format!("{e:#}").replace('\n', " "));
+            1
+        }
+    }
+}

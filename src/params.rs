@@ -1,0 +1,192 @@
+//! Every tunable of the per-frame pipeline, with the paper's defaults;
+//! JSON with unknown fields rejected and every value range-checked.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::vision::hand::HandParams;
+use crate::vision::objects::{default_colors, ObjectColor};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SkinParams {
+    /// Θ: skin where P(CbCr|skin)/P(CbCr|¬skin) ≥ Θ (paper: 5).
+    pub theta: f64,
+}
+
+impl Default for SkinParams {
+    fn default() -> Self {
+        Self { theta: 5.0 }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ObjectParams {
+    pub colors: Vec<ObjectColor>,
+    /// An object region needs a contour with more points than this.
+    pub min_contour_points: usize,
+}
+
+impl Default for ObjectParams {
+    fn default() -> Self {
+        Self { colors: default_colors(), min_contour_points: 10 }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct IntentionParams {
+    /// Contour steps from P0 to P1 and P2.
+    pub contour_step: usize,
+    /// A hull point is a fingertip candidate when δ is below this.
+    pub max_angle_deg: f64,
+    /// Single-linkage distance cut for clustering candidates.
+    pub cluster_cut_px: f64,
+    /// Convexity defects at most this deep are ignored.
+    pub defect_min_depth_px: f64,
+    /// Pointing allows at most this many defects near the fingertip.
+    pub max_defects_near_tip: usize,
+}
+
+impl Default for IntentionParams {
+    fn default() -> Self {
+        Self { contour_step: 12, max_angle_deg: 40.0, cluster_cut_px: 20.0, defect_min_depth_px: 4.0, max_defects_near_tip: 2 }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ArrayParams {
+    /// Box hits with φ below this are dropped (paper: 0.2).
+    pub min_phi: f64,
+}
+
+impl Default for ArrayParams {
+    fn default() -> Self {
+        Self { min_phi: 0.2 }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FeatureParams {
+    /// In recordings, α is averaged over this many frames (the authors: 5).
+    pub alpha_window_frames: usize,
+}
+
+impl Default for FeatureParams {
+    fn default() -> Self {
+        Self { alpha_window_frames: 5 }
+    }
+}
+
+/// All pipeline parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct Params {
+    pub skin: SkinParams,
+    pub hand: HandParams,
+    pub objects: ObjectParams,
+    pub intention: IntentionParams,
+    pub array: ArrayParams,
+    pub features: FeatureParams,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ParamsError {
+    #[error("{path}: cannot read: {source}")]
+    Read { path: String, source: std::io::Error },
+    #[error("{path}: {reason}")]
+    Invalid { path: String, reason: String },
+}
+
+fn check(ok: bool, field: &str, value: impl std::fmt::Display, range: &str) -> Result<(), String> {
+    if ok {
+        Ok(())
+    } else {
+        Err(format!("{field} = {value} is out of range ({range})"))
+    }
+}
+
+impl Params {
+    /// Checks every value; the message names the field and its allowed range.
+    pub fn validate(&self) -> Result<(), String> {
+        let t = self.skin.theta;
+        check(t.is_finite() && t > 0.0 && t <= 1e6, "skin.theta", t, "0 < Θ ≤ 1e6")?;
+        let h = &self.hand;
+        check(h.open_kernel_px <= 15, "hand.open_kernel_px", h.open_kernel_px, "0–15")?;
+        check(h.min_contour_points <= 100_000, "hand.min_contour_points", h.min_contour_points, "0–100000")?;
+        check(h.track_padding_px <= 1000, "hand.track_padding_px", h.track_padding_px, "0–1000")?;
+        check(h.track_blur_px <= 51, "hand.track_blur_px", h.track_blur_px, "0–51")?;
+        let o = &self.objects;
+        check(o.min_contour_points <= 100_000, "objects.min_contour_points", o.min_contour_points, "0–100000")?;
+        for c in &o.colors {
+            check(!c.name.trim().is_empty(), "objects.colors[].name", "\"\"", "a non-empty name")?;
+            check(!c.ranges.is_empty(), &format!("objects.colors[{}].ranges", c.name), "[]", "at least one range")?;
+            for r in &c.ranges {
+                let f = format!("objects.colors[{}].ranges", c.name);
+                check(r.h[0] <= r.h[1] && r.h[1] <= 180, &format!("{f}.h"), format!("{:?}", r.h), "0 ≤ lo ≤ hi ≤ 180")?;
+                check(r.s[0] <= r.s[1], &format!("{f}.s"), format!("{:?}", r.s), "lo ≤ hi")?;
+                check(r.v[0] <= r.v[1], &format!("{f}.v"), format!("{:?}", r.v), "lo ≤ hi")?;
+            }
+            for (what, m) in [("erode", c.erode), ("dilate", c.dilate)] {
+                let f = format!("objects.colors[{}].{what}", c.name);
+                check(m.kernel_px <= 31 && m.iterations <= 20, &f, format!("{m:?}"), "kernel ≤ 31, iterations ≤ 20")?;
+            }
+        }
+        let names: std::collections::BTreeSet<&str> = o.colors.iter().map(|c| c.name.as_str()).collect();
+        check(names.len() == o.colors.len(), "objects.colors", "duplicate names", "unique colour names")?;
+        let i = &self.intention;
+        check(i.contour_step >= 1 && i.contour_step <= 500, "intention.contour_step", i.contour_step, "1–500")?;
+        check(i.max_angle_deg > 0.0 && i.max_angle_deg <= 180.0, "intention.max_angle_deg", i.max_angle_deg, "0 < δ ≤ 180")?;
+        check(i.cluster_cut_px >= 0.0 && i.cluster_cut_px <= 1e4, "intention.cluster_cut_px", i.cluster_cut_px, "0–10000")?;
+        check(i.defect_min_depth_px >= 0.0 && i.defect_min_depth_px <= 1e4, "intention.defect_min_depth_px", i.defect_min_depth_px, "0–10000")?;
+        check(i.max_defects_near_tip <= 1000, "intention.max_defects_near_tip", i.max_defects_near_tip, "0–1000")?;
+        check((0.0..=1.0).contains(&self.array.min_phi), "array.min_phi", self.array.min_phi, "0–1")?;
+        let w = self.features.alpha_window_frames;
+        check((1..=1000).contains(&w), "features.alpha_window_frames", w, "1–1000")?;
+        Ok(())
+    }
+
+    /// Parses and validates parameters; `path` names them in errors.
+    pub fn from_json(text: &str, path: &str) -> Result<Params, ParamsError> {
+        let invalid = |reason: String| ParamsError::Invalid { path: path.to_string(), reason };
+        let p: Params = serde_json::from_str(text).map_err(|e| invalid(e.to_string()))?;
+        p.validate().map_err(invalid)?;
+        Ok(p)
+    }
+
+    pub fn load(path: &Path) -> Result<Params, ParamsError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ParamsError::Read { path: path.display().to_string(), source })?;
+        Self::from_json(&text, &path.display().to_string())
+    }
+
+    pub fn to_json_pretty(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_else(|e| unreachable!("params serialise: {e}"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_round_trip_and_validate() {
+        let p = Params::default();
+        p.validate().unwrap();
+        assert_eq!(Params::from_json(&p.to_json_pretty(), "p.json").unwrap(), p);
+        assert_eq!(Params::from_json("{}", "p.json").unwrap(), p);
+    }
+
+    #[test]
+    fn unknown_and_out_of_range_fields_are_named() {
+        let e = Params::from_json(r#"{"skin":{"theta":5,"thetaa":1}}"#, "p.json").unwrap_err().to_string();
+        assert!(e.contains("p.json") && e.contains("thetaa"), "{e}");
+        let e = Params::from_json(r#"{"skin":{"theta":-1}}"#, "p.json").unwrap_err().to_string();
+        assert!(e.contains("skin.theta"), "{e}");
+        let e = Params::from_json(r#"{"array":{"min_phi":2}}"#, "p.json").unwrap_err().to_string();
+        assert!(e.contains("array.min_phi"), "{e}");
+    }
+}

@@ -1,0 +1,169 @@
+//! Hand detection: cleaning the skin mask and taking its largest region.
+
+use image::GrayImage;
+use serde::{Deserialize, Serialize};
+
+use super::contour::{contour_centroid, outer_contour};
+use super::mask::BitMask;
+use super::regions::largest_region;
+use crate::geometry::{BoxPx, Point};
+
+/// Tunables of hand detection, with the authors' values as defaults.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct HandParams {
+    /// Side of the square kernel of the opening (0 = no opening).
+    pub open_kernel_px: u32,
+    /// The largest region is a hand only when its contour has more points.
+    pub min_contour_points: usize,
+    /// Padding around the last hand box that bounds the search in recordings.
+    pub track_padding_px: u32,
+    /// Gaussian kernel side (odd) of the blur inside the search window.
+    pub track_blur_px: u32,
+    /// Threshold (0–255) applied to the blurred window.
+    pub track_threshold: u8,
+}
+
+impl Default for HandParams {
+    fn default() -> Self {
+        Self { open_kernel_px: 2, min_contour_points: 40, track_padding_px: 30, track_blur_px: 11, track_threshold: 100 }
+    }
+}
+
+/// The hand region that was found.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Hand {
+    /// Outer contour, every border pixel in order.
+    pub contour: Vec<Point>,
+    /// Pixel bounds `[x, y, w, h]`, as OpenCV's `boundingRect`.
+    pub bbox: [u32; 4],
+    pub area_px: u64,
+    /// Centroid from the contour's moments.
+    pub centroid: Point,
+}
+
+impl Hand {
+    pub fn bbox_px(&self) -> BoxPx {
+        let [x, y, w, h] = self.bbox.map(f64::from);
+        BoxPx::new(x, y, x + w, y + h)
+    }
+}
+
+/// The skin mask after the opening.
+pub fn clean_skin(skin_raw: &BitMask, params: &HandParams) -> BitMask {
+    match params.open_kernel_px {
+        0 => skin_raw.clone(),
+        k => skin_raw.open(k, k),
+    }
+}
+
+/// The hand in a cleaned mask: its largest region, if that region's contour
+/// is long enough.
+pub fn find_hand(cleaned: &BitMask, params: &HandParams) -> Option<Hand> {
+    let region = largest_region(cleaned)?;
+    let contour = outer_contour(&region);
+    if contour.len() <= params.min_contour_points {
+        return None;
+    }
+    let centroid = match contour_centroid(&contour) {
+        Some((_, c)) => c,
+        None => region_mean(&region),
+    };
+    let bbox = [region.min_x, region.min_y, region.max_x - region.min_x + 1, region.max_y - region.min_y + 1];
+    Some(Hand { contour, bbox, area_px: region.area, centroid })
+}
+
+fn region_mean(region: &super::regions::Region) -> Point {
+    let (mut sx, mut sy) = (0.0, 0.0);
+    for r in &region.runs {
+        let n = (r.x2 - r.x1) as f64;
+        sx += (r.x1 + r.x2 - 1) as f64 / 2.0 * n;
+        sy += r.y as f64 * n;
+    }
+    Point::new(sx / region.area as f64, sy / region.area as f64)
+}
+
+/// The search window `[x1, y1, x2, y2)` around a previous hand box.
+pub fn search_window(last_bbox: [u32; 4], padding: u32, width: u32, height: u32) -> [u32; 4] {
+    let [x, y, w, h] = last_bbox;
+    [x.saturating_sub(padding), y.saturating_sub(padding), (x + w + padding).min(width), (y + h + padding).min(height)]
+}
+
+/// The mask inside `window` blurred and re-thresholded, as the authors track
+/// the hand in recordings; zero outside the window.
+pub fn window_mask(skin_raw: &BitMask, window: [u32; 4], params: &HandParams) -> BitMask {
+    let [x1, y1, x2, y2] = window;
+    let mut out = BitMask::new(skin_raw.width(), skin_raw.height());
+    if x1 >= x2 || y1 >= y2 {
+        return out;
+    }
+    let crop = GrayImage::from_fn(x2 - x1, y2 - y1, |x, y| image::Luma([if skin_raw.get(x + x1, y + y1) { 255 } else { 0 }]));
+    let blurred = if params.track_blur_px > 1 {
+        imageproc::filter::separable_filter_equal(&crop, &gaussian_kernel(params.track_blur_px))
+    } else {
+        crop
+    };
+    for (x, y, p) in blurred.enumerate_pixels() {
+        if p.0[0] > params.track_threshold {
+            out.set(x + x1, y + y1, true);
+        }
+    }
+    out
+}
+
+/// OpenCV's Gaussian kernel for an odd size with σ derived from it.
+pub fn gaussian_kernel(size: u32) -> Vec<f32> {
+    let size = size | 1;
+    let sigma = 0.3 * ((size as f32 - 1.0) * 0.5 - 1.0) + 0.8;
+    let half = (size / 2) as i32;
+    let k: Vec<f32> = (-half..=half).map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp()).collect();
+    let sum: f32 = k.iter().sum();
+    k.into_iter().map(|v| v / sum).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn blob(m: &mut BitMask, x0: u32, y0: u32, w: u32, h: u32) {
+        for y in y0..y0 + h {
+            for x in x0..x0 + w {
+                m.set(x, y, true);
+            }
+        }
+    }
+
+    #[test]
+    fn largest_blob_is_the_hand() {
+        let mut m = BitMask::new(100, 100);
+        blob(&mut m, 10, 10, 30, 40);
+        blob(&mut m, 70, 70, 5, 5);
+        let hand = find_hand(&m, &HandParams::default()).unwrap();
+        assert_eq!(hand.bbox, [10, 10, 30, 40]);
+        assert_eq!(hand.area_px, 1200);
+        assert!((hand.centroid.x - 24.5).abs() < 1e-9 && (hand.centroid.y - 29.5).abs() < 1e-9);
+    }
+
+    #[test]
+    fn small_or_missing_regions_are_no_hand() {
+        let mut m = BitMask::new(50, 50);
+        assert!(find_hand(&m, &HandParams::default()).is_none());
+        blob(&mut m, 5, 5, 6, 6);
+        assert!(find_hand(&m, &HandParams::default()).is_none());
+    }
+
+    #[test]
+    fn window_keeps_only_inside_and_fills_small_holes() {
+        let mut m = BitMask::new(100, 100);
+        blob(&mut m, 30, 30, 20, 20);
+        m.set(40, 40, false);
+        blob(&mut m, 0, 0, 5, 5);
+        let w = search_window([30, 30, 20, 20], 10, 100, 100);
+        assert_eq!(w, [20, 20, 60, 60]);
+        let out = window_mask(&m, w, &HandParams::default());
+        assert!(out.get(40, 40));
+        assert!(!out.get(2, 2));
+        let k = gaussian_kernel(11);
+        assert!((k.iter().sum::<f32>() - 1.0).abs() < 1e-6 && k.len() == 11);
+    }
+}

@@ -1,0 +1,292 @@
+//! Bit-packed binary masks and their morphology.
+//!
+//! A mask holds one bit per pixel, 64 pixels a word, so that morphology on a
+//! 700×950 frame touches ~10 k words instead of 665 k bytes. Bit `k` of word
+//! `w` in a row is pixel `x = 64·w + k`; bits past the width stay zero.
+
+use image::GrayImage;
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct BitMask {
+    width: u32,
+    height: u32,
+    words_per_row: usize,
+    words: Vec<u64>,
+}
+
+impl BitMask {
+    /// An all-zero mask.
+    pub fn new(width: u32, height: u32) -> Self {
+        let words_per_row = (width as usize).div_ceil(64);
+        Self { width, height, words_per_row, words: vec![0; words_per_row * height as usize] }
+    }
+
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+    pub fn words_per_row(&self) -> usize {
+        self.words_per_row
+    }
+    pub fn row(&self, y: u32) -> &[u64] {
+        let s = y as usize * self.words_per_row;
+        &self.words[s..s + self.words_per_row]
+    }
+    pub fn row_mut(&mut self, y: u32) -> &mut [u64] {
+        let s = y as usize * self.words_per_row;
+        &mut self.words[s..s + self.words_per_row]
+    }
+    /// All words, row after row (`words_per_row` each), for parallel filling.
+    pub fn words_mut(&mut self) -> &mut [u64] {
+        &mut self.words
+    }
+
+    pub fn get(&self, x: u32, y: u32) -> bool {
+        if x >= self.width || y >= self.height {
+            return false;
+        }
+        self.row(y)[x as usize / 64] >> (x % 64) & 1 == 1
+    }
+
+    pub fn set(&mut self, x: u32, y: u32, on: bool) {
+        if x >= self.width || y >= self.height {
+            return;
+        }
+        let w = &mut self.row_mut(y)[x as usize / 64];
+        let bit = 1u64 << (x % 64);
+        if on {
+            *w |= bit;
+        } else {
+            *w &= !bit;
+        }
+    }
+
+    pub fn count_ones(&self) -> u64 {
+        self.words.iter().map(|w| w.count_ones() as u64).sum()
+    }
+
+    /// Bits of the last word of a row that lie inside the image.
+    fn last_word_mask(&self) -> u64 {
+        match self.width % 64 {
+            0 => u64::MAX,
+            r => (1u64 << r) - 1,
+        }
+    }
+
+    /// Clears all pixels inside `[x1, x2) × [y1, y2)` (clamped to the mask).
+    pub fn clear_rect(&mut self, x1: u32, y1: u32, x2: u32, y2: u32) {
+        let (x2, y2) = (x2.min(self.width), y2.min(self.height));
+        if x1 >= x2 || y1 >= y2 {
+            return;
+        }
+        for y in y1..y2 {
+            let row = self.row_mut(y);
+            for x in x1..x2 {
+                row[x as usize / 64] &= !(1u64 << (x % 64));
+            }
+        }
+    }
+
+    /// Keeps only the pixels inside `[x1, x2) × [y1, y2)`.
+    pub fn keep_rect(&mut self, x1: u32, y1: u32, x2: u32, y2: u32) {
+        let mut kept = BitMask::new(self.width, self.height);
+        for y in y1..y2.min(self.height) {
+            for x in x1..x2.min(self.width) {
+                if self.get(x, y) {
+                    kept.set(x, y, true);
+                }
+            }
+        }
+        *self = kept;
+    }
+
+    /// Pixel-wise AND, OR or AND-NOT with a mask of the same size.
+    pub fn or_assign(&mut self, o: &BitMask) {
+        debug_assert_eq!((self.width, self.height), (o.width, o.height));
+        self.words.iter_mut().zip(&o.words).for_each(|(a, b)| *a |= b);
+    }
+
+    /// Number of pixels set in both masks.
+    pub fn and_count(&self, o: &BitMask) -> u64 {
+        self.words.iter().zip(&o.words).map(|(a, b)| (a & b).count_ones() as u64).sum()
+    }
+
+    /// From an 8-bit image: a pixel is on where it is over `threshold`.
+    pub fn from_gray(img: &GrayImage, threshold: u8) -> Self {
+        let mut m = BitMask::new(img.width(), img.height());
+        for (x, y, p) in img.enumerate_pixels() {
+            if p.0[0] > threshold {
+                m.set(x, y, true);
+            }
+        }
+        m
+    }
+
+    /// To an 8-bit image with 0 and 255.
+    pub fn to_gray(&self) -> GrayImage {
+        GrayImage::from_fn(self.width, self.height, |x, y| image::Luma([if self.get(x, y) { 255 } else { 0 }]))
+    }
+
+    /// Erosion by a `kw × kh` rectangle, anchored at its centre as OpenCV
+    /// (`(kw/2, kh/2)`); pixels outside the image do not erode.
+    pub fn erode(&self, kw: u32, kh: u32) -> BitMask {
+        self.morph(kw, kh, true)
+    }
+
+    /// Dilation by a `kw × kh` rectangle with OpenCV's centre anchor.
+    pub fn dilate(&self, kw: u32, kh: u32) -> BitMask {
+        self.morph(kw, kh, false)
+    }
+
+    /// Erosion followed by dilation with the same rectangle.
+    pub fn open(&self, kw: u32, kh: u32) -> BitMask {
+        self.erode(kw, kh).dilate(kw, kh)
+    }
+
+    /// Repeated dilation or erosion, as OpenCV's `iterations`.
+    pub fn iterate(&self, kw: u32, kh: u32, erode: bool, times: u32) -> BitMask {
+        let mut m = self.clone();
+        for _ in 0..times {
+            m = m.morph(kw, kh, erode);
+        }
+        m
+    }
+
+    fn morph(&self, kw: u32, kh: u32, erode: bool) -> BitMask {
+        if kw == 0 || kh == 0 || self.words.is_empty() {
+            return self.clone();
+        }
+        let horizontal = self.morph_rows(kw, erode);
+        horizontal.morph_cols(kh, erode)
+    }
+
+    /// Horizontal pass: each pixel becomes the AND (erode) or OR (dilate) of
+    /// pixels `x - kw/2 .. x - kw/2 + kw`.
+    fn morph_rows(&self, kw: u32, erode: bool) -> BitMask {
+        let anchor = (kw / 2) as i32;
+        let mut out = BitMask::new(self.width, self.height);
+        let last = self.last_word_mask();
+        let n = self.words_per_row;
+        let fill = if erode { u64::MAX } else { 0 };
+        let mut padded = vec![fill; n + 2];
+        for y in 0..self.height {
+            padded[1..=n].copy_from_slice(self.row(y));
+            if erode {
+                padded[n] |= !last;
+            }
+            let dst = out.row_mut(y);
+            for (i, d) in dst.iter_mut().enumerate() {
+                let mut acc = if erode { u64::MAX } else { 0 };
+                for k in 0..kw as i32 {
+                    let v = shifted_word(&padded, i + 1, k - anchor);
+                    acc = if erode { acc & v } else { acc | v };
+                }
+                *d = acc;
+            }
+            dst[n - 1] &= last;
+        }
+        out
+    }
+
+    /// Vertical pass over rows `y - kh/2 .. y - kh/2 + kh`; rows outside the
+    /// image are neutral.
+    fn morph_cols(&self, kh: u32, erode: bool) -> BitMask {
+        let anchor = (kh / 2) as i64;
+        let mut out = BitMask::new(self.width, self.height);
+        for y in 0..self.height as i64 {
+            let mut acc = vec![if erode { u64::MAX } else { 0 }; self.words_per_row];
+            for k in 0..kh as i64 {
+                let sy = y + k - anchor;
+                if sy < 0 || sy >= self.height as i64 {
+                    continue;
+                }
+                for (a, s) in acc.iter_mut().zip(self.row(sy as u32)) {
+                    *a = if erode { *a & s } else { *a | s };
+                }
+            }
+            let last = self.last_word_mask();
+            let dst = out.row_mut(y as u32);
+            dst.copy_from_slice(&acc);
+            if let Some(l) = dst.last_mut() {
+                *l &= last;
+            }
+        }
+        out
+    }
+}
+
+/// Word `i` of `row` read as if every pixel moved by `dx`: bit k holds pixel
+/// `64·i + k + dx`. `row` has one padding word on each side.
+#[inline(always)]
+fn shifted_word(row: &[u64], i: usize, dx: i32) -> u64 {
+    let (q, r) = (dx.div_euclid(64), dx.rem_euclid(64) as u32);
+    let base = (i as i64 + q as i64) as usize;
+    let lo = row.get(base).copied().unwrap_or(row[0]);
+    if r == 0 {
+        return lo;
+    }
+    let hi = row.get(base + 1).copied().unwrap_or(row[row.len() - 1]);
+    (lo >> r) | (hi << (64 - r))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn from_rows(rows: &[&str]) -> BitMask {
+        let mut m = BitMask::new(rows[0].len() as u32, rows.len() as u32);
+        for (y, r) in rows.iter().enumerate() {
+            for (x, c) in r.chars().enumerate() {
+                m.set(x as u32, y as u32, c == '#');
+            }
+        }
+        m
+    }
+
+    fn to_rows(m: &BitMask) -> Vec<String> {
+        (0..m.height())
+            .map(|y| (0..m.width()).map(|x| if m.get(x, y) { '#' } else { '.' }).collect())
+            .collect()
+    }
+
+    #[test]
+    fn dilate_3x3_grows_a_pixel_to_a_square() {
+        let m = from_rows(&[".....", ".....", "..#..", ".....", "....."]);
+        assert_eq!(to_rows(&m.dilate(3, 3)), [".....", ".###.", ".###.", ".###.", "....."]);
+    }
+
+    #[test]
+    fn erode_keeps_border_touching_blocks() {
+        // Outside the image does not erode (OpenCV's default border).
+        let m = from_rows(&["###.", "###.", "###.", "...."]);
+        assert_eq!(to_rows(&m.erode(3, 3)), ["##..", "##..", "....", "...."]);
+    }
+
+    #[test]
+    fn opening_2x2_matches_opencv() {
+        // cv2.morphologyEx(m, MORPH_OPEN, ones((2, 2))): an even kernel's
+        // anchor shifts the result by one pixel, and pixels at the border
+        // survive erosion; a lone pixel inside is removed.
+        let m = from_rows(&["#.....", "......", "...##.", "...##.", "......", ".#...."]);
+        assert_eq!(to_rows(&m.open(2, 2)), ["##....", "##....", "......", "....##", "....##", "......"]);
+    }
+
+    #[test]
+    fn morphology_crosses_word_boundaries() {
+        let mut m = BitMask::new(130, 3);
+        m.set(64, 1, true);
+        let d = m.dilate(5, 1);
+        let on: Vec<u32> = (0..130).filter(|&x| d.get(x, 1)).collect();
+        assert_eq!(on, vec![62, 63, 64, 65, 66]);
+        assert_eq!(d.erode(5, 1).count_ones(), 1);
+    }
+
+    #[test]
+    fn gray_round_trip() {
+        let m = from_rows(&["#..#", ".##."]);
+        assert_eq!(BitMask::from_gray(&m.to_gray(), 127), m);
+    }
+}

@@ -1,0 +1,16 @@
+//! The computer-vision stages of the paper's Section 4 and 5.1, each a pure
+//! function over image buffers.
+
+pub mod color;
+pub mod contour;
+pub mod features;
+pub mod fingertip;
+pub mod hand;
+pub mod hull;
+pub mod mask;
+pub mod objects;
+pub mod pointing_array;
+pub mod regions;
+pub mod skin;
+pub mod skin_file;
+pub mod skin_train;

@@ -1,0 +1,175 @@
+//! Coloured cube detection by HSV ranges (paper Section 4.2).
+
+use image::RgbImage;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::color::rgb_to_hsv;
+use super::contour::outer_contour;
+use super::mask::BitMask;
+use super::regions::largest_region;
+use crate::geometry::BoxPx;
+
+/// An inclusive HSV box in OpenCV's convention (H 0–180, S and V 0–255).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HsvRange {
+    pub h: [u8; 2],
+    pub s: [u8; 2],
+    pub v: [u8; 2],
+}
+
+impl HsvRange {
+    pub const fn new(h: [u8; 2], s: [u8; 2], v: [u8; 2]) -> Self {
+        Self { h, s, v }
+    }
+    #[inline(always)]
+    pub fn contains(&self, h: u8, s: u8, v: u8) -> bool {
+        (self.h[0]..=self.h[1]).contains(&h) && (self.s[0]..=self.s[1]).contains(&s) && (self.v[0]..=self.v[1]).contains(&v)
+    }
+}
+
+/// A repeated rectangular erosion or dilation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Morph {
+    pub kernel_px: u32,
+    pub iterations: u32,
+}
+
+impl Morph {
+    pub const NONE: Morph = Morph { kernel_px: 0, iterations: 0 };
+}
+
+/// One object colour: the union of its ranges, then erosion, then dilation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectColor {
+    pub name: String,
+    pub ranges: Vec<HsvRange>,
+    pub erode: Morph,
+    pub dilate: Morph,
+}
+
+/// The authors' three cube colours (METHOD.md).
+pub fn default_colors() -> Vec<ObjectColor> {
+    let dilate3 = Morph { kernel_px: 3, iterations: 1 };
+    vec![
+        ObjectColor {
+            name: "red".into(),
+            ranges: vec![HsvRange::new([0, 10], [145, 255], [175, 255]), HsvRange::new([130, 180], [50, 255], [10, 255])],
+            erode: Morph { kernel_px: 3, iterations: 1 },
+            dilate: Morph { kernel_px: 5, iterations: 4 },
+        },
+        ObjectColor { name: "yellow".into(), ranges: vec![HsvRange::new([17, 37], [130, 255], [80, 255])], erode: Morph::NONE, dilate: dilate3 },
+        ObjectColor { name: "green".into(), ranges: vec![HsvRange::new([40, 90], [78, 255], [26, 255])], erode: Morph::NONE, dilate: dilate3 },
+    ]
+}
+
+/// A detected object: its colour and the box of its largest region.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DetectedObject {
+    pub color: String,
+    /// `[x1, y1, x2, y2)` in image pixels.
+    #[serde(rename = "box")]
+    pub bbox: BoxPx,
+    pub area_px: u64,
+}
+
+/// The raw in-range mask of every colour, in one pass over the pixels.
+pub fn color_masks(img: &RgbImage, colors: &[ObjectColor]) -> Vec<BitMask> {
+    let (w, h) = (img.width(), img.height());
+    let mut masks: Vec<BitMask> = colors.iter().map(|_| BitMask::new(w, h)).collect();
+    if w == 0 || h == 0 || colors.is_empty() {
+        return masks;
+    }
+    let wpr = masks[0].words_per_row();
+    let k = colors.len();
+    // Rows of k·wpr words: colour c of row y at [c·wpr, (c+1)·wpr).
+    let mut words = vec![0u64; h as usize * k * wpr];
+    let s_min = colors.iter().flat_map(|c| c.ranges.iter().map(|r| r.s[0])).min().unwrap_or(0);
+    let v_min = colors.iter().flat_map(|c| c.ranges.iter().map(|r| r.v[0])).min().unwrap_or(0);
+    words.par_chunks_exact_mut(k * wpr).zip(img.as_raw().par_chunks_exact(w as usize * 3)).with_min_len(16).for_each(|(out, px)| {
+        for (x, p) in px.chunks_exact(3).enumerate() {
+            let hsv = rgb_to_hsv(p[0], p[1], p[2]);
+            if hsv.s < s_min || hsv.v < v_min {
+                continue;
+            }
+            for (c, color) in colors.iter().enumerate() {
+                if color.ranges.iter().any(|r| r.contains(hsv.h, hsv.s, hsv.v)) {
+                    out[c * wpr + x / 64] |= 1u64 << (x % 64);
+                }
+            }
+        }
+    });
+    for (y, row) in words.chunks_exact(k * wpr).enumerate() {
+        for (c, m) in masks.iter_mut().enumerate() {
+            m.row_mut(y as u32).copy_from_slice(&row[c * wpr..(c + 1) * wpr]);
+        }
+    }
+    masks
+}
+
+/// A colour's mask with the hand box blanked and its morphology applied.
+pub fn clean_color_mask(raw: &BitMask, color: &ObjectColor, hand_box: Option<[u32; 4]>) -> BitMask {
+    let mut m = raw.clone();
+    if let Some([x, y, w, h]) = hand_box {
+        m.clear_rect(x, y, x + w, y + h);
+    }
+    if color.erode.iterations > 0 && color.erode.kernel_px > 0 {
+        m = m.iterate(color.erode.kernel_px, color.erode.kernel_px, true, color.erode.iterations);
+    }
+    if color.dilate.iterations > 0 && color.dilate.kernel_px > 0 {
+        m = m.iterate(color.dilate.kernel_px, color.dilate.kernel_px, false, color.dilate.iterations);
+    }
+    m
+}
+
+/// The object of one colour: the largest region of its cleaned mask whose
+/// contour has more than `min_contour_points` points.
+pub fn detect_object(cleaned: &BitMask, color: &ObjectColor, min_contour_points: usize) -> Option<DetectedObject> {
+    let region = largest_region(cleaned)?;
+    if outer_contour(&region).len() <= min_contour_points {
+        return None;
+    }
+    let bbox = BoxPx::new(region.min_x as f64, region.min_y as f64, (region.max_x + 1) as f64, (region.max_y + 1) as f64);
+    Some(DetectedObject { color: color.name.clone(), bbox, area_px: region.area })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finds_each_cube_and_ignores_the_hand_box() {
+        let mut img = RgbImage::from_pixel(120, 80, image::Rgb([60, 90, 200])); // blue table
+        for y in 10..30 {
+            for x in 10..30 {
+                img.put_pixel(x, y, image::Rgb([220, 30, 30]));
+            }
+            for x in 50..75 {
+                img.put_pixel(x, y, image::Rgb([230, 210, 20]));
+            }
+        }
+        for y in 50..70 {
+            for x in 90..110 {
+                img.put_pixel(x, y, image::Rgb([30, 180, 40]));
+            }
+        }
+        let colors = default_colors();
+        let masks = color_masks(&img, &colors);
+        let found: Vec<DetectedObject> = colors
+            .iter()
+            .zip(&masks)
+            .filter_map(|(c, m)| detect_object(&clean_color_mask(m, c, None), c, 10))
+            .collect();
+        assert_eq!(found.len(), 3);
+        assert_eq!(found[0].color, "red");
+        // Red is eroded once (3×3) and dilated four times (5×5): grows by 7 px.
+        assert_eq!(found[0].bbox, BoxPx::new(3.0, 3.0, 37.0, 37.0));
+        assert_eq!(found[1].bbox, BoxPx::new(49.0, 9.0, 76.0, 31.0));
+        assert_eq!(found[2].bbox, BoxPx::new(89.0, 49.0, 111.0, 71.0));
+        let blanked = clean_color_mask(&masks[2], &colors[2], Some([85, 45, 30, 30]));
+        assert!(detect_object(&blanked, &colors[2], 10).is_none());
+    }
+}

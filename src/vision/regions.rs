@@ -1,0 +1,197 @@
+//! Connected regions of a [`BitMask`] (8-connectivity, as OpenCV's outer
+//! contours), found on row runs so the cost follows the number of runs, not pixels.
+
+use super::mask::BitMask;
+
+/// A horizontal run of set pixels `[x1, x2)` in row `y`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Run {
+    pub y: u32,
+    pub x1: u32,
+    pub x2: u32,
+}
+
+/// One connected region with its area and pixel bounding box.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Region {
+    pub runs: Vec<Run>,
+    pub area: u64,
+    /// Inclusive pixel bounds: `min_x..=max_x`, `min_y..=max_y`.
+    pub min_x: u32,
+    pub min_y: u32,
+    pub max_x: u32,
+    pub max_y: u32,
+}
+
+impl Region {
+    /// The region alone, as a mask of `(max - min + 1 + 2·pad)` pixels with
+    /// the region offset by `pad`; returns it with the offset of its origin.
+    pub fn to_cropped_mask(&self, pad: u32) -> (BitMask, (u32, u32)) {
+        let w = self.max_x - self.min_x + 1 + 2 * pad;
+        let h = self.max_y - self.min_y + 1 + 2 * pad;
+        let mut m = BitMask::new(w, h);
+        for r in &self.runs {
+            for x in r.x1..r.x2 {
+                m.set(x - self.min_x + pad, r.y - self.min_y + pad, true);
+            }
+        }
+        (m, (self.min_x, self.min_y))
+    }
+}
+
+/// The runs of one mask row, left to right.
+pub fn row_runs(mask: &BitMask, y: u32, out: &mut Vec<Run>) {
+    let row = mask.row(y);
+    let mut start: Option<u32> = None;
+    for (wi, &word) in row.iter().enumerate() {
+        let base = wi as u32 * 64;
+        let mut w = word;
+        let mut pos = 0u32;
+        // Walk alternating stretches of ones and zeros inside the word.
+        while pos < 64 {
+            match start {
+                None => {
+                    if w == 0 {
+                        break;
+                    }
+                    let tz = w.trailing_zeros();
+                    pos += tz;
+                    w >>= tz;
+                    start = Some(base + pos);
+                }
+                Some(s) => {
+                    let ones = (!w).trailing_zeros();
+                    pos += ones;
+                    if pos >= 64 {
+                        break;
+                    }
+                    w = if ones >= 64 { 0 } else { w >> ones };
+                    out.push(Run { y, x1: s, x2: base + pos });
+                    start = None;
+                }
+            }
+        }
+    }
+    if let Some(s) = start {
+        out.push(Run { y, x1: s, x2: mask.width() });
+    }
+}
+
+fn find(parent: &mut [u32], mut i: u32) -> u32 {
+    while parent[i as usize] != i {
+        parent[i as usize] = parent[parent[i as usize] as usize];
+        i = parent[i as usize];
+    }
+    i
+}
+
+/// All 8-connected regions, ordered by their first pixel in raster order.
+pub fn regions(mask: &BitMask) -> Vec<Region> {
+    let mut runs = Vec::new();
+    let mut row_start = Vec::with_capacity(mask.height() as usize + 1);
+    for y in 0..mask.height() {
+        row_start.push(runs.len());
+        row_runs(mask, y, &mut runs);
+    }
+    row_start.push(runs.len());
+    let mut parent: Vec<u32> = (0..runs.len() as u32).collect();
+    for y in 1..mask.height() as usize {
+        let (prev, cur) = (row_start[y - 1]..row_start[y], row_start[y]..row_start[y + 1]);
+        let mut j = prev.start;
+        for i in cur {
+            let r = runs[i];
+            // Skip previous-row runs that end left of r (8-connected: touch diagonally).
+            while j < prev.end && runs[j].x2 < r.x1 {
+                j += 1;
+            }
+            let mut k = j;
+            while k < prev.end && runs[k].x1 <= r.x2 {
+                let (a, b) = (find(&mut parent, i as u32), find(&mut parent, k as u32));
+                if a != b {
+                    parent[a.max(b) as usize] = a.min(b);
+                }
+                k += 1;
+            }
+        }
+    }
+    collect_regions(&runs, &mut parent)
+}
+
+fn collect_regions(runs: &[Run], parent: &mut [u32]) -> Vec<Region> {
+    let mut index_of_root = vec![u32::MAX; runs.len()];
+    let mut out: Vec<Region> = Vec::new();
+    for (i, r) in runs.iter().enumerate() {
+        let root = find(parent, i as u32) as usize;
+        if index_of_root[root] == u32::MAX {
+            index_of_root[root] = out.len() as u32;
+            out.push(Region { runs: Vec::new(), area: 0, min_x: r.x1, min_y: r.y, max_x: r.x2 - 1, max_y: r.y });
+        }
+        let reg = &mut out[index_of_root[root] as usize];
+        reg.runs.push(*r);
+        reg.area += (r.x2 - r.x1) as u64;
+        reg.min_x = reg.min_x.min(r.x1);
+        reg.max_x = reg.max_x.max(r.x2 - 1);
+        reg.max_y = reg.max_y.max(r.y);
+    }
+    out
+}
+
+/// The region with the largest area; ties go to the first in raster order.
+pub fn largest_region(mask: &BitMask) -> Option<Region> {
+    let mut best: Option<Region> = None;
+    for r in regions(mask) {
+        if best.as_ref().is_none_or(|b| r.area > b.area) {
+            best = Some(r);
+        }
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mask(rows: &[&str]) -> BitMask {
+        let mut m = BitMask::new(rows[0].len() as u32, rows.len() as u32);
+        for (y, r) in rows.iter().enumerate() {
+            for (x, c) in r.chars().enumerate() {
+                m.set(x as u32, y as u32, c == '#');
+            }
+        }
+        m
+    }
+
+    #[test]
+    fn diagonal_pixels_are_one_region() {
+        let rs = regions(&mask(&["#...", ".#..", "..#.", "....", "##.#"]));
+        assert_eq!(rs.len(), 3);
+        assert_eq!(rs[0].area, 3);
+        assert_eq!((rs[0].min_x, rs[0].max_x, rs[0].min_y, rs[0].max_y), (0, 2, 0, 2));
+    }
+
+    #[test]
+    fn u_shape_merges_late() {
+        let rs = regions(&mask(&["#.#", "#.#", "###"]));
+        assert_eq!(rs.len(), 1);
+        assert_eq!(rs[0].area, 7);
+    }
+
+    #[test]
+    fn runs_cross_word_boundaries() {
+        let mut m = BitMask::new(200, 1);
+        for x in 60..140 {
+            m.set(x, 0, true);
+        }
+        m.set(199, 0, true);
+        let mut runs = Vec::new();
+        row_runs(&m, 0, &mut runs);
+        assert_eq!(runs, vec![Run { y: 0, x1: 60, x2: 140 }, Run { y: 0, x1: 199, x2: 200 }]);
+    }
+
+    #[test]
+    fn largest_region_picks_by_area() {
+        let r = largest_region(&mask(&["#..##", "...##", "....."])).unwrap();
+        assert_eq!(r.area, 4);
+        assert!(largest_region(&mask(&["...", "..."])).is_none());
+    }
+}

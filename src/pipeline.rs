@@ -17,7 +17,7 @@ use crate::vision::hull::{convex_hull_indices, convexity_defects, Defect};
 use crate::vision::mask::BitMask;
 use crate::vision::objects::{clean_color_mask, color_masks, detect_object, DetectedObject};
 use crate::vision::pointing_array::{pointing_array, PointingArray};
-use crate::vision::skin::{classify_skin, ChromaShift, SkinModel, SkinTable};
+use crate::vision::skin::{classify_skin, ChromaGains, SkinModel, SkinTable};
 
 /// What the pointing-intention stage found on the hand.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -60,8 +60,8 @@ pub struct StageTimes {
 pub struct FrameAnalysis {
     pub width: u32,
     pub height: u32,
-    /// Chroma correction applied before the skin lookup.
-    pub chroma_shift: ChromaShift,
+    /// Colour correction applied before the skin lookup.
+    pub chroma_gains: ChromaGains,
     /// Skin classification before morphology.
     pub skin_raw: BitMask,
     /// The mask the hand was taken from (opened, or the tracking window).
@@ -125,8 +125,8 @@ impl Analyzer {
         let mut times = StageTimes::default();
 
         let t = Instant::now();
-        let chroma_shift = self.skin.shift_for(img);
-        let skin_raw = classify_skin(img, &self.table.shifted(chroma_shift));
+        let chroma_gains = self.skin.gains_for(img);
+        let skin_raw = classify_skin(img, &self.table, chroma_gains);
         times.skin_ms = ms_since(t);
 
         let t = Instant::now();
@@ -163,7 +163,7 @@ impl Analyzer {
             pointing_array(c.psi3, c.rho, &objects, width, height, p.array.min_phi)
         });
         times.array_ms = ms_since(t);
-        FrameAnalysis { width, height, chroma_shift, skin_raw, skin_clean, search_window, hand, object_masks, objects, array, times }
+        FrameAnalysis { width, height, chroma_gains, skin_raw, skin_clean, search_window, hand, object_masks, objects, array, times }
     }
 
     fn analyze_hand(&self, hand: Hand, times: &mut StageTimes) -> HandAnalysis {

@@ -7,7 +7,7 @@ use serde_json::json;
 
 use crate::vision::skin::ChromaNormalization;
 use crate::vision::skin_file;
-use crate::vision::skin_train::{evaluate_skin, load_masked_images, mean_iou, train_skin_model, MaskedImage};
+use crate::vision::skin_train::{evaluate_skin, leave_one_out, load_masked_images, mean_iou, train_skin_model, MaskScore, MaskedImage};
 
 #[derive(Subcommand, Debug)]
 pub enum SkinCommand {
@@ -15,6 +15,8 @@ pub enum SkinCommand {
     Train(TrainArgs),
     /// Score a model's raw skin classification against masks (pixel IoU).
     Eval(EvalArgs),
+    /// Leave-one-out: train on all images but one, score that one, for each image.
+    Loo(LooArgs),
     /// Convert the authors' histograms (cr_cb_skin.npy, cr_cb_no_skin.npy) to a deixis model.
     ImportNpy(ImportArgs),
 }
@@ -58,6 +60,22 @@ pub struct EvalArgs {
 }
 
 #[derive(Args, Debug)]
+pub struct LooArgs {
+    #[arg(long)]
+    images: PathBuf,
+    #[arg(long)]
+    masks: PathBuf,
+    #[arg(long, value_enum, default_value = "white-patch")]
+    normalization: Normalization,
+    #[arg(long, default_value_t = 1.0)]
+    smoothing: f64,
+    #[arg(long, default_value_t = 5.0)]
+    theta: f64,
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args, Debug)]
 pub struct ImportArgs {
     /// Folder holding cr_cb_skin.npy and cr_cb_no_skin.npy.
     dir: PathBuf,
@@ -69,6 +87,7 @@ pub fn run(cmd: SkinCommand) -> anyhow::Result<()> {
     match cmd {
         SkinCommand::Train(a) => train(a),
         SkinCommand::Eval(a) => eval(a),
+        SkinCommand::Loo(a) => loo(a),
         SkinCommand::ImportNpy(a) => {
             let m = skin_file::import_authors_npy(&a.dir.join("cr_cb_skin.npy"), &a.dir.join("cr_cb_no_skin.npy"))?;
             skin_file::save(&m, &a.output)?;
@@ -78,17 +97,50 @@ pub fn run(cmd: SkinCommand) -> anyhow::Result<()> {
 }
 
 fn train(a: TrainArgs) -> anyhow::Result<()> {
-    anyhow::ensure!(a.smoothing.is_finite() && (0.0..=32.0).contains(&a.smoothing), "--smoothing {} is outside 0..32", a.smoothing);
+    check_smoothing(a.smoothing)?;
     let items = load_masked_images(&a.images, &a.masks)?;
     let refs: Vec<&MaskedImage> = items.iter().collect();
-    let normalization = match a.normalization {
-        Normalization::WhitePatch => ChromaNormalization::WhitePatch,
-        Normalization::None => ChromaNormalization::None,
-    };
-    let model = train_skin_model(&refs, normalization, a.smoothing);
+    let model = train_skin_model(&refs, a.normalization.into(), a.smoothing);
     skin_file::save(&model, &a.output)?;
     eprintln!("trained on {} images ({} skin, {} non-skin pixels) -> {}", items.len(), model.skin.total(), model.non_skin.total(), a.output.display());
     Ok(())
+}
+
+impl From<Normalization> for ChromaNormalization {
+    fn from(n: Normalization) -> Self {
+        match n {
+            Normalization::WhitePatch => ChromaNormalization::WhitePatch,
+            Normalization::None => ChromaNormalization::None,
+        }
+    }
+}
+
+fn check_smoothing(s: f64) -> anyhow::Result<()> {
+    anyhow::ensure!(s.is_finite() && (0.0..=32.0).contains(&s), "--smoothing {s} is outside 0..32");
+    Ok(())
+}
+
+fn loo(a: LooArgs) -> anyhow::Result<()> {
+    check_smoothing(a.smoothing)?;
+    anyhow::ensure!(a.theta.is_finite() && a.theta > 0.0, "--theta {} must be a positive number", a.theta);
+    let items = load_masked_images(&a.images, &a.masks)?;
+    anyhow::ensure!(items.len() >= 2, "leave-one-out needs at least two images, found {}", items.len());
+    let scores = leave_one_out(&items, a.normalization.into(), a.smoothing, a.theta);
+    print_scores(&scores, a.json);
+    Ok(())
+}
+
+fn print_scores(scores: &[MaskScore], json: bool) {
+    let mean = mean_iou(scores);
+    if json {
+        println!("{}", json!({ "images": scores, "mean_iou": mean }));
+    } else {
+        println!("{:<24} {:>6} {:>9} {:>6}", "image", "IoU", "precision", "recall");
+        for s in scores {
+            println!("{:<24} {:>6.3} {:>9.3} {:>6.3}", s.name, s.iou, s.precision, s.recall);
+        }
+        println!("mean IoU {mean:.4} over {} images", scores.len());
+    }
 }
 
 fn eval(a: EvalArgs) -> anyhow::Result<()> {
@@ -96,16 +148,6 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
     let model = super::load_skin_model(Some(&a.model))?;
     let items = load_masked_images(&a.images, &a.masks)?;
     let refs: Vec<&MaskedImage> = items.iter().collect();
-    let scores = evaluate_skin(&model, &model.table(a.theta), &refs);
-    let mean = mean_iou(&scores);
-    if a.json {
-        println!("{}", json!({ "images": scores, "mean_iou": mean }));
-    } else {
-        println!("{:<24} {:>6} {:>9} {:>6}", "image", "IoU", "precision", "recall");
-        for s in &scores {
-            println!("{:<24} {:>6.3} {:>9.3} {:>6.3}", s.name, s.iou, s.precision, s.recall);
-        }
-        println!("mean IoU {mean:.4} over {} images", scores.len());
-    }
+    print_scores(&evaluate_skin(&model, &model.table(a.theta), &refs), a.json);
     Ok(())
 }

@@ -3,7 +3,7 @@
 use image::GrayImage;
 use serde::{Deserialize, Serialize};
 
-use super::contour::{contour_centroid, outer_contour};
+use super::contour::{contour_centroid, outer_contour_approx, ContourApprox};
 use super::mask::BitMask;
 use super::regions::largest_region;
 use crate::geometry::{BoxPx, Point};
@@ -16,6 +16,11 @@ pub struct HandParams {
     pub open_kernel_px: u32,
     /// The largest region is a hand only when its contour has more points.
     pub min_contour_points: usize,
+    /// Contour representation (the authors: OpenCV's `CHAIN_APPROX_SIMPLE`;
+    /// deixis: resampled at equal arc length, see [`ContourApprox`]).
+    pub contour_approx: ContourApprox,
+    /// Arc length between points of a resampled contour.
+    pub contour_spacing_px: f64,
     /// Padding around the last hand box that bounds the search in recordings.
     pub track_padding_px: u32,
     /// Gaussian kernel side (odd) of the blur inside the search window.
@@ -26,14 +31,14 @@ pub struct HandParams {
 
 impl Default for HandParams {
     fn default() -> Self {
-        Self { open_kernel_px: 2, min_contour_points: 40, track_padding_px: 30, track_blur_px: 11, track_threshold: 100 }
+        Self { open_kernel_px: 2, min_contour_points: 40, contour_approx: ContourApprox::Resampled, contour_spacing_px: 5.5, track_padding_px: 30, track_blur_px: 11, track_threshold: 100 }
     }
 }
 
 /// The hand region that was found.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Hand {
-    /// Outer contour, every border pixel in order.
+    /// Outer contour in tracing order (see [`HandParams::contour_approx`]).
     pub contour: Vec<Point>,
     /// Pixel bounds `[x, y, w, h]`, as OpenCV's `boundingRect`.
     pub bbox: [u32; 4],
@@ -61,7 +66,7 @@ pub fn clean_skin(skin_raw: &BitMask, params: &HandParams) -> BitMask {
 /// is long enough.
 pub fn find_hand(cleaned: &BitMask, params: &HandParams) -> Option<Hand> {
     let region = largest_region(cleaned)?;
-    let contour = outer_contour(&region);
+    let contour = outer_contour_approx(&region, params.contour_approx, params.contour_spacing_px);
     if contour.len() <= params.min_contour_points {
         return None;
     }
@@ -136,12 +141,12 @@ mod tests {
     #[test]
     fn largest_blob_is_the_hand() {
         let mut m = BitMask::new(100, 100);
-        blob(&mut m, 10, 10, 30, 40);
-        blob(&mut m, 70, 70, 5, 5);
+        blob(&mut m, 10, 10, 60, 80);
+        blob(&mut m, 90, 90, 5, 5);
         let hand = find_hand(&m, &HandParams::default()).unwrap();
-        assert_eq!(hand.bbox, [10, 10, 30, 40]);
-        assert_eq!(hand.area_px, 1200);
-        assert!((hand.centroid.x - 24.5).abs() < 1e-9 && (hand.centroid.y - 29.5).abs() < 1e-9);
+        assert_eq!(hand.bbox, [10, 10, 60, 80]);
+        assert_eq!(hand.area_px, 4800);
+        assert!((hand.centroid.x - 39.5).abs() < 0.1 && (hand.centroid.y - 49.5).abs() < 0.1, "{:?}", hand.centroid);
     }
 
     #[test]

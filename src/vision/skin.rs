@@ -19,7 +19,7 @@ use image::RgbImage;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::color::{chroma, luma};
+use super::color::luma;
 use super::mask::BitMask;
 
 pub const BINS: usize = 256;
@@ -94,21 +94,27 @@ pub enum ChromaNormalization {
     WhitePatch,
 }
 
-/// A chroma offset added to a frame's (Cb, Cr) before lookup.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
-pub struct ChromaShift {
-    pub cb: i32,
-    pub cr: i32,
+/// Per-channel gains applied to a frame's RGB before its chroma is computed.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ChromaGains {
+    pub rgb: [f32; 3],
+}
+
+impl Default for ChromaGains {
+    fn default() -> Self {
+        Self { rgb: [1.0; 3] }
+    }
 }
 
 /// Share of the brightest pixels taken as the white patch.
 const WHITE_PATCH_SHARE: f64 = 0.05;
-/// Largest correction applied, in chroma units: larger casts are not undone.
-pub const MAX_CHROMA_SHIFT: i32 = 24;
+/// Gains are kept inside this range: stronger casts are only partly undone.
+pub const GAIN_RANGE: (f32, f32) = (0.7, 1.4);
 
-/// The white-patch shift of a frame: minus the mean chroma offset from 128 of
-/// its brightest 5 % (sampled every 4th pixel and row).
-pub fn white_patch_shift(img: &RgbImage) -> ChromaShift {
+/// White-patch gains of a frame: the gains that make the mean colour of its
+/// brightest 5 % grey (sampled every 4th pixel and row). Unlike a chroma
+/// offset this undoes a multiplicative cast at every brightness.
+pub fn white_patch_gains(img: &RgbImage) -> ChromaGains {
     let mut luma_hist = [0u32; 256];
     let sample = |f: &mut dyn FnMut(u8, u8, u8)| {
         for y in (0..img.height()).step_by(4) {
@@ -120,26 +126,62 @@ pub fn white_patch_shift(img: &RgbImage) -> ChromaShift {
     };
     sample(&mut |r, g, b| luma_hist[luma(r, g, b).clamp(0, 255) as usize] += 1);
     let total: u32 = luma_hist.iter().sum();
-    if total == 0 {
-        return ChromaShift::default();
-    }
     let want = ((total as f64 * WHITE_PATCH_SHARE).ceil() as u32).max(1);
     let (mut seen, mut cut) = (0u32, 255i32);
     while cut > 0 && seen + luma_hist[cut as usize] < want {
         seen += luma_hist[cut as usize];
         cut -= 1;
     }
-    let (mut sum_cb, mut sum_cr, mut n) = (0i64, 0i64, 0i64);
+    let mut sum = [0f64; 3];
     sample(&mut |r, g, b| {
         if luma(r, g, b) >= cut {
-            let (cb, cr) = chroma(r, g, b);
-            sum_cb += cb as i64 - 128;
-            sum_cr += cr as i64 - 128;
-            n += 1;
+            sum[0] += r as f64;
+            sum[1] += g as f64;
+            sum[2] += b as f64;
         }
     });
-    let mean = |s: i64| -((s as f64 / n.max(1) as f64).round() as i32).clamp(-MAX_CHROMA_SHIFT, MAX_CHROMA_SHIFT);
-    ChromaShift { cb: mean(sum_cb), cr: mean(sum_cr) }
+    let grey = (sum[0] + sum[1] + sum[2]) / 3.0;
+    if total == 0 || grey <= 0.0 {
+        return ChromaGains::default();
+    }
+    ChromaGains { rgb: sum.map(|c| if c > 0.0 { (grey / c) as f32 } else { 1.0 }.clamp(GAIN_RANGE.0, GAIN_RANGE.1)) }
+}
+
+/// (Cb, Cr) as a fixed-point linear map of RGB with gains folded in, so a
+/// corrected lookup costs what an uncorrected one does. With unit gains it
+/// is BT.601 as OpenCV (within one level of OpenCV's two-step rounding).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ChromaTransform {
+    cb: [i32; 3],
+    cr: [i32; 3],
+}
+
+const CT_SHIFT: i32 = 16;
+const CT_OFFSET: i32 = (128 << CT_SHIFT) + (1 << (CT_SHIFT - 1));
+
+impl ChromaTransform {
+    pub fn new(gains: ChromaGains) -> Self {
+        // Cb = 128 + 0.564 (B − Y), Cr = 128 + 0.713 (R − Y), Y = 0.299 R + 0.587 G + 0.114 B.
+        let y = [0.299, 0.587, 0.114];
+        let cb = [-0.564 * y[0], -0.564 * y[1], 0.564 * (1.0 - y[2])];
+        let cr = [0.713 * (1.0 - y[0]), -0.713 * y[1], -0.713 * y[2]];
+        let fix = |c: [f64; 3]| std::array::from_fn(|i| (c[i] * gains.rgb[i] as f64 * (1 << CT_SHIFT) as f64).round() as i32);
+        Self { cb: fix(cb), cr: fix(cr) }
+    }
+
+    /// The lookup index `cr · 256 + cb` of one pixel.
+    #[inline(always)]
+    pub fn index(&self, r: u8, g: u8, b: u8) -> usize {
+        let (r, g, b) = (r as i32, g as i32, b as i32);
+        let cb = (self.cb[0] * r + self.cb[1] * g + self.cb[2] * b + CT_OFFSET) >> CT_SHIFT;
+        let cr = (self.cr[0] * r + self.cr[1] * g + self.cr[2] * b + CT_OFFSET) >> CT_SHIFT;
+        ((cr.clamp(0, 255) as usize) << 8) | cb.clamp(0, 255) as usize
+    }
+
+    pub fn chroma(&self, r: u8, g: u8, b: u8) -> (u8, u8) {
+        let i = self.index(r, g, b);
+        ((i & 255) as u8, (i >> 8) as u8)
+    }
 }
 
 /// A trained skin model: the two histograms and how to read them.
@@ -170,11 +212,11 @@ impl SkinModel {
         SkinTable { bits: self.ratio.iter().map(|&r| (r >= theta) as u8).collect() }
     }
 
-    /// The chroma shift this model applies to `img`.
-    pub fn shift_for(&self, img: &RgbImage) -> ChromaShift {
+    /// The colour correction this model applies to `img`.
+    pub fn gains_for(&self, img: &RgbImage) -> ChromaGains {
         match self.normalization {
-            ChromaNormalization::None => ChromaShift::default(),
-            ChromaNormalization::WhitePatch => white_patch_shift(img),
+            ChromaNormalization::None => ChromaGains::default(),
+            ChromaNormalization::WhitePatch => white_patch_gains(img),
         }
     }
 }
@@ -196,34 +238,18 @@ impl SkinTable {
     pub fn is_skin(&self, cb: u8, cr: u8) -> bool {
         self.bits[cr as usize * BINS + cb as usize] == 1
     }
-
-    /// The table read at shifted chroma, so a frame's lookups need no
-    /// per-pixel arithmetic for the shift.
-    pub fn shifted(&self, shift: ChromaShift) -> SkinTable {
-        if shift == ChromaShift::default() {
-            return self.clone();
-        }
-        let mut bits = vec![0u8; BINS * BINS];
-        for cr in 0..BINS as i32 {
-            let scr = (cr + shift.cr).clamp(0, 255) as usize;
-            for cb in 0..BINS as i32 {
-                let scb = (cb + shift.cb).clamp(0, 255) as usize;
-                bits[cr as usize * BINS + cb as usize] = self.bits[scr * BINS + scb];
-            }
-        }
-        SkinTable { bits }
-    }
 }
 
-/// Classifies every pixel of `img` with a table already shifted for it.
-pub fn classify_skin(img: &RgbImage, table: &SkinTable) -> BitMask {
+/// Classifies every pixel of `img`, its chroma computed with `gains`.
+pub fn classify_skin(img: &RgbImage, table: &SkinTable, gains: ChromaGains) -> BitMask {
     let mut mask = BitMask::new(img.width(), img.height());
-    classify_skin_mut(img, table, &mut mask);
+    classify_skin_mut(img, table, gains, &mut mask);
     mask
 }
 
 /// [`classify_skin`] into an existing mask of the same size (no allocation).
-pub fn classify_skin_mut(img: &RgbImage, table: &SkinTable, mask: &mut BitMask) {
+pub fn classify_skin_mut(img: &RgbImage, table: &SkinTable, gains: ChromaGains, mask: &mut BitMask) {
+    let transform = ChromaTransform::new(gains);
     let width = img.width() as usize;
     let words_per_row = mask.words_per_row();
     if width == 0 || img.height() == 0 {
@@ -233,16 +259,16 @@ pub fn classify_skin_mut(img: &RgbImage, table: &SkinTable, mask: &mut BitMask) 
         .par_chunks_exact_mut(words_per_row)
         .zip(img.as_raw().par_chunks_exact(width * 3))
         .with_min_len(32)
-        .for_each(|(row_bits, px)| classify_row(px, &table.bits, row_bits));
+        .for_each(|(row_bits, px)| classify_row(px, &table.bits, &transform, row_bits));
 }
 
 #[inline]
-fn classify_row(px: &[u8], bits: &[u8], out: &mut [u64]) {
+fn classify_row(px: &[u8], bits: &[u8], t: &ChromaTransform, out: &mut [u64]) {
+    let bits: &[u8; BINS * BINS] = bits.try_into().unwrap_or_else(|_| unreachable!("tables are 256×256"));
     for (wi, chunk) in px.chunks(64 * 3).enumerate() {
         let mut word = 0u64;
         for (k, p) in chunk.chunks_exact(3).enumerate() {
-            let (cb, cr) = chroma(p[0], p[1], p[2]);
-            word |= (bits[((cr as usize) << 8) | cb as usize] as u64) << k;
+            word |= (bits[t.index(p[0], p[1], p[2])] as u64) << k;
         }
         out[wi] = word;
     }
@@ -251,6 +277,7 @@ fn classify_row(px: &[u8], bits: &[u8], out: &mut [u64]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::vision::color::chroma;
 
     const SKIN_RGB: [u8; 3] = [200, 140, 110];
 
@@ -282,7 +309,7 @@ mod tests {
         let skin_rgb = SKIN_RGB;
         let mut img = RgbImage::from_pixel(70, 2, image::Rgb([128, 128, 128]));
         img.put_pixel(65, 1, image::Rgb(skin_rgb));
-        let mask = classify_skin(&img, &table);
+        let mask = classify_skin(&img, &table, ChromaGains::default());
         assert_eq!(mask.count_ones(), 1);
         assert!(mask.get(65, 1));
     }
@@ -299,11 +326,23 @@ mod tests {
     #[test]
     fn white_patch_undoes_a_cast() {
         // A white top half under a yellow cast (blue reduced), dark bottom half.
-        let img = RgbImage::from_fn(40, 40, |_, y| if y < 20 { image::Rgb([250, 245, 200]) } else { image::Rgb([40, 40, 60]) });
-        let shift = white_patch_shift(&img);
-        let (cb, cr) = chroma(250, 245, 200);
-        assert_eq!((cb as i32 + shift.cb, cr as i32 + shift.cr), (128, 128));
-        assert_eq!(white_patch_shift(&RgbImage::from_pixel(8, 8, image::Rgb([200, 200, 200]))), ChromaShift::default());
+        let img = RgbImage::from_fn(40, 40, |_, y| if y < 20 { image::Rgb([250, 240, 200]) } else { image::Rgb([40, 40, 60]) });
+        let gains = white_patch_gains(&img);
+        let t = ChromaTransform::new(gains);
+        assert_eq!(t.chroma(250, 240, 200), (128, 128));
+        // The same cast on a darker grey is undone as well.
+        assert_eq!(t.chroma(125, 120, 100), (128, 128));
+        assert_eq!(white_patch_gains(&RgbImage::from_pixel(8, 8, image::Rgb([200, 200, 200]))), ChromaGains::default());
+    }
+
+    #[test]
+    fn unit_transform_is_opencv_within_one_level() {
+        let t = ChromaTransform::new(ChromaGains::default());
+        for (r, g, b) in [(255u8, 0u8, 0u8), (0, 0, 255), (200, 140, 110), (17, 99, 230), (128, 128, 128)] {
+            let (cb, cr) = t.chroma(r, g, b);
+            let (ocb, ocr) = chroma(r, g, b);
+            assert!((cb as i32 - ocb as i32).abs() <= 1 && (cr as i32 - ocr as i32).abs() <= 1, "{r},{g},{b}");
+        }
     }
 }
 

@@ -5,9 +5,8 @@ use std::path::{Path, PathBuf};
 use image::{GrayImage, RgbImage};
 use serde::Serialize;
 
-use super::color::chroma;
 use super::mask::BitMask;
-use super::skin::{classify_skin, ChromaHistogram, ChromaNormalization, SkinModel, SkinTable};
+use super::skin::{classify_skin, ChromaHistogram, ChromaNormalization, ChromaTransform, SkinModel, SkinTable};
 use crate::imageio::{file_stem, list_images, load_max_channel, load_rgb, ImageIoError};
 
 /// A mask pixel is skin where its brightest channel is over this value.
@@ -73,15 +72,13 @@ pub fn train_skin_model(items: &[&MaskedImage], normalization: ChromaNormalizati
     let (mut skin, mut non_skin) = (ChromaHistogram::default(), ChromaHistogram::default());
     let probe = SkinModel::new(ChromaHistogram::default(), ChromaHistogram::default(), normalization, 0.0);
     for item in items {
-        let shift = probe.shift_for(&item.image);
+        let transform = ChromaTransform::new(probe.gains_for(&item.image));
         for (p, m) in item.image.pixels().zip(item.mask.pixels()) {
             let m = m.0[0];
             if m > MASK_UNSURE.0 && m < MASK_UNSURE.1 {
                 continue;
             }
-            let (cb, cr) = chroma(p.0[0], p.0[1], p.0[2]);
-            let cb = (cb as i32 + shift.cb).clamp(0, 255) as u8;
-            let cr = (cr as i32 + shift.cr).clamp(0, 255) as u8;
+            let (cb, cr) = transform.chroma(p.0[0], p.0[1], p.0[2]);
             if m > MASK_SKIN_THRESHOLD {
                 skin.add(cb, cr);
             } else {
@@ -114,8 +111,8 @@ pub fn evaluate_skin(model: &SkinModel, table: &SkinTable, items: &[&MaskedImage
     items
         .iter()
         .map(|item| {
-            let shifted = table.shifted(model.shift_for(&item.image));
-            score_mask(&item.name, &classify_skin(&item.image, &shifted), &item.skin_mask())
+            let predicted = classify_skin(&item.image, table, model.gains_for(&item.image));
+            score_mask(&item.name, &predicted, &item.skin_mask())
         })
         .collect()
 }

@@ -1,1 +1,31 @@
-fn main(){}
+//! Criterion benches of the per-frame hot paths on the built-in 700×950 frame.
+
+use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use deixis::params::Params;
+use deixis::pipeline::Analyzer;
+use deixis::synth::scene::{render, Scene};
+use deixis::vision::objects::{color_masks, default_colors};
+use deixis::vision::skin::{builtin_model, classify_skin, white_patch_gains, ChromaGains};
+
+fn stages(c: &mut Criterion) {
+    let img = render(&Scene::sample());
+    let model = builtin_model();
+    let table = model.table(5.0);
+    let gains = ChromaGains { rgb: [1.02, 1.0, 0.97] };
+    c.bench_function("grayscale (yardstick)", |b| b.iter(|| image::imageops::grayscale(black_box(&img))));
+    c.bench_function("skin/white_patch_gains", |b| b.iter(|| white_patch_gains(black_box(&img))));
+    c.bench_function("skin/classify", |b| b.iter(|| classify_skin(black_box(&img), &table, gains)));
+    let colors = default_colors();
+    c.bench_function("objects/color_masks", |b| b.iter(|| color_masks(black_box(&img), &colors)));
+    let analyzer = Analyzer::new(Params::default(), model);
+    let fa = analyzer.analyze(&img, None);
+    c.bench_function("hand/open_2x2", |b| b.iter(|| fa.skin_raw.open(2, 2)));
+    c.bench_function("pipeline/analyze", |b| b.iter(|| analyzer.analyze(black_box(&img), None)));
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(30).warm_up_time(std::time::Duration::from_millis(500)).measurement_time(std::time::Duration::from_secs(2));
+    targets = stages
+}
+criterion_main!(benches);

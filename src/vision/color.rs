@@ -47,12 +47,12 @@ pub struct Hsv {
     pub v: u8,
 }
 
-const HSV_SHIFT: i32 = 12;
+pub(crate) const HSV_SHIFT: i32 = 12;
 
 /// OpenCV's division tables: `sdiv[i] = round(255·2^12 / i)`, `hdiv[i] = round(180·2^12 / 6i)`.
-struct DivTables {
-    sdiv: [i32; 256],
-    hdiv: [i32; 256],
+pub(crate) struct DivTables {
+    pub(crate) sdiv: [i32; 256],
+    pub(crate) hdiv: [i32; 256],
 }
 
 const fn div_tables() -> DivTables {
@@ -71,7 +71,7 @@ const fn div_tables() -> DivTables {
     DivTables { sdiv, hdiv }
 }
 
-static TABLES: DivTables = div_tables();
+pub(crate) static TABLES: DivTables = div_tables();
 
 /// RGB → HSV exactly as OpenCV's `COLOR_RGB2HSV` on 8-bit pixels.
 #[inline(always)]

@@ -1,23 +1,49 @@
 //! Outer contours of regions, traced by imageproc (Suzuki–Abe) on a crop.
 
-use image::GrayImage;
-use imageproc::contours::{find_contours, BorderType};
-
 use super::regions::Region;
 use crate::geometry::Point;
 
+/// The 8 neighbour steps clockwise on screen (y down), starting west.
+const STEPS: [(i32, i32); 8] = [(-1, 0), (-1, -1), (0, -1), (1, -1), (1, 0), (1, 1), (0, 1), (-1, 1)];
+
+fn step_index(d: (i32, i32)) -> usize {
+    STEPS.iter().position(|&s| s == d).unwrap_or(0)
+}
+
 /// The outer border of `region` in image coordinates, every border pixel in
-/// tracing order (OpenCV's `CHAIN_APPROX_NONE`). Only the region's bounding
-/// box is scanned.
+/// tracing order (OpenCV's `CHAIN_APPROX_NONE`): Suzuki–Abe border following
+/// from the region's first pixel in raster order, the same sequence as
+/// `imageproc::contours::find_contours`, but walking only the border instead
+/// of scanning the region's bounding box.
 pub fn outer_contour(region: &Region) -> Vec<Point> {
     let (crop, (ox, oy)) = region.to_cropped_mask(1);
-    let gray = GrayImage::from_fn(crop.width(), crop.height(), |x, y| image::Luma([crop.get(x, y) as u8]));
-    find_contours::<i32>(&gray)
-        .into_iter()
-        .filter(|c| c.border_type == BorderType::Outer)
-        .max_by_key(|c| c.points.len())
-        .map(|c| c.points.iter().map(|p| Point::new((p.x + ox as i32 - 1) as f64, (p.y + oy as i32 - 1) as f64)).collect())
-        .unwrap_or_default()
+    let on = |x: i32, y: i32| x >= 0 && y >= 0 && crop.get(x as u32, y as u32);
+    let Some(first) = region.runs.first() else {
+        return Vec::new();
+    };
+    let start = ((first.x1 - region.min_x + 1) as i32, 1i32);
+    let to_image = |p: (i32, i32)| Point::new((p.0 + ox as i32 - 1) as f64, (p.1 + oy as i32 - 1) as f64);
+    // Clockwise from the west neighbour (background) for the first step.
+    let Some(pos1) = (0..8).map(|k| STEPS[k]).map(|d| (start.0 + d.0, start.1 + d.1)).find(|&p| on(p.0, p.1)) else {
+        return vec![to_image(start)];
+    };
+    let (mut prev, mut cur) = (pos1, start);
+    let mut out = Vec::new();
+    loop {
+        out.push(to_image(cur));
+        // Counter-clockwise from just before the direction back to `prev`.
+        let back = step_index((prev.0 - cur.0, prev.1 - cur.1));
+        let next = (1..=8)
+            .map(|k| STEPS[(back + 8 - k) % 8])
+            .map(|d| (cur.0 + d.0, cur.1 + d.1))
+            .find(|&p| on(p.0, p.1))
+            .unwrap_or(prev);
+        if next == start && cur == pos1 {
+            break;
+        }
+        (prev, cur) = (cur, next);
+    }
+    out
 }
 
 /// How a traced contour is stored, as OpenCV's `ContourApproximationModes`.
@@ -115,6 +141,36 @@ mod tests {
     use super::*;
     use crate::vision::mask::BitMask;
     use crate::vision::regions::largest_region;
+
+    #[test]
+    fn tracing_matches_imageproc_on_odd_shapes() {
+        use imageproc::contours::{find_contours, BorderType};
+        let mut x = 7u64;
+        for _ in 0..40 {
+            let mut m = BitMask::new(23, 19);
+            for y in 0..19 {
+                for xx in 0..23 {
+                    x ^= x << 13;
+                    x ^= x >> 7;
+                    x ^= x << 17;
+                    let d = ((xx as f64 - 11.0).powi(2) + (y as f64 - 9.0).powi(2)).sqrt();
+                    m.set(xx, y, d < 4.0 || (d < 8.0 && x % 3 != 0));
+                }
+            }
+            let region = largest_region(&m).unwrap();
+            let (crop, (ox, oy)) = region.to_cropped_mask(1);
+            let gray = image::GrayImage::from_fn(crop.width(), crop.height(), |a, b| image::Luma([crop.get(a, b) as u8]));
+            let theirs: Vec<Point> = find_contours::<i32>(&gray)
+                .into_iter()
+                .find(|c| c.border_type == BorderType::Outer)
+                .unwrap()
+                .points
+                .iter()
+                .map(|p| Point::new((p.x + ox as i32 - 1) as f64, (p.y + oy as i32 - 1) as f64))
+                .collect();
+            assert_eq!(outer_contour(&region), theirs);
+        }
+    }
 
     #[test]
     fn contour_of_a_rectangle() {

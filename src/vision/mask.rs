@@ -64,6 +64,22 @@ impl BitMask {
         }
     }
 
+    /// Sets pixels `x1..x2` of row `y` (clamped to the mask).
+    pub fn set_span(&mut self, y: u32, x1: u32, x2: u32) {
+        let x2 = x2.min(self.width);
+        if y >= self.height || x1 >= x2 {
+            return;
+        }
+        let row = self.row_mut(y);
+        let (first, last) = (x1 as usize / 64, (x2 as usize - 1) / 64);
+        for (wi, word) in row.iter_mut().enumerate().take(last + 1).skip(first) {
+            let lo = if wi == first { x1 as usize % 64 } else { 0 };
+            let hi = if wi == last { (x2 as usize - 1) % 64 + 1 } else { 64 };
+            let bits = if hi - lo == 64 { u64::MAX } else { ((1u64 << (hi - lo)) - 1) << lo };
+            *word |= bits;
+        }
+    }
+
     pub fn count_ones(&self) -> u64 {
         self.words.iter().map(|w| w.count_ones() as u64).sum()
     }
@@ -155,66 +171,95 @@ impl BitMask {
         m
     }
 
+    /// First and last row holding any set pixel.
+    fn occupied_rows(&self) -> Option<(u32, u32)> {
+        let wpr = self.words_per_row.max(1);
+        let mut rows = self.words.chunks_exact(wpr).enumerate().filter(|(_, r)| r.iter().any(|&w| w != 0));
+        let first = rows.next()?.0 as u32;
+        let last = rows.last().map_or(first, |(y, _)| y as u32);
+        Some((first, last))
+    }
+
+    /// Rectangle erosion or dilation. Only the band of rows that can change
+    /// is visited: masks of cubes and hands are mostly empty rows.
     fn morph(&self, kw: u32, kh: u32, erode: bool) -> BitMask {
         if kw == 0 || kh == 0 || self.words.is_empty() {
             return self.clone();
         }
-        let horizontal = self.morph_rows(kw, erode);
-        horizontal.morph_cols(kh, erode)
+        let mut out = BitMask::new(self.width, self.height);
+        let Some((first, last)) = self.occupied_rows() else {
+            return out;
+        };
+        let (ay, below) = (kh / 2, kh - 1 - kh / 2);
+        // Erosion keeps pixels only where the input row is occupied;
+        // dilation spreads `ay` rows down and `below` rows up.
+        let (out_first, out_last) = if erode {
+            (first, last)
+        } else {
+            (first.saturating_sub(below), (last + ay).min(self.height - 1))
+        };
+        let wpr = self.words_per_row;
+        let mut horizontal = vec![0u64; (last - first + 1) as usize * wpr];
+        let mut padded = vec![0u64; wpr + 2];
+        for (y, dst) in (first..=last).zip(horizontal.chunks_exact_mut(wpr)) {
+            self.morph_row(y, kw, erode, &mut padded, dst);
+        }
+        let band_row = |sy: i64| -> Option<&[u64]> {
+            if sy < first as i64 || sy > last as i64 {
+                return None;
+            }
+            let i = (sy - first as i64) as usize * wpr;
+            Some(&horizontal[i..i + wpr])
+        };
+        for y in out_first..=out_last {
+            let dst = out.row_mut(y);
+            dst.fill(if erode { u64::MAX } else { 0 });
+            for k in 0..kh as i64 {
+                let sy = y as i64 + k - ay as i64;
+                let outside = sy < 0 || sy >= self.height as i64;
+                match (band_row(sy), erode) {
+                    (Some(src), true) => dst.iter_mut().zip(src).for_each(|(d, s)| *d &= s),
+                    (Some(src), false) => dst.iter_mut().zip(src).for_each(|(d, s)| *d |= s),
+                    // Outside the image rows are neutral; an empty row erodes.
+                    (None, true) if !outside => dst.fill(0),
+                    (None, _) => {}
+                }
+            }
+            if let Some(l) = dst.last_mut() {
+                *l &= self.last_word_mask();
+            }
+        }
+        out
     }
 
-    /// Horizontal pass: each pixel becomes the AND (erode) or OR (dilate) of
-    /// pixels `x - kw/2 .. x - kw/2 + kw`.
-    fn morph_rows(&self, kw: u32, erode: bool) -> BitMask {
-        let anchor = (kw / 2) as i32;
-        let mut out = BitMask::new(self.width, self.height);
-        let last = self.last_word_mask();
+    /// Horizontal pass of one row: each pixel becomes the AND (erode) or OR
+    /// (dilate) of pixels `x - kw/2 .. x - kw/2 + kw`. `padded` is scratch
+    /// of `words_per_row + 2` words.
+    fn morph_row(&self, y: u32, kw: u32, erode: bool, padded: &mut [u64], dst: &mut [u64]) {
         let n = self.words_per_row;
         let fill = if erode { u64::MAX } else { 0 };
-        let mut padded = vec![fill; n + 2];
-        for y in 0..self.height {
-            padded[1..=n].copy_from_slice(self.row(y));
-            if erode {
-                padded[n] |= !last;
-            }
-            let dst = out.row_mut(y);
-            for (i, d) in dst.iter_mut().enumerate() {
-                let mut acc = if erode { u64::MAX } else { 0 };
-                for k in 0..kw as i32 {
-                    let v = shifted_word(&padded, i + 1, k - anchor);
-                    acc = if erode { acc & v } else { acc | v };
-                }
-                *d = acc;
-            }
-            dst[n - 1] &= last;
+        padded[0] = fill;
+        padded[n + 1] = fill;
+        padded[1..=n].copy_from_slice(self.row(y));
+        if erode {
+            padded[n] |= !self.last_word_mask();
         }
-        out
-    }
-
-    /// Vertical pass over rows `y - kh/2 .. y - kh/2 + kh`; rows outside the
-    /// image are neutral.
-    fn morph_cols(&self, kh: u32, erode: bool) -> BitMask {
-        let anchor = (kh / 2) as i64;
-        let mut out = BitMask::new(self.width, self.height);
-        for y in 0..self.height as i64 {
-            let mut acc = vec![if erode { u64::MAX } else { 0 }; self.words_per_row];
-            for k in 0..kh as i64 {
-                let sy = y + k - anchor;
-                if sy < 0 || sy >= self.height as i64 {
-                    continue;
-                }
-                for (a, s) in acc.iter_mut().zip(self.row(sy as u32)) {
-                    *a = if erode { *a & s } else { *a | s };
-                }
+        let anchor = (kw / 2) as i32;
+        for (i, d) in dst.iter_mut().enumerate() {
+            // Kernels are narrower than a word: only neighbouring words matter.
+            let quiet = if erode { padded[i + 1] == 0 } else { padded[i] | padded[i + 1] | padded[i + 2] == 0 };
+            if quiet && kw <= 64 {
+                *d = 0;
+                continue;
             }
-            let last = self.last_word_mask();
-            let dst = out.row_mut(y as u32);
-            dst.copy_from_slice(&acc);
-            if let Some(l) = dst.last_mut() {
-                *l &= last;
+            let mut acc = fill;
+            for k in 0..kw as i32 {
+                let v = shifted_word(padded, i + 1, k - anchor);
+                acc = if erode { acc & v } else { acc | v };
             }
+            *d = acc;
         }
-        out
+        dst[n - 1] &= self.last_word_mask();
     }
 }
 
@@ -282,6 +327,17 @@ mod tests {
         let on: Vec<u32> = (0..130).filter(|&x| d.get(x, 1)).collect();
         assert_eq!(on, vec![62, 63, 64, 65, 66]);
         assert_eq!(d.erode(5, 1).count_ones(), 1);
+    }
+
+    #[test]
+    fn set_span_matches_set() {
+        let mut a = BitMask::new(200, 2);
+        let mut b = BitMask::new(200, 2);
+        a.set_span(1, 5, 190);
+        a.set_span(0, 64, 128);
+        (5..190).for_each(|x| b.set(x, 1, true));
+        (64..128).for_each(|x| b.set(x, 0, true));
+        assert_eq!(a, b);
     }
 
     #[test]

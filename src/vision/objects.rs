@@ -1,10 +1,7 @@
 //! Coloured cube detection by HSV ranges (paper Section 4.2).
 
-use image::RgbImage;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::color::rgb_to_hsv;
 use super::contour::outer_contour;
 use super::mask::BitMask;
 use super::regions::largest_region;
@@ -76,39 +73,7 @@ pub struct DetectedObject {
     pub area_px: u64,
 }
 
-/// The raw in-range mask of every colour, in one pass over the pixels.
-pub fn color_masks(img: &RgbImage, colors: &[ObjectColor]) -> Vec<BitMask> {
-    let (w, h) = (img.width(), img.height());
-    let mut masks: Vec<BitMask> = colors.iter().map(|_| BitMask::new(w, h)).collect();
-    if w == 0 || h == 0 || colors.is_empty() {
-        return masks;
-    }
-    let wpr = masks[0].words_per_row();
-    let k = colors.len();
-    // Rows of k·wpr words: colour c of row y at [c·wpr, (c+1)·wpr).
-    let mut words = vec![0u64; h as usize * k * wpr];
-    let s_min = colors.iter().flat_map(|c| c.ranges.iter().map(|r| r.s[0])).min().unwrap_or(0);
-    let v_min = colors.iter().flat_map(|c| c.ranges.iter().map(|r| r.v[0])).min().unwrap_or(0);
-    words.par_chunks_exact_mut(k * wpr).zip(img.as_raw().par_chunks_exact(w as usize * 3)).with_min_len(16).for_each(|(out, px)| {
-        for (x, p) in px.chunks_exact(3).enumerate() {
-            let hsv = rgb_to_hsv(p[0], p[1], p[2]);
-            if hsv.s < s_min || hsv.v < v_min {
-                continue;
-            }
-            for (c, color) in colors.iter().enumerate() {
-                if color.ranges.iter().any(|r| r.contains(hsv.h, hsv.s, hsv.v)) {
-                    out[c * wpr + x / 64] |= 1u64 << (x % 64);
-                }
-            }
-        }
-    });
-    for (y, row) in words.chunks_exact(k * wpr).enumerate() {
-        for (c, m) in masks.iter_mut().enumerate() {
-            m.row_mut(y as u32).copy_from_slice(&row[c * wpr..(c + 1) * wpr]);
-        }
-    }
-    masks
-}
+pub use super::hsv_pass::color_masks;
 
 /// A colour's mask with the hand box blanked and its morphology applied.
 pub fn clean_color_mask(raw: &BitMask, color: &ObjectColor, hand_box: Option<[u32; 4]>) -> BitMask {
@@ -139,6 +104,7 @@ pub fn detect_object(cleaned: &BitMask, color: &ObjectColor, min_contour_points:
 #[cfg(test)]
 mod tests {
     use super::*;
+    use image::RgbImage;
 
     #[test]
     fn finds_each_cube_and_ignores_the_hand_box() {

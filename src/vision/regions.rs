@@ -31,9 +31,7 @@ impl Region {
         let h = self.max_y - self.min_y + 1 + 2 * pad;
         let mut m = BitMask::new(w, h);
         for r in &self.runs {
-            for x in r.x1..r.x2 {
-                m.set(x - self.min_x + pad, r.y - self.min_y + pad, true);
-            }
+            m.set_span(r.y - self.min_y + pad, r.x1 - self.min_x + pad, r.x2 - self.min_x + pad);
         }
         (m, (self.min_x, self.min_y))
     }

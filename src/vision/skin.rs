@@ -21,6 +21,9 @@ use serde::{Deserialize, Serialize};
 
 use super::color::luma;
 use super::mask::BitMask;
+#[cfg(target_arch = "x86_64")]
+use super::simd::deinterleave_avx2;
+use super::simd::{deinterleave_scalar, Planes, BLOCK};
 
 pub const BINS: usize = 256;
 /// Pseudo-count added to every non-skin bin (see the module docs).
@@ -115,36 +118,34 @@ pub const GAIN_RANGE: (f32, f32) = (0.7, 1.4);
 /// brightest 5 % grey (sampled every 4th pixel and row). Unlike a chroma
 /// offset this undoes a multiplicative cast at every brightness.
 pub fn white_patch_gains(img: &RgbImage) -> ChromaGains {
-    let mut luma_hist = [0u32; 256];
-    let sample = |f: &mut dyn FnMut(u8, u8, u8)| {
-        for y in (0..img.height()).step_by(4) {
-            for x in (0..img.width()).step_by(4) {
-                let p = img.get_pixel(x, y).0;
-                f(p[0], p[1], p[2]);
-            }
+    // One pass: per luma level, the pixel count and RGB sums.
+    let mut count = [0u32; 256];
+    let mut sums = [[0u64; 3]; 256];
+    let (w, raw) = (img.width() as usize, img.as_raw());
+    for row in raw.chunks_exact((w * 3).max(1)).step_by(4) {
+        for p in row.chunks_exact(3).step_by(4) {
+            let l = luma(p[0], p[1], p[2]).clamp(0, 255) as usize;
+            count[l] += 1;
+            sums[l][0] += p[0] as u64;
+            sums[l][1] += p[1] as u64;
+            sums[l][2] += p[2] as u64;
         }
-    };
-    sample(&mut |r, g, b| luma_hist[luma(r, g, b).clamp(0, 255) as usize] += 1);
-    let total: u32 = luma_hist.iter().sum();
-    let want = ((total as f64 * WHITE_PATCH_SHARE).ceil() as u32).max(1);
-    let (mut seen, mut cut) = (0u32, 255i32);
-    while cut > 0 && seen + luma_hist[cut as usize] < want {
-        seen += luma_hist[cut as usize];
-        cut -= 1;
     }
-    let mut sum = [0f64; 3];
-    sample(&mut |r, g, b| {
-        if luma(r, g, b) >= cut {
-            sum[0] += r as f64;
-            sum[1] += g as f64;
-            sum[2] += b as f64;
+    let total: u32 = count.iter().sum();
+    let want = ((total as f64 * WHITE_PATCH_SHARE).ceil() as u32).max(1);
+    let (mut seen, mut sum) = (0u32, [0u64; 3]);
+    for l in (0..256).rev() {
+        if seen >= want {
+            break;
         }
-    });
-    let grey = (sum[0] + sum[1] + sum[2]) / 3.0;
+        seen += count[l];
+        (0..3).for_each(|c| sum[c] += sums[l][c]);
+    }
+    let grey = (sum[0] + sum[1] + sum[2]) as f64 / 3.0;
     if total == 0 || grey <= 0.0 {
         return ChromaGains::default();
     }
-    ChromaGains { rgb: sum.map(|c| if c > 0.0 { (grey / c) as f32 } else { 1.0 }.clamp(GAIN_RANGE.0, GAIN_RANGE.1)) }
+    ChromaGains { rgb: sum.map(|c| if c > 0 { (grey / c as f64) as f32 } else { 1.0 }.clamp(GAIN_RANGE.0, GAIN_RANGE.1)) }
 }
 
 /// (Cb, Cr) as a fixed-point linear map of RGB with gains folded in, so a
@@ -262,16 +263,40 @@ pub fn classify_skin_mut(img: &RgbImage, table: &SkinTable, gains: ChromaGains, 
         .for_each(|(row_bits, px)| classify_row(px, &table.bits, &transform, row_bits));
 }
 
-#[inline]
-fn classify_row(px: &[u8], bits: &[u8], t: &ChromaTransform, out: &mut [u64]) {
-    let bits: &[u8; BINS * BINS] = bits.try_into().unwrap_or_else(|_| unreachable!("tables are 256×256"));
-    for (wi, chunk) in px.chunks(64 * 3).enumerate() {
+/// One row: pixels in blocks of 64, first the lookup indices (straight-line
+/// integer arithmetic on planes, which the compiler vectorises), then the
+/// table reads.
+#[inline(always)]
+fn classify_row_body(px: &[u8], bits: &[u8; BINS * BINS], t: &ChromaTransform, out: &mut [u64], split: impl Fn(&[u8], &mut Planes) -> usize) {
+    let mut idx = [0u16; BLOCK];
+    let mut planes = Planes::default();
+    for (wi, chunk) in px.chunks(BLOCK * 3).enumerate() {
+        let n = split(chunk, &mut planes);
+        for k in 0..BLOCK {
+            idx[k] = t.index(planes.r[k], planes.g[k], planes.b[k]) as u16;
+        }
         let mut word = 0u64;
-        for (k, p) in chunk.chunks_exact(3).enumerate() {
-            word |= (bits[t.index(p[0], p[1], p[2])] as u64) << k;
+        for (k, &i) in idx[..n].iter().enumerate() {
+            word |= (bits[i as usize] as u64) << k;
         }
         out[wi] = word;
     }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn classify_row_avx2(px: &[u8], bits: &[u8; BINS * BINS], t: &ChromaTransform, out: &mut [u64]) {
+    classify_row_body(px, bits, t, out, |c, p| deinterleave_avx2(c, p))
+}
+
+fn classify_row(px: &[u8], bits: &[u8], t: &ChromaTransform, out: &mut [u64]) {
+    let bits: &[u8; BINS * BINS] = bits.try_into().unwrap_or_else(|_| unreachable!("tables are 256×256"));
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { classify_row_avx2(px, bits, t, out) };
+    }
+    classify_row_body(px, bits, t, out, deinterleave_scalar)
 }
 
 #[cfg(test)]

@@ -1,0 +1,188 @@
+//! The in-range masks of all object colours in one pass over a frame, with
+//! OpenCV's exact 8-bit HSV arithmetic, written so the compiler vectorises it.
+
+use image::RgbImage;
+use rayon::prelude::*;
+
+use super::color::HSV_SHIFT;
+use super::mask::BitMask;
+use super::objects::{HsvRange, ObjectColor};
+#[cfg(target_arch = "x86_64")]
+use super::simd::{deinterleave_avx2, pack_flags_avx2};
+use super::simd::{deinterleave_scalar, pack_flags_scalar, Planes, BLOCK};
+
+
+/// One range as lower bound and span per channel (x in range ⇔
+/// x − lo ≤ span in wrapping u8 arithmetic), with its colour.
+#[derive(Clone, Copy)]
+struct Bounds {
+    color: usize,
+    lo: [u8; 3],
+    span: [u8; 3],
+}
+
+fn bounds(colors: &[ObjectColor]) -> Vec<Bounds> {
+    let b = |color: usize, r: &HsvRange| Bounds {
+        color,
+        lo: [r.h[0], r.s[0], r.v[0]],
+        span: [r.h[1].saturating_sub(r.h[0]), r.s[1].saturating_sub(r.s[0]), r.v[1].saturating_sub(r.v[0])],
+    };
+    colors.iter().enumerate().flat_map(|(c, col)| col.ranges.iter().map(move |r| b(c, r))).collect()
+}
+
+/// `round(num / d)` for 1 ≤ d ≤ 255 and 0 < num < 2^21, in f32.
+#[inline(always)]
+fn rounded_quotient(num: i32, d: i32) -> i32 {
+    let q = num as f32 / d.clamp(1, 255) as f32 + 0.5;
+    // SAFETY: q is finite and in 0..2^21 because d ≥ 1 and num < 2^21, so
+    // it fits i32; the unchecked cast is what lets the loop vectorise.
+    unsafe { q.to_int_unchecked::<i32>() }
+}
+
+/// `TABLES.sdiv[v]` (= round(255·2^12 / v)); for v = 0 any value does, as
+/// it is multiplied by diff = 0.
+#[inline(always)]
+fn sdiv(v: i32) -> i32 {
+    rounded_quotient(255 << HSV_SHIFT, v)
+}
+
+/// `TABLES.hdiv[d]` (= round(180·2^12 / 6d)); for d = 0 any value does.
+#[inline(always)]
+fn hdiv(d: i32) -> i32 {
+    rounded_quotient(30 << HSV_SHIFT, d)
+}
+
+/// H, S, V of one block of planes into `hsv` (three planes of 64).
+#[inline(always)]
+fn hsv_block(p: &Planes, hsv: &mut [[u8; BLOCK]; 3]) {
+    let round = 1 << (HSV_SHIFT - 1);
+    for k in 0..BLOCK {
+        let (r, g, b) = (p.r[k] as i32, p.g[k] as i32, p.b[k] as i32);
+        let v = r.max(g).max(b);
+        let diff = v - r.min(g).min(b);
+        // OpenCV's division tables, computed in registers (table lookups
+        // would be gathers, which the compiler will not vectorise).
+        let s = (diff * sdiv(v) + round) >> HSV_SHIFT;
+        // Branch-free selects, as OpenCV: all-ones masks where V is R or G.
+        let (is_r, is_g) = (-((v == r) as i32), -((v == g) as i32));
+        let num = (is_r & (g - b)) | (!is_r & ((is_g & (b - r + 2 * diff)) | (!is_g & (r - g + 4 * diff))));
+        let h = (num * hdiv(diff) + round) >> HSV_SHIFT;
+        hsv[0][k] = (h + ((h >> 31) & 180)) as u8;
+        hsv[1][k] = s as u8;
+        hsv[2][k] = v as u8;
+    }
+}
+
+#[inline(always)]
+fn row_body(
+    px: &[u8],
+    ranges: &[Bounds],
+    n_colors: usize,
+    wpr: usize,
+    out: &mut [u64],
+    split: impl Fn(&[u8], &mut Planes) -> usize,
+    pack: impl Fn(&[u8; BLOCK]) -> u64,
+) {
+    let mut hsv = [[0u8; BLOCK]; 3];
+    let mut flags = [0u8; BLOCK];
+    let mut planes = Planes::default();
+    for (wi, chunk) in px.chunks(BLOCK * 3).enumerate() {
+        let n = split(chunk, &mut planes);
+        hsv_block(&planes, &mut hsv);
+        for c in 0..n_colors {
+            flags.fill(0);
+            for r in ranges.iter().filter(|r| r.color == c) {
+                for k in 0..BLOCK {
+                    let inside = (hsv[0][k].wrapping_sub(r.lo[0]) <= r.span[0])
+                        & (hsv[1][k].wrapping_sub(r.lo[1]) <= r.span[1])
+                        & (hsv[2][k].wrapping_sub(r.lo[2]) <= r.span[2]);
+                    flags[k] |= 0u8.wrapping_sub(inside as u8);
+                }
+            }
+            flags[n..].fill(0);
+            out[c * wpr + wi] = pack(&flags);
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn row_avx2(px: &[u8], ranges: &[Bounds], n_colors: usize, wpr: usize, out: &mut [u64]) {
+    row_body(px, ranges, n_colors, wpr, out, |c, p| deinterleave_avx2(c, p), |f| pack_flags_avx2(f))
+}
+
+fn row(px: &[u8], ranges: &[Bounds], n_colors: usize, wpr: usize, out: &mut [u64]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { row_avx2(px, ranges, n_colors, wpr, out) };
+    }
+    row_body(px, ranges, n_colors, wpr, out, deinterleave_scalar, pack_flags_scalar)
+}
+
+/// The raw in-range mask of every colour (a pixel is in a colour when any of
+/// its ranges holds its H, S and V, bounds included).
+pub fn color_masks(img: &RgbImage, colors: &[ObjectColor]) -> Vec<BitMask> {
+    let (w, h) = (img.width(), img.height());
+    let mut masks: Vec<BitMask> = colors.iter().map(|_| BitMask::new(w, h)).collect();
+    if w == 0 || h == 0 || colors.is_empty() {
+        return masks;
+    }
+    let (wpr, k) = (masks[0].words_per_row(), colors.len());
+    let ranges = bounds(colors);
+    // Rows of k·wpr words: colour c of row y at [c·wpr, (c+1)·wpr).
+    let mut words = vec![0u64; h as usize * k * wpr];
+    words
+        .par_chunks_exact_mut(k * wpr)
+        .zip(img.as_raw().par_chunks_exact(w as usize * 3))
+        .with_min_len(16)
+        .for_each(|(out, px)| row(px, &ranges, k, wpr, out));
+    for (y, row) in words.chunks_exact(k * wpr).enumerate() {
+        for (c, m) in masks.iter_mut().enumerate() {
+            m.row_mut(y as u32).copy_from_slice(&row[c * wpr..(c + 1) * wpr]);
+        }
+    }
+    masks
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::vision::color::rgb_to_hsv;
+    use crate::vision::objects::default_colors;
+
+    #[test]
+    fn register_divisions_equal_opencv_tables() {
+        use crate::vision::color::TABLES;
+        for i in 1..256 {
+            assert_eq!(sdiv(i), TABLES.sdiv[i as usize], "sdiv[{i}]");
+            assert_eq!(hdiv(i), TABLES.hdiv[i as usize], "hdiv[{i}]");
+        }
+    }
+
+    #[test]
+    fn agrees_with_scalar_hsv_on_every_pixel() {
+        // Pseudo-random colours plus greys and primaries, 130 wide to cross words.
+        let mut x = 12345u64;
+        let img = RgbImage::from_fn(130, 97, |i, j| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            if (i + j) % 11 == 0 {
+                let v = (x % 256) as u8;
+                image::Rgb([v, v, v])
+            } else {
+                image::Rgb([(x >> 8) as u8, (x >> 16) as u8, (x >> 24) as u8])
+            }
+        });
+        let colors = default_colors();
+        let masks = color_masks(&img, &colors);
+        for (c, color) in colors.iter().enumerate() {
+            for (px, py, p) in img.enumerate_pixels() {
+                let hsv = rgb_to_hsv(p.0[0], p.0[1], p.0[2]);
+                let want = color.ranges.iter().any(|r| r.contains(hsv.h, hsv.s, hsv.v));
+                assert_eq!(masks[c].get(px, py), want, "{} at ({px}, {py}) {:?} {hsv:?}", color.name, p.0);
+            }
+        }
+    }
+}

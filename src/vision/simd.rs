@@ -1,0 +1,125 @@
+//! Splitting interleaved RGB into planes, 64 pixels at a time, so the
+//! per-pixel arithmetic of the colour passes runs on vector lanes.
+
+/// Pixels per block: one word of a bit mask.
+pub const BLOCK: usize = 64;
+
+/// One block as three planes.
+#[derive(Clone)]
+pub struct Planes {
+    pub r: [u8; BLOCK],
+    pub g: [u8; BLOCK],
+    pub b: [u8; BLOCK],
+}
+
+impl Default for Planes {
+    fn default() -> Self {
+        Self { r: [0; BLOCK], g: [0; BLOCK], b: [0; BLOCK] }
+    }
+}
+
+/// Splits up to 64 RGB pixels (`px.len() / 3`); returns how many.
+#[inline(always)]
+pub fn deinterleave_scalar(px: &[u8], p: &mut Planes) -> usize {
+    let n = (px.len() / 3).min(BLOCK);
+    for (k, c) in px.chunks_exact(3).take(n).enumerate() {
+        p.r[k] = c[0];
+        p.g[k] = c[1];
+        p.b[k] = c[2];
+    }
+    n
+}
+
+/// [`deinterleave_scalar`] with byte shuffles for full blocks.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub fn deinterleave_avx2(px: &[u8], p: &mut Planes) -> usize {
+    use std::arch::x86_64::*;
+    if px.len() < BLOCK * 3 {
+        return deinterleave_scalar(px, p);
+    }
+    const Z: i8 = -1; // shuffle index that yields zero
+    let m = |v: [i8; 16]| unsafe { _mm_loadu_si128(v.as_ptr().cast()) };
+    let (ra, rb, rc) = (
+        m([0, 3, 6, 9, 12, 15, Z, Z, Z, Z, Z, Z, Z, Z, Z, Z]),
+        m([Z, Z, Z, Z, Z, Z, 2, 5, 8, 11, 14, Z, Z, Z, Z, Z]),
+        m([Z, Z, Z, Z, Z, Z, Z, Z, Z, Z, Z, 1, 4, 7, 10, 13]),
+    );
+    let (ga, gb, gc) = (
+        m([1, 4, 7, 10, 13, Z, Z, Z, Z, Z, Z, Z, Z, Z, Z, Z]),
+        m([Z, Z, Z, Z, Z, 0, 3, 6, 9, 12, 15, Z, Z, Z, Z, Z]),
+        m([Z, Z, Z, Z, Z, Z, Z, Z, Z, Z, Z, 2, 5, 8, 11, 14]),
+    );
+    let (ba, bb, bc) = (
+        m([2, 5, 8, 11, 14, Z, Z, Z, Z, Z, Z, Z, Z, Z, Z, Z]),
+        m([Z, Z, Z, Z, Z, 1, 4, 7, 10, 13, Z, Z, Z, Z, Z, Z]),
+        m([Z, Z, Z, Z, Z, Z, Z, Z, Z, Z, 0, 3, 6, 9, 12, 15]),
+    );
+    for q in 0..4 {
+        // SAFETY: px holds 192 bytes, so bytes 48q..48q+48 are in bounds;
+        // stores go to 16-byte slices of the 64-byte planes.
+        unsafe {
+            let src = px.as_ptr().add(48 * q);
+            let a = _mm_loadu_si128(src.cast());
+            let b = _mm_loadu_si128(src.add(16).cast());
+            let c = _mm_loadu_si128(src.add(32).cast());
+            let split = |x: __m128i, y: __m128i, z: __m128i| {
+                _mm_or_si128(_mm_or_si128(_mm_shuffle_epi8(a, x), _mm_shuffle_epi8(b, y)), _mm_shuffle_epi8(c, z))
+            };
+            _mm_storeu_si128(p.r.as_mut_ptr().add(16 * q).cast(), split(ra, rb, rc));
+            _mm_storeu_si128(p.g.as_mut_ptr().add(16 * q).cast(), split(ga, gb, gc));
+            _mm_storeu_si128(p.b.as_mut_ptr().add(16 * q).cast(), split(ba, bb, bc));
+        }
+    }
+    BLOCK
+}
+
+/// Packs 64 flag bytes (0 or 0xFF) into a word, bit k = byte k.
+#[inline(always)]
+pub fn pack_flags_scalar(flags: &[u8; BLOCK]) -> u64 {
+    flags.iter().enumerate().fold(0u64, |w, (k, &f)| w | (((f & 1) as u64) << k))
+}
+
+/// [`pack_flags_scalar`] with byte-sign masks.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub fn pack_flags_avx2(flags: &[u8; BLOCK]) -> u64 {
+    use std::arch::x86_64::*;
+    // SAFETY: two 32-byte loads from a 64-byte array.
+    unsafe {
+        let lo = _mm256_movemask_epi8(_mm256_loadu_si256(flags.as_ptr().cast())) as u32 as u64;
+        let hi = _mm256_movemask_epi8(_mm256_loadu_si256(flags.as_ptr().add(32).cast())) as u32 as u64;
+        lo | (hi << 32)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shuffled_split_equals_scalar_split() {
+        let px: Vec<u8> = (0..BLOCK * 3).map(|i| (i * 7 % 251) as u8).collect();
+        let (mut a, mut b) = (Planes::default(), Planes::default());
+        assert_eq!(deinterleave_scalar(&px, &mut a), BLOCK);
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 is present, checked above.
+            assert_eq!(unsafe { deinterleave_avx2(&px, &mut b) }, BLOCK);
+            assert_eq!((a.r, a.g, a.b), (b.r, b.g, b.b));
+        }
+        assert_eq!(deinterleave_scalar(&px[..30], &mut b), 10);
+        let mut flags = [0u8; BLOCK];
+        [0usize, 5, 31, 32, 63].iter().for_each(|&k| flags[k] = 0xFF);
+        let want = (1u64 << 0) | (1 << 5) | (1 << 31) | (1 << 32) | (1 << 63);
+        assert_eq!(pack_flags_scalar(&flags), want);
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 is present, checked above.
+            assert_eq!(unsafe { pack_flags_avx2(&flags) }, want);
+        }
+        assert_eq!(b.r[9], px[27]);
+    }
+}

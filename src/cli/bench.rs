@@ -18,11 +18,14 @@ pub struct BenchArgs {
     #[arg(long)]
     skin: Option<PathBuf>,
     /// Timed runs per measurement.
-    #[arg(long, default_value_t = 60)]
+    #[arg(long, default_value_t = 300)]
     repeats: usize,
     #[arg(long)]
     json: bool,
 }
+
+/// Runs per block of the alternation.
+const BLOCK: usize = 100;
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -48,15 +51,22 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         std::hint::black_box(analyzer.analyze(&img, None));
         std::hint::black_box(image::imageops::grayscale(&img));
     }
+    // Alternate blocks of each, so both see the same machine; within a block
+    // frames run back to back, as in a recording. (Short blocks measure the
+    // hypervisor waking the idle second core, not the pipeline.)
     let (mut total, mut stages, mut gray) = (Vec::new(), Vec::new(), Vec::new());
-    for _ in 0..a.repeats {
-        let t = Instant::now();
-        let fa = std::hint::black_box(analyzer.analyze(&img, None));
-        total.push(t.elapsed().as_secs_f64() * 1e3);
-        stages.push(fa.times);
-        let t = Instant::now();
-        std::hint::black_box(image::imageops::grayscale(&img));
-        gray.push(t.elapsed().as_secs_f64() * 1e3);
+    while total.len() < a.repeats {
+        for _ in 0..BLOCK.min(a.repeats - total.len()) {
+            let t = Instant::now();
+            let fa = std::hint::black_box(analyzer.analyze(&img, None));
+            total.push(t.elapsed().as_secs_f64() * 1e3);
+            stages.push(fa.times);
+        }
+        for _ in 0..BLOCK {
+            let t = Instant::now();
+            std::hint::black_box(image::imageops::grayscale(&img));
+            gray.push(t.elapsed().as_secs_f64() * 1e3);
+        }
     }
     let stage = |f: fn(&crate::pipeline::StageTimes) -> f64| median(stages.iter().map(f).collect());
     let (frame_ms, grayscale_ms) = (median(total), median(gray));

@@ -115,14 +115,14 @@ const WHITE_PATCH_SHARE: f64 = 0.05;
 pub const GAIN_RANGE: (f32, f32) = (0.7, 1.4);
 
 /// White-patch gains of a frame: the gains that make the mean colour of its
-/// brightest 5 % grey (sampled every 4th pixel and row). Unlike a chroma
+/// brightest 5 % grey (sampled every 4th pixel of every 8th row). Unlike a chroma
 /// offset this undoes a multiplicative cast at every brightness.
 pub fn white_patch_gains(img: &RgbImage) -> ChromaGains {
     // One pass: per luma level, the pixel count and RGB sums.
     let mut count = [0u32; 256];
     let mut sums = [[0u64; 3]; 256];
     let (w, raw) = (img.width() as usize, img.as_raw());
-    for row in raw.chunks_exact((w * 3).max(1)).step_by(4) {
+    for row in raw.chunks_exact((w * 3).max(1)).step_by(8) {
         for p in row.chunks_exact(3).step_by(4) {
             let l = luma(p[0], p[1], p[2]).clamp(0, 255) as usize;
             count[l] += 1;

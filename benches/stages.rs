@@ -11,22 +11,43 @@ fn stages(c: &mut Criterion) {
     let img = render(&Scene::sample());
     let model = builtin_model();
     let table = model.table(5.0);
-    let gains = ChromaGains { rgb: [1.02, 1.0, 0.97] };
-    c.bench_function("grayscale (yardstick)", |b| b.iter(|| image::imageops::grayscale(black_box(&img))));
-    c.bench_function("skin/white_patch_gains", |b| b.iter(|| white_patch_gains(black_box(&img))));
-    c.bench_function("skin/classify", |b| b.iter(|| classify_skin(black_box(&img), &table, gains)));
+    let gains = ChromaGains {
+        rgb: [1.02, 1.0, 0.97],
+    };
+    c.bench_function("grayscale (yardstick)", |b| {
+        b.iter(|| image::imageops::grayscale(black_box(&img)))
+    });
+    c.bench_function("skin/white_patch_gains", |b| {
+        b.iter(|| white_patch_gains(black_box(&img)))
+    });
+    c.bench_function("skin/classify", |b| {
+        b.iter(|| classify_skin(black_box(&img), &table, gains))
+    });
     let colors = default_colors();
-    c.bench_function("objects/color_masks", |b| b.iter(|| color_masks(black_box(&img), &colors)));
+    c.bench_function("objects/color_masks", |b| {
+        b.iter(|| color_masks(black_box(&img), &colors))
+    });
     let analyzer = Analyzer::new(Params::default(), model);
     let fa = analyzer.analyze(&img, None);
     c.bench_function("hand/open_2x2", |b| b.iter(|| fa.skin_raw.open(2, 2)));
-    c.bench_function("pipeline/analyze", |b| b.iter(|| analyzer.analyze(black_box(&img), None)));
+    c.bench_function("pipeline/analyze", |b| {
+        b.iter(|| analyzer.analyze(black_box(&img), None))
+    });
     // A real frame when the paper's data is there ($DEIXIS_SHARED, default ../shared).
-    let shared = std::env::var("DEIXIS_SHARED").unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared").into());
-    if let Ok(real) = deixis::imageio::load_rgb(&std::path::Path::new(&shared).join("data/nico/skin/images/frame1.jpg")) {
-        c.bench_function("pipeline/analyze_real_frame1", |b| b.iter(|| analyzer.analyze(black_box(&real), None)));
-        c.bench_function("skin/classify_real_frame1", |b| b.iter(|| classify_skin(black_box(&real), &table, gains)));
-        c.bench_function("objects/color_masks_real_frame1", |b| b.iter(|| color_masks(black_box(&real), &colors)));
+    let shared = std::env::var("DEIXIS_SHARED")
+        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared").into());
+    if let Ok(real) = deixis::imageio::load_rgb(
+        &std::path::Path::new(&shared).join("data/nico/skin/images/frame1.jpg"),
+    ) {
+        c.bench_function("pipeline/analyze_real_frame1", |b| {
+            b.iter(|| analyzer.analyze(black_box(&real), None))
+        });
+        c.bench_function("skin/classify_real_frame1", |b| {
+            b.iter(|| classify_skin(black_box(&real), &table, gains))
+        });
+        c.bench_function("objects/color_masks_real_frame1", |b| {
+            b.iter(|| color_masks(black_box(&real), &colors))
+        });
     }
 }
 

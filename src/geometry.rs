@@ -13,10 +13,10 @@ impl Point {
     pub const fn new(x: f64, y: f64) -> Self {
         Self { x, y }
     }
-    pub fn sub(self, o: Point) -> Point {
+    pub fn minus(self, o: Point) -> Point {
         Point::new(self.x - o.x, self.y - o.y)
     }
-    pub fn add(self, o: Point) -> Point {
+    pub fn plus(self, o: Point) -> Point {
         Point::new(self.x + o.x, self.y + o.y)
     }
     pub fn scale(self, k: f64) -> Point {
@@ -32,7 +32,7 @@ impl Point {
         self.dot(self).sqrt()
     }
     pub fn dist(self, o: Point) -> f64 {
-        self.sub(o).norm()
+        self.minus(o).norm()
     }
     pub fn midpoint(self, o: Point) -> Point {
         Point::new((self.x + o.x) / 2.0, (self.y + o.y) / 2.0)
@@ -43,7 +43,7 @@ impl Point {
 pub fn centroid(points: impl IntoIterator<Item = Point>) -> Option<Point> {
     let (mut sum, mut n) = (Point::default(), 0usize);
     for p in points {
-        sum = sum.add(p);
+        sum = sum.plus(p);
         n += 1;
     }
     (n > 0).then(|| sum.scale(1.0 / n as f64))
@@ -52,7 +52,7 @@ pub fn centroid(points: impl IntoIterator<Item = Point>) -> Option<Point> {
 /// Angle at `apex` between the rays to `a` and `b`, in degrees in [0, 180].
 /// Degenerate rays (zero length) give 180°, i.e. "not acute".
 pub fn angle_deg(apex: Point, a: Point, b: Point) -> f64 {
-    let (u, v) = (a.sub(apex), b.sub(apex));
+    let (u, v) = (a.minus(apex), b.minus(apex));
     let nn = u.norm() * v.norm();
     if nn == 0.0 {
         return 180.0;
@@ -99,11 +99,18 @@ impl BoxPx {
         Point::new((self.x1 + self.x2) / 2.0, (self.y1 + self.y2) / 2.0)
     }
     pub fn is_finite(&self) -> bool {
-        [self.x1, self.y1, self.x2, self.y2].iter().all(|v| v.is_finite())
+        [self.x1, self.y1, self.x2, self.y2]
+            .iter()
+            .all(|v| v.is_finite())
     }
     /// Smallest box holding both.
     pub fn union(&self, o: &BoxPx) -> BoxPx {
-        BoxPx::new(self.x1.min(o.x1), self.y1.min(o.y1), self.x2.max(o.x2), self.y2.max(o.y2))
+        BoxPx::new(
+            self.x1.min(o.x1),
+            self.y1.min(o.y1),
+            self.x2.max(o.x2),
+            self.y2.max(o.y2),
+        )
     }
     pub fn intersection_area(&self, o: &BoxPx) -> f64 {
         let w = (self.x2.min(o.x2) - self.x1.max(o.x1)).max(0.0);
@@ -140,7 +147,7 @@ impl BoxPx {
 /// Clips the segment `a → b` to `bx` (Liang–Barsky). Returns the parameters
 /// `(t0, t1)` with `0 ≤ t0 ≤ t1 ≤ 1` of the part inside, or `None`.
 pub fn clip_segment(a: Point, b: Point, bx: &BoxPx) -> Option<(f64, f64)> {
-    let d = b.sub(a);
+    let d = b.minus(a);
     let (mut t0, mut t1) = (0.0f64, 1.0f64);
     let checks = [
         (-d.x, a.x - bx.x1),
@@ -186,8 +193,8 @@ pub fn signed_area(poly: &[Point]) -> f64 {
 /// The part of a convex polygon on the left of the directed line `a → b`
 /// (cross product ≥ 0), by Sutherland–Hodgman.
 pub fn clip_polygon_left(poly: &[Point], a: Point, b: Point) -> Vec<Point> {
-    let d = b.sub(a);
-    let side = |p: Point| d.cross(p.sub(a));
+    let d = b.minus(a);
+    let side = |p: Point| d.cross(p.minus(a));
     let mut out = Vec::with_capacity(poly.len() + 2);
     for i in 0..poly.len() {
         let (p, q) = (poly[i], poly[(i + 1) % poly.len()]);
@@ -197,7 +204,7 @@ pub fn clip_polygon_left(poly: &[Point], a: Point, b: Point) -> Vec<Point> {
         }
         if (sp >= 0.0) != (sq >= 0.0) {
             let t = sp / (sp - sq);
-            out.push(p.add(q.sub(p).scale(t)));
+            out.push(p.plus(q.minus(p).scale(t)));
         }
     }
     out

@@ -11,7 +11,9 @@ use serde::{Deserialize, Serialize};
 use crate::geometry::Point;
 use crate::params::Params;
 use crate::vision::features::{hand_features, HandFeatures};
-use crate::vision::fingertip::{cluster_candidates, hull_triangles, is_pointing, FingertipCluster, HullTriangle};
+use crate::vision::fingertip::{
+    cluster_candidates, hull_triangles, is_pointing, FingertipCluster, HullTriangle,
+};
 use crate::vision::hand::{clean_skin, find_hand, search_window, window_mask, Hand};
 use crate::vision::hull::{convex_hull_indices, convexity_defects, Defect};
 use crate::vision::mask::BitMask;
@@ -93,7 +95,11 @@ fn ms_since(t: Instant) -> f64 {
 impl Analyzer {
     pub fn new(params: Params, skin: SkinModel) -> Self {
         let table = skin.table(params.skin.theta);
-        Self { params, skin, table }
+        Self {
+            params,
+            skin,
+            table,
+        }
     }
 
     pub fn params(&self) -> &Params {
@@ -130,8 +136,11 @@ impl Analyzer {
         times.skin_ms = ms_since(t);
 
         let t = Instant::now();
-        let window = last_hand_bbox.map(|b| search_window(b, p.hand.track_padding_px, width, height));
-        let tracked = window.map(|w| window_mask(&skin_raw, w, &p.hand)).and_then(|m| find_hand(&m, &p.hand).map(|h| (m, h)));
+        let window =
+            last_hand_bbox.map(|b| search_window(b, p.hand.track_padding_px, width, height));
+        let tracked = window
+            .map(|w| window_mask(&skin_raw, w, &p.hand))
+            .and_then(|m| find_hand(&m, &p.hand).map(|h| (m, h)));
         let (skin_clean, hand, search_window) = match tracked {
             Some((m, h)) => (m, Some(h), window),
             None => {
@@ -145,8 +154,13 @@ impl Analyzer {
         let t = Instant::now();
         let hand_box = hand.as_ref().map(|h| h.bbox);
         let raw_masks = color_masks(img, &p.objects.colors);
-        let object_masks: Vec<BitMask> =
-            p.objects.colors.iter().zip(&raw_masks).map(|(c, m)| clean_color_mask(m, c, hand_box)).collect();
+        let object_masks: Vec<BitMask> = p
+            .objects
+            .colors
+            .iter()
+            .zip(&raw_masks)
+            .map(|(c, m)| clean_color_mask(m, c, hand_box))
+            .collect();
         let objects: Vec<DetectedObject> = p
             .objects
             .colors
@@ -163,7 +177,19 @@ impl Analyzer {
             pointing_array(c.psi3, c.rho, &objects, width, height, p.array.min_phi)
         });
         times.array_ms = ms_since(t);
-        FrameAnalysis { width, height, chroma_gains, skin_raw, skin_clean, search_window, hand, object_masks, objects, array, times }
+        FrameAnalysis {
+            width,
+            height,
+            chroma_gains,
+            skin_raw,
+            skin_clean,
+            search_window,
+            hand,
+            object_masks,
+            objects,
+            array,
+            times,
+        }
     }
 
     fn analyze_hand(&self, hand: Hand, times: &mut StageTimes) -> HandAnalysis {
@@ -174,16 +200,36 @@ impl Analyzer {
         let triangles = hull_triangles(&hand.contour, &hull, ip.contour_step, ip.max_angle_deg);
         let clusters = cluster_candidates(&triangles, ip.cluster_cut_px);
         let primary_cluster = (0..clusters.len()).max_by(|&a, &b| {
-            let (da, db) = (clusters[a].rho.dist(hand.centroid), clusters[b].rho.dist(hand.centroid));
+            let (da, db) = (
+                clusters[a].rho.dist(hand.centroid),
+                clusters[b].rho.dist(hand.centroid),
+            );
             da.total_cmp(&db).then(b.cmp(&a))
         });
-        let pointing = is_pointing(&clusters, &defects, &hand.contour, hand.centroid, ip.max_defects_near_tip);
+        let pointing = is_pointing(
+            &clusters,
+            &defects,
+            &hand.contour,
+            hand.centroid,
+            ip.max_defects_near_tip,
+        );
         times.intention_ms = ms_since(t);
         let t = Instant::now();
-        let features = primary_cluster.and_then(|i| hand_features(&hand.contour, hand.centroid, clusters[i].rho));
+        let features = primary_cluster
+            .and_then(|i| hand_features(&hand.contour, hand.centroid, clusters[i].rho));
         times.features_ms = ms_since(t);
         let alpha_smoothed_deg = features.map(|f| f.alpha_deg);
-        HandAnalysis { hand, hull, defects, triangles, clusters, primary_cluster, pointing, features, alpha_smoothed_deg }
+        HandAnalysis {
+            hand,
+            hull,
+            defects,
+            triangles,
+            clusters,
+            primary_cluster,
+            pointing,
+            features,
+            alpha_smoothed_deg,
+        }
     }
 }
 

@@ -69,9 +69,25 @@ impl FrameRecord {
             pointing: h.pointing,
             alpha_deg: h.alpha_smoothed_deg,
         });
-        let objects = fa.objects.iter().map(|o| ObjectRecord { color: o.color.clone(), bbox: o.bbox.into() }).collect();
-        let array = fa.array.as_ref().map(|a| ArrayRecord { target: a.target.clone(), phi: a.phi });
-        FrameRecord { source, frame, hand, objects, array }
+        let objects = fa
+            .objects
+            .iter()
+            .map(|o| ObjectRecord {
+                color: o.color.clone(),
+                bbox: o.bbox.into(),
+            })
+            .collect();
+        let array = fa.array.as_ref().map(|a| ArrayRecord {
+            target: a.target.clone(),
+            phi: a.phi,
+        });
+        FrameRecord {
+            source,
+            frame,
+            hand,
+            objects,
+            array,
+        }
     }
 }
 
@@ -86,7 +102,10 @@ fn frame_groups(paths: &[PathBuf]) -> anyhow::Result<Vec<Vec<PathBuf>>> {
             } else if p.is_file() && is_image_path(p) {
                 Ok(vec![p.clone()])
             } else if p.exists() {
-                anyhow::bail!("{}: not an image (.png, .jpg, .jpeg, .bmp) or a folder of images", p.display())
+                anyhow::bail!(
+                    "{}: not an image (.png, .jpg, .jpeg, .bmp) or a folder of images",
+                    p.display()
+                )
             } else {
                 anyhow::bail!("{}: no such file or folder", p.display())
             }
@@ -102,16 +121,26 @@ pub fn load_params(path: Option<&Path>) -> anyhow::Result<Params> {
 }
 
 pub fn run(a: AnalyzeArgs) -> anyhow::Result<()> {
-    let analyzer = Analyzer::new(load_params(a.params.as_deref())?, super::load_skin_model(a.skin.as_ref())?);
+    let analyzer = Analyzer::new(
+        load_params(a.params.as_deref())?,
+        super::load_skin_model(a.skin.as_ref())?,
+    );
     let groups = frame_groups(&a.paths)?;
     if !a.json {
-        println!("{:<20} {:>5} {:>20} {:>16} {:>5} {:>6} {:>8} {:>6}", "source", "frame", "hand [x,y,w,h]", "fingertip", "point", "α°", "target", "φ");
+        println!(
+            "{:<20} {:>5} {:>20} {:>16} {:>5} {:>6} {:>8} {:>6}",
+            "source", "frame", "hand [x,y,w,h]", "fingertip", "point", "α°", "target", "φ"
+        );
     }
     for group in groups {
         let mut tracker = Tracker::new();
         for (i, path) in group.iter().enumerate() {
             let img = load_rgb(path)?;
-            let fa = if a.track { tracker.step(&analyzer, &img) } else { analyzer.analyze(&img, None) };
+            let fa = if a.track {
+                tracker.step(&analyzer, &img)
+            } else {
+                analyzer.analyze(&img, None)
+            };
             let rec = FrameRecord::new(file_name(path), i, &fa);
             if a.json {
                 println!("{}", serde_json::to_string(&rec)?);
@@ -125,17 +154,30 @@ pub fn run(a: AnalyzeArgs) -> anyhow::Result<()> {
 
 fn print_row(r: &FrameRecord) {
     let (hand, tip, point, alpha) = match &r.hand {
-        None => ("-".to_string(), "-".to_string(), "-".to_string(), "-".to_string()),
+        None => (
+            "-".to_string(),
+            "-".to_string(),
+            "-".to_string(),
+            "-".to_string(),
+        ),
         Some(h) => (
             format!("{:?}", h.bbox),
-            h.fingertips.first().map_or("-".into(), |t| format!("({:.0}, {:.0})", t[0], t[1])),
+            h.fingertips
+                .first()
+                .map_or("-".into(), |t| format!("({:.0}, {:.0})", t[0], t[1])),
             if h.pointing { "yes" } else { "no" }.to_string(),
             h.alpha_deg.map_or("-".into(), |v| format!("{v:.1}")),
         ),
     };
     let (target, phi) = match &r.array {
         None => ("-".to_string(), "-".to_string()),
-        Some(a) => (a.target.clone().unwrap_or("none".into()), a.phi.map_or("-".into(), |p| format!("{p:.2}"))),
+        Some(a) => (
+            a.target.clone().unwrap_or("none".into()),
+            a.phi.map_or("-".into(), |p| format!("{p:.2}")),
+        ),
     };
-    println!("{:<20} {:>5} {:>20} {:>16} {:>5} {:>6} {:>8} {:>6}", r.source, r.frame, hand, tip, point, alpha, target, phi);
+    println!(
+        "{:<20} {:>5} {:>20} {:>16} {:>5} {:>6} {:>8} {:>6}",
+        r.source, r.frame, hand, tip, point, alpha, target, phi
+    );
 }

@@ -9,7 +9,11 @@ use std::path::PathBuf;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser, Debug)]
-#[command(name = "deixis", version, about = "Pointing-gesture analysis after Jirak et al. (2020)")]
+#[command(
+    name = "deixis",
+    version,
+    about = "Pointing-gesture analysis after Jirak et al. (2020)"
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -32,7 +36,10 @@ pub fn load_skin_model(path: Option<&PathBuf>) -> anyhow::Result<crate::vision::
     use crate::vision::skin_file;
     match path {
         None => Ok(crate::vision::skin::builtin_model()),
-        Some(p) if p.is_dir() => Ok(skin_file::import_authors_npy(&p.join("cr_cb_skin.npy"), &p.join("cr_cb_no_skin.npy"))?),
+        Some(p) if p.is_dir() => Ok(skin_file::import_authors_npy(
+            &p.join("cr_cb_skin.npy"),
+            &p.join("cr_cb_no_skin.npy"),
+        )?),
         Some(p) => Ok(skin_file::load(p)?),
     }
 }

@@ -52,14 +52,23 @@ pub struct Scene {
 impl Scene {
     /// The scene of the real frames: one hand pointing at the middle cube.
     pub fn sample() -> Scene {
-        let cube = |color: &str, rgb: [u8; 3], x: f64, y: f64| Cube { color: color.into(), rgb, bbox: BoxPx::new(x, y, x + 88.0, y + 98.0) };
+        let cube = |color: &str, rgb: [u8; 3], x: f64, y: f64| Cube {
+            color: color.into(),
+            rgb,
+            bbox: BoxPx::new(x, y, x + 88.0, y + 98.0),
+        };
         Scene {
             skin_rgb: [222, 160, 130],
             sleeve_rgb: [70, 72, 78],
-            hand: Some(HandPose { tip: Point::new(300.0, 470.0), dir: Point::new(0.0, 1.0), scale: 1.0, finger_extended: true }),
+            hand: Some(HandPose {
+                tip: Point::new(300.0, 470.0),
+                dir: Point::new(0.0, 1.0),
+                scale: 1.0,
+                finger_extended: true,
+            }),
             cubes: vec![
                 cube("red", [200, 45, 35], 140.0, 500.0),
-                cube("yellow", [235, 200, 30], 285.0, 560.0),
+                cube("yellow", [235, 200, 30], 256.0, 560.0),
                 cube("green", [60, 160, 45], 430.0, 495.0),
             ],
             light_gain: [1.0, 1.0, 1.0],
@@ -71,9 +80,9 @@ impl Scene {
 
 /// Distance from `p` to the segment `a–b`.
 fn segment_dist(p: Point, a: Point, b: Point) -> f64 {
-    let ab = b.sub(a);
-    let t = (p.sub(a).dot(ab) / ab.dot(ab).max(1e-12)).clamp(0.0, 1.0);
-    p.dist(a.add(ab.scale(t)))
+    let ab = b.minus(a);
+    let t = (p.minus(a).dot(ab) / ab.dot(ab).max(1e-12)).clamp(0.0, 1.0);
+    p.dist(a.plus(ab.scale(t)))
 }
 
 /// A cheap deterministic hash → [0, 1).
@@ -99,15 +108,19 @@ fn hand_shape(h: &HandPose) -> HandShape {
     let s = h.scale;
     let d = h.dir.scale(1.0 / h.dir.norm().max(1e-9));
     let side = Point::new(-d.y, d.x);
-    let finger_len = if h.finger_extended { 95.0 * s } else { 20.0 * s };
-    let base = h.tip.sub(d.scale(finger_len));
-    let palm_c = base.sub(d.scale(38.0 * s)).add(side.scale(-12.0 * s));
-    let knuckle_a = base.add(side.scale(-8.0 * s)).sub(d.scale(5.0 * s));
-    let knuckle_b = base.add(side.scale(-40.0 * s)).sub(d.scale(12.0 * s));
-    let wrist = palm_c.sub(d.scale(45.0 * s));
+    let finger_len = if h.finger_extended {
+        95.0 * s
+    } else {
+        20.0 * s
+    };
+    let base = h.tip.minus(d.scale(finger_len));
+    let palm_c = base.minus(d.scale(38.0 * s)).plus(side.scale(-12.0 * s));
+    let knuckle_a = base.plus(side.scale(-8.0 * s)).minus(d.scale(5.0 * s));
+    let knuckle_b = base.plus(side.scale(-40.0 * s)).minus(d.scale(12.0 * s));
+    let wrist = palm_c.minus(d.scale(45.0 * s));
     let shoulder = Point::new(wrist.x - 60.0 * s, -60.0);
     HandShape {
-        finger: (h.tip.sub(d.scale(9.0 * s)), base, 10.0 * s),
+        finger: (h.tip.minus(d.scale(9.0 * s)), base, 10.0 * s),
         palm: (palm_c, 40.0 * s, 50.0 * s),
         knuckles: (knuckle_a, knuckle_b, 16.0 * s),
         arm: (shoulder, wrist, 36.0 * s),
@@ -124,18 +137,23 @@ pub fn render(scene: &Scene) -> RgbImage {
 pub fn render_sized(scene: &Scene, width: u32, height: u32) -> RgbImage {
     let mut img = RgbImage::new(width, height);
     let shape = scene.hand.as_ref().map(hand_shape);
-    let (sx, sy) = (FRAME_WIDTH as f64 / width as f64, FRAME_HEIGHT as f64 / height as f64);
-    img.par_chunks_exact_mut(width as usize * 3).enumerate().for_each(|(y, row)| {
-        for (x, px) in row.chunks_exact_mut(3).enumerate() {
-            let p = Point::new((x as f64 + 0.5) * sx, (y as f64 + 0.5) * sy);
-            let base = shade(scene, shape.as_ref(), p);
-            let n = (y as u64) << 32 | x as u64 ^ scene.seed.wrapping_mul(0x9e3779b97f4a7c15);
-            let noise = (hash01(n) + hash01(n ^ 0xabcdef) - 1.0) * scene.noise_sigma * 2.45;
-            for c in 0..3 {
-                px[c] = (base[c] * scene.light_gain[c] + noise).clamp(0.0, 255.0) as u8;
+    let (sx, sy) = (
+        FRAME_WIDTH as f64 / width as f64,
+        FRAME_HEIGHT as f64 / height as f64,
+    );
+    img.par_chunks_exact_mut(width as usize * 3)
+        .enumerate()
+        .for_each(|(y, row)| {
+            for (x, px) in row.chunks_exact_mut(3).enumerate() {
+                let p = Point::new((x as f64 + 0.5) * sx, (y as f64 + 0.5) * sy);
+                let base = shade(scene, shape.as_ref(), p);
+                let n = (y as u64) << 32 | x as u64 ^ scene.seed.wrapping_mul(0x9e3779b97f4a7c15);
+                let noise = (hash01(n) + hash01(n ^ 0xabcdef) - 1.0) * scene.noise_sigma * 2.45;
+                for c in 0..3 {
+                    px[c] = (base[c] * scene.light_gain[c] + noise).clamp(0.0, 255.0) as u8;
+                }
             }
-        }
-    });
+        });
     img
 }
 
@@ -173,7 +191,11 @@ fn shade_hand(scene: &Scene, h: &HandShape, p: Point) -> Option<[f32; 3]> {
         return None;
     }
     // Rounder edges are darker; the finger's side is lit from the left.
-    let edge = if d_f < fr { (d_f / fr) as f32 } else { palm_q.sqrt().min(1.0) as f32 };
+    let edge = if d_f < fr {
+        (d_f / fr) as f32
+    } else {
+        palm_q.sqrt().min(1.0) as f32
+    };
     let k = 1.0 - 0.22 * edge * edge;
     Some(skin.map(|c| c * k))
 }
@@ -185,7 +207,11 @@ fn shade_cube(cube: &Cube, p: Point) -> [f32; 3] {
     let mut k = if top { 1.08 } else { 0.92 - 0.12 * u as f32 };
     // Pips: three dimples on the front face.
     let pips = [(0.3, 0.45), (0.5, 0.62), (0.7, 0.8)];
-    if !top && pips.iter().any(|&(px, py)| (u - px).powi(2) + (v - py).powi(2) < 0.005) {
+    if !top
+        && pips
+            .iter()
+            .any(|&(px, py)| (u - px).powi(2) + (v - py).powi(2) < 0.005)
+    {
         k *= 0.8;
     }
     cube.rgb.map(|c| (c as f32 * k).min(255.0))
@@ -224,8 +250,12 @@ mod tests {
         let img = render(&scene);
         assert_eq!(img.dimensions(), (FRAME_WIDTH, FRAME_HEIGHT));
         let at = |x: u32, y: u32| img.get_pixel(x, y).0;
-        assert!(at(300, 440)[0] > 150, "finger is skin-coloured: {:?}", at(300, 440));
-        assert!(at(329, 610)[0] > 180 && at(329, 610)[2] < 80, "yellow cube");
+        assert!(
+            at(300, 440)[0] > 150,
+            "finger is skin-coloured: {:?}",
+            at(300, 440)
+        );
+        assert!(at(300, 610)[0] > 180 && at(300, 610)[2] < 80, "yellow cube");
         assert!(at(650, 900)[2] > 120 && at(650, 900)[0] < 80, "blue table");
         assert!(at(650, 50)[0] > 200, "white curtain");
         assert_eq!(render(&scene), img, "rendering is deterministic");

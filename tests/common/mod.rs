@@ -14,7 +14,10 @@ pub fn nico_dir() -> Option<PathBuf> {
     if dir.join("skin/images").is_dir() {
         return Some(dir);
     }
-    let msg = format!("real data not found at {} (set DEIXIS_SHARED to the folder holding data/nico)", dir.display());
+    let msg = format!(
+        "real data not found at {} (set DEIXIS_SHARED to the folder holding data/nico)",
+        dir.display()
+    );
     if std::env::var("CI").is_ok_and(|v| v == "true") {
         panic!("{msg}; under CI=true this is a failure, not a skip");
     }

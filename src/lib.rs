@@ -8,9 +8,11 @@
 pub mod cli;
 pub mod fsutil;
 pub mod geometry;
+pub mod gwr;
 pub mod imageio;
 pub mod npy;
 pub mod params;
 pub mod pipeline;
+pub mod rng;
 pub mod synth;
 pub mod vision;

@@ -1,0 +1,59 @@
+//! The authors' trained GWR (`../shared/data/nico/reference-gwr`) through deixis.
+
+mod common;
+
+use deixis::gwr::npy_io::{export_npy, import_npy, AUTHORS_FEATURE_RANGES};
+use deixis::gwr::params::{PredictParams, UnionRule};
+use serde_json::Value;
+
+#[test]
+fn imported_model_reproduces_the_authors_predictions() {
+    let Some(dir) = common::nico_dir() else { return };
+    let gwr_dir = dir.join("reference-gwr");
+    let (model, notes) = import_npy(&gwr_dir, &AUTHORS_FEATURE_RANGES, [700, 950]).expect("imports");
+    eprintln!("import notes: {notes:?}");
+    assert_eq!(model.network.len(), 104);
+    let cases: Value = serde_json::from_str(&std::fs::read_to_string(gwr_dir.join("predictions.json")).unwrap()).unwrap();
+    let authors = PredictParams { union_rule: UnionRule::AuthorsCode, ..Default::default() };
+    let mut checked_boxes = 0;
+    for (k, case) in cases["cases"].as_array().unwrap().iter().enumerate() {
+        let input: Vec<f64> = serde_json::from_value(case["input"].clone()).unwrap();
+        let normalized = match case["input_kind"].as_str().unwrap() {
+            "raw" => model.normalization.apply(&input).unwrap(),
+            _ => input.clone(),
+        };
+        let p = model.predict_normalized(&normalized, &authors).unwrap();
+        assert_eq!(p.bmu as u64, case["bmu"].as_u64().unwrap(), "case {k}: BMU");
+        let want = case["activation"].as_f64().unwrap();
+        assert!((p.activation - want).abs() < 1e-9, "case {k}: activation {} vs {want}", p.activation);
+        let ranked: Vec<u64> = model.network.ranked(&normalized, 15).iter().map(|r| r.0 as u64).collect();
+        assert_eq!(Value::from(ranked), case["nearest_15"], "case {k}: ranking");
+        for (field, got) in [("bmu_box_px", p.bmu_box), ("union_box_px", p.union_box)] {
+            if let Some(b) = case.get(field).and_then(|v| v.as_array()) {
+                let got: [f64; 4] = got.into();
+                for (g, w) in got.iter().zip(b) {
+                    // The authors truncate to integers.
+                    assert!((g - w.as_f64().unwrap()).abs() < 1.0, "case {k}: {field} {got:?} vs {b:?}");
+                }
+                checked_boxes += 1;
+            }
+        }
+    }
+    assert!(checked_boxes >= 60, "{checked_boxes} boxes checked");
+}
+
+#[test]
+fn export_then_import_gives_identical_arrays() {
+    let Some(dir) = common::nico_dir() else { return };
+    let (model, _) = import_npy(&dir.join("reference-gwr"), &AUTHORS_FEATURE_RANGES, [700, 950]).unwrap();
+    let out = common::temp_dir("gwr-export");
+    export_npy(&model, &out).unwrap();
+    let (again, notes) = import_npy(&out, &AUTHORS_FEATURE_RANGES, [700, 950]).unwrap();
+    assert!(notes.is_empty(), "deixis writes symmetric edges: {notes:?}");
+    assert_eq!(again, model);
+    let out2 = common::temp_dir("gwr-export2");
+    export_npy(&again, &out2).unwrap();
+    for f in ["weights.npy", "labels.npy", "edges.npy", "error_count.npy"] {
+        assert_eq!(std::fs::read(out.join(f)).unwrap(), std::fs::read(out2.join(f)).unwrap(), "{f}");
+    }
+}

@@ -11,49 +11,48 @@ fn stages(c: &mut Criterion) {
     let img = render(&Scene::sample());
     let model = builtin_model();
     let table = model.table(5.0);
-    let gains = ChromaGains {
-        rgb: [1.02, 1.0, 0.97],
-    };
-    c.bench_function("grayscale (yardstick)", |b| {
-        b.iter(|| image::imageops::grayscale(black_box(&img)))
-    });
-    c.bench_function("skin/white_patch_gains", |b| {
-        b.iter(|| white_patch_gains(black_box(&img)))
-    });
-    c.bench_function("skin/classify", |b| {
-        b.iter(|| classify_skin(black_box(&img), &table, gains))
-    });
+    let gains = ChromaGains { rgb: [1.02, 1.0, 0.97] };
+    c.bench_function("grayscale (yardstick)", |b| b.iter(|| image::imageops::grayscale(black_box(&img))));
+    c.bench_function("skin/white_patch_gains", |b| b.iter(|| white_patch_gains(black_box(&img))));
+    c.bench_function("skin/classify", |b| b.iter(|| classify_skin(black_box(&img), &table, gains)));
     let colors = default_colors();
-    c.bench_function("objects/color_masks", |b| {
-        b.iter(|| color_masks(black_box(&img), &colors))
-    });
+    c.bench_function("objects/color_masks", |b| b.iter(|| color_masks(black_box(&img), &colors)));
     let analyzer = Analyzer::new(Params::default(), model);
     let fa = analyzer.analyze(&img, None);
     c.bench_function("hand/open_2x2", |b| b.iter(|| fa.skin_raw.open(2, 2)));
-    c.bench_function("pipeline/analyze", |b| {
-        b.iter(|| analyzer.analyze(black_box(&img), None))
-    });
+    c.bench_function("pipeline/analyze", |b| b.iter(|| analyzer.analyze(black_box(&img), None)));
     // A real frame when the paper's data is there ($DEIXIS_SHARED, default ../shared).
-    let shared = std::env::var("DEIXIS_SHARED")
-        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared").into());
-    if let Ok(real) = deixis::imageio::load_rgb(
-        &std::path::Path::new(&shared).join("data/nico/skin/images/frame1.jpg"),
-    ) {
-        c.bench_function("pipeline/analyze_real_frame1", |b| {
-            b.iter(|| analyzer.analyze(black_box(&real), None))
-        });
-        c.bench_function("skin/classify_real_frame1", |b| {
-            b.iter(|| classify_skin(black_box(&real), &table, gains))
-        });
-        c.bench_function("objects/color_masks_real_frame1", |b| {
-            b.iter(|| color_masks(black_box(&real), &colors))
-        });
+    let shared = std::env::var("DEIXIS_SHARED").unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared").into());
+    if let Ok(real) = deixis::imageio::load_rgb(&std::path::Path::new(&shared).join("data/nico/skin/images/frame1.jpg")) {
+        c.bench_function("pipeline/analyze_real_frame1", |b| b.iter(|| analyzer.analyze(black_box(&real), None)));
+        c.bench_function("skin/classify_real_frame1", |b| b.iter(|| classify_skin(black_box(&real), &table, gains)));
+        c.bench_function("objects/color_masks_real_frame1", |b| b.iter(|| color_masks(black_box(&real), &colors)));
     }
+}
+
+fn gwr(c: &mut Criterion) {
+    use deixis::gwr::{
+        params::GwrParams,
+        synthetic::bench_set,
+        train::{train, Control},
+    };
+    let data = bench_set();
+    let p = GwrParams { insertion_threshold: 0.9, epochs: 10, ..Default::default() };
+    let net = train(&data, &p, &mut |_, _| Control::Continue, None).unwrap().network;
+    let o = data.x(17).to_vec();
+    c.bench_function(&format!("gwr/bmu_search_{}_nodes", net.len()), |b| b.iter(|| net.nearest_two(black_box(&o))));
+    // A network of thousands of nodes, as a_T 0.95 grows.
+    let big = train(&data, &GwrParams { insertion_threshold: 0.99, epochs: 3, ..Default::default() }, &mut |_, _| Control::Continue, None)
+        .unwrap()
+        .network;
+    c.bench_function(&format!("gwr/bmu_search_{}_nodes", big.len()), |b| b.iter(|| big.nearest_two(black_box(&o))));
+    let one = GwrParams { epochs: 1, ..p };
+    c.bench_function("gwr/one_epoch_5000_samples", |b| b.iter(|| train(&data, &one, &mut |_, _| Control::Continue, None)));
 }
 
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(30).warm_up_time(std::time::Duration::from_millis(500)).measurement_time(std::time::Duration::from_secs(2));
-    targets = stages
+    targets = stages, gwr
 }
 criterion_main!(benches);

@@ -28,13 +28,8 @@ fn main() {
             f.hand
                 .as_ref()
                 .and_then(|h| {
-                    h.fingertip().map(|t| {
-                        format!(
-                            "{:.1}{}",
-                            ((t.x - tx).powi(2) + (t.y - ty).powi(2)).sqrt(),
-                            if h.pointing { "P" } else { "" }
-                        )
-                    })
+                    h.fingertip()
+                        .map(|t| format!("{:.1}{}", ((t.x - tx).powi(2) + (t.y - ty).powi(2)).sqrt(), if h.pointing { "P" } else { "" }))
                 })
                 .unwrap_or("-".into())
         };

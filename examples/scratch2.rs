@@ -7,10 +7,7 @@ fn t<T>(name: &str, n: usize, mut f: impl FnMut() -> T) {
     for _ in 0..n {
         std::hint::black_box(f());
     }
-    println!(
-        "{name}: {:.1} µs",
-        s.elapsed().as_secs_f64() * 1e6 / n as f64
-    );
+    println!("{name}: {:.1} µs", s.elapsed().as_secs_f64() * 1e6 / n as f64);
 }
 fn main() {
     let path = std::env::args().nth(1);
@@ -31,16 +28,8 @@ fn main() {
     }
     t("color_masks", 100, || color_masks(&img, &colors));
     let m = deiximg(&img);
-    t("classify", 100, || {
-        deixis::vision::skin::classify_skin(
-            &img,
-            &m.0,
-            deixis::vision::skin::ChromaGains::default(),
-        )
-    });
-    t("gains", 100, || {
-        deixis::vision::skin::white_patch_gains(&img)
-    });
+    t("classify", 100, || deixis::vision::skin::classify_skin(&img, &m.0, deixis::vision::skin::ChromaGains::default()));
+    t("gains", 100, || deixis::vision::skin::white_patch_gains(&img));
     t("erode3", 100, || masks[0].erode(3, 3));
     t("dilate5", 100, || masks[0].dilate(5, 5));
 }

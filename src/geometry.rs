@@ -99,18 +99,11 @@ impl BoxPx {
         Point::new((self.x1 + self.x2) / 2.0, (self.y1 + self.y2) / 2.0)
     }
     pub fn is_finite(&self) -> bool {
-        [self.x1, self.y1, self.x2, self.y2]
-            .iter()
-            .all(|v| v.is_finite())
+        [self.x1, self.y1, self.x2, self.y2].iter().all(|v| v.is_finite())
     }
     /// Smallest box holding both.
     pub fn union(&self, o: &BoxPx) -> BoxPx {
-        BoxPx::new(
-            self.x1.min(o.x1),
-            self.y1.min(o.y1),
-            self.x2.max(o.x2),
-            self.y2.max(o.y2),
-        )
+        BoxPx::new(self.x1.min(o.x1), self.y1.min(o.y1), self.x2.max(o.x2), self.y2.max(o.y2))
     }
     pub fn intersection_area(&self, o: &BoxPx) -> f64 {
         let w = (self.x2.min(o.x2) - self.x1.max(o.x1)).max(0.0);
@@ -135,12 +128,7 @@ impl BoxPx {
         p.x >= self.x1 && p.x <= self.x2 && p.y >= self.y1 && p.y <= self.y2
     }
     pub fn corners(&self) -> [Point; 4] {
-        [
-            Point::new(self.x1, self.y1),
-            Point::new(self.x2, self.y1),
-            Point::new(self.x2, self.y2),
-            Point::new(self.x1, self.y2),
-        ]
+        [Point::new(self.x1, self.y1), Point::new(self.x2, self.y1), Point::new(self.x2, self.y2), Point::new(self.x1, self.y2)]
     }
 }
 
@@ -149,12 +137,7 @@ impl BoxPx {
 pub fn clip_segment(a: Point, b: Point, bx: &BoxPx) -> Option<(f64, f64)> {
     let d = b.minus(a);
     let (mut t0, mut t1) = (0.0f64, 1.0f64);
-    let checks = [
-        (-d.x, a.x - bx.x1),
-        (d.x, bx.x2 - a.x),
-        (-d.y, a.y - bx.y1),
-        (d.y, bx.y2 - a.y),
-    ];
+    let checks = [(-d.x, a.x - bx.x1), (d.x, bx.x2 - a.x), (-d.y, a.y - bx.y1), (d.y, bx.y2 - a.y)];
     for (p, q) in checks {
         if p == 0.0 {
             if q < 0.0 {

@@ -10,10 +10,7 @@ pub enum ImageIoError {
     #[error("{path}: cannot read image: {reason}")]
     Decode { path: String, reason: String },
     #[error("{path}: cannot list folder: {source}")]
-    Folder {
-        path: String,
-        source: std::io::Error,
-    },
+    Folder { path: String, source: std::io::Error },
     #[error("{path}: no images (.png, .jpg, .jpeg, .bmp) in this folder")]
     Empty { path: String },
 }
@@ -22,21 +19,14 @@ pub enum ImageIoError {
 pub const IMAGE_EXTENSIONS: [&str; 4] = ["png", "jpg", "jpeg", "bmp"];
 
 pub fn is_image_path(path: &Path) -> bool {
-    path.extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| IMAGE_EXTENSIONS.iter().any(|x| x.eq_ignore_ascii_case(e)))
+    path.extension().and_then(|e| e.to_str()).is_some_and(|e| IMAGE_EXTENSIONS.iter().any(|x| x.eq_ignore_ascii_case(e)))
 }
 
 /// Decodes an image as 8-bit RGB. Truncated files are an error, not a grey tail.
 pub fn load_rgb(path: &Path) -> Result<RgbImage, ImageIoError> {
-    let err = |reason: String| ImageIoError::Decode {
-        path: path.display().to_string(),
-        reason,
-    };
+    let err = |reason: String| ImageIoError::Decode { path: path.display().to_string(), reason };
     let reader = image::ImageReader::open(path).map_err(|e| err(e.to_string()))?;
-    let reader = reader
-        .with_guessed_format()
-        .map_err(|e| err(e.to_string()))?;
+    let reader = reader.with_guessed_format().map_err(|e| err(e.to_string()))?;
     let img = reader.decode().map_err(|e| err(e.to_string()))?;
     Ok(img.into_rgb8())
 }
@@ -52,44 +42,31 @@ pub fn load_max_channel(path: &Path) -> Result<GrayImage, ImageIoError> {
 
 /// The images in a folder, in natural order (frame2 before frame10).
 pub fn list_images(dir: &Path) -> Result<Vec<PathBuf>, ImageIoError> {
-    let folder_err = |source| ImageIoError::Folder {
-        path: dir.display().to_string(),
-        source,
-    };
+    let folder_err = |source| ImageIoError::Folder { path: dir.display().to_string(), source };
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
         .map_err(folder_err)?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.is_file() && is_image_path(p))
         .collect();
     if files.is_empty() {
-        return Err(ImageIoError::Empty {
-            path: dir.display().to_string(),
-        });
+        return Err(ImageIoError::Empty { path: dir.display().to_string() });
     }
     files.sort_by(|a, b| natural_cmp(&file_name(a), &file_name(b)));
     Ok(files)
 }
 
 pub fn file_name(p: &Path) -> String {
-    p.file_name()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default()
+    p.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
 }
 
 pub fn file_stem(p: &Path) -> String {
-    p.file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default()
+    p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
 }
 
 /// Compares strings with digit runs read as numbers ("frame2" < "frame10"),
 /// ignoring case first and using it only to break ties.
 pub fn natural_cmp(a: &str, b: &str) -> Ordering {
-    natural_cmp_bytes(
-        a.to_ascii_lowercase().as_bytes(),
-        b.to_ascii_lowercase().as_bytes(),
-    )
-    .then_with(|| a.cmp(b))
+    natural_cmp_bytes(a.to_ascii_lowercase().as_bytes(), b.to_ascii_lowercase().as_bytes()).then_with(|| a.cmp(b))
 }
 
 fn natural_cmp_bytes(mut a: &[u8], mut b: &[u8]) -> Ordering {
@@ -102,11 +79,7 @@ fn natural_cmp_bytes(mut a: &[u8], mut b: &[u8]) -> Ordering {
                 let (da, ra) = split_digits(a);
                 let (db, rb) = split_digits(b);
                 let (ta, tb) = (trim_zeros(da), trim_zeros(db));
-                let ord = ta
-                    .len()
-                    .cmp(&tb.len())
-                    .then(ta.cmp(tb))
-                    .then(da.len().cmp(&db.len()));
+                let ord = ta.len().cmp(&tb.len()).then(ta.cmp(tb)).then(da.len().cmp(&db.len()));
                 if ord != Ordering::Equal {
                     return ord;
                 }
@@ -138,24 +111,9 @@ mod tests {
 
     #[test]
     fn natural_order() {
-        let mut v = vec![
-            "frame10.jpg",
-            "frame2.jpg",
-            "frame1.jpg",
-            "Frame3.jpg",
-            "frame02.jpg",
-        ];
+        let mut v = vec!["frame10.jpg", "frame2.jpg", "frame1.jpg", "Frame3.jpg", "frame02.jpg"];
         v.sort_by(|a, b| natural_cmp(a, b));
-        assert_eq!(
-            v,
-            [
-                "frame1.jpg",
-                "frame2.jpg",
-                "frame02.jpg",
-                "Frame3.jpg",
-                "frame10.jpg"
-            ]
-        );
+        assert_eq!(v, ["frame1.jpg", "frame2.jpg", "frame02.jpg", "Frame3.jpg", "frame10.jpg"]);
     }
 
     #[test]
@@ -163,9 +121,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("deixis-imageio-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let good = dir.join("a.png");
-        RgbImage::from_pixel(64, 64, image::Rgb([10, 200, 30]))
-            .save(&good)
-            .unwrap();
+        RgbImage::from_pixel(64, 64, image::Rgb([10, 200, 30])).save(&good).unwrap();
         let bytes = std::fs::read(&good).unwrap();
         let cut = dir.join("cut.png");
         std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
@@ -174,9 +130,6 @@ mod tests {
         assert!(load_rgb(&dir.join("none.png")).is_err());
         let empty = dir.join("empty");
         std::fs::create_dir_all(&empty).unwrap();
-        assert!(matches!(
-            list_images(&empty),
-            Err(ImageIoError::Empty { .. })
-        ));
+        assert!(matches!(list_images(&empty), Err(ImageIoError::Empty { .. })));
     }
 }

@@ -5,6 +5,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::gwr::params::PredictParams;
 use crate::vision::hand::HandParams;
 use crate::vision::objects::{default_colors, ObjectColor};
 
@@ -31,10 +32,7 @@ pub struct ObjectParams {
 
 impl Default for ObjectParams {
     fn default() -> Self {
-        Self {
-            colors: default_colors(),
-            min_contour_points: 10,
-        }
+        Self { colors: default_colors(), min_contour_points: 10 }
     }
 }
 
@@ -55,13 +53,7 @@ pub struct IntentionParams {
 
 impl Default for IntentionParams {
     fn default() -> Self {
-        Self {
-            contour_step: 12,
-            max_angle_deg: 40.0,
-            cluster_cut_px: 20.0,
-            defect_min_depth_px: 4.0,
-            max_defects_near_tip: 2,
-        }
+        Self { contour_step: 12, max_angle_deg: 40.0, cluster_cut_px: 20.0, defect_min_depth_px: 4.0, max_defects_near_tip: 2 }
     }
 }
 
@@ -87,9 +79,7 @@ pub struct FeatureParams {
 
 impl Default for FeatureParams {
     fn default() -> Self {
-        Self {
-            alpha_window_frames: 5,
-        }
+        Self { alpha_window_frames: 5 }
     }
 }
 
@@ -103,15 +93,14 @@ pub struct Params {
     pub intention: IntentionParams,
     pub array: ArrayParams,
     pub features: FeatureParams,
+    /// Prediction constants of the GWR (used when a model is loaded).
+    pub gwr: PredictParams,
 }
 
 #[derive(Debug, thiserror::Error)]
 pub enum ParamsError {
     #[error("{path}: cannot read: {source}")]
-    Read {
-        path: String,
-        source: std::io::Error,
-    },
+    Read { path: String, source: std::io::Error },
     #[error("{path}: {reason}")]
     Invalid { path: String, reason: String },
 }
@@ -128,159 +117,57 @@ impl Params {
     /// Checks every value; the message names the field and its allowed range.
     pub fn validate(&self) -> Result<(), String> {
         let t = self.skin.theta;
-        check(
-            t.is_finite() && t > 0.0 && t <= 1e6,
-            "skin.theta",
-            t,
-            "0 < Θ ≤ 1e6",
-        )?;
+        check(t.is_finite() && t > 0.0 && t <= 1e6, "skin.theta", t, "0 < Θ ≤ 1e6")?;
         let h = &self.hand;
-        check(
-            h.open_kernel_px <= 15,
-            "hand.open_kernel_px",
-            h.open_kernel_px,
-            "0–15",
-        )?;
-        check(
-            h.min_contour_points <= 100_000,
-            "hand.min_contour_points",
-            h.min_contour_points,
-            "0–100000",
-        )?;
-        check(
-            h.track_padding_px <= 1000,
-            "hand.track_padding_px",
-            h.track_padding_px,
-            "0–1000",
-        )?;
-        check(
-            h.track_blur_px <= 51,
-            "hand.track_blur_px",
-            h.track_blur_px,
-            "0–51",
-        )?;
+        check(h.open_kernel_px <= 15, "hand.open_kernel_px", h.open_kernel_px, "0–15")?;
+        check(h.min_contour_points <= 100_000, "hand.min_contour_points", h.min_contour_points, "0–100000")?;
+        check(h.track_padding_px <= 1000, "hand.track_padding_px", h.track_padding_px, "0–1000")?;
+        check(h.track_blur_px <= 51, "hand.track_blur_px", h.track_blur_px, "0–51")?;
         let o = &self.objects;
-        check(
-            o.min_contour_points <= 100_000,
-            "objects.min_contour_points",
-            o.min_contour_points,
-            "0–100000",
-        )?;
+        check(o.min_contour_points <= 100_000, "objects.min_contour_points", o.min_contour_points, "0–100000")?;
         for c in &o.colors {
-            check(
-                !c.name.trim().is_empty(),
-                "objects.colors[].name",
-                "\"\"",
-                "a non-empty name",
-            )?;
-            check(
-                !c.ranges.is_empty(),
-                &format!("objects.colors[{}].ranges", c.name),
-                "[]",
-                "at least one range",
-            )?;
+            check(!c.name.trim().is_empty(), "objects.colors[].name", "\"\"", "a non-empty name")?;
+            check(!c.ranges.is_empty(), &format!("objects.colors[{}].ranges", c.name), "[]", "at least one range")?;
             for r in &c.ranges {
                 let f = format!("objects.colors[{}].ranges", c.name);
-                check(
-                    r.h[0] <= r.h[1] && r.h[1] <= 180,
-                    &format!("{f}.h"),
-                    format!("{:?}", r.h),
-                    "0 ≤ lo ≤ hi ≤ 180",
-                )?;
-                check(
-                    r.s[0] <= r.s[1],
-                    &format!("{f}.s"),
-                    format!("{:?}", r.s),
-                    "lo ≤ hi",
-                )?;
-                check(
-                    r.v[0] <= r.v[1],
-                    &format!("{f}.v"),
-                    format!("{:?}", r.v),
-                    "lo ≤ hi",
-                )?;
+                check(r.h[0] <= r.h[1] && r.h[1] <= 180, &format!("{f}.h"), format!("{:?}", r.h), "0 ≤ lo ≤ hi ≤ 180")?;
+                check(r.s[0] <= r.s[1], &format!("{f}.s"), format!("{:?}", r.s), "lo ≤ hi")?;
+                check(r.v[0] <= r.v[1], &format!("{f}.v"), format!("{:?}", r.v), "lo ≤ hi")?;
             }
             for (what, m) in [("erode", c.erode), ("dilate", c.dilate)] {
                 let f = format!("objects.colors[{}].{what}", c.name);
-                check(
-                    m.kernel_px <= 31 && m.iterations <= 20,
-                    &f,
-                    format!("{m:?}"),
-                    "kernel ≤ 31, iterations ≤ 20",
-                )?;
+                check(m.kernel_px <= 31 && m.iterations <= 20, &f, format!("{m:?}"), "kernel ≤ 31, iterations ≤ 20")?;
             }
         }
-        let names: std::collections::BTreeSet<&str> =
-            o.colors.iter().map(|c| c.name.as_str()).collect();
-        check(
-            names.len() == o.colors.len(),
-            "objects.colors",
-            "duplicate names",
-            "unique colour names",
-        )?;
+        let names: std::collections::BTreeSet<&str> = o.colors.iter().map(|c| c.name.as_str()).collect();
+        check(names.len() == o.colors.len(), "objects.colors", "duplicate names", "unique colour names")?;
         let i = &self.intention;
-        check(
-            i.contour_step >= 1 && i.contour_step <= 500,
-            "intention.contour_step",
-            i.contour_step,
-            "1–500",
-        )?;
-        check(
-            i.max_angle_deg > 0.0 && i.max_angle_deg <= 180.0,
-            "intention.max_angle_deg",
-            i.max_angle_deg,
-            "0 < δ ≤ 180",
-        )?;
-        check(
-            i.cluster_cut_px >= 0.0 && i.cluster_cut_px <= 1e4,
-            "intention.cluster_cut_px",
-            i.cluster_cut_px,
-            "0–10000",
-        )?;
+        check(i.contour_step >= 1 && i.contour_step <= 500, "intention.contour_step", i.contour_step, "1–500")?;
+        check(i.max_angle_deg > 0.0 && i.max_angle_deg <= 180.0, "intention.max_angle_deg", i.max_angle_deg, "0 < δ ≤ 180")?;
+        check(i.cluster_cut_px >= 0.0 && i.cluster_cut_px <= 1e4, "intention.cluster_cut_px", i.cluster_cut_px, "0–10000")?;
         check(
             i.defect_min_depth_px >= 0.0 && i.defect_min_depth_px <= 1e4,
             "intention.defect_min_depth_px",
             i.defect_min_depth_px,
             "0–10000",
         )?;
-        check(
-            i.max_defects_near_tip <= 1000,
-            "intention.max_defects_near_tip",
-            i.max_defects_near_tip,
-            "0–1000",
-        )?;
-        check(
-            (0.0..=1.0).contains(&self.array.min_phi),
-            "array.min_phi",
-            self.array.min_phi,
-            "0–1",
-        )?;
+        check(i.max_defects_near_tip <= 1000, "intention.max_defects_near_tip", i.max_defects_near_tip, "0–1000")?;
+        check((0.0..=1.0).contains(&self.array.min_phi), "array.min_phi", self.array.min_phi, "0–1")?;
         let w = self.features.alpha_window_frames;
-        check(
-            (1..=1000).contains(&w),
-            "features.alpha_window_frames",
-            w,
-            "1–1000",
-        )?;
+        check((1..=1000).contains(&w), "features.alpha_window_frames", w, "1–1000")?;
         Ok(())
     }
 
     /// Parses and validates parameters; `path` names them in errors.
     pub fn from_json(text: &str, path: &str) -> Result<Params, ParamsError> {
-        let invalid = |reason: String| ParamsError::Invalid {
-            path: path.to_string(),
-            reason,
-        };
+        let invalid = |reason: String| ParamsError::Invalid { path: path.to_string(), reason };
         let p: Params = serde_json::from_str(text).map_err(|e| invalid(e.to_string()))?;
         p.validate().map_err(invalid)?;
         Ok(p)
     }
 
     pub fn load(path: &Path) -> Result<Params, ParamsError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ParamsError::Read {
-            path: path.display().to_string(),
-            source,
-        })?;
+        let text = std::fs::read_to_string(path).map_err(|source| ParamsError::Read { path: path.display().to_string(), source })?;
         Self::from_json(&text, &path.display().to_string())
     }
 
@@ -303,17 +190,11 @@ mod tests {
 
     #[test]
     fn unknown_and_out_of_range_fields_are_named() {
-        let e = Params::from_json(r#"{"skin":{"theta":5,"thetaa":1}}"#, "p.json")
-            .unwrap_err()
-            .to_string();
+        let e = Params::from_json(r#"{"skin":{"theta":5,"thetaa":1}}"#, "p.json").unwrap_err().to_string();
         assert!(e.contains("p.json") && e.contains("thetaa"), "{e}");
-        let e = Params::from_json(r#"{"skin":{"theta":-1}}"#, "p.json")
-            .unwrap_err()
-            .to_string();
+        let e = Params::from_json(r#"{"skin":{"theta":-1}}"#, "p.json").unwrap_err().to_string();
         assert!(e.contains("skin.theta"), "{e}");
-        let e = Params::from_json(r#"{"array":{"min_phi":2}}"#, "p.json")
-            .unwrap_err()
-            .to_string();
+        let e = Params::from_json(r#"{"array":{"min_phi":2}}"#, "p.json").unwrap_err().to_string();
         assert!(e.contains("array.min_phi"), "{e}");
     }
 }

@@ -3,17 +3,18 @@
 //! Viewers draw from it; nothing is computed only for display.
 
 use std::collections::VecDeque;
+use std::sync::Arc;
 use std::time::Instant;
 
 use image::RgbImage;
 use serde::{Deserialize, Serialize};
 
 use crate::geometry::Point;
+use crate::gwr::model_file::GwrModel;
+use crate::gwr::predict::GwrVerdict;
 use crate::params::Params;
 use crate::vision::features::{hand_features, HandFeatures};
-use crate::vision::fingertip::{
-    cluster_candidates, hull_triangles, is_pointing, FingertipCluster, HullTriangle,
-};
+use crate::vision::fingertip::{cluster_candidates, hull_triangles, is_pointing, FingertipCluster, HullTriangle};
 use crate::vision::hand::{clean_skin, find_hand, search_window, window_mask, Hand};
 use crate::vision::hull::{convex_hull_indices, convexity_defects, Defect};
 use crate::vision::mask::BitMask;
@@ -76,6 +77,8 @@ pub struct FrameAnalysis {
     pub objects: Vec<DetectedObject>,
     /// Present when the hand points.
     pub array: Option<PointingArray>,
+    /// Present when a GWR model is loaded and the hand has a fingertip.
+    pub gwr: Option<GwrVerdict>,
     pub times: StageTimes,
 }
 
@@ -86,6 +89,7 @@ pub struct Analyzer {
     params: Params,
     skin: SkinModel,
     table: SkinTable,
+    gwr: Option<Arc<GwrModel>>,
 }
 
 fn ms_since(t: Instant) -> f64 {
@@ -95,11 +99,17 @@ fn ms_since(t: Instant) -> f64 {
 impl Analyzer {
     pub fn new(params: Params, skin: SkinModel) -> Self {
         let table = skin.table(params.skin.theta);
-        Self {
-            params,
-            skin,
-            table,
-        }
+        Self { params, skin, table, gwr: None }
+    }
+
+    /// Adds (or removes) the GWR model whose verdict frames then carry.
+    pub fn with_gwr(mut self, model: Option<Arc<GwrModel>>) -> Self {
+        self.gwr = model;
+        self
+    }
+
+    pub fn gwr(&self) -> Option<&Arc<GwrModel>> {
+        self.gwr.as_ref()
     }
 
     pub fn params(&self) -> &Params {
@@ -126,6 +136,27 @@ impl Analyzer {
     /// Analyses one frame; `last_hand_bbox` (from the previous frame of a
     /// recording) bounds the hand search to a window around it.
     pub fn analyze(&self, img: &RgbImage, last_hand_bbox: Option<[u32; 4]>) -> FrameAnalysis {
+        let mut fa = self.analyze_vision(img, last_hand_bbox);
+        self.attach_gwr(&mut fa);
+        fa
+    }
+
+    /// The GWR verdict from the hand's features (α smoothed where a
+    /// recording smoothed it) and the detected objects.
+    pub fn attach_gwr(&self, fa: &mut FrameAnalysis) {
+        let (Some(model), Some(hand)) = (self.gwr.as_ref(), fa.hand.as_ref()) else {
+            fa.gwr = None;
+            return;
+        };
+        fa.gwr = hand.features.and_then(|f| {
+            let mut v = f.vector();
+            v[0] = hand.alpha_smoothed_deg.unwrap_or(v[0]);
+            model.verdict(&v, &fa.objects, &self.params.gwr).ok()
+        });
+    }
+
+    /// Every stage of Section 4 and the features, without the GWR.
+    pub fn analyze_vision(&self, img: &RgbImage, last_hand_bbox: Option<[u32; 4]>) -> FrameAnalysis {
         let p = &self.params;
         let (width, height) = img.dimensions();
         let mut times = StageTimes::default();
@@ -136,11 +167,8 @@ impl Analyzer {
         times.skin_ms = ms_since(t);
 
         let t = Instant::now();
-        let window =
-            last_hand_bbox.map(|b| search_window(b, p.hand.track_padding_px, width, height));
-        let tracked = window
-            .map(|w| window_mask(&skin_raw, w, &p.hand))
-            .and_then(|m| find_hand(&m, &p.hand).map(|h| (m, h)));
+        let window = last_hand_bbox.map(|b| search_window(b, p.hand.track_padding_px, width, height));
+        let tracked = window.map(|w| window_mask(&skin_raw, w, &p.hand)).and_then(|m| find_hand(&m, &p.hand).map(|h| (m, h)));
         let (skin_clean, hand, search_window) = match tracked {
             Some((m, h)) => (m, Some(h), window),
             None => {
@@ -154,20 +182,9 @@ impl Analyzer {
         let t = Instant::now();
         let hand_box = hand.as_ref().map(|h| h.bbox);
         let raw_masks = color_masks(img, &p.objects.colors);
-        let object_masks: Vec<BitMask> = p
-            .objects
-            .colors
-            .iter()
-            .zip(&raw_masks)
-            .map(|(c, m)| clean_color_mask(m, c, hand_box))
-            .collect();
-        let objects: Vec<DetectedObject> = p
-            .objects
-            .colors
-            .iter()
-            .zip(&object_masks)
-            .filter_map(|(c, m)| detect_object(m, c, p.objects.min_contour_points))
-            .collect();
+        let object_masks: Vec<BitMask> = p.objects.colors.iter().zip(&raw_masks).map(|(c, m)| clean_color_mask(m, c, hand_box)).collect();
+        let objects: Vec<DetectedObject> =
+            p.objects.colors.iter().zip(&object_masks).filter_map(|(c, m)| detect_object(m, c, p.objects.min_contour_points)).collect();
         times.objects_ms = ms_since(t);
 
         let hand = hand.map(|h| self.analyze_hand(h, &mut times));
@@ -188,6 +205,7 @@ impl Analyzer {
             object_masks,
             objects,
             array,
+            gwr: None,
             times,
         }
     }
@@ -200,36 +218,16 @@ impl Analyzer {
         let triangles = hull_triangles(&hand.contour, &hull, ip.contour_step, ip.max_angle_deg);
         let clusters = cluster_candidates(&triangles, ip.cluster_cut_px);
         let primary_cluster = (0..clusters.len()).max_by(|&a, &b| {
-            let (da, db) = (
-                clusters[a].rho.dist(hand.centroid),
-                clusters[b].rho.dist(hand.centroid),
-            );
+            let (da, db) = (clusters[a].rho.dist(hand.centroid), clusters[b].rho.dist(hand.centroid));
             da.total_cmp(&db).then(b.cmp(&a))
         });
-        let pointing = is_pointing(
-            &clusters,
-            &defects,
-            &hand.contour,
-            hand.centroid,
-            ip.max_defects_near_tip,
-        );
+        let pointing = is_pointing(&clusters, &defects, &hand.contour, hand.centroid, ip.max_defects_near_tip);
         times.intention_ms = ms_since(t);
         let t = Instant::now();
-        let features = primary_cluster
-            .and_then(|i| hand_features(&hand.contour, hand.centroid, clusters[i].rho));
+        let features = primary_cluster.and_then(|i| hand_features(&hand.contour, hand.centroid, clusters[i].rho));
         times.features_ms = ms_since(t);
         let alpha_smoothed_deg = features.map(|f| f.alpha_deg);
-        HandAnalysis {
-            hand,
-            hull,
-            defects,
-            triangles,
-            clusters,
-            primary_cluster,
-            pointing,
-            features,
-            alpha_smoothed_deg,
-        }
+        HandAnalysis { hand, hull, defects, triangles, clusters, primary_cluster, pointing, features, alpha_smoothed_deg }
     }
 }
 
@@ -248,7 +246,7 @@ impl Tracker {
 
     /// Analyses the next frame of a recording.
     pub fn step(&mut self, analyzer: &Analyzer, img: &RgbImage) -> FrameAnalysis {
-        let mut fa = analyzer.analyze(img, self.last_hand_bbox);
+        let mut fa = analyzer.analyze_vision(img, self.last_hand_bbox);
         self.last_hand_bbox = fa.hand.as_ref().map(|h| h.hand.bbox);
         let window = analyzer.params().features.alpha_window_frames;
         match fa.hand.as_mut() {
@@ -264,6 +262,7 @@ impl Tracker {
             }
             None => self.recent_alpha_deg.clear(),
         }
+        analyzer.attach_gwr(&mut fa);
         fa
     }
 }

@@ -8,9 +8,7 @@ pub struct Rng {
 
 impl Rng {
     pub fn new(seed: u64) -> Self {
-        Self {
-            state: seed ^ 0x5DEE_CE66_D1CE_4E5B,
-        }
+        Self { state: seed ^ 0x5DEE_CE66_D1CE_4E5B }
     }
 
     pub fn next_u64(&mut self) -> u64 {
@@ -58,17 +56,11 @@ mod tests {
     #[test]
     fn same_seed_same_stream_and_sane_moments() {
         let (mut a, mut b) = (Rng::new(7), Rng::new(7));
-        assert_eq!(
-            (0..5).map(|_| a.next_u64()).collect::<Vec<_>>(),
-            (0..5).map(|_| b.next_u64()).collect::<Vec<_>>()
-        );
+        assert_eq!((0..5).map(|_| a.next_u64()).collect::<Vec<_>>(), (0..5).map(|_| b.next_u64()).collect::<Vec<_>>());
         let mut r = Rng::new(1);
         let xs: Vec<f64> = (0..20000).map(|_| r.normal()).collect();
         let mean = xs.iter().sum::<f64>() / xs.len() as f64;
         let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / xs.len() as f64;
-        assert!(
-            mean.abs() < 0.03 && (var - 1.0).abs() < 0.05,
-            "{mean} {var}"
-        );
+        assert!(mean.abs() < 0.03 && (var - 1.0).abs() < 0.05, "{mean} {var}");
     }
 }

@@ -8,10 +8,7 @@ use std::process::{Command, Output};
 use image::{GrayImage, RgbImage};
 
 fn deixis(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_deixis"))
-        .args(args)
-        .output()
-        .expect("deixis runs")
+    Command::new(env!("CARGO_BIN_EXE_deixis")).args(args).output().expect("deixis runs")
 }
 
 fn stderr(o: &Output) -> String {
@@ -24,10 +21,7 @@ fn assert_clean_error(o: &Output, needle: &str) {
     let err = stderr(o);
     assert_eq!(o.status.code(), Some(1), "exit code; stderr: {err}");
     assert!(!err.contains("panicked"), "panic: {err}");
-    assert!(
-        err.starts_with("deixis: error: ") && err.trim_end().lines().count() == 1,
-        "one-line error: {err}"
-    );
+    assert!(err.starts_with("deixis: error: ") && err.trim_end().lines().count() == 1, "one-line error: {err}");
     assert!(err.contains(needle), "error should name {needle:?}: {err}");
 }
 
@@ -37,13 +31,7 @@ fn training_set(dir: &Path) -> (PathBuf, PathBuf) {
     std::fs::create_dir_all(&images).unwrap();
     std::fs::create_dir_all(&masks).unwrap();
     for i in 0..2 {
-        let img = RgbImage::from_fn(64, 48, |x, _| {
-            if x < 30 {
-                image::Rgb([200, 140, 110])
-            } else {
-                image::Rgb([50, 90, 200])
-            }
-        });
+        let img = RgbImage::from_fn(64, 48, |x, _| if x < 30 { image::Rgb([200, 140, 110]) } else { image::Rgb([50, 90, 200]) });
         img.save(images.join(format!("f{i}.png"))).unwrap();
         let m = GrayImage::from_fn(64, 48, |x, _| image::Luma([if x < 30 { 255 } else { 0 }]));
         m.save(masks.join(format!("f{i}.png"))).unwrap();
@@ -56,16 +44,8 @@ fn skin_train_then_eval_prints_the_json_contract() {
     let dir = common::temp_dir("cli-train");
     let (images, masks) = training_set(&dir);
     let model = dir.join("skin.json");
-    let o = deixis(&[
-        "skin",
-        "train",
-        "--images",
-        images.to_str().unwrap(),
-        "--masks",
-        masks.to_str().unwrap(),
-        "-o",
-        model.to_str().unwrap(),
-    ]);
+    let o =
+        deixis(&["skin", "train", "--images", images.to_str().unwrap(), "--masks", masks.to_str().unwrap(), "-o", model.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let o = deixis(&[
         "skin",
@@ -94,21 +74,10 @@ fn bad_training_data_is_named() {
     let (images, masks) = training_set(&dir);
     let out = dir.join("m.json");
     let run = |images: &Path, masks: &Path| {
-        deixis(&[
-            "skin",
-            "train",
-            "--images",
-            images.to_str().unwrap(),
-            "--masks",
-            masks.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-        ])
+        deixis(&["skin", "train", "--images", images.to_str().unwrap(), "--masks", masks.to_str().unwrap(), "-o", out.to_str().unwrap()])
     };
     // An image without a mask.
-    RgbImage::new(64, 48)
-        .save(images.join("lonely.png"))
-        .unwrap();
+    RgbImage::new(64, 48).save(images.join("lonely.png")).unwrap();
     assert_clean_error(&run(&images, &masks), "lonely.png");
     std::fs::remove_file(images.join("lonely.png")).unwrap();
     // A mask of another size.
@@ -130,42 +99,22 @@ fn bad_training_data_is_named() {
 fn corrupt_or_foreign_models_and_params_are_named() {
     let dir = common::temp_dir("cli-bad-model");
     let img = dir.join("frame.png");
-    RgbImage::from_pixel(32, 32, image::Rgb([50, 90, 200]))
-        .save(&img)
-        .unwrap();
+    RgbImage::from_pixel(32, 32, image::Rgb([50, 90, 200])).save(&img).unwrap();
     let img_s = img.to_str().unwrap();
     let bad = dir.join("bad.json");
     std::fs::write(&bad, "{\"format\":\"deixis-skin-model\",").unwrap();
-    assert_clean_error(
-        &deixis(&["analyze", img_s, "--skin", bad.to_str().unwrap()]),
-        "bad.json",
-    );
+    assert_clean_error(&deixis(&["analyze", img_s, "--skin", bad.to_str().unwrap()]), "bad.json");
     let v9 = dir.join("v9.json");
     std::fs::write(&v9, r#"{"format":"deixis-skin-model","version":9}"#).unwrap();
-    assert_clean_error(
-        &deixis(&["analyze", img_s, "--skin", v9.to_str().unwrap()]),
-        "version 9",
-    );
+    assert_clean_error(&deixis(&["analyze", img_s, "--skin", v9.to_str().unwrap()]), "version 9");
     let p = dir.join("params.json");
     std::fs::write(&p, r#"{"skin":{"theta":5},"colour":{}}"#).unwrap();
-    assert_clean_error(
-        &deixis(&["analyze", img_s, "--params", p.to_str().unwrap()]),
-        "colour",
-    );
+    assert_clean_error(&deixis(&["analyze", img_s, "--params", p.to_str().unwrap()]), "colour");
     std::fs::write(&p, r#"{"intention":{"max_angle_deg":400}}"#).unwrap();
-    assert_clean_error(
-        &deixis(&["analyze", img_s, "--params", p.to_str().unwrap()]),
-        "intention.max_angle_deg",
-    );
-    assert_clean_error(
-        &deixis(&["analyze", dir.join("missing.png").to_str().unwrap()]),
-        "missing.png",
-    );
+    assert_clean_error(&deixis(&["analyze", img_s, "--params", p.to_str().unwrap()]), "intention.max_angle_deg");
+    assert_clean_error(&deixis(&["analyze", dir.join("missing.png").to_str().unwrap()]), "missing.png");
     std::fs::write(dir.join("notes.txt"), "hi").unwrap();
-    assert_clean_error(
-        &deixis(&["analyze", dir.join("notes.txt").to_str().unwrap()]),
-        "notes.txt",
-    );
+    assert_clean_error(&deixis(&["analyze", dir.join("notes.txt").to_str().unwrap()]), "notes.txt");
 }
 
 #[test]
@@ -176,33 +125,16 @@ fn analyze_json_contract_and_degenerate_frames() {
     let scene = deixis::synth::scene::render(&deixis::synth::scene::Scene::sample());
     scene.save(frames.join("frame10.png")).unwrap();
     // No skin at all, and skin everywhere.
-    RgbImage::from_pixel(700, 950, image::Rgb([50, 90, 200]))
-        .save(frames.join("frame2.png"))
-        .unwrap();
-    RgbImage::from_pixel(700, 950, image::Rgb([222, 160, 130]))
-        .save(frames.join("frame3.png"))
-        .unwrap();
+    RgbImage::from_pixel(700, 950, image::Rgb([50, 90, 200])).save(frames.join("frame2.png")).unwrap();
+    RgbImage::from_pixel(700, 950, image::Rgb([222, 160, 130])).save(frames.join("frame3.png")).unwrap();
     let o = deixis(&["analyze", frames.to_str().unwrap(), "--json"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let lines: Vec<serde_json::Value> = String::from_utf8_lossy(&o.stdout)
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
-    let sources: Vec<&str> = lines
-        .iter()
-        .map(|l| l["source"].as_str().unwrap())
-        .collect();
-    assert_eq!(
-        sources,
-        ["frame2.png", "frame3.png", "frame10.png"],
-        "natural order"
-    );
+    let lines: Vec<serde_json::Value> = String::from_utf8_lossy(&o.stdout).lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let sources: Vec<&str> = lines.iter().map(|l| l["source"].as_str().unwrap()).collect();
+    assert_eq!(sources, ["frame2.png", "frame3.png", "frame10.png"], "natural order");
     assert_eq!(lines[0]["hand"], serde_json::Value::Null);
     assert_eq!(lines[0]["array"], serde_json::Value::Null);
-    assert_eq!(
-        lines[1]["hand"]["pointing"], false,
-        "a frame of skin is a hand that does not point"
-    );
+    assert_eq!(lines[1]["hand"]["pointing"], false, "a frame of skin is a hand that does not point");
     let pointing = &lines[2];
     assert_eq!(pointing["frame"], 2);
     let hand = &pointing["hand"];
@@ -211,17 +143,8 @@ fn analyze_json_contract_and_degenerate_frames() {
     assert_eq!(hand["pointing"], true, "{pointing}");
     assert!(hand["alpha_deg"].as_f64().is_some());
     let tip = &hand["fingertips"][0];
-    assert!(
-        (tip[0].as_f64().unwrap() - 300.0).abs() < 10.0
-            && (tip[1].as_f64().unwrap() - 470.0).abs() < 10.0,
-        "{tip}"
-    );
-    let colors: Vec<&str> = pointing["objects"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|o| o["color"].as_str().unwrap())
-        .collect();
+    assert!((tip[0].as_f64().unwrap() - 300.0).abs() < 10.0 && (tip[1].as_f64().unwrap() - 470.0).abs() < 10.0, "{tip}");
+    let colors: Vec<&str> = pointing["objects"].as_array().unwrap().iter().map(|o| o["color"].as_str().unwrap()).collect();
     assert_eq!(colors, ["red", "yellow", "green"]);
     assert_eq!(pointing["objects"][1]["box"].as_array().unwrap().len(), 4);
     assert_eq!(pointing["array"]["target"], "yellow", "{pointing}");
@@ -237,14 +160,7 @@ fn bench_prints_its_fields() {
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!(v["frame_ms"].as_f64().unwrap() > 0.0 && v["grayscale_ms"].as_f64().unwrap() > 0.0);
-    for s in [
-        "skin_ms",
-        "hand_ms",
-        "objects_ms",
-        "intention_ms",
-        "array_ms",
-        "features_ms",
-    ] {
+    for s in ["skin_ms", "hand_ms", "objects_ms", "intention_ms", "array_ms", "features_ms"] {
         assert!(v["stages"][s].as_f64().is_some(), "{s}");
     }
 }

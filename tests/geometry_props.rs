@@ -10,13 +10,7 @@ fn point() -> impl Strategy<Value = Point> {
 }
 
 fn boxpx() -> impl Strategy<Value = BoxPx> {
-    (
-        -100.0..100.0f64,
-        -100.0..100.0f64,
-        0.5..80.0f64,
-        0.5..80.0f64,
-    )
-        .prop_map(|(x, y, w, h)| BoxPx::new(x, y, x + w, y + h))
+    (-100.0..100.0f64, -100.0..100.0f64, 0.5..80.0f64, 0.5..80.0f64).prop_map(|(x, y, w, h)| BoxPx::new(x, y, x + w, y + h))
 }
 
 proptest! {

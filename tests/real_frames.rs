@@ -7,31 +7,19 @@ use deixis::pipeline::Analyzer;
 use deixis::vision::mask::BitMask;
 use deixis::vision::regions::largest_region;
 use deixis::vision::skin::ChromaNormalization;
-use deixis::vision::skin_train::{
-    leave_one_out, load_masked_images, mean_iou, train_skin_model, MaskedImage,
-};
+use deixis::vision::skin_train::{leave_one_out, load_masked_images, mean_iou, train_skin_model, MaskedImage};
 
 fn items() -> Option<Vec<MaskedImage>> {
     let dir = common::nico_dir()?;
-    Some(
-        load_masked_images(&dir.join("skin/images"), &dir.join("skin/masks"))
-            .expect("real frames load"),
-    )
+    Some(load_masked_images(&dir.join("skin/images"), &dir.join("skin/masks")).expect("real frames load"))
 }
 
 /// The lowest pixel of the mask's largest region: the true fingertip when
 /// the finger points down.
 fn lowest_point(mask: &BitMask) -> (f64, f64) {
     let r = largest_region(mask).expect("mask has a hand");
-    let last = r
-        .runs
-        .iter()
-        .filter(|run| run.y == r.max_y)
-        .collect::<Vec<_>>();
-    let (x1, x2) = (
-        last.iter().map(|r| r.x1).min().unwrap(),
-        last.iter().map(|r| r.x2).max().unwrap(),
-    );
+    let last = r.runs.iter().filter(|run| run.y == r.max_y).collect::<Vec<_>>();
+    let (x1, x2) = (last.iter().map(|r| r.x1).min().unwrap(), last.iter().map(|r| r.x2).max().unwrap());
     ((x1 + x2 - 1) as f64 / 2.0, r.max_y as f64)
 }
 
@@ -43,10 +31,7 @@ fn skin_leave_one_out_mean_iou_at_least_0_88() {
     let mean = mean_iou(&scores);
     eprintln!(
         "leave-one-out IoU: {:?} mean {mean:.4}",
-        scores
-            .iter()
-            .map(|s| (s.name.clone(), (s.iou * 1000.0).round() / 1000.0))
-            .collect::<Vec<_>>()
+        scores.iter().map(|s| (s.name.clone(), (s.iou * 1000.0).round() / 1000.0)).collect::<Vec<_>>()
     );
     assert!(mean >= 0.88, "mean IoU {mean}");
 }
@@ -56,21 +41,11 @@ fn fingertip_within_10_px_on_every_frame_leave_one_out() {
     let Some(items) = items() else { return };
     let mut worst = 0.0f64;
     for (i, item) in items.iter().enumerate() {
-        let rest: Vec<&MaskedImage> = items
-            .iter()
-            .enumerate()
-            .filter(|(j, _)| *j != i)
-            .map(|(_, m)| m)
-            .collect();
+        let rest: Vec<&MaskedImage> = items.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, m)| m).collect();
         let model = train_skin_model(&rest, ChromaNormalization::WhitePatch, 1.0);
         let fa = Analyzer::new(Params::default(), model).analyze(&item.image, None);
-        let hand = fa
-            .hand
-            .as_ref()
-            .unwrap_or_else(|| panic!("{}: no hand found", item.name));
-        let tip = hand
-            .fingertip()
-            .unwrap_or_else(|| panic!("{}: no fingertip", item.name));
+        let hand = fa.hand.as_ref().unwrap_or_else(|| panic!("{}: no hand found", item.name));
+        let tip = hand.fingertip().unwrap_or_else(|| panic!("{}: no fingertip", item.name));
         let (tx, ty) = lowest_point(&item.skin_mask());
         let err = ((tip.x - tx).powi(2) + (tip.y - ty).powi(2)).sqrt();
         eprintln!(
@@ -78,11 +53,7 @@ fn fingertip_within_10_px_on_every_frame_leave_one_out() {
             item.name, tip.x, tip.y, hand.pointing
         );
         worst = worst.max(err);
-        assert!(
-            err <= 10.0,
-            "{}: fingertip {err:.1} px from the truth",
-            item.name
-        );
+        assert!(err <= 10.0, "{}: fingertip {err:.1} px from the truth", item.name);
     }
     eprintln!("worst fingertip error {worst:.1} px");
 }
@@ -95,17 +66,9 @@ fn authors_model_imported_scores_as_they_report() {
     let items = items().unwrap_or_default();
     let refs: Vec<&MaskedImage> = items.iter().collect();
     let r = dir.join("reference-skin");
-    let model = deixis::vision::skin_file::import_authors_npy(
-        &r.join("cr_cb_skin.npy"),
-        &r.join("cr_cb_no_skin.npy"),
-    )
-    .expect("imports");
+    let model = deixis::vision::skin_file::import_authors_npy(&r.join("cr_cb_skin.npy"), &r.join("cr_cb_no_skin.npy")).expect("imports");
     // The authors threshold their ratio at > 10; they report mean IoU 0.86.
-    let mean = mean_iou(&deixis::vision::skin_train::evaluate_skin(
-        &model,
-        &model.table(10.0),
-        &refs,
-    ));
+    let mean = mean_iou(&deixis::vision::skin_train::evaluate_skin(&model, &model.table(10.0), &refs));
     eprintln!("authors' model through deixis (ratio ≥ 10): mean IoU {mean:.4}");
     assert!(mean > 0.85, "{mean}");
 }
@@ -116,9 +79,7 @@ fn cast(items: &[MaskedImage], gain: [f32; 3]) -> Vec<MaskedImage> {
         .iter()
         .map(|m| {
             let mut m = m.clone();
-            m.image.pixels_mut().for_each(|p| {
-                (0..3).for_each(|c| p.0[c] = (p.0[c] as f32 * gain[c]).min(255.0) as u8)
-            });
+            m.image.pixels_mut().for_each(|p| (0..3).for_each(|c| p.0[c] = (p.0[c] as f32 * gain[c]).min(255.0) as u8));
             m
         })
         .collect()
@@ -135,21 +96,9 @@ fn white_patch_normalisation_withstands_a_yellow_cast() {
     let train_refs: Vec<&MaskedImage> = train.iter().collect();
     let score = |n: ChromaNormalization| {
         let model = train_skin_model(&train_refs, n, 1.0);
-        mean_iou(&deixis::vision::skin_train::evaluate_skin(
-            &model,
-            &model.table(5.0),
-            &test_refs,
-        ))
+        mean_iou(&deixis::vision::skin_train::evaluate_skin(&model, &model.table(5.0), &test_refs))
     };
-    let (with, without) = (
-        score(ChromaNormalization::WhitePatch),
-        score(ChromaNormalization::None),
-    );
-    eprintln!(
-        "yellow cast: IoU {with:.4} with white patch, {without:.4} with raw chroma (the paper)"
-    );
-    assert!(
-        with >= 0.85 && with > without + 0.1,
-        "with {with}, without {without}"
-    );
+    let (with, without) = (score(ChromaNormalization::WhitePatch), score(ChromaNormalization::None));
+    eprintln!("yellow cast: IoU {with:.4} with white patch, {without:.4} with raw chroma (the paper)");
+    assert!(with >= 0.85 && with > without + 0.1, "with {with}, without {without}");
 }

@@ -57,3 +57,37 @@ fn export_then_import_gives_identical_arrays() {
         assert_eq!(std::fs::read(out.join(f)).unwrap(), std::fs::read(out2.join(f)).unwrap(), "{f}");
     }
 }
+
+#[test]
+fn analyze_with_gwr_adds_the_verdict() {
+    let Some(dir) = common::nico_dir() else { return };
+    let out = common::temp_dir("analyze-gwr");
+    let model = out.join("ref.json");
+    let bin = env!("CARGO_BIN_EXE_deixis");
+    let run = |args: &[&str]| std::process::Command::new(bin).args(args).output().unwrap();
+    let s = |p: &std::path::Path| p.to_str().unwrap().to_string();
+    assert!(run(&["gwr", "import-npy", &s(&dir.join("reference-gwr")), "-o", &s(&model)]).status.success());
+    let o = run(&[
+        "analyze",
+        &s(&dir.join("skin/images/frame2.jpg")),
+        "--skin",
+        &s(&dir.join("reference-skin")),
+        "--gwr",
+        &s(&model),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let g = &v["gwr"];
+    for key in ["activation", "bmu_box", "union_box", "target", "ambiguous"] {
+        assert!(g.get(key).is_some(), "gwr.{key} missing: {v}");
+    }
+    // The authors' code finds BMU box [363, 504, 446, 609] on this frame.
+    for (got, want) in g["bmu_box"].as_array().unwrap().iter().zip([363.0, 504.0, 446.0, 609.0]) {
+        assert!((got.as_f64().unwrap() - want).abs() < 1.0, "{g}");
+    }
+    // Without --gwr the field is absent.
+    let o = run(&["analyze", &s(&dir.join("skin/images/frame2.jpg")), "--json"]);
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v.get("gwr").is_none());
+}

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use serde::Serialize;
 
+use crate::gwr::model_file::GwrModel;
 use crate::imageio::{file_name, is_image_path, list_images, load_rgb};
 use crate::params::Params;
 use crate::pipeline::{Analyzer, FrameAnalysis, Tracker};
@@ -20,6 +21,9 @@ pub struct AnalyzeArgs {
     /// Pipeline parameters as JSON (see `Params`); unknown fields are errors.
     #[arg(long)]
     params: Option<PathBuf>,
+    /// A GWR model (deixis JSON): each frame then carries the GWR's verdict.
+    #[arg(long)]
+    gwr: Option<PathBuf>,
     /// Treat the frames of each folder as a recording: track the hand from frame to frame.
     #[arg(long)]
     track: bool,
@@ -36,6 +40,20 @@ pub struct FrameRecord {
     pub hand: Option<HandRecord>,
     pub objects: Vec<ObjectRecord>,
     pub array: Option<ArrayRecord>,
+    /// Present only when a GWR model was given (`null` when it gave no verdict).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gwr: Option<Option<GwrRecord>>,
+}
+
+#[derive(Serialize)]
+pub struct GwrRecord {
+    pub activation: f64,
+    pub bmu_box: [f64; 4],
+    pub union_box: [f64; 4],
+    pub target: Option<String>,
+    pub ambiguous: bool,
+    pub noise: bool,
+    pub candidates: Vec<String>,
 }
 
 #[derive(Serialize)]
@@ -61,7 +79,7 @@ pub struct ArrayRecord {
 }
 
 impl FrameRecord {
-    pub fn new(source: String, frame: usize, fa: &FrameAnalysis) -> Self {
+    pub fn new(source: String, frame: usize, fa: &FrameAnalysis, with_gwr: bool) -> Self {
         let hand = fa.hand.as_ref().map(|h| HandRecord {
             bbox: h.hand.bbox,
             centroid: [h.hand.centroid.x, h.hand.centroid.y],
@@ -69,25 +87,20 @@ impl FrameRecord {
             pointing: h.pointing,
             alpha_deg: h.alpha_smoothed_deg,
         });
-        let objects = fa
-            .objects
-            .iter()
-            .map(|o| ObjectRecord {
-                color: o.color.clone(),
-                bbox: o.bbox.into(),
+        let objects = fa.objects.iter().map(|o| ObjectRecord { color: o.color.clone(), bbox: o.bbox.into() }).collect();
+        let array = fa.array.as_ref().map(|a| ArrayRecord { target: a.target.clone(), phi: a.phi });
+        let gwr = with_gwr.then(|| {
+            fa.gwr.as_ref().map(|g| GwrRecord {
+                activation: g.prediction.activation,
+                bmu_box: g.prediction.bmu_box.into(),
+                union_box: g.prediction.union_box.into(),
+                target: g.target.clone(),
+                ambiguous: g.ambiguous,
+                noise: g.noise,
+                candidates: g.candidates.clone(),
             })
-            .collect();
-        let array = fa.array.as_ref().map(|a| ArrayRecord {
-            target: a.target.clone(),
-            phi: a.phi,
         });
-        FrameRecord {
-            source,
-            frame,
-            hand,
-            objects,
-            array,
-        }
+        FrameRecord { source, frame, hand, objects, array, gwr }
     }
 }
 
@@ -102,10 +115,7 @@ fn frame_groups(paths: &[PathBuf]) -> anyhow::Result<Vec<Vec<PathBuf>>> {
             } else if p.is_file() && is_image_path(p) {
                 Ok(vec![p.clone()])
             } else if p.exists() {
-                anyhow::bail!(
-                    "{}: not an image (.png, .jpg, .jpeg, .bmp) or a folder of images",
-                    p.display()
-                )
+                anyhow::bail!("{}: not an image (.png, .jpg, .jpeg, .bmp) or a folder of images", p.display())
             } else {
                 anyhow::bail!("{}: no such file or folder", p.display())
             }
@@ -121,10 +131,8 @@ pub fn load_params(path: Option<&Path>) -> anyhow::Result<Params> {
 }
 
 pub fn run(a: AnalyzeArgs) -> anyhow::Result<()> {
-    let analyzer = Analyzer::new(
-        load_params(a.params.as_deref())?,
-        super::load_skin_model(a.skin.as_ref())?,
-    );
+    let gwr = a.gwr.as_ref().map(|p| GwrModel::load(p).map(std::sync::Arc::new)).transpose()?;
+    let analyzer = Analyzer::new(load_params(a.params.as_deref())?, super::load_skin_model(a.skin.as_ref())?).with_gwr(gwr);
     let groups = frame_groups(&a.paths)?;
     if !a.json {
         println!(
@@ -136,12 +144,8 @@ pub fn run(a: AnalyzeArgs) -> anyhow::Result<()> {
         let mut tracker = Tracker::new();
         for (i, path) in group.iter().enumerate() {
             let img = load_rgb(path)?;
-            let fa = if a.track {
-                tracker.step(&analyzer, &img)
-            } else {
-                analyzer.analyze(&img, None)
-            };
-            let rec = FrameRecord::new(file_name(path), i, &fa);
+            let fa = if a.track { tracker.step(&analyzer, &img) } else { analyzer.analyze(&img, None) };
+            let rec = FrameRecord::new(file_name(path), i, &fa, analyzer.gwr().is_some());
             if a.json {
                 println!("{}", serde_json::to_string(&rec)?);
             } else {
@@ -154,30 +158,17 @@ pub fn run(a: AnalyzeArgs) -> anyhow::Result<()> {
 
 fn print_row(r: &FrameRecord) {
     let (hand, tip, point, alpha) = match &r.hand {
-        None => (
-            "-".to_string(),
-            "-".to_string(),
-            "-".to_string(),
-            "-".to_string(),
-        ),
+        None => ("-".to_string(), "-".to_string(), "-".to_string(), "-".to_string()),
         Some(h) => (
             format!("{:?}", h.bbox),
-            h.fingertips
-                .first()
-                .map_or("-".into(), |t| format!("({:.0}, {:.0})", t[0], t[1])),
+            h.fingertips.first().map_or("-".into(), |t| format!("({:.0}, {:.0})", t[0], t[1])),
             if h.pointing { "yes" } else { "no" }.to_string(),
             h.alpha_deg.map_or("-".into(), |v| format!("{v:.1}")),
         ),
     };
     let (target, phi) = match &r.array {
         None => ("-".to_string(), "-".to_string()),
-        Some(a) => (
-            a.target.clone().unwrap_or("none".into()),
-            a.phi.map_or("-".into(), |p| format!("{p:.2}")),
-        ),
+        Some(a) => (a.target.clone().unwrap_or("none".into()), a.phi.map_or("-".into(), |p| format!("{p:.2}"))),
     };
-    println!(
-        "{:<20} {:>5} {:>20} {:>16} {:>5} {:>6} {:>8} {:>6}",
-        r.source, r.frame, hand, tip, point, alpha, target, phi
-    );
+    println!("{:<20} {:>5} {:>20} {:>16} {:>5} {:>6} {:>8} {:>6}", r.source, r.frame, hand, tip, point, alpha, target, phi);
 }

@@ -11,7 +11,28 @@ use crate::imageio::load_rgb;
 use crate::pipeline::Analyzer;
 
 #[derive(Args, Debug)]
+#[command(args_conflicts_with_subcommands = true)]
 pub struct BenchArgs {
+    #[command(subcommand)]
+    what: Option<BenchWhat>,
+    #[command(flatten)]
+    frame: FrameBenchArgs,
+}
+
+#[derive(clap::Subcommand, Debug)]
+pub enum BenchWhat {
+    /// GWR training speed on a fixed set: 5000 samples, 40 Gaussian clusters in [0,1]^5, σ 0.03, a_T 0.9, 10 epochs.
+    Gwr(GwrBenchArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct GwrBenchArgs {
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct FrameBenchArgs {
     /// A frame to time on (default: a built-in synthetic 700×950 frame).
     image: Option<PathBuf>,
     /// Skin model (default: built-in).
@@ -41,6 +62,38 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 pub fn run(a: BenchArgs) -> anyhow::Result<()> {
+    match a.what {
+        Some(BenchWhat::Gwr(g)) => bench_gwr(g),
+        None => bench_frame(a.frame),
+    }
+}
+
+fn bench_gwr(a: GwrBenchArgs) -> anyhow::Result<()> {
+    use crate::gwr::{
+        params::GwrParams,
+        synthetic::bench_set,
+        train::{train, Control},
+    };
+    let data = bench_set();
+    let p = GwrParams { insertion_threshold: 0.9, epochs: 10, ..Default::default() };
+    let t = train(&data, &p, &mut |_, _| Control::Continue, None).map_err(anyhow::Error::msg)?;
+    let ms_per_epoch = t.history.iter().map(|h| h.elapsed_ms).sum::<f64>() / t.history.len().max(1) as f64;
+    let out = json!({
+        "samples": data.len(),
+        "epochs": t.history.len(),
+        "ms_per_epoch": ms_per_epoch,
+        "nodes": t.network.len(),
+        "edges": t.network.edge_count(),
+    });
+    if a.json {
+        println!("{out}");
+    } else {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    }
+    Ok(())
+}
+
+fn bench_frame(a: FrameBenchArgs) -> anyhow::Result<()> {
     anyhow::ensure!(a.repeats >= 1, "--repeats must be at least 1");
     let img = match &a.image {
         Some(p) => load_rgb(p)?,

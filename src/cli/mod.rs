@@ -2,6 +2,7 @@
 
 mod analyze;
 mod bench;
+mod gwr;
 mod skin;
 
 use std::path::PathBuf;
@@ -9,11 +10,7 @@ use std::path::PathBuf;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser, Debug)]
-#[command(
-    name = "deixis",
-    version,
-    about = "Pointing-gesture analysis after Jirak et al. (2020)"
-)]
+#[command(name = "deixis", version, about = "Pointing-gesture analysis after Jirak et al. (2020)")]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -24,9 +21,12 @@ pub enum Command {
     /// Train, score and import skin models.
     #[command(subcommand)]
     Skin(skin::SkinCommand),
+    /// Train, inspect, import and export growing-when-required networks.
+    #[command(subcommand)]
+    Gwr(gwr::GwrCommand),
     /// Run the per-frame pipeline on images or folders of images.
     Analyze(analyze::AnalyzeArgs),
-    /// Time the pipeline and its stages on one frame.
+    /// Time the pipeline and its stages on one frame, or `bench gwr`.
     Bench(bench::BenchArgs),
 }
 
@@ -36,10 +36,7 @@ pub fn load_skin_model(path: Option<&PathBuf>) -> anyhow::Result<crate::vision::
     use crate::vision::skin_file;
     match path {
         None => Ok(crate::vision::skin::builtin_model()),
-        Some(p) if p.is_dir() => Ok(skin_file::import_authors_npy(
-            &p.join("cr_cb_skin.npy"),
-            &p.join("cr_cb_no_skin.npy"),
-        )?),
+        Some(p) if p.is_dir() => Ok(skin_file::import_authors_npy(&p.join("cr_cb_skin.npy"), &p.join("cr_cb_no_skin.npy"))?),
         Some(p) => Ok(skin_file::load(p)?),
     }
 }
@@ -57,6 +54,7 @@ pub fn main() -> i32 {
     };
     let result = match cli.command {
         Command::Skin(c) => skin::run(c),
+        Command::Gwr(c) => gwr::run(c),
         Command::Analyze(a) => analyze::run(a),
         Command::Bench(b) => bench::run(b),
     };

@@ -7,10 +7,7 @@ use serde_json::json;
 
 use crate::vision::skin::ChromaNormalization;
 use crate::vision::skin_file;
-use crate::vision::skin_train::{
-    evaluate_skin, leave_one_out, load_masked_images, mean_iou, train_skin_model, MaskScore,
-    MaskedImage,
-};
+use crate::vision::skin_train::{evaluate_skin, leave_one_out, load_masked_images, mean_iou, train_skin_model, MaskScore, MaskedImage};
 
 #[derive(Subcommand, Debug)]
 pub enum SkinCommand {
@@ -92,10 +89,7 @@ pub fn run(cmd: SkinCommand) -> anyhow::Result<()> {
         SkinCommand::Eval(a) => eval(a),
         SkinCommand::Loo(a) => loo(a),
         SkinCommand::ImportNpy(a) => {
-            let m = skin_file::import_authors_npy(
-                &a.dir.join("cr_cb_skin.npy"),
-                &a.dir.join("cr_cb_no_skin.npy"),
-            )?;
+            let m = skin_file::import_authors_npy(&a.dir.join("cr_cb_skin.npy"), &a.dir.join("cr_cb_no_skin.npy"))?;
             skin_file::save(&m, &a.output)?;
             Ok(())
         }
@@ -128,26 +122,15 @@ impl From<Normalization> for ChromaNormalization {
 }
 
 fn check_smoothing(s: f64) -> anyhow::Result<()> {
-    anyhow::ensure!(
-        s.is_finite() && (0.0..=32.0).contains(&s),
-        "--smoothing {s} is outside 0..32"
-    );
+    anyhow::ensure!(s.is_finite() && (0.0..=32.0).contains(&s), "--smoothing {s} is outside 0..32");
     Ok(())
 }
 
 fn loo(a: LooArgs) -> anyhow::Result<()> {
     check_smoothing(a.smoothing)?;
-    anyhow::ensure!(
-        a.theta.is_finite() && a.theta > 0.0,
-        "--theta {} must be a positive number",
-        a.theta
-    );
+    anyhow::ensure!(a.theta.is_finite() && a.theta > 0.0, "--theta {} must be a positive number", a.theta);
     let items = load_masked_images(&a.images, &a.masks)?;
-    anyhow::ensure!(
-        items.len() >= 2,
-        "leave-one-out needs at least two images, found {}",
-        items.len()
-    );
+    anyhow::ensure!(items.len() >= 2, "leave-one-out needs at least two images, found {}", items.len());
     let scores = leave_one_out(&items, a.normalization.into(), a.smoothing, a.theta);
     print_scores(&scores, a.json);
     Ok(())
@@ -158,26 +141,16 @@ fn print_scores(scores: &[MaskScore], json: bool) {
     if json {
         println!("{}", json!({ "images": scores, "mean_iou": mean }));
     } else {
-        println!(
-            "{:<24} {:>6} {:>9} {:>6}",
-            "image", "IoU", "precision", "recall"
-        );
+        println!("{:<24} {:>6} {:>9} {:>6}", "image", "IoU", "precision", "recall");
         for s in scores {
-            println!(
-                "{:<24} {:>6.3} {:>9.3} {:>6.3}",
-                s.name, s.iou, s.precision, s.recall
-            );
+            println!("{:<24} {:>6.3} {:>9.3} {:>6.3}", s.name, s.iou, s.precision, s.recall);
         }
         println!("mean IoU {mean:.4} over {} images", scores.len());
     }
 }
 
 fn eval(a: EvalArgs) -> anyhow::Result<()> {
-    anyhow::ensure!(
-        a.theta.is_finite() && a.theta > 0.0,
-        "--theta {} must be a positive number",
-        a.theta
-    );
+    anyhow::ensure!(a.theta.is_finite() && a.theta > 0.0, "--theta {} must be a positive number", a.theta);
     let model = super::load_skin_model(Some(&a.model))?;
     let items = load_masked_images(&a.images, &a.masks)?;
     let refs: Vec<&MaskedImage> = items.iter().collect();

@@ -14,17 +14,8 @@ use super::train::TrainData;
 
 /// The number of hand features, V = (α, c_x, c_y, ρ_x, ρ_y).
 pub const FEATURES: usize = 5;
-pub const CSV_HEADER: [&str; 9] = [
-    "alpha_deg",
-    "centroid_x",
-    "centroid_y",
-    "fingertip_x",
-    "fingertip_y",
-    "box_x1",
-    "box_y1",
-    "box_x2",
-    "box_y2",
-];
+pub const CSV_HEADER: [&str; 9] =
+    ["alpha_deg", "centroid_x", "centroid_y", "fingertip_x", "fingertip_y", "box_x1", "box_y1", "box_x2", "box_y2"];
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -38,10 +29,7 @@ pub struct FeatureRow {
 #[serde(untagged)]
 enum JsonFile {
     Rows(Vec<FeatureRow>),
-    Wrapped {
-        frame_size: Option<[u32; 2]>,
-        samples: Vec<FeatureRow>,
-    },
+    Wrapped { frame_size: Option<[u32; 2]>, samples: Vec<FeatureRow> },
 }
 
 /// Samples with their frame size (when the file names one).
@@ -56,51 +44,31 @@ impl FeatureSet {
     pub fn validate(&self, what: &str) -> Result<(), String> {
         for (i, r) in self.rows.iter().enumerate() {
             if r.features.len() != FEATURES {
-                return Err(format!(
-                    "{what}: sample {i} has {} features, expected {FEATURES}",
-                    r.features.len()
-                ));
+                return Err(format!("{what}: sample {i} has {} features, expected {FEATURES}", r.features.len()));
             }
             if r.features.iter().chain(&r.bbox).any(|v| !v.is_finite()) {
                 return Err(format!("{what}: sample {i} has a NaN or infinite value"));
             }
         }
         if self.rows.len() < 2 {
-            return Err(format!(
-                "{what}: training needs at least two samples, found {}",
-                self.rows.len()
-            ));
+            return Err(format!("{what}: training needs at least two samples, found {}", self.rows.len()));
         }
         Ok(())
     }
 
     /// Normalised training data: features by `norm`, boxes by the frame size.
-    pub fn to_train_data(
-        &self,
-        norm: &FeatureNormalization,
-        frame_size: [u32; 2],
-    ) -> Result<TrainData, String> {
+    pub fn to_train_data(&self, norm: &FeatureNormalization, frame_size: [u32; 2]) -> Result<TrainData, String> {
         let (w, h) = (frame_size[0] as f64, frame_size[1] as f64);
-        let mut data = TrainData {
-            dim: FEATURES,
-            ..Default::default()
-        };
+        let mut data = TrainData { dim: FEATURES, ..Default::default() };
         for r in &self.rows {
             data.xs.extend(norm.apply(&r.features)?);
-            data.labels
-                .push([r.bbox[0] / w, r.bbox[1] / h, r.bbox[2] / w, r.bbox[3] / h]);
+            data.labels.push([r.bbox[0] / w, r.bbox[1] / h, r.bbox[2] / w, r.bbox[3] / h]);
         }
         Ok(data)
     }
 
     pub fn normalization(&self) -> FeatureNormalization {
-        FeatureNormalization::fit(
-            &self
-                .rows
-                .iter()
-                .map(|r| r.features.clone())
-                .collect::<Vec<_>>(),
-        )
+        FeatureNormalization::fit(&self.rows.iter().map(|r| r.features.clone()).collect::<Vec<_>>())
     }
 }
 
@@ -108,14 +76,7 @@ impl FeatureSet {
 pub fn read_features(path: &Path) -> Result<FeatureSet, String> {
     let p = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| format!("{p}: cannot read: {e}"))?;
-    let set = if path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("csv"))
-    {
-        parse_csv(&text, &p)?
-    } else {
-        parse_json(&text, &p)?
-    };
+    let set = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv")) { parse_csv(&text, &p)? } else { parse_json(&text, &p)? };
     set.validate(&p)?;
     Ok(set)
 }
@@ -129,18 +90,10 @@ pub fn parse_json(text: &str, what: &str) -> Result<FeatureSet, String> {
 }
 
 pub fn parse_csv(text: &str, what: &str) -> Result<FeatureSet, String> {
-    let mut reader = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .from_reader(text.as_bytes());
-    let header = reader
-        .headers()
-        .map_err(|e| format!("{what}: {e}"))?
-        .clone();
+    let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(text.as_bytes());
+    let header = reader.headers().map_err(|e| format!("{what}: {e}"))?.clone();
     if header.iter().collect::<Vec<_>>() != CSV_HEADER {
-        return Err(format!(
-            "{what}: the header must be {}",
-            CSV_HEADER.join(",")
-        ));
+        return Err(format!("{what}: the header must be {}", CSV_HEADER.join(",")));
     }
     let mut rows = Vec::new();
     for (i, rec) in reader.records().enumerate() {
@@ -148,27 +101,14 @@ pub fn parse_csv(text: &str, what: &str) -> Result<FeatureSet, String> {
         let rec = rec.map_err(|e| format!("{what}: line {line}: {e}"))?;
         let vals: Vec<f64> = rec
             .iter()
-            .map(|v| {
-                v.parse::<f64>()
-                    .map_err(|_| format!("{what}: line {line}: {v:?} is not a number"))
-            })
+            .map(|v| v.parse::<f64>().map_err(|_| format!("{what}: line {line}: {v:?} is not a number")))
             .collect::<Result<_, _>>()?;
         if vals.len() != CSV_HEADER.len() {
-            return Err(format!(
-                "{what}: line {line}: {} values, expected {}",
-                vals.len(),
-                CSV_HEADER.len()
-            ));
+            return Err(format!("{what}: line {line}: {} values, expected {}", vals.len(), CSV_HEADER.len()));
         }
-        rows.push(FeatureRow {
-            features: vals[..FEATURES].to_vec(),
-            bbox: [vals[5], vals[6], vals[7], vals[8]],
-        });
+        rows.push(FeatureRow { features: vals[..FEATURES].to_vec(), bbox: [vals[5], vals[6], vals[7], vals[8]] });
     }
-    Ok(FeatureSet {
-        rows,
-        frame_size: None,
-    })
+    Ok(FeatureSet { rows, frame_size: None })
 }
 
 /// Writes rows as JSON (`{"frame_size", "samples"}`).
@@ -182,10 +122,7 @@ mod tests {
 
     #[test]
     fn csv_and_json_agree_and_errors_name_the_row() {
-        let csv = format!(
-            "{}\n80,140,320,100,510,80,570,170,680\n90,300,280,340,460,300,560,390,660\n",
-            CSV_HEADER.join(",")
-        );
+        let csv = format!("{}\n80,140,320,100,510,80,570,170,680\n90,300,280,340,460,300,560,390,660\n", CSV_HEADER.join(","));
         let a = parse_csv(&csv, "f.csv").unwrap();
         let json = features_json(&a.rows, [700, 950]);
         let b = parse_json(&json, "f.json").unwrap();
@@ -193,29 +130,11 @@ mod tests {
         assert_eq!(b.frame_size, Some([700, 950]));
         a.validate("f.csv").unwrap();
         let bad = csv.replace("90,300", "NaN,300");
-        assert!(parse_csv(&bad, "f.csv")
-            .unwrap()
-            .validate("f.csv")
-            .unwrap_err()
-            .contains("sample 1"));
-        let short =
-            r#"[{"features":[1,2,3],"box":[0,0,1,1]},{"features":[1,2,3,4,5],"box":[0,0,1,1]}]"#;
-        assert!(parse_json(short, "f.json")
-            .unwrap()
-            .validate("f.json")
-            .unwrap_err()
-            .contains("sample 0 has 3 features"));
-        assert!(parse_csv("a,b\n1,2\n", "f.csv")
-            .unwrap_err()
-            .contains("header"));
-        assert!(parse_csv(
-            &format!("{}\n1,2,x,4,5,6,7,8,9\n", CSV_HEADER.join(",")),
-            "f.csv"
-        )
-        .unwrap_err()
-        .contains("line 2"));
-        assert!(parse_json("{", "f.json")
-            .unwrap_err()
-            .starts_with("f.json: not a features file"));
+        assert!(parse_csv(&bad, "f.csv").unwrap().validate("f.csv").unwrap_err().contains("sample 1"));
+        let short = r#"[{"features":[1,2,3],"box":[0,0,1,1]},{"features":[1,2,3,4,5],"box":[0,0,1,1]}]"#;
+        assert!(parse_json(short, "f.json").unwrap().validate("f.json").unwrap_err().contains("sample 0 has 3 features"));
+        assert!(parse_csv("a,b\n1,2\n", "f.csv").unwrap_err().contains("header"));
+        assert!(parse_csv(&format!("{}\n1,2,x,4,5,6,7,8,9\n", CSV_HEADER.join(",")), "f.csv").unwrap_err().contains("line 2"));
+        assert!(parse_json("{", "f.json").unwrap_err().starts_with("f.json: not a features file"));
     }
 }

@@ -46,16 +46,9 @@ impl FeatureNormalization {
     /// Raw → normalised; a feature with no range maps to 0.
     pub fn apply(&self, v: &[f64]) -> Result<Vec<f64>, String> {
         if v.len() != self.min.len() {
-            return Err(format!(
-                "observation has {} values, the model expects {}",
-                v.len(),
-                self.min.len()
-            ));
+            return Err(format!("observation has {} values, the model expects {}", v.len(), self.min.len()));
         }
-        Ok(v.iter()
-            .zip(self.min.iter().zip(&self.max))
-            .map(|(x, (lo, hi))| if hi > lo { (x - lo) / (hi - lo) } else { 0.0 })
-            .collect())
+        Ok(v.iter().zip(self.min.iter().zip(&self.max)).map(|(x, (lo, hi))| if hi > lo { (x - lo) / (hi - lo) } else { 0.0 }).collect())
     }
 }
 
@@ -100,20 +93,12 @@ struct Header {
 #[derive(Debug, thiserror::Error)]
 pub enum ModelFileError {
     #[error("{path}: cannot read: {source}")]
-    Read {
-        path: String,
-        source: std::io::Error,
-    },
+    Read { path: String, source: std::io::Error },
     #[error("{path}: cannot write: {source}")]
-    Write {
-        path: String,
-        source: std::io::Error,
-    },
+    Write { path: String, source: std::io::Error },
     #[error("{path}: not a GWR model: {reason}")]
     Invalid { path: String, reason: String },
-    #[error(
-        "{path}: GWR model version {found} is not supported (this deixis reads version {VERSION})"
-    )]
+    #[error("{path}: GWR model version {found} is not supported (this deixis reads version {VERSION})")]
     Version { path: String, found: u32 },
 }
 
@@ -127,11 +112,7 @@ impl GwrModel {
             normalization: self.normalization.clone(),
             frame_size: self.frame_size,
             nodes: (0..net.len())
-                .map(|i| NodeFile {
-                    weight: net.weight(i).to_vec(),
-                    label: net.label(i),
-                    habituation: net.habituation(i),
-                })
+                .map(|i| NodeFile { weight: net.weight(i).to_vec(), label: net.label(i), habituation: net.habituation(i) })
                 .collect(),
             edges: net.edges(),
             history: self.history.clone(),
@@ -140,45 +121,29 @@ impl GwrModel {
     }
 
     pub fn save(&self, path: &Path) -> Result<(), ModelFileError> {
-        write_atomic(path, self.to_json().as_bytes()).map_err(|source| ModelFileError::Write {
-            path: path.display().to_string(),
-            source,
-        })
+        write_atomic(path, self.to_json().as_bytes()).map_err(|source| ModelFileError::Write { path: path.display().to_string(), source })
     }
 
     pub fn load(path: &Path) -> Result<GwrModel, ModelFileError> {
         let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ModelFileError::Read {
-            path: p.clone(),
-            source,
-        })?;
+        let text = std::fs::read_to_string(path).map_err(|source| ModelFileError::Read { path: p.clone(), source })?;
         Self::from_json(&text, &p)
     }
 
     /// Parses and checks a model: format, version, shapes, finite values, edges.
     pub fn from_json(text: &str, path: &str) -> Result<GwrModel, ModelFileError> {
-        let invalid = |reason: String| ModelFileError::Invalid {
-            path: path.to_string(),
-            reason,
-        };
+        let invalid = |reason: String| ModelFileError::Invalid { path: path.to_string(), reason };
         let header: Header = serde_json::from_str(text).map_err(|e| invalid(e.to_string()))?;
         if header.format.as_deref() != Some(FORMAT) {
             return Err(invalid(format!("\"format\" must be \"{FORMAT}\"")));
         }
         match header.version {
             Some(VERSION) => {}
-            Some(found) => {
-                return Err(ModelFileError::Version {
-                    path: path.to_string(),
-                    found,
-                })
-            }
+            Some(found) => return Err(ModelFileError::Version { path: path.to_string(), found }),
             None => return Err(invalid("no \"version\"".into())),
         }
         let f: ModelFile = serde_json::from_str(text).map_err(|e| invalid(e.to_string()))?;
-        f.params
-            .validate()
-            .map_err(|e| invalid(format!("params: {e}")))?;
+        f.params.validate().map_err(|e| invalid(format!("params: {e}")))?;
         let model = build(f).map_err(invalid)?;
         Ok(model)
     }
@@ -187,18 +152,9 @@ impl GwrModel {
 fn build(f: ModelFile) -> Result<GwrModel, String> {
     let dim = f.normalization.min.len();
     if dim == 0 || f.normalization.max.len() != dim {
-        return Err(format!(
-            "normalization: min has {} values, max {}",
-            dim,
-            f.normalization.max.len()
-        ));
+        return Err(format!("normalization: min has {} values, max {}", dim, f.normalization.max.len()));
     }
-    if f.normalization
-        .min
-        .iter()
-        .chain(&f.normalization.max)
-        .any(|v| !v.is_finite())
-    {
+    if f.normalization.min.iter().chain(&f.normalization.max).any(|v| !v.is_finite()) {
         return Err("normalization has a NaN or infinite value".into());
     }
     if f.frame_size.contains(&0) {
@@ -207,38 +163,22 @@ fn build(f: ModelFile) -> Result<GwrModel, String> {
     let mut net = Network::new(dim);
     for (i, n) in f.nodes.iter().enumerate() {
         if n.weight.len() != dim {
-            return Err(format!(
-                "node {i}: weight has {} values, expected {dim}",
-                n.weight.len()
-            ));
+            return Err(format!("node {i}: weight has {} values, expected {dim}", n.weight.len()));
         }
-        if n.weight.iter().chain(&n.label).any(|v| !v.is_finite())
-            || !(0.0..=1.0).contains(&n.habituation)
-        {
-            return Err(format!(
-                "node {i}: values must be finite and habituation within 0–1"
-            ));
+        if n.weight.iter().chain(&n.label).any(|v| !v.is_finite()) || !(0.0..=1.0).contains(&n.habituation) {
+            return Err(format!("node {i}: values must be finite and habituation within 0–1"));
         }
         net.add_node(&n.weight, n.label, n.habituation);
     }
     let mut dropped = Vec::new();
     for &(a, b, age) in &f.edges {
         if a >= net.len() || b >= net.len() || a == b {
-            return Err(format!(
-                "edge ({a}, {b}) does not join two of the {} nodes",
-                net.len()
-            ));
+            return Err(format!("edge ({a}, {b}) does not join two of the {} nodes", net.len()));
         }
         net.connect(a, b, usize::MAX, &mut dropped);
         net.set_edge_age(a, b, age);
     }
-    Ok(GwrModel {
-        params: f.params,
-        normalization: f.normalization,
-        frame_size: f.frame_size,
-        network: net,
-        history: f.history,
-    })
+    Ok(GwrModel { params: f.params, normalization: f.normalization, frame_size: f.frame_size, network: net, history: f.history })
 }
 
 #[cfg(test)]
@@ -254,10 +194,7 @@ mod tests {
         net.set_edge_age(0, 1, 7);
         GwrModel {
             params: GwrParams::default(),
-            normalization: FeatureNormalization {
-                min: vec![0.0, 0.0],
-                max: vec![1.0, 2.0],
-            },
+            normalization: FeatureNormalization { min: vec![0.0, 0.0], max: vec![1.0, 2.0] },
             frame_size: [700, 950],
             network: net,
             history: vec![],
@@ -277,13 +214,8 @@ mod tests {
         assert!(err(&text.replace("\"version\":1", "\"version\":2")).contains("version 2"));
         assert!(err(&text.replace("[0.1,0.2]", "[0.1]")).contains("node 0: weight has 1 values"));
         assert!(err(&text.replace("[[0,1,7]]", "[[0,5,7]]")).contains("edge (0, 5)"));
-        assert!(
-            err(&text.replace("\"habituation\":0.5", "\"habituation\":1.5")).contains("node 0")
-        );
+        assert!(err(&text.replace("\"habituation\":0.5", "\"habituation\":1.5")).contains("node 0"));
         assert!(err("[]").contains("not a GWR model"));
-        assert!(
-            err(&text.replace("\"frame_size\":[700,950]", "\"frame_size\":[0,950]"))
-                .contains("frame_size")
-        );
+        assert!(err(&text.replace("\"frame_size\":[700,950]", "\"frame_size\":[0,950]")).contains("frame_size"));
     }
 }

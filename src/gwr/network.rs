@@ -24,10 +24,7 @@ pub struct Network {
 
 impl Network {
     pub fn new(dim: usize) -> Self {
-        Self {
-            dim,
-            ..Default::default()
-        }
+        Self { dim, ..Default::default() }
     }
 
     pub fn dim(&self) -> usize {
@@ -72,10 +69,7 @@ impl Network {
     }
 
     pub fn edge_age(&self, a: usize, b: usize) -> Option<u32> {
-        self.links[a]
-            .iter()
-            .find(|l| l.node as usize == b)
-            .map(|l| l.age)
+        self.links[a].iter().find(|l| l.node as usize == b).map(|l| l.age)
     }
 
     /// Creates the edge a–b or resets its age to 0. When a node then has more
@@ -88,10 +82,7 @@ impl Network {
         for (x, y) in [(a, b), (b, a)] {
             match self.links[x].iter_mut().find(|l| l.node as usize == y) {
                 Some(l) => l.age = 0,
-                None => self.links[x].push(Link {
-                    node: y as u32,
-                    age: 0,
-                }),
+                None => self.links[x].push(Link { node: y as u32, age: 0 }),
             }
         }
         for (x, keep) in [(a, b), (b, a)] {
@@ -136,11 +127,7 @@ impl Network {
     /// Removes the edges of `a` older than `max_age`; returns the nodes at
     /// their other ends.
     pub fn prune_old_edges(&mut self, a: usize, max_age: u32, touched: &mut Vec<usize>) {
-        let old: Vec<usize> = self.links[a]
-            .iter()
-            .filter(|l| l.age > max_age)
-            .map(|l| l.node as usize)
-            .collect();
+        let old: Vec<usize> = self.links[a].iter().filter(|l| l.age > max_age).map(|l| l.node as usize).collect();
         for o in old {
             self.disconnect(a, o);
             touched.push(o);
@@ -194,12 +181,7 @@ impl Network {
     /// All edges `(i, j, age)` with `i < j`, sorted.
     pub fn edges(&self) -> Vec<(usize, usize, u32)> {
         let mut e: Vec<(usize, usize, u32)> = (0..self.len())
-            .flat_map(|i| {
-                self.links[i]
-                    .iter()
-                    .filter(move |l| (l.node as usize) > i)
-                    .map(move |l| (i, l.node as usize, l.age))
-            })
+            .flat_map(|i| self.links[i].iter().filter(move |l| (l.node as usize) > i).map(move |l| (i, l.node as usize, l.age)))
             .collect();
         e.sort_unstable();
         e
@@ -207,11 +189,7 @@ impl Network {
 
     #[inline]
     fn dist2(&self, i: usize, o: &[f64]) -> f64 {
-        self.weight(i)
-            .iter()
-            .zip(o)
-            .map(|(w, x)| (w - x) * (w - x))
-            .sum()
+        self.weight(i).iter().zip(o).map(|(w, x)| (w - x) * (w - x)).sum()
     }
 
     /// The best and second-best matching units with their squared

@@ -11,13 +11,7 @@ use super::train::EpochStats;
 use crate::npy::{read_f64, write_f64, NpyError};
 
 /// The feature ranges of the authors' demo model (its `predictions.json`).
-pub const AUTHORS_FEATURE_RANGES: [(f64, f64); 5] = [
-    (74.20, 114.01),
-    (86.0, 543.0),
-    (216.0, 375.0),
-    (59.0, 610.0),
-    (384.0, 619.0),
-];
+pub const AUTHORS_FEATURE_RANGES: [(f64, f64); 5] = [(74.20, 114.01), (86.0, 543.0), (216.0, 375.0), (59.0, 610.0), (384.0, 619.0)];
 
 #[derive(Debug, thiserror::Error)]
 pub enum NpyModelError {
@@ -26,49 +20,29 @@ pub enum NpyModelError {
     #[error("{path}: {reason}")]
     Invalid { path: String, reason: String },
     #[error("{path}: cannot write: {source}")]
-    Write {
-        path: String,
-        source: std::io::Error,
-    },
+    Write { path: String, source: std::io::Error },
 }
 
 /// Reads the authors' layout. Their edge matrix need not be symmetric (their
 /// code writes one direction at a time) and may hold self-loops: an edge
 /// exists where either direction is set; self-loops are dropped. The notes
 /// say what was found. Habituation is not saved by them: nodes get 1.
-pub fn import_npy(
-    dir: &Path,
-    ranges: &[(f64, f64)],
-    frame_size: [u32; 2],
-) -> Result<(GwrModel, Vec<String>), NpyModelError> {
+pub fn import_npy(dir: &Path, ranges: &[(f64, f64)], frame_size: [u32; 2]) -> Result<(GwrModel, Vec<String>), NpyModelError> {
     let weights = read_f64(&dir.join("weights.npy"), &[None, Some(ranges.len())])?;
     let n = weights.shape[0];
     let labels = read_f64(&dir.join("labels.npy"), &[Some(n), Some(4)])?;
     let edges = read_f64(&dir.join("edges.npy"), &[Some(n), Some(n)])?;
-    let invalid = |file: &str, reason: String| NpyModelError::Invalid {
-        path: dir.join(file).display().to_string(),
-        reason,
-    };
+    let invalid = |file: &str, reason: String| NpyModelError::Invalid { path: dir.join(file).display().to_string(), reason };
     if weights.data.iter().any(|v| !v.is_finite()) {
-        return Err(invalid(
-            "weights.npy",
-            "holds a NaN or infinite value".into(),
-        ));
+        return Err(invalid("weights.npy", "holds a NaN or infinite value".into()));
     }
     if labels.data.iter().any(|v| !v.is_finite()) {
-        return Err(invalid(
-            "labels.npy",
-            "holds a NaN or infinite value".into(),
-        ));
+        return Err(invalid("labels.npy", "holds a NaN or infinite value".into()));
     }
     let mut net = Network::new(ranges.len());
     for i in 0..n {
         let l = &labels.data[i * 4..i * 4 + 4];
-        net.add_node(
-            &weights.data[i * ranges.len()..(i + 1) * ranges.len()],
-            [l[0], l[1], l[2], l[3]],
-            1.0,
-        );
+        net.add_node(&weights.data[i * ranges.len()..(i + 1) * ranges.len()], [l[0], l[1], l[2], l[3]], 1.0);
     }
     let (mut asymmetric, mut loops, mut dropped) = (0, 0, Vec::new());
     for i in 0..n {
@@ -84,26 +58,16 @@ pub fn import_npy(
     }
     let mut notes = Vec::new();
     if asymmetric > 0 {
-        notes.push(format!("edges.npy is not symmetric: {asymmetric} node pairs are joined in one direction only; read as undirected edges"));
+        notes.push(format!(
+            "edges.npy is not symmetric: {asymmetric} node pairs are joined in one direction only; read as undirected edges"
+        ));
     }
     if loops > 0 {
         notes.push(format!("edges.npy has {loops} self-loops; dropped"));
     }
     let history = read_history(&dir.join("error_count.npy"))?;
-    let normalization = FeatureNormalization {
-        min: ranges.iter().map(|r| r.0).collect(),
-        max: ranges.iter().map(|r| r.1).collect(),
-    };
-    Ok((
-        GwrModel {
-            params: GwrParams::default(),
-            normalization,
-            frame_size,
-            network: net,
-            history,
-        },
-        notes,
-    ))
+    let normalization = FeatureNormalization { min: ranges.iter().map(|r| r.0).collect(), max: ranges.iter().map(|r| r.1).collect() };
+    Ok((GwrModel { params: GwrParams::default(), normalization, frame_size, network: net, history }, notes))
 }
 
 /// `error_count.npy` as history; only the mean distance is known (nodes and
@@ -116,24 +80,13 @@ fn read_history(path: &Path) -> Result<Vec<EpochStats>, NpyModelError> {
     Ok(e.data
         .iter()
         .enumerate()
-        .map(|(i, &d)| EpochStats {
-            epoch: i + 1,
-            nodes: 0,
-            edges: 0,
-            mean_distance: d,
-            insertions: 0,
-            removed_nodes: 0,
-            elapsed_ms: 0.0,
-        })
+        .map(|(i, &d)| EpochStats { epoch: i + 1, nodes: 0, edges: 0, mean_distance: d, insertions: 0, removed_nodes: 0, elapsed_ms: 0.0 })
         .collect())
 }
 
 /// Writes the authors' layout (edges symmetric, ages dropped).
 pub fn export_npy(model: &GwrModel, dir: &Path) -> Result<(), NpyModelError> {
-    let write_err = |source| NpyModelError::Write {
-        path: dir.display().to_string(),
-        source,
-    };
+    let write_err = |source| NpyModelError::Write { path: dir.display().to_string(), source };
     std::fs::create_dir_all(dir).map_err(write_err)?;
     let net = &model.network;
     let n = net.len();
@@ -146,10 +99,7 @@ pub fn export_npy(model: &GwrModel, dir: &Path) -> Result<(), NpyModelError> {
     }
     let put = |name: &str, shape: &[usize], data: &[f64]| {
         let p = dir.join(name);
-        write_f64(&p, shape, data).map_err(|source| NpyModelError::Write {
-            path: p.display().to_string(),
-            source,
-        })
+        write_f64(&p, shape, data).map_err(|source| NpyModelError::Write { path: p.display().to_string(), source })
     };
     put("weights.npy", &[n, net.dim()], &weights)?;
     put("labels.npy", &[n, 4], &labels)?;
@@ -165,14 +115,8 @@ pub fn export_npy(model: &GwrModel, dir: &Path) -> Result<(), NpyModelError> {
 pub fn parse_ranges(s: &str) -> Result<Vec<(f64, f64)>, String> {
     s.split(',')
         .map(|part| {
-            let (lo, hi) = part
-                .split_once(':')
-                .ok_or_else(|| format!("range {part:?} is not LO:HI"))?;
-            let num = |v: &str| {
-                v.trim()
-                    .parse::<f64>()
-                    .map_err(|_| format!("{v:?} in {part:?} is not a number"))
-            };
+            let (lo, hi) = part.split_once(':').ok_or_else(|| format!("range {part:?} is not LO:HI"))?;
+            let num = |v: &str| v.trim().parse::<f64>().map_err(|_| format!("{v:?} in {part:?} is not a number"));
             let (lo, hi) = (num(lo)?, num(hi)?);
             if !(lo.is_finite() && hi.is_finite() && hi > lo) {
                 return Err(format!("range {part:?} needs finite LO < HI"));
@@ -184,15 +128,9 @@ pub fn parse_ranges(s: &str) -> Result<Vec<(f64, f64)>, String> {
 
 /// Parses `"700x950"`.
 pub fn parse_frame_size(s: &str) -> Result<[u32; 2], String> {
-    let (w, h) = s
-        .split_once(['x', 'X'])
-        .ok_or_else(|| format!("frame size {s:?} is not WxH"))?;
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| format!("frame size {s:?} is not WxH"))?;
     let p = |v: &str| {
-        v.trim()
-            .parse::<u32>()
-            .ok()
-            .filter(|&v| v > 0)
-            .ok_or_else(|| format!("frame size {s:?}: {v:?} is not a positive integer"))
+        v.trim().parse::<u32>().ok().filter(|&v| v > 0).ok_or_else(|| format!("frame size {s:?}: {v:?} is not a positive integer"))
     };
     Ok([p(w)?, p(h)?])
 }
@@ -203,10 +141,7 @@ mod tests {
 
     #[test]
     fn parsers() {
-        assert_eq!(
-            parse_ranges("1:2,3.5:4").unwrap(),
-            vec![(1.0, 2.0), (3.5, 4.0)]
-        );
+        assert_eq!(parse_ranges("1:2,3.5:4").unwrap(), vec![(1.0, 2.0), (3.5, 4.0)]);
         assert!(parse_ranges("1:1").is_err() && parse_ranges("x").is_err());
         assert_eq!(parse_frame_size("700x950").unwrap(), [700, 950]);
         assert!(parse_frame_size("700").is_err() && parse_frame_size("0x5").is_err());

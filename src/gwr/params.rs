@@ -67,12 +67,7 @@ impl GwrParams {
         unit(self.eps_n, "eps_n")?;
         unit(self.tau_b, "tau_b")?;
         unit(self.tau_n, "tau_n")?;
-        for (v, name) in [
-            (self.alpha_b, "alpha_b"),
-            (self.alpha_n, "alpha_n"),
-            (self.h0, "h0"),
-            (self.s, "s"),
-        ] {
+        for (v, name) in [(self.alpha_b, "alpha_b"), (self.alpha_n, "alpha_n"), (self.h0, "h0"), (self.s, "s")] {
             if !v.is_finite() || v <= 0.0 || v > 100.0 {
                 return Err(format!("{name} = {v} must be within (0, 100]"));
             }
@@ -119,33 +114,20 @@ pub struct PredictParams {
 
 impl Default for PredictParams {
     fn default() -> Self {
-        Self {
-            noise_threshold: 0.5,
-            fa_slope: 0.01,
-            fa_offset: 5.0,
-            union_rule: UnionRule::Paper,
-            inside_share: 0.5,
-            target_iou: 0.5,
-        }
+        Self { noise_threshold: 0.5, fa_slope: 0.01, fa_offset: 5.0, union_rule: UnionRule::Paper, inside_share: 0.5, target_iou: 0.5 }
     }
 }
 
 impl PredictParams {
     /// F_A(n): how many best nodes span the union area.
     pub fn union_size(&self, nodes: usize) -> usize {
-        ((nodes as f64 * self.fa_slope + self.fa_offset)
-            .ceil()
-            .max(1.0) as usize)
-            .min(nodes)
+        ((nodes as f64 * self.fa_slope + self.fa_offset).ceil().max(1.0) as usize).min(nodes)
     }
 
     pub fn validate(&self) -> Result<(), String> {
         let ok = |v: f64, lo: f64, hi: f64| v.is_finite() && v >= lo && v <= hi;
         if !ok(self.noise_threshold, 0.0, 1.0) {
-            return Err(format!(
-                "noise_threshold = {} must be within 0–1",
-                self.noise_threshold
-            ));
+            return Err(format!("noise_threshold = {} must be within 0–1", self.noise_threshold));
         }
         if !ok(self.fa_slope, 0.0, 1.0) || !ok(self.fa_offset, 0.0, 1e6) {
             return Err("fa_slope must be within 0–1 and fa_offset within 0–1e6".into());
@@ -168,12 +150,6 @@ mod tests {
         assert_eq!(p.union_size(500), 10);
         assert_eq!(p.union_size(3), 3);
         GwrParams::default().validate().unwrap();
-        assert!(GwrParams {
-            eps_b: 2.0,
-            ..Default::default()
-        }
-        .validate()
-        .unwrap_err()
-        .contains("eps_b"));
+        assert!(GwrParams { eps_b: 2.0, ..Default::default() }.validate().unwrap_err().contains("eps_b"));
     }
 }

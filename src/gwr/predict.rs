@@ -45,11 +45,7 @@ impl GwrModel {
     pub fn predict_normalized(&self, o: &[f64], pp: &PredictParams) -> Result<Prediction, String> {
         let net = &self.network;
         if o.len() != net.dim() {
-            return Err(format!(
-                "observation has {} values, the model expects {}",
-                o.len(),
-                net.dim()
-            ));
+            return Err(format!("observation has {} values, the model expects {}", o.len(), net.dim()));
         }
         if o.iter().any(|v| !v.is_finite()) {
             return Err("observation has a NaN or infinite value".into());
@@ -69,13 +65,7 @@ impl GwrModel {
             .map(|&i| self.label_px(&net.label(i)))
             .reduce(|a, b| a.union(&b))
             .unwrap_or_else(|| self.label_px(&net.label(bmu)));
-        Ok(Prediction {
-            bmu,
-            activation: (-dist).exp(),
-            bmu_box: self.label_px(&net.label(bmu)),
-            union_nodes,
-            union_box,
-        })
+        Ok(Prediction { bmu, activation: (-dist).exp(), bmu_box: self.label_px(&net.label(bmu)), union_nodes, union_box })
     }
 
     /// Prediction for raw features (α in degrees, pixels), normalised first.
@@ -84,12 +74,7 @@ impl GwrModel {
     }
 
     /// Prediction and ambiguity resolution against the detected objects.
-    pub fn verdict(
-        &self,
-        raw: &[f64],
-        objects: &[DetectedObject],
-        pp: &PredictParams,
-    ) -> Result<GwrVerdict, String> {
+    pub fn verdict(&self, raw: &[f64], objects: &[DetectedObject], pp: &PredictParams) -> Result<GwrVerdict, String> {
         let observation = self.normalization.apply(raw)?;
         let prediction = self.predict_normalized(&observation, pp)?;
         Ok(resolve(prediction, observation, objects, pp))
@@ -99,20 +84,11 @@ impl GwrModel {
 /// The paper's ambiguity rule: objects inside A are candidates; one is the
 /// target; of several, the one whose box overlaps the BMU box with IoU
 /// above the threshold; noise returns no target.
-pub fn resolve(
-    prediction: Prediction,
-    observation: Vec<f64>,
-    objects: &[DetectedObject],
-    pp: &PredictParams,
-) -> GwrVerdict {
+pub fn resolve(prediction: Prediction, observation: Vec<f64>, objects: &[DetectedObject], pp: &PredictParams) -> GwrVerdict {
     let noise = prediction.activation < pp.noise_threshold;
     let a = &prediction.union_box;
-    let candidates: Vec<&DetectedObject> = objects
-        .iter()
-        .filter(|o| {
-            o.bbox.area() > 0.0 && o.bbox.intersection_area(a) / o.bbox.area() >= pp.inside_share
-        })
-        .collect();
+    let candidates: Vec<&DetectedObject> =
+        objects.iter().filter(|o| o.bbox.area() > 0.0 && o.bbox.intersection_area(a) / o.bbox.area() >= pp.inside_share).collect();
     let ambiguous = candidates.len() >= 2;
     let target = match candidates.as_slice() {
         _ if noise => None,
@@ -125,14 +101,7 @@ pub fn resolve(
             .max_by(|a, b| a.1.total_cmp(&b.1))
             .map(|(o, _)| o.color.clone()),
     };
-    GwrVerdict {
-        candidates: candidates.iter().map(|o| o.color.clone()).collect(),
-        prediction,
-        observation,
-        noise,
-        ambiguous,
-        target,
-    }
+    GwrVerdict { candidates: candidates.iter().map(|o| o.color.clone()).collect(), prediction, observation, noise, ambiguous, target }
 }
 
 #[cfg(test)]
@@ -140,11 +109,7 @@ mod tests {
     use super::*;
 
     fn obj(color: &str, b: [f64; 4]) -> DetectedObject {
-        DetectedObject {
-            color: color.into(),
-            bbox: b.into(),
-            area_px: 0,
-        }
+        DetectedObject { color: color.into(), bbox: b.into(), area_px: 0 }
     }
 
     fn prediction(activation: f64) -> Prediction {
@@ -168,16 +133,8 @@ mod tests {
         assert_eq!(v.candidates, ["red", "green"]);
         assert!(v.ambiguous && !v.noise);
         assert_eq!(v.target.as_deref(), Some("red"));
-        let lone = resolve(
-            prediction(0.9),
-            vec![],
-            &objects[1..],
-            &PredictParams::default(),
-        );
-        assert_eq!(
-            (lone.ambiguous, lone.target.as_deref()),
-            (false, Some("green"))
-        );
+        let lone = resolve(prediction(0.9), vec![], &objects[1..], &PredictParams::default());
+        assert_eq!((lone.ambiguous, lone.target.as_deref()), (false, Some("green")));
         let noise = resolve(prediction(0.3), vec![], &objects, &PredictParams::default());
         assert!(noise.noise && noise.target.is_none());
     }

@@ -34,25 +34,12 @@ impl TrainData {
             return Err("features have no dimensions".into());
         }
         if self.xs.len() != self.dim * self.labels.len() {
-            return Err(format!(
-                "{} feature values for {} samples of {} features",
-                self.xs.len(),
-                self.labels.len(),
-                self.dim
-            ));
+            return Err(format!("{} feature values for {} samples of {} features", self.xs.len(), self.labels.len(), self.dim));
         }
         if self.len() < 2 {
-            return Err(format!(
-                "training needs at least two samples, got {}",
-                self.len()
-            ));
+            return Err(format!("training needs at least two samples, got {}", self.len()));
         }
-        if let Some(i) = (0..self.len()).find(|&i| {
-            self.x(i)
-                .iter()
-                .chain(&self.labels[i])
-                .any(|v| !v.is_finite())
-        }) {
+        if let Some(i) = (0..self.len()).find(|&i| self.x(i).iter().chain(&self.labels[i]).any(|v| !v.is_finite())) {
             return Err(format!("sample {i} has a NaN or infinite value"));
         }
         Ok(())
@@ -119,11 +106,7 @@ pub fn train(
         let (mut dist_sum, mut insertions, mut removed) = (0.0, 0, 0);
         for i in 0..data.len() {
             if i % 256 == 0 && cancelled() {
-                return Ok(Trained {
-                    network: net,
-                    history,
-                    stopped_early: true,
-                });
+                return Ok(Trained { network: net, history, stopped_early: true });
             }
             let (d, inserted, r) = step(&mut net, data.x(i), data.labels[i], p, &mut scratch);
             dist_sum += d;
@@ -142,18 +125,10 @@ pub fn train(
         let control = on_epoch(&stats, &net);
         history.push(stats);
         if control == Control::Stop && epoch + 1 < p.epochs {
-            return Ok(Trained {
-                network: net,
-                history,
-                stopped_early: true,
-            });
+            return Ok(Trained { network: net, history, stopped_early: true });
         }
     }
-    Ok(Trained {
-        network: net,
-        history,
-        stopped_early: false,
-    })
+    Ok(Trained { network: net, history, stopped_early: false })
 }
 
 /// h ← h + τ·(α·(h0 − h) − S), the authors' discrete habituation, kept ≥ 0.
@@ -177,13 +152,7 @@ fn pull_label(label: &mut LabelBox, target: &LabelBox, rate: f64) {
 
 /// One sample: returns the BMU distance, whether a node was inserted, and
 /// how many nodes were removed.
-fn step(
-    net: &mut Network,
-    o: &[f64],
-    label: LabelBox,
-    p: &GwrParams,
-    s: &mut Scratch,
-) -> (f64, bool, usize) {
+fn step(net: &mut Network, o: &[f64], label: LabelBox, p: &GwrParams, s: &mut Scratch) -> (f64, bool, usize) {
     let Some(((b, db2), (sb, _))) = net.nearest_two(o) else {
         return (0.0, false, 0);
     };
@@ -191,12 +160,7 @@ fn step(
     let activity = (-dist).exp();
     let inserted = activity < p.insertion_threshold && net.habituation(b) < p.habituation_threshold;
     if inserted {
-        let w: Vec<f64> = net
-            .weight(b)
-            .iter()
-            .zip(o)
-            .map(|(w, x)| (w + x) / 2.0)
-            .collect();
+        let w: Vec<f64> = net.weight(b).iter().zip(o).map(|(w, x)| (w + x) / 2.0).collect();
         let lb = net.label(b);
         // Mean centre and mean size: the mean of the two boxes' corners.
         let l: LabelBox = std::array::from_fn(|k| (lb[k] + label[k]) / 2.0);
@@ -223,10 +187,7 @@ fn step(
 
 fn adapt(net: &mut Network, i: usize, o: &[f64], label: &LabelBox, eps: f64, h: f64) {
     let rate = eps * h;
-    net.weight_mut(i)
-        .iter_mut()
-        .zip(o)
-        .for_each(|(w, x)| *w += rate * (x - *w));
+    net.weight_mut(i).iter_mut().zip(o).for_each(|(w, x)| *w += rate * (x - *w));
     pull_label(net.label_mut(i), label, rate);
 }
 
@@ -237,10 +198,7 @@ mod tests {
     fn blobs(n: usize, seed: u64) -> TrainData {
         let mut rng = Rng::new(seed);
         let centres = [[0.2, 0.2], [0.8, 0.3], [0.5, 0.8]];
-        let mut d = TrainData {
-            dim: 2,
-            ..Default::default()
-        };
+        let mut d = TrainData { dim: 2, ..Default::default() };
         for i in 0..n {
             let c = centres[i % 3];
             d.xs.extend([c[0] + 0.05 * rng.normal(), c[1] + 0.05 * rng.normal()]);
@@ -252,33 +210,16 @@ mod tests {
     #[test]
     fn invariants_hold_after_every_epoch() {
         let data = blobs(600, 3);
-        let p = GwrParams {
-            insertion_threshold: 0.95,
-            epochs: 20,
-            max_age: 30,
-            ..Default::default()
-        };
+        let p = GwrParams { insertion_threshold: 0.95, epochs: 20, max_age: 30, ..Default::default() };
         let mut check = |s: &EpochStats, net: &Network| {
             for i in 0..net.len() {
-                assert!(
-                    !net.links(i).is_empty(),
-                    "epoch {}: node {i} has no edge",
-                    s.epoch
-                );
+                assert!(!net.links(i).is_empty(), "epoch {}: node {i} has no edge", s.epoch);
                 assert!(net.links(i).len() <= p.max_neighbours);
                 assert!(net.links(i).iter().all(|l| l.age <= p.max_age));
                 assert!((0.0..=1.0).contains(&net.habituation(i)));
-                assert!(net
-                    .weight(i)
-                    .iter()
-                    .chain(&net.label(i))
-                    .all(|v| v.is_finite()));
+                assert!(net.weight(i).iter().chain(&net.label(i)).all(|v| v.is_finite()));
                 for l in net.links(i) {
-                    assert_eq!(
-                        net.edge_age(l.node as usize, i),
-                        Some(l.age),
-                        "edges are symmetric"
-                    );
+                    assert_eq!(net.edge_age(l.node as usize, i), Some(l.age), "edges are symmetric");
                 }
             }
             Control::Continue
@@ -291,11 +232,7 @@ mod tests {
     #[test]
     fn deterministic_and_cancellable() {
         let data = blobs(300, 5);
-        let p = GwrParams {
-            epochs: 5,
-            seed: 9,
-            ..Default::default()
-        };
+        let p = GwrParams { epochs: 5, seed: 9, ..Default::default() };
         let a = train(&data, &p, &mut |_, _| Control::Continue, None).unwrap();
         let b = train(&data, &p, &mut |_, _| Control::Continue, None).unwrap();
         assert_eq!(a.network, b.network);
@@ -322,26 +259,8 @@ mod tests {
     fn bad_data_is_refused() {
         let mut d = blobs(10, 1);
         d.xs[3] = f64::NAN;
-        assert!(train(
-            &d,
-            &GwrParams::default(),
-            &mut |_, _| Control::Continue,
-            None
-        )
-        .unwrap_err()
-        .contains("sample 1"));
-        let one = TrainData {
-            dim: 2,
-            xs: vec![0.0, 0.0],
-            labels: vec![[0.0; 4]],
-        };
-        assert!(train(
-            &one,
-            &GwrParams::default(),
-            &mut |_, _| Control::Continue,
-            None
-        )
-        .unwrap_err()
-        .contains("two samples"));
+        assert!(train(&d, &GwrParams::default(), &mut |_, _| Control::Continue, None).unwrap_err().contains("sample 1"));
+        let one = TrainData { dim: 2, xs: vec![0.0, 0.0], labels: vec![[0.0; 4]] };
+        assert!(train(&one, &GwrParams::default(), &mut |_, _| Control::Continue, None).unwrap_err().contains("two samples"));
     }
 }

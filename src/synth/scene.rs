@@ -52,20 +52,12 @@ pub struct Scene {
 impl Scene {
     /// The scene of the real frames: one hand pointing at the middle cube.
     pub fn sample() -> Scene {
-        let cube = |color: &str, rgb: [u8; 3], x: f64, y: f64| Cube {
-            color: color.into(),
-            rgb,
-            bbox: BoxPx::new(x, y, x + 88.0, y + 98.0),
-        };
+        let cube =
+            |color: &str, rgb: [u8; 3], x: f64, y: f64| Cube { color: color.into(), rgb, bbox: BoxPx::new(x, y, x + 88.0, y + 98.0) };
         Scene {
             skin_rgb: [222, 160, 130],
             sleeve_rgb: [70, 72, 78],
-            hand: Some(HandPose {
-                tip: Point::new(300.0, 470.0),
-                dir: Point::new(0.0, 1.0),
-                scale: 1.0,
-                finger_extended: true,
-            }),
+            hand: Some(HandPose { tip: Point::new(300.0, 470.0), dir: Point::new(0.0, 1.0), scale: 1.0, finger_extended: true }),
             cubes: vec![
                 cube("red", [200, 45, 35], 140.0, 500.0),
                 cube("yellow", [235, 200, 30], 256.0, 560.0),
@@ -108,11 +100,7 @@ fn hand_shape(h: &HandPose) -> HandShape {
     let s = h.scale;
     let d = h.dir.scale(1.0 / h.dir.norm().max(1e-9));
     let side = Point::new(-d.y, d.x);
-    let finger_len = if h.finger_extended {
-        95.0 * s
-    } else {
-        20.0 * s
-    };
+    let finger_len = if h.finger_extended { 95.0 * s } else { 20.0 * s };
     let base = h.tip.minus(d.scale(finger_len));
     let palm_c = base.minus(d.scale(38.0 * s)).plus(side.scale(-12.0 * s));
     let knuckle_a = base.plus(side.scale(-8.0 * s)).minus(d.scale(5.0 * s));
@@ -137,23 +125,18 @@ pub fn render(scene: &Scene) -> RgbImage {
 pub fn render_sized(scene: &Scene, width: u32, height: u32) -> RgbImage {
     let mut img = RgbImage::new(width, height);
     let shape = scene.hand.as_ref().map(hand_shape);
-    let (sx, sy) = (
-        FRAME_WIDTH as f64 / width as f64,
-        FRAME_HEIGHT as f64 / height as f64,
-    );
-    img.par_chunks_exact_mut(width as usize * 3)
-        .enumerate()
-        .for_each(|(y, row)| {
-            for (x, px) in row.chunks_exact_mut(3).enumerate() {
-                let p = Point::new((x as f64 + 0.5) * sx, (y as f64 + 0.5) * sy);
-                let base = shade(scene, shape.as_ref(), p);
-                let n = (y as u64) << 32 | x as u64 ^ scene.seed.wrapping_mul(0x9e3779b97f4a7c15);
-                let noise = (hash01(n) + hash01(n ^ 0xabcdef) - 1.0) * scene.noise_sigma * 2.45;
-                for c in 0..3 {
-                    px[c] = (base[c] * scene.light_gain[c] + noise).clamp(0.0, 255.0) as u8;
-                }
+    let (sx, sy) = (FRAME_WIDTH as f64 / width as f64, FRAME_HEIGHT as f64 / height as f64);
+    img.par_chunks_exact_mut(width as usize * 3).enumerate().for_each(|(y, row)| {
+        for (x, px) in row.chunks_exact_mut(3).enumerate() {
+            let p = Point::new((x as f64 + 0.5) * sx, (y as f64 + 0.5) * sy);
+            let base = shade(scene, shape.as_ref(), p);
+            let n = (y as u64) << 32 | x as u64 ^ scene.seed.wrapping_mul(0x9e3779b97f4a7c15);
+            let noise = (hash01(n) + hash01(n ^ 0xabcdef) - 1.0) * scene.noise_sigma * 2.45;
+            for c in 0..3 {
+                px[c] = (base[c] * scene.light_gain[c] + noise).clamp(0.0, 255.0) as u8;
             }
-        });
+        }
+    });
     img
 }
 
@@ -191,11 +174,7 @@ fn shade_hand(scene: &Scene, h: &HandShape, p: Point) -> Option<[f32; 3]> {
         return None;
     }
     // Rounder edges are darker; the finger's side is lit from the left.
-    let edge = if d_f < fr {
-        (d_f / fr) as f32
-    } else {
-        palm_q.sqrt().min(1.0) as f32
-    };
+    let edge = if d_f < fr { (d_f / fr) as f32 } else { palm_q.sqrt().min(1.0) as f32 };
     let k = 1.0 - 0.22 * edge * edge;
     Some(skin.map(|c| c * k))
 }
@@ -207,11 +186,7 @@ fn shade_cube(cube: &Cube, p: Point) -> [f32; 3] {
     let mut k = if top { 1.08 } else { 0.92 - 0.12 * u as f32 };
     // Pips: three dimples on the front face.
     let pips = [(0.3, 0.45), (0.5, 0.62), (0.7, 0.8)];
-    if !top
-        && pips
-            .iter()
-            .any(|&(px, py)| (u - px).powi(2) + (v - py).powi(2) < 0.005)
-    {
+    if !top && pips.iter().any(|&(px, py)| (u - px).powi(2) + (v - py).powi(2) < 0.005) {
         k *= 0.8;
     }
     cube.rgb.map(|c| (c as f32 * k).min(255.0))
@@ -229,10 +204,8 @@ fn shade_backdrop(p: Point) -> [f32; 3] {
 fn shade_table(p: Point) -> [f32; 3] {
     // Seams: two lines converging to a vanishing point above the frame, one across.
     let vp = Point::new(350.0, -400.0);
-    let seam = [Point::new(130.0, 950.0), Point::new(570.0, 950.0)]
-        .iter()
-        .any(|&b| segment_dist(p, vp, b) < 1.5)
-        || (p.y - 470.0).abs() < 1.2;
+    let seam =
+        [Point::new(130.0, 950.0), Point::new(570.0, 950.0)].iter().any(|&b| segment_dist(p, vp, b) < 1.5) || (p.y - 470.0).abs() < 1.2;
     if seam {
         return [25.0, 45.0, 90.0];
     }
@@ -250,11 +223,7 @@ mod tests {
         let img = render(&scene);
         assert_eq!(img.dimensions(), (FRAME_WIDTH, FRAME_HEIGHT));
         let at = |x: u32, y: u32| img.get_pixel(x, y).0;
-        assert!(
-            at(300, 440)[0] > 150,
-            "finger is skin-coloured: {:?}",
-            at(300, 440)
-        );
+        assert!(at(300, 440)[0] > 150, "finger is skin-coloured: {:?}", at(300, 440));
         assert!(at(300, 610)[0] > 180 && at(300, 610)[2] < 80, "yellow cube");
         assert!(at(650, 900)[2] > 120 && at(650, 900)[0] < 80, "blue table");
         assert!(at(650, 50)[0] > 200, "white curtain");

@@ -36,11 +36,7 @@ pub fn chroma(r: u8, g: u8, b: u8) -> (u8, u8) {
 /// Full conversion of one RGB pixel.
 pub fn rgb_to_ycbcr(r: u8, g: u8, b: u8) -> YCbCr {
     let (cb, cr) = chroma(r, g, b);
-    YCbCr {
-        y: luma(r, g, b).clamp(0, 255) as u8,
-        cb,
-        cr,
-    }
+    YCbCr { y: luma(r, g, b).clamp(0, 255) as u8, cb, cr }
 }
 
 /// HSV in OpenCV's 8-bit convention: H in 0..=180 (degrees / 2), S and V in 0..=255.
@@ -95,11 +91,7 @@ pub fn rgb_to_hsv(r: u8, g: u8, b: u8) -> Hsv {
     if h < 0 {
         h += 180;
     }
-    Hsv {
-        h: h as u8,
-        s: s as u8,
-        v: v as u8,
-    }
+    Hsv { h: h as u8, s: s as u8, v: v as u8 }
 }
 
 #[cfg(test)]
@@ -117,59 +109,17 @@ mod tests {
     #[test]
     fn ycbcr_matches_opencv_values() {
         // cv2.cvtColor(np.uint8([[[255,0,0]]]), cv2.COLOR_RGB2YCrCb) == [76, 255, 85]
-        assert_eq!(
-            rgb_to_ycbcr(255, 0, 0),
-            YCbCr {
-                y: 76,
-                cr: 255,
-                cb: 85
-            }
-        );
+        assert_eq!(rgb_to_ycbcr(255, 0, 0), YCbCr { y: 76, cr: 255, cb: 85 });
         // pure blue -> [29, 107, 255]
-        assert_eq!(
-            rgb_to_ycbcr(0, 0, 255),
-            YCbCr {
-                y: 29,
-                cr: 107,
-                cb: 255
-            }
-        );
+        assert_eq!(rgb_to_ycbcr(0, 0, 255), YCbCr { y: 29, cr: 107, cb: 255 });
     }
 
     #[test]
     fn hsv_primaries_match_opencv() {
-        assert_eq!(
-            rgb_to_hsv(255, 0, 0),
-            Hsv {
-                h: 0,
-                s: 255,
-                v: 255
-            }
-        );
-        assert_eq!(
-            rgb_to_hsv(0, 255, 0),
-            Hsv {
-                h: 60,
-                s: 255,
-                v: 255
-            }
-        );
-        assert_eq!(
-            rgb_to_hsv(0, 0, 255),
-            Hsv {
-                h: 120,
-                s: 255,
-                v: 255
-            }
-        );
-        assert_eq!(
-            rgb_to_hsv(255, 255, 0),
-            Hsv {
-                h: 30,
-                s: 255,
-                v: 255
-            }
-        );
+        assert_eq!(rgb_to_hsv(255, 0, 0), Hsv { h: 0, s: 255, v: 255 });
+        assert_eq!(rgb_to_hsv(0, 255, 0), Hsv { h: 60, s: 255, v: 255 });
+        assert_eq!(rgb_to_hsv(0, 0, 255), Hsv { h: 120, s: 255, v: 255 });
+        assert_eq!(rgb_to_hsv(255, 255, 0), Hsv { h: 30, s: 255, v: 255 });
         assert_eq!(rgb_to_hsv(10, 10, 10), Hsv { h: 0, s: 0, v: 10 });
         assert_eq!(rgb_to_hsv(0, 0, 0), Hsv { h: 0, s: 0, v: 0 });
         // magenta (255, 0, 255) -> H 150

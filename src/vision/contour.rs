@@ -4,16 +4,7 @@ use super::regions::Region;
 use crate::geometry::Point;
 
 /// The 8 neighbour steps clockwise on screen (y down), starting west.
-const STEPS: [(i32, i32); 8] = [
-    (-1, 0),
-    (-1, -1),
-    (0, -1),
-    (1, -1),
-    (1, 0),
-    (1, 1),
-    (0, 1),
-    (-1, 1),
-];
+const STEPS: [(i32, i32); 8] = [(-1, 0), (-1, -1), (0, -1), (1, -1), (1, 0), (1, 1), (0, 1), (-1, 1)];
 
 fn step_index(d: (i32, i32)) -> usize {
     STEPS.iter().position(|&s| s == d).unwrap_or(0)
@@ -31,14 +22,9 @@ pub fn outer_contour(region: &Region) -> Vec<Point> {
         return Vec::new();
     };
     let start = ((first.x1 - region.min_x + 1) as i32, 1i32);
-    let to_image =
-        |p: (i32, i32)| Point::new((p.0 + ox as i32 - 1) as f64, (p.1 + oy as i32 - 1) as f64);
+    let to_image = |p: (i32, i32)| Point::new((p.0 + ox as i32 - 1) as f64, (p.1 + oy as i32 - 1) as f64);
     // Clockwise from the west neighbour (background) for the first step.
-    let Some(pos1) = (0..8)
-        .map(|k| STEPS[k])
-        .map(|d| (start.0 + d.0, start.1 + d.1))
-        .find(|&p| on(p.0, p.1))
-    else {
+    let Some(pos1) = (0..8).map(|k| STEPS[k]).map(|d| (start.0 + d.0, start.1 + d.1)).find(|&p| on(p.0, p.1)) else {
         return vec![to_image(start)];
     };
     let (mut prev, mut cur) = (pos1, start);
@@ -47,11 +33,7 @@ pub fn outer_contour(region: &Region) -> Vec<Point> {
         out.push(to_image(cur));
         // Counter-clockwise from just before the direction back to `prev`.
         let back = step_index((prev.0 - cur.0, prev.1 - cur.1));
-        let next = (1..=8)
-            .map(|k| STEPS[(back + 8 - k) % 8])
-            .map(|d| (cur.0 + d.0, cur.1 + d.1))
-            .find(|&p| on(p.0, p.1))
-            .unwrap_or(prev);
+        let next = (1..=8).map(|k| STEPS[(back + 8 - k) % 8]).map(|d| (cur.0 + d.0, cur.1 + d.1)).find(|&p| on(p.0, p.1)).unwrap_or(prev);
         if next == start && cur == pos1 {
             break;
         }
@@ -147,10 +129,7 @@ pub fn contour_centroid(contour: &[Point]) -> Option<(f64, Point)> {
     if m00.abs() < 1e-9 {
         return None;
     }
-    Some((
-        m00.abs() / 2.0,
-        Point::new(m10 / (3.0 * m00), m01 / (3.0 * m00)),
-    ))
+    Some((m00.abs() / 2.0, Point::new(m10 / (3.0 * m00), m01 / (3.0 * m00))))
 }
 
 #[cfg(test)]
@@ -176,9 +155,7 @@ mod tests {
             }
             let region = largest_region(&m).unwrap();
             let (crop, (ox, oy)) = region.to_cropped_mask(1);
-            let gray = image::GrayImage::from_fn(crop.width(), crop.height(), |a, b| {
-                image::Luma([crop.get(a, b) as u8])
-            });
+            let gray = image::GrayImage::from_fn(crop.width(), crop.height(), |a, b| image::Luma([crop.get(a, b) as u8]));
             let theirs: Vec<Point> = find_contours::<i32>(&gray)
                 .into_iter()
                 .find(|c| c.border_type == BorderType::Outer)
@@ -202,9 +179,7 @@ mod tests {
         let c = outer_contour(&largest_region(&m).unwrap());
         // Perimeter pixels of a 10×5 block.
         assert_eq!(c.len(), 2 * (10 + 5) - 4);
-        assert!(c
-            .iter()
-            .all(|p| (3.0..=12.0).contains(&p.x) && (5.0..=9.0).contains(&p.y)));
+        assert!(c.iter().all(|p| (3.0..=12.0).contains(&p.x) && (5.0..=9.0).contains(&p.y)));
         let (area, cen) = contour_centroid(&c).unwrap();
         assert_eq!(area, 9.0 * 4.0);
         assert_eq!(cen, Point::new(7.5, 7.0));
@@ -226,27 +201,13 @@ mod tests {
             chain.push(Point::new(3.0, y as f64));
         }
         let corners = compress_chain(&chain);
-        assert_eq!(
-            corners,
-            [
-                Point::new(3.0, 5.0),
-                Point::new(12.0, 5.0),
-                Point::new(12.0, 9.0),
-                Point::new(3.0, 9.0)
-            ]
-        );
+        assert_eq!(corners, [Point::new(3.0, 5.0), Point::new(12.0, 5.0), Point::new(12.0, 9.0), Point::new(3.0, 9.0)]);
         assert_eq!(contour_centroid(&corners), contour_centroid(&chain));
         // Perimeter 2·(9 + 4) = 26 px at 2 px spacing: 13 points.
         let r = resample_closed(&corners, 2.0);
         assert_eq!(r.len(), 13);
         assert_eq!(r[1], Point::new(5.0, 5.0));
-        assert_eq!(
-            r[5],
-            Point::new(12.0, 6.0),
-            "steps go round corners by arc length"
-        );
-        assert!(r
-            .iter()
-            .all(|p| p.x == 3.0 || p.x == 12.0 || p.y == 5.0 || p.y == 9.0));
+        assert_eq!(r[5], Point::new(12.0, 6.0), "steps go round corners by arc length");
+        assert!(r.iter().all(|p| p.x == 3.0 || p.x == 12.0 || p.y == 5.0 || p.y == 9.0));
     }
 }

@@ -28,17 +28,10 @@ pub fn fit_line_l2(points: &[Point]) -> Option<Line> {
         syy += d.y * d.y;
     }
     let eig = SymmetricEigen::new(Matrix2::new(sxx, sxy, sxy, syy));
-    let k = if eig.eigenvalues[0] >= eig.eigenvalues[1] {
-        0
-    } else {
-        1
-    };
+    let k = if eig.eigenvalues[0] >= eig.eigenvalues[1] { 0 } else { 1 };
     let v = eig.eigenvectors.column(k);
     let dir = Point::new(v[0], v[1]);
-    (dir.norm() > 0.0).then(|| Line {
-        point: c,
-        dir: dir.scale(1.0 / dir.norm()),
-    })
+    (dir.norm() > 0.0).then(|| Line { point: c, dir: dir.scale(1.0 / dir.norm()) })
 }
 
 /// The GWR's view of one hand.
@@ -57,24 +50,14 @@ pub struct HandFeatures {
 impl HandFeatures {
     /// V = (α, c_x, c_y, ρ_x, ρ_y).
     pub fn vector(&self) -> [f64; 5] {
-        [
-            self.alpha_deg,
-            self.centroid.x,
-            self.centroid.y,
-            self.fingertip.x,
-            self.fingertip.y,
-        ]
+        [self.alpha_deg, self.centroid.x, self.centroid.y, self.fingertip.x, self.fingertip.y]
     }
 }
 
 /// α from a pointing direction: the direction is flipped to point down
 /// (y grows downwards), then measured against (−1, 0).
 pub fn alpha_deg(dir: Point) -> f64 {
-    let down = if dir.y < 0.0 || (dir.y == 0.0 && dir.x > 0.0) {
-        dir.scale(-1.0)
-    } else {
-        dir
-    };
+    let down = if dir.y < 0.0 || (dir.y == 0.0 && dir.x > 0.0) { dir.scale(-1.0) } else { dir };
     down.y.atan2(-down.x).to_degrees()
 }
 
@@ -85,13 +68,7 @@ pub fn hand_features(contour: &[Point], centroid: Point, fingertip: Point) -> Op
         let t = (fingertip.y - pd.point.y) / pd.dir.y;
         pd.point.plus(pd.dir.scale(t))
     });
-    Some(HandFeatures {
-        alpha_deg: alpha_deg(pd.dir),
-        pointing_direction: pd,
-        intersection,
-        centroid,
-        fingertip,
-    })
+    Some(HandFeatures { alpha_deg: alpha_deg(pd.dir), pointing_direction: pd, intersection, centroid, fingertip })
 }
 
 #[cfg(test)]
@@ -100,9 +77,7 @@ mod tests {
 
     #[test]
     fn line_fit_recovers_a_diagonal() {
-        let pts: Vec<Point> = (0..20)
-            .map(|i| Point::new(i as f64, 2.0 * i as f64 + 1.0))
-            .collect();
+        let pts: Vec<Point> = (0..20).map(|i| Point::new(i as f64, 2.0 * i as f64 + 1.0)).collect();
         let l = fit_line_l2(&pts).unwrap();
         assert!((l.dir.y / l.dir.x - 2.0).abs() < 1e-9);
     }

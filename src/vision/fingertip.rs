@@ -32,12 +32,7 @@ pub struct FingertipCluster {
 /// The triangle at every hull point. The contour is closed, so steps wrap
 /// around (the authors' code clamps at the ends instead, which degenerates
 /// the triangle near the contour's start).
-pub fn hull_triangles(
-    contour: &[Point],
-    hull: &[usize],
-    step: usize,
-    max_angle_deg: f64,
-) -> Vec<HullTriangle> {
+pub fn hull_triangles(contour: &[Point], hull: &[usize], step: usize, max_angle_deg: f64) -> Vec<HullTriangle> {
     let n = contour.len();
     if n == 0 {
         return Vec::new();
@@ -49,14 +44,7 @@ pub fn hull_triangles(
             let p1 = contour[(i + n - step) % n];
             let p2 = contour[(i + step) % n];
             let delta_deg = angle_deg(p0, p1, p2);
-            HullTriangle {
-                hull_index: i,
-                p0,
-                p1,
-                p2,
-                delta_deg,
-                candidate: delta_deg < max_angle_deg,
-            }
+            HullTriangle { hull_index: i, p0, p1, p2, delta_deg, candidate: delta_deg < max_angle_deg }
         })
         .collect()
 }
@@ -66,9 +54,7 @@ pub fn hull_triangles(
 /// with steps of at most `cut_px` (scipy's `fclusterdata(..., 'distance')`).
 /// Clusters are ordered by their first member.
 pub fn cluster_candidates(triangles: &[HullTriangle], cut_px: f64) -> Vec<FingertipCluster> {
-    let cand: Vec<usize> = (0..triangles.len())
-        .filter(|&i| triangles[i].candidate)
-        .collect();
+    let cand: Vec<usize> = (0..triangles.len()).filter(|&i| triangles[i].candidate).collect();
     let mut label: Vec<usize> = (0..cand.len()).collect();
     // Few candidates per hand: quadratic linking is cheaper than a tree.
     for a in 0..cand.len() {
@@ -77,10 +63,7 @@ pub fn cluster_candidates(triangles: &[HullTriangle], cut_px: f64) -> Vec<Finger
                 let (la, lb) = (label[a], label[b]);
                 if la != lb {
                     let (keep, drop) = (la.min(lb), la.max(lb));
-                    label
-                        .iter_mut()
-                        .filter(|l| **l == drop)
-                        .for_each(|l| *l = keep);
+                    label.iter_mut().filter(|l| **l == drop).for_each(|l| *l = keep);
                 }
             }
         }
@@ -91,21 +74,10 @@ pub fn cluster_candidates(triangles: &[HullTriangle], cut_px: f64) -> Vec<Finger
     roots
         .into_iter()
         .map(|root| {
-            let members: Vec<usize> = (0..cand.len())
-                .filter(|&k| label[k] == root)
-                .map(|k| cand[k])
-                .collect();
-            let mean = |f: fn(&HullTriangle) -> Point| {
-                centroid(members.iter().map(|&m| f(&triangles[m]))).unwrap_or_default()
-            };
+            let members: Vec<usize> = (0..cand.len()).filter(|&k| label[k] == root).map(|k| cand[k]).collect();
+            let mean = |f: fn(&HullTriangle) -> Point| centroid(members.iter().map(|&m| f(&triangles[m]))).unwrap_or_default();
             let (rho, psi1, psi2) = (mean(|t| t.p0), mean(|t| t.p1), mean(|t| t.p2));
-            FingertipCluster {
-                members,
-                rho,
-                psi1,
-                psi2,
-                psi3: psi1.midpoint(psi2),
-            }
+            FingertipCluster { members, rho, psi1, psi2, psi3: psi1.midpoint(psi2) }
         })
         .collect()
 }
@@ -113,21 +85,12 @@ pub fn cluster_candidates(triangles: &[HullTriangle], cut_px: f64) -> Vec<Finger
 /// The pointing-intention test: exactly one fingertip cluster, and at most
 /// `max_defects` defect points inside the circle around ρ whose radius is
 /// ρ's distance to the hand centroid.
-pub fn is_pointing(
-    clusters: &[FingertipCluster],
-    defects: &[Defect],
-    contour: &[Point],
-    hand_centroid: Point,
-    max_defects: usize,
-) -> bool {
+pub fn is_pointing(clusters: &[FingertipCluster], defects: &[Defect], contour: &[Point], hand_centroid: Point, max_defects: usize) -> bool {
     let [only] = clusters else {
         return false;
     };
     let radius = only.rho.dist(hand_centroid);
-    let inside = defects
-        .iter()
-        .filter(|d| contour[d.far].dist(only.rho) < radius)
-        .count();
+    let inside = defects.iter().filter(|d| contour[d.far].dist(only.rho) < radius).count();
     inside <= max_defects
 }
 
@@ -149,13 +112,7 @@ mod tests {
 
     #[test]
     fn chain_links_into_one_cluster() {
-        let t = vec![
-            tri(0.0, 0.0, true),
-            tri(15.0, 0.0, true),
-            tri(30.0, 0.0, true),
-            tri(100.0, 0.0, true),
-            tri(5.0, 0.0, false),
-        ];
+        let t = vec![tri(0.0, 0.0, true), tri(15.0, 0.0, true), tri(30.0, 0.0, true), tri(100.0, 0.0, true), tri(5.0, 0.0, false)];
         let c = cluster_candidates(&t, 20.0);
         assert_eq!(c.len(), 2);
         assert_eq!(c[0].members, vec![0, 1, 2]);

@@ -82,18 +82,8 @@ pub fn find_hand(cleaned: &BitMask, params: &HandParams) -> Option<Hand> {
         Some((_, c)) => c,
         None => region_mean(&region),
     };
-    let bbox = [
-        region.min_x,
-        region.min_y,
-        region.max_x - region.min_x + 1,
-        region.max_y - region.min_y + 1,
-    ];
-    Some(Hand {
-        contour,
-        bbox,
-        area_px: region.area,
-        centroid,
-    })
+    let bbox = [region.min_x, region.min_y, region.max_x - region.min_x + 1, region.max_y - region.min_y + 1];
+    Some(Hand { contour, bbox, area_px: region.area, centroid })
 }
 
 fn region_mean(region: &super::regions::Region) -> Point {
@@ -109,12 +99,7 @@ fn region_mean(region: &super::regions::Region) -> Point {
 /// The search window `[x1, y1, x2, y2)` around a previous hand box.
 pub fn search_window(last_bbox: [u32; 4], padding: u32, width: u32, height: u32) -> [u32; 4] {
     let [x, y, w, h] = last_bbox;
-    [
-        x.saturating_sub(padding),
-        y.saturating_sub(padding),
-        (x + w + padding).min(width),
-        (y + h + padding).min(height),
-    ]
+    [x.saturating_sub(padding), y.saturating_sub(padding), (x + w + padding).min(width), (y + h + padding).min(height)]
 }
 
 /// The mask inside `window` blurred and re-thresholded, as the authors track
@@ -125,9 +110,7 @@ pub fn window_mask(skin_raw: &BitMask, window: [u32; 4], params: &HandParams) ->
     if x1 >= x2 || y1 >= y2 {
         return out;
     }
-    let crop = GrayImage::from_fn(x2 - x1, y2 - y1, |x, y| {
-        image::Luma([if skin_raw.get(x + x1, y + y1) { 255 } else { 0 }])
-    });
+    let crop = GrayImage::from_fn(x2 - x1, y2 - y1, |x, y| image::Luma([if skin_raw.get(x + x1, y + y1) { 255 } else { 0 }]));
     let blurred = if params.track_blur_px > 1 {
         imageproc::filter::separable_filter_equal(&crop, &gaussian_kernel(params.track_blur_px))
     } else {
@@ -146,9 +129,7 @@ pub fn gaussian_kernel(size: u32) -> Vec<f32> {
     let size = size | 1;
     let sigma = 0.3 * ((size as f32 - 1.0) * 0.5 - 1.0) + 0.8;
     let half = (size / 2) as i32;
-    let k: Vec<f32> = (-half..=half)
-        .map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp())
-        .collect();
+    let k: Vec<f32> = (-half..=half).map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp()).collect();
     let sum: f32 = k.iter().sum();
     k.into_iter().map(|v| v / sum).collect()
 }
@@ -173,11 +154,7 @@ mod tests {
         let hand = find_hand(&m, &HandParams::default()).unwrap();
         assert_eq!(hand.bbox, [10, 10, 60, 80]);
         assert_eq!(hand.area_px, 4800);
-        assert!(
-            (hand.centroid.x - 39.5).abs() < 0.1 && (hand.centroid.y - 49.5).abs() < 0.1,
-            "{:?}",
-            hand.centroid
-        );
+        assert!((hand.centroid.x - 39.5).abs() < 0.1 && (hand.centroid.y - 49.5).abs() < 0.1, "{:?}", hand.centroid);
     }
 
     #[test]

@@ -24,17 +24,9 @@ fn bounds(colors: &[ObjectColor]) -> Vec<Bounds> {
     let b = |color: usize, r: &HsvRange| Bounds {
         color,
         lo: [r.h[0], r.s[0], r.v[0]],
-        span: [
-            r.h[1].saturating_sub(r.h[0]),
-            r.s[1].saturating_sub(r.s[0]),
-            r.v[1].saturating_sub(r.v[0]),
-        ],
+        span: [r.h[1].saturating_sub(r.h[0]), r.s[1].saturating_sub(r.s[0]), r.v[1].saturating_sub(r.v[0])],
     };
-    colors
-        .iter()
-        .enumerate()
-        .flat_map(|(c, col)| col.ranges.iter().map(move |r| b(c, r)))
-        .collect()
+    colors.iter().enumerate().flat_map(|(c, col)| col.ranges.iter().map(move |r| b(c, r))).collect()
 }
 
 /// `round(num / d)` for 1 ≤ d ≤ 255 and 0 < num < 2^21, in f32.
@@ -61,10 +53,7 @@ fn hdiv(d: i32) -> i32 {
 
 /// H, S, V of one block of planes into `hsv` (three planes of 64).
 #[inline(always)]
-#[expect(
-    clippy::needless_range_loop,
-    reason = "indexing six arrays by lane keeps the loop vectorisable"
-)]
+#[expect(clippy::needless_range_loop, reason = "indexing six arrays by lane keeps the loop vectorisable")]
 fn hsv_block(p: &Planes, hsv: &mut [[u8; BLOCK]; 3]) {
     let round = 1 << (HSV_SHIFT - 1);
     for k in 0..BLOCK {
@@ -76,8 +65,7 @@ fn hsv_block(p: &Planes, hsv: &mut [[u8; BLOCK]; 3]) {
         let s = (diff * sdiv(v) + round) >> HSV_SHIFT;
         // Branch-free selects, as OpenCV: all-ones masks where V is R or G.
         let (is_r, is_g) = (-((v == r) as i32), -((v == g) as i32));
-        let num = (is_r & (g - b))
-            | (!is_r & ((is_g & (b - r + 2 * diff)) | (!is_g & (r - g + 4 * diff))));
+        let num = (is_r & (g - b)) | (!is_r & ((is_g & (b - r + 2 * diff)) | (!is_g & (r - g + 4 * diff))));
         let h = (num * hdiv(diff) + round) >> HSV_SHIFT;
         hsv[0][k] = (h + ((h >> 31) & 180)) as u8;
         hsv[1][k] = s as u8;
@@ -120,15 +108,7 @@ fn row_body(
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn row_avx2(px: &[u8], ranges: &[Bounds], n_colors: usize, wpr: usize, out: &mut [u64]) {
-    row_body(
-        px,
-        ranges,
-        n_colors,
-        wpr,
-        out,
-        |c, p| deinterleave_avx2(c, p),
-        |f| pack_flags_avx2(f),
-    )
+    row_body(px, ranges, n_colors, wpr, out, |c, p| deinterleave_avx2(c, p), |f| pack_flags_avx2(f))
 }
 
 fn row(px: &[u8], ranges: &[Bounds], n_colors: usize, wpr: usize, out: &mut [u64]) {
@@ -137,15 +117,7 @@ fn row(px: &[u8], ranges: &[Bounds], n_colors: usize, wpr: usize, out: &mut [u64
         // SAFETY: the CPU supports AVX2, checked just above.
         return unsafe { row_avx2(px, ranges, n_colors, wpr, out) };
     }
-    row_body(
-        px,
-        ranges,
-        n_colors,
-        wpr,
-        out,
-        deinterleave_scalar,
-        pack_flags_scalar,
-    )
+    row_body(px, ranges, n_colors, wpr, out, deinterleave_scalar, pack_flags_scalar)
 }
 
 /// The raw in-range mask of every colour (a pixel is in a colour when any of
@@ -167,8 +139,7 @@ pub fn color_masks(img: &RgbImage, colors: &[ObjectColor]) -> Vec<BitMask> {
         .for_each(|(out, px)| row(px, &ranges, k, wpr, out));
     for (y, row) in words.chunks_exact(k * wpr).enumerate() {
         for (c, m) in masks.iter_mut().enumerate() {
-            m.row_mut(y as u32)
-                .copy_from_slice(&row[c * wpr..(c + 1) * wpr]);
+            m.row_mut(y as u32).copy_from_slice(&row[c * wpr..(c + 1) * wpr]);
         }
     }
     masks
@@ -210,13 +181,7 @@ mod tests {
             for (px, py, p) in img.enumerate_pixels() {
                 let hsv = rgb_to_hsv(p.0[0], p.0[1], p.0[2]);
                 let want = color.ranges.iter().any(|r| r.contains(hsv.h, hsv.s, hsv.v));
-                assert_eq!(
-                    masks[c].get(px, py),
-                    want,
-                    "{} at ({px}, {py}) {:?} {hsv:?}",
-                    color.name,
-                    p.0
-                );
+                assert_eq!(masks[c].get(px, py), want, "{} at ({px}, {py}) {:?} {hsv:?}", color.name, p.0);
             }
         }
     }

@@ -11,32 +11,20 @@ pub fn convex_hull_indices(contour: &[Point]) -> Vec<usize> {
     let mut order: Vec<usize> = (0..contour.len()).collect();
     order.sort_by(|&a, &b| {
         let (p, q) = (contour[a], contour[b]);
-        p.x.total_cmp(&q.x)
-            .then(p.y.total_cmp(&q.y))
-            .then(a.cmp(&b))
+        p.x.total_cmp(&q.x).then(p.y.total_cmp(&q.y)).then(a.cmp(&b))
     });
     order.dedup_by(|a, b| contour[*a] == contour[*b]);
     if order.len() < 3 {
         return order;
     }
     // Andrew's monotone chain: lower then upper chain, dropping non-left turns.
-    let turn = |o: usize, a: usize, b: usize| {
-        contour[a]
-            .minus(contour[o])
-            .cross(contour[b].minus(contour[o]))
-    };
+    let turn = |o: usize, a: usize, b: usize| contour[a].minus(contour[o]).cross(contour[b].minus(contour[o]));
     let mut hull: Vec<usize> = Vec::with_capacity(order.len() + 1);
     for pass in 0..2 {
         let start = hull.len();
-        let iter: Box<dyn Iterator<Item = &usize>> = if pass == 0 {
-            Box::new(order.iter())
-        } else {
-            Box::new(order.iter().rev())
-        };
+        let iter: Box<dyn Iterator<Item = &usize>> = if pass == 0 { Box::new(order.iter()) } else { Box::new(order.iter().rev()) };
         for &i in iter {
-            while hull.len() >= start + 2
-                && turn(hull[hull.len() - 2], hull[hull.len() - 1], i) <= 0.0
-            {
+            while hull.len() >= start + 2 && turn(hull[hull.len() - 2], hull[hull.len() - 1], i) <= 0.0 {
                 hull.pop();
             }
             hull.push(i);
@@ -75,11 +63,7 @@ pub fn convexity_defects(contour: &[Point], hull: &[usize], min_depth_px: f64) -
         let mut i = (start + 1) % n;
         while i != end {
             let p = contour[i];
-            let d = if len > 0.0 {
-                ab.cross(p.minus(a)).abs() / len
-            } else {
-                p.dist(a)
-            };
+            let d = if len > 0.0 { ab.cross(p.minus(a)).abs() / len } else { p.dist(a) };
             if best.is_none_or(|(_, bd)| d > bd) {
                 best = Some((i, d));
             }
@@ -87,12 +71,7 @@ pub fn convexity_defects(contour: &[Point], hull: &[usize], min_depth_px: f64) -
         }
         if let Some((far, depth_px)) = best {
             if depth_px > min_depth_px {
-                out.push(Defect {
-                    start,
-                    end,
-                    far,
-                    depth_px,
-                });
+                out.push(Defect { start, end, far, depth_px });
             }
         }
     }
@@ -109,27 +88,14 @@ mod tests {
 
     #[test]
     fn hull_of_square_with_inner_and_edge_points() {
-        let c = pts(&[
-            (0.0, 0.0),
-            (5.0, 0.0),
-            (10.0, 0.0),
-            (10.0, 10.0),
-            (5.0, 4.0),
-            (0.0, 10.0),
-        ]);
+        let c = pts(&[(0.0, 0.0), (5.0, 0.0), (10.0, 0.0), (10.0, 10.0), (5.0, 4.0), (0.0, 10.0)]);
         assert_eq!(convex_hull_indices(&c), vec![0, 2, 3, 5]);
     }
 
     #[test]
     fn notch_gives_one_defect() {
         // A "V" notch at the top of a square.
-        let c = pts(&[
-            (0.0, 0.0),
-            (5.0, 6.0),
-            (10.0, 0.0),
-            (10.0, 10.0),
-            (0.0, 10.0),
-        ]);
+        let c = pts(&[(0.0, 0.0), (5.0, 6.0), (10.0, 0.0), (10.0, 10.0), (0.0, 10.0)]);
         let hull = convex_hull_indices(&c);
         let d = convexity_defects(&c, &hull, 4.0);
         assert_eq!(d.len(), 1);

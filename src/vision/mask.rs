@@ -19,12 +19,7 @@ impl BitMask {
     /// An all-zero mask.
     pub fn new(width: u32, height: u32) -> Self {
         let words_per_row = (width as usize).div_ceil(64);
-        Self {
-            width,
-            height,
-            words_per_row,
-            words: vec![0; words_per_row * height as usize],
-        }
+        Self { width, height, words_per_row, words: vec![0; words_per_row * height as usize] }
     }
 
     pub fn width(&self) -> u32 {
@@ -79,16 +74,8 @@ impl BitMask {
         let (first, last) = (x1 as usize / 64, (x2 as usize - 1) / 64);
         for (wi, word) in row.iter_mut().enumerate().take(last + 1).skip(first) {
             let lo = if wi == first { x1 as usize % 64 } else { 0 };
-            let hi = if wi == last {
-                (x2 as usize - 1) % 64 + 1
-            } else {
-                64
-            };
-            let bits = if hi - lo == 64 {
-                u64::MAX
-            } else {
-                ((1u64 << (hi - lo)) - 1) << lo
-            };
+            let hi = if wi == last { (x2 as usize - 1) % 64 + 1 } else { 64 };
+            let bits = if hi - lo == 64 { u64::MAX } else { ((1u64 << (hi - lo)) - 1) << lo };
             *word |= bits;
         }
     }
@@ -135,19 +122,12 @@ impl BitMask {
     /// Pixel-wise AND, OR or AND-NOT with a mask of the same size.
     pub fn or_assign(&mut self, o: &BitMask) {
         debug_assert_eq!((self.width, self.height), (o.width, o.height));
-        self.words
-            .iter_mut()
-            .zip(&o.words)
-            .for_each(|(a, b)| *a |= b);
+        self.words.iter_mut().zip(&o.words).for_each(|(a, b)| *a |= b);
     }
 
     /// Number of pixels set in both masks.
     pub fn and_count(&self, o: &BitMask) -> u64 {
-        self.words
-            .iter()
-            .zip(&o.words)
-            .map(|(a, b)| (a & b).count_ones() as u64)
-            .sum()
+        self.words.iter().zip(&o.words).map(|(a, b)| (a & b).count_ones() as u64).sum()
     }
 
     /// From an 8-bit image: a pixel is on where it is over `threshold`.
@@ -163,9 +143,7 @@ impl BitMask {
 
     /// To an 8-bit image with 0 and 255.
     pub fn to_gray(&self) -> GrayImage {
-        GrayImage::from_fn(self.width, self.height, |x, y| {
-            image::Luma([if self.get(x, y) { 255 } else { 0 }])
-        })
+        GrayImage::from_fn(self.width, self.height, |x, y| image::Luma([if self.get(x, y) { 255 } else { 0 }]))
     }
 
     /// Erosion by a `kw × kh` rectangle, anchored at its centre as OpenCV
@@ -198,11 +176,7 @@ impl BitMask {
         let wpr = self.words_per_row.max(1);
         let occupied = |r: &[u64]| r.iter().any(|&w| w != 0);
         let first = self.words.chunks_exact(wpr).position(occupied)? as u32;
-        let last = self
-            .words
-            .chunks_exact(wpr)
-            .rposition(occupied)
-            .unwrap_or(first as usize) as u32;
+        let last = self.words.chunks_exact(wpr).rposition(occupied).unwrap_or(first as usize) as u32;
         Some((first, last))
     }
 
@@ -219,14 +193,7 @@ impl BitMask {
         let (ay, below) = (kh / 2, kh - 1 - kh / 2);
         // Erosion keeps pixels only where the input row is occupied;
         // dilation spreads `ay` rows down and `below` rows up.
-        let (out_first, out_last) = if erode {
-            (first, last)
-        } else {
-            (
-                first.saturating_sub(below),
-                (last + ay).min(self.height - 1),
-            )
-        };
+        let (out_first, out_last) = if erode { (first, last) } else { (first.saturating_sub(below), (last + ay).min(self.height - 1)) };
         let wpr = self.words_per_row;
         let mut horizontal = vec![0u64; (last - first + 1) as usize * wpr];
         let mut padded = vec![0u64; wpr + 2];
@@ -276,11 +243,7 @@ impl BitMask {
         let anchor = (kw / 2) as i32;
         for (i, d) in dst.iter_mut().enumerate() {
             // Kernels are narrower than a word: only neighbouring words matter.
-            let quiet = if erode {
-                padded[i + 1] == 0
-            } else {
-                padded[i] | padded[i + 1] | padded[i + 2] == 0
-            };
+            let quiet = if erode { padded[i + 1] == 0 } else { padded[i] | padded[i + 1] | padded[i + 2] == 0 };
             if quiet && kw <= 64 {
                 *d = 0;
                 continue;
@@ -325,22 +288,13 @@ mod tests {
     }
 
     fn to_rows(m: &BitMask) -> Vec<String> {
-        (0..m.height())
-            .map(|y| {
-                (0..m.width())
-                    .map(|x| if m.get(x, y) { '#' } else { '.' })
-                    .collect()
-            })
-            .collect()
+        (0..m.height()).map(|y| (0..m.width()).map(|x| if m.get(x, y) { '#' } else { '.' }).collect()).collect()
     }
 
     #[test]
     fn dilate_3x3_grows_a_pixel_to_a_square() {
         let m = from_rows(&[".....", ".....", "..#..", ".....", "....."]);
-        assert_eq!(
-            to_rows(&m.dilate(3, 3)),
-            [".....", ".###.", ".###.", ".###.", "....."]
-        );
+        assert_eq!(to_rows(&m.dilate(3, 3)), [".....", ".###.", ".###.", ".###.", "....."]);
     }
 
     #[test]
@@ -356,10 +310,7 @@ mod tests {
         // anchor shifts the result by one pixel, and pixels at the border
         // survive erosion; a lone pixel inside is removed.
         let m = from_rows(&["#.....", "......", "...##.", "...##.", "......", ".#...."]);
-        assert_eq!(
-            to_rows(&m.open(2, 2)),
-            ["##....", "##....", "......", "....##", "....##", "......"]
-        );
+        assert_eq!(to_rows(&m.open(2, 2)), ["##....", "##....", "......", "....##", "....##", "......"]);
     }
 
     #[test]

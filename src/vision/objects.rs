@@ -22,9 +22,7 @@ impl HsvRange {
     }
     #[inline(always)]
     pub fn contains(&self, h: u8, s: u8, v: u8) -> bool {
-        (self.h[0]..=self.h[1]).contains(&h)
-            && (self.s[0]..=self.s[1]).contains(&s)
-            && (self.v[0]..=self.v[1]).contains(&v)
+        (self.h[0]..=self.h[1]).contains(&h) && (self.s[0]..=self.s[1]).contains(&s) && (self.v[0]..=self.v[1]).contains(&v)
     }
 }
 
@@ -37,10 +35,7 @@ pub struct Morph {
 }
 
 impl Morph {
-    pub const NONE: Morph = Morph {
-        kernel_px: 0,
-        iterations: 0,
-    };
+    pub const NONE: Morph = Morph { kernel_px: 0, iterations: 0 };
 }
 
 /// One object colour: the union of its ranges, then erosion, then dilation.
@@ -55,25 +50,13 @@ pub struct ObjectColor {
 
 /// The authors' three cube colours (METHOD.md).
 pub fn default_colors() -> Vec<ObjectColor> {
-    let dilate3 = Morph {
-        kernel_px: 3,
-        iterations: 1,
-    };
+    let dilate3 = Morph { kernel_px: 3, iterations: 1 };
     vec![
         ObjectColor {
             name: "red".into(),
-            ranges: vec![
-                HsvRange::new([0, 10], [145, 255], [175, 255]),
-                HsvRange::new([130, 180], [50, 255], [10, 255]),
-            ],
-            erode: Morph {
-                kernel_px: 3,
-                iterations: 1,
-            },
-            dilate: Morph {
-                kernel_px: 5,
-                iterations: 4,
-            },
+            ranges: vec![HsvRange::new([0, 10], [145, 255], [175, 255]), HsvRange::new([130, 180], [50, 255], [10, 255])],
+            erode: Morph { kernel_px: 3, iterations: 1 },
+            dilate: Morph { kernel_px: 5, iterations: 4 },
         },
         ObjectColor {
             name: "yellow".into(),
@@ -109,46 +92,23 @@ pub fn clean_color_mask(raw: &BitMask, color: &ObjectColor, hand_box: Option<[u3
         m.clear_rect(x, y, x + w, y + h);
     }
     if color.erode.iterations > 0 && color.erode.kernel_px > 0 {
-        m = m.iterate(
-            color.erode.kernel_px,
-            color.erode.kernel_px,
-            true,
-            color.erode.iterations,
-        );
+        m = m.iterate(color.erode.kernel_px, color.erode.kernel_px, true, color.erode.iterations);
     }
     if color.dilate.iterations > 0 && color.dilate.kernel_px > 0 {
-        m = m.iterate(
-            color.dilate.kernel_px,
-            color.dilate.kernel_px,
-            false,
-            color.dilate.iterations,
-        );
+        m = m.iterate(color.dilate.kernel_px, color.dilate.kernel_px, false, color.dilate.iterations);
     }
     m
 }
 
 /// The object of one colour: the largest region of its cleaned mask whose
 /// contour has more than `min_contour_points` points.
-pub fn detect_object(
-    cleaned: &BitMask,
-    color: &ObjectColor,
-    min_contour_points: usize,
-) -> Option<DetectedObject> {
+pub fn detect_object(cleaned: &BitMask, color: &ObjectColor, min_contour_points: usize) -> Option<DetectedObject> {
     let region = largest_region(cleaned)?;
     if outer_contour(&region).len() <= min_contour_points {
         return None;
     }
-    let bbox = BoxPx::new(
-        region.min_x as f64,
-        region.min_y as f64,
-        (region.max_x + 1) as f64,
-        (region.max_y + 1) as f64,
-    );
-    Some(DetectedObject {
-        color: color.name.clone(),
-        bbox,
-        area_px: region.area,
-    })
+    let bbox = BoxPx::new(region.min_x as f64, region.min_y as f64, (region.max_x + 1) as f64, (region.max_y + 1) as f64);
+    Some(DetectedObject { color: color.name.clone(), bbox, area_px: region.area })
 }
 
 #[cfg(test)]
@@ -174,11 +134,8 @@ mod tests {
         }
         let colors = default_colors();
         let masks = color_masks(&img, &colors);
-        let found: Vec<DetectedObject> = colors
-            .iter()
-            .zip(&masks)
-            .filter_map(|(c, m)| detect_object(&clean_color_mask(m, c, None), c, 10))
-            .collect();
+        let found: Vec<DetectedObject> =
+            colors.iter().zip(&masks).filter_map(|(c, m)| detect_object(&clean_color_mask(m, c, None), c, 10)).collect();
         assert_eq!(found.len(), 3);
         assert_eq!(found[0].color, "red");
         // Red is eroded once (3×3) and dilated four times (5×5): grows by 7 px.

@@ -64,43 +64,21 @@ pub fn split_quality(bx: &BoxPx, a: Point, b: Point) -> (f64, f64, f64) {
 }
 
 /// The pointing array from Ψ3 through ρ against the detected objects.
-pub fn pointing_array(
-    psi3: Point,
-    rho: Point,
-    objects: &[DetectedObject],
-    width: u32,
-    height: u32,
-    min_phi: f64,
-) -> Option<PointingArray> {
+pub fn pointing_array(psi3: Point, rho: Point, objects: &[DetectedObject], width: u32, height: u32, min_phi: f64) -> Option<PointingArray> {
     let end = ray_to_border(rho, rho.minus(psi3), width as f64, height as f64)?;
     let hits: Vec<BoxHit> = objects
         .iter()
         .filter(|o| clip_segment(rho, end, &o.bbox).is_some_and(|(t0, t1)| t1 > t0))
         .map(|o| {
             let (area_a_px, area_b_px, phi) = split_quality(&o.bbox, psi3, rho);
-            BoxHit {
-                color: o.color.clone(),
-                area_a_px,
-                area_b_px,
-                phi,
-                kept: phi >= min_phi,
-            }
+            BoxHit { color: o.color.clone(), area_a_px, area_b_px, phi, kept: phi >= min_phi }
         })
         .collect();
-    let best = hits
-        .iter()
-        .filter(|h| h.kept)
-        .fold(None::<&BoxHit>, |best, h| match best {
-            Some(b) if b.phi >= h.phi => Some(b),
-            _ => Some(h),
-        });
-    Some(PointingArray {
-        start: rho,
-        end,
-        target: best.map(|h| h.color.clone()),
-        phi: best.map(|h| h.phi),
-        hits,
-    })
+    let best = hits.iter().filter(|h| h.kept).fold(None::<&BoxHit>, |best, h| match best {
+        Some(b) if b.phi >= h.phi => Some(b),
+        _ => Some(h),
+    });
+    Some(PointingArray { start: rho, end, target: best.map(|h| h.color.clone()), phi: best.map(|h| h.phi), hits })
 }
 
 #[cfg(test)]
@@ -108,28 +86,13 @@ mod tests {
     use super::*;
 
     fn obj(color: &str, x1: f64, y1: f64, x2: f64, y2: f64) -> DetectedObject {
-        DetectedObject {
-            color: color.into(),
-            bbox: BoxPx::new(x1, y1, x2, y2),
-            area_px: 0,
-        }
+        DetectedObject { color: color.into(), bbox: BoxPx::new(x1, y1, x2, y2), area_px: 0 }
     }
 
     #[test]
     fn central_hit_beats_lateral_hit() {
-        let objects = [
-            obj("red", 40.0, 100.0, 60.0, 120.0),
-            obj("green", 45.0, 150.0, 70.0, 170.0),
-        ];
-        let pa = pointing_array(
-            Point::new(50.0, 10.0),
-            Point::new(50.0, 50.0),
-            &objects,
-            200,
-            200,
-            0.2,
-        )
-        .unwrap();
+        let objects = [obj("red", 40.0, 100.0, 60.0, 120.0), obj("green", 45.0, 150.0, 70.0, 170.0)];
+        let pa = pointing_array(Point::new(50.0, 10.0), Point::new(50.0, 50.0), &objects, 200, 200, 0.2).unwrap();
         assert_eq!(pa.end, Point::new(50.0, 200.0));
         assert_eq!(pa.hits.len(), 2);
         assert!((pa.hits[0].phi - 1.0).abs() < 1e-12);
@@ -139,19 +102,8 @@ mod tests {
 
     #[test]
     fn boxes_behind_the_fingertip_or_barely_cut_are_not_targets() {
-        let objects = [
-            obj("red", 40.0, 0.0, 60.0, 5.0),
-            obj("yellow", 49.0, 100.0, 100.0, 120.0),
-        ];
-        let pa = pointing_array(
-            Point::new(50.0, 10.0),
-            Point::new(50.0, 50.0),
-            &objects,
-            200,
-            200,
-            0.2,
-        )
-        .unwrap();
+        let objects = [obj("red", 40.0, 0.0, 60.0, 5.0), obj("yellow", 49.0, 100.0, 100.0, 120.0)];
+        let pa = pointing_array(Point::new(50.0, 10.0), Point::new(50.0, 50.0), &objects, 200, 200, 0.2).unwrap();
         assert_eq!(pa.hits.len(), 1);
         assert!(!pa.hits[0].kept);
         assert_eq!(pa.target, None);
@@ -159,8 +111,6 @@ mod tests {
 
     #[test]
     fn no_ray_without_direction() {
-        assert!(
-            pointing_array(Point::new(5.0, 5.0), Point::new(5.0, 5.0), &[], 10, 10, 0.2).is_none()
-        );
+        assert!(pointing_array(Point::new(5.0, 5.0), Point::new(5.0, 5.0), &[], 10, 10, 0.2).is_none());
     }
 }

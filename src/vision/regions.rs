@@ -31,11 +31,7 @@ impl Region {
         let h = self.max_y - self.min_y + 1 + 2 * pad;
         let mut m = BitMask::new(w, h);
         for r in &self.runs {
-            m.set_span(
-                r.y - self.min_y + pad,
-                r.x1 - self.min_x + pad,
-                r.x2 - self.min_x + pad,
-            );
+            m.set_span(r.y - self.min_y + pad, r.x1 - self.min_x + pad, r.x2 - self.min_x + pad);
         }
         (m, (self.min_x, self.min_y))
     }
@@ -68,22 +64,14 @@ pub fn row_runs(mask: &BitMask, y: u32, out: &mut Vec<Run>) {
                         break;
                     }
                     w = if ones >= 64 { 0 } else { w >> ones };
-                    out.push(Run {
-                        y,
-                        x1: s,
-                        x2: base + pos,
-                    });
+                    out.push(Run { y, x1: s, x2: base + pos });
                     start = None;
                 }
             }
         }
     }
     if let Some(s) = start {
-        out.push(Run {
-            y,
-            x1: s,
-            x2: mask.width(),
-        });
+        out.push(Run { y, x1: s, x2: mask.width() });
     }
 }
 
@@ -106,10 +94,7 @@ pub fn regions(mask: &BitMask) -> Vec<Region> {
     row_start.push(runs.len());
     let mut parent: Vec<u32> = (0..runs.len() as u32).collect();
     for y in 1..mask.height() as usize {
-        let (prev, cur) = (
-            row_start[y - 1]..row_start[y],
-            row_start[y]..row_start[y + 1],
-        );
+        let (prev, cur) = (row_start[y - 1]..row_start[y], row_start[y]..row_start[y + 1]);
         let mut j = prev.start;
         for i in cur {
             let r = runs[i];
@@ -137,14 +122,7 @@ fn collect_regions(runs: &[Run], parent: &mut [u32]) -> Vec<Region> {
         let root = find(parent, i as u32) as usize;
         if index_of_root[root] == u32::MAX {
             index_of_root[root] = out.len() as u32;
-            out.push(Region {
-                runs: Vec::new(),
-                area: 0,
-                min_x: r.x1,
-                min_y: r.y,
-                max_x: r.x2 - 1,
-                max_y: r.y,
-            });
+            out.push(Region { runs: Vec::new(), area: 0, min_x: r.x1, min_y: r.y, max_x: r.x2 - 1, max_y: r.y });
         }
         let reg = &mut out[index_of_root[root] as usize];
         reg.runs.push(*r);
@@ -186,10 +164,7 @@ mod tests {
         let rs = regions(&mask(&["#...", ".#..", "..#.", "....", "##.#"]));
         assert_eq!(rs.len(), 3);
         assert_eq!(rs[0].area, 3);
-        assert_eq!(
-            (rs[0].min_x, rs[0].max_x, rs[0].min_y, rs[0].max_y),
-            (0, 2, 0, 2)
-        );
+        assert_eq!((rs[0].min_x, rs[0].max_x, rs[0].min_y, rs[0].max_y), (0, 2, 0, 2));
     }
 
     #[test]
@@ -208,21 +183,7 @@ mod tests {
         m.set(199, 0, true);
         let mut runs = Vec::new();
         row_runs(&m, 0, &mut runs);
-        assert_eq!(
-            runs,
-            vec![
-                Run {
-                    y: 0,
-                    x1: 60,
-                    x2: 140
-                },
-                Run {
-                    y: 0,
-                    x1: 199,
-                    x2: 200
-                }
-            ]
-        );
+        assert_eq!(runs, vec![Run { y: 0, x1: 60, x2: 140 }, Run { y: 0, x1: 199, x2: 200 }]);
     }
 
     #[test]

@@ -14,11 +14,7 @@ pub struct Planes {
 
 impl Default for Planes {
     fn default() -> Self {
-        Self {
-            r: [0; BLOCK],
-            g: [0; BLOCK],
-            b: [0; BLOCK],
-        }
+        Self { r: [0; BLOCK], g: [0; BLOCK], b: [0; BLOCK] }
     }
 }
 
@@ -72,10 +68,7 @@ pub fn deinterleave_avx2(px: &[u8], p: &mut Planes) -> usize {
             let b = _mm_loadu_si128(src.add(16).cast());
             let c = _mm_loadu_si128(src.add(32).cast());
             let split = |x: __m128i, y: __m128i, z: __m128i| {
-                _mm_or_si128(
-                    _mm_or_si128(_mm_shuffle_epi8(a, x), _mm_shuffle_epi8(b, y)),
-                    _mm_shuffle_epi8(c, z),
-                )
+                _mm_or_si128(_mm_or_si128(_mm_shuffle_epi8(a, x), _mm_shuffle_epi8(b, y)), _mm_shuffle_epi8(c, z))
             };
             _mm_storeu_si128(p.r.as_mut_ptr().add(16 * q).cast(), split(ra, rb, rc));
             _mm_storeu_si128(p.g.as_mut_ptr().add(16 * q).cast(), split(ga, gb, gc));
@@ -88,10 +81,7 @@ pub fn deinterleave_avx2(px: &[u8], p: &mut Planes) -> usize {
 /// Packs 64 flag bytes (0 or 0xFF) into a word, bit k = byte k.
 #[inline(always)]
 pub fn pack_flags_scalar(flags: &[u8; BLOCK]) -> u64 {
-    flags
-        .iter()
-        .enumerate()
-        .fold(0u64, |w, (k, &f)| w | (((f & 1) as u64) << k))
+    flags.iter().enumerate().fold(0u64, |w, (k, &f)| w | (((f & 1) as u64) << k))
 }
 
 /// [`pack_flags_scalar`] with byte-sign masks.
@@ -106,8 +96,7 @@ pub fn pack_flags_avx2(flags: &[u8; BLOCK]) -> u64 {
     // SAFETY: two 32-byte loads from a 64-byte array.
     unsafe {
         let lo = _mm256_movemask_epi8(_mm256_loadu_si256(flags.as_ptr().cast())) as u32 as u64;
-        let hi =
-            _mm256_movemask_epi8(_mm256_loadu_si256(flags.as_ptr().add(32).cast())) as u32 as u64;
+        let hi = _mm256_movemask_epi8(_mm256_loadu_si256(flags.as_ptr().add(32).cast())) as u32 as u64;
         lo | (hi << 32)
     }
 }
@@ -129,9 +118,7 @@ mod tests {
         }
         assert_eq!(deinterleave_scalar(&px[..30], &mut b), 10);
         let mut flags = [0u8; BLOCK];
-        [0usize, 5, 31, 32, 63]
-            .iter()
-            .for_each(|&k| flags[k] = 0xFF);
+        [0usize, 5, 31, 32, 63].iter().for_each(|&k| flags[k] = 0xFF);
         let want = (1u64 << 0) | (1 << 5) | (1 << 31) | (1 << 32) | (1 << 63);
         assert_eq!(pack_flags_scalar(&flags), want);
         #[cfg(target_arch = "x86_64")]

@@ -37,9 +37,7 @@ pub struct ChromaHistogram {
 
 impl Default for ChromaHistogram {
     fn default() -> Self {
-        Self {
-            counts: vec![0.0; BINS * BINS],
-        }
+        Self { counts: vec![0.0; BINS * BINS] }
     }
 }
 
@@ -55,10 +53,7 @@ impl ChromaHistogram {
         self.counts.iter().sum()
     }
     pub fn merge(&mut self, o: &ChromaHistogram) {
-        self.counts
-            .iter_mut()
-            .zip(&o.counts)
-            .for_each(|(a, b)| *a += b);
+        self.counts.iter_mut().zip(&o.counts).for_each(|(a, b)| *a += b);
     }
 
     /// Separable Gaussian blur with σ in bins; σ ≤ 0 returns a copy.
@@ -67,9 +62,7 @@ impl ChromaHistogram {
             return self.clone();
         }
         let radius = (3.0 * sigma_bins).ceil() as i64;
-        let kernel: Vec<f64> = (-radius..=radius)
-            .map(|i| (-(i * i) as f64 / (2.0 * sigma_bins * sigma_bins)).exp())
-            .collect();
+        let kernel: Vec<f64> = (-radius..=radius).map(|i| (-(i * i) as f64 / (2.0 * sigma_bins * sigma_bins)).exp()).collect();
         let norm: f64 = kernel.iter().sum();
         let kernel: Vec<f64> = kernel.iter().map(|k| k / norm).collect();
         let blur = |src: &[f64], stride_a: usize, stride_b: usize| {
@@ -89,9 +82,7 @@ impl ChromaHistogram {
             dst
         };
         let along_cb = blur(&self.counts, BINS, 1);
-        ChromaHistogram {
-            counts: blur(&along_cb, 1, BINS),
-        }
+        ChromaHistogram { counts: blur(&along_cb, 1, BINS) }
     }
 }
 
@@ -154,11 +145,7 @@ pub fn white_patch_gains(img: &RgbImage) -> ChromaGains {
     if total == 0 || grey <= 0.0 {
         return ChromaGains::default();
     }
-    ChromaGains {
-        rgb: sum.map(|c| {
-            if c > 0 { (grey / c as f64) as f32 } else { 1.0 }.clamp(GAIN_RANGE.0, GAIN_RANGE.1)
-        }),
-    }
+    ChromaGains { rgb: sum.map(|c| if c > 0 { (grey / c as f64) as f32 } else { 1.0 }.clamp(GAIN_RANGE.0, GAIN_RANGE.1)) }
 }
 
 /// (Cb, Cr) as a fixed-point linear map of RGB with gains folded in, so a
@@ -179,15 +166,8 @@ impl ChromaTransform {
         let y = [0.299, 0.587, 0.114];
         let cb = [-0.564 * y[0], -0.564 * y[1], 0.564 * (1.0 - y[2])];
         let cr = [0.713 * (1.0 - y[0]), -0.713 * y[1], -0.713 * y[2]];
-        let fix = |c: [f64; 3]| {
-            std::array::from_fn(|i| {
-                (c[i] * gains.rgb[i] as f64 * (1 << CT_SHIFT) as f64).round() as i32
-            })
-        };
-        Self {
-            cb: fix(cb),
-            cr: fix(cr),
-        }
+        let fix = |c: [f64; 3]| std::array::from_fn(|i| (c[i] * gains.rgb[i] as f64 * (1 << CT_SHIFT) as f64).round() as i32);
+        Self { cb: fix(cb), cr: fix(cr) }
     }
 
     /// The lookup index `cr · 256 + cb` of one pixel.
@@ -217,20 +197,9 @@ pub struct SkinModel {
 }
 
 impl SkinModel {
-    pub fn new(
-        skin: ChromaHistogram,
-        non_skin: ChromaHistogram,
-        normalization: ChromaNormalization,
-        smoothing_sigma_bins: f64,
-    ) -> Self {
+    pub fn new(skin: ChromaHistogram, non_skin: ChromaHistogram, normalization: ChromaNormalization, smoothing_sigma_bins: f64) -> Self {
         let ratio = likelihood_ratio(&skin, &non_skin, smoothing_sigma_bins);
-        Self {
-            skin,
-            non_skin,
-            normalization,
-            smoothing_sigma_bins,
-            ratio,
-        }
+        Self { skin, non_skin, normalization, smoothing_sigma_bins, ratio }
     }
 
     /// P(CbCr|skin) / P(CbCr|¬skin) at normalised chroma; always finite.
@@ -241,9 +210,7 @@ impl SkinModel {
     /// The decision table for threshold Θ (65 536 comparisons, ~20 µs).
     pub fn table(&self, theta: f64) -> SkinTable {
         let theta = theta as f32;
-        SkinTable {
-            bits: self.ratio.iter().map(|&r| (r >= theta) as u8).collect(),
-        }
+        SkinTable { bits: self.ratio.iter().map(|&r| (r >= theta) as u8).collect() }
     }
 
     /// The colour correction this model applies to `img`.
@@ -259,11 +226,7 @@ fn likelihood_ratio(skin: &ChromaHistogram, non_skin: &ChromaHistogram, sigma: f
     let (s, n) = (skin.smoothed(sigma), non_skin.smoothed(sigma));
     let ts = s.total().max(1.0);
     let tn = n.total() + NON_SKIN_PSEUDO_COUNT * (BINS * BINS) as f64;
-    s.counts
-        .iter()
-        .zip(&n.counts)
-        .map(|(&sc, &nc)| ((sc / ts) / ((nc + NON_SKIN_PSEUDO_COUNT) / tn)) as f32)
-        .collect()
+    s.counts.iter().zip(&n.counts).map(|(&sc, &nc)| ((sc / ts) / ((nc + NON_SKIN_PSEUDO_COUNT) / tn)) as f32).collect()
 }
 
 /// Skin decision per (Cb, Cr) bin: 1 where the ratio ≥ Θ.
@@ -286,12 +249,7 @@ pub fn classify_skin(img: &RgbImage, table: &SkinTable, gains: ChromaGains) -> B
 }
 
 /// [`classify_skin`] into an existing mask of the same size (no allocation).
-pub fn classify_skin_mut(
-    img: &RgbImage,
-    table: &SkinTable,
-    gains: ChromaGains,
-    mask: &mut BitMask,
-) {
+pub fn classify_skin_mut(img: &RgbImage, table: &SkinTable, gains: ChromaGains, mask: &mut BitMask) {
     let transform = ChromaTransform::new(gains);
     let width = img.width() as usize;
     let words_per_row = mask.words_per_row();
@@ -320,10 +278,7 @@ fn classify_row_body(
     let mut planes = Planes::default();
     for (wi, chunk) in px.chunks(BLOCK * 3).enumerate() {
         let n = split(chunk, &mut planes);
-        #[expect(
-            clippy::needless_range_loop,
-            reason = "lane-indexed planes keep the loop vectorisable"
-        )]
+        #[expect(clippy::needless_range_loop, reason = "lane-indexed planes keep the loop vectorisable")]
         for k in 0..BLOCK {
             idx[k] = t.index(planes.r[k], planes.g[k], planes.b[k]) as u16;
         }
@@ -342,9 +297,7 @@ fn classify_row_avx2(px: &[u8], bits: &[u8; BINS * BINS], t: &ChromaTransform, o
 }
 
 fn classify_row(px: &[u8], bits: &[u8], t: &ChromaTransform, out: &mut [u64]) {
-    let bits: &[u8; BINS * BINS] = bits
-        .try_into()
-        .unwrap_or_else(|_| unreachable!("tables are 256×256"));
+    let bits: &[u8; BINS * BINS] = bits.try_into().unwrap_or_else(|_| unreachable!("tables are 256×256"));
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2, checked just above.
@@ -376,9 +329,7 @@ pub fn builtin_model() -> SkinModel {
             skin.counts[cr * BINS + cb] = 1e6 * norm * (-q / 2.0).exp();
         }
     }
-    let non_skin = ChromaHistogram {
-        counts: vec![16.0; BINS * BINS],
-    };
+    let non_skin = ChromaHistogram { counts: vec![16.0; BINS * BINS] };
     SkinModel::new(skin, non_skin, ChromaNormalization::None, 0.0)
 }
 
@@ -434,40 +385,22 @@ mod tests {
     #[test]
     fn white_patch_undoes_a_cast() {
         // A white top half under a yellow cast (blue reduced), dark bottom half.
-        let img = RgbImage::from_fn(40, 40, |_, y| {
-            if y < 20 {
-                image::Rgb([250, 240, 200])
-            } else {
-                image::Rgb([40, 40, 60])
-            }
-        });
+        let img = RgbImage::from_fn(40, 40, |_, y| if y < 20 { image::Rgb([250, 240, 200]) } else { image::Rgb([40, 40, 60]) });
         let gains = white_patch_gains(&img);
         let t = ChromaTransform::new(gains);
         assert_eq!(t.chroma(250, 240, 200), (128, 128));
         // The same cast on a darker grey is undone as well.
         assert_eq!(t.chroma(125, 120, 100), (128, 128));
-        assert_eq!(
-            white_patch_gains(&RgbImage::from_pixel(8, 8, image::Rgb([200, 200, 200]))),
-            ChromaGains::default()
-        );
+        assert_eq!(white_patch_gains(&RgbImage::from_pixel(8, 8, image::Rgb([200, 200, 200]))), ChromaGains::default());
     }
 
     #[test]
     fn unit_transform_is_opencv_within_one_level() {
         let t = ChromaTransform::new(ChromaGains::default());
-        for (r, g, b) in [
-            (255u8, 0u8, 0u8),
-            (0, 0, 255),
-            (200, 140, 110),
-            (17, 99, 230),
-            (128, 128, 128),
-        ] {
+        for (r, g, b) in [(255u8, 0u8, 0u8), (0, 0, 255), (200, 140, 110), (17, 99, 230), (128, 128, 128)] {
             let (cb, cr) = t.chroma(r, g, b);
             let (ocb, ocr) = chroma(r, g, b);
-            assert!(
-                (cb as i32 - ocb as i32).abs() <= 1 && (cr as i32 - ocr as i32).abs() <= 1,
-                "{r},{g},{b}"
-            );
+            assert!((cb as i32 - ocb as i32).abs() <= 1 && (cr as i32 - ocr as i32).abs() <= 1, "{r},{g},{b}");
         }
     }
 }

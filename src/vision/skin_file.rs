@@ -18,21 +18,13 @@ pub const VERSION: u32 = 1;
 #[derive(Debug, thiserror::Error)]
 pub enum SkinFileError {
     #[error("{path}: cannot read: {source}")]
-    Read {
-        path: String,
-        source: std::io::Error,
-    },
+    Read { path: String, source: std::io::Error },
     #[error("{path}: not a skin model: {reason}")]
     Invalid { path: String, reason: String },
-    #[error(
-        "{path}: skin model version {found} is not supported (this deixis reads version {VERSION})"
-    )]
+    #[error("{path}: skin model version {found} is not supported (this deixis reads version {VERSION})")]
     Version { path: String, found: u32 },
     #[error("{path}: cannot write: {source}")]
-    Write {
-        path: String,
-        source: std::io::Error,
-    },
+    Write { path: String, source: std::io::Error },
     #[error(transparent)]
     Npy(#[from] crate::npy::NpyError),
 }
@@ -62,14 +54,8 @@ struct Header {
 }
 
 fn to_sparse(h: &ChromaHistogram) -> SparseHistogram {
-    let bins = (0..BINS * BINS)
-        .filter(|&i| h.counts[i] != 0.0)
-        .map(|i| ((i % BINS) as u16, (i / BINS) as u16, h.counts[i]))
-        .collect();
-    SparseHistogram {
-        total: h.total(),
-        bins,
-    }
+    let bins = (0..BINS * BINS).filter(|&i| h.counts[i] != 0.0).map(|i| ((i % BINS) as u16, (i / BINS) as u16, h.counts[i])).collect();
+    SparseHistogram { total: h.total(), bins }
 }
 
 fn from_sparse(s: &SparseHistogram, what: &str) -> Result<ChromaHistogram, String> {
@@ -79,9 +65,7 @@ fn from_sparse(s: &SparseHistogram, what: &str) -> Result<ChromaHistogram, Strin
             return Err(format!("{what}: bin ({cb}, {cr}) is outside 0..255"));
         }
         if !c.is_finite() || c < 0.0 {
-            return Err(format!(
-                "{what}: bin ({cb}, {cr}) has count {c}; counts must be finite and ≥ 0"
-            ));
+            return Err(format!("{what}: bin ({cb}, {cr}) has count {c}; counts must be finite and ≥ 0"));
         }
         h.counts[cr as usize * BINS + cb as usize] = c;
     }
@@ -106,85 +90,51 @@ pub fn to_json(model: &SkinModel) -> String {
 
 /// Writes the model atomically: a failed write leaves an older file intact.
 pub fn save(model: &SkinModel, path: &Path) -> Result<(), SkinFileError> {
-    write_atomic(path, to_json(model).as_bytes()).map_err(|source| SkinFileError::Write {
-        path: path.display().to_string(),
-        source,
-    })
+    write_atomic(path, to_json(model).as_bytes()).map_err(|source| SkinFileError::Write { path: path.display().to_string(), source })
 }
 
 /// Parses a model from JSON text; `path` names it in errors.
 pub fn from_json(text: &str, path: &str) -> Result<SkinModel, SkinFileError> {
-    let invalid = |reason: String| SkinFileError::Invalid {
-        path: path.to_string(),
-        reason,
-    };
+    let invalid = |reason: String| SkinFileError::Invalid { path: path.to_string(), reason };
     let header: Header = serde_json::from_str(text).map_err(|e| invalid(e.to_string()))?;
     if header.format.as_deref() != Some(FORMAT) {
         return Err(invalid(format!("\"format\" must be \"{FORMAT}\"")));
     }
     match header.version {
         Some(VERSION) => {}
-        Some(found) => {
-            return Err(SkinFileError::Version {
-                path: path.to_string(),
-                found,
-            })
-        }
+        Some(found) => return Err(SkinFileError::Version { path: path.to_string(), found }),
         None => return Err(invalid("no \"version\"".into())),
     }
     let file: SkinModelFile = serde_json::from_str(text).map_err(|e| invalid(e.to_string()))?;
-    if !file.smoothing_sigma_bins.is_finite() || !(0.0..=32.0).contains(&file.smoothing_sigma_bins)
-    {
-        return Err(invalid(format!(
-            "smoothing_sigma_bins {} is outside 0..32",
-            file.smoothing_sigma_bins
-        )));
+    if !file.smoothing_sigma_bins.is_finite() || !(0.0..=32.0).contains(&file.smoothing_sigma_bins) {
+        return Err(invalid(format!("smoothing_sigma_bins {} is outside 0..32", file.smoothing_sigma_bins)));
     }
     let skin = from_sparse(&file.skin, "skin").map_err(invalid)?;
     let non_skin = from_sparse(&file.non_skin, "non_skin").map_err(invalid)?;
-    Ok(SkinModel::new(
-        skin,
-        non_skin,
-        file.normalization,
-        file.smoothing_sigma_bins,
-    ))
+    Ok(SkinModel::new(skin, non_skin, file.normalization, file.smoothing_sigma_bins))
 }
 
 pub fn load(path: &Path) -> Result<SkinModel, SkinFileError> {
-    let text = std::fs::read_to_string(path).map_err(|source| SkinFileError::Read {
-        path: path.display().to_string(),
-        source,
-    })?;
+    let text = std::fs::read_to_string(path).map_err(|source| SkinFileError::Read { path: path.display().to_string(), source })?;
     from_json(&text, &path.display().to_string())
 }
 
 /// Imports the authors' histograms: 256×256 float64 counts indexed [Cr][Cb]
 /// (`cr_cb_skin.npy`, `cr_cb_no_skin.npy`). Their model reads raw chroma,
 /// unsmoothed, so the import keeps it that way.
-pub fn import_authors_npy(
-    skin_npy: &Path,
-    non_skin_npy: &Path,
-) -> Result<SkinModel, SkinFileError> {
+pub fn import_authors_npy(skin_npy: &Path, non_skin_npy: &Path) -> Result<SkinModel, SkinFileError> {
     let read = |p: &Path, what: &str| -> Result<ChromaHistogram, SkinFileError> {
         let a = crate::npy::read_f64(p, &[Some(BINS), Some(BINS)])?;
         let h = ChromaHistogram { counts: a.data };
         let bad = h.counts.iter().any(|c| !c.is_finite() || *c < 0.0);
         if bad || h.total() <= 0.0 {
             let reason = format!("{what} counts must be finite, ≥ 0 and not all zero");
-            return Err(SkinFileError::Invalid {
-                path: p.display().to_string(),
-                reason,
-            });
+            return Err(SkinFileError::Invalid { path: p.display().to_string(), reason });
         }
         Ok(h)
     };
     // [Cr][Cb] row-major is exactly our cr·256 + cb layout.
-    Ok(SkinModel::new(
-        read(skin_npy, "skin")?,
-        read(non_skin_npy, "non-skin")?,
-        ChromaNormalization::None,
-        0.0,
-    ))
+    Ok(SkinModel::new(read(skin_npy, "skin")?, read(non_skin_npy, "non-skin")?, ChromaNormalization::None, 0.0))
 }
 
 #[cfg(test)]
@@ -210,14 +160,8 @@ mod tests {
         let text = to_json(&model()).replace("\"version\":1", "\"version\":7");
         let e = from_json(&text, "m.json").unwrap_err().to_string();
         assert!(e.contains("version 7") && e.contains("m.json"), "{e}");
-        assert!(from_json("{", "m.json")
-            .unwrap_err()
-            .to_string()
-            .starts_with("m.json: not a skin model"));
+        assert!(from_json("{", "m.json").unwrap_err().to_string().starts_with("m.json: not a skin model"));
         let bad = to_json(&model()).replace("[100,160,1.0]", "[300,160,1.0]");
-        assert!(from_json(&bad, "m.json")
-            .unwrap_err()
-            .to_string()
-            .contains("outside"));
+        assert!(from_json(&bad, "m.json").unwrap_err().to_string().contains("outside"));
     }
 }

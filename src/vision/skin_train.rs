@@ -6,9 +6,7 @@ use image::{GrayImage, RgbImage};
 use serde::Serialize;
 
 use super::mask::BitMask;
-use super::skin::{
-    classify_skin, ChromaHistogram, ChromaNormalization, ChromaTransform, SkinModel, SkinTable,
-};
+use super::skin::{classify_skin, ChromaHistogram, ChromaNormalization, ChromaTransform, SkinModel, SkinTable};
 use crate::imageio::{file_stem, list_images, load_max_channel, load_rgb, ImageIoError};
 
 /// A mask pixel is skin where its brightest channel is over this value.
@@ -39,13 +37,7 @@ pub enum SkinDataError {
     #[error("{image}: no mask with the same name in {masks}")]
     NoMask { image: String, masks: String },
     #[error("{mask}: mask is {mw}×{mh} but its image is {iw}×{ih}")]
-    SizeMismatch {
-        mask: String,
-        mw: u32,
-        mh: u32,
-        iw: u32,
-        ih: u32,
-    },
+    SizeMismatch { mask: String, mw: u32, mh: u32, iw: u32, ih: u32 },
 }
 
 /// Loads every image in `images` with the mask of the same file stem in `masks`.
@@ -58,10 +50,7 @@ pub fn load_masked_images(images: &Path, masks: &Path) -> Result<Vec<MaskedImage
             let mask_path: &PathBuf = mask_files
                 .iter()
                 .find(|m| file_stem(m) == stem)
-                .ok_or_else(|| SkinDataError::NoMask {
-                    image: img_path.display().to_string(),
-                    masks: masks.display().to_string(),
-                })?;
+                .ok_or_else(|| SkinDataError::NoMask { image: img_path.display().to_string(), masks: masks.display().to_string() })?;
             let image = load_rgb(&img_path)?;
             let mask = load_max_channel(mask_path)?;
             if mask.dimensions() != image.dimensions() {
@@ -73,28 +62,15 @@ pub fn load_masked_images(images: &Path, masks: &Path) -> Result<Vec<MaskedImage
                     ih: image.height(),
                 });
             }
-            Ok(MaskedImage {
-                name: stem,
-                image,
-                mask,
-            })
+            Ok(MaskedImage { name: stem, image, mask })
         })
         .collect()
 }
 
 /// Counts skin and non-skin chroma of `items`, each normalised as `normalization` says.
-pub fn train_skin_model(
-    items: &[&MaskedImage],
-    normalization: ChromaNormalization,
-    smoothing_sigma_bins: f64,
-) -> SkinModel {
+pub fn train_skin_model(items: &[&MaskedImage], normalization: ChromaNormalization, smoothing_sigma_bins: f64) -> SkinModel {
     let (mut skin, mut non_skin) = (ChromaHistogram::default(), ChromaHistogram::default());
-    let probe = SkinModel::new(
-        ChromaHistogram::default(),
-        ChromaHistogram::default(),
-        normalization,
-        0.0,
-    );
+    let probe = SkinModel::new(ChromaHistogram::default(), ChromaHistogram::default(), normalization, 0.0);
     for item in items {
         let transform = ChromaTransform::new(probe.gains_for(&item.image));
         for (p, m) in item.image.pixels().zip(item.mask.pixels()) {
@@ -127,20 +103,11 @@ pub fn score_mask(name: &str, predicted: &BitMask, truth: &BitMask) -> MaskScore
     let tp = predicted.and_count(truth) as f64;
     let (p, t) = (predicted.count_ones() as f64, truth.count_ones() as f64);
     let ratio = |num: f64, den: f64| if den == 0.0 { 1.0 } else { num / den };
-    MaskScore {
-        name: name.to_string(),
-        iou: ratio(tp, p + t - tp),
-        precision: ratio(tp, p),
-        recall: ratio(tp, t),
-    }
+    MaskScore { name: name.to_string(), iou: ratio(tp, p + t - tp), precision: ratio(tp, p), recall: ratio(tp, t) }
 }
 
 /// Scores the raw classification (before morphology) of each item.
-pub fn evaluate_skin(
-    model: &SkinModel,
-    table: &SkinTable,
-    items: &[&MaskedImage],
-) -> Vec<MaskScore> {
+pub fn evaluate_skin(model: &SkinModel, table: &SkinTable, items: &[&MaskedImage]) -> Vec<MaskScore> {
     items
         .iter()
         .map(|item| {
@@ -151,20 +118,10 @@ pub fn evaluate_skin(
 }
 
 /// Leave-one-out: for each item, train on all others and score it.
-pub fn leave_one_out(
-    items: &[MaskedImage],
-    normalization: ChromaNormalization,
-    sigma: f64,
-    theta: f64,
-) -> Vec<MaskScore> {
+pub fn leave_one_out(items: &[MaskedImage], normalization: ChromaNormalization, sigma: f64, theta: f64) -> Vec<MaskScore> {
     (0..items.len())
         .map(|i| {
-            let rest: Vec<&MaskedImage> = items
-                .iter()
-                .enumerate()
-                .filter(|(j, _)| *j != i)
-                .map(|(_, m)| m)
-                .collect();
+            let rest: Vec<&MaskedImage> = items.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, m)| m).collect();
             let model = train_skin_model(&rest, normalization, sigma);
             evaluate_skin(&model, &model.table(theta), &[&items[i]]).remove(0)
         })
@@ -204,11 +161,7 @@ mod tests {
         let bg = image::Rgb([60, 90, 200]);
         let image = RgbImage::from_fn(20, 20, |x, _| if x < 8 { skin_rgb } else { bg });
         let mask = GrayImage::from_fn(20, 20, |x, _| image::Luma([if x < 8 { 255 } else { 0 }]));
-        let item = MaskedImage {
-            name: "t".into(),
-            image,
-            mask,
-        };
+        let item = MaskedImage { name: "t".into(), image, mask };
         let model = train_skin_model(&[&item], ChromaNormalization::None, 0.0);
         let scores = evaluate_skin(&model, &model.table(5.0), &[&item]);
         assert_eq!(scores[0].iou, 1.0);

@@ -7,17 +7,13 @@ use std::path::PathBuf;
 /// `None` with a note on stderr when it is missing. Under `CI=true` missing
 /// data fails the test instead.
 pub fn nico_dir() -> Option<PathBuf> {
-    let root = std::env::var_os("DEIXIS_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared"));
+    let root =
+        std::env::var_os("DEIXIS_SHARED").map(PathBuf::from).unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared"));
     let dir = root.join("data/nico");
     if dir.join("skin/images").is_dir() {
         return Some(dir);
     }
-    let msg = format!(
-        "real data not found at {} (set DEIXIS_SHARED to the folder holding data/nico)",
-        dir.display()
-    );
+    let msg = format!("real data not found at {} (set DEIXIS_SHARED to the folder holding data/nico)", dir.display());
     if std::env::var("CI").is_ok_and(|v| v == "true") {
         panic!("{msg}; under CI=true this is a failure, not a skip");
     }

@@ -13,6 +13,7 @@ fn stages(c: &mut Criterion) {
     let table = model.table(5.0);
     let gains = ChromaGains { rgb: [1.02, 1.0, 0.97] };
     c.bench_function("grayscale (yardstick)", |b| b.iter(|| image::imageops::grayscale(black_box(&img))));
+    c.bench_function("skin/decision_table_for_theta", |b| b.iter(|| model.table(black_box(7.5))));
     c.bench_function("skin/white_patch_gains", |b| b.iter(|| white_patch_gains(black_box(&img))));
     c.bench_function("skin/classify", |b| b.iter(|| classify_skin(black_box(&img), &table, gains)));
     let colors = default_colors();

@@ -5,6 +5,7 @@
 //! The core (this library without the `app` feature) never depends on GUI
 //! crates: vision stages, the per-frame pipeline, file formats and the CLI.
 
+pub mod annotation;
 pub mod cli;
 pub mod fsutil;
 pub mod geometry;
@@ -13,6 +14,7 @@ pub mod imageio;
 pub mod npy;
 pub mod params;
 pub mod pipeline;
+pub mod recording;
 pub mod rng;
 pub mod synth;
 pub mod vision;

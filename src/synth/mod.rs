@@ -1,3 +1,5 @@
-//! Synthetic frames of the paper's scene, rendered from a few numbers.
+//! Synthetic frames of the paper's scene, rendered from a few numbers, and
+//! the re-enactment of its experiment.
 
+pub mod gesture;
 pub mod scene;

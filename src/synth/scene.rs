@@ -31,8 +31,19 @@ pub struct HandPose {
     pub dir: Point,
     /// 1.0 is the size in the real frames (finger about 90 px long).
     pub scale: f64,
-    /// Index finger extended (pointing) or curled (a fist).
-    pub finger_extended: bool,
+    pub shape: HandForm,
+}
+
+/// What the hand does with its fingers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HandForm {
+    /// Index finger extended, the others curled.
+    Pointing,
+    /// All fingers curled.
+    Fist,
+    /// All five fingers extended and spread.
+    Open,
 }
 
 /// Everything one frame shows.
@@ -57,7 +68,7 @@ impl Scene {
         Scene {
             skin_rgb: [222, 160, 130],
             sleeve_rgb: [70, 72, 78],
-            hand: Some(HandPose { tip: Point::new(300.0, 470.0), dir: Point::new(0.0, 1.0), scale: 1.0, finger_extended: true }),
+            hand: Some(HandPose { tip: Point::new(300.0, 470.0), dir: Point::new(0.0, 1.0), scale: 1.0, shape: HandForm::Pointing }),
             cubes: vec![
                 cube("red", [200, 45, 35], 140.0, 500.0),
                 cube("yellow", [235, 200, 30], 256.0, 560.0),
@@ -90,6 +101,10 @@ fn hash01(mut x: u64) -> f32 {
 /// The hand's parts in frame coordinates.
 struct HandShape {
     finger: (Point, Point, f64),
+    /// Further extended fingers of an open hand.
+    others: Vec<(Point, Point, f64)>,
+    /// A conservative bounding box: pixels outside are never hand.
+    bounds: BoxPx,
     palm: (Point, f64, f64),
     knuckles: (Point, Point, f64),
     arm: (Point, Point, f64),
@@ -100,14 +115,30 @@ fn hand_shape(h: &HandPose) -> HandShape {
     let s = h.scale;
     let d = h.dir.scale(1.0 / h.dir.norm().max(1e-9));
     let side = Point::new(-d.y, d.x);
-    let finger_len = if h.finger_extended { 95.0 * s } else { 20.0 * s };
+    let finger_len = if h.shape == HandForm::Fist { 20.0 * s } else { 95.0 * s };
     let base = h.tip.minus(d.scale(finger_len));
     let palm_c = base.minus(d.scale(38.0 * s)).plus(side.scale(-12.0 * s));
     let knuckle_a = base.plus(side.scale(-8.0 * s)).minus(d.scale(5.0 * s));
     let knuckle_b = base.plus(side.scale(-40.0 * s)).minus(d.scale(12.0 * s));
     let wrist = palm_c.minus(d.scale(45.0 * s));
     let shoulder = Point::new(wrist.x - 60.0 * s, -60.0);
+    let others: Vec<(Point, Point, f64)> = match h.shape {
+        HandForm::Open => [(-18.0, 0.93, -8.0), (-36.0, 0.85, -18.0), (-52.0, 0.7, -30.0), (22.0, 0.55, 45.0)]
+            .iter()
+            .map(|&(offset, len, turn_deg)| {
+                let root = base.plus(side.scale(offset * s)).minus(d.scale(6.0 * s));
+                let (c, sn) = (f64::to_radians(turn_deg).cos(), f64::to_radians(turn_deg).sin());
+                let fd = Point::new(d.x * c - d.y * sn, d.x * sn + d.y * c);
+                (root, root.plus(fd.scale(finger_len * len)), 9.5 * s)
+            })
+            .collect(),
+        _ => Vec::new(),
+    };
+    let reach = finger_len + 160.0 * s;
+    let bounds = BoxPx::new(h.tip.x - reach, -100.0, h.tip.x + reach, h.tip.y.max(wrist.y) + reach * 0.6);
     HandShape {
+        others,
+        bounds,
         finger: (h.tip.minus(d.scale(9.0 * s)), base, 10.0 * s),
         palm: (palm_c, 40.0 * s, 50.0 * s),
         knuckles: (knuckle_a, knuckle_b, 16.0 * s),
@@ -158,6 +189,9 @@ fn shade(scene: &Scene, hand: Option<&HandShape>, p: Point) -> [f32; 3] {
 }
 
 fn shade_hand(scene: &Scene, h: &HandShape, p: Point) -> Option<[f32; 3]> {
+    if !h.bounds.contains(p) {
+        return None;
+    }
     let skin = scene.skin_rgb.map(f32::from);
     let (fa, fb, fr) = h.finger;
     let (pc, prx, pry) = h.palm;
@@ -168,7 +202,7 @@ fn shade_hand(scene: &Scene, h: &HandShape, p: Point) -> Option<[f32; 3]> {
     if on_arm && p.y < h.sleeve_end_y {
         return Some(scene.sleeve_rgb.map(f32::from));
     }
-    let d_f = segment_dist(p, fa, fb);
+    let d_f = h.others.iter().map(|&(a, b, r)| segment_dist(p, a, b) * fr / r).fold(segment_dist(p, fa, fb), f64::min);
     let in_hand = d_f < fr || palm_q < 1.0 || segment_dist(p, ka, kb) < kr || on_arm;
     if !in_hand {
         return None;

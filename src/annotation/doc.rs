@@ -1,0 +1,250 @@
+//! The annotation document and its sidecar file.
+//!
+//! Layout (`"format": "deixis-annotations"`, `"version": 1`): `configuration`
+//! (name), `ambiguity_class` (`none`, `a1`…`a4`; derived from the name unless
+//! `class_overridden`), `kind` (`configuration`, `edge_case`, `noise`),
+//! `frame_size` `[w, h]`, `frames` (count, when known), `objects` `[{"color",
+//! "box": [x1, y1, x2, y2]}]` in pixels, `intervals` `[{"object", "first",
+//! "last"}]` (frames, inclusive), and `source_row` (position in the authors'
+//! table, kept so that export reproduces it).
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::naming::parse_name;
+use crate::fsutil::write_atomic;
+use crate::geometry::BoxPx;
+
+pub const FORMAT: &str = "deixis-annotations";
+pub const VERSION: u32 = 1;
+/// Colours the authors' scene has; others must be declared with `--colors`.
+pub const KNOWN_COLORS: [&str; 3] = ["red", "yellow", "green"];
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum AmbiguityClass {
+    #[default]
+    None,
+    A1,
+    A2,
+    A3,
+    A4,
+}
+
+impl AmbiguityClass {
+    pub const ALL: [AmbiguityClass; 5] = [Self::None, Self::A1, Self::A2, Self::A3, Self::A4];
+    pub fn key(self) -> &'static str {
+        ["none", "a1", "a2", "a3", "a4"][self as usize]
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum RecordingKind {
+    /// One of the paper's object configurations.
+    #[default]
+    Configuration,
+    /// An edge case (pointing outside the table, a hand resting …): no target.
+    EdgeCase,
+    /// Unintentional gestures (waving, open hand, fist): no target.
+    Noise,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AnnotatedObject {
+    pub color: String,
+    #[serde(rename = "box")]
+    pub bbox: BoxPx,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Interval {
+    pub object: String,
+    pub first: usize,
+    pub last: usize,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AnnotationDoc {
+    pub format: String,
+    pub version: u32,
+    pub configuration: String,
+    pub ambiguity_class: AmbiguityClass,
+    #[serde(default)]
+    pub class_overridden: bool,
+    #[serde(default)]
+    pub kind: RecordingKind,
+    pub frame_size: [u32; 2],
+    #[serde(default)]
+    pub frames: Option<usize>,
+    pub objects: Vec<AnnotatedObject>,
+    pub intervals: Vec<Interval>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source_row: Option<usize>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum AnnotationError {
+    #[error("{path}: cannot read: {source}")]
+    Read { path: String, source: std::io::Error },
+    #[error("{path}: cannot save ({source}); the previous file is unchanged")]
+    Write { path: String, source: std::io::Error },
+    #[error("{path}: {reason}")]
+    Invalid { path: String, reason: String },
+}
+
+impl AnnotationDoc {
+    /// A document for a configuration name, its class taken from the name.
+    pub fn new(configuration: &str, frame_size: [u32; 2]) -> Self {
+        let (class, _) = parse_name(configuration);
+        AnnotationDoc {
+            format: FORMAT.into(),
+            version: VERSION,
+            configuration: configuration.into(),
+            ambiguity_class: class.unwrap_or_default(),
+            class_overridden: false,
+            kind: RecordingKind::Configuration,
+            frame_size,
+            frames: None,
+            objects: Vec::new(),
+            intervals: Vec::new(),
+            source_row: None,
+        }
+    }
+
+    /// Frames inside pointing intervals.
+    pub fn pointing_frames(&self) -> usize {
+        self.intervals.iter().map(|i| i.last + 1 - i.first.min(i.last + 1)).sum()
+    }
+
+    /// The object pointed at in frame `n`.
+    pub fn target_at(&self, n: usize) -> Option<&AnnotatedObject> {
+        let iv = self.intervals.iter().find(|i| (i.first..=i.last).contains(&n))?;
+        self.objects.iter().find(|o| o.color == iv.object)
+    }
+
+    /// Every check, with the place named: version, boxes inside the frame,
+    /// intervals inside the recording, known colours, one box per colour.
+    pub fn validate(&self, colors: &[&str]) -> Result<(), String> {
+        if self.format != FORMAT {
+            return Err(format!("\"format\" must be \"{FORMAT}\""));
+        }
+        if self.version != VERSION {
+            return Err(format!("annotation version {} is not supported (this deixis reads version {VERSION})", self.version));
+        }
+        let [w, h] = self.frame_size.map(f64::from);
+        for (i, o) in self.objects.iter().enumerate() {
+            if !colors.contains(&o.color.as_str()) {
+                return Err(format!("objects[{i}]: unknown colour {:?} (known: {})", o.color, colors.join(", ")));
+            }
+            let b = &o.bbox;
+            if !b.is_finite() || b.x1 < 0.0 || b.y1 < 0.0 || b.x2 > w || b.y2 > h || b.x1 >= b.x2 || b.y1 >= b.y2 {
+                return Err(format!("objects[{i}] ({}): box {:?} is not inside the {}×{} frame", o.color, <[f64; 4]>::from(*b), w, h));
+            }
+            if self.objects[..i].iter().any(|p| p.color == o.color) {
+                return Err(format!("objects[{i}]: a second {} object", o.color));
+            }
+        }
+        for (i, iv) in self.intervals.iter().enumerate() {
+            if !self.objects.iter().any(|o| o.color == iv.object) {
+                return Err(format!("intervals[{i}]: object {:?} has no box", iv.object));
+            }
+            if iv.first > iv.last {
+                return Err(format!("intervals[{i}] ({}): first frame {} is after the last {}", iv.object, iv.first, iv.last));
+            }
+            if let Some(n) = self.frames {
+                if iv.last >= n {
+                    return Err(format!(
+                        "intervals[{i}] ({}): last frame {} is past the recording's last frame {}",
+                        iv.object,
+                        iv.last,
+                        n.saturating_sub(1)
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    pub fn to_json_pretty(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_else(|e| unreachable!("annotations serialise: {e}"))
+    }
+
+    /// Saves atomically after validating: a failed save leaves the old file.
+    pub fn save(&self, path: &Path) -> Result<(), AnnotationError> {
+        let p = path.display().to_string();
+        self.validate(&KNOWN_COLORS).map_err(|reason| AnnotationError::Invalid { path: p.clone(), reason })?;
+        write_atomic(path, self.to_json_pretty().as_bytes()).map_err(|source| AnnotationError::Write { path: p, source })
+    }
+
+    pub fn load(path: &Path) -> Result<AnnotationDoc, AnnotationError> {
+        let p = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| AnnotationError::Read { path: p.clone(), source })?;
+        let doc: AnnotationDoc =
+            serde_json::from_str(&text).map_err(|e| AnnotationError::Invalid { path: p.clone(), reason: e.to_string() })?;
+        doc.validate(&KNOWN_COLORS).map_err(|reason| AnnotationError::Invalid { path: p, reason })?;
+        Ok(doc)
+    }
+}
+
+/// The sidecar file of a recording: `<recording>.deixis.json` beside it
+/// (for a folder `frames/`, the file `frames.deixis.json`).
+pub fn sidecar_path(recording: &Path) -> PathBuf {
+    let name = recording.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "recording".into());
+    recording.with_file_name(format!("{name}.deixis.json"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn doc() -> AnnotationDoc {
+        let mut d = AnnotationDoc::new("amb2_o2_r1_m", [700, 950]);
+        d.frames = Some(200);
+        d.objects.push(AnnotatedObject { color: "red".into(), bbox: BoxPx::new(220.0, 507.0, 307.0, 617.0) });
+        d.objects.push(AnnotatedObject { color: "yellow".into(), bbox: BoxPx::new(370.0, 508.0, 458.0, 617.0) });
+        d.intervals.push(Interval { object: "red".into(), first: 90, last: 128 });
+        d
+    }
+
+    #[test]
+    fn class_from_name_targets_and_counts() {
+        let d = doc();
+        assert_eq!(d.ambiguity_class, AmbiguityClass::A2);
+        assert_eq!(d.pointing_frames(), 39);
+        assert_eq!(d.target_at(100).unwrap().color, "red");
+        assert!(d.target_at(129).is_none());
+        d.validate(&KNOWN_COLORS).unwrap();
+    }
+
+    #[test]
+    fn each_bad_field_is_named() {
+        let mut d = doc();
+        d.objects[1].bbox = BoxPx::new(650.0, 508.0, 720.0, 617.0);
+        assert!(d.validate(&KNOWN_COLORS).unwrap_err().contains("objects[1] (yellow)"));
+        let mut d = doc();
+        d.intervals[0].last = 250;
+        assert!(d.validate(&KNOWN_COLORS).unwrap_err().contains("past the recording"));
+        let mut d = doc();
+        d.objects[0].color = "purple".into();
+        assert!(d.validate(&KNOWN_COLORS).unwrap_err().contains("unknown colour \"purple\""));
+    }
+
+    #[test]
+    fn save_is_atomic_and_refuses_invalid_documents() {
+        let dir = std::env::temp_dir().join(format!("deixis-ann-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("a.deixis.json");
+        doc().save(&path).unwrap();
+        assert_eq!(AnnotationDoc::load(&path).unwrap(), doc());
+        let mut bad = doc();
+        bad.intervals[0].first = 500;
+        assert!(bad.save(&path).is_err());
+        assert_eq!(AnnotationDoc::load(&path).unwrap(), doc(), "the old file is intact");
+        assert_eq!(sidecar_path(Path::new("/x/frames")), PathBuf::from("/x/frames.deixis.json"));
+    }
+}

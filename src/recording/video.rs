@@ -1,0 +1,197 @@
+//! Video files decoded by the system's `ffmpeg` executable through a pipe
+//! of raw RGB frames (no binary is ever downloaded).
+//!
+//! Random access seeks before the input (`-ss` as an input option, which
+//! ffmpeg makes frame-accurate by decoding from the previous keyframe) to a
+//! quarter frame before frame N's timestamp, and takes the first frame out.
+//! Sequential reading keeps one ffmpeg process streaming.
+
+use std::io::Read;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::Arc;
+
+use image::RgbImage;
+use serde::Deserialize;
+
+use super::{Backend, FrameCache, FrameResult, Recording, RecordingError, RecordingInfo};
+
+pub struct VideoFile {
+    path: PathBuf,
+    info: RecordingInfo,
+    start_time_s: f64,
+    cache: FrameCache,
+}
+
+#[derive(Deserialize)]
+struct Probe {
+    #[serde(default)]
+    streams: Vec<ProbeStream>,
+}
+
+#[derive(Deserialize)]
+struct ProbeStream {
+    width: Option<u32>,
+    height: Option<u32>,
+    r_frame_rate: Option<String>,
+    avg_frame_rate: Option<String>,
+    nb_read_packets: Option<String>,
+    nb_frames: Option<String>,
+    start_time: Option<String>,
+}
+
+fn spawn_error(e: std::io::Error, path: &Path) -> RecordingError {
+    if e.kind() == std::io::ErrorKind::NotFound {
+        RecordingError::FfmpegMissing
+    } else {
+        RecordingError::Other { path: path.display().to_string(), reason: format!("cannot run ffmpeg: {e}") }
+    }
+}
+
+fn parse_rate(s: &str) -> Option<f64> {
+    let (n, d) = s.split_once('/').unwrap_or((s, "1"));
+    let (n, d) = (n.parse::<f64>().ok()?, d.parse::<f64>().ok()?);
+    (d > 0.0 && n > 0.0).then_some(n / d)
+}
+
+impl VideoFile {
+    /// Probes the file with `ffprobe` (frame count from demuxed packets).
+    pub fn open(path: &Path) -> Result<Self, RecordingError> {
+        let not_video = |reason: String| RecordingError::NotAVideo { path: path.display().to_string(), reason };
+        let out = Command::new("ffprobe")
+            .args(["-v", "error", "-select_streams", "v:0", "-count_packets", "-show_entries"])
+            .arg("stream=width,height,r_frame_rate,avg_frame_rate,nb_read_packets,nb_frames,start_time")
+            .args(["-of", "json"])
+            .arg(path)
+            .stdin(Stdio::null())
+            .output()
+            .map_err(|e| spawn_error(e, path))?;
+        if !out.status.success() {
+            return Err(not_video(String::from_utf8_lossy(&out.stderr).trim().lines().last().unwrap_or("ffprobe failed").to_string()));
+        }
+        let probe: Probe = serde_json::from_slice(&out.stdout).map_err(|e| not_video(format!("unreadable ffprobe output: {e}")))?;
+        let s = probe.streams.first().ok_or_else(|| not_video("no video stream".into()))?;
+        let (width, height) = match (s.width, s.height) {
+            (Some(w), Some(h)) if w > 0 && h > 0 => (w, h),
+            _ => return Err(not_video("the video stream has no frame size".into())),
+        };
+        let fps = [&s.avg_frame_rate, &s.r_frame_rate].iter().find_map(|r| r.as_deref().and_then(parse_rate)).unwrap_or(30.0);
+        let count = |v: &Option<String>| v.as_deref().and_then(|v| v.parse::<usize>().ok()).filter(|&n| n > 0);
+        let frames = count(&s.nb_read_packets).or(count(&s.nb_frames)).ok_or_else(|| not_video("no frames".into()))?;
+        let start_time_s = s.start_time.as_deref().and_then(|t| t.parse().ok()).unwrap_or(0.0);
+        let info = RecordingInfo { frames, fps, width, height, backend: Backend::Video };
+        Ok(Self { path: path.to_path_buf(), info, start_time_s, cache: FrameCache::new(32) })
+    }
+
+    /// An ffmpeg process writing raw RGB frames from frame `n` on.
+    fn decoder(&self, n: usize, count: Option<usize>) -> Result<Child, RecordingError> {
+        let mut cmd = Command::new("ffmpeg");
+        cmd.args(["-v", "error", "-nostdin"]);
+        if n > 0 {
+            let t = self.start_time_s + (n as f64 - 0.25) / self.info.fps;
+            cmd.args(["-ss", &format!("{t:.6}")]);
+        }
+        cmd.arg("-i").arg(&self.path);
+        if let Some(c) = count {
+            cmd.args(["-frames:v", &c.to_string()]);
+        }
+        cmd.args(["-an", "-sn", "-f", "rawvideo", "-pix_fmt", "rgb24", "-"]);
+        cmd.stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped());
+        cmd.spawn().map_err(|e| spawn_error(e, &self.path))
+    }
+
+    fn frame_bytes(&self) -> usize {
+        self.info.width as usize * self.info.height as usize * 3
+    }
+
+    fn read_frame(&self, child: &mut Child, n: usize) -> FrameResult {
+        let mut buf = vec![0u8; self.frame_bytes()];
+        let ok = child.stdout.as_mut().map(|o| o.read_exact(&mut buf).is_ok()).unwrap_or(false);
+        if !ok {
+            let mut err = String::new();
+            if let Some(e) = child.stderr.as_mut() {
+                let _ = e.read_to_string(&mut err);
+            }
+            let reason = err.trim().lines().last().unwrap_or("ffmpeg produced no frame").to_string();
+            return Err(RecordingError::EndsEarly { path: self.path.display().to_string(), frame: n, reason });
+        }
+        let img = RgbImage::from_raw(self.info.width, self.info.height, buf)
+            .ok_or_else(|| RecordingError::Other { path: self.path.display().to_string(), reason: "frame buffer size".into() })?;
+        Ok(Arc::new(img))
+    }
+}
+
+/// Ends the decoder when the reader is done with it.
+struct Decoder<'a> {
+    video: &'a VideoFile,
+    child: Option<Child>,
+    next: usize,
+    end: usize,
+}
+
+impl Iterator for Decoder<'_> {
+    type Item = (usize, FrameResult);
+
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.next >= self.end {
+            return None;
+        }
+        let n = self.next;
+        self.next += 1;
+        let result = match self.child.as_mut() {
+            Some(c) => self.video.read_frame(c, n),
+            None => Err(RecordingError::FfmpegMissing),
+        };
+        match &result {
+            Ok(img) => self.video.cache.put(n, img.clone()),
+            Err(_) => self.next = self.end,
+        }
+        Some((n, result))
+    }
+}
+
+impl Drop for Decoder<'_> {
+    fn drop(&mut self) {
+        if let Some(mut c) = self.child.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+impl Recording for VideoFile {
+    fn info(&self) -> &RecordingInfo {
+        &self.info
+    }
+
+    fn source(&self) -> String {
+        self.path.display().to_string()
+    }
+
+    fn frame(&self, n: usize) -> FrameResult {
+        if n >= self.info.frames {
+            return Err(self.out_of_range(n));
+        }
+        if let Some(img) = self.cache.get(n) {
+            return Ok(img);
+        }
+        let mut child = self.decoder(n, Some(1))?;
+        let img = self.read_frame(&mut child, n);
+        let _ = child.kill();
+        let _ = child.wait();
+        let img = img?;
+        self.cache.put(n, img.clone());
+        Ok(img)
+    }
+
+    fn frames(&self, range: Range<usize>) -> Box<dyn Iterator<Item = (usize, FrameResult)> + Send + '_> {
+        let end = range.end.min(self.info.frames);
+        let child = if range.start < end { self.decoder(range.start, Some(end - range.start)) } else { Err(RecordingError::FfmpegMissing) };
+        match child {
+            Ok(c) => Box::new(Decoder { video: self, child: Some(c), next: range.start, end }),
+            Err(e) if range.start < end => Box::new(std::iter::once((range.start, Err(e)))),
+            Err(_) => Box::new(std::iter::empty()),
+        }
+    }
+}

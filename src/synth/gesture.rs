@@ -1,0 +1,235 @@
+//! A scenario: the cubes of one configuration, the person's look and the
+//! gestures over time. Frame N's scene follows from it alone, so a scenario
+//! of a few hundred bytes stands for a whole recording.
+//!
+//! A pointing gesture approaches from above (the finger extends on the way),
+//! holds over its annotated interval with a small tremor, and retracts.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::scene::{Cube, HandForm, HandPose, Scene};
+use crate::geometry::Point;
+
+pub const FORMAT: &str = "deixis-scenario";
+pub const VERSION: u32 = 1;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GestureKind {
+    /// Pointing at `target` over the hold interval.
+    Point,
+    /// Pointing somewhere outside the table area: no target.
+    PointOutside,
+    /// An open hand held over the table.
+    OpenHand,
+    /// A fist held over the table.
+    Fist,
+    /// The hand resting on the table's edge.
+    Rest,
+    /// An open hand waving from side to side.
+    Wave,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Gesture {
+    pub kind: GestureKind,
+    /// The cube pointed at (`Point` only).
+    pub target: Option<String>,
+    /// First and last frame of the hold (for `Point`: the pointing interval).
+    pub hold: [usize; 2],
+    pub approach_frames: usize,
+    pub retract_frames: usize,
+    /// Fingertip and finger direction during the hold.
+    pub tip: Point,
+    pub dir: Point,
+}
+
+/// How the person and the light look in this recording.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Look {
+    pub skin_rgb: [u8; 3],
+    pub sleeve_rgb: [u8; 3],
+    pub hand_scale: f64,
+    pub light_gain: [f32; 3],
+    pub noise_sigma: f32,
+    pub tremor_px: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    pub format: String,
+    pub version: u32,
+    pub name: String,
+    pub seed: u64,
+    pub frames: usize,
+    pub fps: f64,
+    pub cubes: Vec<Cube>,
+    pub look: Look,
+    pub gestures: Vec<Gesture>,
+}
+
+fn smoothstep(t: f64) -> f64 {
+    let t = t.clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
+}
+
+fn lerp(a: Point, b: Point, t: f64) -> Point {
+    a.plus(b.minus(a).scale(t))
+}
+
+/// Where a hand waits off the table, above the torso.
+fn rest_tip(hold_tip: Point) -> Point {
+    Point::new(hold_tip.x * 0.6 + 330.0 * 0.4, 150.0)
+}
+
+impl Scenario {
+    /// Checks the version and that every gesture fits the recording.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.format != FORMAT {
+            return Err(format!("\"format\" must be \"{FORMAT}\""));
+        }
+        if self.version != VERSION {
+            return Err(format!("scenario version {} is not supported (this deixis reads version {VERSION})", self.version));
+        }
+        if self.frames == 0 || !(self.fps > 0.0 && self.fps <= 1000.0) {
+            return Err("frames must be positive and fps within (0, 1000]".into());
+        }
+        for (i, g) in self.gestures.iter().enumerate() {
+            if g.hold[0] > g.hold[1] || g.hold[1] >= self.frames {
+                return Err(format!("gesture {i}: hold {:?} is not inside frames 0..{}", g.hold, self.frames));
+            }
+            if g.kind == GestureKind::Point && !g.target.as_ref().is_some_and(|t| self.cubes.iter().any(|c| &c.color == t)) {
+                return Err(format!("gesture {i}: target {:?} is not one of the cubes", g.target));
+            }
+        }
+        Ok(())
+    }
+
+    pub fn load(path: &Path) -> Result<Scenario, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read: {e}"))?;
+        let s: Scenario = serde_json::from_str(&text).map_err(|e| format!("not a scenario: {e}"))?;
+        s.validate()?;
+        Ok(s)
+    }
+
+    pub fn to_json_pretty(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_else(|e| unreachable!("scenarios serialise: {e}"))
+    }
+
+    /// The scene at frame `n`.
+    pub fn scene_at(&self, n: usize) -> Scene {
+        Scene {
+            skin_rgb: self.look.skin_rgb,
+            sleeve_rgb: self.look.sleeve_rgb,
+            hand: self.gestures.iter().find_map(|g| self.pose(g, n)),
+            cubes: self.cubes.clone(),
+            light_gain: self.look.light_gain,
+            noise_sigma: self.look.noise_sigma,
+            seed: self.seed.wrapping_mul(100_003).wrapping_add(n as u64),
+        }
+    }
+
+    /// The hand of gesture `g` at frame `n`, if `g` is under way.
+    fn pose(&self, g: &Gesture, n: usize) -> Option<HandPose> {
+        let start = g.hold[0].saturating_sub(g.approach_frames);
+        let end = g.hold[1] + g.retract_frames;
+        if n < start || n > end {
+            return None;
+        }
+        // 0 → 1 on the way in, 1 while holding, 1 → 0 on the way out.
+        let t = if n < g.hold[0] {
+            smoothstep((n - start) as f64 / g.approach_frames.max(1) as f64)
+        } else if n > g.hold[1] {
+            1.0 - smoothstep((n - g.hold[1]) as f64 / g.retract_frames.max(1) as f64)
+        } else {
+            1.0
+        };
+        let phase = n as f64 * 0.9 + self.seed as f64;
+        let tremor = Point::new(phase.sin(), (phase * 1.3).cos()).scale(self.look.tremor_px * t);
+        let mut tip = lerp(rest_tip(g.tip), g.tip, t).plus(tremor);
+        let shape = match g.kind {
+            GestureKind::Point | GestureKind::PointOutside if t > 0.6 => HandForm::Pointing,
+            GestureKind::OpenHand | GestureKind::Wave => HandForm::Open,
+            _ => HandForm::Fist,
+        };
+        if g.kind == GestureKind::Wave {
+            tip.x += 60.0 * (n as f64 * 0.35).sin() * t;
+        }
+        Some(HandPose { tip, dir: g.dir, scale: self.look.hand_scale, shape })
+    }
+
+    /// The frames in which a hand points at something (`Point` holds).
+    pub fn pointing_intervals(&self) -> Vec<(String, usize, usize)> {
+        self.gestures
+            .iter()
+            .filter(|g| g.kind == GestureKind::Point)
+            .filter_map(|g| Some((g.target.clone()?, g.hold[0], g.hold[1])))
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::BoxPx;
+
+    fn scenario() -> Scenario {
+        Scenario {
+            format: FORMAT.into(),
+            version: VERSION,
+            name: "t".into(),
+            seed: 1,
+            frames: 100,
+            fps: 30.0,
+            cubes: vec![Cube { color: "red".into(), rgb: [200, 40, 30], bbox: BoxPx::new(300.0, 500.0, 390.0, 600.0) }],
+            look: Look {
+                skin_rgb: [220, 160, 130],
+                sleeve_rgb: [70, 70, 80],
+                hand_scale: 1.0,
+                light_gain: [1.0; 3],
+                noise_sigma: 2.0,
+                tremor_px: 1.0,
+            },
+            gestures: vec![Gesture {
+                kind: GestureKind::Point,
+                target: Some("red".into()),
+                hold: [40, 70],
+                approach_frames: 20,
+                retract_frames: 20,
+                tip: Point::new(345.0, 450.0),
+                dir: Point::new(0.0, 1.0),
+            }],
+        }
+    }
+
+    #[test]
+    fn hand_moves_in_holds_and_leaves() {
+        let s = scenario();
+        s.validate().unwrap();
+        assert!(s.scene_at(10).hand.is_none());
+        let hold = s.scene_at(55).hand.unwrap();
+        assert!(hold.tip.dist(Point::new(345.0, 450.0)) <= 1.5 && hold.shape == HandForm::Pointing);
+        let coming = s.scene_at(25).hand.unwrap();
+        assert!(coming.tip.y < 400.0);
+        assert!(s.scene_at(95).hand.is_none());
+        assert_eq!(s.pointing_intervals(), vec![("red".to_string(), 40, 70)]);
+        let json = s.to_json_pretty();
+        assert_eq!(serde_json::from_str::<Scenario>(&json).unwrap(), s);
+        assert!(json.len() < 2000, "scenarios are small: {} bytes", json.len());
+    }
+
+    #[test]
+    fn bad_scenarios_are_named() {
+        let mut s = scenario();
+        s.gestures[0].hold = [40, 120];
+        assert!(s.validate().unwrap_err().contains("gesture 0"));
+        let mut s = scenario();
+        s.gestures[0].target = Some("blue".into());
+        assert!(s.validate().unwrap_err().contains("blue"));
+    }
+}

@@ -7,6 +7,7 @@
 
 pub mod annotation;
 pub mod cli;
+pub mod dataset;
 pub mod fsutil;
 pub mod geometry;
 pub mod gwr;

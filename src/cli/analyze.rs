@@ -6,13 +6,13 @@ use clap::Args;
 use serde::Serialize;
 
 use crate::gwr::model_file::GwrModel;
-use crate::imageio::{file_name, is_image_path, list_images, load_rgb};
 use crate::params::Params;
 use crate::pipeline::{Analyzer, FrameAnalysis, Tracker};
+use crate::recording::{self, parse_frame_range, Backend};
 
 #[derive(Args, Debug)]
 pub struct AnalyzeArgs {
-    /// Images or folders of images (natural order).
+    /// Recordings: folders of images (natural order), images, videos, `*.scenario.json`.
     #[arg(required = true)]
     paths: Vec<PathBuf>,
     /// Skin model (deixis JSON, or a folder with the authors' npy files); default: built-in.
@@ -24,9 +24,16 @@ pub struct AnalyzeArgs {
     /// A GWR model (deixis JSON): each frame then carries the GWR's verdict.
     #[arg(long)]
     gwr: Option<PathBuf>,
-    /// Treat the frames of each folder as a recording: track the hand from frame to frame.
+    /// Track the hand from frame to frame (search window, α over 5 frames)
+    /// in image folders too; videos and scenarios are tracked by default.
     #[arg(long)]
     track: bool,
+    /// Analyse every frame on its own, also in videos and scenarios.
+    #[arg(long, conflicts_with = "track")]
+    no_track: bool,
+    /// Only these frames: `A..B` (end exclusive), `A..=B`, `A..` or `N`.
+    #[arg(long)]
+    frames: Option<String>,
     /// One JSON object per frame per line.
     #[arg(long)]
     json: bool,
@@ -104,25 +111,6 @@ impl FrameRecord {
     }
 }
 
-/// Expands the arguments into groups of frames: a folder is one group (a
-/// recording), each single image its own.
-fn frame_groups(paths: &[PathBuf]) -> anyhow::Result<Vec<Vec<PathBuf>>> {
-    paths
-        .iter()
-        .map(|p| {
-            if p.is_dir() {
-                Ok(list_images(p)?)
-            } else if p.is_file() && is_image_path(p) {
-                Ok(vec![p.clone()])
-            } else if p.exists() {
-                anyhow::bail!("{}: not an image (.png, .jpg, .jpeg, .bmp) or a folder of images", p.display())
-            } else {
-                anyhow::bail!("{}: no such file or folder", p.display())
-            }
-        })
-        .collect()
-}
-
 pub fn load_params(path: Option<&Path>) -> anyhow::Result<Params> {
     Ok(match path {
         Some(p) => Params::load(p)?,
@@ -133,23 +121,32 @@ pub fn load_params(path: Option<&Path>) -> anyhow::Result<Params> {
 pub fn run(a: AnalyzeArgs) -> anyhow::Result<()> {
     let gwr = a.gwr.as_ref().map(|p| GwrModel::load(p).map(std::sync::Arc::new)).transpose()?;
     let analyzer = Analyzer::new(load_params(a.params.as_deref())?, super::load_skin_model(a.skin.as_ref())?).with_gwr(gwr);
-    let groups = frame_groups(&a.paths)?;
+    // Open everything first: a bad path fails before any output.
+    let recordings = a.paths.iter().map(|p| recording::open(p)).collect::<Result<Vec<_>, _>>()?;
     if !a.json {
         println!(
             "{:<20} {:>5} {:>20} {:>16} {:>5} {:>6} {:>8} {:>6}",
             "source", "frame", "hand [x,y,w,h]", "fingertip", "point", "α°", "target", "φ"
         );
     }
-    for group in groups {
+    for rec in &recordings {
+        let info = rec.info();
+        let range = match &a.frames {
+            Some(r) => parse_frame_range(r, info.frames).map_err(|e| anyhow::anyhow!("{}: {e}", rec.source()))?,
+            None => 0..info.frames,
+        };
+        // Videos and scenarios are recordings of one gesture sequence; a
+        // folder of images is one only when asked.
+        let track = !a.no_track && (a.track || info.backend != Backend::Images);
         let mut tracker = Tracker::new();
-        for (i, path) in group.iter().enumerate() {
-            let img = load_rgb(path)?;
-            let fa = if a.track { tracker.step(&analyzer, &img) } else { analyzer.analyze(&img, None) };
-            let rec = FrameRecord::new(file_name(path), i, &fa, analyzer.gwr().is_some());
+        for (n, frame) in rec.frames(range) {
+            let img = frame?;
+            let fa = if track { tracker.step(&analyzer, &img) } else { analyzer.analyze(&img, None) };
+            let out = FrameRecord::new(rec.frame_name(n), n, &fa, analyzer.gwr().is_some());
             if a.json {
-                println!("{}", serde_json::to_string(&rec)?);
+                println!("{}", serde_json::to_string(&out)?);
             } else {
-                print_row(&rec);
+                print_row(&out);
             }
         }
     }

@@ -1,9 +1,12 @@
 //! The `deixis` command line: argument parsing and one module per command.
 
 mod analyze;
+mod annotations;
 mod bench;
+mod dataset;
 mod gwr;
 mod skin;
+mod synth;
 
 use std::path::PathBuf;
 
@@ -24,7 +27,18 @@ pub enum Command {
     /// Train, inspect, import and export growing-when-required networks.
     #[command(subcommand)]
     Gwr(gwr::GwrCommand),
-    /// Run the per-frame pipeline on images or folders of images.
+    /// Import and export annotation documents (the authors' CSV table).
+    #[command(subcommand)]
+    Annotations(annotations::AnnotationsCommand),
+    /// Summaries of annotated datasets.
+    #[command(subcommand)]
+    Dataset(dataset::DatasetCommand),
+    /// Facts about one recording (video, image folder, scenario).
+    #[command(subcommand)]
+    Recording(dataset::RecordingCommand),
+    /// Write the re-enactment of the paper's 95 configurations (and 23 edge cases).
+    Synth(synth::SynthArgs),
+    /// Run the per-frame pipeline on recordings: image folders, images, videos, scenarios.
     Analyze(analyze::AnalyzeArgs),
     /// Time the pipeline and its stages on one frame, or `bench gwr`.
     Bench(bench::BenchArgs),
@@ -55,6 +69,10 @@ pub fn main() -> i32 {
     let result = match cli.command {
         Command::Skin(c) => skin::run(c),
         Command::Gwr(c) => gwr::run(c),
+        Command::Annotations(c) => annotations::run(c),
+        Command::Dataset(c) => dataset::run_dataset(c),
+        Command::Recording(c) => dataset::run_recording(c),
+        Command::Synth(a) => synth::run(a),
         Command::Analyze(a) => analyze::run(a),
         Command::Bench(b) => bench::run(b),
     };

@@ -53,6 +53,10 @@ impl Recording for ImageFolder {
         self.source.clone()
     }
 
+    fn frame_name(&self, n: usize) -> String {
+        self.files.get(n).map(|p| crate::imageio::file_name(p)).unwrap_or_else(|| format!("#{n}"))
+    }
+
     fn frame(&self, n: usize) -> FrameResult {
         let path = self.files.get(n).ok_or_else(|| self.out_of_range(n))?;
         if let Some(img) = self.cache.get(n) {

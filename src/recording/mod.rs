@@ -65,6 +65,14 @@ pub trait Recording: Send + Sync {
     /// Frame `n` (0-based).
     fn frame(&self, n: usize) -> FrameResult;
 
+    /// How frame `n` is named in reports: the file's name where frames are
+    /// files, else `<recording>#<n>`.
+    fn frame_name(&self, n: usize) -> String {
+        let src = self.source();
+        let name = Path::new(&src).file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or(src);
+        format!("{name}#{n}")
+    }
+
     /// Frames in `range`, in order. Backends with cheaper sequential decoding
     /// override this.
     fn frames(&self, range: Range<usize>) -> Box<dyn Iterator<Item = (usize, FrameResult)> + Send + '_> {

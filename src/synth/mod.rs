@@ -2,4 +2,6 @@
 //! the re-enactment of its experiment.
 
 pub mod gesture;
+pub mod layout;
+pub mod reenact;
 pub mod scene;

@@ -1,0 +1,115 @@
+//! `deixis synth`: write the re-enactment as a dataset.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+use clap::{Args, ValueEnum};
+use rayon::prelude::*;
+
+use crate::annotation::csv_io::import_csv;
+use crate::annotation::doc::sidecar_path;
+use crate::fsutil::write_atomic;
+use crate::synth::reenact::{csv_dataset, edge_cases, paper_dataset, Recorded};
+use crate::synth::scene::render;
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum Format {
+    /// Small scenario files, rendered on demand (the default).
+    Scenario,
+    /// A folder of PNG frames per recording.
+    Images,
+    /// One video per recording (needs ffmpeg).
+    Video,
+}
+
+#[derive(Args, Debug)]
+pub struct SynthArgs {
+    #[arg(short, long)]
+    output: PathBuf,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Use the exact boxes and intervals of the authors' table instead of the paper's rules.
+    #[arg(long)]
+    layouts: Option<PathBuf>,
+    #[arg(long, value_enum, default_value = "scenario")]
+    format: Format,
+    /// Leave out the 23 edge-case and noise recordings.
+    #[arg(long)]
+    no_edge_cases: bool,
+}
+
+pub fn run(a: SynthArgs) -> anyhow::Result<()> {
+    let mut recs = match &a.layouts {
+        Some(csv) => {
+            let text = std::fs::read_to_string(csv).map_err(|e| anyhow::anyhow!("{}: cannot read: {e}", csv.display()))?;
+            csv_dataset(&import_csv(&text, &csv.display().to_string()).map_err(anyhow::Error::msg)?, a.seed)
+        }
+        None => paper_dataset(a.seed),
+    };
+    if !a.no_edge_cases {
+        recs.extend(edge_cases(a.seed));
+    }
+    std::fs::create_dir_all(&a.output).map_err(|e| anyhow::anyhow!("{}: cannot create: {e}", a.output.display()))?;
+    for r in &recs {
+        let path = write_recording(r, &a.output, a.format)?;
+        r.annotation.save(&sidecar_path(&path))?;
+    }
+    eprintln!("wrote {} recordings to {}", recs.len(), a.output.display());
+    Ok(())
+}
+
+fn write_recording(r: &Recorded, dir: &Path, format: Format) -> anyhow::Result<PathBuf> {
+    let name = &r.scenario.name;
+    match format {
+        Format::Scenario => {
+            let path = dir.join(format!("{name}.scenario.json"));
+            write_atomic(&path, r.scenario.to_json_pretty().as_bytes())
+                .map_err(|e| anyhow::anyhow!("{}: cannot write: {e}", path.display()))?;
+            Ok(path)
+        }
+        Format::Images => {
+            // Render into a hidden folder, then rename: never half a recording.
+            let (tmp, path) = (dir.join(format!(".{name}.partial")), dir.join(name));
+            std::fs::create_dir_all(&tmp)?;
+            (0..r.scenario.frames)
+                .into_par_iter()
+                .try_for_each(|n| render(&r.scenario.scene_at(n)).save(tmp.join(format!("frame{n:04}.png"))))?;
+            if path.exists() {
+                std::fs::remove_dir_all(&path)?;
+            }
+            std::fs::rename(&tmp, &path)?;
+            Ok(path)
+        }
+        Format::Video => write_video(r, dir),
+    }
+}
+
+fn write_video(r: &Recorded, dir: &Path) -> anyhow::Result<PathBuf> {
+    let (tmp, path) = (dir.join(format!(".{}.partial.avi", r.scenario.name)), dir.join(format!("{}.avi", r.scenario.name)));
+    let size = format!("{}x{}", crate::synth::scene::FRAME_WIDTH, crate::synth::scene::FRAME_HEIGHT);
+    let mut child = Command::new("ffmpeg")
+        .args(["-v", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", &size, "-r", &r.scenario.fps.to_string(), "-i", "-"])
+        .args(["-c:v", "mpeg4", "-q:v", "3", "-g", "12"])
+        .arg(&tmp)
+        .stdin(Stdio::piped())
+        .spawn()
+        .map_err(|e| match e.kind() {
+            std::io::ErrorKind::NotFound => {
+                anyhow::anyhow!("ffmpeg is not installed: install ffmpeg (Debian/Ubuntu: apt-get install ffmpeg)")
+            }
+            _ => anyhow::anyhow!("cannot run ffmpeg: {e}"),
+        })?;
+    let mut stdin = child.stdin.take().ok_or_else(|| anyhow::anyhow!("ffmpeg has no input pipe"))?;
+    for chunk in (0..r.scenario.frames).collect::<Vec<_>>().chunks(8) {
+        let frames: Vec<image::RgbImage> = chunk.par_iter().map(|&n| render(&r.scenario.scene_at(n))).collect();
+        for f in frames {
+            stdin.write_all(f.as_raw())?;
+        }
+    }
+    drop(stdin);
+    let status = child.wait()?;
+    anyhow::ensure!(status.success(), "ffmpeg failed to encode {}", path.display());
+    std::fs::rename(&tmp, &path)?;
+    Ok(path)
+}

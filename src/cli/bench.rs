@@ -23,6 +23,16 @@ pub struct BenchArgs {
 pub enum BenchWhat {
     /// GWR training speed on a fixed set: 5000 samples, 40 Gaussian clusters in [0,1]^5, σ 0.03, a_T 0.9, 10 epochs.
     Gwr(GwrBenchArgs),
+    /// Video decoding through ffmpeg: sequential frames/s and seek-plus-decode time.
+    Video(VideoBenchArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct VideoBenchArgs {
+    /// A video (default: a 300-frame 700×950 test video written to a temporary folder).
+    video: Option<PathBuf>,
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args, Debug)]
@@ -64,6 +74,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     match a.what {
         Some(BenchWhat::Gwr(g)) => bench_gwr(g),
+        Some(BenchWhat::Video(v)) => bench_video(v),
         None => bench_frame(a.frame),
     }
 }
@@ -85,6 +96,64 @@ fn bench_gwr(a: GwrBenchArgs) -> anyhow::Result<()> {
         "nodes": t.network.len(),
         "edges": t.network.edge_count(),
     });
+    if a.json {
+        println!("{out}");
+    } else {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    }
+    Ok(())
+}
+
+fn bench_video(a: VideoBenchArgs) -> anyhow::Result<()> {
+    let path = match a.video {
+        Some(p) => p,
+        None => {
+            let dir = std::env::temp_dir().join(format!("deixis-bench-video-{}", std::process::id()));
+            std::fs::create_dir_all(&dir)?;
+            let p = dir.join("bench.avi");
+            let status = std::process::Command::new("ffmpeg")
+                .args([
+                    "-v",
+                    "error",
+                    "-y",
+                    "-f",
+                    "lavfi",
+                    "-i",
+                    "testsrc=size=700x950:rate=30",
+                    "-frames:v",
+                    "300",
+                    "-c:v",
+                    "mpeg4",
+                    "-g",
+                    "30",
+                    "-q:v",
+                    "4",
+                ])
+                .arg(&p)
+                .status()
+                .map_err(|_| anyhow::anyhow!("ffmpeg is not installed: install ffmpeg (Debian/Ubuntu: apt-get install ffmpeg)"))?;
+            anyhow::ensure!(status.success(), "ffmpeg could not write the test video");
+            p
+        }
+    };
+    let video = crate::recording::open(&path)?;
+    let frames = video.info().frames;
+    let t = Instant::now();
+    let mut decoded = 0usize;
+    for (_, f) in video.frames(0..frames) {
+        f?;
+        decoded += 1;
+    }
+    let sequential_fps = decoded as f64 / t.elapsed().as_secs_f64();
+    let fresh = crate::recording::open(&path)?;
+    let picks: Vec<usize> = (0..15).map(|i| (i * 7919) % frames).collect();
+    let mut seeks = Vec::new();
+    for &n in &picks {
+        let t = Instant::now();
+        fresh.frame(n)?;
+        seeks.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    let out = json!({ "frames": frames, "sequential_fps": sequential_fps, "seek_ms_median": median(seeks.clone()), "seek_ms_max": seeks.iter().cloned().fold(0.0, f64::max) });
     if a.json {
         println!("{out}");
     } else {

@@ -53,12 +53,14 @@ fn look(rng: &mut Rng, class: AmbiguityClass) -> Look {
     }
 }
 
-/// Where the fingertip holds when pointing at `b`: above it, aimed at its centre.
+/// Where the fingertip holds when pointing at `b`: above it, aimed near its
+/// centre with the imprecision of a person pointing (a few pixels off the
+/// centre and a few degrees off the line).
 fn aim(rng: &mut Rng, b: &BoxPx) -> (Point, Point) {
-    let c = b.center();
-    let tip = Point::new(c.x + 5.0 * rng.normal(), b.y1 - rng.range(35.0, 70.0));
+    let c = b.center().plus(Point::new(0.12 * b.width() * rng.normal(), 0.0));
+    let tip = Point::new(c.x + 6.0 * rng.normal(), b.y1 - rng.range(35.0, 70.0));
     let to = c.minus(tip);
-    let jitter = (2.5 * rng.normal()).to_radians();
+    let jitter = (4.0 * rng.normal()).to_radians();
     let dir = Point::new(to.x * jitter.cos() - to.y * jitter.sin(), to.x * jitter.sin() + to.y * jitter.cos());
     (tip, dir.scale(1.0 / dir.norm()))
 }

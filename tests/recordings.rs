@@ -1,0 +1,110 @@
+//! Recordings: video random access against a full decode, and bad input.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use deixis::recording::{self, RecordingError};
+use image::RgbImage;
+
+/// A 48-frame test video (a counter in every frame, keyframes every 12).
+fn test_video(dir: &Path) -> PathBuf {
+    let path = dir.join("count.avi");
+    let ok = Command::new("ffmpeg")
+        .args([
+            "-v",
+            "error",
+            "-y",
+            "-f",
+            "lavfi",
+            "-i",
+            "testsrc=size=700x950:rate=25",
+            "-frames:v",
+            "48",
+            "-c:v",
+            "mpeg4",
+            "-g",
+            "12",
+            "-q:v",
+            "4",
+        ])
+        .arg(&path)
+        .status()
+        .is_ok_and(|s| s.success());
+    assert!(ok, "ffmpeg could not write a test video (scripts/test installs ffmpeg)");
+    path
+}
+
+#[test]
+fn random_access_equals_sequential_decode() {
+    let dir = common::temp_dir("video");
+    let path = test_video(&dir);
+    let video = recording::open(&path).unwrap();
+    let info = video.info().clone();
+    assert_eq!((info.frames, info.width, info.height, info.fps), (48, 700, 950, 25.0));
+    let t = std::time::Instant::now();
+    let all: Vec<RgbImage> = video.frames(0..48).map(|(_, f)| (*f.unwrap()).clone()).collect();
+    eprintln!("sequential decode: {:.0} frames/s", 48.0 / t.elapsed().as_secs_f64());
+    assert_eq!(all.len(), 48);
+    // A fresh handle, so no frame comes from the cache.
+    let fresh = recording::open(&path).unwrap();
+    for n in [0, 1, 5, 11, 12, 13, 23, 24, 30, 35, 46, 47] {
+        let t = std::time::Instant::now();
+        let f = fresh.frame(n).unwrap();
+        eprintln!("frame {n}: seek and decode {:.1} ms", t.elapsed().as_secs_f64() * 1e3);
+        assert!(*f == all[n], "frame {n} by random access differs from the full decode");
+    }
+    assert!(matches!(fresh.frame(48), Err(RecordingError::OutOfRange { .. })));
+}
+
+#[test]
+fn damaged_videos_and_folders_fail_cleanly() {
+    let dir = common::temp_dir("bad-recordings");
+    let path = test_video(&dir);
+    let bytes = std::fs::read(&path).unwrap();
+    let cut = dir.join("cut.avi");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    match recording::open(&cut) {
+        Err(e) => assert!(e.to_string().contains("cut.avi"), "{e}"),
+        Ok(v) => {
+            // Whatever ffprobe counted, reading on must end in a clean error or all frames.
+            let results: Vec<_> = v.frames(0..v.info().frames).collect();
+            if let Some((_, Err(e))) = results.last() {
+                assert!(e.to_string().contains("cut.avi"), "{e}");
+            }
+        }
+    }
+    let fake = dir.join("notes.mp4");
+    std::fs::write(&fake, "not a video").unwrap();
+    let e = recording::open(&fake).err().expect("a text file is no video").to_string();
+    assert!(e.contains("notes.mp4") && e.contains("not a video"), "{e}");
+    let empty = dir.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    assert!(recording::open(&empty).err().unwrap().to_string().contains("no images"));
+    let mixed = dir.join("mixed");
+    std::fs::create_dir_all(&mixed).unwrap();
+    RgbImage::new(20, 10).save(mixed.join("f1.png")).unwrap();
+    RgbImage::new(10, 10).save(mixed.join("f2.png")).unwrap();
+    let e = recording::open(&mixed).err().unwrap().to_string();
+    assert!(e.contains("f2.png") && e.contains("10×10"), "{e}");
+}
+
+#[test]
+fn missing_ffmpeg_says_how_to_install_it() {
+    let dir = common::temp_dir("no-ffmpeg");
+    let path = test_video(&dir);
+    let out = Command::new(env!("CARGO_BIN_EXE_deixis")).args(["recording", "info"]).arg(&path).env("PATH", "").output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(err.contains("install ffmpeg") && err.contains("apt-get install ffmpeg"), "{err}");
+}
+
+#[test]
+fn recording_info_contract() {
+    let dir = common::temp_dir("rec-info");
+    let path = test_video(&dir);
+    let out = Command::new(env!("CARGO_BIN_EXE_deixis")).args(["recording", "info", "--json"]).arg(&path).output().unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v, serde_json::json!({"frames": 48, "fps": 25.0, "width": 700, "height": 950, "backend": "video"}));
+}

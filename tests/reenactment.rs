@@ -1,0 +1,149 @@
+//! The re-enactment: the paper's Table 1, the authors' table, pinned frames,
+//! and the pipeline on its pointing frames.
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use deixis::pipeline::Analyzer;
+use deixis::synth::reenact::{edge_cases, paper_dataset};
+use deixis::synth::scene::render;
+
+fn deixis(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_deixis")).args(args).output().expect("deixis runs")
+}
+
+fn s(p: &Path) -> String {
+    p.to_str().unwrap().to_string()
+}
+
+fn info(dir: &Path) -> serde_json::Value {
+    let o = deixis(&["dataset", "info", &s(dir), "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+#[test]
+fn default_reenactment_reproduces_table_1() {
+    let dir = common::temp_dir("synth-default");
+    let o = deixis(&["synth", "-o", &s(&dir)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v = info(&dir);
+    assert_eq!(v["by_class"], serde_json::json!({"none": 16, "a1": 10, "a2": 22, "a3": 20, "a4": 27}));
+    assert_eq!(v["by_objects"], serde_json::json!({"1": 16, "2": 33, "3": 46}));
+    assert_eq!(v["edge_cases"], 23);
+    assert_eq!(v["recordings"], 118);
+    // Scenario files are small enough to commit.
+    let biggest = std::fs::read_dir(&dir).unwrap().flatten().map(|e| e.metadata().unwrap().len()).max().unwrap();
+    assert!(biggest < 4096, "{biggest} bytes");
+}
+
+#[test]
+fn authors_table_round_trips_and_drives_the_reenactment() {
+    let Some(nico) = common::nico_dir() else { return };
+    let csv = nico.join("labeled_video_data.csv");
+    let ann = common::temp_dir("csv-import");
+    assert!(deixis(&["annotations", "import-csv", &s(&csv), "-o", &s(&ann)]).status.success());
+    let back = ann.join("back.csv");
+    assert!(deixis(&["annotations", "export-csv", &s(&ann), "-o", &s(&back)]).status.success());
+    assert_eq!(std::fs::read(&back).unwrap(), std::fs::read(&csv).unwrap(), "byte-exact round trip");
+    let dir = common::temp_dir("synth-csv");
+    assert!(deixis(&["synth", "-o", &s(&dir), "--layouts", &s(&csv), "--no-edge-cases"]).status.success());
+    let v = info(&dir);
+    assert_eq!(v["recordings"], 95);
+    assert_eq!(v["by_class"], serde_json::json!({"none": 16, "a1": 10, "a2": 22, "a3": 20, "a4": 27}));
+    let again = dir.join("again.csv");
+    assert!(deixis(&["annotations", "export-csv", &s(&dir), "-o", &s(&again)]).status.success());
+    assert_eq!(std::fs::read(&again).unwrap(), std::fs::read(&csv).unwrap(), "the CSV-driven re-enactment keeps the authors' rows");
+}
+
+#[test]
+fn bad_annotations_are_named_and_nothing_is_written_half() {
+    let dir = common::temp_dir("bad-ann");
+    let csv = dir.join("t.csv");
+    let header = "Filename,\"red (bb, start, end)\",\"yellow (bb, start, end)\",\"green (bb, start, end)\"\n,,,\n";
+    std::fs::write(&csv, format!("{header}o1_r1_m,None,None,\"[(96, 504), (182, 604)], 62, 100\"\no1_r1_li1,None,\"[(96, 504)]\",None"))
+        .unwrap();
+    let out = dir.join("docs");
+    let o = deixis(&["annotations", "import-csv", &s(&csv), "-o", &s(&out)]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(err.contains("line 4, column \"yellow\""), "{err}");
+    assert!(!out.exists() || std::fs::read_dir(&out).unwrap().count() == 0, "nothing written");
+    // Sidecars with a box outside the frame, an interval past the end, an unknown colour.
+    let ds = dir.join("ds");
+    std::fs::create_dir_all(&ds).unwrap();
+    let r = &paper_dataset(1)[20];
+    let doc = serde_json::to_value(&r.annotation).unwrap();
+    for (field, value, needle) in [
+        ("/objects/0/box", serde_json::json!([600.0, 500.0, 720.0, 600.0]), "not inside the 700×950 frame"),
+        ("/intervals/0/last", serde_json::json!(100_000), "past the recording's last frame"),
+        ("/objects/0/color", serde_json::json!("purple"), "unknown colour"),
+    ] {
+        let mut d = doc.clone();
+        *d.pointer_mut(field).unwrap() = value;
+        let path = ds.join("x.scenario.json.deixis.json");
+        std::fs::write(&path, d.to_string()).unwrap();
+        let o = deixis(&["dataset", "info", &s(&ds)]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{field}");
+        assert!(err.contains("x.scenario.json.deixis.json") && err.contains(needle), "{field}: {err}");
+    }
+}
+
+/// FNV-1a over the pixels.
+fn hash(img: &image::RgbImage) -> u64 {
+    img.as_raw().iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x0100_0000_01b3))
+}
+
+#[test]
+fn first_frames_of_gestures_are_pinned() {
+    let data = paper_dataset(1);
+    let edges = edge_cases(1);
+    let picks = [(&data[0], "o1"), (&data[50], "a3"), (&data[94], "a4"), (&edges[12], "edge")];
+    let got: Vec<u64> = picks
+        .iter()
+        .map(|(r, _)| {
+            let g = &r.scenario.gestures[0];
+            hash(&render(&r.scenario.scene_at(g.hold[0].saturating_sub(g.approach_frames))))
+        })
+        .collect();
+    eprintln!("pinned hashes: {got:#x?}");
+    let want = [0x6464013629542a4a, 0x3f356abdda86c2b8, 0xaab55cee1830fb2d, 0xd74324a96a054115];
+    assert_eq!(got, want, "the first frame of a gesture changed for the same seed");
+}
+
+#[test]
+fn pipeline_finds_hand_fingertip_and_targets_on_the_reenactment() {
+    let Some(nico) = common::nico_dir() else { return };
+    let items = deixis::vision::skin_train::load_masked_images(&nico.join("skin/images"), &nico.join("skin/masks")).unwrap();
+    let refs: Vec<_> = items.iter().collect();
+    let skin = deixis::vision::skin_train::train_skin_model(&refs, deixis::vision::skin::ChromaNormalization::WhitePatch, 1.0);
+    let analyzer = Analyzer::new(Default::default(), skin);
+    let mut per_class = std::collections::BTreeMap::new();
+    for r in paper_dataset(1) {
+        for iv in &r.annotation.intervals {
+            for n in (iv.first..=iv.last).step_by(12) {
+                let scene = r.scenario.scene_at(n);
+                let true_tip = scene.hand.as_ref().unwrap().tip;
+                let fa = analyzer.analyze(&render(&scene), None);
+                let c: &mut [usize; 3] = per_class.entry(r.annotation.ambiguity_class.key()).or_default();
+                c[0] += 1;
+                c[1] += fa.hand.as_ref().and_then(|h| h.fingertip()).is_some_and(|t| t.dist(true_tip) <= 10.0) as usize;
+                c[2] += (fa.array.as_ref().and_then(|a| a.target.as_deref()) == Some(iv.object.as_str())) as usize;
+            }
+        }
+    }
+    for (class, [n, tip, target]) in &per_class {
+        eprintln!(
+            "{class}: {n} frames, hand and fingertip right {:.1} %, array target right {:.1} %",
+            100.0 * *tip as f64 / *n as f64,
+            100.0 * *target as f64 / *n as f64
+        );
+    }
+    // On the 12 real frames the fingertip is right every time: so here too.
+    assert!(per_class.values().all(|[n, tip, _]| tip == n), "{per_class:?}");
+    let [n, _, target] = per_class["a1"];
+    assert!(target as f64 >= 0.9 * n as f64, "a1 targets {target}/{n}");
+}

@@ -12,6 +12,7 @@ fn stages(c: &mut Criterion) {
     let model = builtin_model();
     let table = model.table(5.0);
     let gains = ChromaGains { rgb: [1.02, 1.0, 0.97] };
+    c.bench_function("synth/render_frame", |b| b.iter(|| render(black_box(&Scene::sample()))));
     c.bench_function("grayscale (yardstick)", |b| b.iter(|| image::imageops::grayscale(black_box(&img))));
     c.bench_function("skin/decision_table_for_theta", |b| b.iter(|| model.table(black_box(7.5))));
     c.bench_function("skin/white_patch_gains", |b| b.iter(|| white_patch_gains(black_box(&img))));

@@ -110,7 +110,7 @@ fn first_frames_of_gestures_are_pinned() {
         })
         .collect();
     eprintln!("pinned hashes: {got:#x?}");
-    let want = [0x6464013629542a4a, 0x3f356abdda86c2b8, 0xaab55cee1830fb2d, 0xd74324a96a054115];
+    let want = [0x4228945100c7e9b5, 0xaff905be5c827019, 0xa361b91ec4df9244, 0xeffd80471e3c0f7c];
     assert_eq!(got, want, "the first frame of a gesture changed for the same seed");
 }
 
@@ -146,4 +146,29 @@ fn pipeline_finds_hand_fingertip_and_targets_on_the_reenactment() {
     assert!(per_class.values().all(|[n, tip, _]| tip == n), "{per_class:?}");
     let [n, _, target] = per_class["a1"];
     assert!(target as f64 >= 0.9 * n as f64, "a1 targets {target}/{n}");
+}
+
+#[test]
+fn image_and_video_formats_open_as_the_same_recording() {
+    let dir = common::temp_dir("synth-formats");
+    for format in ["images", "video", "scenario"] {
+        let o = deixis(&["synth", "-o", &s(&dir), "--only", "amb1_o2_r1_m", "--format", format, "--no-edge-cases"]);
+        assert!(o.status.success(), "{format}: {}", String::from_utf8_lossy(&o.stderr));
+    }
+    let scenario = deixis::recording::open(&dir.join("amb1_o2_r1_m.scenario.json")).unwrap();
+    let images = deixis::recording::open(&dir.join("amb1_o2_r1_m")).unwrap();
+    let video = deixis::recording::open(&dir.join("amb1_o2_r1_m.avi")).unwrap();
+    assert_eq!(images.info().frames, scenario.info().frames);
+    assert_eq!(video.info().frames, scenario.info().frames);
+    let n = 100;
+    assert!(*images.frame(n).unwrap() == *scenario.frame(n).unwrap(), "PNG frames are lossless");
+    // The video is lossy: close, not equal.
+    let (a, b) = (video.frame(n).unwrap(), scenario.frame(n).unwrap());
+    let mean_diff = a.as_raw().iter().zip(b.as_raw()).map(|(x, y)| (*x as f64 - *y as f64).abs()).sum::<f64>() / a.as_raw().len() as f64;
+    assert!(mean_diff < 6.0, "mean difference {mean_diff}");
+    assert_eq!(info(&dir)["recordings"], 3, "three annotated recordings");
+    assert!(
+        !std::fs::read_dir(&dir).unwrap().flatten().any(|e| e.file_name().to_string_lossy().contains("partial")),
+        "no partial output left"
+    );
 }

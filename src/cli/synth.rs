@@ -37,6 +37,9 @@ pub struct SynthArgs {
     /// Leave out the 23 edge-case and noise recordings.
     #[arg(long)]
     no_edge_cases: bool,
+    /// Only recordings whose name starts with this.
+    #[arg(long)]
+    only: Option<String>,
 }
 
 pub fn run(a: SynthArgs) -> anyhow::Result<()> {
@@ -49,6 +52,10 @@ pub fn run(a: SynthArgs) -> anyhow::Result<()> {
     };
     if !a.no_edge_cases {
         recs.extend(edge_cases(a.seed));
+    }
+    if let Some(prefix) = &a.only {
+        recs.retain(|r| r.scenario.name.starts_with(prefix.as_str()));
+        anyhow::ensure!(!recs.is_empty(), "--only {prefix:?}: no recording has a name starting so");
     }
     std::fs::create_dir_all(&a.output).map_err(|e| anyhow::anyhow!("{}: cannot create: {e}", a.output.display()))?;
     for r in &recs {

@@ -88,16 +88,6 @@ fn segment_dist(p: Point, a: Point, b: Point) -> f64 {
     p.dist(a.plus(ab.scale(t)))
 }
 
-/// A cheap deterministic hash → [0, 1).
-fn hash01(mut x: u64) -> f32 {
-    x ^= x >> 33;
-    x = x.wrapping_mul(0xff51afd7ed558ccd);
-    x ^= x >> 33;
-    x = x.wrapping_mul(0xc4ceb9fe1a85ec53);
-    x ^= x >> 33;
-    (x >> 40) as f32 / (1u64 << 24) as f32
-}
-
 /// The hand's parts in frame coordinates.
 struct HandShape {
     finger: (Point, Point, f64),
@@ -134,8 +124,15 @@ fn hand_shape(h: &HandPose) -> HandShape {
             .collect(),
         _ => Vec::new(),
     };
-    let reach = finger_len + 160.0 * s;
-    let bounds = BoxPx::new(h.tip.x - reach, -100.0, h.tip.x + reach, h.tip.y.max(wrist.y) + reach * 0.6);
+    let capsule = |a: Point, b: Point, r: f64| BoxPx::new(a.x.min(b.x) - r, a.y.min(b.y) - r, a.x.max(b.x) + r, a.y.max(b.y) + r);
+    let (rx, ry) = (40.0 * s, 50.0 * s);
+    let mut bounds = BoxPx::new(palm_c.x - rx, palm_c.y - ry, palm_c.x + rx, palm_c.y + ry)
+        .union(&capsule(h.tip, base, 10.0 * s))
+        .union(&capsule(knuckle_a, knuckle_b, 16.0 * s))
+        .union(&capsule(shoulder, wrist, 36.0 * s));
+    for &(a, b, r) in &others {
+        bounds = bounds.union(&capsule(a, b, r));
+    }
     HandShape {
         others,
         bounds,
@@ -147,51 +144,130 @@ fn hand_shape(h: &HandPose) -> HandShape {
     }
 }
 
-/// Renders a scene at the paper's frame size.
+/// Renders a scene at the paper's frame size (scene coordinates are pixels).
+///
+/// Row by row: the background in spans (curtain, torso, table, seams), the
+/// cubes over their boxes (the first cube on top), the hand over its bounds,
+/// then sensor noise. Each pixel is written by the one shape on top.
 pub fn render(scene: &Scene) -> RgbImage {
-    render_sized(scene, FRAME_WIDTH, FRAME_HEIGHT)
-}
-
-/// Renders a scene at any size (coordinates stay in 700×950 units).
-pub fn render_sized(scene: &Scene, width: u32, height: u32) -> RgbImage {
-    let mut img = RgbImage::new(width, height);
+    let (w, h) = (FRAME_WIDTH, FRAME_HEIGHT);
+    let mut img = RgbImage::new(w, h);
     let shape = scene.hand.as_ref().map(hand_shape);
-    let (sx, sy) = (FRAME_WIDTH as f64 / width as f64, FRAME_HEIGHT as f64 / height as f64);
-    img.par_chunks_exact_mut(width as usize * 3).enumerate().for_each(|(y, row)| {
-        for (x, px) in row.chunks_exact_mut(3).enumerate() {
-            let p = Point::new((x as f64 + 0.5) * sx, (y as f64 + 0.5) * sy);
-            let base = shade(scene, shape.as_ref(), p);
-            let n = (y as u64) << 32 | x as u64 ^ scene.seed.wrapping_mul(0x9e3779b97f4a7c15);
-            let noise = (hash01(n) + hash01(n ^ 0xabcdef) - 1.0) * scene.noise_sigma * 2.45;
-            for c in 0..3 {
-                px[c] = (base[c] * scene.light_gain[c] + noise).clamp(0.0, 255.0) as u8;
+    // The curtain's folds are sin(a·x + b·y): per-column sines and cosines
+    // once, per row by the angle-sum rule, instead of a sine per pixel.
+    let cols: Vec<(f32, f32)> = (0..w).map(|x| (x as f64 + 0.5) * 0.045).map(|a| (a.sin() as f32, a.cos() as f32)).collect();
+    let seed = (scene.seed ^ (scene.seed >> 32)) as u32;
+    img.par_chunks_exact_mut(w as usize * 3).enumerate().for_each(|(y, row)| {
+        let py = y as f64 + 0.5;
+        let paint = Painter { row, gain: scene.light_gain };
+        paint_background(paint, py, &cols);
+        for cube in scene.cubes.iter().rev() {
+            if py >= cube.bbox.y1 && py <= cube.bbox.y2 {
+                for x in span(cube.bbox.x1, cube.bbox.x2, w) {
+                    Painter { row: &mut *row, gain: scene.light_gain }.put(x, shade_cube(cube, Point::new(x as f64 + 0.5, py)));
+                }
             }
         }
+        if let Some(hs) = shape.as_ref().filter(|hs| py >= hs.bounds.y1 && py <= hs.bounds.y2) {
+            for x in span(hs.bounds.x1, hs.bounds.x2, w) {
+                if let Some(c) = shade_hand(scene, hs, Point::new(x as f64 + 0.5, py)) {
+                    Painter { row: &mut *row, gain: scene.light_gain }.put(x, c);
+                }
+            }
+        }
+        add_noise(row, y as u32 * w, seed, scene.noise_sigma);
     });
     img
 }
 
-fn shade(scene: &Scene, hand: Option<&HandShape>, p: Point) -> [f32; 3] {
-    if let Some(h) = hand {
-        if let Some(c) = shade_hand(scene, h, p) {
-            return c;
+/// Pixel columns whose centres lie in [x1, x2].
+fn span(x1: f64, x2: f64, w: u32) -> std::ops::Range<usize> {
+    let a = (x1 - 0.5).ceil().max(0.0) as usize;
+    let b = ((x2 - 0.5).floor() + 1.0).clamp(0.0, w as f64) as usize;
+    a..b.max(a)
+}
+
+/// Writes colours into one row, scaled by the light.
+struct Painter<'a> {
+    row: &'a mut [u8],
+    gain: [f32; 3],
+}
+
+impl Painter<'_> {
+    #[inline]
+    fn put(&mut self, x: usize, c: [f32; 3]) {
+        let lit = self.lit(c);
+        self.row[3 * x..3 * x + 3].copy_from_slice(&lit);
+    }
+
+    /// A colour under the scene's light, as stored.
+    #[inline]
+    fn lit(&self, c: [f32; 3]) -> [u8; 3] {
+        std::array::from_fn(|k| (c[k] * self.gain[k]).clamp(0.0, 255.0) as u8)
+    }
+}
+
+/// Curtain and torso above the table's far edge (slightly curved), the
+/// table below with its seams: two lines converging to a vanishing point
+/// above the frame, and one across.
+fn paint_background(mut p: Painter, py: f64, cols: &[(f32, f32)]) {
+    let w = cols.len();
+    let (sb, cb) = ((py * 0.01).sin() as f32, (py * 0.01).cos() as f32);
+    // Table where |x − 350| < 350·sqrt((y − top) / 6).
+    let table = if py < TABLE_TOP_Y {
+        0..0
+    } else {
+        span(350.0 - 350.0 * ((py - TABLE_TOP_Y) / 6.0).sqrt(), 350.0 + 350.0 * ((py - TABLE_TOP_Y) / 6.0).sqrt(), w as u32)
+    };
+    let k = 1.0 - 0.1 * ((py - TABLE_TOP_Y) / 635.0) as f32;
+    let table_rgb = if (py - 470.0).abs() < 1.2 { [25.0, 45.0, 90.0] } else { [40.0 * k, 95.0 * k, 190.0 * k] };
+    // Curtain everywhere first, then the torso and table spans over it.
+    let g = p.gain;
+    for (px, &(sa, ca)) in p.row.chunks_exact_mut(3).zip(cols) {
+        let fold = 8.0 * (sa * cb + ca * sb);
+        px[0] = ((226.0 + fold) * g[0]).min(255.0) as u8;
+        px[1] = ((226.0 + fold) * g[1]).min(255.0) as u8;
+        px[2] = ((230.0 + fold) * g[2]).min(255.0) as u8;
+    }
+    let fill = |p: &mut Painter, xs: std::ops::Range<usize>, c: [f32; 3]| {
+        let lit = p.lit(c);
+        p.row[3 * xs.start..3 * xs.end].chunks_exact_mut(3).for_each(|px| px.copy_from_slice(&lit));
+    };
+    if py < 300.0 {
+        fill(&mut p, span(210.0, 450.0, w as u32), [28.0, 28.0, 34.0]);
+    }
+    fill(&mut p, table.clone(), table_rgb);
+    if !table.is_empty() {
+        let vp = Point::new(350.0, -400.0);
+        for bx in [130.0, 570.0] {
+            let slope = (bx - vp.x) / (950.0 - vp.y);
+            let (cx, half) = (vp.x + slope * (py - vp.y), 1.5 * (1.0 + slope * slope).sqrt());
+            for x in span(cx - half, cx + half, w as u32).filter(|x| table.contains(x)) {
+                p.put(x, [25.0, 45.0, 90.0]);
+            }
         }
     }
-    for cube in &scene.cubes {
-        if cube.bbox.contains(p) {
-            return shade_cube(cube, p);
+}
+
+/// Sensor noise: the sum of two uniforms from one 32-bit hash per pixel,
+/// rounded to whole levels and added to all three channels.
+fn add_noise(row: &mut [u8], first_pixel: u32, seed: u32, sigma: f32) {
+    // (u1 + u2 − 1)·2.45σ with u in 16-bit fixed point: n = (s − 65536)·k >> 16.
+    let k = (sigma * 2.45 * 65536.0 / 65536.0 * 256.0) as i32;
+    for (i, px) in row.chunks_exact_mut(3).enumerate() {
+        let mut h = (first_pixel + i as u32) ^ seed;
+        h = (h ^ (h >> 16)).wrapping_mul(0x85eb_ca6b);
+        h = (h ^ (h >> 13)).wrapping_mul(0xc2b2_ae35);
+        h ^= h >> 16;
+        let sum = ((h >> 16) + (h & 0xffff)) as i32 - 65536;
+        let n = ((sum * k) >> 24) as i16;
+        for c in px {
+            *c = (*c as i16 + n).clamp(0, 255) as u8;
         }
     }
-    if p.y < TABLE_TOP_Y + 6.0 * ((p.x - 350.0) / 350.0).powi(2) {
-        return shade_backdrop(p);
-    }
-    shade_table(p)
 }
 
 fn shade_hand(scene: &Scene, h: &HandShape, p: Point) -> Option<[f32; 3]> {
-    if !h.bounds.contains(p) {
-        return None;
-    }
     let skin = scene.skin_rgb.map(f32::from);
     let (fa, fb, fr) = h.finger;
     let (pc, prx, pry) = h.palm;
@@ -224,27 +300,6 @@ fn shade_cube(cube: &Cube, p: Point) -> [f32; 3] {
         k *= 0.8;
     }
     cube.rgb.map(|c| (c as f32 * k).min(255.0))
-}
-
-fn shade_backdrop(p: Point) -> [f32; 3] {
-    // Dark torso behind the arm, white curtain with soft folds elsewhere.
-    if (p.x - 330.0).abs() < 120.0 && p.y < 300.0 {
-        return [28.0, 28.0, 34.0];
-    }
-    let fold = (p.x * 0.045 + p.y * 0.01).sin() as f32 * 8.0;
-    [226.0 + fold, 226.0 + fold, 230.0 + fold]
-}
-
-fn shade_table(p: Point) -> [f32; 3] {
-    // Seams: two lines converging to a vanishing point above the frame, one across.
-    let vp = Point::new(350.0, -400.0);
-    let seam =
-        [Point::new(130.0, 950.0), Point::new(570.0, 950.0)].iter().any(|&b| segment_dist(p, vp, b) < 1.5) || (p.y - 470.0).abs() < 1.2;
-    if seam {
-        return [25.0, 45.0, 90.0];
-    }
-    let k = 1.0 - 0.1 * ((p.y - TABLE_TOP_Y) / 635.0) as f32;
-    [40.0 * k, 95.0 * k, 190.0 * k]
 }
 
 #[cfg(test)]

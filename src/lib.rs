@@ -8,6 +8,7 @@
 pub mod annotation;
 pub mod cli;
 pub mod dataset;
+pub mod eval;
 pub mod fsutil;
 pub mod geometry;
 pub mod gwr;

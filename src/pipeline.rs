@@ -20,7 +20,7 @@ use crate::vision::hull::{convex_hull_indices, convexity_defects, Defect};
 use crate::vision::mask::BitMask;
 use crate::vision::objects::{clean_color_mask, color_masks, detect_object, DetectedObject};
 use crate::vision::pointing_array::{pointing_array, PointingArray};
-use crate::vision::skin::{classify_skin, ChromaGains, SkinModel, SkinTable};
+use crate::vision::skin::{classify_skin, classify_skin_region, ChromaGains, SkinModel, SkinTable};
 
 /// What the pointing-intention stage found on the hand.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -65,7 +65,8 @@ pub struct FrameAnalysis {
     pub height: u32,
     /// Colour correction applied before the skin lookup.
     pub chroma_gains: ChromaGains,
-    /// Skin classification before morphology.
+    /// Skin classification before morphology (only inside the search window
+    /// when one was used).
     pub skin_raw: BitMask,
     /// The mask the hand was taken from (opened, or the tracking window).
     pub skin_clean: BitMask,
@@ -161,23 +162,32 @@ impl Analyzer {
         let (width, height) = img.dimensions();
         let mut times = StageTimes::default();
 
+        // In a recording, skin is classified in the search window around the
+        // last hand only (as the authors do); the whole frame when that fails.
         let t = Instant::now();
         let chroma_gains = self.skin.gains_for(img);
-        let skin_raw = classify_skin(img, &self.table, chroma_gains);
-        times.skin_ms = ms_since(t);
-
-        let t = Instant::now();
         let window = last_hand_bbox.map(|b| search_window(b, p.hand.track_padding_px, width, height));
-        let tracked = window.map(|w| window_mask(&skin_raw, w, &p.hand)).and_then(|m| find_hand(&m, &p.hand).map(|h| (m, h)));
-        let (skin_clean, hand, search_window) = match tracked {
-            Some((m, h)) => (m, Some(h), window),
-            None => {
-                let m = clean_skin(&skin_raw, &p.hand);
+        let window_skin = window.map(|w| classify_skin_region(img, &self.table, chroma_gains, w));
+        times.skin_ms = ms_since(t);
+        let t = Instant::now();
+        let tracked = window.zip(window_skin.as_ref()).and_then(|(w, raw)| {
+            let m = window_mask(raw, w, &p.hand);
+            find_hand(&m, &p.hand).map(|h| (m, h))
+        });
+        times.hand_ms = ms_since(t);
+        let (skin_raw, skin_clean, hand, search_window) = match (tracked, window_skin) {
+            (Some((m, h)), Some(raw)) => (raw, m, Some(h), window),
+            _ => {
+                let t = Instant::now();
+                let raw = classify_skin(img, &self.table, chroma_gains);
+                times.skin_ms += ms_since(t);
+                let t = Instant::now();
+                let m = clean_skin(&raw, &p.hand);
                 let h = find_hand(&m, &p.hand);
-                (m, h, None)
+                times.hand_ms += ms_since(t);
+                (raw, m, h, None)
             }
         };
-        times.hand_ms = ms_since(t);
 
         let t = Instant::now();
         let hand_box = hand.as_ref().map(|h| h.bbox);

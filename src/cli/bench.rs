@@ -25,6 +25,16 @@ pub enum BenchWhat {
     Gwr(GwrBenchArgs),
     /// Video decoding through ffmpeg: sequential frames/s and seek-plus-decode time.
     Video(VideoBenchArgs),
+    /// The evaluation: feature extraction frames/s on the re-enactment, and the default GWR grid on extracted features.
+    Eval(EvalBenchArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct EvalBenchArgs {
+    /// A dataset (default: the default re-enactment, written to a temporary folder).
+    dataset: Option<PathBuf>,
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args, Debug)]
@@ -75,6 +85,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     match a.what {
         Some(BenchWhat::Gwr(g)) => bench_gwr(g),
         Some(BenchWhat::Video(v)) => bench_video(v),
+        Some(BenchWhat::Eval(e)) => bench_eval(e),
         None => bench_frame(a.frame),
     }
 }
@@ -154,6 +165,42 @@ fn bench_video(a: VideoBenchArgs) -> anyhow::Result<()> {
         seeks.push(t.elapsed().as_secs_f64() * 1e3);
     }
     let out = json!({ "frames": frames, "sequential_fps": sequential_fps, "seek_ms_median": median(seeks.clone()), "seek_ms_max": seeks.iter().cloned().fold(0.0, f64::max) });
+    if a.json {
+        println!("{out}");
+    } else {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    }
+    Ok(())
+}
+
+fn bench_eval(a: EvalBenchArgs) -> anyhow::Result<()> {
+    use crate::eval::{extract, gwr_cv::GridConfig, Method};
+    use std::sync::atomic::AtomicUsize;
+    let dir = match a.dataset {
+        Some(d) => d,
+        None => {
+            let d = std::env::temp_dir().join(format!("deixis-bench-eval-{}", std::process::id()));
+            std::fs::create_dir_all(&d)?;
+            for r in crate::synth::reenact::paper_dataset(1).into_iter().chain(crate::synth::reenact::edge_cases(1)) {
+                let p = d.join(format!("{}.scenario.json", r.scenario.name));
+                crate::fsutil::write_atomic(&p, r.scenario.to_json_pretty().as_bytes())?;
+                r.annotation.save(&crate::annotation::doc::sidecar_path(&p))?;
+            }
+            d
+        }
+    };
+    let entries = crate::dataset::open_dataset(&dir).map_err(anyhow::Error::msg)?;
+    let analyzer = Analyzer::new(Default::default(), crate::vision::skin::builtin_model());
+    let done = AtomicUsize::new(0);
+    let t = Instant::now();
+    let recs = extract::extract_dataset(&entries, &analyzer, None, &done).map_err(anyhow::Error::msg)?;
+    let extract_s = t.elapsed().as_secs_f64();
+    let frames = done.load(std::sync::atomic::Ordering::Relaxed);
+    let t = Instant::now();
+    crate::eval::evaluate(&recs, crate::dataset::summarize(&entries), &analyzer, Method::Gwr, &GridConfig::default(), &|| ())
+        .map_err(anyhow::Error::msg)?;
+    let grid_s = t.elapsed().as_secs_f64();
+    let out = json!({ "extract_fps": frames as f64 / extract_s, "frames": frames, "extract_s": extract_s, "grid_s": grid_s, "trainings": 9, "cells": 27 });
     if a.json {
         println!("{out}");
     } else {

@@ -4,6 +4,7 @@ mod analyze;
 mod annotations;
 mod bench;
 mod dataset;
+mod eval;
 mod gwr;
 mod skin;
 mod synth;
@@ -36,6 +37,8 @@ pub enum Command {
     /// Facts about one recording (video, image folder, scenario).
     #[command(subcommand)]
     Recording(dataset::RecordingCommand),
+    /// The paper's evaluation: pointing array and cross-validated GWR grid, per ambiguity class.
+    Eval(eval::EvalArgs),
     /// Write the re-enactment of the paper's 95 configurations (and 23 edge cases).
     Synth(synth::SynthArgs),
     /// Run the per-frame pipeline on recordings: image folders, images, videos, scenarios.
@@ -73,6 +76,7 @@ pub fn main() -> i32 {
         Command::Dataset(c) => dataset::run_dataset(c),
         Command::Recording(c) => dataset::run_recording(c),
         Command::Synth(a) => synth::run(a),
+        Command::Eval(a) => eval::run(a),
         Command::Analyze(a) => analyze::run(a),
         Command::Bench(b) => bench::run(b),
     };

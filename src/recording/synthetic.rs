@@ -16,6 +16,8 @@ pub struct SyntheticRecording {
     scenario: Scenario,
     info: RecordingInfo,
     cache: FrameCache,
+    /// The still part of every frame, rendered on first use.
+    background: std::sync::OnceLock<image::RgbImage>,
 }
 
 impl SyntheticRecording {
@@ -27,7 +29,7 @@ impl SyntheticRecording {
             height: crate::synth::scene::FRAME_HEIGHT,
             backend: Backend::Synthetic,
         };
-        Self { source: source.to_string(), scenario, info, cache: FrameCache::new(8) }
+        Self { source: source.to_string(), scenario, info, cache: FrameCache::new(8), background: std::sync::OnceLock::new() }
     }
 
     pub fn open(path: &Path) -> Result<Self, RecordingError> {
@@ -56,7 +58,9 @@ impl Recording for SyntheticRecording {
         if let Some(img) = self.cache.get(n) {
             return Ok(img);
         }
-        let img = Arc::new(crate::synth::scene::render(&self.scenario.scene_at(n)));
+        let scene = self.scenario.scene_at(n);
+        let background = self.background.get_or_init(|| crate::synth::scene::render_background(&scene));
+        let img = Arc::new(crate::synth::scene::render_over(background, &scene));
         self.cache.put(n, img.clone());
         Ok(img)
     }

@@ -150,17 +150,20 @@ fn hand_shape(h: &HandPose) -> HandShape {
 /// cubes over their boxes (the first cube on top), the hand over its bounds,
 /// then sensor noise. Each pixel is written by the one shape on top.
 pub fn render(scene: &Scene) -> RgbImage {
+    render_over(&render_background(scene), scene)
+}
+
+/// What does not move: backdrop, table and cubes under the scene's light,
+/// without hand or noise. A recording renders it once for all its frames.
+pub fn render_background(scene: &Scene) -> RgbImage {
     let (w, h) = (FRAME_WIDTH, FRAME_HEIGHT);
     let mut img = RgbImage::new(w, h);
-    let shape = scene.hand.as_ref().map(hand_shape);
     // The curtain's folds are sin(a·x + b·y): per-column sines and cosines
     // once, per row by the angle-sum rule, instead of a sine per pixel.
     let cols: Vec<(f32, f32)> = (0..w).map(|x| (x as f64 + 0.5) * 0.045).map(|a| (a.sin() as f32, a.cos() as f32)).collect();
-    let seed = (scene.seed ^ (scene.seed >> 32)) as u32;
     img.par_chunks_exact_mut(w as usize * 3).enumerate().for_each(|(y, row)| {
         let py = y as f64 + 0.5;
-        let paint = Painter { row, gain: scene.light_gain };
-        paint_background(paint, py, &cols);
+        paint_background(Painter { row: &mut *row, gain: scene.light_gain }, py, &cols);
         for cube in scene.cubes.iter().rev() {
             if py >= cube.bbox.y1 && py <= cube.bbox.y2 {
                 for x in span(cube.bbox.x1, cube.bbox.x2, w) {
@@ -168,6 +171,18 @@ pub fn render(scene: &Scene) -> RgbImage {
                 }
             }
         }
+    });
+    img
+}
+
+/// The hand and the sensor noise of `scene` over its rendered background.
+pub fn render_over(background: &RgbImage, scene: &Scene) -> RgbImage {
+    let w = FRAME_WIDTH;
+    let mut img = background.clone();
+    let shape = scene.hand.as_ref().map(hand_shape);
+    let seed = (scene.seed ^ (scene.seed >> 32)) as u32;
+    img.par_chunks_exact_mut(w as usize * 3).enumerate().for_each(|(y, row)| {
+        let py = y as f64 + 0.5;
         if let Some(hs) = shape.as_ref().filter(|hs| py >= hs.bounds.y1 && py <= hs.bounds.y2) {
             for x in span(hs.bounds.x1, hs.bounds.x2, w) {
                 if let Some(c) = shade_hand(scene, hs, Point::new(x as f64 + 0.5, py)) {
@@ -223,11 +238,17 @@ fn paint_background(mut p: Painter, py: f64, cols: &[(f32, f32)]) {
     let table_rgb = if (py - 470.0).abs() < 1.2 { [25.0, 45.0, 90.0] } else { [40.0 * k, 95.0 * k, 190.0 * k] };
     // Curtain everywhere first, then the torso and table spans over it.
     let g = p.gain;
+    let (base, amp) = ([226.0 * g[0], 226.0 * g[1], 230.0 * g[2]], [8.0 * g[0], 8.0 * g[1], 8.0 * g[2]]);
+    let level = |v: f32| {
+        // SAFETY: clamped to 0..=255 first, so the value fits; the unchecked
+        // conversion is what lets this loop vectorise.
+        unsafe { v.clamp(0.0, 255.0).to_int_unchecked::<i32>() as u8 }
+    };
     for (px, &(sa, ca)) in p.row.chunks_exact_mut(3).zip(cols) {
-        let fold = 8.0 * (sa * cb + ca * sb);
-        px[0] = ((226.0 + fold) * g[0]).min(255.0) as u8;
-        px[1] = ((226.0 + fold) * g[1]).min(255.0) as u8;
-        px[2] = ((230.0 + fold) * g[2]).min(255.0) as u8;
+        let fold = sa * cb + ca * sb;
+        px[0] = level(base[0] + amp[0] * fold);
+        px[1] = level(base[1] + amp[1] * fold);
+        px[2] = level(base[2] + amp[2] * fold);
     }
     let fill = |p: &mut Painter, xs: std::ops::Range<usize>, c: [f32; 3]| {
         let lit = p.lit(c);
@@ -250,20 +271,24 @@ fn paint_background(mut p: Painter, py: f64, cols: &[(f32, f32)]) {
 }
 
 /// Sensor noise: the sum of two uniforms from one 32-bit hash per pixel,
-/// rounded to whole levels and added to all three channels.
+/// rounded to whole levels and added to all three channels. Two plain loops
+/// (noise per pixel, then per byte) so both vectorise.
 fn add_noise(row: &mut [u8], first_pixel: u32, seed: u32, sigma: f32) {
-    // (u1 + u2 − 1)·2.45σ with u in 16-bit fixed point: n = (s − 65536)·k >> 16.
-    let k = (sigma * 2.45 * 65536.0 / 65536.0 * 256.0) as i32;
-    for (i, px) in row.chunks_exact_mut(3).enumerate() {
+    // (u1 + u2 − 1)·2.45σ with u in 16-bit fixed point: n = (s − 65536)·k >> 24.
+    let k = (sigma * 2.45 * 256.0) as i32;
+    let mut noise = [0i16; FRAME_WIDTH as usize];
+    for (i, n) in noise.iter_mut().enumerate().take(row.len() / 3) {
         let mut h = (first_pixel + i as u32) ^ seed;
         h = (h ^ (h >> 16)).wrapping_mul(0x85eb_ca6b);
         h = (h ^ (h >> 13)).wrapping_mul(0xc2b2_ae35);
         h ^= h >> 16;
         let sum = ((h >> 16) + (h & 0xffff)) as i32 - 65536;
-        let n = ((sum * k) >> 24) as i16;
-        for c in px {
-            *c = (*c as i16 + n).clamp(0, 255) as u8;
-        }
+        *n = ((sum * k) >> 24) as i16;
+    }
+    for (px, &n) in row.chunks_exact_mut(3).zip(&noise) {
+        px[0] = (px[0] as i16 + n).clamp(0, 255) as u8;
+        px[1] = (px[1] as i16 + n).clamp(0, 255) as u8;
+        px[2] = (px[2] as i16 + n).clamp(0, 255) as u8;
     }
 }
 

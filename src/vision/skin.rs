@@ -263,6 +263,33 @@ pub fn classify_skin_mut(img: &RgbImage, table: &SkinTable, gains: ChromaGains, 
         .for_each(|(row_bits, px)| classify_row(px, &table.bits, &transform, row_bits));
 }
 
+/// [`classify_skin`] inside `[x1, y1, x2, y2)` only (whole 64-pixel blocks
+/// that overlap it); the rest of the mask stays empty. Recordings track the
+/// hand in a window around its last box, so most of the frame is skipped.
+pub fn classify_skin_region(img: &RgbImage, table: &SkinTable, gains: ChromaGains, region: [u32; 4]) -> BitMask {
+    let mut mask = BitMask::new(img.width(), img.height());
+    let [x1, y1, x2, y2] = region;
+    let (x2, y2) = (x2.min(img.width()), y2.min(img.height()));
+    if x1 >= x2 || y1 >= y2 {
+        return mask;
+    }
+    let transform = ChromaTransform::new(gains);
+    let (w, wpr) = (img.width() as usize, mask.words_per_row());
+    let (b1, b2) = (x1 as usize / BLOCK, (x2 as usize).div_ceil(BLOCK));
+    let rows = y1 as usize..y2 as usize;
+    mask.words_mut()
+        .par_chunks_exact_mut(wpr)
+        .zip(img.as_raw().par_chunks_exact(w * 3))
+        .skip(rows.start)
+        .take(rows.len())
+        .with_min_len(16)
+        .for_each(|(row_bits, px)| {
+            let bytes = &px[b1 * BLOCK * 3..(b2 * BLOCK * 3).min(px.len())];
+            classify_row(bytes, &table.bits, &transform, &mut row_bits[b1..b2]);
+        });
+    mask
+}
+
 /// One row: pixels in blocks of 64, first the lookup indices (straight-line
 /// integer arithmetic on planes, which the compiler vectorises), then the
 /// table reads.
@@ -371,6 +398,21 @@ mod tests {
         let mask = classify_skin(&img, &table, ChromaGains::default());
         assert_eq!(mask.count_ones(), 1);
         assert!(mask.get(65, 1));
+    }
+
+    #[test]
+    fn region_classification_matches_full_inside_and_is_empty_outside() {
+        let m = toy_model();
+        let table = m.table(5.0);
+        let img = RgbImage::from_fn(200, 50, |x, y| if (x + y) % 3 == 0 { image::Rgb(SKIN_RGB) } else { image::Rgb([40, 90, 200]) });
+        let full = classify_skin(&img, &table, ChromaGains::default());
+        let part = classify_skin_region(&img, &table, ChromaGains::default(), [70, 10, 130, 40]);
+        for y in 0..50 {
+            for x in 0..200 {
+                let inside_blocks = (64..192).contains(&x) && (10..40).contains(&y);
+                assert_eq!(part.get(x, y), inside_blocks && full.get(x, y), "({x}, {y})");
+            }
+        }
     }
 
     #[test]

@@ -1,0 +1,119 @@
+//! The report as Markdown tables laid out like the paper's.
+
+use std::fmt::Write;
+
+use super::array::CLASSES;
+use super::metrics::{MeanStd, Scores};
+use super::EvalReport;
+
+fn pct(v: Option<f64>) -> String {
+    v.map_or("–".into(), |v| format!("{v:.2}"))
+}
+
+fn ms(v: &MeanStd) -> String {
+    match (v.mean, v.std) {
+        (Some(m), Some(s)) => format!("{m:.2} ± {s:.2}"),
+        _ => "–".into(),
+    }
+}
+
+fn columns() -> Vec<&'static str> {
+    CLASSES.iter().copied().chain(["overall"]).collect()
+}
+
+pub fn to_markdown(r: &EvalReport) -> String {
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "# deixis evaluation\n\ndeixis {}; {} recordings ({} edge cases), {} pointing frames.\n",
+        r.deixis_version, r.dataset.recordings, r.dataset.edge_cases, r.dataset.pointing_frames
+    );
+    if let Some(a) = &r.array {
+        let _ = writeln!(md, "## Pointing array (Tables 2–3)\n\n| class | TP | FP | FN | miss | total | precision | recall | F1 | miss % |\n|---|---|---|---|---|---|---|---|---|---|");
+        for c in columns() {
+            let (n, s): (_, &Scores) = (&a.table.counts[c], &a.table.scores[c]);
+            let _ = writeln!(
+                md,
+                "| {c} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                n.tp,
+                n.fp,
+                n.fn_,
+                n.miss,
+                n.total(),
+                pct(s.precision),
+                pct(s.recall),
+                pct(s.f1),
+                pct(s.miss)
+            );
+        }
+        let p = &r.paper;
+        let _ = writeln!(
+            md,
+            "\nPaper: precision {}, recall {}, F1 {} (a4: {}), miss {}.",
+            p.array_precision, p.array_recall, p.array_f1_overall, p.array_f1_a4, p.array_miss
+        );
+        let _ = writeln!(
+            md,
+            "Frames without a target where the array still returned one: {} of {} ({} %).\n",
+            a.noise_returned,
+            a.noise_frames,
+            pct(a.noise_share)
+        );
+    }
+    if let Some(cells) = &r.gwr {
+        let _ = writeln!(
+            md,
+            "## GWR network size (Table 4), mean ± std over folds\n\n| a_T | epochs | nodes | edges | error |\n|---|---|---|---|---|"
+        );
+        for c in cells {
+            let _ =
+                writeln!(md, "| {:.2} | {} | {} | {} | {} |", c.insertion_threshold, c.epochs, ms(&c.nodes), ms(&c.edges), ms(&c.error));
+        }
+        let _ = writeln!(
+            md,
+            "\n## Individual GWR: recall % / mean IoU (Tables 5–7)\n\n| a_T | epochs | {} |\n|---|---|{}",
+            columns().join(" | "),
+            "---|".repeat(columns().len())
+        );
+        for c in cells {
+            let row: Vec<String> = columns()
+                .iter()
+                .map(|k| {
+                    format!("{} / {}", ms(&c.individual_recall[*k]), c.individual_iou.get(*k).map_or("–".into(), |v| ms(&v.scaled(100.0))))
+                })
+                .collect();
+            let _ = writeln!(md, "| {:.2} | {} | {} |", c.insertion_threshold, c.epochs, row.join(" | "));
+        }
+        let _ = writeln!(md, "\n## GWR with objects: precision / recall / F1 / miss % (Tables 8–10)\n");
+        for c in cells {
+            let _ = writeln!(
+                md,
+                "### a_T {:.2}, {} epochs\n\n| class | precision | recall | F1 | miss % |\n|---|---|---|---|---|",
+                c.insertion_threshold, c.epochs
+            );
+            for k in columns() {
+                let [p, rc, f, m] = &c.with_objects[k];
+                let _ = writeln!(md, "| {k} | {} | {} | {} | {} |", ms(p), ms(rc), ms(f), ms(m));
+            }
+            let _ = writeln!(md);
+        }
+        let _ = writeln!(
+            md,
+            "Paper, a_T 0.90 / 30 epochs: recall {} overall ({:?} for a1–a4).\n",
+            r.paper.gwr_objects_recall_090_30, r.paper.gwr_objects_recall_by_class_090_30
+        );
+        let _ = writeln!(md, "## Ambiguity and noise (Tables 11–13)\n\n| a_T | epochs | CDA % | FDN % | targets on no-target frames % |\n|---|---|---|---|---|");
+        for c in cells {
+            let _ =
+                writeln!(md, "| {:.2} | {} | {} | {} | {} |", c.insertion_threshold, c.epochs, ms(&c.cda), ms(&c.fdn), ms(&c.noise_share));
+        }
+    }
+    md
+}
+
+impl MeanStd {
+    /// The same figure in other units (IoU as %).
+    pub fn scaled(&self, k: f64) -> MeanStd {
+        MeanStd { mean: self.mean.map(|m| m * k), std: self.std.map(|s| s * k), n: self.n }
+    }
+}

@@ -41,6 +41,9 @@ fn headline_cell(report: &EvalReport) -> Option<&super::gwr_cv::CellResult> {
     cells.iter().find(|c| (c.insertion_threshold - 0.9).abs() < 1e-9 && c.epochs == 30).or(cells.first())
 }
 
+/// A class's F1 for one method.
+type ScoreOf<'a> = Box<dyn Fn(&str) -> Option<f64> + 'a>;
+
 fn f1_chart(report: &EvalReport, path: &Path) -> Result<(), String> {
     let root = BitMapBackend::new(path, (900, 520)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
@@ -68,7 +71,7 @@ fn f1_chart(report: &EvalReport, path: &Path) -> Result<(), String> {
         .label_style(("sans-serif", 14))
         .draw()
         .map_err(err)?;
-    let series: [(&str, RGBColor, Box<dyn Fn(&str) -> Option<f64>>); 2] = [
+    let series: [(&str, RGBColor, ScoreOf); 2] = [
         (
             "pointing array",
             RGBColor(70, 110, 200),

@@ -1,0 +1,86 @@
+//! `deixis eval` end to end on a small re-enactment, and its errors.
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn deixis(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_deixis")).args(args).output().expect("deixis runs")
+}
+
+fn s(p: &Path) -> String {
+    p.to_str().unwrap().to_string()
+}
+
+#[test]
+fn eval_writes_json_markdown_and_plots_and_caches_features() {
+    let dir = common::temp_dir("eval-small");
+    let data = dir.join("data");
+    assert!(deixis(&["synth", "-o", &s(&data), "--only", "amb1_o2"]).status.success());
+    let (json, md, plots) = (dir.join("r.json"), dir.join("r.md"), dir.join("plots"));
+    let args = [
+        "eval",
+        &s(&data),
+        "--epochs",
+        "2,4",
+        "--insertion-thresholds",
+        "0.9",
+        "--json",
+        &s(&json),
+        "--markdown",
+        &s(&md),
+        "--plots",
+        &s(&plots),
+    ];
+    let o = deixis(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(v["dataset"]["recordings"], 6);
+    assert_eq!(v["deixis_version"], env!("CARGO_PKG_VERSION"));
+    assert!(v["array"]["table"]["counts"]["a1"]["tp"].as_u64().unwrap() > 0);
+    assert_eq!(v["gwr"].as_array().unwrap().len(), 2, "one cell per epoch count");
+    assert_eq!(v["gwr"][0]["folds"].as_array().unwrap().len(), 3);
+    assert!(v["grid"]["seed"].is_u64() && v["params"]["skin"]["theta"].is_f64());
+    let text = std::fs::read_to_string(&md).unwrap();
+    assert!(text.contains("## Pointing array (Tables 2–3)") && text.contains("## GWR network size (Table 4)"), "{text}");
+    for f in ["f1_by_class.png", "network_size.png"] {
+        let img = image::open(plots.join(f)).unwrap();
+        assert!(img.width() > 500, "{f}");
+    }
+    // Features are cached: a second run with other GWR settings re-analyses nothing.
+    let cache = data.join(".deixis-cache");
+    let stamps: Vec<_> =
+        std::fs::read_dir(&cache).unwrap().flatten().map(|e| (e.path(), e.metadata().unwrap().modified().unwrap())).collect();
+    assert_eq!(stamps.len(), 6);
+    let o = deixis(&["eval", &s(&data), "--method", "gwr", "--epochs", "3", "--insertion-thresholds", "0.85", "--json", &s(&json)]);
+    assert!(o.status.success());
+    for (p, t) in stamps {
+        assert_eq!(std::fs::metadata(&p).unwrap().modified().unwrap(), t, "{} was rewritten", p.display());
+    }
+}
+
+#[test]
+fn eval_errors_are_clear() {
+    let dir = common::temp_dir("eval-bad");
+    let empty = dir.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let o = deixis(&["eval", &s(&empty)]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no annotated recordings"));
+    let data = dir.join("two");
+    assert!(deixis(&["synth", "-o", &s(&data), "--only", "amb1_o2_r1_m"]).status.success());
+    let o = deixis(&["eval", &s(&data), "--method", "magic"]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("unknown method \"magic\""));
+    let o = deixis(&["eval", &s(&data), "--method", "gwr", "--epochs", "2"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(err.contains("no test data") && !err.contains("panicked"), "{err}");
+    // Annotations whose recording is missing.
+    let orphan = dir.join("orphan");
+    std::fs::create_dir_all(&orphan).unwrap();
+    std::fs::copy(data.join("amb1_o2_r1_m.scenario.json.deixis.json"), orphan.join("gone.avi.deixis.json")).unwrap();
+    let o = deixis(&["eval", &s(&orphan), "--method", "array"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("gone.avi") && o.status.code() == Some(1), "{err}");
+}

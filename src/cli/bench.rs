@@ -65,6 +65,16 @@ pub struct FrameBenchArgs {
     json: bool,
 }
 
+/// One line of JSON, or pretty JSON for people.
+fn print_json(out: &serde_json::Value, one_line: bool) -> anyhow::Result<()> {
+    if one_line {
+        println!("{out}");
+    } else {
+        println!("{}", serde_json::to_string_pretty(out)?);
+    }
+    Ok(())
+}
+
 /// Runs per block of the alternation.
 const BLOCK: usize = 100;
 
@@ -107,12 +117,7 @@ fn bench_gwr(a: GwrBenchArgs) -> anyhow::Result<()> {
         "nodes": t.network.len(),
         "edges": t.network.edge_count(),
     });
-    if a.json {
-        println!("{out}");
-    } else {
-        println!("{}", serde_json::to_string_pretty(&out)?);
-    }
-    Ok(())
+    print_json(&out, a.json)
 }
 
 fn bench_video(a: VideoBenchArgs) -> anyhow::Result<()> {
@@ -165,12 +170,7 @@ fn bench_video(a: VideoBenchArgs) -> anyhow::Result<()> {
         seeks.push(t.elapsed().as_secs_f64() * 1e3);
     }
     let out = json!({ "frames": frames, "sequential_fps": sequential_fps, "seek_ms_median": median(seeks.clone()), "seek_ms_max": seeks.iter().cloned().fold(0.0, f64::max) });
-    if a.json {
-        println!("{out}");
-    } else {
-        println!("{}", serde_json::to_string_pretty(&out)?);
-    }
-    Ok(())
+    print_json(&out, a.json)
 }
 
 fn bench_eval(a: EvalBenchArgs) -> anyhow::Result<()> {
@@ -201,12 +201,7 @@ fn bench_eval(a: EvalBenchArgs) -> anyhow::Result<()> {
         .map_err(anyhow::Error::msg)?;
     let grid_s = t.elapsed().as_secs_f64();
     let out = json!({ "extract_fps": frames as f64 / extract_s, "frames": frames, "extract_s": extract_s, "grid_s": grid_s, "trainings": 9, "cells": 27 });
-    if a.json {
-        println!("{out}");
-    } else {
-        println!("{}", serde_json::to_string_pretty(&out)?);
-    }
-    Ok(())
+    print_json(&out, a.json)
 }
 
 fn bench_frame(a: FrameBenchArgs) -> anyhow::Result<()> {
@@ -256,10 +251,5 @@ fn bench_frame(a: FrameBenchArgs) -> anyhow::Result<()> {
         "repeats": a.repeats,
         "threads": rayon::current_num_threads(),
     });
-    if a.json {
-        println!("{out}");
-    } else {
-        println!("{}", serde_json::to_string_pretty(&out)?);
-    }
-    Ok(())
+    print_json(&out, a.json)
 }

@@ -17,7 +17,7 @@ use crate::vision::objects::DetectedObject;
 /// α average are warm at its first frame.
 const WARMUP_FRAMES: usize = 5;
 /// Bump when what is extracted changes: old cache files are then ignored.
-const CACHE_VERSION: u32 = 1;
+const CACHE_VERSION: u32 = 2;
 
 /// What the evaluation needs of one frame.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

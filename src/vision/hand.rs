@@ -1,6 +1,5 @@
 //! Hand detection: cleaning the skin mask and taking its largest region.
 
-use image::GrayImage;
 use serde::{Deserialize, Serialize};
 
 use super::contour::{contour_centroid, outer_contour_approx, ContourApprox};
@@ -110,18 +109,50 @@ pub fn window_mask(skin_raw: &BitMask, window: [u32; 4], params: &HandParams) ->
     if x1 >= x2 || y1 >= y2 {
         return out;
     }
-    let crop = GrayImage::from_fn(x2 - x1, y2 - y1, |x, y| image::Luma([if skin_raw.get(x + x1, y + y1) { 255 } else { 0 }]));
-    let blurred = if params.track_blur_px > 1 {
-        imageproc::filter::separable_filter_equal(&crop, &gaussian_kernel(params.track_blur_px))
-    } else {
-        crop
-    };
-    for (x, y, p) in blurred.enumerate_pixels() {
-        if p.0[0] > params.track_threshold {
-            out.set(x + x1, y + y1, true);
+    let (w, h) = ((x2 - x1) as usize, (y2 - y1) as usize);
+    let mut plane: Vec<f32> = Vec::with_capacity(w * h);
+    for y in y1..y2 {
+        plane.extend((x1..x2).map(|x| if skin_raw.get(x, y) { 255.0 } else { 0.0 }));
+    }
+    if params.track_blur_px > 1 {
+        blur_separable(&mut plane, w, h, &gaussian_kernel(params.track_blur_px));
+    }
+    let threshold = params.track_threshold as f32;
+    for (i, &v) in plane.iter().enumerate() {
+        // The authors blur 8-bit images: compare the rounded value.
+        if v.round() > threshold {
+            out.set(x1 + (i % w) as u32, y1 + (i / w) as u32, true);
         }
     }
     out
+}
+
+/// In-place separable convolution with `kernel` (odd length), edges
+/// replicated (as imageproc's `separable_filter`).
+pub fn blur_separable(plane: &mut [f32], w: usize, h: usize, kernel: &[f32]) {
+    let r = kernel.len() / 2;
+    let mut line = vec![0f32; w.max(h) + 2 * r];
+    let mut convolve = |get: &mut dyn FnMut(usize) -> f32, n: usize, put: &mut dyn FnMut(usize, f32)| {
+        for i in 0..n + 2 * r {
+            line[i] = get(i.saturating_sub(r).min(n - 1));
+        }
+        for i in 0..n {
+            put(i, kernel.iter().zip(&line[i..i + kernel.len()]).map(|(k, v)| k * v).sum());
+        }
+    };
+    if w == 0 || h == 0 {
+        return;
+    }
+    let mut row = vec![0f32; w];
+    for y in 0..h {
+        row.copy_from_slice(&plane[y * w..(y + 1) * w]);
+        convolve(&mut |i| row[i], w, &mut |i, v| plane[y * w + i] = v);
+    }
+    let mut col = vec![0f32; h];
+    for x in 0..w {
+        (0..h).for_each(|y| col[y] = plane[y * w + x]);
+        convolve(&mut |i| col[i], h, &mut |i, v| plane[i * w + x] = v);
+    }
 }
 
 /// OpenCV's Gaussian kernel for an odd size with σ derived from it.
@@ -176,6 +207,15 @@ mod tests {
         let out = window_mask(&m, w, &HandParams::default());
         assert!(out.get(40, 40));
         assert!(!out.get(2, 2));
+        // The blur agrees with imageproc's separable filter (edges replicated)
+        // to within its rounding to 8 bits between the two passes.
+        let img = image::GrayImage::from_fn(23, 17, |x, y| image::Luma([((x * 37 + y * 11) % 256) as u8]));
+        let theirs = imageproc::filter::separable_filter_equal(&img, &gaussian_kernel(11));
+        let mut plane: Vec<f32> = img.pixels().map(|p| p.0[0] as f32).collect();
+        blur_separable(&mut plane, 23, 17, &gaussian_kernel(11));
+        for (a, b) in plane.iter().zip(theirs.pixels()) {
+            assert!((a - b.0[0] as f32).abs() <= 2.5, "{a} vs {}", b.0[0]);
+        }
         let k = gaussian_kernel(11);
         assert!((k.iter().sum::<f32>() - 1.0).abs() < 1e-6 && k.len() == 11);
     }

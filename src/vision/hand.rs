@@ -133,8 +133,8 @@ pub fn blur_separable(plane: &mut [f32], w: usize, h: usize, kernel: &[f32]) {
     let r = kernel.len() / 2;
     let mut line = vec![0f32; w.max(h) + 2 * r];
     let mut convolve = |get: &mut dyn FnMut(usize) -> f32, n: usize, put: &mut dyn FnMut(usize, f32)| {
-        for i in 0..n + 2 * r {
-            line[i] = get(i.saturating_sub(r).min(n - 1));
+        for (i, v) in line.iter_mut().enumerate().take(n + 2 * r) {
+            *v = get(i.saturating_sub(r).min(n - 1));
         }
         for i in 0..n {
             put(i, kernel.iter().zip(&line[i..i + kernel.len()]).map(|(k, v)| k * v).sum());

@@ -23,7 +23,7 @@ use super::color::luma;
 use super::mask::BitMask;
 #[cfg(target_arch = "x86_64")]
 use super::simd::deinterleave_avx2;
-use super::simd::{deinterleave_scalar, Planes, BLOCK};
+use super::simd::{deinterleave_scalar, pack_flags_scalar, Planes, BLOCK};
 
 pub const BINS: usize = 256;
 /// Pseudo-count added to every non-skin bin (see the module docs).
@@ -115,7 +115,7 @@ const WHITE_PATCH_SHARE: f64 = 0.05;
 pub const GAIN_RANGE: (f32, f32) = (0.7, 1.4);
 
 /// White-patch gains of a frame: the gains that make the mean colour of its
-/// brightest 5 % grey (sampled every 4th pixel of every 8th row). Unlike a chroma
+/// brightest 5 % grey (sampled every 8th pixel of every 8th row). Unlike a chroma
 /// offset this undoes a multiplicative cast at every brightness.
 pub fn white_patch_gains(img: &RgbImage) -> ChromaGains {
     // One pass: per luma level, the pixel count and RGB sums.
@@ -123,7 +123,7 @@ pub fn white_patch_gains(img: &RgbImage) -> ChromaGains {
     let mut sums = [[0u64; 3]; 256];
     let (w, raw) = (img.width() as usize, img.as_raw());
     for row in raw.chunks_exact((w * 3).max(1)).step_by(8) {
-        for p in row.chunks_exact(3).step_by(4) {
+        for p in row.chunks_exact(3).step_by(8) {
             let l = luma(p[0], p[1], p[2]).clamp(0, 255) as usize;
             count[l] += 1;
             sums[l][0] += p[0] as u64;
@@ -151,14 +151,23 @@ pub fn white_patch_gains(img: &RgbImage) -> ChromaGains {
 /// (Cb, Cr) as a fixed-point linear map of RGB with gains folded in, so a
 /// corrected lookup costs what an uncorrected one does. With unit gains it
 /// is BT.601 as OpenCV (within one level of OpenCV's two-step rounding).
+///
+/// The arithmetic is 16-bit so that vector code does it 16 pixels at a time
+/// and scalar code gets the same bits: each term is `mulhrs(v·2^7, c·2^15)`
+/// (a rounding high multiply, x86's `pmulhrsw`), i.e. v·c in units of 2^-7;
+/// the sum is rounded to whole levels. |c·gain| ≤ 0.7 and the terms of one
+/// sign add up to at most 0.7·255·2^7 < 2^15, so nothing overflows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ChromaTransform {
-    cb: [i32; 3],
-    cr: [i32; 3],
+    cb: [i16; 3],
+    cr: [i16; 3],
 }
 
-const CT_SHIFT: i32 = 16;
-const CT_OFFSET: i32 = (128 << CT_SHIFT) + (1 << (CT_SHIFT - 1));
+/// The rounding high multiply of `pmulhrsw`: (a·b + 2^14) >> 15.
+#[inline(always)]
+fn mulhrs(a: i16, b: i16) -> i16 {
+    ((a as i32 * b as i32 + (1 << 14)) >> 15) as i16
+}
 
 impl ChromaTransform {
     pub fn new(gains: ChromaGains) -> Self {
@@ -166,22 +175,57 @@ impl ChromaTransform {
         let y = [0.299, 0.587, 0.114];
         let cb = [-0.564 * y[0], -0.564 * y[1], 0.564 * (1.0 - y[2])];
         let cr = [0.713 * (1.0 - y[0]), -0.713 * y[1], -0.713 * y[2]];
-        let fix = |c: [f64; 3]| std::array::from_fn(|i| (c[i] * gains.rgb[i] as f64 * (1 << CT_SHIFT) as f64).round() as i32);
+        let fix = |c: [f64; 3]| std::array::from_fn(|i| (c[i] * gains.rgb[i] as f64 * 32768.0).round().clamp(-32767.0, 32767.0) as i16);
         Self { cb: fix(cb), cr: fix(cr) }
+    }
+
+    #[inline(always)]
+    fn channel(c: &[i16; 3], r: u8, g: u8, b: u8) -> i32 {
+        let t = |v: u8, k: i16| mulhrs((v as i16) << 7, k);
+        let sum = t(r, c[0]).wrapping_add(t(g, c[1])).wrapping_add(t(b, c[2]));
+        (((sum as i32 + 64) >> 7) + 128).clamp(0, 255)
     }
 
     /// The lookup index `cr · 256 + cb` of one pixel.
     #[inline(always)]
     pub fn index(&self, r: u8, g: u8, b: u8) -> usize {
-        let (r, g, b) = (r as i32, g as i32, b as i32);
-        let cb = (self.cb[0] * r + self.cb[1] * g + self.cb[2] * b + CT_OFFSET) >> CT_SHIFT;
-        let cr = (self.cr[0] * r + self.cr[1] * g + self.cr[2] * b + CT_OFFSET) >> CT_SHIFT;
-        ((cr.clamp(0, 255) as usize) << 8) | cb.clamp(0, 255) as usize
+        ((Self::channel(&self.cr, r, g, b) as usize) << 8) | Self::channel(&self.cb, r, g, b) as usize
     }
 
     pub fn chroma(&self, r: u8, g: u8, b: u8) -> (u8, u8) {
         let i = self.index(r, g, b);
         ((i & 255) as u8, (i >> 8) as u8)
+    }
+
+    /// [`Self::index`] of a whole block of planes, 16 pixels per step.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    pub fn index_block_avx2(&self, p: &Planes, idx: &mut [u16; BLOCK]) {
+        use std::arch::x86_64::*;
+        let k = |v: i16| _mm256_set1_epi16(v);
+        let (cb, cr) = (self.cb.map(k), self.cr.map(k));
+        let (round, mid, lo, hi) = (_mm256_set1_epi16(64), _mm256_set1_epi16(128), _mm256_setzero_si256(), _mm256_set1_epi16(255));
+        for q in 0..BLOCK / 16 {
+            // SAFETY: 16-byte loads and 32-byte stores inside 64-element arrays.
+            unsafe {
+                let load =
+                    |plane: &[u8; BLOCK]| _mm256_slli_epi16(_mm256_cvtepu8_epi16(_mm_loadu_si128(plane.as_ptr().add(16 * q).cast())), 7);
+                let (r, g, b) = (load(&p.r), load(&p.g), load(&p.b));
+                let channel = |c: &[__m256i; 3]| {
+                    let sum = _mm256_add_epi16(
+                        _mm256_add_epi16(_mm256_mulhrs_epi16(r, c[0]), _mm256_mulhrs_epi16(g, c[1])),
+                        _mm256_mulhrs_epi16(b, c[2]),
+                    );
+                    let level = _mm256_add_epi16(_mm256_srai_epi16(_mm256_add_epi16(sum, round), 7), mid);
+                    _mm256_min_epi16(_mm256_max_epi16(level, lo), hi)
+                };
+                let index = _mm256_or_si256(_mm256_slli_epi16(channel(&cr), 8), channel(&cb));
+                _mm256_storeu_si256(idx.as_mut_ptr().add(16 * q).cast(), index);
+            }
+        }
     }
 }
 
@@ -210,7 +254,10 @@ impl SkinModel {
     /// The decision table for threshold Θ (65 536 comparisons, ~20 µs).
     pub fn table(&self, theta: f64) -> SkinTable {
         let theta = theta as f32;
-        SkinTable { bits: self.ratio.iter().map(|&r| (r >= theta) as u8).collect() }
+        // Three bytes of padding: vector gathers read four bytes at an index.
+        let mut bits: Vec<u8> = self.ratio.iter().map(|&r| if r >= theta { 0xFF } else { 0 }).collect();
+        bits.extend([0; TABLE_PADDING]);
+        SkinTable { bits }
     }
 
     /// The colour correction this model applies to `img`.
@@ -229,15 +276,19 @@ fn likelihood_ratio(skin: &ChromaHistogram, non_skin: &ChromaHistogram, sigma: f
     s.counts.iter().zip(&n.counts).map(|(&sc, &nc)| ((sc / ts) / ((nc + NON_SKIN_PSEUDO_COUNT) / tn)) as f32).collect()
 }
 
-/// Skin decision per (Cb, Cr) bin: 1 where the ratio ≥ Θ.
+/// Skin decision per (Cb, Cr) bin: 0xFF where the ratio ≥ Θ, else 0 (byte
+/// masks pack into bits with one instruction per 32 pixels).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct SkinTable {
+    /// 256×256 bytes, then [`TABLE_PADDING`] zero bytes.
     bits: Vec<u8>,
 }
 
+const TABLE_PADDING: usize = 3;
+
 impl SkinTable {
     pub fn is_skin(&self, cb: u8, cr: u8) -> bool {
-        self.bits[cr as usize * BINS + cb as usize] == 1
+        self.bits[cr as usize * BINS + cb as usize] != 0
     }
 }
 
@@ -260,7 +311,7 @@ pub fn classify_skin_mut(img: &RgbImage, table: &SkinTable, gains: ChromaGains, 
         .par_chunks_exact_mut(words_per_row)
         .zip(img.as_raw().par_chunks_exact(width * 3))
         .with_min_len(32)
-        .for_each(|(row_bits, px)| classify_row(px, &table.bits, &transform, row_bits));
+        .for_each(|(row_bits, px)| classify_row(&table.bits, px, &transform, row_bits));
 }
 
 /// [`classify_skin`] inside `[x1, y1, x2, y2)` only (whole 64-pixel blocks
@@ -285,7 +336,7 @@ pub fn classify_skin_region(img: &RgbImage, table: &SkinTable, gains: ChromaGain
         .with_min_len(16)
         .for_each(|(row_bits, px)| {
             let bytes = &px[b1 * BLOCK * 3..(b2 * BLOCK * 3).min(px.len())];
-            classify_row(bytes, &table.bits, &transform, &mut row_bits[b1..b2]);
+            classify_row(&table.bits, bytes, &transform, &mut row_bits[b1..b2]);
         });
     mask
 }
@@ -300,37 +351,64 @@ fn classify_row_body(
     t: &ChromaTransform,
     out: &mut [u64],
     split: impl Fn(&[u8], &mut Planes) -> usize,
+    pack: impl Fn(&[u8; BLOCK]) -> u64,
+    index: impl Fn(&ChromaTransform, &Planes, &mut [u16; BLOCK]),
 ) {
     let mut idx = [0u16; BLOCK];
+    let mut flags = [0u8; BLOCK];
     let mut planes = Planes::default();
     for (wi, chunk) in px.chunks(BLOCK * 3).enumerate() {
         let n = split(chunk, &mut planes);
-        #[expect(clippy::needless_range_loop, reason = "lane-indexed planes keep the loop vectorisable")]
-        for k in 0..BLOCK {
-            idx[k] = t.index(planes.r[k], planes.g[k], planes.b[k]) as u16;
+        index(t, &planes, &mut idx);
+        for (f, &i) in flags.iter_mut().zip(&idx) {
+            *f = bits[i as usize];
         }
-        let mut word = 0u64;
-        for (k, &i) in idx[..n].iter().enumerate() {
-            word |= (bits[i as usize] as u64) << k;
-        }
-        out[wi] = word;
+        flags[n..].fill(0);
+        out[wi] = pack(&flags);
+    }
+}
+
+/// [`ChromaTransform::index`] over a block, one pixel at a time.
+fn index_block_scalar(t: &ChromaTransform, p: &Planes, idx: &mut [u16; BLOCK]) {
+    for (k, i) in idx.iter_mut().enumerate() {
+        *i = t.index(p.r[k], p.g[k], p.b[k]) as u16;
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn classify_row_avx2(px: &[u8], bits: &[u8; BINS * BINS], t: &ChromaTransform, out: &mut [u64]) {
-    classify_row_body(px, bits, t, out, |c, p| deinterleave_avx2(c, p))
+fn classify_row_avx2(px: &[u8], padded: &[u8], t: &ChromaTransform, out: &mut [u64]) {
+    use std::arch::x86_64::*;
+    debug_assert!(padded.len() >= BINS * BINS + TABLE_PADDING);
+    let mut idx = [0u16; BLOCK];
+    let mut planes = Planes::default();
+    for (wi, chunk) in px.chunks(BLOCK * 3).enumerate() {
+        let n = deinterleave_avx2(chunk, &mut planes);
+        t.index_block_avx2(&planes, &mut idx);
+        let mut word = 0u64;
+        for q in 0..BLOCK / 8 {
+            // SAFETY: indices are < 65536 and the table has 3 bytes of padding
+            // past them, so every 4-byte gather stays inside it.
+            let m = unsafe {
+                let i = _mm256_cvtepu16_epi32(_mm_loadu_si128(idx.as_ptr().add(8 * q).cast()));
+                let g = _mm256_i32gather_epi32::<1>(padded.as_ptr().cast(), i);
+                let on = _mm256_cmpgt_epi32(_mm256_and_si256(g, _mm256_set1_epi32(0xFF)), _mm256_setzero_si256());
+                _mm256_movemask_ps(_mm256_castsi256_ps(on)) as u32 as u64
+            };
+            word |= m << (8 * q);
+        }
+        out[wi] = if n < BLOCK { word & ((1u64 << n) - 1) } else { word };
+    }
 }
 
-fn classify_row(px: &[u8], bits: &[u8], t: &ChromaTransform, out: &mut [u64]) {
-    let bits: &[u8; BINS * BINS] = bits.try_into().unwrap_or_else(|_| unreachable!("tables are 256×256"));
+fn classify_row(padded: &[u8], px: &[u8], t: &ChromaTransform, out: &mut [u64]) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { classify_row_avx2(px, bits, t, out) };
+        return unsafe { classify_row_avx2(px, padded, t, out) };
     }
-    classify_row_body(px, bits, t, out, deinterleave_scalar)
+    let bits: &[u8; BINS * BINS] = padded[..BINS * BINS].try_into().unwrap_or_else(|_| unreachable!("tables are 256×256"));
+    classify_row_body(px, bits, t, out, deinterleave_scalar, pack_flags_scalar, index_block_scalar)
 }
 
 /// Robust (trimmed) mean and covariance of (Cb, Cr) over the 391 706 skin
@@ -434,6 +512,59 @@ mod tests {
         // The same cast on a darker grey is undone as well.
         assert_eq!(t.chroma(125, 120, 100), (128, 128));
         assert_eq!(white_patch_gains(&RgbImage::from_pixel(8, 8, image::Rgb([200, 200, 200]))), ChromaGains::default());
+    }
+
+    #[test]
+    fn vector_and_scalar_indices_agree_bit_for_bit() {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            let mut x = 99u32;
+            for gains in [ChromaGains::default(), ChromaGains { rgb: [1.4, 0.7, 1.2] }, ChromaGains { rgb: [0.7, 1.4, 0.7] }] {
+                let t = ChromaTransform::new(gains);
+                for _ in 0..200 {
+                    let mut p = Planes::default();
+                    for k in 0..BLOCK {
+                        x = x.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                        (p.r[k], p.g[k], p.b[k]) = ((x >> 8) as u8, (x >> 16) as u8, (x >> 24) as u8);
+                    }
+                    p.r[0] = 255;
+                    p.g[1] = 255;
+                    p.b[2] = 255;
+                    let (mut a, mut b) = ([0u16; BLOCK], [0u16; BLOCK]);
+                    index_block_scalar(&t, &p, &mut a);
+                    // SAFETY: AVX2 is present, checked above.
+                    unsafe { t.index_block_avx2(&p, &mut b) };
+                    assert_eq!(a, b);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn gathered_rows_equal_scalar_rows() {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            let table = toy_model().table(5.0);
+            let t = ChromaTransform::new(ChromaGains::default());
+            let mut x = 5u32;
+            let px: Vec<u8> = (0..130 * 3)
+                .map(|i| {
+                    x = x.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                    if i % 7 < 3 {
+                        SKIN_RGB[i % 3]
+                    } else {
+                        (x >> 24) as u8
+                    }
+                })
+                .collect();
+            let (mut a, mut b) = (vec![0u64; 3], vec![0u64; 3]);
+            let bits: &[u8; BINS * BINS] = table.bits[..BINS * BINS].try_into().unwrap();
+            classify_row_body(&px, bits, &t, &mut a, deinterleave_scalar, pack_flags_scalar, index_block_scalar);
+            // SAFETY: AVX2 is present, checked above.
+            unsafe { classify_row_avx2(&px, &table.bits, &t, &mut b) };
+            assert_eq!(a, b);
+            assert!(a.iter().any(|&w| w != 0));
+        }
     }
 
     #[test]

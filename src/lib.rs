@@ -19,4 +19,5 @@ pub mod pipeline;
 pub mod recording;
 pub mod rng;
 pub mod synth;
+pub mod versioned;
 pub mod vision;

@@ -11,28 +11,7 @@ use image::RgbImage;
 /// A 48-frame test video (a counter in every frame, keyframes every 12).
 fn test_video(dir: &Path) -> PathBuf {
     let path = dir.join("count.avi");
-    let ok = Command::new("ffmpeg")
-        .args([
-            "-v",
-            "error",
-            "-y",
-            "-f",
-            "lavfi",
-            "-i",
-            "testsrc=size=700x950:rate=25",
-            "-frames:v",
-            "48",
-            "-c:v",
-            "mpeg4",
-            "-g",
-            "12",
-            "-q:v",
-            "4",
-        ])
-        .arg(&path)
-        .status()
-        .is_ok_and(|s| s.success());
-    assert!(ok, "ffmpeg could not write a test video (scripts/test installs ffmpeg)");
+    deixis::recording::video::write_test_video(&path, 48, 25, 12).expect("ffmpeg writes a test video (scripts/test installs ffmpeg)");
     path
 }
 

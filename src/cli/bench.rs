@@ -127,28 +127,7 @@ fn bench_video(a: VideoBenchArgs) -> anyhow::Result<()> {
             let dir = std::env::temp_dir().join(format!("deixis-bench-video-{}", std::process::id()));
             std::fs::create_dir_all(&dir)?;
             let p = dir.join("bench.avi");
-            let status = std::process::Command::new("ffmpeg")
-                .args([
-                    "-v",
-                    "error",
-                    "-y",
-                    "-f",
-                    "lavfi",
-                    "-i",
-                    "testsrc=size=700x950:rate=30",
-                    "-frames:v",
-                    "300",
-                    "-c:v",
-                    "mpeg4",
-                    "-g",
-                    "30",
-                    "-q:v",
-                    "4",
-                ])
-                .arg(&p)
-                .status()
-                .map_err(|_| anyhow::anyhow!("ffmpeg is not installed: install ffmpeg (Debian/Ubuntu: apt-get install ffmpeg)"))?;
-            anyhow::ensure!(status.success(), "ffmpeg could not write the test video");
+            crate::recording::video::write_test_video(&p, 300, 30, 30)?;
             p
         }
     };

@@ -84,12 +84,6 @@ struct ModelFile {
     history: Vec<EpochStats>,
 }
 
-#[derive(Deserialize)]
-struct Header {
-    format: Option<String>,
-    version: Option<u32>,
-}
-
 #[derive(Debug, thiserror::Error)]
 pub enum ModelFileError {
     #[error("{path}: cannot read: {source}")]
@@ -133,14 +127,10 @@ impl GwrModel {
     /// Parses and checks a model: format, version, shapes, finite values, edges.
     pub fn from_json(text: &str, path: &str) -> Result<GwrModel, ModelFileError> {
         let invalid = |reason: String| ModelFileError::Invalid { path: path.to_string(), reason };
-        let header: Header = serde_json::from_str(text).map_err(|e| invalid(e.to_string()))?;
-        if header.format.as_deref() != Some(FORMAT) {
-            return Err(invalid(format!("\"format\" must be \"{FORMAT}\"")));
-        }
-        match header.version {
-            Some(VERSION) => {}
-            Some(found) => return Err(ModelFileError::Version { path: path.to_string(), found }),
-            None => return Err(invalid("no \"version\"".into())),
+        match crate::versioned::check_header(text, FORMAT, VERSION) {
+            Ok(()) => {}
+            Err(crate::versioned::HeaderError::Version(found)) => return Err(ModelFileError::Version { path: path.to_string(), found }),
+            Err(crate::versioned::HeaderError::Invalid(reason)) => return Err(invalid(reason)),
         }
         let f: ModelFile = serde_json::from_str(text).map_err(|e| invalid(e.to_string()))?;
         f.params.validate().map_err(|e| invalid(format!("params: {e}")))?;

@@ -122,6 +122,22 @@ impl VideoFile {
     }
 }
 
+/// Writes a test video of `frames` 700×950 frames with ffmpeg's `testsrc`
+/// (a frame counter in every frame; MPEG-4, a keyframe every `gop` frames).
+pub fn write_test_video(path: &Path, frames: usize, fps: u32, gop: usize) -> Result<(), RecordingError> {
+    let status = Command::new("ffmpeg")
+        .args(["-v", "error", "-y", "-f", "lavfi", "-i", &format!("testsrc=size=700x950:rate={fps}"), "-frames:v", &frames.to_string()])
+        .args(["-c:v", "mpeg4", "-g", &gop.to_string(), "-q:v", "4"])
+        .arg(path)
+        .stdin(Stdio::null())
+        .status()
+        .map_err(|e| spawn_error(e, path))?;
+    if !status.success() {
+        return Err(RecordingError::Other { path: path.display().to_string(), reason: "ffmpeg could not write the test video".into() });
+    }
+    Ok(())
+}
+
 /// Ends the decoder when the reader is done with it.
 struct Decoder<'a> {
     video: &'a VideoFile,

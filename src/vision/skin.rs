@@ -341,30 +341,20 @@ pub fn classify_skin_region(img: &RgbImage, table: &SkinTable, gains: ChromaGain
     mask
 }
 
-/// One row: pixels in blocks of 64, first the lookup indices (straight-line
-/// integer arithmetic on planes, which the compiler vectorises), then the
-/// table reads.
-#[inline(always)]
-fn classify_row_body(
-    px: &[u8],
-    bits: &[u8; BINS * BINS],
-    t: &ChromaTransform,
-    out: &mut [u64],
-    split: impl Fn(&[u8], &mut Planes) -> usize,
-    pack: impl Fn(&[u8; BLOCK]) -> u64,
-    index: impl Fn(&ChromaTransform, &Planes, &mut [u16; BLOCK]),
-) {
+/// One row on any CPU: pixels in blocks of 64, split into planes, looked
+/// up, packed into words. (The AVX2 row below does the same with vectors.)
+fn classify_row_scalar(px: &[u8], bits: &[u8; BINS * BINS], t: &ChromaTransform, out: &mut [u64]) {
     let mut idx = [0u16; BLOCK];
     let mut flags = [0u8; BLOCK];
     let mut planes = Planes::default();
     for (wi, chunk) in px.chunks(BLOCK * 3).enumerate() {
-        let n = split(chunk, &mut planes);
-        index(t, &planes, &mut idx);
+        let n = deinterleave_scalar(chunk, &mut planes);
+        index_block_scalar(t, &planes, &mut idx);
         for (f, &i) in flags.iter_mut().zip(&idx) {
             *f = bits[i as usize];
         }
         flags[n..].fill(0);
-        out[wi] = pack(&flags);
+        out[wi] = pack_flags_scalar(&flags);
     }
 }
 
@@ -408,7 +398,7 @@ fn classify_row(padded: &[u8], px: &[u8], t: &ChromaTransform, out: &mut [u64]) 
         return unsafe { classify_row_avx2(px, padded, t, out) };
     }
     let bits: &[u8; BINS * BINS] = padded[..BINS * BINS].try_into().unwrap_or_else(|_| unreachable!("tables are 256×256"));
-    classify_row_body(px, bits, t, out, deinterleave_scalar, pack_flags_scalar, index_block_scalar)
+    classify_row_scalar(px, bits, t, out)
 }
 
 /// Robust (trimmed) mean and covariance of (Cb, Cr) over the 391 706 skin
@@ -559,7 +549,7 @@ mod tests {
                 .collect();
             let (mut a, mut b) = (vec![0u64; 3], vec![0u64; 3]);
             let bits: &[u8; BINS * BINS] = table.bits[..BINS * BINS].try_into().unwrap();
-            classify_row_body(&px, bits, &t, &mut a, deinterleave_scalar, pack_flags_scalar, index_block_scalar);
+            classify_row_scalar(&px, bits, &t, &mut a);
             // SAFETY: AVX2 is present, checked above.
             unsafe { classify_row_avx2(&px, &table.bits, &t, &mut b) };
             assert_eq!(a, b);

@@ -47,12 +47,6 @@ struct SkinModelFile {
     non_skin: SparseHistogram,
 }
 
-#[derive(Deserialize)]
-struct Header {
-    format: Option<String>,
-    version: Option<u32>,
-}
-
 fn to_sparse(h: &ChromaHistogram) -> SparseHistogram {
     let bins = (0..BINS * BINS).filter(|&i| h.counts[i] != 0.0).map(|i| ((i % BINS) as u16, (i / BINS) as u16, h.counts[i])).collect();
     SparseHistogram { total: h.total(), bins }
@@ -96,14 +90,10 @@ pub fn save(model: &SkinModel, path: &Path) -> Result<(), SkinFileError> {
 /// Parses a model from JSON text; `path` names it in errors.
 pub fn from_json(text: &str, path: &str) -> Result<SkinModel, SkinFileError> {
     let invalid = |reason: String| SkinFileError::Invalid { path: path.to_string(), reason };
-    let header: Header = serde_json::from_str(text).map_err(|e| invalid(e.to_string()))?;
-    if header.format.as_deref() != Some(FORMAT) {
-        return Err(invalid(format!("\"format\" must be \"{FORMAT}\"")));
-    }
-    match header.version {
-        Some(VERSION) => {}
-        Some(found) => return Err(SkinFileError::Version { path: path.to_string(), found }),
-        None => return Err(invalid("no \"version\"".into())),
+    match crate::versioned::check_header(text, FORMAT, VERSION) {
+        Ok(()) => {}
+        Err(crate::versioned::HeaderError::Version(found)) => return Err(SkinFileError::Version { path: path.to_string(), found }),
+        Err(crate::versioned::HeaderError::Invalid(reason)) => return Err(invalid(reason)),
     }
     let file: SkinModelFile = serde_json::from_str(text).map_err(|e| invalid(e.to_string()))?;
     if !file.smoothing_sigma_bins.is_finite() || !(0.0..=32.0).contains(&file.smoothing_sigma_bins) {

@@ -21,3 +21,4 @@ pub mod rng;
 pub mod synth;
 pub mod versioned;
 pub mod vision;
+pub mod worker;

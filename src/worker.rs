@@ -1,0 +1,245 @@
+//! Analysis off the UI thread: a worker that owns a recording and an
+//! analyser, answers "show frame N" with the frame and its analysis, keeps a
+//! bounded cache of results, and decodes the next frames while idle. The
+//! viewer sends commands and draws whatever results arrive; it never waits.
+//!
+//! Results carry the parameter generation they were computed with, so a
+//! result for parameters that changed since is recognisable as stale.
+
+use std::collections::VecDeque;
+use std::sync::mpsc::{channel, Receiver, RecvTimeoutError, Sender};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use image::RgbImage;
+
+use crate::gwr::model_file::GwrModel;
+use crate::params::Params;
+use crate::pipeline::{Analyzer, FrameAnalysis};
+use crate::recording::Recording;
+use crate::vision::skin::SkinModel;
+
+/// What the worker is asked to do.
+pub enum Command {
+    /// Analyse frame N (a newer `Show` replaces an older one not yet started).
+    Show(usize),
+    SetParams(Params),
+    SetSkin(SkinModel),
+    SetGwr(Option<Arc<GwrModel>>),
+}
+
+/// One analysed frame.
+#[derive(Clone)]
+pub struct Analysed {
+    pub frame: usize,
+    /// Parameter generation: increases with every parameter or model change.
+    pub generation: u64,
+    pub image: Arc<RgbImage>,
+    pub analysis: Arc<FrameAnalysis>,
+    pub elapsed_ms: f64,
+}
+
+/// What the worker reports.
+pub enum Event {
+    Ready(Analysed),
+    /// The frame could not be read; the message names the file and frame.
+    Failed {
+        frame: usize,
+        message: String,
+    },
+}
+
+/// Frames decoded ahead of the last one shown, while nothing else is asked.
+const PREFETCH: usize = 8;
+/// Results kept for quick stepping back and forth.
+const RESULT_CACHE: usize = 32;
+
+pub struct AnalysisWorker {
+    commands: Option<Sender<Command>>,
+    events: Receiver<Event>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl AnalysisWorker {
+    pub fn spawn(recording: Arc<dyn Recording>, analyzer: Analyzer) -> Self {
+        let (commands, inbox) = channel();
+        let (outbox, events) = channel();
+        let thread = std::thread::Builder::new()
+            .name("deixis-analysis".into())
+            .spawn(move || Worker { recording, analyzer, generation: 0, results: VecDeque::new(), outbox }.run(inbox))
+            .ok();
+        Self { commands: Some(commands), events, thread }
+    }
+
+    /// Sends a command; false when the worker has stopped.
+    pub fn send(&self, c: Command) -> bool {
+        self.commands.as_ref().is_some_and(|s| s.send(c).is_ok())
+    }
+
+    /// Every event that has arrived, without waiting.
+    pub fn poll(&self) -> Vec<Event> {
+        self.events.try_iter().collect()
+    }
+
+    /// Waits up to `timeout` for the next event (for tests and scripts).
+    pub fn wait(&self, timeout: Duration) -> Option<Event> {
+        self.events.recv_timeout(timeout).ok()
+    }
+}
+
+impl Drop for AnalysisWorker {
+    fn drop(&mut self) {
+        // Closing the channel ends the worker's loop.
+        self.commands.take();
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+struct Worker {
+    recording: Arc<dyn Recording>,
+    analyzer: Analyzer,
+    generation: u64,
+    results: VecDeque<Analysed>,
+    outbox: Sender<Event>,
+}
+
+impl Worker {
+    fn run(mut self, inbox: Receiver<Command>) {
+        let mut prefetch_from: Option<usize> = None;
+        loop {
+            let first = match inbox.recv_timeout(Duration::from_millis(20)) {
+                Ok(c) => c,
+                Err(RecvTimeoutError::Timeout) => {
+                    prefetch_from = prefetch_from.and_then(|n| self.prefetch_one(n));
+                    continue;
+                }
+                Err(RecvTimeoutError::Disconnected) => return,
+            };
+            // Apply everything queued; only the newest Show counts.
+            let mut show = None;
+            for c in std::iter::once(first).chain(inbox.try_iter()) {
+                match c {
+                    Command::Show(n) => show = Some(n),
+                    Command::SetParams(p) => self.changed(|a| a.set_params(p)),
+                    Command::SetSkin(s) => self.changed(|a| a.set_skin_model(s)),
+                    Command::SetGwr(g) => self.changed(|a| *a = a.clone().with_gwr(g)),
+                }
+            }
+            if let Some(n) = show {
+                let event = self.analyse(n);
+                prefetch_from = matches!(event, Event::Ready(_)).then_some(n + 1);
+                if self.outbox.send(event).is_err() {
+                    return;
+                }
+            }
+        }
+    }
+
+    fn changed(&mut self, f: impl FnOnce(&mut Analyzer)) {
+        f(&mut self.analyzer);
+        self.generation += 1;
+        self.results.clear();
+    }
+
+    fn cached(&self, n: usize) -> Option<&Analysed> {
+        self.results.iter().find(|r| r.frame == n && r.generation == self.generation)
+    }
+
+    /// Frame `n` analysed, tracking from frame n − 1 when that is known.
+    fn analyse(&mut self, n: usize) -> Event {
+        if let Some(r) = self.cached(n) {
+            return Event::Ready(r.clone());
+        }
+        let t = Instant::now();
+        let image = match self.recording.frame(n) {
+            Ok(img) => img,
+            Err(e) => return Event::Failed { frame: n, message: e.to_string() },
+        };
+        let last_box = n.checked_sub(1).and_then(|p| self.cached(p)).and_then(|r| r.analysis.hand.as_ref().map(|h| h.hand.bbox));
+        let analysis = Arc::new(self.analyzer.analyze(&image, last_box));
+        let r = Analysed { frame: n, generation: self.generation, image, analysis, elapsed_ms: t.elapsed().as_secs_f64() * 1e3 };
+        self.results.push_front(r.clone());
+        self.results.truncate(RESULT_CACHE);
+        Event::Ready(r)
+    }
+
+    /// Decodes frame `n` into the recording's cache; the next frame to
+    /// prefetch, or `None` when done.
+    fn prefetch_one(&self, n: usize) -> Option<usize> {
+        let shown = self.results.front().map_or(0, |r| r.frame);
+        if n >= self.recording.info().frames || n > shown + PREFETCH {
+            return None;
+        }
+        self.recording.frame(n).ok().map(|_| n + 1)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::recording::synthetic::SyntheticRecording;
+    use crate::synth::reenact::paper_dataset;
+
+    fn worker() -> AnalysisWorker {
+        let r = paper_dataset(1).remove(20);
+        let rec: Arc<dyn Recording> = Arc::new(SyntheticRecording::new(r.scenario, "test"));
+        AnalysisWorker::spawn(rec, Analyzer::new(Params::default(), crate::vision::skin::builtin_model()))
+    }
+
+    fn ready(w: &AnalysisWorker) -> Analysed {
+        match w.wait(Duration::from_secs(30)) {
+            Some(Event::Ready(a)) => a,
+            Some(Event::Failed { message, .. }) => panic!("{message}"),
+            None => panic!("no answer"),
+        }
+    }
+
+    #[test]
+    fn answers_frames_and_marks_parameter_generations() {
+        let w = worker();
+        let frame = paper_dataset(1)[20].annotation.intervals[0].first + 5;
+        assert!(w.send(Command::Show(frame)));
+        let a = ready(&w);
+        assert_eq!((a.frame, a.generation), (frame, 0));
+        assert!(a.analysis.hand.is_some());
+        // A Θ no colour reaches: no skin, no hand, a new generation.
+        let mut p = Params::default();
+        p.skin.theta = 1e6;
+        w.send(Command::SetParams(p));
+        w.send(Command::Show(frame));
+        let b = ready(&w);
+        assert_eq!(b.generation, 1);
+        assert!(b.analysis.hand.is_none());
+    }
+
+    #[test]
+    fn reports_unreadable_frames_and_keeps_going() {
+        let w = worker();
+        w.send(Command::Show(100_000));
+        match w.wait(Duration::from_secs(30)) {
+            Some(Event::Failed { frame, message }) => assert!(frame == 100_000 && message.contains("out of range"), "{message}"),
+            _ => panic!("expected a failure"),
+        }
+        w.send(Command::Show(3));
+        assert_eq!(ready(&w).frame, 3);
+    }
+
+    #[test]
+    fn newest_show_wins_and_cached_results_come_back() {
+        let w = worker();
+        for n in 0..5 {
+            w.send(Command::Show(n));
+        }
+        let mut last = ready(&w);
+        while let Some(Event::Ready(a)) = w.wait(Duration::from_millis(500)) {
+            last = a;
+        }
+        assert_eq!(last.frame, 4, "the last request is answered");
+        w.send(Command::Show(4));
+        let again = ready(&w);
+        assert!(Arc::ptr_eq(&again.analysis, &last.analysis), "served from the result cache");
+    }
+}

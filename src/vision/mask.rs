@@ -106,20 +106,7 @@ impl BitMask {
         }
     }
 
-    /// Keeps only the pixels inside `[x1, x2) × [y1, y2)`.
-    pub fn keep_rect(&mut self, x1: u32, y1: u32, x2: u32, y2: u32) {
-        let mut kept = BitMask::new(self.width, self.height);
-        for y in y1..y2.min(self.height) {
-            for x in x1..x2.min(self.width) {
-                if self.get(x, y) {
-                    kept.set(x, y, true);
-                }
-            }
-        }
-        *self = kept;
-    }
-
-    /// Pixel-wise AND, OR or AND-NOT with a mask of the same size.
+    /// Pixel-wise OR with a mask of the same size.
     pub fn or_assign(&mut self, o: &BitMask) {
         debug_assert_eq!((self.width, self.height), (o.width, o.height));
         self.words.iter_mut().zip(&o.words).for_each(|(a, b)| *a |= b);

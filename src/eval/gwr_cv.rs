@@ -86,11 +86,6 @@ pub struct CellResult {
     pub folds: Vec<FoldResult>,
 }
 
-struct Sample<'a> {
-    rec: &'a RecordingFeatures,
-    idx: usize,
-}
-
 /// Recordings with targets, shuffled with the seed and dealt into folds.
 pub fn split_folds(recs: &[RecordingFeatures], k: usize, seed: u64) -> Result<Vec<Vec<usize>>, String> {
     let mut idx: Vec<usize> = (0..recs.len()).filter(|&i| recs[i].has_targets()).collect();
@@ -182,10 +177,8 @@ pub fn evaluate_gwr(recs: &[RecordingFeatures], cfg: &GridConfig, progress: &(dy
     let mut cells: Vec<CellResult> = by_cell
         .into_iter()
         .map(|((a, e), mut folds)| {
-            summarize_cell(f64::from_bits(a), e, {
-                folds.sort_by_key(|r| r.fold);
-                folds
-            })
+            folds.sort_by_key(|r| r.fold);
+            summarize_cell(f64::from_bits(a), e, folds)
         })
         .collect();
     cells.sort_by(|x, y| x.insertion_threshold.total_cmp(&y.insertion_threshold).then(x.epochs.cmp(&y.epochs)));
@@ -204,9 +197,7 @@ fn test_fold(
     let (mut individual, mut with_objects) = (empty_counts(), empty_counts());
     let mut iou_sum: BTreeMap<String, (f64, usize)> = BTreeMap::new();
     let (mut amb, mut amb_ok, mut noise_flags, mut test_frames) = (0, 0, 0, 0);
-    let samples = test.iter().flat_map(|&i| (0..recs[i].samples.len()).map(move |idx| Sample { rec: &recs[i], idx }));
-    for Sample { rec, idx } in samples {
-        let s = &rec.samples[idx];
+    for (rec, s) in test.iter().flat_map(|&i| recs[i].samples.iter().map(move |s| (&recs[i], s))) {
         let Some(truth) = rec.annotation.target_at(s.frame) else { continue };
         let class = rec.class().key().to_string();
         test_frames += 1;

@@ -6,6 +6,8 @@
 //! crates: vision stages, the per-frame pipeline, file formats and the CLI.
 
 pub mod annotation;
+#[cfg(feature = "app")]
+pub mod app;
 pub mod cli;
 pub mod dataset;
 pub mod eval;

@@ -8,6 +8,7 @@ mod eval;
 mod gwr;
 mod skin;
 mod synth;
+mod view;
 
 use std::path::PathBuf;
 
@@ -16,8 +17,9 @@ use clap::{Parser, Subcommand};
 #[derive(Parser, Debug)]
 #[command(name = "deixis", version, about = "Pointing-gesture analysis after Jirak et al. (2020)")]
 pub struct Cli {
+    /// Without a command: the viewer (as `deixis view`).
     #[command(subcommand)]
-    pub command: Command,
+    pub command: Option<Command>,
 }
 
 #[derive(Subcommand, Debug)]
@@ -45,6 +47,8 @@ pub enum Command {
     Analyze(analyze::AnalyzeArgs),
     /// Time the pipeline and its stages on one frame, or `bench gwr`.
     Bench(bench::BenchArgs),
+    /// The desktop viewer: step through a recording with every stage drawn, tune parameters live.
+    View(view::ViewArgs),
 }
 
 /// Where a skin model comes from: a deixis JSON model, a folder with the
@@ -69,7 +73,10 @@ pub fn main() -> i32 {
             return code;
         }
     };
-    let result = match cli.command {
+    let Some(command) = cli.command else {
+        return report(view::run(view::ViewArgs::default()));
+    };
+    let result = match command {
         Command::Skin(c) => skin::run(c),
         Command::Gwr(c) => gwr::run(c),
         Command::Annotations(c) => annotations::run(c),
@@ -79,7 +86,12 @@ pub fn main() -> i32 {
         Command::Eval(a) => eval::run(a),
         Command::Analyze(a) => analyze::run(a),
         Command::Bench(b) => bench::run(b),
+        Command::View(a) => view::run(a),
     };
+    report(result)
+}
+
+fn report(result: anyhow::Result<()>) -> i32 {
     match result {
         Ok(()) => 0,
         Err(e) => {

@@ -1,0 +1,543 @@
+//! The app root: owns saved settings, view state and the open document,
+//! polls the background threads, lays out the panels and applies the
+//! commands they return.
+
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use super::command::{AppCommand, PathPurpose};
+use super::document::Document;
+use super::messages::Messages;
+use super::open::{open_path, sample, Opened, OpenedRecording, Opening};
+use super::playback::Playback;
+use super::present::Wake;
+use super::settings::Settings;
+use super::textures::{ChromaPlaneTexture, FrameTextures};
+use super::view::ViewState;
+use crate::dataset::Entry;
+use crate::gwr::model_file::GwrModel;
+use crate::params::Params;
+use crate::pipeline::Analyzer;
+use crate::vision::skin::{builtin_model, SkinModel};
+
+/// How the app starts.
+#[derive(Clone, Debug, Default)]
+pub struct Launch {
+    /// Open this; else the last session's recording, else the sample.
+    pub path: Option<PathBuf>,
+    /// Open the built-in sample whatever the last session was.
+    pub sample: bool,
+    /// Where the session is remembered; `None` remembers nothing (tests).
+    pub settings_path: Option<PathBuf>,
+    pub params: Option<PathBuf>,
+    pub skin: Option<PathBuf>,
+    pub gwr: Option<PathBuf>,
+}
+
+pub struct DatasetState {
+    pub path: PathBuf,
+    pub entries: Vec<Entry>,
+    pub selected: Option<usize>,
+}
+
+/// A native file dialog running on its own thread.
+struct DialogJob {
+    purpose: PathPurpose,
+    started: Instant,
+    result: std::sync::mpsc::Receiver<Option<PathBuf>>,
+}
+
+/// Settings are written this long after the last change.
+const SAVE_DELAY: Duration = Duration::from_secs(1);
+/// A dialog that answers "no file" faster than this never showed.
+const NO_DIALOG: Duration = Duration::from_millis(400);
+
+pub struct DeixisApp {
+    pub settings: Settings,
+    settings_path: Option<PathBuf>,
+    settings_changed_at: Option<Instant>,
+    pub view: ViewState,
+    pub doc: Option<Document>,
+    pub dataset: Option<DatasetState>,
+    pub messages: Messages,
+    pub skin: SkinModel,
+    /// Changes with every skin model loaded (texture cache key).
+    pub skin_id: u64,
+    pub gwr: Option<Arc<GwrModel>>,
+    opening: Option<Opening>,
+    dialog: Option<DialogJob>,
+    /// The typed-path field, when open.
+    pub path_prompt: Option<(PathPurpose, String)>,
+    pub playback: Playback,
+    pub textures: Option<FrameTextures>,
+    pub chroma_plane: Option<ChromaPlaneTexture>,
+    pub parameter_set_name: String,
+    /// Timings in the status line (off in snapshot tests: they vary).
+    pub show_timings: bool,
+    ctx_slot: Arc<Mutex<Option<egui::Context>>>,
+    wake: Wake,
+}
+
+impl DeixisApp {
+    /// The app as `launch` says; opening runs in the background.
+    pub fn new(launch: Launch) -> Self {
+        let (settings, problem) = match &launch.settings_path {
+            Some(p) => Settings::load(p),
+            None => (Settings::default(), None),
+        };
+        let mut app = Self::with_settings(settings, launch.settings_path.clone());
+        if let Some(p) = problem {
+            app.messages.error(p);
+        }
+        app.apply_launch_models(&launch);
+        let restore = app.settings.recording.clone().filter(|p| p.exists());
+        match (launch.sample, &launch.path, restore) {
+            (false, Some(p), _) => app.open_in_background(p.clone(), 0),
+            (false, None, Some(p)) => {
+                let frame = app.settings.frame;
+                app.open_in_background(p, frame)
+            }
+            _ => app.show_recording(sample(), 0),
+        }
+        app
+    }
+
+    /// The app on the built-in sample at `frame`, opened synchronously
+    /// (tests); nothing is remembered.
+    pub fn on_sample(settings: Settings, frame: usize) -> Self {
+        let mut app = Self::with_settings(settings, None);
+        app.show_recording(sample(), frame);
+        app
+    }
+
+    /// The app on `path`, opened synchronously (tests); nothing remembered.
+    pub fn on_path(settings: Settings, path: &Path, frame: usize) -> Result<Self, String> {
+        let mut app = Self::with_settings(settings, None);
+        app.opened(open_path(path)?, frame);
+        Ok(app)
+    }
+
+    fn with_settings(settings: Settings, settings_path: Option<PathBuf>) -> Self {
+        let ctx_slot: Arc<Mutex<Option<egui::Context>>> = Arc::default();
+        let slot = ctx_slot.clone();
+        let wake: Wake = Arc::new(move || {
+            if let Some(ctx) = slot.lock().ok().and_then(|g| g.clone()) {
+                ctx.request_repaint();
+            }
+        });
+        Self {
+            settings,
+            settings_path,
+            settings_changed_at: None,
+            view: ViewState::default(),
+            doc: None,
+            dataset: None,
+            messages: Messages::default(),
+            skin: builtin_model(),
+            skin_id: 0,
+            gwr: None,
+            opening: None,
+            dialog: None,
+            path_prompt: None,
+            playback: Playback::default(),
+            textures: None,
+            chroma_plane: None,
+            parameter_set_name: String::new(),
+            show_timings: true,
+            ctx_slot,
+            wake,
+        }
+    }
+
+    fn apply_launch_models(&mut self, launch: &Launch) {
+        if let Some(p) = &launch.params {
+            match Params::load(p) {
+                Ok(params) => self.settings.params = params,
+                Err(e) => self.messages.error(e.to_string()),
+            }
+        }
+        let skin = launch.skin.clone().or_else(|| self.settings.skin_model.clone().filter(|p| p.exists()));
+        if let Some(p) = skin {
+            self.load_skin(&p);
+        }
+        let gwr = launch.gwr.clone().or_else(|| self.settings.gwr_model.clone().filter(|p| p.exists()));
+        if let Some(p) = gwr {
+            self.load_gwr(&p);
+        }
+    }
+
+    pub fn analyzer(&self) -> Analyzer {
+        Analyzer::new(self.settings.params.clone(), self.skin.clone()).with_gwr(self.gwr.clone())
+    }
+
+    fn open_in_background(&mut self, path: PathBuf, frame: usize) {
+        let what = path.display().to_string();
+        self.opening = Some(Opening::start(what, frame, move || open_path(&path), self.wake.clone()));
+    }
+
+    /// Shows a freshly opened recording or dataset.
+    pub fn opened(&mut self, opened: Opened, frame: usize) {
+        match opened {
+            Opened::Recording(r) => {
+                self.dataset = None;
+                self.show_recording(r, frame);
+            }
+            Opened::Dataset { path, entries, first } => {
+                self.settings.remember(&path);
+                let selected = match *first {
+                    Ok(r) => {
+                        let i = entries.iter().position(|e| Some(&e.recording) == r.path.as_ref());
+                        self.show_recording(r, frame);
+                        i
+                    }
+                    Err(e) => {
+                        self.messages.error(e);
+                        None
+                    }
+                };
+                self.dataset = Some(DatasetState { path, entries, selected });
+            }
+        }
+    }
+
+    fn show_recording(&mut self, r: OpenedRecording, frame: usize) {
+        if let Some(e) = &r.annotation_error {
+            self.messages.error(format!("annotation not loaded: {e}"));
+        }
+        if let Some(p) = &r.path {
+            if self.dataset.is_none() {
+                self.settings.remember(p);
+            }
+        }
+        self.settings.recording = r.path.clone();
+        self.playback.stop();
+        let doc = Document::new(r, self.analyzer(), self.wake.clone(), frame);
+        self.settings.frame = doc.requested;
+        self.doc = Some(doc);
+        self.settings_changed();
+    }
+
+    pub fn settings_changed(&mut self) {
+        self.settings_changed_at = Some(Instant::now());
+    }
+
+    /// Waits until the current frame and the timeline are computed (tests).
+    pub fn settle(&mut self, timeout: Duration) -> bool {
+        if let Some(o) = self.opening.take() {
+            let frame = o.frame;
+            match o.wait() {
+                Ok(opened) => self.opened(opened, frame),
+                Err(e) => self.messages.error(e),
+            }
+        }
+        self.doc.as_mut().is_none_or(|d| d.settle(timeout))
+    }
+
+    /// Everything that arrived from background threads.
+    fn poll_background(&mut self, now: Instant) {
+        if let Some(result) = self.opening.as_ref().and_then(Opening::poll) {
+            let frame = self.opening.take().map_or(0, |o| o.frame);
+            match result {
+                Ok(opened) => self.opened(opened, frame),
+                Err(e) => self.messages.error(e),
+            }
+        }
+        if let Some(job) = &self.dialog {
+            if let Ok(choice) = job.result.try_recv() {
+                let (purpose, quick) = (job.purpose, job.started.elapsed() < NO_DIALOG);
+                self.dialog = None;
+                match choice {
+                    Some(path) => self.apply(AppCommand::UsePath(purpose, path)),
+                    None if quick => {
+                        self.messages.info("No file dialog is available here (no desktop portal): type the path instead.");
+                        self.path_prompt = Some((purpose, String::new()));
+                    }
+                    None => {}
+                }
+            }
+        }
+        if let Some(doc) = &mut self.doc {
+            for m in doc.update(now) {
+                self.messages.error(m);
+            }
+        }
+    }
+
+    fn advance_playback(&mut self, now: Instant) {
+        let mode = self.settings.play_mode;
+        let Some(doc) = &mut self.doc else { return };
+        let fresh = doc.is_fresh();
+        if let Some(n) = self.playback.advance(mode, now, doc.info.fps, doc.requested, fresh, doc.frames()) {
+            doc.request(n);
+            self.settings.frame = n;
+        }
+    }
+
+    fn save_settings_when_due(&mut self, now: Instant) {
+        let (Some(t), Some(path)) = (self.settings_changed_at, &self.settings_path) else { return };
+        if now.duration_since(t) < SAVE_DELAY {
+            return;
+        }
+        self.settings_changed_at = None;
+        if let Err(e) = self.settings.save(path) {
+            self.messages.error(e);
+        }
+    }
+
+    /// Saves the session now (on exit).
+    pub fn save_settings(&mut self) {
+        if let Some(path) = &self.settings_path {
+            if let Err(e) = self.settings.save(path) {
+                eprintln!("deixis: {e}");
+            }
+        }
+    }
+
+    pub fn load_skin(&mut self, path: &Path) {
+        match crate::cli::load_skin_model(Some(&path.to_path_buf())) {
+            Ok(m) => {
+                self.skin = m.clone();
+                self.skin_id += 1;
+                self.settings.skin_model = Some(path.to_path_buf());
+                if let Some(d) = &mut self.doc {
+                    d.set_skin(m);
+                }
+            }
+            Err(e) => self.messages.error(format!("skin model not loaded: {e:#}")),
+        }
+    }
+
+    pub fn load_gwr(&mut self, path: &Path) {
+        match GwrModel::load(path) {
+            Ok(m) => {
+                let m = Arc::new(m);
+                self.gwr = Some(m.clone());
+                self.settings.gwr_model = Some(path.to_path_buf());
+                if let Some(d) = &mut self.doc {
+                    d.set_gwr(Some(m));
+                }
+            }
+            Err(e) => self.messages.error(format!("GWR model not loaded: {e}")),
+        }
+    }
+
+    /// Sends the edited parameters on, when they are valid.
+    fn params_edited(&mut self) {
+        match self.settings.params.validate() {
+            Ok(()) => {
+                if let Some(d) = &mut self.doc {
+                    d.set_params(self.settings.params.clone());
+                }
+            }
+            Err(e) => self.messages.error(format!("parameters not applied: {e}")),
+        }
+        self.settings_changed();
+    }
+
+    fn choose_path(&mut self, purpose: PathPurpose) {
+        let (tx, result) = std::sync::mpsc::channel();
+        let wake = self.wake.clone();
+        let save = purpose == PathPurpose::SaveParams;
+        let spawned = std::thread::Builder::new().name("deixis-dialog".into()).spawn(move || {
+            let dialog = rfd::FileDialog::new().set_title(purpose.title());
+            let dialog = if matches!(purpose, PathPurpose::LoadParams | PathPurpose::SaveParams) {
+                dialog.add_filter("parameters", &["json"])
+            } else {
+                dialog
+            };
+            let _ = tx.send(if save { dialog.save_file() } else { dialog.pick_file() });
+            wake();
+        });
+        match spawned {
+            Ok(_) => self.dialog = Some(DialogJob { purpose, started: Instant::now(), result }),
+            Err(_) => self.path_prompt = Some((purpose, String::new())),
+        }
+    }
+
+    fn use_path(&mut self, purpose: PathPurpose, path: PathBuf) {
+        self.path_prompt = None;
+        match purpose {
+            PathPurpose::Open => self.open_in_background(path, 0),
+            PathPurpose::LoadParams => match Params::load(&path) {
+                Ok(p) => {
+                    self.settings.params = p;
+                    self.params_edited();
+                }
+                Err(e) => self.messages.error(e.to_string()),
+            },
+            PathPurpose::SaveParams => match crate::fsutil::write_atomic(&path, self.settings.params.to_json_pretty().as_bytes()) {
+                Ok(()) => self.messages.info(format!("parameters saved to {}", path.display())),
+                Err(e) => self.messages.error(format!("{}: cannot save: {e}", path.display())),
+            },
+            PathPurpose::LoadSkin => self.load_skin(&path),
+            PathPurpose::LoadGwr => self.load_gwr(&path),
+        }
+        self.settings_changed();
+    }
+
+    /// The folder of named parameter sets.
+    pub fn parameter_sets_dir(&self) -> Option<PathBuf> {
+        self.settings.parameter_sets_dir.clone().or_else(|| self.settings_path.as_ref()?.parent().map(|d| d.join("parameter-sets")))
+    }
+
+    /// Names of the saved parameter sets, sorted.
+    pub fn parameter_sets(&self) -> Vec<String> {
+        let Some(dir) = self.parameter_sets_dir() else { return Vec::new() };
+        let mut names: Vec<String> = std::fs::read_dir(dir)
+            .map(|r| r.flatten().filter_map(|e| e.file_name().to_string_lossy().strip_suffix(".json").map(str::to_string)).collect())
+            .unwrap_or_default();
+        names.sort();
+        names
+    }
+
+    fn parameter_set_path(&mut self, name: &str) -> Option<PathBuf> {
+        let clean = name.trim();
+        if clean.is_empty() || clean.contains(['/', '\\']) || clean.starts_with('.') {
+            self.messages.error(format!("{name:?} is not a usable name for a parameter set (no slashes, not empty)"));
+            return None;
+        }
+        let Some(dir) = self.parameter_sets_dir() else {
+            self.messages.error("no folder for parameter sets (set DEIXIS_CONFIG_DIR or HOME)");
+            return None;
+        };
+        if let Err(e) = std::fs::create_dir_all(&dir) {
+            self.messages.error(format!("{}: cannot create: {e}", dir.display()));
+            return None;
+        }
+        Some(dir.join(format!("{clean}.json")))
+    }
+
+    fn pick_ranges(&mut self, color: usize, rect_in_image: [u32; 4]) {
+        self.view.eyedropper = None;
+        let Some(img) = self.doc.as_ref().and_then(|d| d.shown.as_ref()).map(|s| s.image.clone()) else { return };
+        let Some(ranges) = super::eyedropper::ranges_from_pixels(&img, rect_in_image) else {
+            self.messages.info("the eyedropper's rectangle holds no pixel: drag over the object");
+            return;
+        };
+        if let Some(c) = self.settings.params.objects.colors.get_mut(color) {
+            c.ranges = ranges;
+            self.params_edited();
+        }
+    }
+
+    /// Applies one command from a panel.
+    pub fn apply(&mut self, c: AppCommand) {
+        match c {
+            AppCommand::ChoosePath(p) => self.choose_path(p),
+            AppCommand::TypePath(p) => self.path_prompt = Some((p, String::new())),
+            AppCommand::UsePath(p, path) => self.use_path(p, path),
+            AppCommand::OpenSample => {
+                self.dataset = None;
+                self.show_recording(sample(), 0);
+            }
+            AppCommand::OpenDatasetEntry(i) => self.open_dataset_entry(i),
+            AppCommand::GoTo(n) => self.go_to(n),
+            AppCommand::StepBy(k) => {
+                self.playback.stop();
+                let cur = self.doc.as_ref().map_or(0, |d| d.requested) as i64;
+                self.go_to((cur + k).max(0) as usize);
+            }
+            AppCommand::TogglePlay => {
+                if let Some(d) = &self.doc {
+                    self.playback.toggle(d.requested, d.frames());
+                }
+            }
+            AppCommand::ParamsEdited => self.params_edited(),
+            AppCommand::ResetParams => {
+                self.settings.params = Params::default();
+                self.params_edited();
+            }
+            AppCommand::SaveParameterSet(name) => {
+                if let Some(path) = self.parameter_set_path(&name) {
+                    self.use_path(PathPurpose::SaveParams, path);
+                }
+            }
+            AppCommand::LoadParameterSet(name) => {
+                if let Some(path) = self.parameter_set_path(&name) {
+                    self.use_path(PathPurpose::LoadParams, path);
+                }
+            }
+            AppCommand::BuiltinSkin => {
+                self.skin = builtin_model();
+                self.skin_id += 1;
+                self.settings.skin_model = None;
+                if let Some(d) = &mut self.doc {
+                    d.set_skin(self.skin.clone());
+                }
+            }
+            AppCommand::UnloadGwr => {
+                self.gwr = None;
+                self.settings.gwr_model = None;
+                if let Some(d) = &mut self.doc {
+                    d.set_gwr(None);
+                }
+            }
+            AppCommand::StartEyedropper(i) => self.view.eyedropper = Some(i),
+            AppCommand::PickRanges { color, rect_in_image } => self.pick_ranges(color, rect_in_image),
+            AppCommand::FitView => self.view.transform.keep_fitted = true,
+            AppCommand::OneToOne => self.view.transform.one_to_one(),
+            AppCommand::Dismiss(i) => self.messages.dismiss(i),
+        }
+    }
+
+    fn go_to(&mut self, n: usize) {
+        if let Some(d) = &mut self.doc {
+            d.request(n);
+            self.settings.frame = d.requested;
+            self.settings_changed();
+        }
+    }
+
+    fn open_dataset_entry(&mut self, i: usize) {
+        let Some(ds) = &mut self.dataset else { return };
+        let Some(e) = ds.entries.get(i) else { return };
+        ds.selected = Some(i);
+        match super::open::open_recording(&e.recording, Some(&e.annotation_path)) {
+            Ok(r) => self.show_recording(r, 0),
+            Err(e) => self.messages.error(e),
+        }
+    }
+
+    /// One UI frame: poll, lay out the panels, apply their commands.
+    pub fn ui_root(&mut self, ui: &mut egui::Ui) {
+        let ctx = ui.ctx().clone();
+        if let Ok(mut slot) = self.ctx_slot.lock() {
+            if slot.is_none() {
+                super::install_fonts(&ctx);
+                *slot = Some(ctx.clone());
+            }
+        }
+        let now = Instant::now();
+        self.poll_background(now);
+        self.advance_playback(now);
+        if let Some(s) = self.doc.as_ref().and_then(|d| d.shown.as_ref()) {
+            let key = (s.frame, s.generation);
+            match &mut self.textures {
+                Some(t) => t.update(key, &s.images),
+                None => self.textures = Some(FrameTextures::new(&ctx, key, &s.images)),
+            }
+        }
+        let mut commands = super::shortcuts::shortcuts(&ctx, &mut self.settings.layers);
+        commands.extend(super::shortcuts::dropped_files(&ctx));
+        commands.extend(super::panels_ui(ui, self));
+        for c in commands {
+            self.apply(c);
+        }
+        self.save_settings_when_due(now);
+        let busy = self.playback.playing || self.opening.is_some() || self.dialog.is_some() || self.settings_changed_at.is_some();
+        if busy {
+            ctx.request_repaint_after(Duration::from_millis(16));
+        }
+    }
+}
+
+impl eframe::App for DeixisApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.ui_root(ui);
+    }
+
+    fn on_exit(&mut self) {
+        self.save_settings();
+    }
+}

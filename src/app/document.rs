@@ -1,0 +1,187 @@
+//! The open recording: its presenter (analysis and draw data off the UI
+//! thread), the frame asked for and the one on screen, the annotation, and
+//! the timeline scan.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use super::open::OpenedRecording;
+use super::present::{Presentation, Presented, Presenter, Wake};
+use super::scan::Scan;
+use crate::annotation::doc::AnnotationDoc;
+use crate::gwr::model_file::GwrModel;
+use crate::params::Params;
+use crate::pipeline::Analyzer;
+use crate::recording::{Recording, RecordingInfo};
+use crate::vision::skin::SkinModel;
+use crate::worker::Command;
+
+/// The timeline scan starts this long after the last parameter change, so
+/// dragging a slider does not restart it on every step.
+const SCAN_DELAY: Duration = Duration::from_millis(400);
+
+pub struct Document {
+    pub path: Option<PathBuf>,
+    pub title: String,
+    pub recording: Arc<dyn Recording>,
+    pub info: RecordingInfo,
+    pub annotation: Option<AnnotationDoc>,
+    pub annotation_path: Option<PathBuf>,
+    presenter: Presenter,
+    /// A mirror of the worker's analyser, for timeline scans.
+    analyzer: Analyzer,
+    /// The frame asked for.
+    pub requested: usize,
+    /// The latest frame on screen (possibly older than `requested`, or of
+    /// older parameters, while the new one is computed).
+    pub shown: Option<Box<Presented>>,
+    /// Results of this generation are fresh.
+    pub generation: u64,
+    pub scan: Option<Scan>,
+    scan_due: Option<Instant>,
+    wake: Wake,
+}
+
+impl Document {
+    pub fn new(opened: OpenedRecording, analyzer: Analyzer, wake: Wake, frame: usize) -> Self {
+        let info = opened.recording.info().clone();
+        let presenter = Presenter::spawn(opened.recording.clone(), analyzer.clone(), wake.clone());
+        let mut d = Self {
+            path: opened.path,
+            title: opened.title,
+            recording: opened.recording,
+            info,
+            annotation: opened.annotation,
+            annotation_path: opened.annotation_path,
+            presenter,
+            analyzer,
+            requested: 0,
+            shown: None,
+            generation: 0,
+            scan: None,
+            scan_due: Some(Instant::now()),
+            wake,
+        };
+        d.request(frame);
+        d
+    }
+
+    pub fn frames(&self) -> usize {
+        self.info.frames
+    }
+
+    /// Asks for frame `n` (clamped to the recording).
+    pub fn request(&mut self, n: usize) {
+        self.requested = n.min(self.frames().saturating_sub(1));
+        self.presenter.send(Command::Show(self.requested));
+    }
+
+    /// The requested frame, with the current parameters, is on screen.
+    pub fn is_fresh(&self) -> bool {
+        self.shown.as_ref().is_some_and(|s| s.frame == self.requested && s.generation == self.generation)
+    }
+
+    fn changed(&mut self, c: Command) {
+        self.presenter.send(c);
+        self.generation += 1;
+        self.scan = None;
+        self.scan_due = Some(Instant::now() + SCAN_DELAY);
+        self.presenter.send(Command::Show(self.requested));
+    }
+
+    pub fn set_params(&mut self, p: Params) {
+        self.analyzer.set_params(p.clone());
+        self.changed(Command::SetParams(p));
+    }
+
+    pub fn set_skin(&mut self, s: SkinModel) {
+        self.analyzer.set_skin_model(s.clone());
+        self.changed(Command::SetSkin(s));
+    }
+
+    pub fn set_gwr(&mut self, g: Option<Arc<GwrModel>>) {
+        self.analyzer = self.analyzer.clone().with_gwr(g.clone());
+        self.changed(Command::SetGwr(g));
+    }
+
+    /// Takes in what the threads produced; returns messages for the user.
+    pub fn update(&mut self, now: Instant) -> Vec<String> {
+        let mut messages = Vec::new();
+        for p in self.presenter.poll() {
+            match p {
+                Presentation::Ready(p) => self.take(p),
+                Presentation::Failed { frame, message } => {
+                    messages.push(format!("frame {frame}: {message}"));
+                }
+            }
+        }
+        if self.scan_due.is_some_and(|t| now >= t) {
+            self.scan_due = None;
+            self.scan = Some(Scan::start(self.recording.clone(), self.analyzer.clone(), self.generation, self.wake.clone()));
+        }
+        if let Some(scan) = &mut self.scan {
+            let was_error = scan.error.is_some();
+            scan.update();
+            if let (false, Some(e)) = (was_error, &scan.error) {
+                messages.push(format!("{}: {e}", self.title));
+            }
+        }
+        messages
+    }
+
+    fn take(&mut self, p: Box<Presented>) {
+        // Keep the newest useful frame: the requested one of the current
+        // generation wins; a stale one is shown only until then.
+        let better = match &self.shown {
+            None => true,
+            Some(s) => p.generation >= s.generation || p.frame == self.requested,
+        };
+        if better {
+            self.shown = Some(p);
+        }
+    }
+
+    /// Waits until the requested frame is fresh and the scan is done
+    /// (tests and benchmarks); false on timeout.
+    pub fn settle(&mut self, timeout: Duration) -> bool {
+        let end = Instant::now() + timeout;
+        loop {
+            let now = Instant::now();
+            if let Some(p) = self.presenter.wait(Duration::from_millis(5)) {
+                match p {
+                    Presentation::Ready(p) => self.take(p),
+                    Presentation::Failed { .. } => return false,
+                }
+            }
+            // Scans start at once when settling.
+            if self.scan_due.is_some() {
+                self.scan_due = Some(now);
+            }
+            self.update(now);
+            let scanned = self.scan.as_ref().is_some_and(|s| s.done);
+            if self.is_fresh() && scanned {
+                return true;
+            }
+            if now > end {
+                return false;
+            }
+        }
+    }
+
+    /// Waits only for the requested frame (benchmarks).
+    pub fn wait_frame(&mut self, timeout: Duration) -> bool {
+        let end = Instant::now() + timeout;
+        while !self.is_fresh() {
+            if Instant::now() > end {
+                return false;
+            }
+            match self.presenter.wait(Duration::from_millis(50)) {
+                Some(Presentation::Ready(p)) => self.take(p),
+                Some(Presentation::Failed { .. }) => return false,
+                None => {}
+            }
+        }
+        true
+    }
+}

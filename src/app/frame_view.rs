@@ -1,0 +1,158 @@
+//! The frame view: the frame and its layers, zoomed with the wheel about
+//! the cursor, panned by dragging; the eyedropper's rectangle. Primitives
+//! arrive in image coordinates and are mapped with `screen_from_image`.
+
+use egui::{Color32, Pos2, Rect, Sense, Shape, Stroke, StrokeKind, Vec2};
+
+use super::command::AppCommand;
+use super::layers::{Layer, LayerSettings};
+use super::overlay::{ground_truth, Overlay, Primitive};
+use super::textures::FrameTextures;
+use super::view::ViewTransform;
+use super::DeixisApp;
+
+pub fn frame_view_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand> {
+    let mut out = Vec::new();
+    let view = ui.available_rect_before_wrap();
+    let response = ui.allocate_rect(view, Sense::click_and_drag());
+    app.view.last_view_on_screen = Some(view);
+    let (Some(doc), Some(textures)) = (&app.doc, &app.textures) else {
+        ui.painter().text(
+            view.center(),
+            egui::Align2::CENTER_CENTER,
+            "loading…",
+            egui::FontId::proportional(18.0),
+            ui.visuals().text_color(),
+        );
+        return out;
+    };
+    let Some(shown) = &doc.shown else { return out };
+    let size_px = Vec2::new(shown.analysis.width as f32, shown.analysis.height as f32);
+    let t = &mut app.view.transform;
+    if t.keep_fitted {
+        t.fit(view, size_px);
+    }
+    // Zoom about the cursor (wheel or pinch), pan with a drag.
+    if let Some(cursor) = response.hover_pos() {
+        let (scroll, zoom) = ui.input(|i| (i.smooth_scroll_delta.y, i.zoom_delta()));
+        let factor = zoom * (scroll / 200.0).exp();
+        if factor != 1.0 {
+            t.zoom_about(view, cursor, factor);
+        }
+    }
+    let picking = app.view.eyedropper;
+    let dragging = response.dragged_by(egui::PointerButton::Primary) || response.dragged_by(egui::PointerButton::Middle);
+    if picking.is_none() && dragging && response.drag_delta() != Vec2::ZERO {
+        t.pan(response.drag_delta());
+    }
+    if response.double_clicked() {
+        t.keep_fitted = true;
+    }
+    let t = *t;
+    app.view.hover_in_image = response
+        .hover_pos()
+        .map(|p| t.image_from_screen(view, p))
+        .filter(|p| p.x >= 0.0 && p.y >= 0.0 && p.x < size_px.x && p.y < size_px.y);
+    let painter = ui.painter_at(view);
+    painter.rect_filled(view, 0.0, Color32::from_gray(24));
+    let layers = &app.settings.layers;
+    draw_textures(&painter, textures, layers, t.image_rect_on_screen(view, size_px));
+    let gt = doc.annotation.as_ref().map(|a| ground_truth(a, shown.frame)).unwrap_or_default();
+    draw_overlay(&painter, &[&shown.overlay, &gt], layers, |p| t.screen_from_image(view, p));
+    if let Some(color) = picking {
+        out.extend(eyedropper_ui(ui, &response, &painter, app, color, view, t));
+    }
+    out
+}
+
+fn draw_textures(painter: &egui::Painter, tex: &FrameTextures, layers: &LayerSettings, image_rect: Rect) {
+    let uv = Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0));
+    for (layer, handle) in [
+        (Layer::Frame, &tex.frame),
+        (Layer::SkinRaw, &tex.skin_raw),
+        (Layer::SkinClean, &tex.skin_clean),
+        (Layer::ObjectMasks, &tex.objects),
+    ] {
+        let a = layers.effective_opacity(layer);
+        if a > 0.0 {
+            painter.image(handle.id(), image_rect, uv, Color32::WHITE.gamma_multiply(a));
+        }
+    }
+}
+
+/// Shapes layer by layer, then every visible label on a dark backing.
+fn draw_overlay(painter: &egui::Painter, overlays: &[&Overlay], layers: &LayerSettings, to_screen: impl Fn(Pos2) -> Pos2) {
+    let mut items: Vec<&(Layer, Primitive)> = overlays.iter().flat_map(|o| o.items.iter()).collect();
+    items.sort_by_key(|(l, _)| *l);
+    let mut labels = Vec::new();
+    for (layer, p) in items {
+        let a = layers.effective_opacity(*layer);
+        if a <= 0.0 {
+            continue;
+        }
+        match p {
+            Primitive::Polyline { points_in_image, closed, width_pt, color } => {
+                let pts: Vec<Pos2> = points_in_image.iter().map(|&q| to_screen(q)).collect();
+                let stroke = Stroke::new(*width_pt, color.gamma_multiply(a));
+                painter.add(if *closed { Shape::closed_line(pts, stroke) } else { Shape::line(pts, stroke) });
+            }
+            Primitive::Rect { min_in_image, max_in_image, width_pt, color, fill } => {
+                let r = Rect::from_min_max(to_screen(*min_in_image), to_screen(*max_in_image));
+                painter.rect_filled(r, 0.0, fill.gamma_multiply(a));
+                painter.rect_stroke(r, 0.0, Stroke::new(*width_pt, color.gamma_multiply(a)), StrokeKind::Middle);
+            }
+            Primitive::Dot { centre_in_image, radius_pt, color } => {
+                painter.circle_filled(to_screen(*centre_in_image), *radius_pt, color.gamma_multiply(a));
+            }
+            Primitive::Label { at_in_image, text, color } => labels.push((to_screen(*at_in_image), text, color.gamma_multiply(a))),
+        }
+    }
+    if !layers.labels {
+        return;
+    }
+    let font = egui::FontId::proportional(12.0);
+    for (at, text, color) in labels {
+        let galley = painter.layout_no_wrap(text.clone(), font.clone(), color);
+        let r = Rect::from_min_size(at, galley.size()).expand(2.0);
+        painter.rect_filled(r, 2.0, Color32::from_black_alpha(170));
+        painter.galley(at, galley, color);
+    }
+}
+
+/// Dragging a rectangle while the eyedropper is on sets the colour's ranges.
+fn eyedropper_ui(
+    ui: &egui::Ui,
+    response: &egui::Response,
+    painter: &egui::Painter,
+    app: &mut DeixisApp,
+    color: usize,
+    view: Rect,
+    t: ViewTransform,
+) -> Vec<AppCommand> {
+    let mut out = Vec::new();
+    if response.drag_started() {
+        app.view.pick_start_in_image = response.interact_pointer_pos().map(|p| t.image_from_screen(view, p));
+    }
+    let current = ui.input(|i| i.pointer.interact_pos()).map(|p| t.image_from_screen(view, p));
+    if let (Some(a), Some(b)) = (app.view.pick_start_in_image, current) {
+        let r = Rect::from_two_pos(t.screen_from_image(view, a), t.screen_from_image(view, b));
+        painter.rect_stroke(r, 0.0, Stroke::new(1.5, Color32::WHITE), StrokeKind::Outside);
+        if response.drag_stopped() {
+            app.view.pick_start_in_image = None;
+            let q = Rect::from_two_pos(a, b);
+            let c = |v: f32| v.max(0.0).round() as u32;
+            out.push(AppCommand::PickRanges {
+                color,
+                rect_in_image: [c(q.min.x), c(q.min.y), c(q.max.x).max(c(q.min.x) + 1), c(q.max.y).max(c(q.min.y) + 1)],
+            });
+        }
+    }
+    painter.text(
+        view.left_top() + Vec2::new(8.0, 8.0),
+        egui::Align2::LEFT_TOP,
+        "eyedropper: drag over the object",
+        egui::FontId::proportional(14.0),
+        Color32::WHITE,
+    );
+    out
+}

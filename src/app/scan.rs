@@ -1,0 +1,137 @@
+//! The timeline scan: every frame of the recording analysed in order (with
+//! tracking, as playback would) on a background thread, keeping only what
+//! the timeline bands show. Restarted when parameters change.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{channel, Receiver};
+use std::sync::Arc;
+
+use crate::pipeline::{Analyzer, Tracker};
+use crate::recording::Recording;
+
+enum ScanMsg {
+    Frame(usize, Result<FrameVerdict, String>),
+    /// The recording gave this many frames.
+    End(usize),
+}
+
+/// What the timeline shows of one frame.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FrameVerdict {
+    pub pointing: bool,
+    pub array_target: Option<String>,
+    pub gwr_target: Option<String>,
+}
+
+pub struct Scan {
+    pub generation: u64,
+    pub verdicts: Vec<Option<FrameVerdict>>,
+    pub done: bool,
+    pub error: Option<String>,
+    results: Receiver<ScanMsg>,
+    cancel: Arc<AtomicBool>,
+}
+
+impl Scan {
+    pub fn start(recording: Arc<dyn Recording>, analyzer: Analyzer, generation: u64, wake: super::present::Wake) -> Self {
+        let frames = recording.info().frames;
+        let (tx, results) = channel();
+        let cancel = Arc::new(AtomicBool::new(false));
+        let stop = cancel.clone();
+        let spawned = std::thread::Builder::new().name("deixis-scan".into()).spawn(move || {
+            let mut tracker = Tracker::new();
+            let mut seen = 0;
+            for (n, img) in recording.frames(0..frames) {
+                seen = n + 1;
+                if stop.load(Ordering::Relaxed) {
+                    return;
+                }
+                let v = img.map_err(|e| e.to_string()).map(|img| {
+                    let fa = tracker.step(&analyzer, &img);
+                    FrameVerdict {
+                        pointing: fa.hand.as_ref().is_some_and(|h| h.pointing),
+                        array_target: fa.array.and_then(|a| a.target),
+                        gwr_target: fa.gwr.and_then(|g| g.target),
+                    }
+                });
+                let failed = v.is_err();
+                if tx.send(ScanMsg::Frame(n, v)).is_err() || failed {
+                    wake();
+                    return;
+                }
+                if n % 16 == 15 {
+                    wake();
+                }
+            }
+            let _ = tx.send(ScanMsg::End(seen));
+            wake();
+        });
+        let error = spawned.err().map(|e| format!("cannot start the timeline scan: {e}"));
+        Self { generation, verdicts: vec![None; frames], done: error.is_some(), error, results, cancel }
+    }
+
+    /// Takes in what arrived; true when something did.
+    pub fn update(&mut self) -> bool {
+        let mut any = false;
+        for msg in self.results.try_iter() {
+            any = true;
+            match msg {
+                ScanMsg::Frame(n, Ok(v)) => {
+                    if let Some(slot) = self.verdicts.get_mut(n) {
+                        *slot = Some(v);
+                    }
+                }
+                ScanMsg::Frame(n, Err(e)) => {
+                    self.error = Some(format!("timeline stopped at frame {n}: {e}"));
+                    self.done = true;
+                }
+                ScanMsg::End(seen) => {
+                    if seen < self.verdicts.len() {
+                        self.error = Some(format!("the recording ends after {seen} of its {} frames", self.verdicts.len()));
+                    }
+                    self.done = true;
+                }
+            }
+        }
+        any
+    }
+
+    pub fn scanned(&self) -> usize {
+        self.verdicts.iter().filter(|v| v.is_some()).count()
+    }
+}
+
+impl Drop for Scan {
+    fn drop(&mut self) {
+        self.cancel.store(true, Ordering::Relaxed);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::Params;
+    use crate::recording::synthetic::SyntheticRecording;
+    use crate::synth::reenact::paper_dataset;
+    use std::time::{Duration, Instant};
+
+    #[test]
+    fn scans_every_frame_and_marks_targets_inside_the_annotated_intervals() {
+        let r = paper_dataset(1).remove(60);
+        let mut scenario = r.scenario;
+        let iv = r.annotation.intervals[0].clone();
+        scenario.frames = iv.last + 20;
+        let rec: Arc<dyn Recording> = Arc::new(SyntheticRecording::new(scenario, "t"));
+        let mut scan = Scan::start(rec, Analyzer::new(Params::default(), crate::vision::skin::builtin_model()), 0, Arc::new(|| {}));
+        let t = Instant::now();
+        while !scan.done && t.elapsed() < Duration::from_secs(120) {
+            scan.update();
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        assert!(scan.done && scan.error.is_none(), "{:?}", scan.error);
+        assert_eq!(scan.scanned(), iv.last + 20);
+        let mid = scan.verdicts[(iv.first + iv.last) / 2].clone().unwrap();
+        assert_eq!(mid.array_target.as_deref(), Some(iv.object.as_str()));
+        assert!(scan.verdicts[0].as_ref().unwrap().array_target.is_none());
+    }
+}

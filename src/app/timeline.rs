@@ -1,0 +1,138 @@
+//! The timeline: transport buttons, a jump-to-frame field, and a scrub bar
+//! with bands for the annotated pointing intervals and the frames where the
+//! pointing array and the GWR returned a target, coloured by target.
+
+use egui::{Color32, Pos2, Rect, Sense, Stroke, Vec2};
+
+use super::command::AppCommand;
+use super::document::Document;
+use super::overlay::color_for;
+use super::scan::FrameVerdict;
+use super::DeixisApp;
+
+const BAND_H: f32 = 10.0;
+const LEGEND_W: f32 = 70.0;
+
+pub fn timeline_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand> {
+    let mut out = Vec::new();
+    let Some(doc) = &app.doc else {
+        ui.label("Open a recording (File › Open, or drop a file here).");
+        return out;
+    };
+    ui.horizontal(|ui| {
+        let b = |ui: &mut egui::Ui, text: &str, tip: &str| ui.button(text).on_hover_text(tip).clicked();
+        if b(ui, "|◀", "First frame (Home)") {
+            out.push(AppCommand::GoTo(0));
+        }
+        if b(ui, "◀◀", "Back 10 frames (Shift+←)") {
+            out.push(AppCommand::StepBy(-10));
+        }
+        if b(ui, "‹", "Previous frame (←)") {
+            out.push(AppCommand::StepBy(-1));
+        }
+        let play = if app.playback.playing { "❚❚" } else { "▶" };
+        if b(ui, play, "Play / pause (Space)") {
+            out.push(AppCommand::TogglePlay);
+        }
+        if b(ui, "›", "Next frame (→)") {
+            out.push(AppCommand::StepBy(1));
+        }
+        if b(ui, "▶▶", "Forward 10 frames (Shift+→)") {
+            out.push(AppCommand::StepBy(10));
+        }
+        if b(ui, "▶|", "Last frame (End)") {
+            out.push(AppCommand::GoTo(usize::MAX));
+        }
+        ui.separator();
+        let mut n = doc.requested;
+        let last = doc.frames().saturating_sub(1);
+        let field = ui.add(egui::DragValue::new(&mut n).range(0..=last).prefix("frame "));
+        if field.changed() {
+            out.push(AppCommand::GoTo(n));
+        }
+        ui.label(format!("of {} · {:.0} frames/s · {}", doc.frames(), doc.info.fps, doc.recording.frame_name(doc.requested)));
+        ui.separator();
+        if app.show_timings {
+            status_ui(ui, doc);
+        }
+    });
+    out.extend(scrub_bar_ui(ui, doc));
+    out
+}
+
+fn status_ui(ui: &mut egui::Ui, doc: &Document) {
+    if let Some(s) = &doc.shown {
+        let stale = if doc.is_fresh() { "" } else { " · updating…" };
+        ui.weak(format!("analysis {:.1} ms · draw data {:.1} ms{stale}", s.analysis_ms, s.present_ms));
+    }
+    if let Some(scan) = &doc.scan {
+        if !scan.done {
+            ui.weak(format!("timeline {}/{}", scan.scanned(), doc.frames()));
+        }
+    }
+}
+
+/// Bands in order: label, and per frame the colour of that band.
+fn bands(doc: &Document) -> Vec<(&'static str, Vec<Option<Color32>>)> {
+    let n = doc.frames();
+    let annotated: Vec<Option<Color32>> =
+        (0..n).map(|f| doc.annotation.as_ref().and_then(|a| a.target_at(f)).map(|o| color_for(&o.color))).collect();
+    let of = |pick: fn(&FrameVerdict) -> Option<&String>| -> Vec<Option<Color32>> {
+        let Some(scan) = &doc.scan else { return vec![None; n] };
+        scan.verdicts.iter().map(|v| v.as_ref().and_then(pick).map(|t| color_for(t))).collect()
+    };
+    let mut out = vec![("annotated", annotated), ("array", of(|v| v.array_target.as_ref()))];
+    if doc.shown.as_ref().is_some_and(|s| s.analysis.gwr.is_some())
+        || doc.scan.as_ref().is_some_and(|s| s.verdicts.iter().flatten().any(|v| v.gwr_target.is_some()))
+    {
+        out.push(("GWR", of(|v| v.gwr_target.as_ref())));
+    }
+    out
+}
+
+fn scrub_bar_ui(ui: &mut egui::Ui, doc: &Document) -> Vec<AppCommand> {
+    let bands = bands(doc);
+    let height = 14.0 + bands.len() as f32 * (BAND_H + 3.0);
+    let (rect, response) = ui.allocate_exact_size(Vec2::new(ui.available_width(), height), Sense::click_and_drag());
+    let response = response.on_hover_text("Click or drag to go to a frame");
+    response.widget_info(|| egui::WidgetInfo::slider(true, doc.requested as f64, "timeline"));
+    let painter = ui.painter_at(rect);
+    let bar = Rect::from_min_max(Pos2::new(rect.left() + LEGEND_W, rect.top()), rect.max);
+    let frames = doc.frames().max(1);
+    let x_of = |f: usize| bar.left() + bar.width() * f as f32 / frames as f32;
+    painter.rect_filled(bar, 2.0, ui.visuals().extreme_bg_color);
+    let text = ui.visuals().text_color();
+    for (row, (label, colors)) in bands.iter().enumerate() {
+        let y = rect.top() + 12.0 + row as f32 * (BAND_H + 3.0);
+        painter.text(Pos2::new(rect.left(), y + BAND_H / 2.0), egui::Align2::LEFT_CENTER, label, egui::FontId::proportional(11.0), text);
+        // Runs of one colour become one rectangle.
+        let mut f = 0;
+        while f < colors.len() {
+            let Some(c) = colors[f] else {
+                f += 1;
+                continue;
+            };
+            let start = f;
+            while f < colors.len() && colors[f] == Some(c) {
+                f += 1;
+            }
+            painter.rect_filled(
+                Rect::from_min_max(Pos2::new(x_of(start), y), Pos2::new(x_of(f).max(x_of(start) + 1.0), y + BAND_H)),
+                0.0,
+                c,
+            );
+        }
+    }
+    let x = x_of(doc.requested) + bar.width() / frames as f32 / 2.0;
+    painter.line_segment([Pos2::new(x, rect.top()), Pos2::new(x, rect.bottom())], Stroke::new(2.0, ui.visuals().strong_text_color()));
+    let mut out = Vec::new();
+    if response.clicked() || response.dragged() {
+        if let Some(p) = response.interact_pointer_pos() {
+            let f = ((p.x - bar.left()) / bar.width() * frames as f32).floor().clamp(0.0, (frames - 1) as f32) as usize;
+            if f != doc.requested {
+                out.push(AppCommand::GoTo(f));
+            }
+        }
+    }
+    out
+}

@@ -1,0 +1,245 @@
+//! Headless tests of the viewer: egui_kittest on the wgpu renderer,
+//! off-screen (in CI on Mesa's software Vulkan driver). Every harness comes
+//! from `harness()`, every snapshot through `snap()` with one set of options.
+#![cfg(feature = "app")]
+
+mod common;
+
+use std::time::Duration;
+
+use deixis::app::layers::{Layer, LayerSettings};
+use deixis::app::settings::Settings;
+use deixis::app::DeixisApp;
+use egui_kittest::kittest::Queryable;
+use egui_kittest::{Harness, SnapshotOptions};
+
+const SIZE: [f32; 2] = [1360.0, 860.0];
+/// A frame of the built-in sample inside its first pointing interval.
+fn pointing_frame() -> usize {
+    let a = deixis::app::open::sample().annotation.unwrap();
+    a.intervals[0].first + 12
+}
+
+fn settled(mut app: DeixisApp) -> DeixisApp {
+    assert!(app.settle(Duration::from_secs(120)), "the frame and the timeline were not ready in time");
+    app
+}
+
+/// The one harness factory: `draw` lays out the part under test (the
+/// whole window: `DeixisApp::ui_root`).
+fn harness_of(app: DeixisApp, size: [f32; 2], draw: fn(&mut egui::Ui, &mut DeixisApp)) -> Harness<'static, DeixisApp> {
+    let mut app = settled(app);
+    app.show_timings = false;
+    let mut h = Harness::builder().with_size(size).wgpu().with_context_setup(deixis::app::install_fonts).build_ui_state(draw, app);
+    h.run_steps(3);
+    h
+}
+
+fn harness(app: DeixisApp) -> Harness<'static, DeixisApp> {
+    harness_of(app, SIZE, |ui, app| app.ui_root(ui))
+}
+
+/// Steps the UI until the background threads delivered what it asked for.
+fn settle(h: &mut Harness<'_, DeixisApp>) {
+    h.run_steps(2);
+    assert!(h.state_mut().settle(Duration::from_secs(120)), "not ready in time");
+    h.run_steps(3);
+}
+
+/// A small GWR trained on the sample's own pointing frames (5 epochs).
+fn sample_gwr(dir: &std::path::Path) -> std::path::PathBuf {
+    use deixis::gwr::features_file::{FeatureRow, FeatureSet};
+    use deixis::gwr::model_file::GwrModel;
+    use deixis::gwr::params::GwrParams;
+    use deixis::gwr::train::{train, Control};
+    let s = deixis::app::open::sample();
+    let a = s.annotation.unwrap();
+    let analyzer = deixis::pipeline::Analyzer::new(Default::default(), deixis::vision::skin::builtin_model());
+    let mut tracker = deixis::pipeline::Tracker::new();
+    let mut rows = Vec::new();
+    for (n, img) in s.recording.frames(0..s.recording.info().frames) {
+        let fa = tracker.step(&analyzer, &img.unwrap());
+        let (Some(t), Some(h)) = (a.target_at(n), fa.hand.as_ref()) else { continue };
+        if let (Some(f), Some(alpha)) = (&h.features, h.alpha_smoothed_deg) {
+            let b = t.bbox;
+            rows.push(FeatureRow {
+                features: vec![alpha, f.centroid.x, f.centroid.y, f.fingertip.x, f.fingertip.y],
+                bbox: [b.x1, b.y1, b.x2, b.y2],
+            });
+        }
+    }
+    let set = FeatureSet { rows, frame_size: Some([700, 950]) };
+    let normalization = set.normalization();
+    let data = set.to_train_data(&normalization, [700, 950]).unwrap();
+    let params = GwrParams { epochs: 5, ..Default::default() };
+    let trained = train(&data, &params, &mut |_, _| Control::Continue, None).unwrap();
+    let model = GwrModel { params, normalization, frame_size: [700, 950], network: trained.network, history: trained.history };
+    let path = dir.join("sample-gwr.json");
+    model.save(&path).unwrap();
+    path
+}
+
+fn options() -> SnapshotOptions {
+    SnapshotOptions::new().threshold(0.6)
+}
+
+fn snap(h: &mut Harness<'_, DeixisApp>, name: &str) {
+    if let Err(e) = h.try_snapshot_options(name, &options()) {
+        panic!("snapshot {name}: {e}");
+    }
+}
+
+fn sample_with(layers: LayerSettings) -> DeixisApp {
+    DeixisApp::on_sample(Settings { layers, ..Settings::default() }, pointing_frame())
+}
+
+#[test]
+fn whole_window_on_the_synthetic_frame_with_every_layer() {
+    let mut h = harness(sample_with(LayerSettings::all_on()));
+    let d = h.state().doc.as_ref().unwrap();
+    assert!(d.is_fresh() && d.shown.as_ref().unwrap().analysis.array.is_some(), "the sample frame points");
+    snap(&mut h, "window_sample_all_layers");
+}
+
+#[test]
+fn each_layer_alone() {
+    let gwr = sample_gwr(&common::temp_dir("layers"));
+    for layer in Layer::ALL {
+        let mut app = sample_with(LayerSettings::only(layer));
+        app.load_gwr(&gwr);
+        let mut h = harness_of(app, [1100.0, 760.0], |ui, app| app.ui_root(ui));
+        if layer == Layer::Gwr {
+            assert!(h.state().doc.as_ref().unwrap().shown.as_ref().unwrap().analysis.gwr.is_some(), "the GWR layer has a verdict to draw");
+        }
+        let name = format!("layer_{}", serde_json::to_string(&layer).unwrap().trim_matches('"'));
+        snap(&mut h, &name);
+    }
+}
+
+#[test]
+fn whole_window_on_a_real_frame_with_every_layer() {
+    let Some(nico) = common::nico_dir() else { return };
+    let path = nico.join("skin/images/frame2.jpg");
+    let mut app = DeixisApp::on_path(Settings { layers: LayerSettings::all_on(), ..Settings::default() }, &path, 0).unwrap();
+    app.load_skin(&nico.join("reference-skin"));
+    let mut h = harness(app);
+    assert!(h.state().messages.items.is_empty(), "{:?}", h.state().messages.items);
+    assert!(h.state().doc.as_ref().unwrap().shown.as_ref().unwrap().analysis.hand.is_some());
+    snap(&mut h, "window_real_frame_all_layers");
+}
+
+#[test]
+fn parameter_panel() {
+    let mut h = harness_of(sample_with(LayerSettings::default()), [330.0, 1000.0], |ui, app| {
+        deixis::app::params_panel::params_panel_ui(ui, app);
+    });
+    snap(&mut h, "parameter_panel");
+}
+
+#[test]
+fn timeline_with_bands() {
+    let mut h = harness_of(sample_with(LayerSettings::default()), [1200.0, 90.0], |ui, app| {
+        deixis::app::timeline::timeline_ui(ui, app);
+    });
+    let scan = h.state().doc.as_ref().unwrap().scan.as_ref().unwrap();
+    assert!(scan.done && scan.verdicts.iter().flatten().any(|v| v.array_target.is_some()), "the array band has targets");
+    snap(&mut h, "timeline_bands");
+}
+
+fn skin_pixels(h: &Harness<'_, DeixisApp>) -> u64 {
+    h.state().doc.as_ref().unwrap().shown.as_ref().unwrap().analysis.skin_raw.count_ones()
+}
+
+#[test]
+fn moving_the_theta_slider_changes_the_skin_layer() {
+    let mut h = harness(sample_with(LayerSettings::only(Layer::SkinRaw)));
+    let before_px = skin_pixels(&h);
+    let before = h.render().unwrap();
+    h.get_all_by_label("Θ").next().unwrap().set_value_accesskit(400.0);
+    settle(&mut h);
+    assert_eq!(h.state().settings.params.skin.theta, 400.0);
+    assert!(h.state().doc.as_ref().unwrap().is_fresh());
+    let after_px = skin_pixels(&h);
+    assert!(after_px < before_px, "a higher Θ keeps fewer skin pixels: {before_px} → {after_px}");
+    assert!(h.render().unwrap() != before, "the skin layer is drawn anew");
+    snap(&mut h, "theta_400_skin_raw");
+}
+
+#[test]
+fn toggling_a_layer_changes_the_picture() {
+    let mut h = harness(sample_with(LayerSettings::default()));
+    h.remove_cursor();
+    h.run_steps(2);
+    let before = h.render().unwrap();
+    h.get_by_label("Convex hull").click();
+    h.remove_cursor();
+    h.run_steps(3);
+    assert!(!h.state().settings.layers.style(Layer::Hull).visible);
+    assert!(h.render().unwrap() != before, "the hull is gone from the picture");
+    snap(&mut h, "hull_hidden");
+    h.get_by_label("Convex hull").click();
+    h.remove_cursor();
+    h.run_steps(3);
+    assert!(h.state().settings.layers.style(Layer::Hull).visible);
+}
+
+#[test]
+fn arrow_keys_step_and_shift_jumps_ten() {
+    let mut h = harness(sample_with(LayerSettings::default()));
+    let start = pointing_frame();
+    h.key_press(egui::Key::ArrowRight);
+    settle(&mut h);
+    assert_eq!(h.state().doc.as_ref().unwrap().requested, start + 1);
+    assert_eq!(h.state().doc.as_ref().unwrap().shown.as_ref().unwrap().frame, start + 1, "the new frame is on screen");
+    h.key_press_modifiers(egui::Modifiers::SHIFT, egui::Key::ArrowRight);
+    settle(&mut h);
+    assert_eq!(h.state().doc.as_ref().unwrap().requested, start + 11);
+    h.key_press(egui::Key::ArrowLeft);
+    h.key_press(egui::Key::Home);
+    settle(&mut h);
+    assert_eq!(h.state().doc.as_ref().unwrap().requested, 0);
+}
+
+#[test]
+fn the_eyedropper_sets_a_colour_range_from_the_dragged_pixels() {
+    let mut h = harness(sample_with(LayerSettings::default()));
+    // Open the objects section, then pick for green.
+    h.get_by_label("Objects: HSV ranges").click();
+    h.run_steps(2);
+    let green = h.state().settings.params.objects.colors.iter().position(|c| c.name == "green").unwrap();
+    let pick = h.get_all_by_label("eyedropper").nth(green).unwrap();
+    pick.scroll_to_me();
+    h.run();
+    h.get_all_by_label("eyedropper").nth(green).unwrap().click();
+    h.run_steps(2);
+    assert_eq!(h.state().view.eyedropper, Some(green));
+    // Drag over the middle of the green cube's ground-truth box.
+    let app = h.state();
+    let b = app.doc.as_ref().unwrap().annotation.as_ref().unwrap().objects.iter().find(|o| o.color == "green").unwrap().bbox;
+    let view = app.view.last_view_on_screen.unwrap();
+    let t = app.view.transform;
+    let inset = |f: f64| (b.x1 + (b.x2 - b.x1) * f) as f32;
+    let insety = |f: f64| (b.y1 + (b.y2 - b.y1) * f) as f32;
+    let a = t.screen_from_image(view, egui::pos2(inset(0.3), insety(0.3)));
+    let z = t.screen_from_image(view, egui::pos2(inset(0.7), insety(0.7)));
+    h.hover_at(a);
+    h.run_steps(1);
+    h.drag_at(a);
+    h.run_steps(1);
+    h.hover_at(a + (z - a) * 0.5);
+    h.run_steps(1);
+    h.hover_at(z);
+    h.run_steps(1);
+    h.drop_at(z);
+    settle(&mut h);
+    let app = h.state();
+    assert_eq!(app.view.eyedropper, None, "one pick, then off");
+    let ranges = &app.settings.params.objects.colors[green].ranges;
+    assert_ne!(ranges, &deixis::params::Params::default().objects.colors[green].ranges, "the range was set from the pixels");
+    // The cube's own pixels are inside the new range, and it is still found.
+    let shown = app.doc.as_ref().unwrap().shown.as_ref().unwrap();
+    let px = shown.image.get_pixel(((b.x1 + b.x2) / 2.0) as u32, ((b.y1 + b.y2) / 2.0) as u32).0;
+    let hsv = deixis::vision::color::rgb_to_hsv(px[0], px[1], px[2]);
+    assert!(ranges.iter().any(|r| r.contains(hsv.h, hsv.s, hsv.v)), "{hsv:?} {ranges:?}");
+    assert!(shown.analysis.objects.iter().any(|o| o.color == "green"));
+}

@@ -511,12 +511,8 @@ impl DeixisApp {
         let now = Instant::now();
         self.poll_background(now);
         self.advance_playback(now);
-        if let Some(s) = self.doc.as_ref().and_then(|d| d.shown.as_ref()) {
-            let key = (s.frame, s.generation);
-            match &mut self.textures {
-                Some(t) => t.update(key, &s.images),
-                None => self.textures = Some(FrameTextures::new(&ctx, key, &s.images)),
-            }
+        if let Some(s) = self.doc.as_mut().and_then(|d| d.shown.as_mut()) {
+            FrameTextures::sync(&mut self.textures, &ctx, s);
         }
         let mut commands = super::shortcuts::shortcuts(&ctx, &mut self.settings.layers);
         commands.extend(super::shortcuts::dropped_files(&ctx));

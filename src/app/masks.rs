@@ -11,7 +11,9 @@ use crate::vision::mask::BitMask;
 /// Everything of one frame that becomes a texture.
 #[derive(Clone)]
 pub struct FrameImages {
-    pub frame: ColorImage,
+    /// `None` when the frame is the one presented just before (only the
+    /// parameters changed): its texture stays.
+    pub frame: Option<ColorImage>,
     pub skin_raw: ColorImage,
     pub skin_clean: ColorImage,
     /// All object colours in one image, each in its cube's colour.
@@ -50,13 +52,13 @@ fn paint_mask(out: &mut ColorImage, mask: &BitMask, color: Color32) {
     }
 }
 
-pub fn frame_images(img: &RgbImage, fa: &FrameAnalysis, color_names: &[String]) -> FrameImages {
+pub fn frame_images(img: &RgbImage, fa: &FrameAnalysis, color_names: &[String], same_frame: bool) -> FrameImages {
     let mut objects = ColorImage::filled([fa.width as usize, fa.height as usize], Color32::TRANSPARENT);
     for (mask, name) in fa.object_masks.iter().zip(color_names) {
         paint_mask(&mut objects, mask, color_for(name));
     }
     FrameImages {
-        frame: frame_image(img),
+        frame: (!same_frame).then(|| frame_image(img)),
         skin_raw: mask_image(&fa.skin_raw, SKIN_RAW),
         skin_clean: mask_image(&fa.skin_clean, SKIN_CLEAN),
         objects,

@@ -5,6 +5,7 @@
 //! (`deixis_app`) applies. Saved settings (`settings`) are kept apart from
 //! view state (`view`).
 
+pub mod bench;
 pub mod command;
 pub mod deixis_app;
 pub mod document;

@@ -22,7 +22,8 @@ pub struct Presented {
     pub image: Arc<RgbImage>,
     pub analysis: Arc<FrameAnalysis>,
     pub overlay: Overlay,
-    pub images: FrameImages,
+    /// Taken by the UI when it uploads them.
+    pub images: Option<FrameImages>,
     /// Decode and analysis.
     pub analysis_ms: f64,
     /// Building the overlay and the images.
@@ -57,6 +58,7 @@ impl Presenter {
             .spawn(move || {
                 let mut names = color_names(&analyzer);
                 let worker = AnalysisWorker::spawn(recording, analyzer);
+                let mut last_image: Option<Arc<RgbImage>> = None;
                 loop {
                     loop {
                         match inbox.try_recv() {
@@ -71,7 +73,7 @@ impl Presenter {
                         }
                     }
                     let Some(event) = worker.wait(Duration::from_millis(4)) else { continue };
-                    if outbox.send(present(event, &names)).is_err() {
+                    if outbox.send(present(event, &names, &mut last_image)).is_err() {
                         return;
                     }
                     wake();
@@ -106,21 +108,24 @@ impl Drop for Presenter {
     }
 }
 
-/// Turns one analysed frame into draw data.
-pub fn present(event: Event, color_names: &[String]) -> Presentation {
+/// Turns one analysed frame into draw data; the frame image is converted
+/// only when it differs from `last_image`.
+pub fn present(event: Event, color_names: &[String], last_image: &mut Option<Arc<RgbImage>>) -> Presentation {
     match event {
         Event::Failed { frame, message } => Presentation::Failed { frame, message },
         Event::Ready(a) => {
             let t = Instant::now();
             let overlay = overlay_for(&a.analysis);
-            let images = frame_images(&a.image, &a.analysis, color_names);
+            let same = last_image.as_ref().is_some_and(|l| Arc::ptr_eq(l, &a.image));
+            let images = frame_images(&a.image, &a.analysis, color_names, same);
+            *last_image = Some(a.image.clone());
             Presentation::Ready(Box::new(Presented {
                 frame: a.frame,
                 generation: a.generation,
                 image: a.image,
                 analysis: a.analysis,
                 overlay,
-                images,
+                images: Some(images),
                 analysis_ms: a.elapsed_ms,
                 present_ms: t.elapsed().as_secs_f64() * 1e3,
             }))

@@ -1,15 +1,19 @@
 //! GPU textures of the frame on screen and of the skin model's plane,
 //! replaced only when what they show changed.
 
-use egui::{Context, TextureHandle, TextureOptions};
+use std::sync::Arc;
 
-use super::masks::FrameImages;
+use egui::{ColorImage, Context, TextureHandle, TextureOptions};
+use image::RgbImage;
+
+use super::masks::frame_image;
 use super::pixel::chroma_plane_image;
+use super::present::Presented;
 use crate::vision::skin::SkinModel;
 
 pub struct FrameTextures {
-    /// (frame, generation) the textures show.
-    pub key: (usize, u64),
+    /// The image the frame texture shows.
+    frame_of: Arc<RgbImage>,
     pub frame: TextureHandle,
     pub skin_raw: TextureHandle,
     pub skin_clean: TextureHandle,
@@ -22,26 +26,38 @@ fn options() -> TextureOptions {
 }
 
 impl FrameTextures {
-    pub fn new(ctx: &Context, key: (usize, u64), images: &FrameImages) -> Self {
-        let load = |name: &str, img: &egui::ColorImage| ctx.load_texture(name, img.clone(), options());
-        Self {
-            key,
-            frame: load("frame", &images.frame),
-            skin_raw: load("skin_raw", &images.skin_raw),
-            skin_clean: load("skin_clean", &images.skin_clean),
-            objects: load("objects", &images.objects),
+    /// Uploads what `shown` brought that is not on the GPU yet (its images
+    /// are taken, not copied).
+    pub fn sync(slot: &mut Option<Self>, ctx: &Context, shown: &mut Presented) {
+        let Some(images) = shown.images.take() else { return };
+        let frame = match images.frame {
+            Some(f) => Some(f),
+            // A frame image is left out when it repeats the last one; make it
+            // here should the texture show another (a skipped presentation).
+            None if !slot.as_ref().is_some_and(|t| Arc::ptr_eq(&t.frame_of, &shown.image)) => Some(frame_image(&shown.image)),
+            None => None,
+        };
+        match slot {
+            Some(t) => {
+                if let Some(f) = frame {
+                    t.frame.set(f, options());
+                    t.frame_of = shown.image.clone();
+                }
+                t.skin_raw.set(images.skin_raw, options());
+                t.skin_clean.set(images.skin_clean, options());
+                t.objects.set(images.objects, options());
+            }
+            None => {
+                let load = |name: &str, img: ColorImage| ctx.load_texture(name, img, options());
+                *slot = Some(Self {
+                    frame_of: shown.image.clone(),
+                    frame: load("frame", frame.unwrap_or_else(|| frame_image(&shown.image))),
+                    skin_raw: load("skin_raw", images.skin_raw),
+                    skin_clean: load("skin_clean", images.skin_clean),
+                    objects: load("objects", images.objects),
+                });
+            }
         }
-    }
-
-    pub fn update(&mut self, key: (usize, u64), images: &FrameImages) {
-        if self.key == key {
-            return;
-        }
-        self.key = key;
-        self.frame.set(images.frame.clone(), options());
-        self.skin_raw.set(images.skin_raw.clone(), options());
-        self.skin_clean.set(images.skin_clean.clone(), options());
-        self.objects.set(images.objects.clone(), options());
     }
 }
 

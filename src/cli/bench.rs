@@ -27,6 +27,22 @@ pub enum BenchWhat {
     Video(VideoBenchArgs),
     /// The evaluation: feature extraction frames/s on the re-enactment, and the default GWR grid on extracted features.
     Eval(EvalBenchArgs),
+    /// The viewer without a window: parameter change → redrawn frame, and playback with every layer on.
+    Viewer(ViewerBenchArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct ViewerBenchArgs {
+    /// A recording or dataset (default: the built-in sample).
+    recording: Option<PathBuf>,
+    /// Frames played.
+    #[arg(long, default_value_t = 150)]
+    frames: usize,
+    /// Parameter changes timed.
+    #[arg(long, default_value_t = 40)]
+    changes: usize,
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args, Debug)]
@@ -96,8 +112,20 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         Some(BenchWhat::Gwr(g)) => bench_gwr(g),
         Some(BenchWhat::Video(v)) => bench_video(v),
         Some(BenchWhat::Eval(e)) => bench_eval(e),
+        Some(BenchWhat::Viewer(v)) => bench_viewer(v),
         None => bench_frame(a.frame),
     }
+}
+
+#[cfg(feature = "app")]
+fn bench_viewer(a: ViewerBenchArgs) -> anyhow::Result<()> {
+    let r = crate::app::bench::viewer_bench(a.recording.as_deref(), a.frames, a.changes).map_err(anyhow::Error::msg)?;
+    print_json(&serde_json::to_value(&r)?, a.json)
+}
+
+#[cfg(not(feature = "app"))]
+fn bench_viewer(_: ViewerBenchArgs) -> anyhow::Result<()> {
+    anyhow::bail!("this deixis was built without the viewer (cargo feature `app`)")
 }
 
 fn bench_gwr(a: GwrBenchArgs) -> anyhow::Result<()> {

@@ -4,7 +4,9 @@
 //! Random access seeks before the input (`-ss` as an input option, which
 //! ffmpeg makes frame-accurate by decoding from the previous keyframe) to a
 //! quarter frame before frame N's timestamp, and takes the first frame out.
-//! Sequential reading keeps one ffmpeg process streaming.
+//! Sequential reading keeps one ffmpeg process streaming, and so does
+//! stepping forward frame by frame (playback): `frame(n)` goes on reading
+//! the stream it started when `n` is just ahead of it.
 
 use std::io::Read;
 use std::ops::Range;
@@ -22,7 +24,13 @@ pub struct VideoFile {
     info: RecordingInfo,
     start_time_s: f64,
     cache: FrameCache,
+    /// The decoder of the last `frame` call and the frame it gives next.
+    stream: std::sync::Mutex<Option<(Child, usize)>>,
 }
+
+/// `frame(n)` reads on from the open stream when `n` is at most this far
+/// ahead of it (cheaper than a new process and seek, ~70 ms).
+const STREAM_SKIP_MAX: usize = 24;
 
 #[derive(Deserialize)]
 struct Probe {
@@ -81,7 +89,7 @@ impl VideoFile {
         let frames = count(&s.nb_read_packets).or(count(&s.nb_frames)).ok_or_else(|| not_video("no frames".into()))?;
         let start_time_s = s.start_time.as_deref().and_then(|t| t.parse().ok()).unwrap_or(0.0);
         let info = RecordingInfo { frames, fps, width, height, backend: Backend::Video };
-        Ok(Self { path: path.to_path_buf(), info, start_time_s, cache: FrameCache::new(32) })
+        Ok(Self { path: path.to_path_buf(), info, start_time_s, cache: FrameCache::new(32), stream: Default::default() })
     }
 
     /// An ffmpeg process writing raw RGB frames from frame `n` on.
@@ -138,6 +146,19 @@ pub fn write_test_video(path: &Path, frames: usize, fps: u32, gop: usize) -> Res
     Ok(())
 }
 
+fn stop(stream: Option<(Child, usize)>) {
+    if let Some((mut c, _)) = stream {
+        let _ = c.kill();
+        let _ = c.wait();
+    }
+}
+
+impl Drop for VideoFile {
+    fn drop(&mut self) {
+        stop(self.stream.get_mut().ok().and_then(Option::take));
+    }
+}
+
 /// Ends the decoder when the reader is done with it.
 struct Decoder<'a> {
     video: &'a VideoFile,
@@ -192,13 +213,30 @@ impl Recording for VideoFile {
         if let Some(img) = self.cache.get(n) {
             return Ok(img);
         }
-        let mut child = self.decoder(n, Some(1))?;
-        let img = self.read_frame(&mut child, n);
-        let _ = child.kill();
-        let _ = child.wait();
-        let img = img?;
-        self.cache.put(n, img.clone());
-        Ok(img)
+        let mut stream = self.stream.lock().unwrap_or_else(|e| e.into_inner());
+        let reusable = stream.as_ref().is_some_and(|(_, next)| (*next..*next + STREAM_SKIP_MAX).contains(&n));
+        if !reusable {
+            stop(stream.take());
+            *stream = Some((self.decoder(n, None)?, n));
+        }
+        let Some((child, next)) = stream.as_mut() else { unreachable!("a stream was just opened") };
+        loop {
+            let k = *next;
+            let img = self.read_frame(child, k);
+            *next += 1;
+            match img {
+                Ok(img) => {
+                    self.cache.put(k, img.clone());
+                    if k == n {
+                        return Ok(img);
+                    }
+                }
+                Err(e) => {
+                    stop(stream.take());
+                    return Err(e);
+                }
+            }
+        }
     }
 
     fn frames(&self, range: Range<usize>) -> Box<dyn Iterator<Item = (usize, FrameResult)> + Send + '_> {

@@ -1,0 +1,140 @@
+//! Timing the viewer end to end without a window: the app's own UI pass
+//! (layout, commands, texture hand-over, tessellation) driven by a headless
+//! egui context, with analysis and draw data made by the background threads
+//! as in the app. GPU upload and rasterisation are not included.
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use egui::{Context, RawInput, Rect, Vec2};
+
+use super::command::AppCommand;
+use super::layers::LayerSettings;
+use super::open::{open_path, sample, Opened};
+use super::settings::Settings;
+use super::DeixisApp;
+
+/// What `deixis bench viewer` reports.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ViewerBench {
+    pub recording: String,
+    pub width: u32,
+    pub height: u32,
+    /// Median time from a parameter change to the end of the UI pass that
+    /// draws its result on the current frame.
+    pub param_change_ms_median: f64,
+    pub param_change_ms_max: f64,
+    /// Playback with every layer on, every frame in turn, UI included.
+    pub playback_fps: f64,
+    pub playback_frames: usize,
+    /// One UI pass (all panels, all layers) with nothing new to show.
+    pub ui_pass_ms_median: f64,
+}
+
+struct Headless {
+    ctx: Context,
+}
+
+impl Headless {
+    fn new() -> Self {
+        let ctx = Context::default();
+        super::install_fonts(&ctx);
+        Self { ctx }
+    }
+
+    /// One UI pass and its tessellation, as eframe does per frame.
+    fn pass(&self, app: &mut DeixisApp) {
+        let input = RawInput { screen_rect: Some(Rect::from_min_size(egui::Pos2::ZERO, Vec2::new(1400.0, 900.0))), ..Default::default() };
+        let out = self.ctx.run_ui(input, |ui| app.ui_root(ui));
+        let _ = self.ctx.tessellate(out.shapes, out.pixels_per_point);
+    }
+
+    /// Passes until the requested frame with the current parameters is drawn.
+    fn until_fresh(&self, app: &mut DeixisApp, timeout: Duration) -> bool {
+        let end = Instant::now() + timeout;
+        loop {
+            self.pass(app);
+            let fresh = app.doc.as_ref().is_some_and(|d| d.is_fresh() && d.shown.as_ref().is_some_and(|s| s.images.is_none()));
+            if fresh {
+                return true;
+            }
+            if Instant::now() > end {
+                return false;
+            }
+            std::thread::sleep(Duration::from_micros(500));
+        }
+    }
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
+/// Runs the benchmark on `path` (default: the built-in sample) from frame
+/// `start` (default: the first annotated pointing frame + 10).
+pub fn viewer_bench(path: Option<&Path>, playback_frames: usize, changes: usize) -> Result<ViewerBench, String> {
+    let settings = Settings { layers: LayerSettings::all_on(), ..Settings::default() };
+    let (mut app, start) = match path {
+        None => {
+            let s = sample();
+            let start = s.annotation.as_ref().and_then(|a| a.intervals.first()).map_or(0, |i| i.first + 10);
+            (DeixisApp::on_sample(settings, start), start)
+        }
+        Some(p) => {
+            let opened = open_path(p)?;
+            let start = match &opened {
+                Opened::Recording(r) => r.annotation.as_ref().and_then(|a| a.intervals.first()).map_or(0, |i| i.first + 10),
+                Opened::Dataset { .. } => 0,
+            };
+            let mut app = DeixisApp::on_sample(settings, 0);
+            app.opened(opened, start);
+            (app, start)
+        }
+    };
+    let h = Headless::new();
+    let timeout = Duration::from_secs(60);
+    if !h.until_fresh(&mut app, timeout) {
+        return Err("the first frame did not arrive".into());
+    }
+    let doc = app.doc.as_ref().ok_or("no recording")?;
+    let (recording, width, height, frames) = (doc.title.clone(), doc.info.width, doc.info.height, doc.frames());
+    // Nothing new: the cost of drawing everything.
+    let mut ui_ms = Vec::new();
+    for _ in 0..30 {
+        let t = Instant::now();
+        h.pass(&mut app);
+        ui_ms.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    // Θ nudged back and forth: a re-run of the whole frame each time.
+    let mut change_ms = Vec::new();
+    for k in 0..changes {
+        app.settings.params.skin.theta = if k % 2 == 0 { 5.5 } else { 5.0 };
+        let t = Instant::now();
+        app.apply(AppCommand::ParamsEdited);
+        if !h.until_fresh(&mut app, timeout) {
+            return Err("a parameter change was not drawn in time".into());
+        }
+        change_ms.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    // Playback, every frame in turn, from the start frame.
+    let n = playback_frames.min(frames.saturating_sub(start + 1)).max(1);
+    let t = Instant::now();
+    for f in start + 1..=start + n {
+        app.apply(AppCommand::GoTo(f));
+        if !h.until_fresh(&mut app, timeout) {
+            return Err(format!("frame {f} was not drawn in time"));
+        }
+    }
+    let playback_fps = n as f64 / t.elapsed().as_secs_f64();
+    Ok(ViewerBench {
+        recording,
+        width,
+        height,
+        param_change_ms_median: median(change_ms.clone()),
+        param_change_ms_max: change_ms.iter().copied().fold(0.0, f64::max),
+        playback_fps,
+        playback_frames: n,
+        ui_pass_ms_median: median(ui_ms),
+    })
+}

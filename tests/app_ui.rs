@@ -243,3 +243,88 @@ fn the_eyedropper_sets_a_colour_range_from_the_dragged_pixels() {
     assert!(ranges.iter().any(|r| r.contains(hsv.h, hsv.s, hsv.v)), "{hsv:?} {ranges:?}");
     assert!(shown.analysis.objects.iter().any(|o| o.color == "green"));
 }
+
+#[test]
+fn a_bad_file_shows_a_message_that_the_cross_dismisses() {
+    // A fixed path: the message is in the snapshot.
+    let bad = std::env::temp_dir().join("deixis-ui-test-broken-model.json");
+    std::fs::write(&bad, "{").unwrap();
+    let mut h = harness(sample_with(LayerSettings::default()));
+    h.state_mut().load_gwr(&bad);
+    h.run_steps(3);
+    assert_eq!(h.state().messages.items.len(), 1);
+    assert!(h.state().messages.items[0].text.contains("broken-model.json"));
+    let frame_view = h.state().view.last_view_on_screen;
+    snap(&mut h, "message_strip");
+    h.get_by_label("✕").click();
+    h.run_steps(3);
+    assert!(h.state().messages.items.is_empty(), "dismissed");
+    assert_eq!(h.state().view.last_view_on_screen, frame_view, "messages float over the frame view");
+}
+
+#[test]
+fn space_plays_and_pauses() {
+    let mut h = harness(sample_with(LayerSettings::all_on()));
+    let start = h.state().doc.as_ref().unwrap().requested;
+    h.key_press(egui::Key::Space);
+    h.run_steps(1);
+    assert!(h.state().playback.playing);
+    for _ in 0..5 {
+        settle(&mut h);
+    }
+    let now = h.state().doc.as_ref().unwrap().requested;
+    assert!(now > start, "playback advanced: {start} → {now}");
+    h.key_press(egui::Key::Space);
+    h.run_steps(1);
+    assert!(!h.state().playback.playing);
+}
+
+#[test]
+fn the_wheel_zooms_about_the_cursor_and_the_zoom_stays_across_frames() {
+    let mut h = harness(sample_with(LayerSettings::default()));
+    let view = h.state().view.last_view_on_screen.unwrap();
+    let cursor = view.center() + egui::vec2(60.0, -40.0);
+    let before = h.state().view.transform;
+    let under = before.image_from_screen(view, cursor);
+    h.hover_at(cursor);
+    h.event(egui::Event::MouseWheel {
+        unit: egui::MouseWheelUnit::Point,
+        delta: egui::vec2(0.0, 120.0),
+        phase: egui::TouchPhase::Move,
+        source: egui::MouseWheelSource::Unknown,
+        modifiers: egui::Modifiers::NONE,
+    });
+    h.run();
+    let after = h.state().view.transform;
+    assert!(after.screen_per_image_px > before.screen_per_image_px * 1.2, "{before:?} → {after:?}");
+    assert!((after.image_from_screen(view, cursor) - under).length() < 1.0, "the pixel under the cursor stays");
+    h.key_press(egui::Key::ArrowRight);
+    settle(&mut h);
+    assert_eq!(h.state().view.transform, after, "zoom and pan stay when the frame changes");
+    h.key_press(egui::Key::F);
+    h.run_steps(2);
+    assert!(h.state().view.transform.keep_fitted);
+}
+
+#[derive(Debug)]
+struct Dropped(std::path::PathBuf);
+
+impl egui::DroppedFile for Dropped {
+    fn path(&self) -> &std::path::Path {
+        &self.0
+    }
+    fn bytes(&self) -> Result<Vec<u8>, String> {
+        std::fs::read(&self.0).map_err(|e| e.to_string())
+    }
+}
+
+#[test]
+fn a_dropped_file_is_opened() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/reenactment/amb1_o2_r1_m.scenario.json");
+    let mut h = harness(sample_with(LayerSettings::default()));
+    h.input_mut().dropped_files.push(std::sync::Arc::new(Dropped(path.clone())));
+    h.run_steps(2);
+    settle(&mut h);
+    assert_eq!(h.state().doc.as_ref().unwrap().path.as_deref(), Some(path.as_path()));
+    assert!(h.state().doc.as_ref().unwrap().annotation.is_some());
+}

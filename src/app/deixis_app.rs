@@ -98,7 +98,11 @@ impl DeixisApp {
                 let frame = app.settings.frame;
                 app.open_in_background(p, frame)
             }
-            _ => app.show_recording(sample(), 0),
+            (forced, _, _) => {
+                // The sample was the last session's recording too: its frame.
+                let frame = if forced { 0 } else { app.settings.frame };
+                app.show_recording(sample(), frame)
+            }
         }
         app
     }
@@ -231,7 +235,12 @@ impl DeixisApp {
                 Err(e) => self.messages.error(e),
             }
         }
-        self.doc.as_mut().is_none_or(|d| d.settle(timeout))
+        let Some(doc) = &mut self.doc else { return true };
+        let ok = doc.settle(timeout);
+        for m in doc.take_messages() {
+            self.messages.error(m);
+        }
+        ok
     }
 
     /// Everything that arrived from background threads.
@@ -258,7 +267,8 @@ impl DeixisApp {
             }
         }
         if let Some(doc) = &mut self.doc {
-            for m in doc.update(now) {
+            doc.update(now);
+            for m in doc.take_messages() {
                 self.messages.error(m);
             }
         }

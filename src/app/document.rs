@@ -40,6 +40,8 @@ pub struct Document {
     pub generation: u64,
     pub scan: Option<Scan>,
     scan_due: Option<Instant>,
+    /// Problems for the user, taken by the app.
+    messages: Vec<String>,
     wake: Wake,
 }
 
@@ -61,6 +63,7 @@ impl Document {
             generation: 0,
             scan: None,
             scan_due: Some(Instant::now()),
+            messages: Vec::new(),
             wake,
         };
         d.request(frame);
@@ -105,16 +108,10 @@ impl Document {
         self.changed(Command::SetGwr(g));
     }
 
-    /// Takes in what the threads produced; returns messages for the user.
-    pub fn update(&mut self, now: Instant) -> Vec<String> {
-        let mut messages = Vec::new();
+    /// Takes in what the threads produced.
+    pub fn update(&mut self, now: Instant) {
         for p in self.presenter.poll() {
-            match p {
-                Presentation::Ready(p) => self.take(p),
-                Presentation::Failed { frame, message } => {
-                    messages.push(format!("frame {frame}: {message}"));
-                }
-            }
+            self.receive(p);
         }
         if self.scan_due.is_some_and(|t| now >= t) {
             self.scan_due = None;
@@ -124,10 +121,21 @@ impl Document {
             let was_error = scan.error.is_some();
             scan.update();
             if let (false, Some(e)) = (was_error, &scan.error) {
-                messages.push(format!("{}: {e}", self.title));
+                self.messages.push(format!("{}: {e}", self.title));
             }
         }
-        messages
+    }
+
+    /// Messages for the user since the last call.
+    pub fn take_messages(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.messages)
+    }
+
+    fn receive(&mut self, p: Presentation) {
+        match p {
+            Presentation::Ready(p) => self.take(p),
+            Presentation::Failed { frame, message } => self.messages.push(format!("frame {frame}: {message}")),
+        }
     }
 
     fn take(&mut self, p: Box<Presented>) {
@@ -149,9 +157,10 @@ impl Document {
         loop {
             let now = Instant::now();
             if let Some(p) = self.presenter.wait(Duration::from_millis(5)) {
-                match p {
-                    Presentation::Ready(p) => self.take(p),
-                    Presentation::Failed { .. } => return false,
+                let failed = matches!(p, Presentation::Failed { .. });
+                self.receive(p);
+                if failed {
+                    return false;
                 }
             }
             // Scans start at once when settling.
@@ -177,8 +186,11 @@ impl Document {
                 return false;
             }
             match self.presenter.wait(Duration::from_millis(50)) {
-                Some(Presentation::Ready(p)) => self.take(p),
-                Some(Presentation::Failed { .. }) => return false,
+                Some(p @ Presentation::Failed { .. }) => {
+                    self.receive(p);
+                    return false;
+                }
+                Some(p) => self.receive(p),
                 None => {}
             }
         }

@@ -61,10 +61,11 @@ pub fn messages_ui(ui: &mut egui::Ui, messages: &Messages) -> Vec<AppCommand> {
         };
         egui::Frame::new().fill(fill).inner_margin(6.0).corner_radius(4.0).show(ui, |ui| {
             ui.horizontal(|ui| {
-                ui.label(RichText::new(format!("{icon} {}", m.text)).color(Color32::WHITE));
+                // The cross first, so a long message never pushes it away.
                 if ui.small_button("✕").on_hover_text("Dismiss").clicked() {
                     out.push(AppCommand::Dismiss(i));
                 }
+                ui.add(egui::Label::new(RichText::new(format!("{icon} {}", m.text)).color(Color32::WHITE)).wrap());
             });
         });
     }

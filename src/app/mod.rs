@@ -56,10 +56,17 @@ pub fn panels_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand> {
             inspector_panel::inspector_panel_ui(ui, app);
         });
     });
-    egui::CentralPanel::default().show(ui, |ui| {
-        out.extend(messages::messages_ui(ui, &app.messages));
-        out.extend(frame_view::frame_view_ui(ui, app));
-    });
+    let central = egui::CentralPanel::default().show(ui, |ui| out.extend(frame_view::frame_view_ui(ui, app))).response.rect;
+    // Messages float over the top of the frame view: the frame never moves.
+    if !app.messages.items.is_empty() {
+        egui::Area::new(egui::Id::unique("messages"))
+            .order(egui::Order::Foreground)
+            .fixed_pos(central.left_top() + egui::vec2(8.0, 8.0))
+            .show(ui.ctx(), |ui| {
+                ui.set_max_width(central.width() - 16.0);
+                out.extend(messages::messages_ui(ui, &app.messages));
+            });
+    }
     out
 }
 

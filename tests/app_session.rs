@@ -1,0 +1,156 @@
+//! The viewer's state without rendering: the remembered session, and bad
+//! input turned into messages (never a panic, nothing lost).
+#![cfg(feature = "app")]
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Duration;
+
+use deixis::app::command::{AppCommand, PathPurpose};
+use deixis::app::layers::Layer;
+use deixis::app::open::{Opened, OpenedRecording};
+use deixis::app::settings::Settings;
+use deixis::app::{DeixisApp, Launch};
+use deixis::recording::{Recording, RecordingError, RecordingInfo};
+
+const WAIT: Duration = Duration::from_secs(120);
+
+fn scenario() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/reenactment/amb2_o3_r2_li5.scenario.json")
+}
+
+fn errors(app: &DeixisApp) -> String {
+    app.messages.items.iter().map(|m| m.text.clone()).collect::<Vec<_>>().join("\n")
+}
+
+#[test]
+fn the_last_session_comes_back() {
+    let dir = common::temp_dir("session");
+    let settings_path = dir.join("session.json");
+    let launch = |path: Option<PathBuf>| Launch { path, settings_path: Some(settings_path.clone()), ..Launch::default() };
+    let mut app = DeixisApp::new(launch(Some(scenario())));
+    assert!(app.settle(WAIT));
+    assert!(app.doc.as_ref().unwrap().annotation.is_some(), "the sidecar annotation is loaded");
+    app.apply(AppCommand::GoTo(40));
+    app.settings.layers.style_mut(Layer::Hull).visible = false;
+    app.settings.layers.style_mut(Layer::SkinRaw).opacity = 0.25;
+    app.settings.params.skin.theta = 7.0;
+    app.apply(AppCommand::ParamsEdited);
+    assert!(app.settle(WAIT));
+    app.save_settings();
+    drop(app);
+    let mut again = DeixisApp::new(launch(None));
+    assert!(again.settle(WAIT));
+    let doc = again.doc.as_ref().unwrap();
+    assert_eq!(doc.path.as_deref(), Some(scenario().as_path()));
+    assert_eq!(doc.requested, 40);
+    assert_eq!(doc.shown.as_ref().unwrap().frame, 40);
+    assert!(!again.settings.layers.style(Layer::Hull).visible);
+    assert_eq!(again.settings.layers.style(Layer::SkinRaw).opacity, 0.25);
+    assert_eq!(again.settings.params.skin.theta, 7.0);
+    assert_eq!(again.settings.recent.first(), Some(&scenario()));
+    assert!(errors(&again).is_empty(), "{}", errors(&again));
+    // A broken session file: defaults and a message, the file left alone.
+    std::fs::write(&settings_path, "{ broken").unwrap();
+    let app = DeixisApp::new(launch(None));
+    assert!(errors(&app).contains("session.json"), "{}", errors(&app));
+    assert_eq!(std::fs::read_to_string(&settings_path).unwrap(), "{ broken");
+}
+
+#[test]
+fn named_parameter_sets_save_and_load() {
+    let dir = common::temp_dir("param-sets");
+    let mut app = DeixisApp::on_sample(Settings { parameter_sets_dir: Some(dir.clone()), ..Settings::default() }, 0);
+    app.settings.params.intention.max_angle_deg = 33.0;
+    app.apply(AppCommand::SaveParameterSet("sharp tips".into()));
+    assert!(dir.join("sharp tips.json").exists(), "{}", errors(&app));
+    app.apply(AppCommand::ResetParams);
+    assert_eq!(app.settings.params.intention.max_angle_deg, 40.0);
+    assert_eq!(app.parameter_sets(), vec!["sharp tips".to_string()]);
+    app.apply(AppCommand::LoadParameterSet("sharp tips".into()));
+    assert_eq!(app.settings.params.intention.max_angle_deg, 33.0);
+    app.apply(AppCommand::SaveParameterSet("../escape".into()));
+    assert!(errors(&app).contains("not a usable name"), "{}", errors(&app));
+    assert!(app.settle(WAIT));
+}
+
+#[test]
+fn bad_files_become_messages() {
+    let dir = common::temp_dir("bad-files");
+    let mut app = DeixisApp::on_sample(Settings::default(), 0);
+    let garbage = dir.join("model.json");
+    std::fs::write(&garbage, "not a model").unwrap();
+    app.apply(AppCommand::UsePath(PathPurpose::LoadGwr, garbage.clone()));
+    assert!(errors(&app).contains("model.json"), "{}", errors(&app));
+    assert!(app.gwr.is_none());
+    let newer = dir.join("newer.json");
+    std::fs::write(&newer, r#"{"format":"deixis-gwr-model","version":99}"#).unwrap();
+    app.apply(AppCommand::UsePath(PathPurpose::LoadGwr, newer));
+    assert!(errors(&app).contains("version"), "{}", errors(&app));
+    let params = dir.join("params.json");
+    std::fs::write(&params, r#"{"skin":{"theta":-3}}"#).unwrap();
+    app.apply(AppCommand::UsePath(PathPurpose::LoadParams, params));
+    assert!(errors(&app).contains("skin.theta"), "{}", errors(&app));
+    assert_eq!(app.settings.params.skin.theta, 5.0, "bad parameters are not applied");
+    app.apply(AppCommand::UsePath(PathPurpose::LoadSkin, dir.join("missing-skin.json")));
+    assert!(errors(&app).contains("missing-skin.json"), "{}", errors(&app));
+    let fake_video = dir.join("notes.mp4");
+    std::fs::write(&fake_video, "just text").unwrap();
+    app.apply(AppCommand::UsePath(PathPurpose::Open, fake_video));
+    app.settle(WAIT);
+    assert!(errors(&app).contains("notes.mp4"), "{}", errors(&app));
+    assert!(app.doc.as_ref().unwrap().title.contains("sample"), "the open recording stays");
+    let n = app.messages.items.len();
+    app.apply(AppCommand::Dismiss(0));
+    assert_eq!(app.messages.items.len(), n - 1);
+}
+
+/// Claims 20 frames, delivers 8.
+struct EndsEarly {
+    info: RecordingInfo,
+    inner: Arc<dyn Recording>,
+}
+
+impl Recording for EndsEarly {
+    fn info(&self) -> &RecordingInfo {
+        &self.info
+    }
+    fn source(&self) -> String {
+        "short.avi".into()
+    }
+    fn frame(&self, n: usize) -> deixis::recording::FrameResult {
+        if n >= 8 {
+            return Err(RecordingError::EndsEarly { path: "short.avi".into(), frame: n, reason: "end of file".into() });
+        }
+        self.inner.frame(n)
+    }
+}
+
+#[test]
+fn a_recording_that_ends_early_is_reported_and_the_app_goes_on() {
+    let s = deixis::app::open::sample();
+    let mut info = s.recording.info().clone();
+    info.frames = 20;
+    let rec: Arc<dyn Recording> = Arc::new(EndsEarly { info, inner: s.recording });
+    let mut app = DeixisApp::on_sample(Settings::default(), 0);
+    let opened = OpenedRecording {
+        path: None,
+        title: "short.avi".into(),
+        recording: rec,
+        annotation: None,
+        annotation_path: None,
+        annotation_error: None,
+    };
+    app.opened(Opened::Recording(opened), 3);
+    app.settle(WAIT);
+    app.apply(AppCommand::GoTo(12));
+    assert!(!app.settle(WAIT), "frame 12 cannot be shown");
+    let e = errors(&app);
+    assert!(e.contains("frame 12") && e.contains("short.avi"), "{e}");
+    assert!(e.contains("timeline stopped at frame 8"), "{e}");
+    app.apply(AppCommand::GoTo(5));
+    assert!(app.settle(Duration::from_secs(5)) || app.doc.as_ref().unwrap().is_fresh());
+    assert_eq!(app.doc.as_ref().unwrap().shown.as_ref().unwrap().frame, 5, "earlier frames still show");
+}

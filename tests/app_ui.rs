@@ -328,3 +328,84 @@ fn a_dropped_file_is_opened() {
     assert_eq!(h.state().doc.as_ref().unwrap().path.as_deref(), Some(path.as_path()));
     assert!(h.state().doc.as_ref().unwrap().annotation.is_some());
 }
+
+#[test]
+fn without_a_file_dialog_the_app_offers_a_path_field() {
+    use deixis::app::command::{AppCommand, PathPurpose};
+    let mut h = harness(sample_with(LayerSettings::default()));
+    h.state_mut().apply(AppCommand::ChoosePath(PathPurpose::Open));
+    let t = std::time::Instant::now();
+    // No desktop portal here: rfd answers "no file" at once.
+    while h.state().path_prompt.is_none() && t.elapsed() < Duration::from_secs(20) {
+        h.run_steps(1);
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    if h.state().path_prompt.is_none() {
+        // A real dialog opened (a desktop session): nothing more to check here.
+        return;
+    }
+    assert!(h.state().messages.items.iter().any(|m| m.text.contains("type the path")));
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/reenactment/amb3_o2_r1_li1.scenario.json");
+    let field = h.get_by_label("Open a recording or dataset:");
+    field.focus();
+    h.run_steps(1);
+    h.get_by_label("Open a recording or dataset:").type_text(&path.display().to_string());
+    h.run_steps(1);
+    let typed = h.state().path_prompt.as_ref().map(|p| p.1.clone());
+    assert_eq!(typed.as_deref(), Some(path.display().to_string().as_str()));
+    h.get_by_label("OK").click();
+    h.run_steps(2);
+    settle(&mut h);
+    assert_eq!(h.state().doc.as_ref().unwrap().path.as_deref(), Some(path.as_path()));
+    assert!(h.state().path_prompt.is_none());
+}
+
+#[test]
+fn a_solo_key_shows_one_layer_and_escape_ends_it() {
+    let mut h = harness(sample_with(LayerSettings::default()));
+    h.key_press(egui::Key::Num4);
+    h.run_steps(2);
+    assert_eq!(h.state().settings.layers.solo, Some(Layer::ObjectBoxes));
+    snap(&mut h, "solo_object_boxes");
+    h.key_press(egui::Key::Escape);
+    h.run_steps(2);
+    assert_eq!(h.state().settings.layers.solo, None);
+}
+
+#[test]
+fn dragging_on_the_timeline_scrubs() {
+    let mut h = harness(sample_with(LayerSettings::default()));
+    let bar = h.get_by_label("timeline").rect();
+    let frames = h.state().doc.as_ref().unwrap().frames() as f32;
+    // The bar starts after its 70-point legend.
+    let x_of = |f: f32| bar.left() + 70.0 + (bar.width() - 70.0) * f / frames;
+    let y = bar.center().y;
+    h.hover_at(egui::pos2(x_of(20.5), y));
+    h.drag_at(egui::pos2(x_of(20.5), y));
+    h.run_steps(1);
+    h.hover_at(egui::pos2(x_of(200.5), y));
+    h.run_steps(1);
+    assert_eq!(h.state().doc.as_ref().unwrap().requested, 200, "the frame follows the pointer while dragging");
+    h.drop_at(egui::pos2(x_of(200.5), y));
+    settle(&mut h);
+    assert_eq!(h.state().doc.as_ref().unwrap().shown.as_ref().unwrap().frame, 200);
+}
+
+#[test]
+fn the_inspector_reads_the_pixel_under_the_cursor() {
+    let mut h = harness(sample_with(LayerSettings::default()));
+    let app = h.state();
+    let tip = app.doc.as_ref().unwrap().shown.as_ref().unwrap().analysis.hand.as_ref().unwrap().hand.centroid;
+    let view = app.view.last_view_on_screen.unwrap();
+    let at = app.view.transform.screen_from_image(view, egui::pos2(tip.x as f32, tip.y as f32));
+    h.hover_at(at);
+    h.run_steps(3);
+    let app = h.state();
+    let p = app.view.hover_in_image.expect("the cursor is over the frame");
+    assert!((p.x - tip.x as f32).abs() < 1.5 && (p.y - tip.y as f32).abs() < 1.5);
+    let shown = app.doc.as_ref().unwrap().shown.as_ref().unwrap();
+    let r = deixis::app::pixel::readout(&shown.image, p.x as u32, p.y as u32, shown.analysis.chroma_gains, &app.skin, 5.0).unwrap();
+    assert!(r.is_skin, "the hand's centre is skin: {r:?}");
+    assert!(h.query_by_label_contains("→ skin").is_some(), "the readout is on screen");
+    snap(&mut h, "inspector_on_the_hand");
+}

@@ -33,8 +33,8 @@ pub fn menu_bar_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand> {
         let mut keep = true;
         egui::Frame::new().inner_margin(4.0).show(ui, |ui| {
             ui.horizontal(|ui| {
-                ui.label(format!("{}:", purpose.title()));
-                let field = ui.add(egui::TextEdit::singleline(text).desired_width(420.0).hint_text("/path/to/file"));
+                let label = ui.label(format!("{}:", purpose.title()));
+                let field = ui.add(egui::TextEdit::singleline(text).desired_width(420.0).hint_text("/path/to/file")).labelled_by(label.id);
                 let enter = field.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
                 if (ui.button("OK").clicked() || enter) && !text.trim().is_empty() {
                     out.push(AppCommand::UsePath(*purpose, PathBuf::from(text.trim())));

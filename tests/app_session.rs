@@ -32,7 +32,7 @@ fn the_last_session_comes_back() {
     let launch = |path: Option<PathBuf>| Launch { path, settings_path: Some(settings_path.clone()), ..Launch::default() };
     let mut app = DeixisApp::new(launch(Some(scenario())));
     assert!(app.settle(WAIT));
-    assert!(app.doc.as_ref().unwrap().annotation.is_some(), "the sidecar annotation is loaded");
+    assert!(!app.doc.as_ref().unwrap().annotation().objects.is_empty(), "the sidecar annotation is loaded");
     app.apply(AppCommand::GoTo(40));
     app.settings.layers.style_mut(Layer::Hull).visible = false;
     app.settings.layers.style_mut(Layer::SkinRaw).opacity = 0.25;

@@ -215,7 +215,7 @@ fn the_eyedropper_sets_a_colour_range_from_the_dragged_pixels() {
     assert_eq!(h.state().view.eyedropper, Some(green));
     // Drag over the middle of the green cube's ground-truth box.
     let app = h.state();
-    let b = app.doc.as_ref().unwrap().annotation.as_ref().unwrap().objects.iter().find(|o| o.color == "green").unwrap().bbox;
+    let b = app.doc.as_ref().unwrap().annotation().objects.iter().find(|o| o.color == "green").unwrap().bbox;
     let view = app.view.last_view_on_screen.unwrap();
     let t = app.view.transform;
     let inset = |f: f64| (b.x1 + (b.x2 - b.x1) * f) as f32;
@@ -326,7 +326,7 @@ fn a_dropped_file_is_opened() {
     h.run_steps(2);
     settle(&mut h);
     assert_eq!(h.state().doc.as_ref().unwrap().path.as_deref(), Some(path.as_path()));
-    assert!(h.state().doc.as_ref().unwrap().annotation.is_some());
+    assert!(!h.state().doc.as_ref().unwrap().annotation().objects.is_empty());
 }
 
 #[test]

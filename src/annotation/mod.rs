@@ -3,8 +3,10 @@
 //! versioned JSON sidecar next to the recording, and exchanged with the
 //! authors' CSV table.
 
+pub mod boxes;
 pub mod csv_io;
 pub mod doc;
+pub mod editor;
 pub mod naming;
 
 pub use doc::{AmbiguityClass, AnnotatedObject, AnnotationDoc, Interval, RecordingKind};

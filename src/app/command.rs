@@ -3,6 +3,8 @@
 
 use std::path::PathBuf;
 
+use crate::annotation::editor::Edit;
+
 /// Files chosen through a dialog or a typed path.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PathPurpose {
@@ -11,6 +13,11 @@ pub enum PathPurpose {
     SaveParams,
     LoadSkin,
     LoadGwr,
+    SaveAnnotationAs,
+    ImportAnnotationCsv,
+    ExportAnnotationCsv,
+    ImportAnnotationJson,
+    ExportAnnotationJson,
 }
 
 impl PathPurpose {
@@ -21,7 +28,20 @@ impl PathPurpose {
             PathPurpose::SaveParams => "Save parameters as (JSON)",
             PathPurpose::LoadSkin => "Load a skin model",
             PathPurpose::LoadGwr => "Load a GWR model",
+            PathPurpose::SaveAnnotationAs => "Save the annotation as (deixis JSON)",
+            PathPurpose::ImportAnnotationCsv => "Import the annotation from the authors' CSV",
+            PathPurpose::ExportAnnotationCsv => "Export the annotation as the authors' CSV",
+            PathPurpose::ImportAnnotationJson => "Import an annotation (deixis JSON)",
+            PathPurpose::ExportAnnotationJson => "Export the annotation (deixis JSON)",
         }
+    }
+
+    /// Dialogs for these ask where to write.
+    pub fn saves(self) -> bool {
+        matches!(
+            self,
+            PathPurpose::SaveParams | PathPurpose::SaveAnnotationAs | PathPurpose::ExportAnnotationCsv | PathPurpose::ExportAnnotationJson
+        )
     }
 }
 
@@ -53,4 +73,15 @@ pub enum AppCommand {
     FitView,
     OneToOne,
     Dismiss(usize),
+    /// Annotation mode on or off.
+    ToggleAnnotate,
+    /// An edit of the ground truth; edits of one `group` are one undo step.
+    Annotate {
+        edit: Edit,
+        group: Option<u64>,
+    },
+    SelectBox(Option<usize>),
+    Undo,
+    Redo,
+    SaveAnnotation,
 }

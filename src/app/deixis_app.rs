@@ -216,6 +216,13 @@ impl DeixisApp {
         }
         self.settings.recording = r.path.clone();
         self.playback.stop();
+        // Pending annotation edits of the recording being left are written now.
+        if let Some(d) = self.doc.as_mut().filter(|d| d.editor.is_unsaved() && d.editor.path.is_some()) {
+            if let Err(e) = d.editor.save() {
+                self.messages.error(e);
+            }
+        }
+        self.view.annotate.selected_box = None;
         let doc = Document::new(r, self.analyzer(), self.wake.clone(), frame);
         self.settings.frame = doc.requested;
         self.doc = Some(doc);
@@ -348,13 +355,16 @@ impl DeixisApp {
     fn choose_path(&mut self, purpose: PathPurpose) {
         let (tx, result) = std::sync::mpsc::channel();
         let wake = self.wake.clone();
-        let save = purpose == PathPurpose::SaveParams;
+        let save = purpose.saves();
         let spawned = std::thread::Builder::new().name("deixis-dialog".into()).spawn(move || {
             let dialog = rfd::FileDialog::new().set_title(purpose.title());
-            let dialog = if matches!(purpose, PathPurpose::LoadParams | PathPurpose::SaveParams) {
-                dialog.add_filter("parameters", &["json"])
-            } else {
-                dialog
+            let dialog = match purpose {
+                PathPurpose::LoadParams | PathPurpose::SaveParams => dialog.add_filter("parameters", &["json"]),
+                PathPurpose::ImportAnnotationCsv | PathPurpose::ExportAnnotationCsv => dialog.add_filter("CSV", &["csv"]),
+                PathPurpose::ImportAnnotationJson | PathPurpose::ExportAnnotationJson | PathPurpose::SaveAnnotationAs => {
+                    dialog.add_filter("deixis JSON", &["json"])
+                }
+                _ => dialog,
             };
             let _ = tx.send(if save { dialog.save_file() } else { dialog.pick_file() });
             wake();
@@ -382,6 +392,11 @@ impl DeixisApp {
             },
             PathPurpose::LoadSkin => self.load_skin(&path),
             PathPurpose::LoadGwr => self.load_gwr(&path),
+            annotation => {
+                if let Err(e) = self.annotation_file(annotation, &path) {
+                    self.messages.error(e);
+                }
+            }
         }
         self.settings_changed();
     }
@@ -488,6 +503,86 @@ impl DeixisApp {
             AppCommand::FitView => self.view.transform.keep_fitted = true,
             AppCommand::OneToOne => self.view.transform.one_to_one(),
             AppCommand::Dismiss(i) => self.messages.dismiss(i),
+            AppCommand::ToggleAnnotate => {
+                let a = &mut self.view.annotate;
+                a.on = !a.on;
+                a.drag = None;
+                self.view.eyedropper = None;
+            }
+            AppCommand::Annotate { edit, group } => {
+                let Some(d) = &mut self.doc else { return };
+                if let Err(e) = d.editor.apply_in(edit, group, Instant::now()) {
+                    self.messages.error(format!("annotation: {e}"));
+                }
+                self.view.annotate.selected_box = self.view.annotate.selected_box.filter(|&i| i < d.annotation().objects.len());
+            }
+            AppCommand::SelectBox(i) => self.view.annotate.selected_box = i,
+            AppCommand::Undo | AppCommand::Redo => {
+                let Some(d) = &mut self.doc else { return };
+                let done = if c == AppCommand::Undo { d.editor.undo(Instant::now()) } else { d.editor.redo(Instant::now()) };
+                if done {
+                    self.view.annotate.selected_box = self.view.annotate.selected_box.filter(|&i| i < d.annotation().objects.len());
+                }
+            }
+            AppCommand::SaveAnnotation => self.save_annotation(),
+        }
+    }
+
+    fn save_annotation(&mut self) {
+        let Some(d) = &mut self.doc else { return };
+        if d.editor.path.is_none() {
+            self.choose_path(PathPurpose::SaveAnnotationAs);
+            return;
+        }
+        match d.editor.save() {
+            Ok(()) => {}
+            Err(e) => self.messages.error(e),
+        }
+    }
+
+    /// Writes unsaved annotation edits once they have settled.
+    fn autosave_annotation(&mut self, now: Instant) {
+        let Some(d) = &mut self.doc else { return };
+        if d.editor.autosave_due(now) {
+            if let Err(e) = d.editor.save() {
+                self.messages.error(e);
+            }
+        }
+    }
+
+    /// Import and export of the annotation.
+    fn annotation_file(&mut self, purpose: PathPurpose, path: &Path) -> Result<(), String> {
+        let Some(d) = &mut self.doc else { return Err("no recording is open".into()) };
+        let p = path.display().to_string();
+        let now = Instant::now();
+        match purpose {
+            PathPurpose::SaveAnnotationAs => d.editor.save_as(path),
+            PathPurpose::ExportAnnotationJson => {
+                crate::fsutil::write_atomic(path, d.annotation().to_json_pretty().as_bytes()).map_err(|e| format!("{p}: {e}"))
+            }
+            PathPurpose::ExportAnnotationCsv => {
+                let colors: Vec<&str> = d.editor.colors.iter().map(String::as_str).collect();
+                let text = crate::annotation::csv_io::export_csv(std::slice::from_ref(d.annotation()), &colors)?;
+                crate::fsutil::write_atomic(path, text.as_bytes()).map_err(|e| format!("{p}: {e}"))
+            }
+            PathPurpose::ImportAnnotationJson => {
+                let doc = crate::annotation::doc::AnnotationDoc::load(path).map_err(|e| e.to_string())?;
+                d.editor.apply(crate::annotation::editor::Edit::Replace(Box::new(doc)), now)
+            }
+            PathPurpose::ImportAnnotationCsv => {
+                let text = std::fs::read_to_string(path).map_err(|e| format!("{p}: cannot read: {e}"))?;
+                let rows = crate::annotation::csv_io::import_csv(&text, &p)?;
+                // The row of this configuration, or the only row.
+                let name = d.annotation().configuration.clone();
+                let row = rows.iter().position(|r| r.configuration == name).or((rows.len() == 1).then_some(0));
+                let Some(i) = row else {
+                    return Err(format!("{p}: no row for configuration {name:?} ({} rows); set the configuration name first", rows.len()));
+                };
+                let mut doc = rows[i].clone();
+                doc.frames = d.annotation().frames;
+                d.editor.apply(crate::annotation::editor::Edit::Replace(Box::new(doc)), now)
+            }
+            _ => Ok(()),
         }
     }
 
@@ -524,14 +619,18 @@ impl DeixisApp {
         if let Some(s) = self.doc.as_mut().and_then(|d| d.shown.as_mut()) {
             FrameTextures::sync(&mut self.textures, &ctx, s);
         }
-        let mut commands = super::shortcuts::shortcuts(&ctx, &mut self.settings.layers);
+        let target = super::shortcuts::EditTarget::of(self);
+        let mut commands = super::shortcuts::shortcuts(&ctx, &mut self.settings.layers, target);
         commands.extend(super::shortcuts::dropped_files(&ctx));
         commands.extend(super::panels_ui(ui, self));
         for c in commands {
             self.apply(c);
         }
         self.save_settings_when_due(now);
-        let busy = self.playback.playing || self.opening.is_some() || self.dialog.is_some() || self.settings_changed_at.is_some();
+        self.autosave_annotation(now);
+        let unsaved = self.doc.as_ref().is_some_and(|d| d.editor.is_unsaved() && d.editor.path.is_some() && d.editor.save_error.is_none());
+        let busy =
+            unsaved || self.playback.playing || self.opening.is_some() || self.dialog.is_some() || self.settings_changed_at.is_some();
         if busy {
             ctx.request_repaint_after(Duration::from_millis(16));
         }
@@ -545,5 +644,10 @@ impl eframe::App for DeixisApp {
 
     fn on_exit(&mut self) {
         self.save_settings();
+        if let Some(d) = self.doc.as_mut().filter(|d| d.editor.is_unsaved() && d.editor.path.is_some()) {
+            if let Err(e) = d.editor.save() {
+                eprintln!("deixis: {e}");
+            }
+        }
     }
 }

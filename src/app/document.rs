@@ -9,7 +9,8 @@ use std::time::{Duration, Instant};
 use super::open::OpenedRecording;
 use super::present::{Presentation, Presented, Presenter, Wake};
 use super::scan::Scan;
-use crate::annotation::doc::AnnotationDoc;
+use crate::annotation::doc::{AnnotationDoc, KNOWN_COLORS};
+use crate::annotation::editor::AnnotationEditor;
 use crate::gwr::model_file::GwrModel;
 use crate::params::Params;
 use crate::pipeline::Analyzer;
@@ -26,8 +27,9 @@ pub struct Document {
     pub title: String,
     pub recording: Arc<dyn Recording>,
     pub info: RecordingInfo,
-    pub annotation: Option<AnnotationDoc>,
-    pub annotation_path: Option<PathBuf>,
+    /// The ground truth being viewed and edited (a new, empty document
+    /// when the recording had none).
+    pub editor: AnnotationEditor,
     presenter: Presenter,
     /// A mirror of the worker's analyser, for timeline scans.
     analyzer: Analyzer,
@@ -49,13 +51,13 @@ impl Document {
     pub fn new(opened: OpenedRecording, analyzer: Analyzer, wake: Wake, frame: usize) -> Self {
         let info = opened.recording.info().clone();
         let presenter = Presenter::spawn(opened.recording.clone(), analyzer.clone(), wake.clone());
+        let editor = editor_for(opened.annotation, opened.annotation_path, &opened.title, &info, analyzer.params());
         let mut d = Self {
             path: opened.path,
             title: opened.title,
             recording: opened.recording,
             info,
-            annotation: opened.annotation,
-            annotation_path: opened.annotation_path,
+            editor,
             presenter,
             analyzer,
             requested: 0,
@@ -68,6 +70,10 @@ impl Document {
         };
         d.request(frame);
         d
+    }
+
+    pub fn annotation(&self) -> &AnnotationDoc {
+        self.editor.doc()
     }
 
     pub fn frames(&self) -> usize {
@@ -94,6 +100,7 @@ impl Document {
     }
 
     pub fn set_params(&mut self, p: Params) {
+        self.editor.colors = box_colors(&p);
         self.analyzer.set_params(p.clone());
         self.changed(Command::SetParams(p));
     }
@@ -196,4 +203,26 @@ impl Document {
         }
         true
     }
+}
+
+/// Box colours: the detector's colours and the authors' three.
+pub fn box_colors(p: &Params) -> Vec<String> {
+    let mut c: Vec<String> = KNOWN_COLORS.iter().map(|s| s.to_string()).collect();
+    for o in &p.objects.colors {
+        if !c.contains(&o.name) {
+            c.push(o.name.clone());
+        }
+    }
+    c
+}
+
+fn editor_for(doc: Option<AnnotationDoc>, path: Option<PathBuf>, title: &str, info: &RecordingInfo, p: &Params) -> AnnotationEditor {
+    let doc = doc.unwrap_or_else(|| {
+        // A new document named after the recording (its class from the name).
+        let name = title.split('.').next().unwrap_or(title);
+        let mut d = AnnotationDoc::new(name, [info.width, info.height]);
+        d.frames = Some(info.frames);
+        d
+    });
+    AnnotationEditor::new(doc, path, box_colors(p))
 }

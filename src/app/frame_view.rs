@@ -41,11 +41,13 @@ pub fn frame_view_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand> 
         }
     }
     let picking = app.view.eyedropper;
-    let dragging = response.dragged_by(egui::PointerButton::Primary) || response.dragged_by(egui::PointerButton::Middle);
+    let annotating = app.view.annotate.on && picking.is_none();
+    // In annotation mode the primary button edits boxes; the middle one pans.
+    let dragging = response.dragged_by(egui::PointerButton::Middle) || (!annotating && response.dragged_by(egui::PointerButton::Primary));
     if picking.is_none() && dragging && response.drag_delta() != Vec2::ZERO {
         t.pan(response.drag_delta());
     }
-    if response.double_clicked() {
+    if response.double_clicked() && !annotating {
         t.keep_fitted = true;
     }
     let t = *t;
@@ -57,10 +59,12 @@ pub fn frame_view_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand> 
     painter.rect_filled(view, 0.0, Color32::from_gray(24));
     let layers = &app.settings.layers;
     draw_textures(&painter, textures, layers, t.image_rect_on_screen(view, size_px));
-    let gt = doc.annotation.as_ref().map(|a| ground_truth(a, shown.frame)).unwrap_or_default();
+    let gt = ground_truth(doc.annotation(), shown.frame);
     draw_overlay(&painter, &[&shown.overlay, &gt], layers, |p| t.screen_from_image(view, p));
     if let Some(color) = picking {
         out.extend(eyedropper_ui(ui, &response, &painter, app, color, view, t));
+    } else if annotating {
+        out.extend(super::annotate_view::annotate_view_ui(ui, &response, &painter, app, view, t));
     }
     out
 }
@@ -131,7 +135,7 @@ fn eyedropper_ui(
 ) -> Vec<AppCommand> {
     let mut out = Vec::new();
     if response.drag_started() {
-        app.view.pick_start_in_image = response.interact_pointer_pos().map(|p| t.image_from_screen(view, p));
+        app.view.pick_start_in_image = ui.input(|i| i.pointer.press_origin()).map(|p| t.image_from_screen(view, p));
     }
     let current = ui.input(|i| i.pointer.interact_pos()).map(|p| t.image_from_screen(view, p));
     if let (Some(a), Some(b)) = (app.view.pick_start_in_image, current) {

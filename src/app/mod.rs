@@ -5,6 +5,8 @@
 //! (`deixis_app`) applies. Saved settings (`settings`) are kept apart from
 //! view state (`view`).
 
+pub mod annotate_view;
+pub mod annotation_panel;
 pub mod bench;
 pub mod command;
 pub mod deixis_app;
@@ -46,6 +48,10 @@ pub fn panels_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand> {
                 out.extend(recordings_panel::recordings_panel_ui(ui, app));
                 ui.separator();
             }
+            egui::CollapsingHeader::new("Annotation")
+                .default_open(false)
+                .show(ui, |ui| out.extend(annotation_panel::annotation_panel_ui(ui, app)));
+            ui.separator();
             out.extend(params_panel::params_panel_ui(ui, app));
         });
     });

@@ -8,7 +8,9 @@ use super::command::AppCommand;
 use super::document::Document;
 use super::overlay::color_for;
 use super::scan::FrameVerdict;
+use super::view::AnnotateState;
 use super::DeixisApp;
+use crate::annotation::editor::Edit;
 
 const BAND_H: f32 = 10.0;
 const LEGEND_W: f32 = 70.0;
@@ -56,7 +58,7 @@ pub fn timeline_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand> {
             status_ui(ui, doc);
         }
     });
-    out.extend(scrub_bar_ui(ui, doc));
+    out.extend(scrub_bar_ui(ui, doc, &mut app.view.annotate));
     out
 }
 
@@ -75,8 +77,7 @@ fn status_ui(ui: &mut egui::Ui, doc: &Document) {
 /// Bands in order: label, and per frame the colour of that band.
 fn bands(doc: &Document) -> Vec<(&'static str, Vec<Option<Color32>>)> {
     let n = doc.frames();
-    let annotated: Vec<Option<Color32>> =
-        (0..n).map(|f| doc.annotation.as_ref().and_then(|a| a.target_at(f)).map(|o| color_for(&o.color))).collect();
+    let annotated: Vec<Option<Color32>> = (0..n).map(|f| doc.annotation().target_at(f).map(|o| color_for(&o.color))).collect();
     let of = |pick: fn(&FrameVerdict) -> Option<&String>| -> Vec<Option<Color32>> {
         let Some(scan) = &doc.scan else { return vec![None; n] };
         scan.verdicts.iter().map(|v| v.as_ref().and_then(pick).map(|t| color_for(t))).collect()
@@ -90,7 +91,7 @@ fn bands(doc: &Document) -> Vec<(&'static str, Vec<Option<Color32>>)> {
     out
 }
 
-fn scrub_bar_ui(ui: &mut egui::Ui, doc: &Document) -> Vec<AppCommand> {
+fn scrub_bar_ui(ui: &mut egui::Ui, doc: &Document, annotate: &mut AnnotateState) -> Vec<AppCommand> {
     let bands = bands(doc);
     let height = 14.0 + bands.len() as f32 * (BAND_H + 3.0);
     let (rect, response) = ui.allocate_exact_size(Vec2::new(ui.available_width(), height), Sense::click_and_drag());
@@ -126,9 +127,40 @@ fn scrub_bar_ui(ui: &mut egui::Ui, doc: &Document) -> Vec<AppCommand> {
     let x = x_of(doc.requested) + bar.width() / frames as f32 / 2.0;
     painter.line_segment([Pos2::new(x, rect.top()), Pos2::new(x, rect.bottom())], Stroke::new(2.0, ui.visuals().strong_text_color()));
     let mut out = Vec::new();
+    let frame_at = |x: f32| ((x - bar.left()) / bar.width() * frames as f32).floor().clamp(0.0, (frames - 1) as f32) as usize;
+    let band_y = rect.top() + 12.0..=rect.top() + 12.0 + BAND_H;
+    if annotate.on && response.drag_started() {
+        // An interval end under the pointer on the annotated band: drag it.
+        let p = ui.input(|i| i.pointer.press_origin()).filter(|p| band_y.contains(&p.y));
+        annotate.band_drag = p
+            .and_then(|p| {
+                doc.annotation().intervals.iter().enumerate().find_map(|(i, iv)| {
+                    let near = |f: usize, end: bool| (x_of(f + end as usize) - p.x).abs() <= 5.0;
+                    if near(iv.first, false) {
+                        Some((i, true))
+                    } else {
+                        near(iv.last, true).then_some((i, false))
+                    }
+                })
+            })
+            .map(|(i, first)| (i, first, annotate.new_group()));
+    }
+    if let (Some((index, first_end, group)), Some(p)) = (annotate.band_drag, response.interact_pointer_pos()) {
+        if let Some(iv) = doc.annotation().intervals.get(index) {
+            let f = frame_at(p.x);
+            let (first, last) = if first_end { (f.min(iv.last), iv.last) } else { (iv.first, f.max(iv.first)) };
+            if (first, last) != (iv.first, iv.last) {
+                out.push(AppCommand::Annotate { edit: Edit::SetInterval { index, first, last }, group: Some(group) });
+            }
+        }
+        if response.drag_stopped() {
+            annotate.band_drag = None;
+        }
+        return out;
+    }
     if response.clicked() || response.dragged() {
         if let Some(p) = response.interact_pointer_pos() {
-            let f = ((p.x - bar.left()) / bar.width() * frames as f32).floor().clamp(0.0, (frames - 1) as f32) as usize;
+            let f = frame_at(p.x);
             if f != doc.requested {
                 out.push(AppCommand::GoTo(f));
             }

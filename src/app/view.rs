@@ -77,6 +77,42 @@ pub struct ViewState {
     pub pick_start_in_image: Option<Pos2>,
     /// The frame view's rectangle on screen in the last frame.
     pub last_view_on_screen: Option<Rect>,
+    pub annotate: AnnotateState,
+}
+
+/// Annotation mode: what is selected and what a drag is doing.
+#[derive(Clone, Debug)]
+pub struct AnnotateState {
+    pub on: bool,
+    pub selected_box: Option<usize>,
+    /// The colour a new box gets.
+    pub label: String,
+    pub drag: Option<BoxDrag>,
+    /// An interval end being dragged on the timeline: (interval, first end?, group).
+    pub band_drag: Option<(usize, bool, u64)>,
+    next_group: u64,
+}
+
+impl Default for AnnotateState {
+    fn default() -> Self {
+        Self { on: false, selected_box: None, label: "red".into(), drag: None, band_drag: None, next_group: 1 }
+    }
+}
+
+impl AnnotateState {
+    /// A fresh undo group for one drag.
+    pub fn new_group(&mut self) -> u64 {
+        self.next_group += 1;
+        self.next_group
+    }
+}
+
+#[derive(Clone, Debug)]
+pub enum BoxDrag {
+    /// Resizing or moving box `index` from its shape when the drag began.
+    Edit { index: usize, handle: crate::annotation::boxes::Handle, start_in_image: Pos2, original: crate::geometry::BoxPx, group: u64 },
+    /// Drawing a new box from this corner.
+    Draw { start_in_image: Pos2 },
 }
 
 #[cfg(test)]

@@ -1,0 +1,320 @@
+//! The annotation editor: every change to a document as an [`Edit`], with
+//! undo and redo, validation before anything is accepted, and saving
+//! (atomic; a failed save leaves the previous file and keeps the edits).
+//! Drags coalesce into one undo step through a group number.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use super::doc::{AmbiguityClass, AnnotatedObject, AnnotationDoc, Interval};
+use crate::fsutil::write_atomic;
+use crate::geometry::BoxPx;
+
+/// Edits are written this long after the last one.
+pub const AUTOSAVE_DELAY: Duration = Duration::from_millis(800);
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Edit {
+    AddBox {
+        color: String,
+        bbox: BoxPx,
+    },
+    SetBox {
+        index: usize,
+        bbox: BoxPx,
+    },
+    RemoveBox {
+        index: usize,
+    },
+    SetColor {
+        index: usize,
+        color: String,
+    },
+    /// `[`: pointing at `object` starts at `frame`.
+    MarkFirst {
+        object: String,
+        frame: usize,
+    },
+    /// `]`: pointing at `object` ends at `frame`.
+    MarkLast {
+        object: String,
+        frame: usize,
+    },
+    SetInterval {
+        index: usize,
+        first: usize,
+        last: usize,
+    },
+    RemoveInterval {
+        index: usize,
+    },
+    SetConfiguration(String),
+    SetClass(AmbiguityClass),
+    /// The whole document (an import).
+    Replace(Box<AnnotationDoc>),
+}
+
+pub struct AnnotationEditor {
+    doc: AnnotationDoc,
+    /// Where saves go; `None` until a path is chosen.
+    pub path: Option<PathBuf>,
+    /// The colours boxes may have.
+    pub colors: Vec<String>,
+    saved: Option<AnnotationDoc>,
+    undo: Vec<(AnnotationDoc, Option<u64>)>,
+    redo: Vec<AnnotationDoc>,
+    changed_at: Option<Instant>,
+    /// The last save's failure, until a save succeeds.
+    pub save_error: Option<String>,
+}
+
+const UNDO_MAX: usize = 500;
+
+impl AnnotationEditor {
+    /// `doc` as loaded from `path` (or new): nothing to save until an edit.
+    pub fn new(doc: AnnotationDoc, path: Option<PathBuf>, colors: Vec<String>) -> Self {
+        let saved = Some(doc.clone());
+        Self { doc, path, colors, saved, undo: Vec::new(), redo: Vec::new(), changed_at: None, save_error: None }
+    }
+
+    pub fn doc(&self) -> &AnnotationDoc {
+        &self.doc
+    }
+
+    /// Applies `edit` as its own undo step.
+    pub fn apply(&mut self, edit: Edit, now: Instant) -> Result<(), String> {
+        self.apply_in(edit, None, now)
+    }
+
+    /// Applies `edit`; consecutive edits of the same `group` (one drag) are
+    /// one undo step. Nothing changes when the result would be invalid.
+    pub fn apply_in(&mut self, edit: Edit, group: Option<u64>, now: Instant) -> Result<(), String> {
+        let mut next = self.doc.clone();
+        apply_to(&mut next, edit)?;
+        let colors: Vec<&str> = self.colors.iter().map(String::as_str).collect();
+        next.validate(&colors)?;
+        if next == self.doc {
+            return Ok(());
+        }
+        let same_group = group.is_some() && self.undo.last().is_some_and(|(_, g)| *g == group);
+        if !same_group {
+            self.undo.push((self.doc.clone(), group));
+            if self.undo.len() > UNDO_MAX {
+                self.undo.remove(0);
+            }
+        }
+        self.redo.clear();
+        self.doc = next;
+        self.changed_at = Some(now);
+        Ok(())
+    }
+
+    pub fn can_undo(&self) -> bool {
+        !self.undo.is_empty()
+    }
+
+    pub fn can_redo(&self) -> bool {
+        !self.redo.is_empty()
+    }
+
+    pub fn undo(&mut self, now: Instant) -> bool {
+        let Some((prev, _)) = self.undo.pop() else { return false };
+        self.redo.push(std::mem::replace(&mut self.doc, prev));
+        self.changed_at = Some(now);
+        true
+    }
+
+    pub fn redo(&mut self, now: Instant) -> bool {
+        let Some(next) = self.redo.pop() else { return false };
+        self.undo.push((std::mem::replace(&mut self.doc, next), None));
+        self.changed_at = Some(now);
+        true
+    }
+
+    /// Edits not on disk yet.
+    pub fn is_unsaved(&self) -> bool {
+        self.saved.as_ref() != Some(&self.doc)
+    }
+
+    /// An autosave is due: unsaved edits, a path, and quiet for the delay.
+    pub fn autosave_due(&self, now: Instant) -> bool {
+        self.path.is_some() && self.is_unsaved() && self.changed_at.is_some_and(|t| now.duration_since(t) >= AUTOSAVE_DELAY)
+    }
+
+    /// Writes the document to its path, atomically.
+    pub fn save(&mut self) -> Result<(), String> {
+        let Some(path) = self.path.clone() else { return Err("choose where to save the annotation first (Save as…)".into()) };
+        let result = self.write(&path);
+        self.changed_at = None;
+        match &result {
+            Ok(()) => {
+                self.saved = Some(self.doc.clone());
+                self.save_error = None;
+            }
+            Err(e) => self.save_error = Some(e.clone()),
+        }
+        result
+    }
+
+    /// Saves to `path` from now on.
+    pub fn save_as(&mut self, path: &Path) -> Result<(), String> {
+        self.path = Some(path.to_path_buf());
+        self.saved = None;
+        self.save()
+    }
+
+    fn write(&self, path: &Path) -> Result<(), String> {
+        let colors: Vec<&str> = self.colors.iter().map(String::as_str).collect();
+        self.doc.validate(&colors).map_err(|e| format!("{}: not saved: {e}", path.display()))?;
+        write_atomic(path, self.doc.to_json_pretty().as_bytes())
+            .map_err(|e| format!("{}: cannot save ({e}); the previous file is unchanged and the edits are kept", path.display()))
+    }
+}
+
+fn apply_to(doc: &mut AnnotationDoc, edit: Edit) -> Result<(), String> {
+    let boxes = doc.objects.len();
+    let check = |i: usize, n: usize, what: &str| if i < n { Ok(()) } else { Err(format!("no {what} {i}")) };
+    match edit {
+        Edit::AddBox { color, bbox } => doc.objects.push(AnnotatedObject { color, bbox }),
+        Edit::SetBox { index, bbox } => {
+            check(index, boxes, "box")?;
+            doc.objects[index].bbox = bbox;
+        }
+        Edit::RemoveBox { index } => {
+            check(index, boxes, "box")?;
+            let gone = doc.objects.remove(index).color;
+            // Its intervals point at nothing now.
+            doc.intervals.retain(|iv| iv.object != gone);
+        }
+        Edit::SetColor { index, color } => {
+            check(index, boxes, "box")?;
+            let old = std::mem::replace(&mut doc.objects[index].color, color.clone());
+            for iv in doc.intervals.iter_mut().filter(|iv| iv.object == old) {
+                iv.object = color.clone();
+            }
+        }
+        Edit::MarkFirst { object, frame } => {
+            match doc.intervals.iter_mut().find(|iv| iv.object == object && (iv.first..=iv.last).contains(&frame)) {
+                Some(iv) => iv.first = frame,
+                None => doc.intervals.push(Interval { object, first: frame, last: frame }),
+            }
+        }
+        Edit::MarkLast { object, frame } => {
+            // The latest interval of that object that starts at or before the frame.
+            let i = doc
+                .intervals
+                .iter()
+                .enumerate()
+                .filter(|(_, iv)| iv.object == object && iv.first <= frame)
+                .max_by_key(|(_, iv)| iv.first)
+                .map(|(i, _)| i);
+            match i {
+                Some(i) => doc.intervals[i].last = frame,
+                None => doc.intervals.push(Interval { object, first: frame, last: frame }),
+            }
+        }
+        Edit::SetInterval { index, first, last } => {
+            check(index, doc.intervals.len(), "interval")?;
+            let iv = &mut doc.intervals[index];
+            (iv.first, iv.last) = (first.min(last), first.max(last));
+        }
+        Edit::RemoveInterval { index } => {
+            check(index, doc.intervals.len(), "interval")?;
+            doc.intervals.remove(index);
+        }
+        Edit::SetConfiguration(name) => doc.configuration = name,
+        Edit::Replace(new) => *doc = *new,
+        Edit::SetClass(c) => {
+            doc.ambiguity_class = c;
+            doc.class_overridden = true;
+        }
+    }
+    doc.intervals.sort_by_key(|iv| (iv.first, iv.last));
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn colors() -> Vec<String> {
+        ["red", "yellow", "green"].map(String::from).to_vec()
+    }
+
+    fn editor(path: Option<PathBuf>) -> AnnotationEditor {
+        let mut d = AnnotationDoc::new("amb1_o2_r1_m", [700, 950]);
+        d.frames = Some(300);
+        AnnotationEditor::new(d, path, colors())
+    }
+
+    fn red_box() -> Edit {
+        Edit::AddBox { color: "red".into(), bbox: BoxPx::new(10.0, 10.0, 50.0, 60.0) }
+    }
+
+    #[test]
+    fn undo_and_redo_walk_the_edits_and_a_drag_is_one_step() {
+        let now = Instant::now();
+        let mut e = editor(None);
+        e.apply(red_box(), now).unwrap();
+        for k in 1..=5 {
+            e.apply_in(Edit::SetBox { index: 0, bbox: BoxPx::new(10.0 + k as f64, 10.0, 50.0, 60.0) }, Some(7), now).unwrap();
+        }
+        assert_eq!(e.doc().objects[0].bbox.x1, 15.0);
+        assert!(e.undo(now));
+        assert_eq!(e.doc().objects[0].bbox.x1, 10.0, "the whole drag undone at once");
+        assert!(e.undo(now));
+        assert!(e.doc().objects.is_empty());
+        assert!(!e.undo(now));
+        assert!(e.redo(now) && e.redo(now));
+        assert_eq!(e.doc().objects[0].bbox.x1, 15.0);
+        assert!(!e.redo(now));
+    }
+
+    #[test]
+    fn brackets_mark_an_interval_and_invalid_edits_change_nothing() {
+        let now = Instant::now();
+        let mut e = editor(None);
+        e.apply(red_box(), now).unwrap();
+        e.apply(Edit::MarkFirst { object: "red".into(), frame: 40 }, now).unwrap();
+        e.apply(Edit::MarkLast { object: "red".into(), frame: 90 }, now).unwrap();
+        assert_eq!(e.doc().intervals, vec![Interval { object: "red".into(), first: 40, last: 90 }]);
+        e.apply(Edit::MarkFirst { object: "red".into(), frame: 50 }, now).unwrap();
+        assert_eq!((e.doc().intervals[0].first, e.doc().intervals[0].last), (50, 90), "[ inside an interval moves its start");
+        let before = e.doc().clone();
+        assert!(e.apply(red_box(), now).unwrap_err().contains("second red"));
+        assert!(e.apply(Edit::MarkLast { object: "red".into(), frame: 400 }, now).unwrap_err().contains("past the recording"));
+        assert!(e.apply(Edit::AddBox { color: "blue".into(), bbox: BoxPx::new(0.0, 0.0, 5.0, 5.0) }, now).is_err());
+        assert_eq!(e.doc(), &before);
+        e.apply(Edit::RemoveBox { index: 0 }, now).unwrap();
+        assert!(e.doc().intervals.is_empty(), "a removed box takes its intervals");
+    }
+
+    #[test]
+    fn autosave_writes_after_the_delay_and_a_failed_write_keeps_the_old_file() {
+        let dir = std::env::temp_dir().join(format!("deixis-editor-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("rec.avi.deixis.json");
+        let t0 = Instant::now();
+        let mut e = editor(Some(path.clone()));
+        e.apply(red_box(), t0).unwrap();
+        assert!(e.is_unsaved() && !e.autosave_due(t0));
+        assert!(e.autosave_due(t0 + AUTOSAVE_DELAY));
+        e.save().unwrap();
+        assert!(!e.is_unsaved());
+        assert_eq!(AnnotationDoc::load(&path).unwrap().objects.len(), 1);
+        // Block the temporary file's place: the write fails.
+        let before = std::fs::read(&path).unwrap();
+        let blocker = dir.join(format!(".rec.avi.deixis.json.tmp-{}", std::process::id()));
+        std::fs::create_dir_all(blocker.join("x")).unwrap();
+        e.apply(Edit::SetConfiguration("renamed".into()), t0).unwrap();
+        let err = e.save().unwrap_err();
+        assert!(err.contains("previous file is unchanged"), "{err}");
+        assert_eq!(std::fs::read(&path).unwrap(), before);
+        assert!(e.is_unsaved() && e.save_error.is_some(), "the edit is kept and marked unsaved");
+        std::fs::remove_dir_all(&blocker).unwrap();
+        e.save().unwrap();
+        assert_eq!(AnnotationDoc::load(&path).unwrap().configuration, "renamed");
+        let _ = std::fs::remove_dir_all(dir);
+    }
+}

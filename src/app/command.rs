@@ -18,6 +18,9 @@ pub enum PathPurpose {
     ExportAnnotationCsv,
     ImportAnnotationJson,
     ExportAnnotationJson,
+    ExportGwrJson,
+    /// A folder for the authors' npy layout.
+    ExportGwrNpy,
 }
 
 impl PathPurpose {
@@ -33,6 +36,8 @@ impl PathPurpose {
             PathPurpose::ExportAnnotationCsv => "Export the annotation as the authors' CSV",
             PathPurpose::ImportAnnotationJson => "Import an annotation (deixis JSON)",
             PathPurpose::ExportAnnotationJson => "Export the annotation (deixis JSON)",
+            PathPurpose::ExportGwrJson => "Export the trained GWR (deixis JSON)",
+            PathPurpose::ExportGwrNpy => "Export the trained GWR (folder for the authors' npy files)",
         }
     }
 
@@ -84,4 +89,10 @@ pub enum AppCommand {
     Undo,
     Redo,
     SaveAnnotation,
+    ToggleTraining,
+    StartTraining,
+    CancelTraining,
+    StopTrainingEarly,
+    /// The trained model becomes the viewer's GWR.
+    UseTrainedModel,
 }

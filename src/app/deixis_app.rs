@@ -75,6 +75,7 @@ pub struct DeixisApp {
     pub parameter_set_name: String,
     /// Timings in the status line (off in snapshot tests: they vary).
     pub show_timings: bool,
+    pub training: super::training::Training,
     ctx_slot: Arc<Mutex<Option<egui::Context>>>,
     wake: Wake,
 }
@@ -149,6 +150,7 @@ impl DeixisApp {
             chroma_plane: None,
             parameter_set_name: String::new(),
             show_timings: true,
+            training: Default::default(),
             ctx_slot,
             wake,
         }
@@ -273,6 +275,9 @@ impl DeixisApp {
                 }
             }
         }
+        if let Some(e) = self.training.update() {
+            self.messages.error(e);
+        }
         if let Some(doc) = &mut self.doc {
             doc.update(now);
             for m in doc.take_messages() {
@@ -392,6 +397,7 @@ impl DeixisApp {
             },
             PathPurpose::LoadSkin => self.load_skin(&path),
             PathPurpose::LoadGwr => self.load_gwr(&path),
+            PathPurpose::ExportGwrJson | PathPurpose::ExportGwrNpy => self.export_model(purpose, &path),
             annotation => {
                 if let Err(e) = self.annotation_file(annotation, &path) {
                     self.messages.error(e);
@@ -525,6 +531,65 @@ impl DeixisApp {
                 }
             }
             AppCommand::SaveAnnotation => self.save_annotation(),
+            AppCommand::ToggleTraining => self.training.open = !self.training.open,
+            AppCommand::StartTraining => {
+                let entries = self.training_entries();
+                let cache = self.dataset.as_ref().map(|d| d.path.join(".deixis-cache"));
+                self.training.start(entries, self.analyzer(), cache, self.wake.clone());
+            }
+            AppCommand::CancelTraining => {
+                if let Some(j) = &self.training.job {
+                    j.cancel();
+                }
+            }
+            AppCommand::StopTrainingEarly => {
+                if let Some(j) = &self.training.job {
+                    j.stop_early();
+                }
+            }
+            AppCommand::UseTrainedModel => {
+                if let Some(m) = self.training.model.clone() {
+                    self.gwr = Some(m.clone());
+                    self.settings.gwr_model = None;
+                    if let Some(d) = &mut self.doc {
+                        d.set_gwr(Some(m));
+                    }
+                }
+            }
+        }
+    }
+
+    /// What training learns from: the open dataset's recordings, or the open
+    /// recording when its annotation is saved.
+    pub fn training_entries(&self) -> Vec<crate::dataset::Entry> {
+        if let Some(ds) = &self.dataset {
+            return ds.entries.iter().filter(|e| e.recording.exists() && !e.annotation.intervals.is_empty()).cloned().collect();
+        }
+        let Some(d) = &self.doc else { return Vec::new() };
+        match (&d.path, &d.editor.path) {
+            (Some(recording), Some(annotation_path)) if !d.annotation().intervals.is_empty() => {
+                vec![crate::dataset::Entry {
+                    recording: recording.clone(),
+                    annotation_path: annotation_path.clone(),
+                    annotation: d.annotation().clone(),
+                }]
+            }
+            _ => Vec::new(),
+        }
+    }
+
+    fn export_model(&mut self, purpose: PathPurpose, path: &Path) {
+        let Some(m) = self.training.model.clone().or_else(|| self.gwr.clone()) else {
+            self.messages.error("no GWR model to export: train one or load one");
+            return;
+        };
+        let result = match purpose {
+            PathPurpose::ExportGwrNpy => crate::gwr::npy_io::export_npy(&m, path).map_err(|e| e.to_string()),
+            _ => m.save(path).map_err(|e| e.to_string()),
+        };
+        match result {
+            Ok(()) => self.messages.info(format!("model written to {}", path.display())),
+            Err(e) => self.messages.error(e),
         }
     }
 
@@ -623,6 +688,7 @@ impl DeixisApp {
         let mut commands = super::shortcuts::shortcuts(&ctx, &mut self.settings.layers, target);
         commands.extend(super::shortcuts::dropped_files(&ctx));
         commands.extend(super::panels_ui(ui, self));
+        commands.extend(super::training_panel::training_panel_ui(&ctx, self));
         for c in commands {
             self.apply(c);
         }

@@ -8,6 +8,7 @@ use super::command::AppCommand;
 use super::layers::{Layer, LayerSettings};
 use super::overlay::{ground_truth, Overlay, Primitive};
 use super::textures::FrameTextures;
+use super::topology::{topology_overlay, Topology};
 use super::view::ViewTransform;
 use super::DeixisApp;
 
@@ -60,13 +61,37 @@ pub fn frame_view_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand> 
     let layers = &app.settings.layers;
     draw_textures(&painter, textures, layers, t.image_rect_on_screen(view, size_px));
     let gt = ground_truth(doc.annotation(), shown.frame);
-    draw_overlay(&painter, &[&shown.overlay, &gt], layers, |p| t.screen_from_image(view, p));
+    let (topo, hovered_node) = topology_ui(app, t, layers.effective_opacity(Layer::GwrTopology) > 0.0);
+    draw_overlay(&painter, &[&shown.overlay, &gt, &topo], layers, |p| t.screen_from_image(view, p));
+    app.view.hovered_node = hovered_node;
     if let Some(color) = picking {
         out.extend(eyedropper_ui(ui, &response, &painter, app, color, view, t));
     } else if annotating {
         out.extend(super::annotate_view::annotate_view_ui(ui, &response, &painter, app, view, t));
     }
     out
+}
+
+/// The GWR topology to draw: the network being trained, else the viewer's
+/// model (then with this frame's BMU and union); the hovered node is kept.
+fn topology_ui(app: &DeixisApp, t: ViewTransform, visible: bool) -> (Overlay, Option<usize>) {
+    let live = app.training.live.as_ref().filter(|_| app.training.running());
+    let (network, normalization, frame_size, verdict) = match (live, &app.gwr) {
+        (Some((n, f, s)), _) => (n, f, *s, None),
+        (None, Some(m)) => (
+            &m.network,
+            &m.normalization,
+            m.frame_size,
+            app.doc.as_ref().and_then(|d| d.shown.as_ref()).and_then(|s| s.analysis.gwr.as_ref()),
+        ),
+        (None, None) => return (Overlay::default(), None),
+    };
+    if !visible {
+        return (Overlay::default(), None);
+    }
+    let topo = Topology { network, normalization, frame_size };
+    let hovered = app.view.hover_in_image.and_then(|p| topo.node_at(p, 6.0 / t.screen_per_image_px));
+    (topology_overlay(&topo, verdict, app.view.node_colour, hovered), hovered)
 }
 
 fn draw_textures(painter: &egui::Painter, tex: &FrameTextures, layers: &LayerSettings, image_rect: Rect) {

@@ -19,12 +19,13 @@ pub enum Layer {
     Fingertips,
     PointingArray,
     Gwr,
+    GwrTopology,
     GroundTruth,
 }
 
 impl Layer {
     /// Drawing order, bottom to top.
-    pub const ALL: [Layer; 13] = [
+    pub const ALL: [Layer; 14] = [
         Layer::Frame,
         Layer::SkinRaw,
         Layer::SkinClean,
@@ -37,6 +38,7 @@ impl Layer {
         Layer::Fingertips,
         Layer::PointingArray,
         Layer::Gwr,
+        Layer::GwrTopology,
         Layer::GroundTruth,
     ];
 
@@ -54,13 +56,14 @@ impl Layer {
             Layer::Fingertips => "Fingertip clusters",
             Layer::PointingArray => "Pointing array (φ)",
             Layer::Gwr => "GWR (BMU, union A)",
+            Layer::GwrTopology => "GWR topology",
             Layer::GroundTruth => "Ground truth",
         }
     }
 
     /// The key that solos this layer (the frame has none).
     pub fn solo_key(self) -> Option<&'static str> {
-        const KEYS: [&str; 12] = ["1", "2", "3", "4", "5", "6", "7", "8", "9", "0", "G", "T"];
+        const KEYS: [&str; 13] = ["1", "2", "3", "4", "5", "6", "7", "8", "9", "0", "G", "N", "T"];
         Layer::ALL.iter().position(|&l| l == self).and_then(|i| i.checked_sub(1)).map(|i| KEYS[i])
     }
 

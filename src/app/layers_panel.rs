@@ -1,8 +1,9 @@
 //! The layers panel: visibility, opacity and solo per layer, in drawing order.
 
 use super::layers::{Layer, LayerSettings};
+use super::topology::NodeColour;
 
-pub fn layers_panel_ui(ui: &mut egui::Ui, layers: &mut LayerSettings) {
+pub fn layers_panel_ui(ui: &mut egui::Ui, layers: &mut LayerSettings, node_colour: &mut NodeColour) {
     ui.heading("Layers");
     if let Some(s) = layers.solo {
         ui.horizontal(|ui| {
@@ -31,4 +32,9 @@ pub fn layers_panel_ui(ui: &mut egui::Ui, layers: &mut LayerSettings) {
         }
     });
     ui.checkbox(&mut layers.labels, "Labels (drawn last)");
+    ui.horizontal(|ui| {
+        ui.label("GWR nodes by");
+        ui.radio_value(node_colour, NodeColour::Habituation, "habituation");
+        ui.radio_value(node_colour, NodeColour::Activation, "activation");
+    });
 }

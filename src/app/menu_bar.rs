@@ -19,6 +19,11 @@ pub fn menu_bar_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand> {
                 out.push(AppCommand::OneToOne);
             }
             ui.separator();
+            if ui.button("Train a GWR…").clicked() {
+                out.push(AppCommand::ToggleTraining);
+                ui.close();
+            }
+            ui.separator();
             ui.radio_value(&mut app.settings.play_mode, PlayMode::EveryFrame, "Play every frame");
             ui.radio_value(&mut app.settings.play_mode, PlayMode::RealTime, "Play in real time");
         });

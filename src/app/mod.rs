@@ -31,6 +31,9 @@ pub mod settings;
 pub mod shortcuts;
 pub mod textures;
 pub mod timeline;
+pub mod topology;
+pub mod training;
+pub mod training_panel;
 pub mod view;
 
 pub use deixis_app::{DeixisApp, Launch};
@@ -57,7 +60,7 @@ pub fn panels_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand> {
     });
     egui::Panel::right("inspect").resizable(true).default_size(290.0).show(ui, |ui| {
         egui::ScrollArea::vertical().id_salt("inspect_scroll").show(ui, |ui| {
-            layers_panel::layers_panel_ui(ui, &mut app.settings.layers);
+            layers_panel::layers_panel_ui(ui, &mut app.settings.layers, &mut app.view.node_colour);
             ui.separator();
             inspector_panel::inspector_panel_ui(ui, app);
         });

@@ -78,6 +78,9 @@ pub struct ViewState {
     /// The frame view's rectangle on screen in the last frame.
     pub last_view_on_screen: Option<Rect>,
     pub annotate: AnnotateState,
+    /// The GWR node under the cursor, and how nodes are coloured.
+    pub hovered_node: Option<usize>,
+    pub node_colour: super::topology::NodeColour,
 }
 
 /// Annotation mode: what is selected and what a drag is doing.

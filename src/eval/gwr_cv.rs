@@ -106,7 +106,9 @@ pub fn split_folds(recs: &[RecordingFeatures], k: usize, seed: u64) -> Result<Ve
     Ok(folds)
 }
 
-fn training_data(recs: &[RecordingFeatures], train: &[usize]) -> (Vec<Vec<f64>>, Vec<[f64; 4]>, [u32; 2]) {
+/// Training rows of the recordings `train`: features, target boxes divided
+/// by the frame size, and the frame size.
+pub fn training_data(recs: &[RecordingFeatures], train: &[usize]) -> (Vec<Vec<f64>>, Vec<[f64; 4]>, [u32; 2]) {
     let frame = recs.first().map(|r| r.annotation.frame_size).unwrap_or([700, 950]);
     let (w, h) = (frame[0] as f64, frame[1] as f64);
     let (mut xs, mut labels) = (Vec::new(), Vec::new());

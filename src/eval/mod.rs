@@ -7,6 +7,7 @@ pub mod gwr_cv;
 pub mod markdown;
 pub mod metrics;
 pub mod plots;
+pub mod training;
 
 use std::sync::atomic::AtomicUsize;
 

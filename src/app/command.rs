@@ -21,6 +21,9 @@ pub enum PathPurpose {
     ExportGwrJson,
     /// A folder for the authors' npy layout.
     ExportGwrNpy,
+    ExportEvalMarkdown,
+    ExportEvalCsv,
+    ExportEvalJson,
 }
 
 impl PathPurpose {
@@ -38,6 +41,9 @@ impl PathPurpose {
             PathPurpose::ExportAnnotationJson => "Export the annotation (deixis JSON)",
             PathPurpose::ExportGwrJson => "Export the trained GWR (deixis JSON)",
             PathPurpose::ExportGwrNpy => "Export the trained GWR (folder for the authors' npy files)",
+            PathPurpose::ExportEvalMarkdown => "Export the evaluation (Markdown)",
+            PathPurpose::ExportEvalCsv => "Export the evaluation tables (CSV)",
+            PathPurpose::ExportEvalJson => "Export the evaluation (JSON)",
         }
     }
 
@@ -95,4 +101,13 @@ pub enum AppCommand {
     StopTrainingEarly,
     /// The trained model becomes the viewer's GWR.
     UseTrainedModel,
+    ToggleEvaluation,
+    StartEvaluation,
+    CancelEvaluation,
+    SelectEvalCell(super::evaluation::Cell),
+    /// Recording `entry` of the evaluated list, at `frame`.
+    OpenEntryAt {
+        entry: usize,
+        frame: usize,
+    },
 }

@@ -76,6 +76,7 @@ pub struct DeixisApp {
     /// Timings in the status line (off in snapshot tests: they vary).
     pub show_timings: bool,
     pub training: super::training::Training,
+    pub evaluation: super::evaluation::Evaluation,
     ctx_slot: Arc<Mutex<Option<egui::Context>>>,
     wake: Wake,
 }
@@ -151,6 +152,7 @@ impl DeixisApp {
             parameter_set_name: String::new(),
             show_timings: true,
             training: Default::default(),
+            evaluation: Default::default(),
             ctx_slot,
             wake,
         }
@@ -278,6 +280,9 @@ impl DeixisApp {
         if let Some(e) = self.training.update() {
             self.messages.error(e);
         }
+        if let Some(e) = self.evaluation.update() {
+            self.messages.error(e);
+        }
         if let Some(doc) = &mut self.doc {
             doc.update(now);
             for m in doc.take_messages() {
@@ -398,6 +403,9 @@ impl DeixisApp {
             PathPurpose::LoadSkin => self.load_skin(&path),
             PathPurpose::LoadGwr => self.load_gwr(&path),
             PathPurpose::ExportGwrJson | PathPurpose::ExportGwrNpy => self.export_model(purpose, &path),
+            PathPurpose::ExportEvalMarkdown | PathPurpose::ExportEvalCsv | PathPurpose::ExportEvalJson => {
+                self.export_evaluation(purpose, &path)
+            }
             annotation => {
                 if let Err(e) = self.annotation_file(annotation, &path) {
                     self.messages.error(e);
@@ -532,6 +540,36 @@ impl DeixisApp {
             }
             AppCommand::SaveAnnotation => self.save_annotation(),
             AppCommand::ToggleTraining => self.training.open = !self.training.open,
+            AppCommand::ToggleEvaluation => self.evaluation.open = !self.evaluation.open,
+            AppCommand::StartEvaluation => match self.evaluation.grid(self.settings.params.gwr.clone()) {
+                Ok(grid) => {
+                    let entries = self.evaluation_entries();
+                    let cache = self.dataset.as_ref().map(|d| d.path.join(".deixis-cache"));
+                    let (analyzer, wake, method) = (self.analyzer(), self.wake.clone(), self.evaluation.method);
+                    self.evaluation.status = format!("evaluating {} recordings…", entries.len());
+                    self.evaluation.job = Some(crate::eval::job::EvalJob::start(entries, analyzer, method, grid, cache, wake));
+                }
+                Err(e) => self.messages.error(format!("evaluation: {e}")),
+            },
+            AppCommand::CancelEvaluation => {
+                if let Some(j) = &self.evaluation.job {
+                    j.cancel();
+                }
+            }
+            AppCommand::SelectEvalCell(cell) => {
+                let pp = self.settings.params.gwr.clone();
+                self.evaluation.select(cell, self.gwr.as_ref(), &pp);
+            }
+            AppCommand::OpenEntryAt { entry, frame } => {
+                let Some(rec) = self.evaluation_entries().get(entry).map(|e| e.recording.clone()) else { return };
+                let i = self.dataset.as_ref().and_then(|ds| ds.entries.iter().position(|e| e.recording == rec));
+                if let Some(i) = i {
+                    if self.doc.as_ref().and_then(|d| d.path.as_ref()) != Some(&rec) {
+                        self.open_dataset_entry(i);
+                    }
+                    self.go_to(frame);
+                }
+            }
             AppCommand::StartTraining => {
                 let entries = self.training_entries();
                 let cache = self.dataset.as_ref().map(|d| d.path.join(".deixis-cache"));
@@ -556,6 +594,24 @@ impl DeixisApp {
                     }
                 }
             }
+        }
+    }
+
+    /// What the evaluation runs on: every recording of the open dataset.
+    pub fn evaluation_entries(&self) -> Vec<crate::dataset::Entry> {
+        self.dataset.as_ref().map(|ds| ds.entries.iter().filter(|e| e.recording.exists()).cloned().collect()).unwrap_or_default()
+    }
+
+    fn export_evaluation(&mut self, purpose: PathPurpose, path: &Path) {
+        let Some((report, _)) = &self.evaluation.result else { return };
+        let text = match purpose {
+            PathPurpose::ExportEvalMarkdown => crate::eval::markdown::to_markdown(report),
+            PathPurpose::ExportEvalCsv => crate::eval::job::report_csv(report),
+            _ => serde_json::to_string_pretty(report).unwrap_or_default(),
+        };
+        match crate::fsutil::write_atomic(path, text.as_bytes()) {
+            Ok(()) => self.messages.info(format!("evaluation written to {}", path.display())),
+            Err(e) => self.messages.error(format!("{}: cannot write: {e}", path.display())),
         }
     }
 
@@ -689,6 +745,7 @@ impl DeixisApp {
         commands.extend(super::shortcuts::dropped_files(&ctx));
         commands.extend(super::panels_ui(ui, self));
         commands.extend(super::training_panel::training_panel_ui(&ctx, self));
+        commands.extend(super::evaluation_panel::evaluation_panel_ui(&ctx, self));
         for c in commands {
             self.apply(c);
         }

@@ -23,6 +23,10 @@ pub fn menu_bar_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand> {
                 out.push(AppCommand::ToggleTraining);
                 ui.close();
             }
+            if ui.button("Evaluation…").clicked() {
+                out.push(AppCommand::ToggleEvaluation);
+                ui.close();
+            }
             ui.separator();
             ui.radio_value(&mut app.settings.play_mode, PlayMode::EveryFrame, "Play every frame");
             ui.radio_value(&mut app.settings.play_mode, PlayMode::RealTime, "Play in real time");

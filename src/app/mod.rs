@@ -11,6 +11,8 @@ pub mod bench;
 pub mod command;
 pub mod deixis_app;
 pub mod document;
+pub mod evaluation;
+pub mod evaluation_panel;
 pub mod eyedropper;
 pub mod frame_view;
 pub mod inspector_panel;

@@ -4,6 +4,7 @@
 pub mod array;
 pub mod extract;
 pub mod gwr_cv;
+pub mod job;
 pub mod markdown;
 pub mod metrics;
 pub mod plots;

@@ -1,0 +1,80 @@
+//! The evaluation window on a tiny dataset: the tables per class for the
+//! array and the GWR, a cell's frames, jumping to one, and export.
+#![cfg(feature = "app")]
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use deixis::app::command::{AppCommand, PathPurpose};
+use deixis::app::settings::Settings;
+use deixis::app::DeixisApp;
+use egui_kittest::kittest::Queryable;
+use egui_kittest::{Harness, SnapshotOptions};
+
+fn tiny_dataset() -> PathBuf {
+    let dir = std::env::temp_dir().join("deixis-ui-eval-dataset");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/reenactment");
+    for name in ["amb1_o2_r1_li5", "amb1_o2_r1_m", "amb1_o2_r1_re5"] {
+        for ext in [".scenario.json", ".scenario.json.deixis.json"] {
+            std::fs::copy(src.join(format!("{name}{ext}")), dir.join(format!("{name}{ext}"))).unwrap();
+        }
+    }
+    dir
+}
+
+#[test]
+fn the_tables_appear_and_a_cell_lists_frames_to_jump_to() {
+    let dir = tiny_dataset();
+    let mut app = DeixisApp::on_path(Settings::default(), &dir, 0).unwrap();
+    assert!(app.settle(Duration::from_secs(120)));
+    app.show_timings = false;
+    let mut h = Harness::builder().with_size([1360.0, 900.0]).wgpu().build_ui_state(|ui, app: &mut DeixisApp| app.ui_root(ui), app);
+    h.run_steps(2);
+    h.get_by_label("View").click();
+    h.run_steps(4);
+    h.get_by_label("Evaluation…").click();
+    h.run_steps(4);
+    assert!(h.state().evaluation.open);
+    // A small grid: one threshold, 5 epochs.
+    h.state_mut().evaluation.thresholds = "0.9".into();
+    h.state_mut().evaluation.epochs = "5".into();
+    h.get_by_label("run the evaluation").click();
+    h.run_steps(1);
+    let t = Instant::now();
+    while h.state().evaluation.running() && t.elapsed() < Duration::from_secs(300) {
+        h.run_steps(1);
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let (report, _) = h.state().evaluation.result.as_ref().expect("a report");
+    let tp = report.array.as_ref().unwrap().table.counts["a1"].tp;
+    assert!(tp > 0 && report.gwr.as_ref().is_some_and(|g| g.len() == 1));
+    h.run_steps(2);
+    // The a1 row's array TP count: click it.
+    h.get_all_by_label(&tp.to_string()).next().unwrap().click();
+    h.run_steps(2);
+    let e = &h.state().evaluation;
+    assert_eq!(e.frames.len(), tp, "the cell lists its frames");
+    let target = e.frames[3];
+    h.remove_cursor();
+    h.run_steps(1);
+    if let Err(err) = h.try_snapshot_options("evaluation_tables", &SnapshotOptions::new().threshold(0.6)) {
+        panic!("{err}");
+    }
+    h.state_mut().apply(AppCommand::OpenEntryAt { entry: target.recording, frame: target.frame });
+    assert!(h.state_mut().settle(Duration::from_secs(60)));
+    let doc = h.state().doc.as_ref().unwrap();
+    assert_eq!(doc.requested, target.frame);
+    assert!(doc.path.as_ref().unwrap().to_string_lossy().contains(&h.state().evaluation.result.as_ref().unwrap().1[target.recording].name));
+    let out = std::env::temp_dir().join(format!("deixis-ui-eval-out-{}", std::process::id()));
+    std::fs::create_dir_all(&out).unwrap();
+    for (p, f) in
+        [(PathPurpose::ExportEvalMarkdown, "r.md"), (PathPurpose::ExportEvalCsv, "r.csv"), (PathPurpose::ExportEvalJson, "r.json")]
+    {
+        h.state_mut().apply(AppCommand::UsePath(p, out.join(f)));
+        assert!(std::fs::metadata(out.join(f)).unwrap().len() > 100, "{f}");
+    }
+    let csv = std::fs::read_to_string(out.join("r.csv")).unwrap();
+    assert!(csv.contains("array,a1,") && csv.contains("gwr,a1,0.9,5"), "{csv}");
+}

@@ -27,9 +27,14 @@ fn fresh_recording(name: &str) -> PathBuf {
     dst
 }
 
-fn harness(path: &Path) -> Harness<'static, DeixisApp> {
+/// `autosave`: whether edits are written after the usual delay (snapshot
+/// tests turn it off so the unsaved marker does not depend on timing).
+fn harness(path: &Path, autosave: bool) -> Harness<'static, DeixisApp> {
     let mut app = DeixisApp::on_path(Settings::default(), path, 100).unwrap();
     assert!(app.settle(Duration::from_secs(120)));
+    if !autosave {
+        app.doc.as_mut().unwrap().editor.autosave_delay = Duration::from_secs(3600);
+    }
     app.show_timings = false;
     let mut h = Harness::builder().with_size([1360.0, 860.0]).wgpu().build_ui_state(|ui, app: &mut DeixisApp| app.ui_root(ui), app);
     h.run_steps(3);
@@ -73,7 +78,7 @@ fn boxes(h: &Harness<'_, DeixisApp>) -> Vec<[f64; 4]> {
 #[test]
 fn draw_resize_delete_undo_redo() {
     let path = fresh_recording("annotate-boxes");
-    let mut h = harness(&path);
+    let mut h = harness(&path, false);
     assert!(boxes(&h).is_empty());
     let (a, b) = (screen(&h, 100.0, 600.0), screen(&h, 180.0, 690.0));
     drag(&mut h, a, b);
@@ -119,7 +124,7 @@ fn draw_resize_delete_undo_redo() {
 #[test]
 fn brackets_mark_a_pointing_interval_and_its_end_drags_on_the_timeline() {
     let path = fresh_recording("annotate-interval");
-    let mut h = harness(&path);
+    let mut h = harness(&path, false);
     let (a, b) = (screen(&h, 300.0, 600.0), screen(&h, 380.0, 690.0));
     drag(&mut h, a, b);
     h.state_mut().apply(AppCommand::GoTo(30));
@@ -133,8 +138,10 @@ fn brackets_mark_a_pointing_interval_and_its_end_drags_on_the_timeline() {
     let ivs = h.state().doc.as_ref().unwrap().annotation().intervals.clone();
     assert_eq!(ivs.len(), 1);
     assert_eq!((ivs[0].object.as_str(), ivs[0].first, ivs[0].last), ("red", 30, 80));
+    // Frame 80 on screen before the picture is taken.
+    assert!(h.state_mut().settle(Duration::from_secs(60)));
     h.remove_cursor();
-    h.run_steps(1);
+    h.run_steps(3);
     snap(&mut h, "annotate_interval_band");
     // Drag the interval's end from frame 80 to frame 120 on the band.
     let bar = h.get_by_label("timeline").rect();
@@ -158,7 +165,7 @@ fn wait_autosave(h: &mut Harness<'_, DeixisApp>) {
 fn edits_reach_the_disk_after_the_autosave_delay_and_a_failed_write_keeps_the_old_file() {
     let path = fresh_recording("annotate-durable");
     let sidecar = deixis::annotation::doc::sidecar_path(&path);
-    let mut h = harness(&path);
+    let mut h = harness(&path, true);
     let (a, b) = (screen(&h, 100.0, 600.0), screen(&h, 180.0, 690.0));
     drag(&mut h, a, b);
     assert!(h.state().doc.as_ref().unwrap().editor.is_unsaved());
@@ -187,7 +194,7 @@ fn edits_reach_the_disk_after_the_autosave_delay_and_a_failed_write_keeps_the_ol
 #[test]
 fn detector_proposals_are_accepted_with_one_click() {
     let path = fresh_recording("annotate-propose");
-    let mut h = harness(&path);
+    let mut h = harness(&path, true);
     let found = h.state().doc.as_ref().unwrap().shown.as_ref().unwrap().analysis.objects.clone();
     assert!(!found.is_empty());
     let label = format!("accept {}", found[0].color);

@@ -154,3 +154,34 @@ fn a_recording_that_ends_early_is_reported_and_the_app_goes_on() {
     assert!(app.settle(Duration::from_secs(5)) || app.doc.as_ref().unwrap().is_fresh());
     assert_eq!(app.doc.as_ref().unwrap().shown.as_ref().unwrap().frame, 5, "earlier frames still show");
 }
+
+#[test]
+fn annotations_export_and_import_as_csv_and_json() {
+    use deixis::annotation::editor::Edit;
+    use deixis::geometry::BoxPx;
+    let dir = common::temp_dir("annotation-io");
+    let mut app = DeixisApp::on_path(Settings::default(), &scenario(), 0).unwrap();
+    assert!(app.settle(WAIT));
+    let original = app.doc.as_ref().unwrap().annotation().clone();
+    app.apply(AppCommand::UsePath(PathPurpose::ExportAnnotationCsv, dir.join("table.csv")));
+    app.apply(AppCommand::UsePath(PathPurpose::ExportAnnotationJson, dir.join("doc.json")));
+    assert!(dir.join("table.csv").exists() && dir.join("doc.json").exists(), "{}", errors(&app));
+    // Change it, then bring the exported versions back (each one undo step).
+    app.apply(AppCommand::Annotate { edit: Edit::RemoveBox { index: 0 }, group: None });
+    assert_ne!(app.doc.as_ref().unwrap().annotation(), &original);
+    app.apply(AppCommand::UsePath(PathPurpose::ImportAnnotationJson, dir.join("doc.json")));
+    assert_eq!(app.doc.as_ref().unwrap().annotation(), &original);
+    app.apply(AppCommand::Annotate { edit: Edit::SetBox { index: 0, bbox: BoxPx::new(1.0, 1.0, 9.0, 9.0) }, group: None });
+    app.apply(AppCommand::UsePath(PathPurpose::ImportAnnotationCsv, dir.join("table.csv")));
+    let back = app.doc.as_ref().unwrap().annotation();
+    assert_eq!((&back.objects, &back.intervals), (&original.objects, &original.intervals), "{}", errors(&app));
+    app.apply(AppCommand::Undo);
+    assert_eq!(app.doc.as_ref().unwrap().annotation().objects[0].bbox, BoxPx::new(1.0, 1.0, 9.0, 9.0), "an import is undoable");
+    // A CSV without this configuration: a message, nothing changes.
+    std::fs::write(dir.join("other.csv"), std::fs::read_to_string(dir.join("table.csv")).unwrap().replace("amb2_o3_r2_li5", "amb9_zz"))
+        .unwrap();
+    let before = app.doc.as_ref().unwrap().annotation().clone();
+    app.apply(AppCommand::UsePath(PathPurpose::ImportAnnotationCsv, dir.join("other.csv")));
+    assert_eq!(app.doc.as_ref().unwrap().annotation(), &before);
+    assert!(errors(&app).contains("no row for configuration \"amb2_o3_r2_li5\""), "{}", errors(&app));
+}

@@ -85,6 +85,10 @@ pub struct AnnotationDoc {
     pub intervals: Vec<Interval>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub source_row: Option<usize>,
+    /// Colours beyond the authors' three that this document declares (the
+    /// viewer adds a colour here when a box gets one).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub colors: Vec<String>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -113,6 +117,7 @@ impl AnnotationDoc {
             objects: Vec::new(),
             intervals: Vec::new(),
             source_row: None,
+            colors: Vec::new(),
         }
     }
 
@@ -170,6 +175,11 @@ impl AnnotationDoc {
         Ok(())
     }
 
+    /// The authors' colours and those the document declares.
+    pub fn allowed_colors(&self) -> Vec<&str> {
+        KNOWN_COLORS.iter().copied().chain(self.colors.iter().map(String::as_str)).collect()
+    }
+
     pub fn to_json_pretty(&self) -> String {
         serde_json::to_string_pretty(self).unwrap_or_else(|e| unreachable!("annotations serialise: {e}"))
     }
@@ -177,7 +187,7 @@ impl AnnotationDoc {
     /// Saves atomically after validating: a failed save leaves the old file.
     pub fn save(&self, path: &Path) -> Result<(), AnnotationError> {
         let p = path.display().to_string();
-        self.validate(&KNOWN_COLORS).map_err(|reason| AnnotationError::Invalid { path: p.clone(), reason })?;
+        self.validate(&self.allowed_colors()).map_err(|reason| AnnotationError::Invalid { path: p.clone(), reason })?;
         write_atomic(path, self.to_json_pretty().as_bytes()).map_err(|source| AnnotationError::Write { path: p, source })
     }
 
@@ -186,7 +196,7 @@ impl AnnotationDoc {
         let text = std::fs::read_to_string(path).map_err(|source| AnnotationError::Read { path: p.clone(), source })?;
         let doc: AnnotationDoc =
             serde_json::from_str(&text).map_err(|e| AnnotationError::Invalid { path: p.clone(), reason: e.to_string() })?;
-        doc.validate(&KNOWN_COLORS).map_err(|reason| AnnotationError::Invalid { path: p, reason })?;
+        doc.validate(&doc.allowed_colors()).map_err(|reason| AnnotationError::Invalid { path: p, reason })?;
         Ok(doc)
     }
 }

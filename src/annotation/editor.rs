@@ -66,6 +66,8 @@ pub struct AnnotationEditor {
     changed_at: Option<Instant>,
     /// The last save's failure, until a save succeeds.
     pub save_error: Option<String>,
+    /// Quiet time before an autosave ([`AUTOSAVE_DELAY`]).
+    pub autosave_delay: Duration,
 }
 
 const UNDO_MAX: usize = 500;
@@ -74,7 +76,17 @@ impl AnnotationEditor {
     /// `doc` as loaded from `path` (or new): nothing to save until an edit.
     pub fn new(doc: AnnotationDoc, path: Option<PathBuf>, colors: Vec<String>) -> Self {
         let saved = Some(doc.clone());
-        Self { doc, path, colors, saved, undo: Vec::new(), redo: Vec::new(), changed_at: None, save_error: None }
+        Self {
+            doc,
+            path,
+            colors,
+            saved,
+            undo: Vec::new(),
+            redo: Vec::new(),
+            changed_at: None,
+            save_error: None,
+            autosave_delay: AUTOSAVE_DELAY,
+        }
     }
 
     pub fn doc(&self) -> &AnnotationDoc {
@@ -138,7 +150,7 @@ impl AnnotationEditor {
 
     /// An autosave is due: unsaved edits, a path, and quiet for the delay.
     pub fn autosave_due(&self, now: Instant) -> bool {
-        self.path.is_some() && self.is_unsaved() && self.changed_at.is_some_and(|t| now.duration_since(t) >= AUTOSAVE_DELAY)
+        self.path.is_some() && self.is_unsaved() && self.changed_at.is_some_and(|t| now.duration_since(t) >= self.autosave_delay)
     }
 
     /// Writes the document to its path, atomically.
@@ -171,11 +183,21 @@ impl AnnotationEditor {
     }
 }
 
+/// Declares a colour the authors' table does not have, so the file loads again.
+fn declare(doc: &mut AnnotationDoc, color: &str) {
+    if !super::doc::KNOWN_COLORS.contains(&color) && !doc.colors.iter().any(|c| c == color) {
+        doc.colors.push(color.to_string());
+    }
+}
+
 fn apply_to(doc: &mut AnnotationDoc, edit: Edit) -> Result<(), String> {
     let boxes = doc.objects.len();
     let check = |i: usize, n: usize, what: &str| if i < n { Ok(()) } else { Err(format!("no {what} {i}")) };
     match edit {
-        Edit::AddBox { color, bbox } => doc.objects.push(AnnotatedObject { color, bbox }),
+        Edit::AddBox { color, bbox } => {
+            declare(doc, &color);
+            doc.objects.push(AnnotatedObject { color, bbox });
+        }
         Edit::SetBox { index, bbox } => {
             check(index, boxes, "box")?;
             doc.objects[index].bbox = bbox;
@@ -188,6 +210,7 @@ fn apply_to(doc: &mut AnnotationDoc, edit: Edit) -> Result<(), String> {
         }
         Edit::SetColor { index, color } => {
             check(index, boxes, "box")?;
+            declare(doc, &color);
             let old = std::mem::replace(&mut doc.objects[index].color, color.clone());
             for iv in doc.intervals.iter_mut().filter(|iv| iv.object == old) {
                 iv.object = color.clone();
@@ -283,10 +306,27 @@ mod tests {
         let before = e.doc().clone();
         assert!(e.apply(red_box(), now).unwrap_err().contains("second red"));
         assert!(e.apply(Edit::MarkLast { object: "red".into(), frame: 400 }, now).unwrap_err().contains("past the recording"));
-        assert!(e.apply(Edit::AddBox { color: "blue".into(), bbox: BoxPx::new(0.0, 0.0, 5.0, 5.0) }, now).is_err());
+        assert!(
+            e.apply(Edit::AddBox { color: "blue".into(), bbox: BoxPx::new(0.0, 0.0, 5.0, 5.0) }, now).is_err(),
+            "not a colour of the editor"
+        );
         assert_eq!(e.doc(), &before);
         e.apply(Edit::RemoveBox { index: 0 }, now).unwrap();
         assert!(e.doc().intervals.is_empty(), "a removed box takes its intervals");
+    }
+
+    #[test]
+    fn a_colour_beyond_the_authors_three_is_declared_and_loads_back() {
+        let dir = std::env::temp_dir().join(format!("deixis-editor-colors-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("r.deixis.json");
+        let mut e = editor(Some(path.clone()));
+        e.colors.push("blue".into());
+        e.apply(Edit::AddBox { color: "blue".into(), bbox: BoxPx::new(0.0, 0.0, 5.0, 5.0) }, Instant::now()).unwrap();
+        e.save().unwrap();
+        let back = AnnotationDoc::load(&path).unwrap();
+        assert_eq!((back.objects[0].color.as_str(), back.colors.clone()), ("blue", vec!["blue".to_string()]));
+        let _ = std::fs::remove_dir_all(dir);
     }
 
     #[test]

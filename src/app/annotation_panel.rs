@@ -69,6 +69,13 @@ pub fn annotation_panel_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCom
             if ui.selectable_label(sel, egui::RichText::new(text).color(color_for(&o.color))).clicked() {
                 out.push(AppCommand::SelectBox(Some(i)));
             }
+            egui::ComboBox::from_id_salt(("box_colour", i)).selected_text(&o.color).width(70.0).show_ui(ui, |ui| {
+                for c in &ed.colors {
+                    if ui.selectable_label(*c == o.color, c).clicked() && *c != o.color {
+                        out.push(AppCommand::Annotate { edit: Edit::SetColor { index: i, color: c.clone() }, group: None });
+                    }
+                }
+            });
             if ui.small_button("delete").clicked() {
                 out.push(AppCommand::Annotate { edit: Edit::RemoveBox { index: i }, group: None });
             }

@@ -143,7 +143,7 @@ fn a_recording_that_ends_early_is_reported_and_the_app_goes_on() {
         annotation_path: None,
         annotation_error: None,
     };
-    app.opened(Opened::Recording(opened), 3);
+    app.opened(Opened::Recording(Box::new(opened)), 3);
     app.settle(WAIT);
     app.apply(AppCommand::GoTo(12));
     assert!(!app.settle(WAIT), "frame 12 cannot be shown");

@@ -189,7 +189,7 @@ impl DeixisApp {
         match opened {
             Opened::Recording(r) => {
                 self.dataset = None;
-                self.show_recording(r, frame);
+                self.show_recording(*r, frame);
             }
             Opened::Dataset { path, entries, first } => {
                 self.settings.remember(&path);

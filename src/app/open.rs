@@ -24,7 +24,7 @@ pub struct OpenedRecording {
 }
 
 pub enum Opened {
-    Recording(OpenedRecording),
+    Recording(Box<OpenedRecording>),
     /// A folder of annotated recordings or a manifest; the first recording
     /// is opened with it.
     Dataset {
@@ -94,7 +94,7 @@ pub fn open_path(path: &Path) -> Result<Opened, String> {
         );
         return Ok(Opened::Dataset { path: path.to_path_buf(), entries, first: Box::new(first) });
     }
-    open_recording(path, None).map(Opened::Recording)
+    open_recording(path, None).map(|r| Opened::Recording(Box::new(r)))
 }
 
 /// An open in progress.

@@ -167,15 +167,15 @@ mod tests {
         let analyzer = Analyzer::new(Params::default(), crate::vision::skin::builtin_model());
         let params = GwrParams { epochs: 50, ..GwrParams::default() };
         let job = TrainJob::start(entries, analyzer, params, None, Arc::new(|| {}));
+        // Asked before training starts (extraction comes first): the first
+        // epoch is the last. Asking later races with a fast trainer.
+        job.stop_early();
         let (mut epochs, mut model) = (0, None);
         while let Some(e) = job.wait(Duration::from_secs(120)) {
             match e {
                 TrainEvent::Epoch { stats, network } => {
                     epochs += 1;
                     assert_eq!(stats.nodes, network.len());
-                    if epochs == 3 {
-                        job.stop_early();
-                    }
                 }
                 TrainEvent::Done(m) => {
                     model = Some(m);
@@ -186,7 +186,7 @@ mod tests {
             }
         }
         let model = model.expect("a model");
-        assert!(epochs < 50, "stopped early after {epochs} epochs");
+        assert_eq!(epochs, 1, "stopped early after the first epoch");
         assert_eq!(model.history.len(), epochs);
         assert!(model.network.len() >= 2);
     }

@@ -3,9 +3,12 @@
 //! durability (autosave, a failed write). egui_kittest on wgpu, off-screen.
 #![cfg(feature = "app")]
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
+use common::app::snap;
 use deixis::annotation::doc::AnnotationDoc;
 use deixis::annotation::editor::AUTOSAVE_DELAY;
 use deixis::app::command::AppCommand;
@@ -13,7 +16,7 @@ use deixis::app::settings::Settings;
 use deixis::app::DeixisApp;
 use egui::{Modifiers, Pos2};
 use egui_kittest::kittest::Queryable;
-use egui_kittest::{Harness, SnapshotOptions};
+use egui_kittest::Harness;
 
 /// A recording without annotation in a folder of its own.
 fn fresh_recording(name: &str) -> PathBuf {
@@ -31,13 +34,10 @@ fn fresh_recording(name: &str) -> PathBuf {
 /// tests turn it off so the unsaved marker does not depend on timing).
 fn harness(path: &Path, autosave: bool) -> Harness<'static, DeixisApp> {
     let mut app = DeixisApp::on_path(Settings::default(), path, 100).unwrap();
-    assert!(app.settle(Duration::from_secs(120)));
     if !autosave {
         app.doc.as_mut().unwrap().editor.autosave_delay = Duration::from_secs(3600);
     }
-    app.show_timings = false;
-    let mut h = Harness::builder().with_size([1360.0, 860.0]).wgpu().build_ui_state(|ui, app: &mut DeixisApp| app.ui_root(ui), app);
-    h.run_steps(3);
+    let mut h = common::app::harness(app);
     // Open the annotation section and switch the mode on, as a user would.
     h.get_by_label("Annotation").click();
     h.run_steps(2);
@@ -45,12 +45,6 @@ fn harness(path: &Path, autosave: bool) -> Harness<'static, DeixisApp> {
     h.run_steps(2);
     assert!(h.state().view.annotate.on);
     h
-}
-
-fn snap(h: &mut Harness<'_, DeixisApp>, name: &str) {
-    if let Err(e) = h.try_snapshot_options(name, &SnapshotOptions::new().threshold(0.6)) {
-        panic!("snapshot {name}: {e}");
-    }
 }
 
 fn screen(h: &Harness<'_, DeixisApp>, x: f32, y: f32) -> Pos2 {

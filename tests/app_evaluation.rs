@@ -2,40 +2,22 @@
 //! array and the GWR, a cell's frames, jumping to one, and export.
 #![cfg(feature = "app")]
 
-use std::path::{Path, PathBuf};
+mod common;
+
 use std::time::{Duration, Instant};
 
+use common::app::{snap, view_menu};
 use deixis::app::command::{AppCommand, PathPurpose};
 use deixis::app::settings::Settings;
 use deixis::app::DeixisApp;
 use egui_kittest::kittest::Queryable;
-use egui_kittest::{Harness, SnapshotOptions};
-
-fn tiny_dataset() -> PathBuf {
-    let dir = std::env::temp_dir().join("deixis-ui-eval-dataset");
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/reenactment");
-    for name in ["amb1_o2_r1_li5", "amb1_o2_r1_m", "amb1_o2_r1_re5"] {
-        for ext in [".scenario.json", ".scenario.json.deixis.json"] {
-            std::fs::copy(src.join(format!("{name}{ext}")), dir.join(format!("{name}{ext}"))).unwrap();
-        }
-    }
-    dir
-}
 
 #[test]
 fn the_tables_appear_and_a_cell_lists_frames_to_jump_to() {
-    let dir = tiny_dataset();
-    let mut app = DeixisApp::on_path(Settings::default(), &dir, 0).unwrap();
-    assert!(app.settle(Duration::from_secs(120)));
-    app.show_timings = false;
-    let mut h = Harness::builder().with_size([1360.0, 900.0]).wgpu().build_ui_state(|ui, app: &mut DeixisApp| app.ui_root(ui), app);
-    h.run_steps(2);
-    h.get_by_label("View").click();
-    h.run_steps(4);
-    h.get_by_label("Evaluation…").click();
-    h.run_steps(4);
+    let dir = common::app::tiny_dataset("deixis-ui-eval-dataset");
+    let app = DeixisApp::on_path(Settings::default(), &dir, 0).unwrap();
+    let mut h = common::app::harness_sized(app, [1360.0, 900.0]);
+    view_menu(&mut h, "Evaluation…");
     assert!(h.state().evaluation.open);
     // A small grid: one threshold, 5 epochs.
     h.state_mut().evaluation.thresholds = "0.9".into();
@@ -59,9 +41,7 @@ fn the_tables_appear_and_a_cell_lists_frames_to_jump_to() {
     let target = e.frames[3];
     h.remove_cursor();
     h.run_steps(1);
-    if let Err(err) = h.try_snapshot_options("evaluation_tables", &SnapshotOptions::new().threshold(0.6)) {
-        panic!("{err}");
-    }
+    snap(&mut h, "evaluation_tables");
     h.state_mut().apply(AppCommand::OpenEntryAt { entry: target.recording, frame: target.frame });
     assert!(h.state_mut().settle(Duration::from_secs(60)));
     let doc = h.state().doc.as_ref().unwrap();

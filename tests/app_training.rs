@@ -2,52 +2,25 @@
 //! topology over the frame afterwards, and model export.
 #![cfg(feature = "app")]
 
-use std::path::{Path, PathBuf};
+mod common;
+
 use std::time::{Duration, Instant};
 
+use common::app::{snap, view_menu};
 use deixis::app::command::{AppCommand, PathPurpose};
 use deixis::app::layers::LayerSettings;
 use deixis::app::settings::Settings;
 use deixis::app::DeixisApp;
 use egui_kittest::kittest::Queryable;
-use egui_kittest::{Harness, SnapshotOptions};
-
-/// Three annotated re-enacted recordings in a folder (a fixed path: it is
-/// shown in the window).
-fn tiny_dataset() -> PathBuf {
-    let dir = std::env::temp_dir().join("deixis-ui-tiny-dataset");
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/reenactment");
-    for name in ["amb1_o2_r1_li5", "amb1_o2_r1_m", "amb1_o2_r1_re5"] {
-        for ext in [".scenario.json", ".scenario.json.deixis.json"] {
-            std::fs::copy(src.join(format!("{name}{ext}")), dir.join(format!("{name}{ext}"))).unwrap();
-        }
-    }
-    dir
-}
-
-fn snap(h: &mut Harness<'_, DeixisApp>, name: &str) {
-    if let Err(e) = h.try_snapshot_options(name, &SnapshotOptions::new().threshold(0.6)) {
-        panic!("snapshot {name}: {e}");
-    }
-}
 
 #[test]
 fn a_training_run_shows_its_plots_and_then_its_topology() {
-    let dir = tiny_dataset();
+    let dir = common::app::tiny_dataset("deixis-ui-tiny-dataset");
     let settings = Settings { layers: LayerSettings::only(deixis::app::layers::Layer::GwrTopology), ..Settings::default() };
-    let mut app = DeixisApp::on_path(settings, &dir, 120).unwrap();
-    assert!(app.settle(Duration::from_secs(120)));
-    app.show_timings = false;
-    let mut h = Harness::builder().with_size([1360.0, 900.0]).wgpu().build_ui_state(|ui, app: &mut DeixisApp| app.ui_root(ui), app);
-    h.run_steps(2);
-    h.get_by_label("View").click();
-    h.run_steps(4);
-    h.get_by_label("Train a GWR…").click();
-    h.run_steps(2);
+    let app = DeixisApp::on_path(settings, &dir, 120).unwrap();
+    let mut h = common::app::harness_sized(app, [1360.0, 900.0]);
+    view_menu(&mut h, "Train a GWR…");
     assert!(h.state().training.open);
-    h.run_steps(2);
     h.get_all_by_label("epochs").next().unwrap().set_value_accesskit(12.0);
     h.run_steps(1);
     assert_eq!(h.state().training.params.epochs, 12);
@@ -55,17 +28,14 @@ fn a_training_run_shows_its_plots_and_then_its_topology() {
     h.run_steps(1);
     assert!(h.state().training.running());
     let t = Instant::now();
-    let mut saw_live = false;
     while h.state().training.running() && t.elapsed() < Duration::from_secs(300) {
         h.run_steps(1);
-        saw_live |= !h.state().training.history.is_empty() && h.state().training.running();
         std::thread::sleep(Duration::from_millis(10));
     }
     let tr = &h.state().training;
     assert!(tr.model.is_some(), "{}", tr.status);
     assert_eq!(tr.history.len(), 12, "one plot point per epoch");
     assert!(tr.samples > 50, "{} samples", tr.samples);
-    let _ = saw_live;
     h.run_steps(2);
     snap(&mut h, "training_done");
     h.get_by_label("use in the viewer").click();

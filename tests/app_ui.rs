@@ -7,43 +7,21 @@ mod common;
 
 use std::time::Duration;
 
+use common::app::{harness, harness_of, harness_sized, settle, snap};
 use deixis::app::layers::{Layer, LayerSettings};
 use deixis::app::settings::Settings;
 use deixis::app::DeixisApp;
 use egui_kittest::kittest::Queryable;
-use egui_kittest::{Harness, SnapshotOptions};
+use egui_kittest::Harness;
 
-const SIZE: [f32; 2] = [1360.0, 860.0];
 /// A frame of the built-in sample inside its first pointing interval.
 fn pointing_frame() -> usize {
     let a = deixis::app::open::sample().annotation.unwrap();
     a.intervals[0].first + 12
 }
 
-fn settled(mut app: DeixisApp) -> DeixisApp {
-    assert!(app.settle(Duration::from_secs(120)), "the frame and the timeline were not ready in time");
-    app
-}
-
-/// The one harness factory: `draw` lays out the part under test (the
-/// whole window: `DeixisApp::ui_root`).
-fn harness_of(app: DeixisApp, size: [f32; 2], draw: fn(&mut egui::Ui, &mut DeixisApp)) -> Harness<'static, DeixisApp> {
-    let mut app = settled(app);
-    app.show_timings = false;
-    let mut h = Harness::builder().with_size(size).wgpu().with_context_setup(deixis::app::install_fonts).build_ui_state(draw, app);
-    h.run_steps(3);
-    h
-}
-
-fn harness(app: DeixisApp) -> Harness<'static, DeixisApp> {
-    harness_of(app, SIZE, |ui, app| app.ui_root(ui))
-}
-
-/// Steps the UI until the background threads delivered what it asked for.
-fn settle(h: &mut Harness<'_, DeixisApp>) {
-    h.run_steps(2);
-    assert!(h.state_mut().settle(Duration::from_secs(120)), "not ready in time");
-    h.run_steps(3);
+fn sample_with(layers: LayerSettings) -> DeixisApp {
+    DeixisApp::on_sample(Settings { layers, ..Settings::default() }, pointing_frame())
 }
 
 /// A small GWR trained on the sample's own pointing frames (5 epochs).
@@ -79,20 +57,6 @@ fn sample_gwr(dir: &std::path::Path) -> std::path::PathBuf {
     path
 }
 
-fn options() -> SnapshotOptions {
-    SnapshotOptions::new().threshold(0.6)
-}
-
-fn snap(h: &mut Harness<'_, DeixisApp>, name: &str) {
-    if let Err(e) = h.try_snapshot_options(name, &options()) {
-        panic!("snapshot {name}: {e}");
-    }
-}
-
-fn sample_with(layers: LayerSettings) -> DeixisApp {
-    DeixisApp::on_sample(Settings { layers, ..Settings::default() }, pointing_frame())
-}
-
 #[test]
 fn whole_window_on_the_synthetic_frame_with_every_layer() {
     let mut h = harness(sample_with(LayerSettings::all_on()));
@@ -107,7 +71,7 @@ fn each_layer_alone() {
     for layer in Layer::ALL {
         let mut app = sample_with(LayerSettings::only(layer));
         app.load_gwr(&gwr);
-        let mut h = harness_of(app, [1100.0, 760.0], |ui, app| app.ui_root(ui));
+        let mut h = harness_sized(app, [1100.0, 760.0]);
         if layer == Layer::Gwr {
             assert!(h.state().doc.as_ref().unwrap().shown.as_ref().unwrap().analysis.gwr.is_some(), "the GWR layer has a verdict to draw");
         }

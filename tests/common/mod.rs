@@ -3,6 +3,9 @@
 
 use std::path::PathBuf;
 
+#[cfg(feature = "app")]
+pub mod app;
+
 /// `$DEIXIS_SHARED/data/nico` (default `../shared` beside the crate), or
 /// `None` with a note on stderr when it is missing. Under `CI=true` missing
 /// data fails the test instead.

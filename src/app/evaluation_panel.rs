@@ -36,10 +36,9 @@ pub fn evaluation_panel_ui(ctx: &egui::Context, app: &mut DeixisApp) -> Vec<AppC
         });
         settings_ui(ui, app, n, &mut out);
         if let Some(job) = &app.evaluation.job {
-            let done = job.frames_done.load(std::sync::atomic::Ordering::Relaxed);
+            let (done, total) = job.progress();
             ui.add(
-                egui::ProgressBar::new(done as f32 / job.frames_total.max(1) as f32)
-                    .text(format!("features {done}/{} frames, then the grid", job.frames_total)),
+                egui::ProgressBar::new(done as f32 / total.max(1) as f32).text(format!("features {done}/{} frames, then the grid", total)),
             );
         }
         ui.label(&app.evaluation.status);

@@ -34,12 +34,12 @@ pub fn training_panel_ui(ctx: &egui::Context, app: &mut DeixisApp) -> Vec<AppCom
             }
         });
         if let Some(job) = &t.job {
-            let done = job.frames_done.load(std::sync::atomic::Ordering::Relaxed);
+            let (done, total) = job.progress();
             if t.samples == 0 {
-                let share = done as f32 / job.frames_total.max(1) as f32;
+                let share = done as f32 / total.max(1) as f32;
                 ui.add(
                     egui::ProgressBar::new(share)
-                        .text(format!("features: {done}/{} frames, {}/{} recordings", job.frames_total, t.extracted.0, t.extracted.1)),
+                        .text(format!("features: {done}/{} frames, {}/{} recordings", total, t.extracted.0, t.extracted.1)),
                 );
             } else {
                 let share = t.history.len() as f32 / t.params.epochs.max(1) as f32;

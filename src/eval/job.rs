@@ -2,11 +2,9 @@
 //! cancellation, then the protocol), and the frames behind each table cell.
 
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::mpsc::{channel, Receiver};
-use std::sync::Arc;
 
-use super::extract::{extract_dataset, frames_to_extract, RecordingFeatures};
+use super::background::{extract_cancellable, Background, JobContext, Wake};
+use super::extract::{frames_to_extract, RecordingFeatures};
 use super::gwr_cv::GridConfig;
 use super::metrics::{outcome, Outcome};
 use super::{evaluate, EvalReport, Method};
@@ -22,71 +20,42 @@ pub enum EvalEvent {
 }
 
 pub struct EvalJob {
-    events: Receiver<EvalEvent>,
-    cancel: Arc<AtomicBool>,
-    pub frames_done: Arc<AtomicUsize>,
-    pub frames_total: usize,
+    job: Background<EvalEvent>,
 }
 
 impl EvalJob {
-    pub fn start(
-        entries: Vec<Entry>,
-        analyzer: Analyzer,
-        method: Method,
-        grid: GridConfig,
-        cache: Option<PathBuf>,
-        wake: Arc<dyn Fn() + Send + Sync>,
-    ) -> Self {
-        let (tx, events) = channel();
-        let cancel = Arc::new(AtomicBool::new(false));
-        let frames_done = Arc::new(AtomicUsize::new(0));
-        let frames_total = frames_to_extract(&entries);
-        let (c, done) = (cancel.clone(), frames_done.clone());
-        let spawned = std::thread::Builder::new().name("deixis-eval".into()).spawn(move || {
-            let send = |e: EvalEvent| {
-                let _ = tx.send(e);
-                wake();
-            };
-            let mut recs = Vec::new();
-            for chunk in entries.chunks(2) {
-                if c.load(Ordering::Relaxed) {
-                    return send(EvalEvent::Cancelled);
-                }
-                match extract_dataset(chunk, &analyzer, cache.as_deref(), &done) {
-                    Ok(r) => recs.extend(r),
-                    Err(e) => return send(EvalEvent::Failed(e)),
-                }
-            }
-            match evaluate(&recs, summarize(&entries), &analyzer, method, &grid, &|| {}) {
-                _ if c.load(Ordering::Relaxed) => send(EvalEvent::Cancelled),
-                Ok(report) => send(EvalEvent::Done(Box::new((report, recs)))),
-                Err(e) => send(EvalEvent::Failed(e)),
-            }
-        });
-        if let Err(e) = spawned {
-            let (tx, rx) = channel();
-            let _ = tx.send(EvalEvent::Failed(format!("cannot start the evaluation: {e}")));
-            return Self { events: rx, cancel, frames_done, frames_total };
-        }
-        Self { events, cancel, frames_done, frames_total }
+    pub fn start(entries: Vec<Entry>, analyzer: Analyzer, method: Method, grid: GridConfig, cache: Option<PathBuf>, wake: Wake) -> Self {
+        let job =
+            Background::spawn("deixis-eval", frames_to_extract(&entries), wake, EvalEvent::Failed, move |cx: JobContext<EvalEvent>| {
+                let recs = match extract_cancellable(&entries, &analyzer, cache.as_deref(), cx.frames_done, cx.cancel, |_| {}) {
+                    Ok(Some(r)) => r,
+                    Ok(None) => return (cx.send)(EvalEvent::Cancelled),
+                    Err(e) => return (cx.send)(EvalEvent::Failed(e)),
+                };
+                (cx.send)(match evaluate(&recs, summarize(&entries), &analyzer, method, &grid, &|| {}) {
+                    _ if cx.cancel.load(std::sync::atomic::Ordering::Relaxed) => EvalEvent::Cancelled,
+                    Ok(report) => EvalEvent::Done(Box::new((report, recs))),
+                    Err(e) => EvalEvent::Failed(e),
+                });
+            });
+        Self { job }
     }
 
     pub fn poll(&self) -> Vec<EvalEvent> {
-        self.events.try_iter().collect()
+        self.job.poll()
     }
 
     pub fn wait(&self, timeout: std::time::Duration) -> Option<EvalEvent> {
-        self.events.recv_timeout(timeout).ok()
+        self.job.wait(timeout)
     }
 
     pub fn cancel(&self) {
-        self.cancel.store(true, Ordering::Relaxed);
+        self.job.cancel();
     }
-}
 
-impl Drop for EvalJob {
-    fn drop(&mut self) {
-        self.cancel();
+    /// Frames analysed so far, and how many will be.
+    pub fn progress(&self) -> (usize, usize) {
+        self.job.progress()
     }
 }
 
@@ -181,7 +150,7 @@ mod tests {
             .filter(|e| e.annotation.configuration.starts_with("amb1_o2_r1"))
             .collect();
         let analyzer = Analyzer::new(Params::default(), crate::vision::skin::builtin_model());
-        let job = EvalJob::start(entries, analyzer, Method::Array, GridConfig::default(), None, Arc::new(|| {}));
+        let job = EvalJob::start(entries, analyzer, Method::Array, GridConfig::default(), None, std::sync::Arc::new(|| {}));
         let Some(EvalEvent::Done(done)) = job.wait(Duration::from_secs(120)) else { panic!("no report") };
         let (report, recs) = *done;
         let a = report.array.clone().unwrap();

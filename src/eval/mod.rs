@@ -2,6 +2,7 @@
 //! array baseline and the GWR's cross-validated grid, with every count kept.
 
 pub mod array;
+pub mod background;
 pub mod extract;
 pub mod gwr_cv;
 pub mod job;

@@ -4,11 +4,11 @@
 //! cancelled or stopped early (the model up to that epoch is kept).
 
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::mpsc::{channel, Receiver};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
-use super::extract::{extract_dataset, frames_to_extract};
+use super::background::{extract_cancellable, Background, JobContext, Wake};
+use super::extract::{frames_to_extract, RecordingFeatures};
 use super::gwr_cv::training_data;
 use crate::dataset::Entry;
 use crate::gwr::model_file::{FeatureNormalization, GwrModel};
@@ -40,111 +40,91 @@ pub enum TrainEvent {
 }
 
 pub struct TrainJob {
-    events: Receiver<TrainEvent>,
-    cancel: Arc<AtomicBool>,
+    job: Background<TrainEvent>,
     stop: Arc<AtomicBool>,
-    /// Frames analysed so far, and how many will be.
-    pub frames_done: Arc<AtomicUsize>,
-    pub frames_total: usize,
 }
-
-/// Recordings extracted per step between cancellation checks.
-const CHUNK: usize = 2;
 
 impl TrainJob {
     /// Starts extraction and training on a thread of its own; `wake` is
     /// called after every event.
-    pub fn start(
-        entries: Vec<Entry>,
-        analyzer: Analyzer,
-        params: GwrParams,
-        cache: Option<PathBuf>,
-        wake: Arc<dyn Fn() + Send + Sync>,
-    ) -> Self {
-        let (tx, events) = channel();
-        let (cancel, stop) = (Arc::new(AtomicBool::new(false)), Arc::new(AtomicBool::new(false)));
-        let frames_done = Arc::new(AtomicUsize::new(0));
-        let frames_total = frames_to_extract(&entries);
-        let (c, s, done) = (cancel.clone(), stop.clone(), frames_done.clone());
-        let spawned = std::thread::Builder::new().name("deixis-train".into()).spawn(move || {
-            let send = |e: TrainEvent| {
-                let _ = tx.send(e);
-                wake();
-            };
-            let mut recs = Vec::new();
-            for chunk in entries.chunks(CHUNK) {
-                if c.load(Ordering::Relaxed) {
-                    return send(TrainEvent::Cancelled);
-                }
-                match extract_dataset(chunk, &analyzer, cache.as_deref(), &done) {
-                    Ok(r) => recs.extend(r),
-                    Err(e) => return send(TrainEvent::Failed(e)),
-                }
-                send(TrainEvent::Extracted { recordings: recs.len(), of: entries.len() });
-            }
-            let all: Vec<usize> = (0..recs.len()).collect();
-            let (xs, labels, frame_size) = training_data(&recs, &all);
-            if xs.len() < 2 {
-                return send(TrainEvent::Failed(format!(
-                    "only {} pointing frames with features: annotate pointing intervals first",
-                    xs.len()
-                )));
-            }
-            let normalization = FeatureNormalization::fit(&xs);
-            send(TrainEvent::Samples { count: xs.len(), normalization: normalization.clone(), frame_size });
-            let data = TrainData { dim: 5, xs: xs.iter().flat_map(|x| normalization.apply(x).unwrap_or_default()).collect(), labels };
-            let result = train(
-                &data,
-                &params,
-                &mut |stats, net| {
-                    send(TrainEvent::Epoch { stats: stats.clone(), network: net.clone() });
-                    if s.load(Ordering::Relaxed) {
-                        Control::Stop
-                    } else {
-                        Control::Continue
-                    }
-                },
-                Some(&c),
-            );
-            match result {
-                _ if c.load(Ordering::Relaxed) => send(TrainEvent::Cancelled),
-                Ok(t) => {
-                    send(TrainEvent::Done(Box::new(GwrModel { params, normalization, frame_size, network: t.network, history: t.history })))
-                }
-                Err(e) => send(TrainEvent::Failed(e)),
-            }
-        });
-        if let Err(e) = spawned {
-            let (tx, rx) = channel();
-            let _ = tx.send(TrainEvent::Failed(format!("cannot start training: {e}")));
-            return Self { events: rx, cancel, stop, frames_done, frames_total };
-        }
-        Self { events, cancel, stop, frames_done, frames_total }
+    pub fn start(entries: Vec<Entry>, analyzer: Analyzer, params: GwrParams, cache: Option<PathBuf>, wake: Wake) -> Self {
+        let stop = Arc::new(AtomicBool::new(false));
+        let s = stop.clone();
+        let job =
+            Background::spawn("deixis-train", frames_to_extract(&entries), wake, TrainEvent::Failed, move |cx: JobContext<TrainEvent>| {
+                let of = entries.len();
+                let extracted = extract_cancellable(&entries, &analyzer, cache.as_deref(), cx.frames_done, cx.cancel, |recordings| {
+                    (cx.send)(TrainEvent::Extracted { recordings, of })
+                });
+                let recs = match extracted {
+                    Ok(Some(r)) => r,
+                    Ok(None) => return (cx.send)(TrainEvent::Cancelled),
+                    Err(e) => return (cx.send)(TrainEvent::Failed(e)),
+                };
+                (cx.send)(train_on(&recs, params, &s, cx.cancel, cx.send));
+            });
+        Self { job, stop }
     }
 
     pub fn poll(&self) -> Vec<TrainEvent> {
-        self.events.try_iter().collect()
+        self.job.poll()
     }
 
     /// Waits for the next event (tests).
     pub fn wait(&self, timeout: std::time::Duration) -> Option<TrainEvent> {
-        self.events.recv_timeout(timeout).ok()
+        self.job.wait(timeout)
     }
 
     /// Abandons the job; nothing is kept.
     pub fn cancel(&self) {
-        self.cancel.store(true, Ordering::Relaxed);
+        self.job.cancel();
     }
 
     /// Ends training after the current epoch; the model so far is kept.
     pub fn stop_early(&self) {
         self.stop.store(true, Ordering::Relaxed);
     }
+
+    /// Frames analysed so far, and how many will be.
+    pub fn progress(&self) -> (usize, usize) {
+        self.job.progress()
+    }
 }
 
-impl Drop for TrainJob {
-    fn drop(&mut self) {
-        self.cancel();
+/// Trains on every pointing frame of `recs`; reports each epoch through
+/// `send` and returns the final event.
+fn train_on(
+    recs: &[RecordingFeatures],
+    params: GwrParams,
+    stop: &AtomicBool,
+    cancel: &AtomicBool,
+    send: &dyn Fn(TrainEvent),
+) -> TrainEvent {
+    let all: Vec<usize> = (0..recs.len()).collect();
+    let (xs, labels, frame_size) = training_data(recs, &all);
+    if xs.len() < 2 {
+        return TrainEvent::Failed(format!("only {} pointing frames with features: annotate pointing intervals first", xs.len()));
+    }
+    let normalization = FeatureNormalization::fit(&xs);
+    send(TrainEvent::Samples { count: xs.len(), normalization: normalization.clone(), frame_size });
+    let data = TrainData { dim: 5, xs: xs.iter().flat_map(|x| normalization.apply(x).unwrap_or_default()).collect(), labels };
+    let result = train(
+        &data,
+        &params,
+        &mut |stats, net| {
+            send(TrainEvent::Epoch { stats: stats.clone(), network: net.clone() });
+            if stop.load(Ordering::Relaxed) {
+                Control::Stop
+            } else {
+                Control::Continue
+            }
+        },
+        Some(cancel),
+    );
+    match result {
+        _ if cancel.load(Ordering::Relaxed) => TrainEvent::Cancelled,
+        Ok(t) => TrainEvent::Done(Box::new(GwrModel { params, normalization, frame_size, network: t.network, history: t.history })),
+        Err(e) => TrainEvent::Failed(e),
     }
 }
 

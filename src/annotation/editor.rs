@@ -316,6 +316,21 @@ mod tests {
     }
 
     #[test]
+    fn configuration_and_class_are_edits_too() {
+        let now = Instant::now();
+        let mut e = editor(None);
+        assert_eq!(e.doc().ambiguity_class, AmbiguityClass::A1, "from the name");
+        e.apply(Edit::SetConfiguration("amb3_o3_r1_li1".into()), now).unwrap();
+        e.apply(Edit::SetClass(AmbiguityClass::A3), now).unwrap();
+        assert_eq!(
+            (e.doc().configuration.as_str(), e.doc().ambiguity_class, e.doc().class_overridden),
+            ("amb3_o3_r1_li1", AmbiguityClass::A3, true)
+        );
+        assert!(e.undo(now) && e.undo(now));
+        assert_eq!((e.doc().configuration.as_str(), e.doc().ambiguity_class), ("amb1_o2_r1_m", AmbiguityClass::A1));
+    }
+
+    #[test]
     fn a_colour_beyond_the_authors_three_is_declared_and_loads_back() {
         let dir = std::env::temp_dir().join(format!("deixis-editor-colors-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();

@@ -40,9 +40,10 @@ pub struct Analysed {
     pub elapsed_ms: f64,
 }
 
-/// What the worker reports.
-pub enum Event {
-    Ready(Analysed),
+/// What the worker reports: `T` is an analysed frame, or what the
+/// worker's [`Present`] step made of it.
+pub enum Event<T = Analysed> {
+    Ready(T),
     /// The frame could not be read; the message names the file and frame.
     Failed {
         frame: usize,
@@ -55,20 +56,34 @@ const PREFETCH: usize = 8;
 /// Results kept for quick stepping back and forth.
 const RESULT_CACHE: usize = 32;
 
-pub struct AnalysisWorker {
+/// Called after every event (a viewer's repaint request).
+pub type Wake = Arc<dyn Fn() + Send + Sync>;
+
+/// Turns each analysed frame into what the receiver wants, on the worker's
+/// thread with its current analyser (the viewer builds its draw data here).
+pub type Present<T> = Box<dyn FnMut(Analysed, &Analyzer) -> T + Send>;
+
+pub struct AnalysisWorker<T = Analysed> {
     commands: Option<Sender<Command>>,
-    events: Receiver<Event>,
+    events: Receiver<Event<T>>,
     thread: Option<JoinHandle<()>>,
 }
 
 impl AnalysisWorker {
+    /// A worker reporting the analysed frames themselves.
     pub fn spawn(recording: Arc<dyn Recording>, analyzer: Analyzer) -> Self {
+        Self::spawn_with(recording, analyzer, Box::new(|a, _| a), Arc::new(|| {}))
+    }
+}
+
+impl<T: Send + 'static> AnalysisWorker<T> {
+    /// A worker reporting `present(frame)` for every analysed frame, calling
+    /// `wake` after each event.
+    pub fn spawn_with(recording: Arc<dyn Recording>, analyzer: Analyzer, present: Present<T>, wake: Wake) -> Self {
         let (commands, inbox) = channel();
         let (outbox, events) = channel();
-        let thread = std::thread::Builder::new()
-            .name("deixis-analysis".into())
-            .spawn(move || Worker { recording, analyzer, generation: 0, results: VecDeque::new(), outbox }.run(inbox))
-            .ok();
+        let worker = Worker { recording, analyzer, generation: 0, results: VecDeque::new(), outbox, present, wake };
+        let thread = std::thread::Builder::new().name("deixis-analysis".into()).spawn(move || worker.run(inbox)).ok();
         Self { commands: Some(commands), events, thread }
     }
 
@@ -78,17 +93,17 @@ impl AnalysisWorker {
     }
 
     /// Every event that has arrived, without waiting.
-    pub fn poll(&self) -> Vec<Event> {
+    pub fn poll(&self) -> Vec<Event<T>> {
         self.events.try_iter().collect()
     }
 
     /// Waits up to `timeout` for the next event (for tests and scripts).
-    pub fn wait(&self, timeout: Duration) -> Option<Event> {
+    pub fn wait(&self, timeout: Duration) -> Option<Event<T>> {
         self.events.recv_timeout(timeout).ok()
     }
 }
 
-impl Drop for AnalysisWorker {
+impl<T> Drop for AnalysisWorker<T> {
     fn drop(&mut self) {
         // Closing the channel ends the worker's loop.
         self.commands.take();
@@ -98,15 +113,17 @@ impl Drop for AnalysisWorker {
     }
 }
 
-struct Worker {
+struct Worker<T> {
     recording: Arc<dyn Recording>,
     analyzer: Analyzer,
     generation: u64,
     results: VecDeque<Analysed>,
-    outbox: Sender<Event>,
+    outbox: Sender<Event<T>>,
+    present: Present<T>,
+    wake: Wake,
 }
 
-impl Worker {
+impl<T> Worker<T> {
     fn run(mut self, inbox: Receiver<Command>) {
         let mut prefetch_from: Option<usize> = None;
         loop {
@@ -129,11 +146,15 @@ impl Worker {
                 }
             }
             if let Some(n) = show {
-                let event = self.analyse(n);
+                let event = match self.analyse(n) {
+                    Event::Ready(a) => Event::Ready((self.present)(a, &self.analyzer)),
+                    Event::Failed { frame, message } => Event::Failed { frame, message },
+                };
                 prefetch_from = matches!(event, Event::Ready(_)).then_some(n + 1);
                 if self.outbox.send(event).is_err() {
                     return;
                 }
+                (self.wake)();
             }
         }
     }

@@ -11,7 +11,6 @@ use super::document::Document;
 use super::messages::Messages;
 use super::open::{open_path, sample, Opened, OpenedRecording, Opening};
 use super::playback::Playback;
-use super::present::Wake;
 use super::settings::Settings;
 use super::textures::{ChromaPlaneTexture, FrameTextures};
 use super::view::ViewState;
@@ -20,6 +19,7 @@ use crate::gwr::model_file::GwrModel;
 use crate::params::Params;
 use crate::pipeline::Analyzer;
 use crate::vision::skin::{builtin_model, SkinModel};
+use crate::worker::Wake;
 
 /// How the app starts.
 #[derive(Clone, Debug, Default)]

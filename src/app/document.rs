@@ -7,7 +7,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use super::open::OpenedRecording;
-use super::present::{Presentation, Presented, Presenter, Wake};
+use super::present::{spawn_presenter, Presentation, Presented};
 use super::scan::Scan;
 use crate::annotation::doc::{AnnotationDoc, KNOWN_COLORS};
 use crate::annotation::editor::AnnotationEditor;
@@ -16,7 +16,7 @@ use crate::params::Params;
 use crate::pipeline::Analyzer;
 use crate::recording::{Recording, RecordingInfo};
 use crate::vision::skin::SkinModel;
-use crate::worker::Command;
+use crate::worker::{AnalysisWorker, Command, Wake};
 
 /// The timeline scan starts this long after the last parameter change, so
 /// dragging a slider does not restart it on every step.
@@ -30,7 +30,7 @@ pub struct Document {
     /// The ground truth being viewed and edited (a new, empty document
     /// when the recording had none).
     pub editor: AnnotationEditor,
-    presenter: Presenter,
+    presenter: AnalysisWorker<Box<Presented>>,
     /// A mirror of the worker's analyser, for timeline scans.
     analyzer: Analyzer,
     /// The frame asked for.
@@ -50,7 +50,7 @@ pub struct Document {
 impl Document {
     pub fn new(opened: OpenedRecording, analyzer: Analyzer, wake: Wake, frame: usize) -> Self {
         let info = opened.recording.info().clone();
-        let presenter = Presenter::spawn(opened.recording.clone(), analyzer.clone(), wake.clone());
+        let presenter = spawn_presenter(opened.recording.clone(), analyzer.clone(), wake.clone());
         let editor = editor_for(opened.annotation, opened.annotation_path, &opened.title, &info, analyzer.params());
         let mut d = Self {
             path: opened.path,

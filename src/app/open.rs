@@ -110,7 +110,7 @@ impl Opening {
         what: String,
         frame: usize,
         job: impl FnOnce() -> Result<Opened, String> + Send + 'static,
-        wake: super::present::Wake,
+        wake: crate::worker::Wake,
     ) -> Self {
         let (tx, result) = channel();
         let spawned = std::thread::Builder::new().name("deixis-open".into()).spawn(move || {

@@ -1,11 +1,9 @@
-//! The presenter thread: owns the analysis worker, and turns each analysed
-//! frame into what the UI draws (overlay primitives, frame and mask images),
-//! so the UI thread only uploads textures and paints.
+//! The viewer's analysis worker: each analysed frame is turned into what
+//! the UI draws (overlay primitives, frame and mask images) on the worker's
+//! thread, so the UI thread only uploads textures and paints.
 
-use std::sync::mpsc::{channel, Receiver, Sender};
 use std::sync::Arc;
-use std::thread::JoinHandle;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use image::RgbImage;
 
@@ -13,7 +11,7 @@ use super::masks::{frame_images, FrameImages};
 use super::overlay::{overlay_for, Overlay};
 use crate::pipeline::{Analyzer, FrameAnalysis};
 use crate::recording::Recording;
-use crate::worker::{AnalysisWorker, Command, Event};
+use crate::worker::{Analysed, AnalysisWorker, Event, Wake};
 
 /// One frame ready to draw.
 pub struct Presented {
@@ -30,105 +28,32 @@ pub struct Presented {
     pub present_ms: f64,
 }
 
-pub enum Presentation {
-    Ready(Box<Presented>),
-    Failed { frame: usize, message: String },
-}
+pub type Presentation = Event<Box<Presented>>;
 
-/// Called from the presenter thread when something new is ready (the app
-/// passes the egui context's repaint request).
-pub type Wake = Arc<dyn Fn() + Send + Sync>;
-
-pub struct Presenter {
-    commands: Option<Sender<Command>>,
-    events: Receiver<Presentation>,
-    thread: Option<JoinHandle<()>>,
-}
-
-fn color_names(a: &Analyzer) -> Vec<String> {
-    a.params().objects.colors.iter().map(|c| c.name.clone()).collect()
-}
-
-impl Presenter {
-    pub fn spawn(recording: Arc<dyn Recording>, analyzer: Analyzer, wake: Wake) -> Self {
-        let (commands, inbox) = channel::<Command>();
-        let (outbox, events) = channel();
-        let thread = std::thread::Builder::new()
-            .name("deixis-present".into())
-            .spawn(move || {
-                let mut names = color_names(&analyzer);
-                let worker = AnalysisWorker::spawn(recording, analyzer);
-                let mut last_image: Option<Arc<RgbImage>> = None;
-                loop {
-                    loop {
-                        match inbox.try_recv() {
-                            Ok(c) => {
-                                if let Command::SetParams(p) = &c {
-                                    names = p.objects.colors.iter().map(|c| c.name.clone()).collect();
-                                }
-                                worker.send(c);
-                            }
-                            Err(std::sync::mpsc::TryRecvError::Empty) => break,
-                            Err(std::sync::mpsc::TryRecvError::Disconnected) => return,
-                        }
-                    }
-                    let Some(event) = worker.wait(Duration::from_millis(4)) else { continue };
-                    if outbox.send(present(event, &names, &mut last_image)).is_err() {
-                        return;
-                    }
-                    wake();
-                }
-            })
-            .ok();
-        Self { commands: Some(commands), events, thread }
-    }
-
-    pub fn send(&self, c: Command) {
-        if let Some(s) = &self.commands {
-            let _ = s.send(c);
-        }
-    }
-
-    pub fn poll(&self) -> Vec<Presentation> {
-        self.events.try_iter().collect()
-    }
-
-    /// Waits for the next presentation (tests and benchmarks).
-    pub fn wait(&self, timeout: Duration) -> Option<Presentation> {
-        self.events.recv_timeout(timeout).ok()
-    }
-}
-
-impl Drop for Presenter {
-    fn drop(&mut self) {
-        self.commands.take();
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
-    }
+/// The analysis worker of a viewer: each frame comes back as draw data,
+/// made on the worker's thread; `wake` asks the UI to repaint.
+pub fn spawn_presenter(recording: Arc<dyn Recording>, analyzer: Analyzer, wake: Wake) -> AnalysisWorker<Box<Presented>> {
+    let mut last_image = None;
+    AnalysisWorker::spawn_with(recording, analyzer, Box::new(move |a, analyzer| present(a, analyzer, &mut last_image)), wake)
 }
 
 /// Turns one analysed frame into draw data; the frame image is converted
 /// only when it differs from `last_image`.
-pub fn present(event: Event, color_names: &[String], last_image: &mut Option<Arc<RgbImage>>) -> Presentation {
-    match event {
-        Event::Failed { frame, message } => Presentation::Failed { frame, message },
-        Event::Ready(a) => {
-            let t = Instant::now();
-            let overlay = overlay_for(&a.analysis);
-            let same = last_image.as_ref().is_some_and(|l| Arc::ptr_eq(l, &a.image));
-            let images = frame_images(&a.image, &a.analysis, color_names, same);
-            *last_image = Some(a.image.clone());
-            Presentation::Ready(Box::new(Presented {
-                frame: a.frame,
-                generation: a.generation,
-                image: a.image,
-                analysis: a.analysis,
-                overlay,
-                images: Some(images),
-                analysis_ms: a.elapsed_ms,
-                present_ms: t.elapsed().as_secs_f64() * 1e3,
-            }))
-        }
-    }
+pub fn present(a: Analysed, analyzer: &Analyzer, last_image: &mut Option<Arc<RgbImage>>) -> Box<Presented> {
+    let t = Instant::now();
+    let names: Vec<String> = analyzer.params().objects.colors.iter().map(|c| c.name.clone()).collect();
+    let overlay = overlay_for(&a.analysis);
+    let same = last_image.as_ref().is_some_and(|l| Arc::ptr_eq(l, &a.image));
+    let images = frame_images(&a.image, &a.analysis, &names, same);
+    *last_image = Some(a.image.clone());
+    Box::new(Presented {
+        frame: a.frame,
+        generation: a.generation,
+        image: a.image,
+        analysis: a.analysis,
+        overlay,
+        images: Some(images),
+        analysis_ms: a.elapsed_ms,
+        present_ms: t.elapsed().as_secs_f64() * 1e3,
+    })
 }

@@ -33,7 +33,7 @@ pub struct Scan {
 }
 
 impl Scan {
-    pub fn start(recording: Arc<dyn Recording>, analyzer: Analyzer, generation: u64, wake: super::present::Wake) -> Self {
+    pub fn start(recording: Arc<dyn Recording>, analyzer: Analyzer, generation: u64, wake: crate::worker::Wake) -> Self {
         let frames = recording.info().frames;
         let (tx, results) = channel();
         let cancel = Arc::new(AtomicBool::new(false));

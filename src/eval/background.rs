@@ -12,8 +12,7 @@ use super::extract::{extract_dataset, RecordingFeatures};
 use crate::dataset::Entry;
 use crate::pipeline::Analyzer;
 
-/// Called after every event (the viewer's repaint request).
-pub type Wake = Arc<dyn Fn() + Send + Sync>;
+pub use crate::worker::Wake;
 
 pub struct Background<E> {
     events: Receiver<E>,

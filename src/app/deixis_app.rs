@@ -221,16 +221,27 @@ impl DeixisApp {
         self.settings.recording = r.path.clone();
         self.playback.stop();
         // Pending annotation edits of the recording being left are written now.
-        if let Some(d) = self.doc.as_mut().filter(|d| d.editor.is_unsaved() && d.editor.path.is_some()) {
-            if let Err(e) = d.editor.save() {
-                self.messages.error(e);
-            }
+        if let Err(e) = self.flush_annotation() {
+            self.messages.error(e);
         }
         self.view.annotate.selected_box = None;
-        let doc = Document::new(r, self.analyzer(), self.wake.clone(), frame);
-        self.settings.frame = doc.requested;
-        self.doc = Some(doc);
+        self.doc = Some(Document::new(r, self.analyzer(), self.wake.clone(), frame));
         self.settings_changed();
+    }
+
+    /// Writes unsaved annotation edits that have a file to go to.
+    fn flush_annotation(&mut self) -> Result<(), String> {
+        match self.doc.as_mut().filter(|d| d.editor.is_unsaved() && d.editor.path.is_some()) {
+            Some(d) => d.editor.save(),
+            None => Ok(()),
+        }
+    }
+
+    /// After an edit or undo the selected box may be gone.
+    fn keep_selection_valid(&mut self) {
+        let boxes = self.doc.as_ref().map_or(0, |d| d.annotation().objects.len());
+        let a = &mut self.view.annotate;
+        a.selected_box = a.selected_box.filter(|&i| i < boxes);
     }
 
     pub fn settings_changed(&mut self) {
@@ -297,55 +308,66 @@ impl DeixisApp {
         let fresh = doc.is_fresh();
         if let Some(n) = self.playback.advance(mode, now, doc.info.fps, doc.requested, fresh, doc.frames()) {
             doc.request(n);
-            self.settings.frame = n;
         }
     }
 
     fn save_settings_when_due(&mut self, now: Instant) {
-        let (Some(t), Some(path)) = (self.settings_changed_at, &self.settings_path) else { return };
+        let (Some(t), true) = (self.settings_changed_at, self.settings_path.is_some()) else { return };
         if now.duration_since(t) < SAVE_DELAY {
             return;
         }
         self.settings_changed_at = None;
-        if let Err(e) = self.settings.save(path) {
+        if let Err(e) = self.write_settings() {
             self.messages.error(e);
         }
     }
 
     /// Saves the session now (on exit).
     pub fn save_settings(&mut self) {
-        if let Some(path) = &self.settings_path {
-            if let Err(e) = self.settings.save(path) {
-                eprintln!("deixis: {e}");
-            }
+        if let Err(e) = self.write_settings() {
+            eprintln!("deixis: {e}");
         }
+    }
+
+    /// The settings with the frame on screen, to the session file.
+    fn write_settings(&mut self) -> Result<(), String> {
+        let Some(path) = &self.settings_path else { return Ok(()) };
+        if let Some(d) = &self.doc {
+            self.settings.frame = d.requested;
+        }
+        self.settings.save(path)
     }
 
     pub fn load_skin(&mut self, path: &Path) {
         match crate::cli::load_skin_model(Some(&path.to_path_buf())) {
-            Ok(m) => {
-                self.skin = m.clone();
-                self.skin_id += 1;
-                self.settings.skin_model = Some(path.to_path_buf());
-                if let Some(d) = &mut self.doc {
-                    d.set_skin(m);
-                }
-            }
+            Ok(m) => self.set_skin(m, Some(path)),
             Err(e) => self.messages.error(format!("skin model not loaded: {e:#}")),
+        }
+    }
+
+    /// The skin model of the app and its analysis; `path` is remembered.
+    fn set_skin(&mut self, m: SkinModel, path: Option<&Path>) {
+        self.skin = m.clone();
+        self.skin_id += 1;
+        self.settings.skin_model = path.map(Path::to_path_buf);
+        if let Some(d) = &mut self.doc {
+            d.set_skin(m);
         }
     }
 
     pub fn load_gwr(&mut self, path: &Path) {
         match GwrModel::load(path) {
-            Ok(m) => {
-                let m = Arc::new(m);
-                self.gwr = Some(m.clone());
-                self.settings.gwr_model = Some(path.to_path_buf());
-                if let Some(d) = &mut self.doc {
-                    d.set_gwr(Some(m));
-                }
-            }
+            Ok(m) => self.set_gwr(Some(Arc::new(m)), Some(path)),
             Err(e) => self.messages.error(format!("GWR model not loaded: {e}")),
+        }
+    }
+
+    /// The GWR of the app and its analysis; `path` is remembered.
+    fn set_gwr(&mut self, m: Option<Arc<GwrModel>>, path: Option<&Path>) {
+        self.gwr = m.clone();
+        self.settings.gwr_model = path.map(Path::to_path_buf);
+        if let Some(d) = &mut self.doc {
+            d.set_gwr(m);
         }
     }
 
@@ -497,21 +519,8 @@ impl DeixisApp {
                     self.use_path(PathPurpose::LoadParams, path);
                 }
             }
-            AppCommand::BuiltinSkin => {
-                self.skin = builtin_model();
-                self.skin_id += 1;
-                self.settings.skin_model = None;
-                if let Some(d) = &mut self.doc {
-                    d.set_skin(self.skin.clone());
-                }
-            }
-            AppCommand::UnloadGwr => {
-                self.gwr = None;
-                self.settings.gwr_model = None;
-                if let Some(d) = &mut self.doc {
-                    d.set_gwr(None);
-                }
-            }
+            AppCommand::BuiltinSkin => self.set_skin(builtin_model(), None),
+            AppCommand::UnloadGwr => self.set_gwr(None, None),
             AppCommand::StartEyedropper(i) => self.view.eyedropper = Some(i),
             AppCommand::PickRanges { color, rect_in_image } => self.pick_ranges(color, rect_in_image),
             AppCommand::FitView => self.view.transform.keep_fitted = true,
@@ -528,22 +537,24 @@ impl DeixisApp {
                 if let Err(e) = d.editor.apply_in(edit, group, Instant::now()) {
                     self.messages.error(format!("annotation: {e}"));
                 }
-                self.view.annotate.selected_box = self.view.annotate.selected_box.filter(|&i| i < d.annotation().objects.len());
+                self.keep_selection_valid();
             }
             AppCommand::SelectBox(i) => self.view.annotate.selected_box = i,
             AppCommand::Undo | AppCommand::Redo => {
                 let Some(d) = &mut self.doc else { return };
-                let done = if c == AppCommand::Undo { d.editor.undo(Instant::now()) } else { d.editor.redo(Instant::now()) };
-                if done {
-                    self.view.annotate.selected_box = self.view.annotate.selected_box.filter(|&i| i < d.annotation().objects.len());
+                if c == AppCommand::Undo {
+                    d.editor.undo(Instant::now());
+                } else {
+                    d.editor.redo(Instant::now());
                 }
+                self.keep_selection_valid();
             }
             AppCommand::SaveAnnotation => self.save_annotation(),
             AppCommand::ToggleTraining => self.training.open = !self.training.open,
             AppCommand::ToggleEvaluation => self.evaluation.open = !self.evaluation.open,
             AppCommand::StartEvaluation => match self.evaluation.grid(self.settings.params.gwr.clone()) {
                 Ok(grid) => {
-                    let entries = self.evaluation_entries();
+                    let entries: Vec<_> = self.evaluation_entries().cloned().collect();
                     let cache = self.dataset.as_ref().map(|d| d.path.join(".deixis-cache"));
                     let (analyzer, wake, method) = (self.analyzer(), self.wake.clone(), self.evaluation.method);
                     self.evaluation.status = format!("evaluating {} recordings…", entries.len());
@@ -561,7 +572,7 @@ impl DeixisApp {
                 self.evaluation.select(cell, self.gwr.as_ref(), &pp);
             }
             AppCommand::OpenEntryAt { entry, frame } => {
-                let Some(rec) = self.evaluation_entries().get(entry).map(|e| e.recording.clone()) else { return };
+                let Some(rec) = self.evaluation_entries().nth(entry).map(|e| e.recording.clone()) else { return };
                 let i = self.dataset.as_ref().and_then(|ds| ds.entries.iter().position(|e| e.recording == rec));
                 if let Some(i) = i {
                     if self.doc.as_ref().and_then(|d| d.path.as_ref()) != Some(&rec) {
@@ -587,19 +598,15 @@ impl DeixisApp {
             }
             AppCommand::UseTrainedModel => {
                 if let Some(m) = self.training.model.clone() {
-                    self.gwr = Some(m.clone());
-                    self.settings.gwr_model = None;
-                    if let Some(d) = &mut self.doc {
-                        d.set_gwr(Some(m));
-                    }
+                    self.set_gwr(Some(m), None);
                 }
             }
         }
     }
 
     /// What the evaluation runs on: every recording of the open dataset.
-    pub fn evaluation_entries(&self) -> Vec<crate::dataset::Entry> {
-        self.dataset.as_ref().map(|ds| ds.entries.iter().filter(|e| e.recording.exists()).cloned().collect()).unwrap_or_default()
+    pub fn evaluation_entries(&self) -> impl Iterator<Item = &crate::dataset::Entry> {
+        self.dataset.iter().flat_map(|ds| ds.entries.iter()).filter(|e| e.recording.exists())
     }
 
     fn export_evaluation(&mut self, purpose: PathPurpose, path: &Path) {
@@ -615,22 +622,21 @@ impl DeixisApp {
         }
     }
 
-    /// What training learns from: the open dataset's recordings, or the open
-    /// recording when its annotation is saved.
+    /// What training learns from: the open dataset's annotated recordings,
+    /// or the open recording when its annotation is saved.
     pub fn training_entries(&self) -> Vec<crate::dataset::Entry> {
         if let Some(ds) = &self.dataset {
-            return ds.entries.iter().filter(|e| e.recording.exists() && !e.annotation.intervals.is_empty()).cloned().collect();
+            return ds.entries.iter().filter(|e| trains_on(e)).cloned().collect();
         }
-        let Some(d) = &self.doc else { return Vec::new() };
-        match (&d.path, &d.editor.path) {
-            (Some(recording), Some(annotation_path)) if !d.annotation().intervals.is_empty() => {
-                vec![crate::dataset::Entry {
-                    recording: recording.clone(),
-                    annotation_path: annotation_path.clone(),
-                    annotation: d.annotation().clone(),
-                }]
-            }
-            _ => Vec::new(),
+        self.doc.as_ref().and_then(Document::as_entry).filter(trains_on).into_iter().collect()
+    }
+
+    /// How many recordings training would use (drawn every frame: no copies).
+    pub fn training_entry_count(&self) -> usize {
+        match &self.dataset {
+            Some(ds) => ds.entries.iter().filter(|e| trains_on(e)).count(),
+            None => self.doc.as_ref().is_some_and(|d| d.path.is_some() && d.editor.path.is_some() && !d.annotation().intervals.is_empty())
+                as usize,
         }
     }
 
@@ -713,7 +719,6 @@ impl DeixisApp {
     fn go_to(&mut self, n: usize) {
         if let Some(d) = &mut self.doc {
             d.request(n);
-            self.settings.frame = d.requested;
             self.settings_changed();
         }
     }
@@ -763,6 +768,10 @@ impl DeixisApp {
     }
 }
 
+fn trains_on(e: &crate::dataset::Entry) -> bool {
+    e.recording.exists() && !e.annotation.intervals.is_empty()
+}
+
 impl eframe::App for DeixisApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         self.ui_root(ui);
@@ -770,10 +779,8 @@ impl eframe::App for DeixisApp {
 
     fn on_exit(&mut self) {
         self.save_settings();
-        if let Some(d) = self.doc.as_mut().filter(|d| d.editor.is_unsaved() && d.editor.path.is_some()) {
-            if let Err(e) = d.editor.save() {
-                eprintln!("deixis: {e}");
-            }
+        if let Err(e) = self.flush_annotation() {
+            eprintln!("deixis: {e}");
         }
     }
 }

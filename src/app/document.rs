@@ -76,6 +76,15 @@ impl Document {
         self.editor.doc()
     }
 
+    /// The recording as a dataset entry, when it and its annotation have files.
+    pub fn as_entry(&self) -> Option<crate::dataset::Entry> {
+        Some(crate::dataset::Entry {
+            recording: self.path.clone()?,
+            annotation_path: self.editor.path.clone()?,
+            annotation: self.annotation().clone(),
+        })
+    }
+
     pub fn frames(&self) -> usize {
         self.info.frames
     }

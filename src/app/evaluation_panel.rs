@@ -29,7 +29,7 @@ pub fn evaluation_panel_ui(ctx: &egui::Context, app: &mut DeixisApp) -> Vec<AppC
     let mut out = Vec::new();
     let mut open = app.evaluation.open;
     egui::Window::new("Evaluation").open(&mut open).default_size([760.0, 560.0]).show(ctx, |ui| {
-        let n = app.evaluation_entries().len();
+        let n = app.evaluation_entries().count();
         ui.label(match &app.dataset {
             Some(d) => format!("dataset {} · {n} recordings", d.path.display()),
             None => "open a dataset (a folder of annotated recordings) to evaluate".into(),

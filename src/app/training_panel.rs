@@ -12,7 +12,7 @@ pub fn training_panel_ui(ctx: &egui::Context, app: &mut DeixisApp) -> Vec<AppCom
     let mut out = Vec::new();
     let mut open = app.training.open;
     egui::Window::new("Train a GWR").open(&mut open).default_size([460.0, 620.0]).show(ctx, |ui| {
-        let n = app.training_entries().len();
+        let n = app.training_entry_count();
         let source = match &app.dataset {
             Some(d) => format!("dataset {} · {n} annotated recordings", d.path.display()),
             None => format!("the open recording only ({n} with a saved annotation); open a dataset for more"),

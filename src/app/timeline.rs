@@ -74,19 +74,38 @@ fn status_ui(ui: &mut egui::Ui, doc: &Document) {
     }
 }
 
-/// Bands in order: label, and per frame the colour of that band.
-fn bands(doc: &Document) -> Vec<(&'static str, Vec<Option<Color32>>)> {
-    let n = doc.frames();
-    let annotated: Vec<Option<Color32>> = (0..n).map(|f| doc.annotation().target_at(f).map(|o| color_for(&o.color))).collect();
-    let of = |pick: fn(&FrameVerdict) -> Option<&String>| -> Vec<Option<Color32>> {
-        let Some(scan) = &doc.scan else { return vec![None; n] };
-        scan.verdicts.iter().map(|v| v.as_ref().and_then(pick).map(|t| color_for(t))).collect()
+/// A run of frames `[start, end)` drawn in one colour.
+type Run = (usize, usize, Color32);
+
+/// Runs of equal colours in a per-frame sequence (no per-frame copies).
+fn runs(colors: impl Iterator<Item = Option<Color32>>) -> Vec<Run> {
+    let mut out: Vec<Run> = Vec::new();
+    for (f, c) in colors.enumerate() {
+        match (c, out.last_mut()) {
+            (Some(c), Some(last)) if last.1 == f && last.2 == c => last.1 = f + 1,
+            (Some(c), _) => out.push((f, f + 1, c)),
+            (None, _) => {}
+        }
+    }
+    out
+}
+
+/// Bands in order: label and the runs drawn in it.
+fn bands(doc: &Document) -> Vec<(&'static str, Vec<Run>)> {
+    // Annotated intervals are runs already.
+    let a = doc.annotation();
+    let annotated = a
+        .intervals
+        .iter()
+        .filter_map(|iv| a.objects.iter().find(|o| o.color == iv.object).map(|o| (iv.first, iv.last + 1, color_for(&o.color))))
+        .collect();
+    let of = |pick: fn(&FrameVerdict) -> Option<&String>| -> Vec<Run> {
+        doc.scan.as_ref().map_or_else(Vec::new, |scan| runs(scan.verdicts.iter().map(|v| v.as_ref().and_then(pick).map(|t| color_for(t)))))
     };
     let mut out = vec![("annotated", annotated), ("array", of(|v| v.array_target.as_ref()))];
-    if doc.shown.as_ref().is_some_and(|s| s.analysis.gwr.is_some())
-        || doc.scan.as_ref().is_some_and(|s| s.verdicts.iter().flatten().any(|v| v.gwr_target.is_some()))
-    {
-        out.push(("GWR", of(|v| v.gwr_target.as_ref())));
+    let gwr = of(|v| v.gwr_target.as_ref());
+    if doc.shown.as_ref().is_some_and(|s| s.analysis.gwr.is_some()) || !gwr.is_empty() {
+        out.push(("GWR", gwr));
     }
     out
 }
@@ -103,22 +122,12 @@ fn scrub_bar_ui(ui: &mut egui::Ui, doc: &Document, annotate: &mut AnnotateState)
     let x_of = |f: usize| bar.left() + bar.width() * f as f32 / frames as f32;
     painter.rect_filled(bar, 2.0, ui.visuals().extreme_bg_color);
     let text = ui.visuals().text_color();
-    for (row, (label, colors)) in bands.iter().enumerate() {
+    for (row, (label, band)) in bands.iter().enumerate() {
         let y = rect.top() + 12.0 + row as f32 * (BAND_H + 3.0);
         painter.text(Pos2::new(rect.left(), y + BAND_H / 2.0), egui::Align2::LEFT_CENTER, label, egui::FontId::proportional(11.0), text);
-        // Runs of one colour become one rectangle.
-        let mut f = 0;
-        while f < colors.len() {
-            let Some(c) = colors[f] else {
-                f += 1;
-                continue;
-            };
-            let start = f;
-            while f < colors.len() && colors[f] == Some(c) {
-                f += 1;
-            }
+        for &(start, end, c) in band {
             painter.rect_filled(
-                Rect::from_min_max(Pos2::new(x_of(start), y), Pos2::new(x_of(f).max(x_of(start) + 1.0), y + BAND_H)),
+                Rect::from_min_max(Pos2::new(x_of(start), y), Pos2::new(x_of(end).max(x_of(start) + 1.0), y + BAND_H)),
                 0.0,
                 c,
             );
@@ -167,4 +176,16 @@ fn scrub_bar_ui(ui: &mut egui::Ui, doc: &Document, annotate: &mut AnnotateState)
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn runs_join_equal_neighbours_and_skip_gaps() {
+        let (r, g) = (Color32::RED, Color32::GREEN);
+        let seq = [None, Some(r), Some(r), Some(g), None, Some(g)];
+        assert_eq!(runs(seq.into_iter()), vec![(1, 3, r), (3, 4, g), (5, 6, g)]);
+    }
 }

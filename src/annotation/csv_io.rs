@@ -62,6 +62,16 @@ pub fn import_csv(text: &str, what: &str) -> Result<Vec<AnnotationDoc>, String> 
     Ok(docs)
 }
 
+/// The row of the authors' table for `configuration` (matched by name, so
+/// a recording never takes another configuration's boxes).
+pub fn row_for(text: &str, what: &str, configuration: &str) -> Result<AnnotationDoc, String> {
+    let rows = import_csv(text, what)?;
+    rows.iter().find(|r| r.configuration == configuration).cloned().ok_or_else(|| {
+        let names: Vec<&str> = rows.iter().take(5).map(|r| r.configuration.as_str()).collect();
+        format!("{what}: no row for configuration {configuration:?} (it has {}, …); set the configuration name first", names.join(", "))
+    })
+}
+
 /// The table for `docs` with one column per colour in `colors`, in the
 /// documents' original row order (others after, by name).
 pub fn export_csv(docs: &[AnnotationDoc], colors: &[&str]) -> Result<String, String> {

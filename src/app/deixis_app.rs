@@ -698,17 +698,7 @@ impl DeixisApp {
             }
             PathPurpose::ImportAnnotationCsv => {
                 let text = std::fs::read_to_string(path).map_err(|e| format!("{p}: cannot read: {e}"))?;
-                let rows = crate::annotation::csv_io::import_csv(&text, &p)?;
-                // The row of this configuration (by name: never another's boxes).
-                let name = d.annotation().configuration.clone();
-                let Some(i) = rows.iter().position(|r| r.configuration == name) else {
-                    let names: Vec<&str> = rows.iter().take(5).map(|r| r.configuration.as_str()).collect();
-                    return Err(format!(
-                        "{p}: no row for configuration {name:?} (it has {}, …); set the configuration name first",
-                        names.join(", ")
-                    ));
-                };
-                let mut doc = rows[i].clone();
+                let mut doc = crate::annotation::csv_io::row_for(&text, &p, &d.annotation().configuration)?;
                 doc.frames = d.annotation().frames;
                 d.editor.apply(crate::annotation::editor::Edit::Replace(Box::new(doc)), now)
             }

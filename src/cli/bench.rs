@@ -148,12 +148,18 @@ fn bench_gwr(a: GwrBenchArgs) -> anyhow::Result<()> {
     print_json(&out, a.json)
 }
 
+/// A fresh temporary folder for generated benchmark inputs.
+fn bench_dir(kind: &str) -> std::io::Result<PathBuf> {
+    let dir = std::env::temp_dir().join(format!("deixis-bench-{kind}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    Ok(dir)
+}
+
 fn bench_video(a: VideoBenchArgs) -> anyhow::Result<()> {
     let path = match a.video {
         Some(p) => p,
         None => {
-            let dir = std::env::temp_dir().join(format!("deixis-bench-video-{}", std::process::id()));
-            std::fs::create_dir_all(&dir)?;
+            let dir = bench_dir("video")?;
             let p = dir.join("bench.avi");
             crate::recording::video::write_test_video(&p, 300, 30, 30)?;
             p
@@ -186,8 +192,7 @@ fn bench_eval(a: EvalBenchArgs) -> anyhow::Result<()> {
     let dir = match a.dataset {
         Some(d) => d,
         None => {
-            let d = std::env::temp_dir().join(format!("deixis-bench-eval-{}", std::process::id()));
-            std::fs::create_dir_all(&d)?;
+            let d = bench_dir("eval")?;
             for r in crate::synth::reenact::paper_dataset(1).into_iter().chain(crate::synth::reenact::edge_cases(1)) {
                 let p = d.join(format!("{}.scenario.json", r.scenario.name));
                 crate::fsutil::write_atomic(&p, r.scenario.to_json_pretty().as_bytes())?;

@@ -20,13 +20,13 @@ fn stages(c: &mut Criterion) {
     let colors = default_colors();
     c.bench_function("objects/color_masks", |b| b.iter(|| color_masks(black_box(&img), &colors)));
     let analyzer = Analyzer::new(Params::default(), model);
-    let fa = analyzer.analyze(&img, None);
+    let fa = analyzer.analyze(&img, &[]);
     c.bench_function("hand/open_2x2", |b| b.iter(|| fa.skin_raw.open(2, 2)));
-    c.bench_function("pipeline/analyze", |b| b.iter(|| analyzer.analyze(black_box(&img), None)));
+    c.bench_function("pipeline/analyze", |b| b.iter(|| analyzer.analyze(black_box(&img), &[])));
     // A real frame when the paper's data is there ($DEIXIS_SHARED, default ../shared).
     let shared = std::env::var("DEIXIS_SHARED").unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared").into());
     if let Ok(real) = deixis::imageio::load_rgb(&std::path::Path::new(&shared).join("data/nico/skin/images/frame1.jpg")) {
-        c.bench_function("pipeline/analyze_real_frame1", |b| b.iter(|| analyzer.analyze(black_box(&real), None)));
+        c.bench_function("pipeline/analyze_real_frame1", |b| b.iter(|| analyzer.analyze(black_box(&real), &[])));
         c.bench_function("skin/classify_real_frame1", |b| b.iter(|| classify_skin(black_box(&real), &table, gains)));
         c.bench_function("objects/color_masks_real_frame1", |b| b.iter(|| color_masks(black_box(&real), &colors)));
     }

@@ -14,7 +14,7 @@ use deixis::vision::skin::builtin_model;
 fn viewer(c: &mut Criterion) {
     let img = render(&Scene::sample());
     let analyzer = Analyzer::new(Params::default(), builtin_model());
-    let fa = analyzer.analyze(&img, None);
+    let fa = analyzer.analyze(&img, &[]);
     let names: Vec<String> = Params::default().objects.colors.iter().map(|c| c.name.clone()).collect();
     c.bench_function("viewer/overlay_for", |b| b.iter(|| overlay_for(black_box(&fa))));
     c.bench_function("viewer/frame_images", |b| b.iter(|| frame_images(black_box(&img), &fa, &names, false)));

@@ -7,18 +7,35 @@ use serde::{Deserialize, Serialize};
 
 use crate::gwr::params::PredictParams;
 use crate::vision::hand::HandParams;
-use crate::vision::objects::{default_colors, ObjectColor};
+use crate::vision::objects::{default_colors, CubeShape, ObjectColor};
+use crate::vision::skin::ChromaNormalization;
+use crate::vision::skin_adapt::{RefitParams, SkinAdaptation};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SkinParams {
     /// Θ: skin where P(CbCr|skin)/P(CbCr|¬skin) ≥ Θ (paper: 5).
     pub theta: f64,
+    /// Chroma normalisation before the lookup; `null` uses the model's own
+    /// (the one it was trained with). `"none"` is the paper's raw Cb/Cr.
+    pub normalization: Option<ChromaNormalization>,
+    /// Per-frame adaptation of the model (`"none"`: the paper).
+    pub adaptation: SkinAdaptation,
+    pub refit: RefitParams,
+    /// Holes inside skin regions (clipped highlights, nails) are filled.
+    pub fill_holes: bool,
 }
 
 impl Default for SkinParams {
     fn default() -> Self {
-        Self { theta: 5.0 }
+        Self { theta: 5.0, normalization: None, adaptation: SkinAdaptation::Refit, refit: RefitParams::default(), fill_holes: true }
+    }
+}
+
+impl SkinParams {
+    /// The paper's skin stage: Θ on raw Cb/Cr, no adaptation.
+    pub fn paper() -> Self {
+        Self { normalization: Some(ChromaNormalization::None), adaptation: SkinAdaptation::None, fill_holes: false, ..Self::default() }
     }
 }
 
@@ -28,11 +45,19 @@ pub struct ObjectParams {
     pub colors: Vec<ObjectColor>,
     /// An object region needs a contour with more points than this.
     pub min_contour_points: usize,
+    /// What a cube looks like; regions that do not are not objects.
+    pub shape: CubeShape,
+    /// A colour region with at least this share of its pixels on a hand
+    /// region is part of the hand, not an object.
+    pub max_hand_overlap: f64,
+    /// The HSV ranges are applied to the frame under the skin stage's
+    /// colour correction, so a cast does not move cubes out of their ranges.
+    pub correct_light: bool,
 }
 
 impl Default for ObjectParams {
     fn default() -> Self {
-        Self { colors: default_colors(), min_contour_points: 10 }
+        Self { colors: default_colors(), min_contour_points: 10, shape: CubeShape::default(), max_hand_overlap: 0.3, correct_light: true }
     }
 }
 
@@ -83,6 +108,34 @@ impl Default for FeatureParams {
     }
 }
 
+fn in_range(v: f64, lo: f64, hi: f64) -> bool {
+    v.is_finite() && (lo..=hi).contains(&v)
+}
+
+fn validate_refit(r: &RefitParams) -> Result<(), String> {
+    check(in_range(r.core_theta_factor, 1.0, 1e4), "skin.refit.core_theta_factor", r.core_theta_factor, "1–10000")?;
+    check(r.core_erode_px <= 50, "skin.refit.core_erode_px", r.core_erode_px, "0–50")?;
+    check((1..=200).contains(&r.background_gap_px), "skin.refit.background_gap_px", r.background_gap_px, "1–200")?;
+    check(in_range(r.seed_theta_factor, 1e-4, 1.0), "skin.refit.seed_theta_factor", r.seed_theta_factor, "0.0001–1")?;
+    check(r.min_region_px <= 10_000_000, "skin.refit.min_region_px", r.min_region_px, "0–10000000")?;
+    check(r.min_core_px <= 10_000_000, "skin.refit.min_core_px", r.min_core_px, "0–10000000")?;
+    check(in_range(r.smoothing_bins, 0.0, 16.0), "skin.refit.smoothing_bins", r.smoothing_bins, "0–16")?;
+    check(in_range(r.prior_weight, 0.0, 8.0), "skin.refit.prior_weight", r.prior_weight, "0–8")
+}
+
+fn validate_shape(c: &CubeShape) -> Result<(), String> {
+    let [lo, hi] = c.side_px;
+    check(
+        lo.is_finite() && hi.is_finite() && 0.0 <= lo && lo <= hi && hi <= 10_000.0,
+        "objects.shape.side_px",
+        format!("{:?}", c.side_px),
+        "0 ≤ lo ≤ hi ≤ 10000",
+    )?;
+    check(in_range(c.max_aspect, 1.0, 100.0), "objects.shape.max_aspect", c.max_aspect, "1–100")?;
+    check(in_range(c.min_fill, 0.0, 1.0), "objects.shape.min_fill", c.min_fill, "0–1")?;
+    check(in_range(c.max_skin_share, 0.0, 1.0), "objects.shape.max_skin_share", c.max_skin_share, "0–1")
+}
+
 /// All pipeline parameters.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
 #[serde(default, deny_unknown_fields)]
@@ -118,11 +171,17 @@ impl Params {
     pub fn validate(&self) -> Result<(), String> {
         let t = self.skin.theta;
         check(t.is_finite() && t > 0.0 && t <= 1e6, "skin.theta", t, "0 < Θ ≤ 1e6")?;
+        validate_refit(&self.skin.refit)?;
         let h = &self.hand;
         check(h.open_kernel_px <= 15, "hand.open_kernel_px", h.open_kernel_px, "0–15")?;
         check(h.min_contour_points <= 100_000, "hand.min_contour_points", h.min_contour_points, "0–100000")?;
         check(h.track_padding_px <= 1000, "hand.track_padding_px", h.track_padding_px, "0–1000")?;
         check(h.track_blur_px <= 51, "hand.track_blur_px", h.track_blur_px, "0–51")?;
+        check((1..=2).contains(&h.max_hands), "hand.max_hands", h.max_hands, "1–2")?;
+        let share = h.second_hand_min_share;
+        check((0.0..=1.0).contains(&share), "hand.second_hand_min_share", share, "0–1")?;
+        let fw = h.max_finger_width_px;
+        check(fw.is_finite() && fw > 0.0 && fw <= 1000.0, "hand.max_finger_width_px", fw, "0 < w ≤ 1000")?;
         let o = &self.objects;
         check(o.min_contour_points <= 100_000, "objects.min_contour_points", o.min_contour_points, "0–100000")?;
         for c in &o.colors {
@@ -139,6 +198,9 @@ impl Params {
                 check(m.kernel_px <= 31 && m.iterations <= 20, &f, format!("{m:?}"), "kernel ≤ 31, iterations ≤ 20")?;
             }
         }
+        validate_shape(&o.shape)?;
+        let ho = o.max_hand_overlap;
+        check((0.0..=1.0).contains(&ho), "objects.max_hand_overlap", ho, "0–1")?;
         let names: std::collections::BTreeSet<&str> = o.colors.iter().map(|c| c.name.as_str()).collect();
         check(names.len() == o.colors.len(), "objects.colors", "duplicate names", "unique colour names")?;
         let i = &self.intention;
@@ -155,7 +217,7 @@ impl Params {
         check((0.0..=1.0).contains(&self.array.min_phi), "array.min_phi", self.array.min_phi, "0–1")?;
         let w = self.features.alpha_window_frames;
         check((1..=1000).contains(&w), "features.alpha_window_frames", w, "1–1000")?;
-        Ok(())
+        self.gwr.validate().map_err(|e| format!("gwr.{e}"))
     }
 
     /// Parses and validates parameters; `path` names them in errors.

@@ -15,12 +15,17 @@ use crate::gwr::predict::GwrVerdict;
 use crate::params::Params;
 use crate::vision::features::{hand_features, HandFeatures};
 use crate::vision::fingertip::{cluster_candidates, hull_triangles, is_pointing, FingertipCluster, HullTriangle};
-use crate::vision::hand::{clean_skin, find_hand, search_window, window_mask, Hand};
+use crate::vision::hand::{
+    clean_skin, fill_holes, find_hands, finger_width_px, search_window, window_mask, Hand, FINGER_WIDTH_BEHIND_TIP_PX,
+};
 use crate::vision::hull::{convex_hull_indices, convexity_defects, Defect};
 use crate::vision::mask::BitMask;
-use crate::vision::objects::{clean_color_mask, color_masks, detect_object, DetectedObject};
+use crate::vision::objects::{
+    clean_color_mask, color_masks, cube_candidates, pick_objects, separate_cubes_from_skin, CubeCandidate, DetectedObject,
+};
 use crate::vision::pointing_array::{pointing_array, PointingArray};
-use crate::vision::skin::{classify_skin, classify_skin_region, ChromaGains, SkinModel, SkinTable};
+use crate::vision::skin::{classify_skin, classify_skin_region, ChromaGains, ChromaNormalization, SkinModel, SkinTable};
+use crate::vision::skin_adapt::{refit_table, RefitReport, SkinAdaptation};
 
 /// What the pointing-intention stage found on the hand.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -33,8 +38,11 @@ pub struct HandAnalysis {
     pub clusters: Vec<FingertipCluster>,
     /// The cluster farthest from the hand centroid: the most extended finger.
     pub primary_cluster: Option<usize>,
-    /// Exactly one fingertip and few defects near it.
+    /// Exactly one fingertip, few defects near it, and a finger no wider
+    /// than a finger (an open hand with its fingers together is wider).
     pub pointing: bool,
+    /// Width across the primary fingertip's finger, behind the tip.
+    pub finger_width_px: Option<f64>,
     /// Features of the primary fingertip.
     pub features: Option<HandFeatures>,
     /// α averaged over the last frames of a recording (= α on single frames).
@@ -58,6 +66,16 @@ pub struct StageTimes {
     pub features_ms: f64,
 }
 
+/// What the skin stage did on a frame: the correction and the model used.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SkinStageReport {
+    pub normalization: ChromaNormalization,
+    pub adaptation: SkinAdaptation,
+    /// Present when adaptation is `refit`: whether the frame model was used.
+    pub refit: Option<RefitReport>,
+    pub theta: f64,
+}
+
 /// Everything the pipeline found on one frame.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FrameAnalysis {
@@ -65,14 +83,20 @@ pub struct FrameAnalysis {
     pub height: u32,
     /// Colour correction applied before the skin lookup.
     pub chroma_gains: ChromaGains,
+    pub skin_stage: SkinStageReport,
     /// Skin classification before morphology (only inside the search window
     /// when one was used).
     pub skin_raw: BitMask,
+    /// The skin stage's result: `skin_raw` without cubes' pixels, holes filled.
+    pub skin: BitMask,
     /// The mask the hand was taken from (opened, or the tracking window).
     pub skin_clean: BitMask,
     /// `[x1, y1, x2, y2)` of the tracking window, when one was used.
     pub search_window: Option<[u32; 4]>,
+    /// The pointing hand, else the larger one (a copy of one of `hands`).
     pub hand: Option<HandAnalysis>,
+    /// Every hand found (at most `hand.max_hands`), largest first.
+    pub hands: Vec<HandAnalysis>,
     /// Cleaned mask per object colour, in the order of the parameters.
     pub object_masks: Vec<BitMask>,
     pub objects: Vec<DetectedObject>,
@@ -134,10 +158,10 @@ impl Analyzer {
         self.skin = skin;
     }
 
-    /// Analyses one frame; `last_hand_bbox` (from the previous frame of a
-    /// recording) bounds the hand search to a window around it.
-    pub fn analyze(&self, img: &RgbImage, last_hand_bbox: Option<[u32; 4]>) -> FrameAnalysis {
-        let mut fa = self.analyze_vision(img, last_hand_bbox);
+    /// Analyses one frame; `last_hand_boxes` (from the previous frame of a
+    /// recording) bound the hand search to windows around them.
+    pub fn analyze(&self, img: &RgbImage, last_hand_boxes: &[[u32; 4]]) -> FrameAnalysis {
+        let mut fa = self.analyze_vision(img, last_hand_boxes);
         self.attach_gwr(&mut fa);
         fa
     }
@@ -156,48 +180,105 @@ impl Analyzer {
         });
     }
 
+    /// The chroma normalisation in force: the parameters' override, else the model's.
+    pub fn normalization(&self) -> ChromaNormalization {
+        self.params.skin.normalization.unwrap_or(self.skin.normalization)
+    }
+
+    /// The frame's gains and the decision table for it (the frame model when
+    /// the adaptation found enough skin to learn from), with the report.
+    pub fn skin_table_for(&self, img: &RgbImage) -> (ChromaGains, Option<SkinTable>, SkinStageReport) {
+        let sp = &self.params.skin;
+        let normalization = self.normalization();
+        let gains = self.skin.gains_with(normalization, img);
+        let (table, refit) = match sp.adaptation {
+            SkinAdaptation::None => (None, None),
+            SkinAdaptation::Refit => {
+                let (t, r) = refit_table(img, &self.skin, gains, sp.theta, &sp.refit);
+                (t, Some(r))
+            }
+        };
+        (gains, table, SkinStageReport { normalization, adaptation: sp.adaptation, refit, theta: sp.theta })
+    }
+
+    /// Cube candidates of every colour, with the cleaned colour masks.
+    fn candidates(&self, img: &RgbImage, gains: ChromaGains) -> (Vec<BitMask>, Vec<CubeCandidate>) {
+        let o = &self.params.objects;
+        let raw = if o.correct_light && gains != ChromaGains::default() {
+            color_masks(&crate::vision::illuminant::corrected(img, gains), &o.colors)
+        } else {
+            color_masks(img, &o.colors)
+        };
+        let masks: Vec<BitMask> = o.colors.iter().zip(&raw).map(|(c, m)| clean_color_mask(m, c, None)).collect();
+        let cands = masks.iter().enumerate().flat_map(|(i, m)| cube_candidates(m, i, o.min_contour_points, &o.shape)).collect();
+        (masks, cands)
+    }
+
+    /// The skin stage's result from a raw classification: cubes separated,
+    /// holes filled. Returns it with the candidates that stay cubes.
+    fn skin_from_raw(&self, raw: &BitMask, cands: Vec<CubeCandidate>) -> (BitMask, Vec<CubeCandidate>) {
+        let mut skin = raw.clone();
+        let kept = separate_cubes_from_skin(cands, &mut skin, &self.params.objects.shape);
+        if self.params.skin.fill_holes {
+            fill_holes(&mut skin);
+        }
+        (skin, kept)
+    }
+
     /// Every stage of Section 4 and the features, without the GWR.
-    pub fn analyze_vision(&self, img: &RgbImage, last_hand_bbox: Option<[u32; 4]>) -> FrameAnalysis {
+    pub fn analyze_vision(&self, img: &RgbImage, last_hand_boxes: &[[u32; 4]]) -> FrameAnalysis {
         let p = &self.params;
         let (width, height) = img.dimensions();
         let mut times = StageTimes::default();
 
-        // In a recording, skin is classified in the search window around the
-        // last hand only (as the authors do); the whole frame when that fails.
         let t = Instant::now();
-        let chroma_gains = self.skin.gains_for(img);
-        let window = last_hand_bbox.map(|b| search_window(b, p.hand.track_padding_px, width, height));
-        let window_skin = window.map(|w| classify_skin_region(img, &self.table, chroma_gains, w));
+        let (chroma_gains, adapted, skin_stage) = self.skin_table_for(img);
         times.skin_ms = ms_since(t);
         let t = Instant::now();
-        let tracked = window.zip(window_skin.as_ref()).and_then(|(w, raw)| {
-            let m = window_mask(raw, w, &p.hand);
-            find_hand(&m, &p.hand).map(|h| (m, h))
+        let (object_masks, cands) = self.candidates(img, chroma_gains);
+        times.objects_ms = ms_since(t);
+
+        // In a recording, skin is classified in the search windows around
+        // the last hands only (as the authors do); the whole frame when that fails.
+        let t = Instant::now();
+        let table = adapted.as_ref().unwrap_or(&self.table);
+        let windows: Vec<[u32; 4]> = last_hand_boxes.iter().map(|&b| search_window(b, p.hand.track_padding_px, width, height)).collect();
+        let window_raw = (!windows.is_empty()).then(|| {
+            let mut m = BitMask::new(width, height);
+            windows.iter().for_each(|&w| m.or_assign(&classify_skin_region(img, table, chroma_gains, w)));
+            m
+        });
+        times.skin_ms += ms_since(t);
+        let t = Instant::now();
+        let tracked = window_raw.map(|raw| {
+            let (skin, kept) = self.skin_from_raw(&raw, cands.clone());
+            let mut m = BitMask::new(width, height);
+            windows.iter().for_each(|&w| m.or_assign(&window_mask(&skin, w, &p.hand)));
+            let hands = find_hands(&m, &p.hand);
+            (raw, skin, m, hands, kept)
         });
         times.hand_ms = ms_since(t);
-        let (skin_raw, skin_clean, hand, search_window) = match (tracked, window_skin) {
-            (Some((m, h)), Some(raw)) => (raw, m, Some(h), window),
+        let (skin_raw, skin, skin_clean, hands, kept, search_window) = match tracked {
+            Some((raw, skin, m, hands, kept)) if !hands.is_empty() => (raw, skin, m, hands, kept, windows.first().copied()),
             _ => {
                 let t = Instant::now();
-                let raw = classify_skin(img, &self.table, chroma_gains);
+                let raw = classify_skin(img, table, chroma_gains);
                 times.skin_ms += ms_since(t);
                 let t = Instant::now();
-                let m = clean_skin(&raw, &p.hand);
-                let h = find_hand(&m, &p.hand);
+                let (skin, kept) = self.skin_from_raw(&raw, cands);
+                let m = clean_skin(&skin, &p.hand);
+                let hands = find_hands(&m, &p.hand);
                 times.hand_ms += ms_since(t);
-                (raw, m, h, None)
+                (raw, skin, m, hands, kept, None)
             }
         };
 
         let t = Instant::now();
-        let hand_box = hand.as_ref().map(|h| h.bbox);
-        let raw_masks = color_masks(img, &p.objects.colors);
-        let object_masks: Vec<BitMask> = p.objects.colors.iter().zip(&raw_masks).map(|(c, m)| clean_color_mask(m, c, hand_box)).collect();
-        let objects: Vec<DetectedObject> =
-            p.objects.colors.iter().zip(&object_masks).filter_map(|(c, m)| detect_object(m, c, p.objects.min_contour_points)).collect();
-        times.objects_ms = ms_since(t);
+        let objects = pick_objects(&kept, &p.objects.colors, &skin_clean, p.objects.max_hand_overlap);
+        times.objects_ms += ms_since(t);
 
-        let hand = hand.map(|h| self.analyze_hand(h, &mut times));
+        let hands: Vec<HandAnalysis> = hands.into_iter().map(|h| self.analyze_hand(h, &skin_clean, &mut times)).collect();
+        let hand = hands.iter().find(|h| h.pointing).or(hands.first()).cloned();
         let t = Instant::now();
         let array = hand.as_ref().filter(|h| h.pointing).and_then(|h| {
             let c = &h.clusters[h.primary_cluster?];
@@ -208,10 +289,13 @@ impl Analyzer {
             width,
             height,
             chroma_gains,
+            skin_stage,
             skin_raw,
+            skin,
             skin_clean,
             search_window,
             hand,
+            hands,
             object_masks,
             objects,
             array,
@@ -220,7 +304,7 @@ impl Analyzer {
         }
     }
 
-    fn analyze_hand(&self, hand: Hand, times: &mut StageTimes) -> HandAnalysis {
+    fn analyze_hand(&self, hand: Hand, mask: &BitMask, times: &mut StageTimes) -> HandAnalysis {
         let ip = &self.params.intention;
         let t = Instant::now();
         let hull = convex_hull_indices(&hand.contour);
@@ -231,13 +315,15 @@ impl Analyzer {
             let (da, db) = (clusters[a].rho.dist(hand.centroid), clusters[b].rho.dist(hand.centroid));
             da.total_cmp(&db).then(b.cmp(&a))
         });
-        let pointing = is_pointing(&clusters, &defects, &hand.contour, hand.centroid, ip.max_defects_near_tip);
+        let finger_width_px = primary_cluster.map(|i| finger_width_px(mask, clusters[i].rho, clusters[i].psi3, FINGER_WIDTH_BEHIND_TIP_PX));
+        let narrow = finger_width_px.is_some_and(|w| w <= self.params.hand.max_finger_width_px);
+        let pointing = narrow && is_pointing(&clusters, &defects, &hand.contour, hand.centroid, ip.max_defects_near_tip);
         times.intention_ms = ms_since(t);
         let t = Instant::now();
         let features = primary_cluster.and_then(|i| hand_features(&hand.contour, hand.centroid, clusters[i].rho));
         times.features_ms = ms_since(t);
         let alpha_smoothed_deg = features.map(|f| f.alpha_deg);
-        HandAnalysis { hand, hull, defects, triangles, clusters, primary_cluster, pointing, features, alpha_smoothed_deg }
+        HandAnalysis { hand, hull, defects, triangles, clusters, primary_cluster, pointing, finger_width_px, features, alpha_smoothed_deg }
     }
 }
 
@@ -245,7 +331,7 @@ impl Analyzer {
 /// the search window, and recent α values for smoothing.
 #[derive(Clone, Debug, Default)]
 pub struct Tracker {
-    last_hand_bbox: Option<[u32; 4]>,
+    last_hand_boxes: Vec<[u32; 4]>,
     recent_alpha_deg: VecDeque<f64>,
 }
 
@@ -256,8 +342,8 @@ impl Tracker {
 
     /// Analyses the next frame of a recording.
     pub fn step(&mut self, analyzer: &Analyzer, img: &RgbImage) -> FrameAnalysis {
-        let mut fa = analyzer.analyze_vision(img, self.last_hand_bbox);
-        self.last_hand_bbox = fa.hand.as_ref().map(|h| h.hand.bbox);
+        let mut fa = analyzer.analyze_vision(img, &self.last_hand_boxes);
+        self.last_hand_boxes = fa.hands.iter().map(|h| h.hand.bbox).collect();
         let window = analyzer.params().features.alpha_window_frames;
         match fa.hand.as_mut() {
             Some(h) => {
@@ -267,7 +353,10 @@ impl Tracker {
                         self.recent_alpha_deg.pop_front();
                     }
                     let n = self.recent_alpha_deg.len() as f64;
-                    h.alpha_smoothed_deg = Some(self.recent_alpha_deg.iter().sum::<f64>() / n);
+                    let smoothed = self.recent_alpha_deg.iter().sum::<f64>() / n;
+                    h.alpha_smoothed_deg = Some(smoothed);
+                    let bbox = h.hand.bbox;
+                    fa.hands.iter_mut().filter(|o| o.hand.bbox == bbox).for_each(|o| o.alpha_smoothed_deg = Some(smoothed));
                 }
             }
             None => self.recent_alpha_deg.clear(),

@@ -179,8 +179,9 @@ impl<T> Worker<T> {
             Ok(img) => img,
             Err(e) => return Event::Failed { frame: n, message: e.to_string() },
         };
-        let last_box = n.checked_sub(1).and_then(|p| self.cached(p)).and_then(|r| r.analysis.hand.as_ref().map(|h| h.hand.bbox));
-        let analysis = Arc::new(self.analyzer.analyze(&image, last_box));
+        let last_boxes: Vec<[u32; 4]> =
+            n.checked_sub(1).and_then(|p| self.cached(p)).map_or_else(Vec::new, |r| r.analysis.hands.iter().map(|h| h.hand.bbox).collect());
+        let analysis = Arc::new(self.analyzer.analyze(&image, &last_boxes));
         let r = Analysed { frame: n, generation: self.generation, image, analysis, elapsed_ms: t.elapsed().as_secs_f64() * 1e3 };
         self.results.push_front(r.clone());
         self.results.truncate(RESULT_CACHE);

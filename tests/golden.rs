@@ -27,7 +27,7 @@ fn check(name: &str, img: &GrayImage) {
 fn sample_frame_and_its_masks_match_the_golden_images() {
     let frame = render(&Scene::sample());
     check("sample_frame_luma.png", &image::imageops::grayscale(&frame));
-    let fa = Analyzer::new(Default::default(), builtin_model()).analyze(&frame, None);
+    let fa = Analyzer::new(Default::default(), builtin_model()).analyze(&frame, &[]);
     check("sample_skin_clean.png", &fa.skin_clean.to_gray());
     let mut objects = fa.object_masks[0].clone();
     fa.object_masks[1..].iter().for_each(|m| objects.or_assign(m));

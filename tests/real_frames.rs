@@ -4,10 +4,13 @@ mod common;
 
 use deixis::params::Params;
 use deixis::pipeline::Analyzer;
+use deixis::synth::light::standard_conditions;
 use deixis::vision::mask::BitMask;
 use deixis::vision::regions::largest_region;
 use deixis::vision::skin::ChromaNormalization;
-use deixis::vision::skin_train::{leave_one_out, load_masked_images, mean_iou, train_skin_model, MaskedImage};
+use deixis::vision::skin_train::{
+    leave_one_out, leave_one_out_under, load_masked_images, mean_iou, train_skin_model, MaskedImage, Scoring,
+};
 
 fn items() -> Option<Vec<MaskedImage>> {
     let dir = common::nico_dir()?;
@@ -37,13 +40,71 @@ fn skin_leave_one_out_mean_iou_at_least_0_88() {
 }
 
 #[test]
+fn skin_stage_leave_one_out_holds_under_every_light_condition() {
+    let Some(items) = items() else { return };
+    let pipeline = Scoring::Pipeline(Box::default());
+    for c in standard_conditions() {
+        let scores = leave_one_out_under(&items, ChromaNormalization::GreyEdge, 1.0, &pipeline, Some(&c));
+        let paper = leave_one_out_under(&items, ChromaNormalization::None, 1.0, &Scoring::Raw { theta: 5.0 }, Some(&c));
+        let (mean, min) = (mean_iou(&scores), scores.iter().map(|s| s.iou).fold(1.0, f64::min));
+        eprintln!("{:<13} pipeline mean IoU {mean:.4} (min {min:.3}); the paper's raw Cb/Cr {:.4}", c.name, mean_iou(&paper));
+        let target = match (c.name, c.stress) {
+            ("as_recorded", _) => 0.90,
+            (_, false) => 0.85,
+            (_, true) => 0.70,
+        };
+        assert!(mean >= target, "{}: mean IoU {mean:.4} < {target}", c.name);
+        assert!(mean > mean_iou(&paper), "{}: no better than the paper's method", c.name);
+    }
+}
+
+#[test]
+fn under_warm_casts_the_hand_is_found_and_no_object_sits_on_it() {
+    let Some(items) = items() else { return };
+    for c in standard_conditions().into_iter().filter(|c| c.name.starts_with("warm")) {
+        for (i, item) in items.iter().enumerate() {
+            let rest: Vec<&MaskedImage> = items.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, m)| m).collect();
+            let model = train_skin_model(&rest, ChromaNormalization::GreyEdge, 1.0);
+            let cast = item.under(&c);
+            let fa = Analyzer::new(Params::default(), model).analyze(&cast.image, &[]);
+            let truth = item.skin_mask();
+            for o in &fa.objects {
+                let b = o.bbox;
+                let mut on_hand = 0u64;
+                for y in b.y1 as u32..b.y2 as u32 {
+                    on_hand += (b.x1 as u32..b.x2 as u32).filter(|&x| truth.get(x, y)).count() as u64;
+                }
+                let share = on_hand as f64 / ((b.x2 - b.x1) * (b.y2 - b.y1)).max(1.0);
+                assert!(share < 0.2, "{} {}: the {} box is {:.0} % hand", c.name, item.name, o.color, share * 100.0);
+            }
+            let hand = fa.hand.as_ref().unwrap_or_else(|| panic!("{} {}: no hand", c.name, item.name));
+            let tip = hand.fingertip().unwrap_or_else(|| panic!("{} {}: no fingertip", c.name, item.name));
+            let (tx, ty) = lowest_point(&truth);
+            let err = ((tip.x - tx).powi(2) + (tip.y - ty).powi(2)).sqrt();
+            eprintln!(
+                "{} {}: fingertip error {err:.1} px, pointing {}, objects {:?}",
+                c.name,
+                item.name,
+                hand.pointing,
+                fa.objects.iter().map(|o| &o.color).collect::<Vec<_>>()
+            );
+            assert!(err <= 15.0, "{} {}: fingertip {err:.1} px off", c.name, item.name);
+            if !c.stress {
+                assert!(hand.pointing, "{} {}: not pointing", c.name, item.name);
+                assert_eq!(fa.objects.len(), 3, "{} {}: the three cubes", c.name, item.name);
+            }
+        }
+    }
+}
+
+#[test]
 fn fingertip_within_10_px_on_every_frame_leave_one_out() {
     let Some(items) = items() else { return };
     let mut worst = 0.0f64;
     for (i, item) in items.iter().enumerate() {
         let rest: Vec<&MaskedImage> = items.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, m)| m).collect();
-        let model = train_skin_model(&rest, ChromaNormalization::WhitePatch, 1.0);
-        let fa = Analyzer::new(Params::default(), model).analyze(&item.image, None);
+        let model = train_skin_model(&rest, ChromaNormalization::GreyEdge, 1.0);
+        let fa = Analyzer::new(Params::default(), model).analyze(&item.image, &[]);
         let hand = fa.hand.as_ref().unwrap_or_else(|| panic!("{}: no hand found", item.name));
         let tip = hand.fingertip().unwrap_or_else(|| panic!("{}: no fingertip", item.name));
         let (tx, ty) = lowest_point(&item.skin_mask());

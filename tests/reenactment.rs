@@ -127,7 +127,7 @@ fn pipeline_finds_hand_fingertip_and_targets_on_the_reenactment() {
             for n in (iv.first..=iv.last).step_by(12) {
                 let scene = r.scenario.scene_at(n);
                 let true_tip = scene.hand.as_ref().unwrap().tip;
-                let fa = analyzer.analyze(&render(&scene), None);
+                let fa = analyzer.analyze(&render(&scene), &[]);
                 let c: &mut [usize; 3] = per_class.entry(r.annotation.ambiguity_class.key()).or_default();
                 c[0] += 1;
                 c[1] += fa.hand.as_ref().and_then(|h| h.fingertip()).is_some_and(|t| t.dist(true_tip) <= 10.0) as usize;

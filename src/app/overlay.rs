@@ -226,7 +226,7 @@ mod tests {
         let r = paper_dataset(1).remove(60);
         let frame = r.annotation.intervals[0].first + 10;
         let img = SyntheticRecording::new(r.scenario, "t").frame(frame).unwrap();
-        let fa = Analyzer::new(Params::default(), crate::vision::skin::builtin_model()).analyze(&img, None);
+        let fa = Analyzer::new(Params::default(), crate::vision::skin::builtin_model()).analyze(&img, &[]);
         let o = overlay_for(&fa);
         for l in [Layer::ObjectBoxes, Layer::HandContour, Layer::Hull, Layer::Triangles, Layer::Fingertips, Layer::PointingArray] {
             assert!(o.items.iter().any(|(x, _)| *x == l), "{l:?} missing");

@@ -141,7 +141,7 @@ pub fn run(a: AnalyzeArgs) -> anyhow::Result<()> {
         let mut tracker = Tracker::new();
         for (n, frame) in rec.frames(range) {
             let img = frame?;
-            let fa = if track { tracker.step(&analyzer, &img) } else { analyzer.analyze(&img, None) };
+            let fa = if track { tracker.step(&analyzer, &img) } else { analyzer.analyze(&img, &[]) };
             let out = FrameRecord::new(rec.frame_name(n), n, &fa, analyzer.gwr().is_some());
             if a.json {
                 println!("{}", serde_json::to_string(&out)?);

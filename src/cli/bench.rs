@@ -224,7 +224,7 @@ fn bench_frame(a: FrameBenchArgs) -> anyhow::Result<()> {
     };
     let analyzer = Analyzer::new(Default::default(), super::load_skin_model(a.skin.as_ref())?);
     for _ in 0..5 {
-        std::hint::black_box(analyzer.analyze(&img, None));
+        std::hint::black_box(analyzer.analyze(&img, &[]));
         std::hint::black_box(image::imageops::grayscale(&img));
     }
     // Alternate blocks of each, so both see the same machine; within a block
@@ -234,7 +234,7 @@ fn bench_frame(a: FrameBenchArgs) -> anyhow::Result<()> {
     while total.len() < a.repeats {
         for _ in 0..BLOCK.min(a.repeats - total.len()) {
             let t = Instant::now();
-            let fa = std::hint::black_box(analyzer.analyze(&img, None));
+            let fa = std::hint::black_box(analyzer.analyze(&img, &[]));
             total.push(t.elapsed().as_secs_f64() * 1e3);
             stages.push(fa.times);
         }

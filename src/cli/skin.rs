@@ -5,15 +5,21 @@ use std::path::PathBuf;
 use clap::{Args, Subcommand, ValueEnum};
 use serde_json::json;
 
+use crate::params::Params;
+use crate::pipeline::Analyzer;
+use crate::synth::light::{standard_conditions, LightCondition};
 use crate::vision::skin::ChromaNormalization;
 use crate::vision::skin_file;
-use crate::vision::skin_train::{evaluate_skin, leave_one_out, load_masked_images, mean_iou, train_skin_model, MaskScore, MaskedImage};
+use crate::vision::skin_train::{
+    evaluate_pipeline_skin, evaluate_skin, leave_one_out_under, load_masked_images, mean_iou, train_skin_model, MaskScore, MaskedImage,
+    Scoring,
+};
 
 #[derive(Subcommand, Debug)]
 pub enum SkinCommand {
     /// Train a skin model from images and masks matched by file stem.
     Train(TrainArgs),
-    /// Score a model's raw skin classification against masks (pixel IoU).
+    /// Score the skin stage as the pipeline runs it (or the model alone, `--raw`) against masks.
     Eval(EvalArgs),
     /// Leave-one-out: train on all images but one, score that one, for each image.
     Loo(LooArgs),
@@ -23,8 +29,39 @@ pub enum SkinCommand {
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub enum Normalization {
+    GreyEdge,
     WhitePatch,
     None,
+}
+
+/// How a skin mask is scored: the pipeline's skin stage (default) or the model alone.
+#[derive(Args, Debug)]
+pub struct ScoringArgs {
+    /// Pipeline parameters (JSON); their `skin` section decides normalisation
+    /// override, adaptation and Θ (unless --theta is given).
+    #[arg(long)]
+    params: Option<PathBuf>,
+    /// Θ; overrides the parameters' `skin.theta` (default: the paper's 5).
+    #[arg(long)]
+    theta: Option<f64>,
+    /// Score the model alone: its own normalisation and Θ, no adaptation,
+    /// no cube separation, no hole filling.
+    #[arg(long)]
+    raw: bool,
+}
+
+impl ScoringArgs {
+    fn scoring(&self) -> anyhow::Result<Scoring> {
+        let mut params = match &self.params {
+            Some(p) => Params::load(p)?,
+            None => Params::default(),
+        };
+        if let Some(t) = self.theta {
+            anyhow::ensure!(t.is_finite() && t > 0.0 && t <= 1e6, "--theta {t} must be a number in 0 < Θ ≤ 1e6");
+            params.skin.theta = t;
+        }
+        Ok(if self.raw { Scoring::Raw { theta: params.skin.theta } } else { Scoring::Pipeline(Box::new(params)) })
+    }
 }
 
 #[derive(Args, Debug)]
@@ -35,8 +72,8 @@ pub struct TrainArgs {
     masks: PathBuf,
     #[arg(short, long)]
     output: PathBuf,
-    /// Chroma normalisation before the lookup.
-    #[arg(long, value_enum, default_value = "white-patch")]
+    /// Chroma normalisation before the lookup (the model keeps it).
+    #[arg(long, value_enum, default_value = "grey-edge")]
     normalization: Normalization,
     /// Gaussian smoothing of the histograms, in bins (0 = none).
     #[arg(long, default_value_t = 1.0)]
@@ -52,9 +89,8 @@ pub struct EvalArgs {
     images: PathBuf,
     #[arg(long)]
     masks: PathBuf,
-    /// Θ (default: the paper's 5).
-    #[arg(long, default_value_t = 5.0)]
-    theta: f64,
+    #[command(flatten)]
+    scoring: ScoringArgs,
     #[arg(long)]
     json: bool,
 }
@@ -65,12 +101,16 @@ pub struct LooArgs {
     images: PathBuf,
     #[arg(long)]
     masks: PathBuf,
-    #[arg(long, value_enum, default_value = "white-patch")]
+    #[arg(long, value_enum, default_value = "grey-edge")]
     normalization: Normalization,
     #[arg(long, default_value_t = 1.0)]
     smoothing: f64,
-    #[arg(long, default_value_t = 5.0)]
-    theta: f64,
+    #[command(flatten)]
+    scoring: ScoringArgs,
+    /// Score each held-out frame under every standard light condition
+    /// (colour temperature 2800–8000 K, exposure, a strong warm cast).
+    #[arg(long)]
+    conditions: bool,
     #[arg(long)]
     json: bool,
 }
@@ -115,6 +155,7 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
 impl From<Normalization> for ChromaNormalization {
     fn from(n: Normalization) -> Self {
         match n {
+            Normalization::GreyEdge => ChromaNormalization::GreyEdge,
             Normalization::WhitePatch => ChromaNormalization::WhitePatch,
             Normalization::None => ChromaNormalization::None,
         }
@@ -128,12 +169,36 @@ fn check_smoothing(s: f64) -> anyhow::Result<()> {
 
 fn loo(a: LooArgs) -> anyhow::Result<()> {
     check_smoothing(a.smoothing)?;
-    anyhow::ensure!(a.theta.is_finite() && a.theta > 0.0, "--theta {} must be a positive number", a.theta);
+    let scoring = a.scoring.scoring()?;
     let items = load_masked_images(&a.images, &a.masks)?;
     anyhow::ensure!(items.len() >= 2, "leave-one-out needs at least two images, found {}", items.len());
-    let scores = leave_one_out(&items, a.normalization.into(), a.smoothing, a.theta);
-    print_scores(&scores, a.json);
+    if !a.conditions {
+        print_scores(&leave_one_out_under(&items, a.normalization.into(), a.smoothing, &scoring, None), a.json);
+        return Ok(());
+    }
+    let per: Vec<(LightCondition, Vec<MaskScore>)> = standard_conditions()
+        .into_iter()
+        .map(|c| {
+            let s = leave_one_out_under(&items, a.normalization.into(), a.smoothing, &scoring, Some(&c));
+            (c, s)
+        })
+        .collect();
+    if a.json {
+        let rows: Vec<_> =
+            per.iter().map(|(c, s)| json!({ "condition": c, "mean_iou": mean_iou(s), "min_iou": min_iou(s), "images": s })).collect();
+        println!("{}", json!({ "conditions": rows }));
+    } else {
+        println!("{:<14} {:>7} {:>9} {:>8} {:>8}", "condition", "kelvin", "exposure", "mean IoU", "min IoU");
+        for (c, s) in &per {
+            let note = if c.stress { "  (stress: most skin clipped)" } else { "" };
+            println!("{:<14} {:>7.0} {:>9.2} {:>8.4} {:>8.4}{note}", c.name, c.kelvin, c.exposure, mean_iou(s), min_iou(s));
+        }
+    }
     Ok(())
+}
+
+fn min_iou(scores: &[MaskScore]) -> f64 {
+    scores.iter().map(|s| s.iou).fold(f64::INFINITY, f64::min)
 }
 
 fn print_scores(scores: &[MaskScore], json: bool) {
@@ -150,10 +215,14 @@ fn print_scores(scores: &[MaskScore], json: bool) {
 }
 
 fn eval(a: EvalArgs) -> anyhow::Result<()> {
-    anyhow::ensure!(a.theta.is_finite() && a.theta > 0.0, "--theta {} must be a positive number", a.theta);
+    let scoring = a.scoring.scoring()?;
     let model = super::load_skin_model(Some(&a.model))?;
     let items = load_masked_images(&a.images, &a.masks)?;
     let refs: Vec<&MaskedImage> = items.iter().collect();
-    print_scores(&evaluate_skin(&model, &model.table(a.theta), &refs), a.json);
+    let scores = match scoring {
+        Scoring::Raw { theta } => evaluate_skin(&model, &model.table(theta), &refs),
+        Scoring::Pipeline(p) => evaluate_pipeline_skin(&Analyzer::new(*p, model), &refs),
+    };
+    print_scores(&scores, a.json);
     Ok(())
 }

@@ -3,5 +3,6 @@
 
 pub mod gesture;
 pub mod layout;
+pub mod light;
 pub mod reenact;
 pub mod scene;

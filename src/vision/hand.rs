@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use super::contour::{contour_centroid, outer_contour_approx, ContourApprox};
 use super::mask::BitMask;
-use super::regions::largest_region;
+use super::regions::{largest_region, regions};
 use crate::geometry::{BoxPx, Point};
 
 /// Tunables of hand detection, with the authors' values as defaults.
@@ -26,7 +26,18 @@ pub struct HandParams {
     pub track_blur_px: u32,
     /// Threshold (0–255) applied to the blurred window.
     pub track_threshold: u8,
+    /// Up to this many hands are found (the authors track two).
+    pub max_hands: usize,
+    /// A second region is a hand when its area is at least this share of the first's.
+    pub second_hand_min_share: f64,
+    /// A pointing finger is at most this wide, measured across it
+    /// [`FINGER_WIDTH_BEHIND_TIP_PX`] behind the fingertip; wider is an
+    /// open hand with its fingers together.
+    pub max_finger_width_px: f64,
 }
+
+/// Where the finger's width is measured, behind the fingertip.
+pub const FINGER_WIDTH_BEHIND_TIP_PX: f64 = 25.0;
 
 impl Default for HandParams {
     fn default() -> Self {
@@ -38,6 +49,9 @@ impl Default for HandParams {
             track_padding_px: 30,
             track_blur_px: 11,
             track_threshold: 100,
+            max_hands: 2,
+            second_hand_min_share: 0.25,
+            max_finger_width_px: 42.0,
         }
     }
 }
@@ -72,7 +86,56 @@ pub fn clean_skin(skin_raw: &BitMask, params: &HandParams) -> BitMask {
 /// The hand in a cleaned mask: its largest region, if that region's contour
 /// is long enough.
 pub fn find_hand(cleaned: &BitMask, params: &HandParams) -> Option<Hand> {
-    let region = largest_region(cleaned)?;
+    hand_from_region(largest_region(cleaned)?, params)
+}
+
+/// Up to `max_hands` hands, largest first: the largest region, and the next
+/// when it has at least `second_hand_min_share` of the largest's area.
+pub fn find_hands(cleaned: &BitMask, params: &HandParams) -> Vec<Hand> {
+    let mut all = regions(cleaned);
+    all.sort_by(|a, b| b.area.cmp(&a.area).then((a.min_y, a.min_x).cmp(&(b.min_y, b.min_x))));
+    let largest = all.first().map_or(0, |r| r.area) as f64;
+    all.into_iter()
+        .take(params.max_hands.max(1))
+        .enumerate()
+        .take_while(|(i, r)| *i == 0 || r.area as f64 >= params.second_hand_min_share * largest)
+        .filter_map(|(_, r)| hand_from_region(r, params))
+        .collect()
+}
+
+/// Fills the holes of every region (background enclosed by skin): clipped
+/// highlights and nails inside a hand are skin.
+pub fn fill_holes(mask: &mut BitMask) {
+    let (w, h) = (mask.width(), mask.height());
+    for hole in regions(&mask.inverted()) {
+        let touches_border = hole.min_x == 0 || hole.min_y == 0 || hole.max_x + 1 == w || hole.max_y + 1 == h;
+        if !touches_border {
+            hole.runs.iter().for_each(|r| mask.set_span(r.y, r.x1, r.x2));
+        }
+    }
+}
+
+/// The mask's width across the finger: the run of set pixels through the
+/// point `behind_px` behind `tip` (towards `from`), perpendicular to the
+/// finger. 0 when that point is not in the mask.
+pub fn finger_width_px(mask: &BitMask, tip: Point, from: Point, behind_px: f64) -> f64 {
+    let d = tip.minus(from);
+    let n = d.norm();
+    if n < 1e-9 {
+        return 0.0;
+    }
+    let d = d.scale(1.0 / n);
+    let q = tip.minus(d.scale(behind_px));
+    let side = Point::new(-d.y, d.x);
+    let on = |p: Point| p.x >= 0.0 && p.y >= 0.0 && mask.get(p.x.round() as u32, p.y.round() as u32);
+    if !on(q) {
+        return 0.0;
+    }
+    let reach = |sign: f64| (1..1000).take_while(|&k| on(q.plus(side.scale(sign * k as f64)))).count() as f64;
+    1.0 + reach(1.0) + reach(-1.0)
+}
+
+fn hand_from_region(region: super::regions::Region, params: &HandParams) -> Option<Hand> {
     let contour = outer_contour_approx(&region, params.contour_approx, params.contour_spacing_px);
     if contour.len() <= params.min_contour_points {
         return None;

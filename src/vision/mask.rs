@@ -112,6 +112,28 @@ impl BitMask {
         self.words.iter_mut().zip(&o.words).for_each(|(a, b)| *a |= b);
     }
 
+    /// Pixel-wise AND with a mask of the same size.
+    pub fn and_assign(&mut self, o: &BitMask) {
+        debug_assert_eq!((self.width, self.height), (o.width, o.height));
+        self.words.iter_mut().zip(&o.words).for_each(|(a, b)| *a &= b);
+    }
+
+    /// Clears every pixel that is set in `o` (a mask of the same size).
+    pub fn and_not_assign(&mut self, o: &BitMask) {
+        debug_assert_eq!((self.width, self.height), (o.width, o.height));
+        self.words.iter_mut().zip(&o.words).for_each(|(a, b)| *a &= !b);
+    }
+
+    /// The complement inside the image (bits past the width stay zero).
+    pub fn inverted(&self) -> BitMask {
+        let mut m = self.clone();
+        let (wpr, last) = (self.words_per_row, self.last_word_mask());
+        for (i, w) in m.words.iter_mut().enumerate() {
+            *w = !*w & if i % wpr == wpr - 1 { last } else { u64::MAX };
+        }
+        m
+    }
+
     /// Number of pixels set in both masks.
     pub fn and_count(&self, o: &BitMask) -> u64 {
         self.words.iter().zip(&o.words).map(|(a, b)| (a & b).count_ones() as u64).sum()

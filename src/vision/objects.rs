@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use super::contour::outer_contour;
 use super::mask::BitMask;
-use super::regions::largest_region;
+use super::regions::{largest_region, regions, Region};
 use crate::geometry::BoxPx;
 
 /// An inclusive HSV box in OpenCV's convention (H 0–180, S and V 0–255).
@@ -84,6 +84,122 @@ pub struct DetectedObject {
 }
 
 pub use super::hsv_pass::color_masks;
+
+/// What a cube looks like in the frame. The authors' boxes at 700×950 are
+/// 73–119 px wide and 96–123 px high, with sides in a ratio of at most 1.56.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CubeShape {
+    /// Both sides of a cube's box lie in `[lo, hi]` pixels.
+    pub side_px: [f64; 2],
+    /// Longer side over shorter side, at most.
+    pub max_aspect: f64,
+    /// The region covers at least this share of its box (a cube is solid).
+    pub min_fill: f64,
+    /// A candidate with more of its pixels classified as skin than this
+    /// share is skin-coloured: it is a hand when its skin reaches outside
+    /// its box (an arm), else a skin-coloured cube.
+    pub max_skin_share: f64,
+}
+
+impl Default for CubeShape {
+    fn default() -> Self {
+        Self { side_px: [45.0, 170.0], max_aspect: 1.9, min_fill: 0.35, max_skin_share: 0.5 }
+    }
+}
+
+impl CubeShape {
+    /// Whether a region's box and fill look like a cube.
+    pub fn fits(&self, r: &Region) -> bool {
+        let (w, h) = ((r.max_x - r.min_x + 1) as f64, (r.max_y - r.min_y + 1) as f64);
+        let [lo, hi] = self.side_px;
+        let sides = (lo..=hi).contains(&w) && (lo..=hi).contains(&h);
+        sides && w.max(h) / w.min(h) <= self.max_aspect && r.area as f64 / (w * h) >= self.min_fill
+    }
+}
+
+/// A region that may be a cube of colour `color` (an index into the colours).
+#[derive(Clone, Debug)]
+pub struct CubeCandidate {
+    pub color: usize,
+    pub region: Region,
+}
+
+impl CubeCandidate {
+    /// `[x1, y1, x2, y2)` of the region.
+    pub fn box_px(&self) -> [u32; 4] {
+        let r = &self.region;
+        [r.min_x, r.min_y, r.max_x + 1, r.max_y + 1]
+    }
+}
+
+/// The regions of a cleaned colour mask that look like a cube and whose
+/// contour has more than `min_contour_points` points, largest first.
+pub fn cube_candidates(cleaned: &BitMask, color: usize, min_contour_points: usize, shape: &CubeShape) -> Vec<CubeCandidate> {
+    let mut found: Vec<CubeCandidate> = regions(cleaned)
+        .into_iter()
+        .filter(|r| shape.fits(r) && outer_contour(r).len() > min_contour_points)
+        .map(|region| CubeCandidate { color, region })
+        .collect();
+    found.sort_by(|a, b| b.region.area.cmp(&a.region.area));
+    found
+}
+
+/// Pixels of `region` that are set in `mask`.
+pub fn region_overlap(region: &Region, mask: &BitMask) -> u64 {
+    region.runs.iter().map(|r| (r.x1..r.x2).filter(|&x| mask.get(x, r.y)).count() as u64).sum()
+}
+
+fn inside(r: &Region, b: [u32; 4]) -> u64 {
+    r.runs.iter().filter(|run| run.y >= b[1] && run.y < b[3]).map(|run| run.x2.min(b[2]).saturating_sub(run.x1.max(b[0])) as u64).sum()
+}
+
+/// Keeps cubes and skin apart, before the hand is searched:
+/// - a candidate mostly *not* skin is a cube: skin regions lying (90 %)
+///   inside its box are its shaded side, not skin, and are cleared;
+/// - a candidate mostly skin whose skin reaches outside its box by more than
+///   its own area is a hand in cube colours: dropped;
+/// - otherwise it is a skin-coloured cube: its skin is cleared.
+///
+/// Returns the candidates that stay cubes; `skin` loses what they cover.
+pub fn separate_cubes_from_skin(candidates: Vec<CubeCandidate>, skin: &mut BitMask, shape: &CubeShape) -> Vec<CubeCandidate> {
+    let skin_regions = regions(skin);
+    let mut clear = BitMask::new(skin.width(), skin.height());
+    let mut kept = Vec::new();
+    for c in candidates {
+        let b = c.box_px();
+        let touching: Vec<&Region> = skin_regions.iter().filter(|r| inside(r, b) > 0).collect();
+        let skin_share = region_overlap(&c.region, skin) as f64 / c.region.area.max(1) as f64;
+        let outside: u64 = touching.iter().map(|r| r.area - inside(r, b)).sum();
+        if skin_share > shape.max_skin_share && outside > c.region.area {
+            continue;
+        }
+        for r in touching.iter().filter(|r| skin_share > shape.max_skin_share || inside(r, b) * 10 >= r.area * 9) {
+            r.runs.iter().for_each(|run| clear.set_span(run.y, run.x1, run.x2));
+        }
+        kept.push(c);
+    }
+    skin.and_not_assign(&clear);
+    kept
+}
+
+/// The object of each colour: its largest candidate that does not lie on a
+/// hand (less than `max_hand_overlap` of its pixels in `hands`).
+pub fn pick_objects(candidates: &[CubeCandidate], colors: &[ObjectColor], hands: &BitMask, max_hand_overlap: f64) -> Vec<DetectedObject> {
+    colors
+        .iter()
+        .enumerate()
+        .filter_map(|(i, color)| {
+            let c = candidates
+                .iter()
+                .filter(|c| c.color == i)
+                .find(|c| (region_overlap(&c.region, hands) as f64) < max_hand_overlap * c.region.area as f64)?;
+            let r = &c.region;
+            let bbox = BoxPx::new(r.min_x as f64, r.min_y as f64, (r.max_x + 1) as f64, (r.max_y + 1) as f64);
+            Some(DetectedObject { color: color.name.clone(), bbox, area_px: r.area })
+        })
+        .collect()
+}
 
 /// A colour's mask with the hand box blanked and its morphology applied.
 pub fn clean_color_mask(raw: &BitMask, color: &ObjectColor, hand_box: Option<[u32; 4]>) -> BitMask {

@@ -56,33 +56,60 @@ impl ChromaHistogram {
         self.counts.iter_mut().zip(&o.counts).for_each(|(a, b)| *a += b);
     }
 
-    /// Separable Gaussian blur with σ in bins; σ ≤ 0 returns a copy.
+    /// The inclusive bin bounds `[cb1, cr1, cb2, cr2]` of the non-zero
+    /// counts, `None` when every count is zero.
+    pub fn support(&self) -> Option<[usize; 4]> {
+        let mut b: Option<[usize; 4]> = None;
+        for (i, _) in self.counts.iter().enumerate().filter(|(_, &c)| c != 0.0) {
+            let (cb, cr) = (i % BINS, i / BINS);
+            b = Some(match b {
+                None => [cb, cr, cb, cr],
+                Some([a, c, d, e]) => [a.min(cb), c.min(cr), d.max(cb), e.max(cr)],
+            });
+        }
+        b
+    }
+
+    /// Separable Gaussian blur with σ in bins; σ ≤ 0 returns a copy. Only
+    /// the bins within 3σ of the non-zero ones are touched (the rest stay 0).
     pub fn smoothed(&self, sigma_bins: f64) -> ChromaHistogram {
         if sigma_bins <= 0.0 {
             return self.clone();
         }
         let radius = (3.0 * sigma_bins).ceil() as i64;
+        let Some([cb1, cr1, cb2, cr2]) = self.support() else {
+            return self.clone();
+        };
+        let r = radius as usize;
+        let (cb_span, cr_span) = (cb1.saturating_sub(r)..(cb2 + r + 1).min(BINS), cr1.saturating_sub(r)..(cr2 + r + 1).min(BINS));
         let kernel: Vec<f64> = (-radius..=radius).map(|i| (-(i * i) as f64 / (2.0 * sigma_bins * sigma_bins)).exp()).collect();
         let norm: f64 = kernel.iter().sum();
         let kernel: Vec<f64> = kernel.iter().map(|k| k / norm).collect();
-        let blur = |src: &[f64], stride_a: usize, stride_b: usize| {
-            let mut dst = vec![0.0; BINS * BINS];
-            for a in 0..BINS {
-                for b in 0..BINS {
-                    let mut acc = 0.0;
-                    for (k, w) in kernel.iter().enumerate() {
-                        let j = b as i64 + k as i64 - radius;
-                        if (0..BINS as i64).contains(&j) {
-                            acc += w * src[a * stride_a + j as usize * stride_b];
-                        }
-                    }
-                    dst[a * stride_a + b * stride_b] = acc;
+        // Blur along Cb (rows of the support, widened along Cb), then along Cr.
+        let blur_at = |src: &[f64], cb: usize, cr: usize, along_cb: bool| {
+            let mut acc = 0.0;
+            for (k, w) in kernel.iter().enumerate() {
+                let j = if along_cb { cb } else { cr } as i64 + k as i64 - radius;
+                if (0..BINS as i64).contains(&j) {
+                    let j = j as usize;
+                    acc += w * if along_cb { src[cr * BINS + j] } else { src[j * BINS + cb] };
                 }
             }
-            dst
+            acc
         };
-        let along_cb = blur(&self.counts, BINS, 1);
-        ChromaHistogram { counts: blur(&along_cb, 1, BINS) }
+        let mut along_cb = vec![0.0; BINS * BINS];
+        for cr in cr1..=cr2 {
+            for cb in cb_span.clone() {
+                along_cb[cr * BINS + cb] = blur_at(&self.counts, cb, cr, true);
+            }
+        }
+        let mut out = vec![0.0; BINS * BINS];
+        for cr in cr_span {
+            for cb in cb_span.clone() {
+                out[cr * BINS + cb] = blur_at(&along_cb, cb, cr, false);
+            }
+        }
+        ChromaHistogram { counts: out }
     }
 }
 
@@ -92,9 +119,13 @@ impl ChromaHistogram {
 pub enum ChromaNormalization {
     /// Raw Cb/Cr, as the paper.
     None,
-    /// Shift chroma so the brightest pixels become neutral (see module docs).
-    #[default]
+    /// Channel gains that make the brightest 5 % of pixels grey (see module docs).
     WhitePatch,
+    /// Grey-edge illuminant (the mean colour of edges is grey) over unclipped
+    /// pixels, times an exposure gain towards the model's reference luma; see
+    /// [`super::illuminant`].
+    #[default]
+    GreyEdge,
 }
 
 /// Per-channel gains applied to a frame's RGB before its chroma is computed.
@@ -111,8 +142,11 @@ impl Default for ChromaGains {
 
 /// Share of the brightest pixels taken as the white patch.
 const WHITE_PATCH_SHARE: f64 = 0.05;
-/// Gains are kept inside this range: stronger casts are only partly undone.
+/// White-patch gains are kept inside this range: stronger casts are only partly undone.
 pub const GAIN_RANGE: (f32, f32) = (0.7, 1.4);
+/// Any gain [`ChromaTransform`] takes must lie in this range: above 1.95 its
+/// 16-bit terms could overflow (see there).
+pub const TRANSFORM_GAIN_RANGE: (f32, f32) = (0.25, 1.95);
 
 /// White-patch gains of a frame: the gains that make the mean colour of its
 /// brightest 5 % grey (sampled every 8th pixel of every 8th row). Unlike a chroma
@@ -175,7 +209,9 @@ impl ChromaTransform {
         let y = [0.299, 0.587, 0.114];
         let cb = [-0.564 * y[0], -0.564 * y[1], 0.564 * (1.0 - y[2])];
         let cr = [0.713 * (1.0 - y[0]), -0.713 * y[1], -0.713 * y[2]];
-        let fix = |c: [f64; 3]| std::array::from_fn(|i| (c[i] * gains.rgb[i] as f64 * 32768.0).round().clamp(-32767.0, 32767.0) as i16);
+        let (lo, hi) = TRANSFORM_GAIN_RANGE;
+        let g = gains.rgb.map(|g| if g.is_finite() { g.clamp(lo, hi) as f64 } else { 1.0 });
+        let fix = |c: [f64; 3]| std::array::from_fn(|i| (c[i] * g[i] * 32768.0).round().clamp(-32767.0, 32767.0) as i16);
         Self { cb: fix(cb), cr: fix(cr) }
     }
 
@@ -236,6 +272,9 @@ pub struct SkinModel {
     pub non_skin: ChromaHistogram,
     pub normalization: ChromaNormalization,
     pub smoothing_sigma_bins: f64,
+    /// Median luma of the training frames after their gains: the exposure
+    /// that [`ChromaNormalization::GreyEdge`] brings frames to.
+    pub reference_luma: f64,
     /// The likelihood ratio per bin, derived from the fields above.
     ratio: Vec<f32>,
 }
@@ -243,7 +282,18 @@ pub struct SkinModel {
 impl SkinModel {
     pub fn new(skin: ChromaHistogram, non_skin: ChromaHistogram, normalization: ChromaNormalization, smoothing_sigma_bins: f64) -> Self {
         let ratio = likelihood_ratio(&skin, &non_skin, smoothing_sigma_bins);
-        Self { skin, non_skin, normalization, smoothing_sigma_bins, ratio }
+        Self { skin, non_skin, normalization, smoothing_sigma_bins, reference_luma: super::illuminant::DEFAULT_REFERENCE_LUMA, ratio }
+    }
+
+    /// The same model with another reference exposure (see [`Self::reference_luma`]).
+    pub fn with_reference_luma(mut self, luma: f64) -> Self {
+        self.reference_luma = luma;
+        self
+    }
+
+    /// The likelihood ratio of every bin, indexed `cr · 256 + cb`.
+    pub fn ratios(&self) -> &[f32] {
+        &self.ratio
     }
 
     /// P(CbCr|skin) / P(CbCr|¬skin) at normalised chroma; always finite.
@@ -262,14 +312,21 @@ impl SkinModel {
 
     /// The colour correction this model applies to `img`.
     pub fn gains_for(&self, img: &RgbImage) -> ChromaGains {
-        match self.normalization {
+        self.gains_with(self.normalization, img)
+    }
+
+    /// The colour correction `normalization` gives `img` for this model.
+    pub fn gains_with(&self, normalization: ChromaNormalization, img: &RgbImage) -> ChromaGains {
+        match normalization {
             ChromaNormalization::None => ChromaGains::default(),
             ChromaNormalization::WhitePatch => white_patch_gains(img),
+            ChromaNormalization::GreyEdge => super::illuminant::grey_edge_exposure_gains(img, self.reference_luma),
         }
     }
 }
 
-fn likelihood_ratio(skin: &ChromaHistogram, non_skin: &ChromaHistogram, sigma: f64) -> Vec<f32> {
+/// P(CbCr|skin) / P(CbCr|¬skin) per bin after smoothing both (see the module docs).
+pub fn likelihood_ratio(skin: &ChromaHistogram, non_skin: &ChromaHistogram, sigma: f64) -> Vec<f32> {
     let (s, n) = (skin.smoothed(sigma), non_skin.smoothed(sigma));
     let ts = s.total().max(1.0);
     let tn = n.total() + NON_SKIN_PSEUDO_COUNT * (BINS * BINS) as f64;
@@ -287,6 +344,13 @@ pub struct SkinTable {
 const TABLE_PADDING: usize = 3;
 
 impl SkinTable {
+    /// A table that marks bin `cr · 256 + cb` as skin where `skin(bin)`.
+    pub fn from_fn(skin: impl Fn(usize) -> bool) -> SkinTable {
+        let mut bits: Vec<u8> = (0..BINS * BINS).map(|i| if skin(i) { 0xFF } else { 0 }).collect();
+        bits.extend([0; TABLE_PADDING]);
+        SkinTable { bits }
+    }
+
     pub fn is_skin(&self, cb: u8, cr: u8) -> bool {
         self.bits[cr as usize * BINS + cb as usize] != 0
     }

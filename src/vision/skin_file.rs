@@ -1,7 +1,8 @@
 //! The skin model file (small, versioned JSON) and import of the authors' histograms.
 //!
 //! Layout (`"format": "deixis-skin-model"`, `"version": 1`): `normalization`
-//! (`"white_patch"` or `"none"`), `smoothing_sigma_bins`, and `skin` /
+//! (`"grey_edge"`, `"white_patch"` or `"none"`), `smoothing_sigma_bins`,
+//! optionally `reference_luma` (the training frames' exposure), and `skin` /
 //! `non_skin`, each `{"total": T, "bins": [[cb, cr, count], ...]}` listing the
 //! non-zero bins only.
 
@@ -43,6 +44,8 @@ struct SkinModelFile {
     version: u32,
     normalization: ChromaNormalization,
     smoothing_sigma_bins: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    reference_luma: Option<f64>,
     skin: SparseHistogram,
     non_skin: SparseHistogram,
 }
@@ -76,6 +79,7 @@ pub fn to_json(model: &SkinModel) -> String {
         version: VERSION,
         normalization: model.normalization,
         smoothing_sigma_bins: model.smoothing_sigma_bins,
+        reference_luma: Some(model.reference_luma),
         skin: to_sparse(&model.skin),
         non_skin: to_sparse(&model.non_skin),
     };
@@ -101,7 +105,12 @@ pub fn from_json(text: &str, path: &str) -> Result<SkinModel, SkinFileError> {
     }
     let skin = from_sparse(&file.skin, "skin").map_err(invalid)?;
     let non_skin = from_sparse(&file.non_skin, "non_skin").map_err(invalid)?;
-    Ok(SkinModel::new(skin, non_skin, file.normalization, file.smoothing_sigma_bins))
+    let model = SkinModel::new(skin, non_skin, file.normalization, file.smoothing_sigma_bins);
+    match file.reference_luma {
+        Some(l) if !l.is_finite() || !(1.0..=255.0).contains(&l) => Err(invalid(format!("reference_luma {l} is outside 1..255"))),
+        Some(l) => Ok(model.with_reference_luma(l)),
+        None => Ok(model),
+    }
 }
 
 pub fn load(path: &Path) -> Result<SkinModel, SkinFileError> {

@@ -5,15 +5,21 @@ use std::path::{Path, PathBuf};
 use image::{GrayImage, RgbImage};
 use serde::Serialize;
 
+use super::illuminant::{grey_edge_gains, median_luma};
 use super::mask::BitMask;
 use super::skin::{classify_skin, ChromaHistogram, ChromaNormalization, ChromaTransform, SkinModel, SkinTable};
 use crate::imageio::{file_stem, list_images, load_max_channel, load_rgb, ImageIoError};
+use crate::params::Params;
+use crate::pipeline::Analyzer;
+use crate::synth::light::{apply, LightCondition};
 
-/// A mask pixel is skin where its brightest channel is over this value.
-pub const MASK_SKIN_THRESHOLD: u8 = 127;
-/// Mask values strictly between these are JPEG ringing at the mask's edge:
-/// training skips them (scoring does not).
-const MASK_UNSURE: (u8, u8) = (63, 192);
+/// Masks are tri-state by their brightest channel: at least this is skin …
+pub const MASK_SKIN_MIN: u8 = 192;
+/// … at most this is not skin, and anything between is unlabelled (also
+/// the JPEG ringing at a hand-drawn mask's edge): training and scoring skip it.
+pub const MASK_NON_SKIN_MAX: u8 = 63;
+/// The value of unlabelled pixels in the tri-state masks deixis writes.
+pub const MASK_UNLABELLED: u8 = 128;
 
 /// One training image with its mask (brightest channel per pixel).
 #[derive(Clone, Debug)]
@@ -24,9 +30,21 @@ pub struct MaskedImage {
 }
 
 impl MaskedImage {
-    /// The ground-truth skin mask.
+    /// The labelled skin pixels.
     pub fn skin_mask(&self) -> BitMask {
-        BitMask::from_gray(&self.mask, MASK_SKIN_THRESHOLD)
+        BitMask::from_gray(&self.mask, MASK_SKIN_MIN - 1)
+    }
+
+    /// The labelled pixels, skin or not.
+    pub fn labelled_mask(&self) -> BitMask {
+        let mut m = self.skin_mask();
+        m.or_assign(&BitMask::from_gray(&self.mask, MASK_NON_SKIN_MAX).inverted());
+        m
+    }
+
+    /// The same labels on the frame as it looks under `condition`.
+    pub fn under(&self, condition: &LightCondition) -> MaskedImage {
+        MaskedImage { name: self.name.clone(), image: apply(&self.image, condition), mask: self.mask.clone() }
     }
 }
 
@@ -36,7 +54,7 @@ pub enum SkinDataError {
     Image(#[from] ImageIoError),
     #[error("{image}: no mask with the same name in {masks}")]
     NoMask { image: String, masks: String },
-    #[error("{mask}: mask is {mw}×{mh} but its image is {iw}×{ih}")]
+    #[error("{mask}: mask is {mw}×{mh} but its image is {iw}×{ih} (a tri-state mask must have its frame's size)")]
     SizeMismatch { mask: String, mw: u32, mh: u32, iw: u32, ih: u32 },
 }
 
@@ -67,26 +85,46 @@ pub fn load_masked_images(images: &Path, masks: &Path) -> Result<Vec<MaskedImage
         .collect()
 }
 
-/// Counts skin and non-skin chroma of `items`, each normalised as `normalization` says.
-pub fn train_skin_model(items: &[&MaskedImage], normalization: ChromaNormalization, smoothing_sigma_bins: f64) -> SkinModel {
+/// The labelled chroma of `items` counted into skin and non-skin
+/// histograms, each frame's chroma computed with `gains_of(frame)`.
+pub fn count_labelled(
+    items: &[&MaskedImage],
+    gains_of: impl Fn(&RgbImage) -> super::skin::ChromaGains,
+) -> (ChromaHistogram, ChromaHistogram) {
     let (mut skin, mut non_skin) = (ChromaHistogram::default(), ChromaHistogram::default());
-    let probe = SkinModel::new(ChromaHistogram::default(), ChromaHistogram::default(), normalization, 0.0);
     for item in items {
-        let transform = ChromaTransform::new(probe.gains_for(&item.image));
+        let transform = ChromaTransform::new(gains_of(&item.image));
         for (p, m) in item.image.pixels().zip(item.mask.pixels()) {
             let m = m.0[0];
-            if m > MASK_UNSURE.0 && m < MASK_UNSURE.1 {
-                continue;
-            }
-            let (cb, cr) = transform.chroma(p.0[0], p.0[1], p.0[2]);
-            if m > MASK_SKIN_THRESHOLD {
+            if m >= MASK_SKIN_MIN {
+                let (cb, cr) = transform.chroma(p.0[0], p.0[1], p.0[2]);
                 skin.add(cb, cr);
-            } else {
+            } else if m <= MASK_NON_SKIN_MAX {
+                let (cb, cr) = transform.chroma(p.0[0], p.0[1], p.0[2]);
                 non_skin.add(cb, cr);
             }
         }
     }
-    SkinModel::new(skin, non_skin, normalization, smoothing_sigma_bins)
+    (skin, non_skin)
+}
+
+/// The median over `items` of each frame's median luma after its grey-edge
+/// gains: the exposure a grey-edge model brings frames to.
+pub fn reference_luma(items: &[&MaskedImage]) -> f64 {
+    let mut m: Vec<f64> = items.iter().map(|i| median_luma(&i.image, grey_edge_gains(&i.image))).collect();
+    if m.is_empty() {
+        return super::illuminant::DEFAULT_REFERENCE_LUMA;
+    }
+    m.sort_by(f64::total_cmp);
+    m[m.len() / 2]
+}
+
+/// Counts skin and non-skin chroma of `items`, each normalised as `normalization` says.
+pub fn train_skin_model(items: &[&MaskedImage], normalization: ChromaNormalization, smoothing_sigma_bins: f64) -> SkinModel {
+    let probe = SkinModel::new(ChromaHistogram::default(), ChromaHistogram::default(), normalization, 0.0)
+        .with_reference_luma(reference_luma(items));
+    let (skin, non_skin) = count_labelled(items, |img| probe.gains_for(img));
+    SkinModel::new(skin, non_skin, normalization, smoothing_sigma_bins).with_reference_luma(probe.reference_luma)
 }
 
 /// Pixel scores of a predicted mask against the truth.
@@ -102,30 +140,76 @@ pub struct MaskScore {
 pub fn score_mask(name: &str, predicted: &BitMask, truth: &BitMask) -> MaskScore {
     let tp = predicted.and_count(truth) as f64;
     let (p, t) = (predicted.count_ones() as f64, truth.count_ones() as f64);
+    score_counts(name, tp, p, t)
+}
+
+/// [`score_mask`] over the labelled pixels of `item` only.
+pub fn score_labelled(item: &MaskedImage, predicted: &BitMask) -> MaskScore {
+    let mut p = predicted.clone();
+    p.and_assign(&item.labelled_mask());
+    score_mask(&item.name, &p, &item.skin_mask())
+}
+
+fn score_counts(name: &str, tp: f64, p: f64, t: f64) -> MaskScore {
     let ratio = |num: f64, den: f64| if den == 0.0 { 1.0 } else { num / den };
     MaskScore { name: name.to_string(), iou: ratio(tp, p + t - tp), precision: ratio(tp, p), recall: ratio(tp, t) }
 }
 
-/// Scores the raw classification (before morphology) of each item.
+/// Scores the model alone (its gains and table, no adaptation) on each item.
 pub fn evaluate_skin(model: &SkinModel, table: &SkinTable, items: &[&MaskedImage]) -> Vec<MaskScore> {
-    items
-        .iter()
-        .map(|item| {
-            let predicted = classify_skin(&item.image, table, model.gains_for(&item.image));
-            score_mask(&item.name, &predicted, &item.skin_mask())
+    items.iter().map(|item| score_labelled(item, &classify_skin(&item.image, table, model.gains_for(&item.image)))).collect()
+}
+
+/// Scores the skin stage as the pipeline runs it (normalisation, adaptation,
+/// cubes separated: `FrameAnalysis::skin`) on each item.
+pub fn evaluate_pipeline_skin(analyzer: &Analyzer, items: &[&MaskedImage]) -> Vec<MaskScore> {
+    items.iter().map(|item| score_labelled(item, &analyzer.analyze_vision(&item.image, &[]).skin)).collect()
+}
+
+/// What a leave-one-out scores.
+#[derive(Clone, Debug)]
+pub enum Scoring {
+    /// The model alone at Θ.
+    Raw { theta: f64 },
+    /// The pipeline's skin stage with these parameters.
+    Pipeline(Box<Params>),
+}
+
+impl Scoring {
+    fn score(&self, model: SkinModel, item: &MaskedImage) -> MaskScore {
+        match self {
+            Scoring::Raw { theta } => evaluate_skin(&model, &model.table(*theta), &[item]).remove(0),
+            Scoring::Pipeline(p) => evaluate_pipeline_skin(&Analyzer::new((**p).clone(), model), &[item]).remove(0),
+        }
+    }
+}
+
+/// Leave-one-out: for each item, train on all others and score it, seen
+/// under `condition` when one is given (training stays on the frames as recorded).
+pub fn leave_one_out_under(
+    items: &[MaskedImage],
+    normalization: ChromaNormalization,
+    sigma: f64,
+    scoring: &Scoring,
+    condition: Option<&LightCondition>,
+) -> Vec<MaskScore> {
+    use rayon::prelude::*;
+    (0..items.len())
+        .into_par_iter()
+        .map(|i| {
+            let rest: Vec<&MaskedImage> = items.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, m)| m).collect();
+            let model = train_skin_model(&rest, normalization, sigma);
+            match condition {
+                Some(c) => scoring.score(model, &items[i].under(c)),
+                None => scoring.score(model, &items[i]),
+            }
         })
         .collect()
 }
 
-/// Leave-one-out: for each item, train on all others and score it.
+/// Leave-one-out of the model alone at Θ on the frames as recorded.
 pub fn leave_one_out(items: &[MaskedImage], normalization: ChromaNormalization, sigma: f64, theta: f64) -> Vec<MaskScore> {
-    (0..items.len())
-        .map(|i| {
-            let rest: Vec<&MaskedImage> = items.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, m)| m).collect();
-            let model = train_skin_model(&rest, normalization, sigma);
-            evaluate_skin(&model, &model.table(theta), &[&items[i]]).remove(0)
-        })
-        .collect()
+    leave_one_out_under(items, normalization, sigma, &Scoring::Raw { theta }, None)
 }
 
 /// Mean IoU of a score list; 0 for an empty one.

@@ -1,0 +1,153 @@
+//! Per-frame colour and exposure correction before the skin lookup.
+//!
+//! Real recordings drift in white balance and exposure, and Cb/Cr move with
+//! both: a warm cast pushes skin towards yellow, and chroma offsets shrink
+//! with brightness (Cb − 128 is proportional to B − Y). Both are undone by
+//! RGB gains, which [`super::skin::ChromaTransform`] folds into its
+//! coefficients at no per-pixel cost.
+//!
+//! - **Illuminant: grey edge** (van de Weijer, Gevers and Gijsenij 2007): the
+//!   mean absolute derivative of each channel is taken to be grey. Edges of
+//!   the curtain, the table seams and the cubes' dots carry the light's colour
+//!   whatever the scene's own colours are, so a blue table does not bias it
+//!   as it biases grey-world. Pixels with a clipped channel are left out:
+//!   clipping destroys the colour of exactly the brightest pixels that
+//!   white-patch relies on, which is why white patch fails under a strong
+//!   warm cast with an over-exposed curtain.
+//! - **Exposure:** one common gain brings the frame's median luma to the
+//!   model's reference (the median of its training frames).
+
+use image::RgbImage;
+
+use super::skin::{ChromaGains, TRANSFORM_GAIN_RANGE};
+
+/// Median luma of the 12 shared real frames after their grey-edge gains:
+/// the reference exposure of models that do not record their own.
+pub const DEFAULT_REFERENCE_LUMA: f64 = 108.5;
+/// A channel at or above this level may be clipped: its pixel is skipped.
+const CLIPPED_LEVEL: u8 = 250;
+/// Samples every `SAMPLE_STEP`-th pixel of every `SAMPLE_STEP`-th row.
+const SAMPLE_STEP: usize = 2;
+/// The exposure gain is kept inside this range.
+const EXPOSURE_RANGE: (f64, f64) = (0.5, 2.0);
+
+/// Grey-edge channel gains of `img` (normalised to a mean of 1), or unit
+/// gains when the frame has no unclipped edges.
+pub fn grey_edge_gains(img: &RgbImage) -> ChromaGains {
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let raw = img.as_raw();
+    let px = |x: usize, y: usize| {
+        let i = (y * w + x) * 3;
+        [raw[i], raw[i + 1], raw[i + 2]]
+    };
+    let mut sum = [0f64; 3];
+    let mut n = 0u64;
+    for y in (0..h.saturating_sub(SAMPLE_STEP)).step_by(SAMPLE_STEP) {
+        for x in (0..w.saturating_sub(SAMPLE_STEP)).step_by(SAMPLE_STEP) {
+            let (p, right, down) = (px(x, y), px(x + SAMPLE_STEP, y), px(x, y + SAMPLE_STEP));
+            if p.iter().any(|&c| c >= CLIPPED_LEVEL) {
+                continue;
+            }
+            for c in 0..3 {
+                let (gx, gy) = (p[c] as f64 - right[c] as f64, p[c] as f64 - down[c] as f64);
+                sum[c] += (gx * gx + gy * gy).sqrt();
+            }
+            n += 1;
+        }
+    }
+    if n == 0 || sum.iter().any(|&s| s <= 0.0) {
+        return ChromaGains::default();
+    }
+    let mean = (sum[0] + sum[1] + sum[2]) / 3.0;
+    ChromaGains { rgb: sum.map(|s| (mean / s) as f32) }
+}
+
+/// Median luma of `img` with `gains` applied (every 4th pixel and row).
+pub fn median_luma(img: &RgbImage, gains: ChromaGains) -> f64 {
+    let [gr, gg, gb] = gains.rgb.map(f64::from);
+    let mut hist = [0u32; 256];
+    let w = img.width() as usize;
+    for row in img.as_raw().chunks_exact((w * 3).max(1)).step_by(4) {
+        for p in row.chunks_exact(3).step_by(4) {
+            let l = 0.299 * gr * p[0] as f64 + 0.587 * gg * p[1] as f64 + 0.114 * gb * p[2] as f64;
+            hist[l.round().clamp(0.0, 255.0) as usize] += 1;
+        }
+    }
+    let total: u32 = hist.iter().sum();
+    let mut seen = 0;
+    for (l, &c) in hist.iter().enumerate() {
+        seen += c;
+        if 2 * seen >= total && total > 0 {
+            return l as f64;
+        }
+    }
+    0.0
+}
+
+/// Grey-edge gains times the exposure gain towards `reference_luma`,
+/// scaled down together when one would leave [`TRANSFORM_GAIN_RANGE`].
+pub fn grey_edge_exposure_gains(img: &RgbImage, reference_luma: f64) -> ChromaGains {
+    let colour = grey_edge_gains(img);
+    let median = median_luma(img, colour);
+    let exposure = if median > 0.0 { (reference_luma / median).clamp(EXPOSURE_RANGE.0, EXPOSURE_RANGE.1) } else { 1.0 };
+    let mut rgb = colour.rgb.map(|g| g as f64 * exposure);
+    let (lo, hi) = (TRANSFORM_GAIN_RANGE.0 as f64, TRANSFORM_GAIN_RANGE.1 as f64);
+    let top = rgb.iter().cloned().fold(0.0, f64::max);
+    if top > hi {
+        rgb = rgb.map(|g| g * hi / top);
+    }
+    ChromaGains { rgb: rgb.map(|g| g.clamp(lo, hi) as f32) }
+}
+
+/// `img` with `gains` applied per channel (saturating), for stages that
+/// threshold colours themselves (the HSV cube ranges).
+pub fn corrected(img: &RgbImage, gains: ChromaGains) -> RgbImage {
+    let lut: [Vec<u8>; 3] =
+        std::array::from_fn(|k| (0..=255u32).map(|v| (v as f32 * gains.rgb[k]).round().clamp(0.0, 255.0) as u8).collect());
+    let mut out = img.clone();
+    for px in out.chunks_exact_mut(3) {
+        px[0] = lut[0][px[0] as usize];
+        px[1] = lut[1][px[1] as usize];
+        px[2] = lut[2][px[2] as usize];
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Grey stripes under a cast: the gains undo the cast on the stripes.
+    fn striped(cast: [f32; 3]) -> RgbImage {
+        RgbImage::from_fn(64, 64, |x, _| {
+            let v = if (x / 4) % 2 == 0 { 180.0 } else { 60.0 };
+            image::Rgb(cast.map(|c| (v * c) as u8))
+        })
+    }
+
+    #[test]
+    fn grey_edge_undoes_a_cast_on_edges() {
+        let g = grey_edge_gains(&striped([1.0, 0.8, 0.5]));
+        let corrected: Vec<f32> = (0..3).map(|c| 120.0 * [1.0, 0.8, 0.5][c] * g.rgb[c]).collect();
+        assert!((corrected[0] - corrected[1]).abs() < 1.0 && (corrected[1] - corrected[2]).abs() < 1.0, "{g:?}");
+        // No cast: unit gains.
+        let g = grey_edge_gains(&striped([1.0, 1.0, 1.0]));
+        assert!(g.rgb.iter().all(|&v| (v - 1.0).abs() < 1e-6));
+    }
+
+    #[test]
+    fn flat_and_clipped_frames_get_unit_gains() {
+        assert_eq!(grey_edge_gains(&RgbImage::from_pixel(16, 16, image::Rgb([90, 90, 90]))), ChromaGains::default());
+        assert_eq!(grey_edge_gains(&RgbImage::from_pixel(16, 16, image::Rgb([255, 255, 255]))), ChromaGains::default());
+        assert_eq!(grey_edge_gains(&RgbImage::new(1, 1)), ChromaGains::default());
+    }
+
+    #[test]
+    fn exposure_brings_the_median_to_the_reference_within_range() {
+        let dark = striped([0.5, 0.5, 0.5]);
+        let g = grey_edge_exposure_gains(&dark, 2.0 * median_luma(&dark, ChromaGains::default()));
+        assert!(g.rgb.iter().all(|&v| (v - 1.95).abs() < 0.06), "{g:?}");
+        let g = grey_edge_exposure_gains(&dark, 1e9);
+        assert!(g.rgb.iter().all(|&v| v <= TRANSFORM_GAIN_RANGE.1));
+    }
+}

@@ -1,0 +1,223 @@
+//! Unsupervised per-frame adaptation of the skin model (a second pass).
+//!
+//! A model trained on a few frames meets skin under other light, clipped
+//! highlights and skin-like clutter. The second pass fits the frame's own
+//! skin colour without labels:
+//! 1. the base model classifies the frame (at half resolution);
+//! 2. its large regions, eroded, and only where the ratio is well above Θ,
+//!    are the *confident core* of the hand and arm;
+//! 3. pixels far from anything even faintly skin-like are *background*;
+//! 4. a frame histogram of core against background gives a frame ratio, and
+//!    a pixel is skin where `frame_ratio · base_ratio^w ≥ Θ^(1+w)`: the frame
+//!    says what this hand looks like now, the base model (weight `w`) keeps
+//!    the frame from adopting colours that never were skin.
+//!
+//! Measured on the 12 shared frames (leave-one-out, README): the refit
+//! raises IoU under every synthetic light condition and on the plain frames.
+
+use image::RgbImage;
+use serde::{Deserialize, Serialize};
+
+use super::mask::BitMask;
+use super::regions::regions;
+use super::skin::{likelihood_ratio, ChromaGains, ChromaHistogram, ChromaTransform, SkinModel, SkinTable};
+
+/// Statistics are taken on every 2nd pixel of every 2nd row.
+const STEP: u32 = 2;
+
+/// How the skin stage adapts to a frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SkinAdaptation {
+    /// The model as trained (the paper).
+    None,
+    /// The second pass of this module.
+    #[default]
+    Refit,
+}
+
+/// Tunables of the second pass.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RefitParams {
+    /// The core needs a base ratio of at least this many times Θ.
+    pub core_theta_factor: f64,
+    /// The candidate regions are eroded by this radius to get the core.
+    pub core_erode_px: u32,
+    /// Background is at least this far from any pixel with ratio ≥ seed_theta_factor·Θ.
+    pub background_gap_px: u32,
+    /// Θ factor of "faintly skin-like" for the background gap.
+    pub seed_theta_factor: f64,
+    /// Regions smaller than this (full-resolution pixels) are not hand candidates.
+    pub min_region_px: u64,
+    /// Fewer core pixels than this (full resolution): the base model is kept.
+    pub min_core_px: u64,
+    /// Gaussian smoothing of the frame histograms, in bins.
+    pub smoothing_bins: f64,
+    /// Weight w of the base model's ratio in the decision.
+    pub prior_weight: f64,
+}
+
+impl Default for RefitParams {
+    fn default() -> Self {
+        Self {
+            core_theta_factor: 4.0,
+            core_erode_px: 4,
+            background_gap_px: 20,
+            seed_theta_factor: 0.25,
+            min_region_px: 2000,
+            min_core_px: 200,
+            smoothing_bins: 2.0,
+            prior_weight: 0.5,
+        }
+    }
+}
+
+/// What the second pass did on a frame (reported per frame).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RefitReport {
+    /// The frame model replaced the base model.
+    pub applied: bool,
+    /// Core and background pixels sampled (at half resolution).
+    pub core_samples: u64,
+    pub background_samples: u64,
+}
+
+/// The lookup index of every sampled pixel, row by row.
+struct Samples {
+    width: u32,
+    height: u32,
+    index: Vec<u16>,
+}
+
+fn sample(img: &RgbImage, gains: ChromaGains) -> Samples {
+    let t = ChromaTransform::new(gains);
+    let (width, height) = (img.width().div_ceil(STEP), img.height().div_ceil(STEP));
+    let mut index = Vec::with_capacity(width as usize * height as usize);
+    for y in (0..img.height()).step_by(STEP as usize) {
+        for x in (0..img.width()).step_by(STEP as usize) {
+            let p = img.get_pixel(x, y).0;
+            index.push(t.index(p[0], p[1], p[2]) as u16);
+        }
+    }
+    Samples { width, height, index }
+}
+
+impl Samples {
+    fn mask(&self, on: impl Fn(u16) -> bool) -> BitMask {
+        let mut m = BitMask::new(self.width, self.height);
+        for (i, &k) in self.index.iter().enumerate() {
+            if on(k) {
+                m.set(i as u32 % self.width, i as u32 / self.width, true);
+            }
+        }
+        m
+    }
+}
+
+/// Odd kernel side at half resolution for a full-resolution radius.
+fn kernel(radius_px: u32) -> u32 {
+    2 * (radius_px / STEP) + 1
+}
+
+/// The seed's large regions: at least `min_px` (half resolution) and 15 % of the largest.
+fn large_regions(seed: &BitMask, min_px: u64) -> BitMask {
+    let all = regions(seed);
+    let largest = all.iter().map(|r| r.area).max().unwrap_or(0);
+    let keep = min_px.max(largest * 15 / 100);
+    let mut out = BitMask::new(seed.width(), seed.height());
+    for r in all.iter().filter(|r| r.area >= keep) {
+        r.runs.iter().for_each(|run| out.set_span(run.y, run.x1, run.x2));
+    }
+    out
+}
+
+/// The frame-adapted decision table, or `None` (and why, in the report)
+/// when the frame has too little confident skin to learn from.
+pub fn refit_table(img: &RgbImage, model: &SkinModel, gains: ChromaGains, theta: f64, p: &RefitParams) -> (Option<SkinTable>, RefitReport) {
+    let ratios = model.ratios();
+    let s = sample(img, gains);
+    let at = |k: u16| ratios[k as usize] as f64;
+    let seed = s.mask(|k| at(k) >= theta).open(3, 3);
+    let area_scale = (STEP * STEP) as u64;
+    let large = large_regions(&seed, p.min_region_px / area_scale);
+    // Holes in the hand (clipped highlights) are its colours too.
+    let mut filled = large.clone();
+    super::hand::fill_holes(&mut filled);
+    let mut holes = filled.clone();
+    holes.and_not_assign(&large);
+    let mut core = filled;
+    if p.core_erode_px > 0 {
+        core = core.erode(kernel(p.core_erode_px), kernel(p.core_erode_px));
+    }
+    let mut sure = s.mask(|k| at(k) >= theta * p.core_theta_factor);
+    sure.or_assign(&holes);
+    core.and_assign(&sure);
+    let background =
+        s.mask(|k| at(k) >= theta * p.seed_theta_factor).dilate(kernel(p.background_gap_px), kernel(p.background_gap_px)).inverted();
+    let mut report = RefitReport { applied: false, core_samples: core.count_ones(), background_samples: background.count_ones() };
+    if report.core_samples * area_scale < p.min_core_px || report.background_samples == 0 {
+        return (None, report);
+    }
+    let (mut skin, mut non_skin) = (ChromaHistogram::default(), ChromaHistogram::default());
+    for (i, &k) in s.index.iter().enumerate() {
+        let (x, y) = (i as u32 % s.width, i as u32 / s.width);
+        if core.get(x, y) {
+            skin.counts[k as usize] += 1.0;
+        } else if background.get(x, y) {
+            non_skin.counts[k as usize] += 1.0;
+        }
+    }
+    let frame = likelihood_ratio(&skin, &non_skin, p.smoothing_bins);
+    let (w, bar) = (p.prior_weight, theta.powf(1.0 + p.prior_weight));
+    let table = SkinTable::from_fn(|i| frame[i] > 0.0 && frame[i] as f64 * (ratios[i] as f64).powf(w) >= bar);
+    report.applied = true;
+    (Some(table), report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::vision::skin::{classify_skin, ChromaNormalization};
+
+    /// A model that knows skin only as one colour, and a frame whose "hand"
+    /// is a lighter shade of it beside a non-skin background.
+    fn scene() -> (SkinModel, RgbImage) {
+        let t = ChromaTransform::new(ChromaGains::default());
+        let (mut s, mut n) = (ChromaHistogram::default(), ChromaHistogram::default());
+        let (cb, cr) = t.chroma(200, 140, 110);
+        for _ in 0..1000 {
+            s.add(cb, cr);
+            n.add(128, 128);
+        }
+        let model = SkinModel::new(s, n, ChromaNormalization::None, 3.0);
+        let img = RgbImage::from_fn(200, 200, |x, y| {
+            let inside = (60..140).contains(&x) && (40..180).contains(&y);
+            let rim = inside && !((66..134).contains(&x) && (46..174).contains(&y));
+            match (inside, rim) {
+                (true, false) => image::Rgb([200, 140, 110]),
+                (true, true) => image::Rgb([206, 140, 104]), // the hand's edge: shifted chroma
+                _ => image::Rgb([120, 120, 120]),
+            }
+        });
+        (model, img)
+    }
+
+    #[test]
+    fn refit_learns_the_frames_own_skin() {
+        let (model, img) = scene();
+        let (table, report) = refit_table(&img, &model, ChromaGains::default(), 5.0, &RefitParams::default());
+        assert!(report.applied && report.core_samples > 0 && report.background_samples > 0, "{report:?}");
+        let adapted = classify_skin(&img, &table.expect("applied"), ChromaGains::default());
+        assert!(!adapted.get(10, 10), "background stays background");
+        assert!(adapted.get(100, 100));
+    }
+
+    #[test]
+    fn too_little_skin_keeps_the_base_model() {
+        let (model, _) = scene();
+        let grey = RgbImage::from_pixel(100, 100, image::Rgb([120, 120, 120]));
+        let (table, report) = refit_table(&grey, &model, ChromaGains::default(), 5.0, &RefitParams::default());
+        assert!(table.is_none() && !report.applied);
+    }
+}

@@ -24,7 +24,7 @@ use crate::vision::skin::SkinModel;
 pub enum Command {
     /// Analyse frame N (a newer `Show` replaces an older one not yet started).
     Show(usize),
-    SetParams(Params),
+    SetParams(Box<Params>),
     SetSkin(SkinModel),
     SetGwr(Option<Arc<GwrModel>>),
 }
@@ -140,7 +140,7 @@ impl<T> Worker<T> {
             for c in std::iter::once(first).chain(inbox.try_iter()) {
                 match c {
                     Command::Show(n) => show = Some(n),
-                    Command::SetParams(p) => self.changed(|a| a.set_params(p)),
+                    Command::SetParams(p) => self.changed(|a| a.set_params(*p)),
                     Command::SetSkin(s) => self.changed(|a| a.set_skin_model(s)),
                     Command::SetGwr(g) => self.changed(|a| *a = a.clone().with_gwr(g)),
                 }
@@ -230,7 +230,7 @@ mod tests {
         // A Θ no colour reaches: no skin, no hand, a new generation.
         let mut p = Params::default();
         p.skin.theta = 1e6;
-        w.send(Command::SetParams(p));
+        w.send(Command::SetParams(Box::new(p)));
         w.send(Command::Show(frame));
         let b = ready(&w);
         assert_eq!(b.generation, 1);

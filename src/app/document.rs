@@ -111,7 +111,7 @@ impl Document {
     pub fn set_params(&mut self, p: Params) {
         self.editor.colors = box_colors(&p);
         self.analyzer.set_params(p.clone());
-        self.changed(Command::SetParams(p));
+        self.changed(Command::SetParams(Box::new(p)));
     }
 
     pub fn set_skin(&mut self, s: SkinModel) {

@@ -141,7 +141,7 @@ pub fn cube_candidates(cleaned: &BitMask, color: usize, min_contour_points: usiz
         .filter(|r| shape.fits(r) && outer_contour(r).len() > min_contour_points)
         .map(|region| CubeCandidate { color, region })
         .collect();
-    found.sort_by(|a, b| b.region.area.cmp(&a.region.area));
+    found.sort_by_key(|c| std::cmp::Reverse(c.region.area));
     found
 }
 

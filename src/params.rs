@@ -74,11 +74,21 @@ pub struct IntentionParams {
     pub defect_min_depth_px: f64,
     /// Pointing allows at most this many defects near the fingertip.
     pub max_defects_near_tip: usize,
+    /// The fingertip must be the hand's farthest point from the centroid in
+    /// its direction, within this slack (an open hand's thumb is not).
+    pub extremity_slack_px: f64,
 }
 
 impl Default for IntentionParams {
     fn default() -> Self {
-        Self { contour_step: 12, max_angle_deg: 40.0, cluster_cut_px: 20.0, defect_min_depth_px: 4.0, max_defects_near_tip: 2 }
+        Self {
+            contour_step: 12,
+            max_angle_deg: 40.0,
+            cluster_cut_px: 20.0,
+            defect_min_depth_px: 4.0,
+            max_defects_near_tip: 2,
+            extremity_slack_px: 8.0,
+        }
     }
 }
 
@@ -213,6 +223,8 @@ impl Params {
             i.defect_min_depth_px,
             "0–10000",
         )?;
+        let es = i.extremity_slack_px;
+        check(es.is_finite() && (0.0..=1e4).contains(&es), "intention.extremity_slack_px", es, "0–10000")?;
         check(i.max_defects_near_tip <= 1000, "intention.max_defects_near_tip", i.max_defects_near_tip, "0–1000")?;
         check((0.0..=1.0).contains(&self.array.min_phi), "array.min_phi", self.array.min_phi, "0–1")?;
         let w = self.features.alpha_window_frames;

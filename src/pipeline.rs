@@ -14,7 +14,7 @@ use crate::gwr::model_file::GwrModel;
 use crate::gwr::predict::GwrVerdict;
 use crate::params::Params;
 use crate::vision::features::{hand_features, HandFeatures};
-use crate::vision::fingertip::{cluster_candidates, hull_triangles, is_pointing, FingertipCluster, HullTriangle};
+use crate::vision::fingertip::{cluster_candidates, hull_triangles, is_extremity, is_pointing, FingertipCluster, HullTriangle};
 use crate::vision::hand::{
     clean_skin, fill_holes, find_hands, finger_width_px, search_window, window_mask, Hand, FINGER_WIDTH_BEHIND_TIP_PX,
 };
@@ -38,8 +38,9 @@ pub struct HandAnalysis {
     pub clusters: Vec<FingertipCluster>,
     /// The cluster farthest from the hand centroid: the most extended finger.
     pub primary_cluster: Option<usize>,
-    /// Exactly one fingertip, few defects near it, and a finger no wider
-    /// than a finger (an open hand with its fingers together is wider).
+    /// Exactly one fingertip, few defects near it, the hand's extremity in
+    /// its direction (not a thumb beside longer fingers), and no wider than
+    /// a finger (an open hand with its fingers together is wider).
     pub pointing: bool,
     /// Width across the primary fingertip's finger, behind the tip.
     pub finger_width_px: Option<f64>,
@@ -317,7 +318,8 @@ impl Analyzer {
         });
         let finger_width_px = primary_cluster.map(|i| finger_width_px(mask, clusters[i].rho, clusters[i].psi3, FINGER_WIDTH_BEHIND_TIP_PX));
         let narrow = finger_width_px.is_some_and(|w| w <= self.params.hand.max_finger_width_px);
-        let pointing = narrow && is_pointing(&clusters, &defects, &hand.contour, hand.centroid, ip.max_defects_near_tip);
+        let extreme = primary_cluster.is_some_and(|i| is_extremity(&hand.contour, hand.centroid, clusters[i].rho, ip.extremity_slack_px));
+        let pointing = narrow && extreme && is_pointing(&clusters, &defects, &hand.contour, hand.centroid, ip.max_defects_near_tip);
         times.intention_ms = ms_since(t);
         let t = Instant::now();
         let features = primary_cluster.and_then(|i| hand_features(&hand.contour, hand.centroid, clusters[i].rho));

@@ -7,7 +7,7 @@ use serde::Serialize;
 
 use crate::gwr::model_file::GwrModel;
 use crate::params::Params;
-use crate::pipeline::{Analyzer, FrameAnalysis, Tracker};
+use crate::pipeline::{Analyzer, FrameAnalysis, HandAnalysis, SkinStageReport, Tracker};
 use crate::recording::{self, parse_frame_range, Backend};
 
 #[derive(Args, Debug)]
@@ -44,7 +44,12 @@ pub struct AnalyzeArgs {
 pub struct FrameRecord {
     pub source: String,
     pub frame: usize,
+    /// The pointing hand, else the larger one.
     pub hand: Option<HandRecord>,
+    /// Every hand found, largest first.
+    pub hands: Vec<HandRecord>,
+    /// What the skin stage adapted: gains, normalisation, the refit, Θ.
+    pub skin: SkinRecord,
     pub objects: Vec<ObjectRecord>,
     pub array: Option<ArrayRecord>,
     /// Present only when a GWR model was given (`null` when it gave no verdict).
@@ -64,12 +69,33 @@ pub struct GwrRecord {
 }
 
 #[derive(Serialize)]
+pub struct SkinRecord {
+    pub gains: [f32; 3],
+    #[serde(flatten)]
+    pub stage: SkinStageReport,
+}
+
+#[derive(Serialize)]
 pub struct HandRecord {
     pub bbox: [u32; 4],
     pub centroid: [f64; 2],
     pub fingertips: Vec<[f64; 2]>,
     pub pointing: bool,
     pub alpha_deg: Option<f64>,
+    pub finger_width_px: Option<f64>,
+}
+
+impl HandRecord {
+    fn new(h: &HandAnalysis) -> Self {
+        HandRecord {
+            bbox: h.hand.bbox,
+            centroid: [h.hand.centroid.x, h.hand.centroid.y],
+            fingertips: h.clusters.iter().map(|c| [c.rho.x, c.rho.y]).collect(),
+            pointing: h.pointing,
+            alpha_deg: h.alpha_smoothed_deg,
+            finger_width_px: h.finger_width_px,
+        }
+    }
 }
 
 #[derive(Serialize)]
@@ -87,13 +113,9 @@ pub struct ArrayRecord {
 
 impl FrameRecord {
     pub fn new(source: String, frame: usize, fa: &FrameAnalysis, with_gwr: bool) -> Self {
-        let hand = fa.hand.as_ref().map(|h| HandRecord {
-            bbox: h.hand.bbox,
-            centroid: [h.hand.centroid.x, h.hand.centroid.y],
-            fingertips: h.clusters.iter().map(|c| [c.rho.x, c.rho.y]).collect(),
-            pointing: h.pointing,
-            alpha_deg: h.alpha_smoothed_deg,
-        });
+        let hand = fa.hand.as_ref().map(HandRecord::new);
+        let hands = fa.hands.iter().map(HandRecord::new).collect();
+        let skin = SkinRecord { gains: fa.chroma_gains.rgb, stage: fa.skin_stage.clone() };
         let objects = fa.objects.iter().map(|o| ObjectRecord { color: o.color.clone(), bbox: o.bbox.into() }).collect();
         let array = fa.array.as_ref().map(|a| ArrayRecord { target: a.target.clone(), phi: a.phi });
         let gwr = with_gwr.then(|| {
@@ -107,7 +129,7 @@ impl FrameRecord {
                 candidates: g.candidates.clone(),
             })
         });
-        FrameRecord { source, frame, hand, objects, array, gwr }
+        FrameRecord { source, frame, hand, hands, skin, objects, array, gwr }
     }
 }
 

@@ -127,6 +127,7 @@ impl Scenario {
             skin_rgb: self.look.skin_rgb,
             sleeve_rgb: self.look.sleeve_rgb,
             hand: self.gestures.iter().find_map(|g| self.pose(g, n)),
+            other_hands: Vec::new(),
             cubes: self.cubes.clone(),
             light_gain: self.look.light_gain,
             noise_sigma: self.look.noise_sigma,

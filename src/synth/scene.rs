@@ -44,6 +44,9 @@ pub enum HandForm {
     Fist,
     /// All five fingers extended and spread.
     Open,
+    /// An open hand, palm to the camera, the four fingers together and
+    /// pointing along `dir` (a wide, flat end instead of one finger).
+    Flat,
 }
 
 /// Everything one frame shows.
@@ -52,6 +55,9 @@ pub struct Scene {
     pub skin_rgb: [u8; 3],
     pub sleeve_rgb: [u8; 3],
     pub hand: Option<HandPose>,
+    /// Further hands (drawn under `hand`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub other_hands: Vec<HandPose>,
     pub cubes: Vec<Cube>,
     /// Per-channel gain of the light (a yellow cast lowers blue).
     pub light_gain: [f32; 3],
@@ -69,6 +75,7 @@ impl Scene {
             skin_rgb: [222, 160, 130],
             sleeve_rgb: [70, 72, 78],
             hand: Some(HandPose { tip: Point::new(300.0, 470.0), dir: Point::new(0.0, 1.0), scale: 1.0, shape: HandForm::Pointing }),
+            other_hands: Vec::new(),
             cubes: vec![
                 cube("red", [200, 45, 35], 140.0, 500.0),
                 cube("yellow", [235, 200, 30], 256.0, 560.0),
@@ -120,6 +127,18 @@ fn hand_shape(h: &HandPose) -> HandShape {
                 let (c, sn) = (f64::to_radians(turn_deg).cos(), f64::to_radians(turn_deg).sin());
                 let fd = Point::new(d.x * c - d.y * sn, d.x * sn + d.y * c);
                 (root, root.plus(fd.scale(finger_len * len)), 9.5 * s)
+            })
+            .collect(),
+        // The first finger is the middle one; index, ring and little finger
+        // touch it, shorter (fingers pointing down, palm to the camera), and
+        // the thumb stands out sideways.
+        HandForm::Flat => [(19.0, 0.8, 0.0), (-19.0, 0.9, 0.0), (-38.0, 0.68, 0.0), (24.0, 0.55, 55.0)]
+            .iter()
+            .map(|&(offset, len, turn_deg)| {
+                let root = base.plus(side.scale(offset * s)).minus(d.scale(if turn_deg > 0.0 { 30.0 * s } else { 0.0 }));
+                let (c, sn) = (f64::to_radians(turn_deg).cos(), f64::to_radians(turn_deg).sin());
+                let fd = Point::new(d.x * c - d.y * sn, d.x * sn + d.y * c);
+                (root, root.plus(fd.scale(finger_len * len)), 10.0 * s)
             })
             .collect(),
         _ => Vec::new(),
@@ -179,11 +198,12 @@ pub fn render_background(scene: &Scene) -> RgbImage {
 pub fn render_over(background: &RgbImage, scene: &Scene) -> RgbImage {
     let w = FRAME_WIDTH;
     let mut img = background.clone();
-    let shape = scene.hand.as_ref().map(hand_shape);
+    // The other hands first, so `hand` is drawn on top.
+    let shapes: Vec<HandShape> = scene.other_hands.iter().chain(&scene.hand).map(hand_shape).collect();
     let seed = (scene.seed ^ (scene.seed >> 32)) as u32;
     img.par_chunks_exact_mut(w as usize * 3).enumerate().for_each(|(y, row)| {
         let py = y as f64 + 0.5;
-        if let Some(hs) = shape.as_ref().filter(|hs| py >= hs.bounds.y1 && py <= hs.bounds.y2) {
+        for hs in shapes.iter().filter(|hs| py >= hs.bounds.y1 && py <= hs.bounds.y2) {
             for x in span(hs.bounds.x1, hs.bounds.x2, w) {
                 if let Some(c) = shade_hand(scene, hs, Point::new(x as f64 + 0.5, py)) {
                     Painter { row: &mut *row, gain: scene.light_gain }.put(x, c);

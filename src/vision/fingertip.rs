@@ -94,6 +94,19 @@ pub fn is_pointing(clusters: &[FingertipCluster], defects: &[Defect], contour: &
     inside <= max_defects
 }
 
+/// Whether `rho` is the hand's extremity in its own direction: no contour
+/// point on its side of the centroid (within ±90° of it) lies more than
+/// `slack_px` farther from the centroid. A thumb standing out beside fingers
+/// held together is not: the fingers reach farther.
+pub fn is_extremity(contour: &[Point], centroid: Point, rho: Point, slack_px: f64) -> bool {
+    let u = rho.minus(centroid);
+    let reach = u.norm();
+    contour.iter().all(|&p| {
+        let v = p.minus(centroid);
+        v.dot(u) <= 0.0 || v.norm() <= reach + slack_px
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -108,6 +121,18 @@ mod tests {
             delta_deg: 30.0,
             candidate,
         }
+    }
+
+    #[test]
+    fn a_thumb_beside_longer_fingers_is_no_extremity() {
+        let c = Point::new(0.0, 0.0);
+        // Fingers reach 100 px down, a thumb 60 px down-left.
+        let contour = vec![Point::new(0.0, -50.0), Point::new(-42.0, 42.0), Point::new(0.0, 100.0), Point::new(30.0, 20.0)];
+        assert!(!is_extremity(&contour, c, Point::new(-42.0, 42.0), 8.0));
+        assert!(is_extremity(&contour, c, Point::new(0.0, 100.0), 8.0));
+        // The arm behind the centroid does not count, however long.
+        let with_arm = [contour.clone(), vec![Point::new(0.0, -400.0)]].concat();
+        assert!(is_extremity(&with_arm, c, Point::new(0.0, 100.0), 8.0));
     }
 
     #[test]

@@ -230,6 +230,29 @@ pub fn gaussian_kernel(size: u32) -> Vec<f32> {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn finger_width_is_the_chord_behind_the_tip() {
+        // A 20 px wide finger pointing down from a 90 px wide palm.
+        let mut m = BitMask::new(200, 200);
+        (20..80).for_each(|y| m.set_span(y, 50, 140));
+        (80..150).for_each(|y| m.set_span(y, 85, 105));
+        let tip = Point::new(95.0, 149.0);
+        assert_eq!(finger_width_px(&m, tip, Point::new(95.0, 100.0), 25.0), 20.0);
+        assert_eq!(finger_width_px(&m, tip, Point::new(95.0, 100.0), 90.0), 90.0);
+        assert_eq!(finger_width_px(&m, Point::new(10.0, 10.0), Point::new(10.0, 0.0), 5.0), 0.0);
+    }
+
+    #[test]
+    fn holes_are_filled_but_bays_are_not() {
+        let mut m = BitMask::new(30, 30);
+        (5..25).for_each(|y| m.set_span(y, 5, 25));
+        m.clear_rect(10, 10, 15, 15); // a hole
+        m.clear_rect(20, 0, 30, 12); // a bay open to the border
+        fill_holes(&mut m);
+        assert!(m.get(12, 12));
+        assert!(!m.get(22, 8));
+    }
+
     use super::*;
 
     fn blob(m: &mut BitMask, x0: u32, y0: u32, w: u32, h: u32) {

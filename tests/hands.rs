@@ -1,0 +1,79 @@
+//! Two hands and open hands: only a single extended index finger points.
+
+use deixis::geometry::Point;
+use deixis::params::Params;
+use deixis::pipeline::{Analyzer, FrameAnalysis};
+use deixis::synth::scene::{render, HandForm, HandPose, Scene};
+use deixis::vision::skin::builtin_model;
+
+fn pose(x: f64, shape: HandForm) -> HandPose {
+    HandPose { tip: Point::new(x, 470.0), dir: Point::new(0.0, 1.0), scale: 1.0, shape }
+}
+
+fn analyse(hands: &[HandPose]) -> FrameAnalysis {
+    let mut scene = Scene::sample();
+    scene.hand = hands.first().copied();
+    scene.other_hands = hands[1..].to_vec();
+    Analyzer::new(Params::default(), builtin_model()).analyze(&render(&scene), &[])
+}
+
+#[test]
+fn one_pointing_hand_points() {
+    let fa = analyse(&[pose(300.0, HandForm::Pointing)]);
+    assert_eq!(fa.hands.len(), 1);
+    let h = fa.hand.as_ref().expect("a hand");
+    assert!(h.pointing, "finger width {:?}", h.finger_width_px);
+    assert!(fa.array.is_some());
+}
+
+#[test]
+fn an_open_hand_with_fingers_together_does_not_point() {
+    let fa = analyse(&[pose(330.0, HandForm::Flat)]);
+    let h = fa.hand.as_ref().expect("a hand");
+    assert!(!h.pointing, "flat hand reported as pointing (finger width {:?})", h.finger_width_px);
+    assert!(fa.array.is_none());
+}
+
+#[test]
+fn two_open_hands_do_not_point() {
+    for shape in [HandForm::Flat, HandForm::Open] {
+        let fa = analyse(&[pose(250.0, shape), pose(520.0, shape)]);
+        assert_eq!(fa.hands.len(), 2, "{shape:?}: both hands found");
+        assert!(
+            fa.hands.iter().all(|h| !h.pointing),
+            "{shape:?}: widths {:?}",
+            fa.hands.iter().map(|h| h.finger_width_px).collect::<Vec<_>>()
+        );
+        assert!(fa.array.is_none(), "{shape:?}");
+    }
+}
+
+#[test]
+fn beside_an_open_hand_the_pointing_hand_is_the_hand() {
+    let fa = analyse(&[pose(520.0, HandForm::Open), pose(250.0, HandForm::Pointing)]);
+    assert_eq!(fa.hands.len(), 2);
+    let h = fa.hand.as_ref().expect("a hand");
+    assert!(h.pointing && (h.fingertip().expect("tip").x - 250.0).abs() < 15.0, "{:?}", h.fingertip());
+    assert_eq!(fa.hands.iter().filter(|h| h.pointing).count(), 1);
+    // The JSON carries both hands and the primary one.
+    let json = serde_json::to_value(&fa).expect("serialises");
+    assert_eq!(json["hands"].as_array().map(Vec::len), Some(2));
+    assert!(json["hand"]["pointing"].as_bool().unwrap_or(false));
+}
+
+#[test]
+fn both_hands_are_tracked_through_a_recording() {
+    let analyzer = Analyzer::new(Params::default(), builtin_model());
+    let mut tracker = deixis::pipeline::Tracker::new();
+    for k in 0..4 {
+        let mut scene = Scene::sample();
+        scene.hand = Some(pose(250.0 + 3.0 * k as f64, HandForm::Pointing));
+        scene.other_hands = vec![pose(520.0, HandForm::Flat)];
+        let fa = tracker.step(&analyzer, &render(&scene));
+        assert_eq!(fa.hands.len(), 2, "frame {k}");
+        assert!(fa.hand.as_ref().is_some_and(|h| h.pointing), "frame {k}");
+        if k > 0 {
+            assert!(fa.search_window.is_some(), "frame {k} tracked");
+        }
+    }
+}

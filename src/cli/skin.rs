@@ -11,8 +11,8 @@ use crate::synth::light::{standard_conditions, LightCondition};
 use crate::vision::skin::ChromaNormalization;
 use crate::vision::skin_file;
 use crate::vision::skin_train::{
-    evaluate_pipeline_skin, evaluate_skin, leave_one_out_under, load_masked_images, mean_iou, train_skin_model, MaskScore, MaskedImage,
-    Scoring,
+    adapt_skin_model, evaluate_pipeline_skin, evaluate_skin, label_agreement, leave_one_out_under, load_labelled_images,
+    load_masked_images, mean_iou, train_skin_model, MaskScore, MaskedImage, Scoring,
 };
 
 #[derive(Subcommand, Debug)]
@@ -23,6 +23,8 @@ pub enum SkinCommand {
     Eval(EvalArgs),
     /// Leave-one-out: train on all images but one, score that one, for each image.
     Loo(LooArgs),
+    /// Adapt a base model to tri-state masks (255 skin, 0 not skin, 128 unlabelled), as the viewer's Skin mode does.
+    Adapt(AdaptArgs),
     /// Convert the authors' histograms (cr_cb_skin.npy, cr_cb_no_skin.npy) to a deixis model.
     ImportNpy(ImportArgs),
 }
@@ -116,6 +118,24 @@ pub struct LooArgs {
 }
 
 #[derive(Args, Debug)]
+pub struct AdaptArgs {
+    /// The base model (deixis JSON, or a folder with the authors' npy files).
+    #[arg(long)]
+    model: PathBuf,
+    /// The frames the masks label (matched by file stem; frames without a mask are skipped).
+    #[arg(long)]
+    images: PathBuf,
+    /// Tri-state masks: ≥ 192 skin, ≤ 63 not skin, between unlabelled.
+    #[arg(long)]
+    masks: PathBuf,
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Weight of the painted pixels against the base model's own (1 = as much as the whole base set).
+    #[arg(long, default_value_t = crate::vision::skin_train::DEFAULT_TEACH_WEIGHT)]
+    weight: f64,
+}
+
+#[derive(Args, Debug)]
 pub struct ImportArgs {
     /// Folder holding cr_cb_skin.npy and cr_cb_no_skin.npy.
     dir: PathBuf,
@@ -128,6 +148,7 @@ pub fn run(cmd: SkinCommand) -> anyhow::Result<()> {
         SkinCommand::Train(a) => train(a),
         SkinCommand::Eval(a) => eval(a),
         SkinCommand::Loo(a) => loo(a),
+        SkinCommand::Adapt(a) => adapt(a),
         SkinCommand::ImportNpy(a) => {
             let m = skin_file::import_authors_npy(&a.dir.join("cr_cb_skin.npy"), &a.dir.join("cr_cb_no_skin.npy"))?;
             skin_file::save(&m, &a.output)?;
@@ -194,6 +215,30 @@ fn loo(a: LooArgs) -> anyhow::Result<()> {
             println!("{:<14} {:>7.0} {:>9.2} {:>8.4} {:>8.4}{note}", c.name, c.kelvin, c.exposure, mean_iou(s), min_iou(s));
         }
     }
+    Ok(())
+}
+
+fn adapt(a: AdaptArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(a.weight.is_finite() && a.weight > 0.0 && a.weight <= 1e6, "--weight {} must be a number in 0 < w ≤ 1e6", a.weight);
+    let base = super::load_skin_model(Some(&a.model))?;
+    let items = load_labelled_images(&a.images, &a.masks)?;
+    anyhow::ensure!(!items.is_empty(), "{}: no masks to adapt to", a.masks.display());
+    let refs: Vec<&MaskedImage> = items.iter().collect();
+    let model = adapt_skin_model(&base, &refs, a.weight);
+    let theta = crate::params::SkinParams::default().theta;
+    for item in &items {
+        let (before, after) = (label_agreement(&base, theta, item), label_agreement(&model, theta, item));
+        eprintln!(
+            "{}: {} skin and {} non-skin labels; agreement {:.1} % before, {:.1} % after",
+            item.name,
+            before.skin_px,
+            before.non_skin_px,
+            100.0 * before.share(),
+            100.0 * after.share()
+        );
+    }
+    skin_file::save(&model, &a.output)?;
+    eprintln!("adapted to {} labelled frames -> {}", items.len(), a.output.display());
     Ok(())
 }
 

@@ -54,6 +54,8 @@ pub enum SkinDataError {
     Image(#[from] ImageIoError),
     #[error("{image}: no mask with the same name in {masks}")]
     NoMask { image: String, masks: String },
+    #[error("{mask}: no image with the same name in {images} (are these the labels of another recording?)")]
+    NoImage { mask: String, images: String },
     #[error("{mask}: mask is {mw}×{mh} but its image is {iw}×{ih} (a tri-state mask must have its frame's size)")]
     SizeMismatch { mask: String, mw: u32, mh: u32, iw: u32, ih: u32 },
 }
@@ -71,15 +73,7 @@ pub fn load_masked_images(images: &Path, masks: &Path) -> Result<Vec<MaskedImage
                 .ok_or_else(|| SkinDataError::NoMask { image: img_path.display().to_string(), masks: masks.display().to_string() })?;
             let image = load_rgb(&img_path)?;
             let mask = load_max_channel(mask_path)?;
-            if mask.dimensions() != image.dimensions() {
-                return Err(SkinDataError::SizeMismatch {
-                    mask: mask_path.display().to_string(),
-                    mw: mask.width(),
-                    mh: mask.height(),
-                    iw: image.width(),
-                    ih: image.height(),
-                });
-            }
+            check_size(mask_path, &mask, &image)?;
             Ok(MaskedImage { name: stem, image, mask })
         })
         .collect()
@@ -125,6 +119,101 @@ pub fn train_skin_model(items: &[&MaskedImage], normalization: ChromaNormalizati
         .with_reference_luma(reference_luma(items));
     let (skin, non_skin) = count_labelled(items, |img| probe.gains_for(img));
     SkinModel::new(skin, non_skin, normalization, smoothing_sigma_bins).with_reference_luma(probe.reference_luma)
+}
+
+/// Loads every tri-state mask in `masks` with the image of the same stem in
+/// `images` (images without a mask are skipped: they carry no labels).
+pub fn load_labelled_images(images: &Path, masks: &Path) -> Result<Vec<MaskedImage>, SkinDataError> {
+    let image_files = list_images(images)?;
+    list_images(masks)?
+        .into_iter()
+        .map(|mask_path| {
+            let stem = file_stem(&mask_path);
+            let img_path = image_files
+                .iter()
+                .find(|p| file_stem(p) == stem)
+                .ok_or_else(|| SkinDataError::NoImage { mask: mask_path.display().to_string(), images: images.display().to_string() })?;
+            let image = load_rgb(img_path)?;
+            let mask = load_max_channel(&mask_path)?;
+            check_size(&mask_path, &mask, &image)?;
+            Ok(MaskedImage { name: stem, image, mask })
+        })
+        .collect()
+}
+
+fn check_size(mask_path: &Path, mask: &GrayImage, image: &RgbImage) -> Result<(), SkinDataError> {
+    if mask.dimensions() == image.dimensions() {
+        return Ok(());
+    }
+    Err(SkinDataError::SizeMismatch {
+        mask: mask_path.display().to_string(),
+        mw: mask.width(),
+        mh: mask.height(),
+        iw: image.width(),
+        ih: image.height(),
+    })
+}
+
+/// How much painted labels weigh when a model is adapted to them: each of
+/// the painted skin and non-skin sets counts this many times as much as the
+/// base model's whole set of the same kind, so a few strokes win over it
+/// where they speak and leave it alone elsewhere.
+pub const DEFAULT_TEACH_WEIGHT: f64 = 1.0;
+/// Gaussian spread (bins) of painted counts before they are added.
+pub const TAUGHT_SPREAD_BINS: f64 = 3.0;
+
+/// `base` adapted to the labelled pixels of `items` (tri-state masks): their
+/// counts, under the base model's own normalisation, are added to its
+/// histograms scaled to `weight` times the base totals. With nothing
+/// labelled the base model comes back unchanged.
+pub fn adapt_skin_model(base: &SkinModel, items: &[&MaskedImage], weight: f64) -> SkinModel {
+    let (skin, non_skin) = count_labelled(items, |img| base.gains_for(img));
+    // A stroke samples a few hundred pixels of one patch: spread them over
+    // the neighbouring chroma the rest of the hand shows.
+    let (skin, non_skin) = (skin.smoothed(TAUGHT_SPREAD_BINS), non_skin.smoothed(TAUGHT_SPREAD_BINS));
+    let add = |base_h: &ChromaHistogram, taught: &ChromaHistogram| {
+        let mut h = base_h.clone();
+        let t = taught.total();
+        if t > 0.0 {
+            let k = weight * base_h.total().max(t) / t;
+            h.counts.iter_mut().zip(&taught.counts).for_each(|(a, b)| *a += k * b);
+        }
+        h
+    };
+    SkinModel::new(add(&base.skin, &skin), add(&base.non_skin, &non_skin), base.normalization, base.smoothing_sigma_bins)
+        .with_reference_luma(base.reference_luma)
+}
+
+/// Labelled pixels `(skin, non-skin)` and how many of each `model` (with
+/// Θ, no adaptation) classifies as labelled: the painted labels' agreement.
+pub fn label_agreement(model: &SkinModel, theta: f64, item: &MaskedImage) -> LabelAgreement {
+    let predicted = classify_skin(&item.image, &model.table(theta), model.gains_for(&item.image));
+    let skin = item.skin_mask();
+    let mut non_skin = item.labelled_mask();
+    non_skin.and_not_assign(&skin);
+    let (s, n) = (skin.count_ones(), non_skin.count_ones());
+    let (s_ok, n_bad) = (predicted.and_count(&skin), predicted.and_count(&non_skin));
+    LabelAgreement { skin_px: s, non_skin_px: n, agreeing_px: s_ok + (n - n_bad) }
+}
+
+/// See [`label_agreement`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct LabelAgreement {
+    pub skin_px: u64,
+    pub non_skin_px: u64,
+    pub agreeing_px: u64,
+}
+
+impl LabelAgreement {
+    /// Share of labelled pixels classified as labelled (1 when none are).
+    pub fn share(&self) -> f64 {
+        let n = self.skin_px + self.non_skin_px;
+        if n == 0 {
+            1.0
+        } else {
+            self.agreeing_px as f64 / n as f64
+        }
+    }
 }
 
 /// Pixel scores of a predicted mask against the truth.

@@ -8,5 +8,6 @@ pub mod csv_io;
 pub mod doc;
 pub mod editor;
 pub mod naming;
+pub mod skin_labels;
 
 pub use doc::{AmbiguityClass, AnnotatedObject, AnnotationDoc, Interval, RecordingKind};

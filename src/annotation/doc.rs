@@ -89,6 +89,10 @@ pub struct AnnotationDoc {
     /// viewer adds a colour here when a box gets one).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub colors: Vec<String>,
+    /// The skin model this recording is analysed with (a path relative to
+    /// the sidecar's folder), e.g. one taught in the viewer.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub skin_model: Option<String>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -118,6 +122,7 @@ impl AnnotationDoc {
             intervals: Vec::new(),
             source_row: None,
             colors: Vec::new(),
+            skin_model: None,
         }
     }
 

@@ -50,6 +50,8 @@ pub enum Edit {
     },
     SetConfiguration(String),
     SetClass(AmbiguityClass),
+    /// Names the skin model the recording is analysed with (relative to the sidecar).
+    SetSkinModel(Option<String>),
     /// The whole document (an import).
     Replace(Box<AnnotationDoc>),
 }
@@ -251,6 +253,7 @@ fn apply_to(doc: &mut AnnotationDoc, edit: Edit) -> Result<(), String> {
             doc.ambiguity_class = c;
             doc.class_overridden = true;
         }
+        Edit::SetSkinModel(m) => doc.skin_model = m,
     }
     doc.intervals.sort_by_key(|iv| (iv.first, iv.last));
     Ok(())

@@ -90,7 +90,17 @@ impl SkinLabels {
     /// No labels yet, for frames of `width × height` named `frame_names`.
     pub fn new(dir: Option<PathBuf>, width: u32, height: u32, frame_names: &[String]) -> Self {
         let stems = frame_names.iter().map(|n| stem_of(n)).collect();
-        Self { dir, width, height, stems, frames: BTreeMap::new(), undo: Vec::new(), redo: Vec::new(), open: None, dirty: Default::default() }
+        Self {
+            dir,
+            width,
+            height,
+            stems,
+            frames: BTreeMap::new(),
+            undo: Vec::new(),
+            redo: Vec::new(),
+            open: None,
+            dirty: Default::default(),
+        }
     }
 
     /// The labels saved in `dir` (none when it does not exist).
@@ -116,6 +126,11 @@ impl SkinLabels {
     /// The tri-state mask of frame `n`, when it has labels.
     pub fn frame(&self, n: usize) -> Option<&GrayImage> {
         self.frames.get(&n)
+    }
+
+    /// The file stem frame `n`'s labels are saved under.
+    pub fn stem(&self, n: usize) -> Option<&str> {
+        self.stems.get(n).map(String::as_str)
     }
 
     /// Frames with labels, ascending.
@@ -175,7 +190,8 @@ impl SkinLabels {
     fn replay(&mut self, c: &Change, forward: bool) {
         let (w, h) = (self.width, self.height);
         let mask = self.frames.entry(c.frame).or_insert_with(|| GrayImage::from_pixel(w, h, Luma([MASK_UNLABELLED])));
-        let pixels: Box<dyn Iterator<Item = &(u32, u8, u8)>> = if forward { Box::new(c.pixels.iter()) } else { Box::new(c.pixels.iter().rev()) };
+        let pixels: Box<dyn Iterator<Item = &(u32, u8, u8)>> =
+            if forward { Box::new(c.pixels.iter()) } else { Box::new(c.pixels.iter().rev()) };
         for &(i, old, new) in pixels {
             mask.put_pixel(i % w, i / w, Luma([if forward { new } else { old }]));
         }

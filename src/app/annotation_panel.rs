@@ -12,7 +12,6 @@ pub fn annotation_panel_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCom
     let mut out = Vec::new();
     let Some(doc) = &app.doc else { return out };
     let ed = &doc.editor;
-    let a = ed.doc();
     ui.horizontal(|ui| {
         ui.heading("Annotation");
         if ed.is_unsaved() {
@@ -36,6 +35,19 @@ pub fn annotation_panel_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCom
         }
     });
     ui.weak(ed.path.as_ref().map_or("not saved anywhere yet".into(), |p| p.display().to_string()));
+    ui.horizontal(|ui| {
+        ui.label("mode");
+        let a = &mut app.view.annotate;
+        ui.selectable_value(&mut a.skin_mode, false, "boxes").on_hover_text("Ground-truth boxes and pointing intervals");
+        ui.selectable_value(&mut a.skin_mode, true, "skin").on_hover_text("Paint skin / not-skin labels: the skin model learns them");
+    });
+    if app.view.annotate.skin_mode {
+        skin_mode_ui(ui, app, &mut out);
+        return out;
+    }
+    let Some(doc) = &app.doc else { return out };
+    let ed = &doc.editor;
+    let a = ed.doc();
     ui.horizontal(|ui| {
         ui.label("new boxes:");
         for c in &ed.colors {
@@ -97,6 +109,47 @@ pub fn annotation_panel_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCom
         }
     });
     out
+}
+
+/// The Skin mode: brush, size, what the labels taught, saving the model.
+fn skin_mode_ui(ui: &mut egui::Ui, app: &mut DeixisApp, out: &mut Vec<AppCommand>) {
+    use crate::annotation::skin_labels::{Brush, BRUSH_RADIUS_PX};
+    let a = &mut app.view.annotate;
+    ui.horizontal(|ui| {
+        ui.label("brush");
+        ui.selectable_value(&mut a.brush, Brush::Skin, egui::RichText::new("skin").color(egui::Color32::from_rgb(80, 255, 120)));
+        ui.selectable_value(&mut a.brush, Brush::NotSkin, egui::RichText::new("not skin").color(egui::Color32::from_rgb(255, 80, 80)));
+        ui.selectable_value(&mut a.brush, Brush::Erase, "eraser");
+    });
+    ui.horizontal(|ui| {
+        let s = ui.add(egui::Slider::new(&mut a.brush_radius_px, BRUSH_RADIUS_PX.0..=BRUSH_RADIUS_PX.1).logarithmic(true).suffix(" px"));
+        s.on_hover_text("brush radius (Ctrl+wheel over the frame)");
+    });
+    let Some(doc) = &app.doc else { return };
+    let t = &doc.teach;
+    let frames = t.labels.labelled_frames();
+    ui.label(format!("labelled frames: {}", if frames.is_empty() { "none".into() } else { format!("{frames:?}") }));
+    match (t.busy(), t.agreement) {
+        (true, _) => ui.weak("teaching…"),
+        (false, Some((before, after))) => ui.label(format!("labels agree: {:.1} % before → {:.1} % after", 100.0 * before, 100.0 * after)),
+        (false, None) => ui.weak("drag over the frame to paint labels; the model learns them on release"),
+    };
+    if let Some(e) = &t.save_error {
+        ui.colored_label(egui::Color32::from_rgb(255, 190, 60), e);
+    }
+    ui.horizontal(|ui| {
+        if ui.add_enabled(t.labels.can_undo(), egui::Button::new("undo")).clicked() {
+            out.push(AppCommand::Undo);
+        }
+        if ui.add_enabled(t.labels.can_redo(), egui::Button::new("redo")).clicked() {
+            out.push(AppCommand::Redo);
+        }
+        let save = ui.add_enabled(t.taught.is_some(), egui::Button::new("save taught model"));
+        if save.on_hover_text("writes <recording>.skin/model.json and names it in the annotation").clicked() {
+            out.push(AppCommand::SaveTaughtModel);
+        }
+    });
+    ui.weak(t.labels.dir.as_ref().map_or("labels are not saved for this recording".into(), |d| d.display().to_string()));
 }
 
 /// Objects the HSV detector found on this frame, to accept as boxes.

@@ -56,6 +56,16 @@ impl PathPurpose {
     }
 }
 
+/// The steps of painting one stroke.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum StrokeStep {
+    Begin,
+    /// A brush disc at this point (image pixels).
+    Paint(crate::geometry::Point),
+    /// The button was released: the stroke is one undo step, and the model is taught.
+    End,
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub enum AppCommand {
     /// Ask for a path: a native dialog when one exists, else a path field.
@@ -92,6 +102,10 @@ pub enum AppCommand {
         group: Option<u64>,
     },
     SelectBox(Option<usize>),
+    /// A step of a skin-label stroke on the frame shown.
+    SkinStroke(StrokeStep),
+    /// Writes the taught skin model beside the labels and names it in the sidecar.
+    SaveTaughtModel,
     Undo,
     Redo,
     SaveAnnotation,

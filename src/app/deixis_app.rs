@@ -48,6 +48,9 @@ struct DialogJob {
     result: std::sync::mpsc::Receiver<Option<PathBuf>>,
 }
 
+/// The taught model's file name inside the recording's label folder.
+pub const TAUGHT_MODEL_FILE: &str = "model.json";
+
 /// Settings are written this long after the last change.
 const SAVE_DELAY: Duration = Duration::from_secs(1);
 /// A dialog that answers "no file" faster than this never showed.
@@ -72,6 +75,8 @@ pub struct DeixisApp {
     pub playback: Playback,
     pub textures: Option<FrameTextures>,
     pub chroma_plane: Option<ChromaPlaneTexture>,
+    /// The painted labels of the frame shown: (frame, label version, texture).
+    pub labels_texture: Option<(usize, u64, egui::TextureHandle)>,
     pub parameter_set_name: String,
     /// Timings in the status line (off in snapshot tests: they vary).
     pub show_timings: bool,
@@ -149,6 +154,7 @@ impl DeixisApp {
             playback: Playback::default(),
             textures: None,
             chroma_plane: None,
+            labels_texture: None,
             parameter_set_name: String::new(),
             show_timings: true,
             training: Default::default(),
@@ -231,6 +237,9 @@ impl DeixisApp {
 
     /// Writes unsaved annotation edits that have a file to go to.
     fn flush_annotation(&mut self) -> Result<(), String> {
+        if let Some(e) = self.doc.as_mut().filter(|d| d.teach.pending_save()).and_then(|d| d.teach.save()) {
+            return Err(e);
+        }
         match self.doc.as_mut().filter(|d| d.editor.is_unsaved() && d.editor.path.is_some()) {
             Some(d) => d.editor.save(),
             None => Ok(()),
@@ -540,6 +549,20 @@ impl DeixisApp {
                 self.keep_selection_valid();
             }
             AppCommand::SelectBox(i) => self.view.annotate.selected_box = i,
+            AppCommand::SkinStroke(step) => self.skin_stroke(step),
+            AppCommand::SaveTaughtModel => {
+                if let Err(e) = self.save_taught_model() {
+                    self.messages.error(e);
+                }
+            }
+            AppCommand::Undo | AppCommand::Redo if self.view.annotate.skin_mode => {
+                let Some(d) = &mut self.doc else { return };
+                let l = &mut d.teach.labels;
+                if (if c == AppCommand::Undo { l.undo() } else { l.redo() }).is_some() {
+                    d.teach.edited(Instant::now());
+                    d.reteach();
+                }
+            }
             AppCommand::Undo | AppCommand::Redo => {
                 let Some(d) = &mut self.doc else { return };
                 if c == AppCommand::Undo {
@@ -549,7 +572,12 @@ impl DeixisApp {
                 }
                 self.keep_selection_valid();
             }
-            AppCommand::SaveAnnotation => self.save_annotation(),
+            AppCommand::SaveAnnotation => {
+                self.save_annotation();
+                if let Some(e) = self.doc.as_mut().and_then(|d| d.teach.labels.is_unsaved().then(|| d.teach.save()).flatten()) {
+                    self.messages.error(e);
+                }
+            }
             AppCommand::ToggleTraining => self.training.open = !self.training.open,
             AppCommand::ToggleEvaluation => self.evaluation.open = !self.evaluation.open,
             AppCommand::StartEvaluation => match self.evaluation.grid(self.settings.params.gwr.clone()) {
@@ -655,6 +683,48 @@ impl DeixisApp {
         }
     }
 
+    /// One step of painting skin labels on the frame shown.
+    fn skin_stroke(&mut self, step: super::command::StrokeStep) {
+        use super::command::StrokeStep;
+        let (brush, radius) = (self.view.annotate.brush, self.view.annotate.brush_radius_px);
+        let Some(d) = &mut self.doc else { return };
+        let frame = d.shown.as_ref().map_or(d.requested, |s| s.frame);
+        let result = match step {
+            StrokeStep::Begin => {
+                self.view.annotate.painting = true;
+                d.teach.labels.begin_stroke(frame)
+            }
+            StrokeStep::Paint(at) => d.teach.labels.paint(at, radius, brush),
+            StrokeStep::End => {
+                self.view.annotate.painting = false;
+                if d.teach.labels.end_stroke() {
+                    d.teach.edited(Instant::now());
+                    d.reteach();
+                }
+                Ok(())
+            }
+        };
+        match result {
+            Ok(()) => d.teach.version += 1,
+            Err(e) => self.messages.error(e.to_string()),
+        }
+    }
+
+    /// Writes the taught model to `<recording>.skin/model.json` and names it
+    /// in the recording's sidecar, so reopening the recording uses it.
+    fn save_taught_model(&mut self) -> Result<(), String> {
+        let Some(d) = &mut self.doc else { return Err("no recording is open".into()) };
+        let model = d.teach.taught.clone().ok_or("nothing taught yet: paint skin or not-skin labels first")?;
+        let dir = d.teach.labels.dir.clone().ok_or("this recording has no folder to keep a taught model in")?;
+        std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        let path = dir.join(TAUGHT_MODEL_FILE);
+        crate::vision::skin_file::save(&model, &path).map_err(|e| e.to_string())?;
+        let name = format!("{}/{TAUGHT_MODEL_FILE}", dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default());
+        d.editor.apply(crate::annotation::editor::Edit::SetSkinModel(Some(name)), Instant::now())?;
+        self.messages.info(format!("taught skin model saved to {}", path.display()));
+        Ok(())
+    }
+
     fn save_annotation(&mut self) {
         let Some(d) = &mut self.doc else { return };
         if d.editor.path.is_none() {
@@ -750,8 +820,13 @@ impl DeixisApp {
         self.save_settings_when_due(now);
         self.autosave_annotation(now);
         let unsaved = self.doc.as_ref().is_some_and(|d| d.editor.is_unsaved() && d.editor.path.is_some() && d.editor.save_error.is_none());
-        let busy =
-            unsaved || self.playback.playing || self.opening.is_some() || self.dialog.is_some() || self.settings_changed_at.is_some();
+        let teaching = self.doc.as_ref().is_some_and(|d| d.teach.busy() || d.teach.pending_save());
+        let busy = unsaved
+            || teaching
+            || self.playback.playing
+            || self.opening.is_some()
+            || self.dialog.is_some()
+            || self.settings_changed_at.is_some();
         if busy {
             ctx.request_repaint_after(Duration::from_millis(16));
         }

@@ -42,6 +42,10 @@ pub struct Document {
     pub generation: u64,
     pub scan: Option<Scan>,
     scan_due: Option<Instant>,
+    /// Painted skin labels and the model taught from them.
+    pub teach: super::skin_teach::SkinTeach,
+    /// The model the labels adapt (the app's loaded one).
+    base_skin: SkinModel,
     /// Problems for the user, taken by the app.
     messages: Vec<String>,
     wake: Wake,
@@ -52,6 +56,8 @@ impl Document {
         let info = opened.recording.info().clone();
         let presenter = spawn_presenter(opened.recording.clone(), analyzer.clone(), wake.clone());
         let editor = editor_for(opened.annotation, opened.annotation_path, &opened.title, &info, analyzer.params());
+        let (teach, problem) = super::skin_teach::SkinTeach::open(opened.path.as_deref(), opened.recording.as_ref());
+        let base_skin = analyzer.skin_model().clone();
         let mut d = Self {
             path: opened.path,
             title: opened.title,
@@ -65,11 +71,53 @@ impl Document {
             generation: 0,
             scan: None,
             scan_due: Some(Instant::now()),
-            messages: Vec::new(),
+            teach,
+            base_skin,
+            messages: problem.into_iter().collect(),
             wake,
         };
         d.request(frame);
+        if !d.use_named_model() {
+            d.reteach();
+        }
         d
+    }
+
+    /// Uses the skin model the sidecar names (relative to its folder), if
+    /// any; whether one was named.
+    fn use_named_model(&mut self) -> bool {
+        let Some(name) = self.annotation().skin_model.clone() else { return false };
+        let folder = self.editor.path.as_ref().and_then(|p| p.parent()).map(std::path::Path::to_path_buf).unwrap_or_default();
+        match crate::vision::skin_file::load(&folder.join(&name)) {
+            Ok(m) => {
+                self.teach.taught = Some(m.clone());
+                self.use_taught(Some(m));
+            }
+            Err(e) => self.messages.push(format!("the skin model the annotation names is not loaded: {e}")),
+        }
+        true
+    }
+
+    /// Adapts the base model to the painted labels again (nothing when
+    /// there are none and none were taught).
+    pub fn reteach(&mut self) {
+        if self.teach.labels.labelled_frames().is_empty() && self.teach.taught.is_none() {
+            return;
+        }
+        let theta = self.analyzer.params().skin.theta;
+        self.teach.teach(&self.base_skin, self.recording.clone(), self.requested, theta, self.wake.clone());
+    }
+
+    /// The skin model in use: taught or base.
+    fn use_taught(&mut self, model: Option<SkinModel>) {
+        let m = model.unwrap_or_else(|| self.base_skin.clone());
+        self.analyzer.set_skin_model(m.clone());
+        self.changed(Command::SetSkin(m));
+    }
+
+    /// The model the analysis uses, taught from the labels when there are any.
+    pub fn skin_in_use(&self) -> &SkinModel {
+        self.analyzer.skin_model()
     }
 
     pub fn annotation(&self) -> &AnnotationDoc {
@@ -114,9 +162,12 @@ impl Document {
         self.changed(Command::SetParams(Box::new(p)));
     }
 
+    /// A new base model: used as it is, or taught again when there are labels.
     pub fn set_skin(&mut self, s: SkinModel) {
-        self.analyzer.set_skin_model(s.clone());
-        self.changed(Command::SetSkin(s));
+        self.base_skin = s;
+        self.teach.taught = None;
+        self.use_taught(None);
+        self.reteach();
     }
 
     pub fn set_gwr(&mut self, g: Option<Arc<GwrModel>>) {
@@ -128,6 +179,15 @@ impl Document {
     pub fn update(&mut self, now: Instant) {
         for p in self.presenter.poll() {
             self.receive(p);
+        }
+        if let Some((taught, again)) = self.teach.poll() {
+            self.use_taught(taught.model);
+            if again {
+                self.reteach();
+            }
+        }
+        if let Some(e) = self.teach.autosave(now) {
+            self.messages.push(e);
         }
         if self.scan_due.is_some_and(|t| now >= t) {
             self.scan_due = None;
@@ -170,6 +230,13 @@ impl Document {
     /// (tests and benchmarks); false on timeout.
     pub fn settle(&mut self, timeout: Duration) -> bool {
         let end = Instant::now() + timeout;
+        while let Some((taught, again)) = self.teach.wait(timeout) {
+            self.use_taught(taught.model);
+            if !again {
+                break;
+            }
+            self.reteach();
+        }
         loop {
             let now = Instant::now();
             if let Some(p) = self.presenter.wait(Duration::from_millis(5)) {

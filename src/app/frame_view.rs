@@ -33,16 +33,21 @@ pub fn frame_view_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand> 
     if t.keep_fitted {
         t.fit(view, size_px);
     }
-    // Zoom about the cursor (wheel or pinch), pan with a drag.
+    let picking = app.view.eyedropper;
+    let annotating = app.view.annotate.on && picking.is_none();
+    // Zoom about the cursor (wheel or pinch), pan with a drag; in Skin mode
+    // Ctrl+wheel sizes the brush instead.
     if let Some(cursor) = response.hover_pos() {
-        let (scroll, zoom) = ui.input(|i| (i.smooth_scroll_delta.y, i.zoom_delta()));
+        let (scroll, zoom, ctrl) = ui.input(|i| (i.smooth_scroll_delta.y, i.zoom_delta(), i.modifiers.ctrl));
         let factor = zoom * (scroll / 200.0).exp();
-        if factor != 1.0 {
+        if factor != 1.0 && annotating && app.view.annotate.skin_mode && ctrl {
+            let (lo, hi) = crate::annotation::skin_labels::BRUSH_RADIUS_PX;
+            let r = &mut app.view.annotate.brush_radius_px;
+            *r = (*r * factor as f64).clamp(lo, hi);
+        } else if factor != 1.0 {
             t.zoom_about(view, cursor, factor);
         }
     }
-    let picking = app.view.eyedropper;
-    let annotating = app.view.annotate.on && picking.is_none();
     // In annotation mode the primary button edits boxes; the middle one pans.
     let dragging = response.dragged_by(egui::PointerButton::Middle) || (!annotating && response.dragged_by(egui::PointerButton::Primary));
     if picking.is_none() && dragging && response.drag_delta() != Vec2::ZERO {
@@ -59,17 +64,55 @@ pub fn frame_view_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand> 
     let painter = ui.painter_at(view);
     painter.rect_filled(view, 0.0, Color32::from_gray(24));
     let layers = &app.settings.layers;
-    draw_textures(&painter, textures, layers, t.image_rect_on_screen(view, size_px));
+    let image_rect = t.image_rect_on_screen(view, size_px);
+    draw_textures(&painter, textures, layers, image_rect);
+    let labels_alpha = layers.effective_opacity(Layer::SkinLabels);
+    if labels_alpha > 0.0 {
+        if let Some(tex) = labels_texture(&mut app.labels_texture, ui.ctx(), doc, shown.frame) {
+            let uv = Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0));
+            painter.image(tex.id(), image_rect, uv, Color32::WHITE.gamma_multiply(labels_alpha));
+        }
+    }
+    let layers = &app.settings.layers;
     let gt = ground_truth(doc.annotation(), shown.frame);
     let (topo, hovered_node) = topology_ui(app, t, layers.effective_opacity(Layer::GwrTopology) > 0.0);
     draw_overlay(&painter, &[&shown.overlay, &gt, &topo], layers, |p| t.screen_from_image(view, p));
     app.view.hovered_node = hovered_node;
     if let Some(color) = picking {
         out.extend(eyedropper_ui(ui, &response, &painter, app, color, view, t));
+    } else if annotating && app.view.annotate.skin_mode {
+        out.extend(super::skin_paint_view::skin_paint_view_ui(ui, &response, &painter, app, view, t));
     } else if annotating {
         out.extend(super::annotate_view::annotate_view_ui(ui, &response, &painter, app, view, t));
     }
     out
+}
+
+/// The painted labels of `frame` as a texture (skin green, not skin red),
+/// rebuilt only when the labels changed; `None` when the frame has none.
+fn labels_texture<'a>(
+    cache: &'a mut Option<(usize, u64, egui::TextureHandle)>,
+    ctx: &egui::Context,
+    doc: &super::document::Document,
+    frame: usize,
+) -> Option<&'a egui::TextureHandle> {
+    let version = doc.teach.version;
+    let mask = doc.teach.labels.frame(frame)?;
+    if !cache.as_ref().is_some_and(|(f, v, _)| *f == frame && *v == version) {
+        let (w, h) = mask.dimensions();
+        let pixels = mask
+            .as_raw()
+            .iter()
+            .map(|&v| match v {
+                v if v >= crate::vision::skin_train::MASK_SKIN_MIN => Color32::from_rgba_unmultiplied(60, 255, 100, 200),
+                v if v <= crate::vision::skin_train::MASK_NON_SKIN_MAX => Color32::from_rgba_unmultiplied(255, 60, 60, 200),
+                _ => Color32::TRANSPARENT,
+            })
+            .collect();
+        let image = egui::ColorImage { size: [w as usize, h as usize], source_size: egui::Vec2::new(w as f32, h as f32), pixels };
+        *cache = Some((frame, version, ctx.load_texture("skin-labels", image, egui::TextureOptions::NEAREST)));
+    }
+    cache.as_ref().map(|(_, _, t)| t)
 }
 
 /// The GWR topology to draw: the network being trained, else the viewer's

@@ -12,12 +12,18 @@ use crate::pipeline::FrameAnalysis;
 pub fn inspector_panel_ui(ui: &mut egui::Ui, app: &mut DeixisApp) {
     ui.heading("Pixel");
     let theta = app.settings.params.skin.theta;
+    // The model in use: taught from painted labels, else the loaded one.
+    let taught = app.doc.as_ref().and_then(|d| d.teach.taught.as_ref().map(|m| (m, d.teach.taught_id)));
+    let (model, model_id) = match taught {
+        Some((m, k)) => (m, (app.skin_id << 32) + k + 1),
+        None => (&app.skin, app.skin_id << 32),
+    };
     let shown = app.doc.as_ref().and_then(|d| d.shown.as_ref());
     let pixel = shown.zip(app.view.hover_in_image).and_then(|(s, p)| {
         if p.x < 0.0 || p.y < 0.0 {
             return None;
         }
-        readout(&s.image, p.x as u32, p.y as u32, s.analysis.chroma_gains, &app.skin, theta)
+        readout(&s.image, p.x as u32, p.y as u32, s.analysis.chroma_gains, model, theta)
     });
     match &pixel {
         Some(r) => readout_ui(ui, r),
@@ -25,11 +31,13 @@ pub fn inspector_panel_ui(ui: &mut egui::Ui, app: &mut DeixisApp) {
             ui.weak("Hover over the frame.");
         }
     }
-    ui.label(format!("Skin model, Cb → / Cr ↑, Θ = {theta:.2} (yellow boundary)"));
-    let texture = ChromaPlaneTexture::get(&mut app.chroma_plane, ui.ctx(), &app.skin, app.skin_id, theta);
+    let which = if taught.is_some() { "Taught skin model" } else { "Skin model" };
+    ui.label(format!("{which}, Cb → / Cr ↑, Θ = {theta:.2} (yellow boundary)"));
+    let texture = ChromaPlaneTexture::get(&mut app.chroma_plane, ui.ctx(), model, model_id, theta);
     let side = ui.available_width().min(256.0);
     let (rect, _) = ui.allocate_exact_size(Vec2::splat(side), egui::Sense::hover());
     ui.painter().image(texture.id(), rect, Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)), Color32::WHITE);
+    painted_points_ui(ui, app, rect, side);
     if let Some(r) = &pixel {
         let at = rect.min + Vec2::new(r.corrected_cb as f32 + 0.5, 255.5 - r.corrected_cr as f32) * (side / 256.0);
         let s = Stroke::new(1.5, Color32::from_rgb(0, 255, 255));
@@ -40,6 +48,26 @@ pub fn inspector_panel_ui(ui: &mut egui::Ui, app: &mut DeixisApp) {
     ui.heading("Frame");
     if let Some(s) = app.doc.as_ref().and_then(|d| d.shown.as_ref()) {
         analysis_ui(ui, &s.analysis, app.show_timings);
+    }
+}
+
+/// Painted labels of the frame shown on the Cb/Cr plane: skin green, not
+/// skin red (at most ~1500 of each, evenly sampled).
+fn painted_points_ui(ui: &egui::Ui, app: &DeixisApp, rect: Rect, side: f32) {
+    use crate::vision::skin_train::{MASK_NON_SKIN_MAX, MASK_SKIN_MIN};
+    let Some(doc) = &app.doc else { return };
+    let Some(shown) = &doc.shown else { return };
+    let Some(mask) = doc.teach.labels.frame(shown.frame) else { return };
+    let t = crate::vision::skin::ChromaTransform::new(shown.analysis.chroma_gains);
+    let labelled = mask.as_raw().iter().filter(|&&v| v >= MASK_SKIN_MIN || v <= MASK_NON_SKIN_MAX).count();
+    let step = (labelled / 3000).max(1);
+    let img = shown.image.as_raw();
+    let points = mask.as_raw().iter().enumerate().filter(|(_, &v)| v >= MASK_SKIN_MIN || v <= MASK_NON_SKIN_MAX).step_by(step);
+    for (i, &v) in points {
+        let (cb, cr) = t.chroma(img[3 * i], img[3 * i + 1], img[3 * i + 2]);
+        let at = rect.min + Vec2::new(cb as f32 + 0.5, 255.5 - cr as f32) * (side / 256.0);
+        let c = if v >= MASK_SKIN_MIN { Color32::from_rgb(60, 255, 100) } else { Color32::from_rgb(255, 60, 60) };
+        ui.painter().circle_filled(at, 1.2, c);
     }
 }
 

@@ -21,11 +21,12 @@ pub enum Layer {
     Gwr,
     GwrTopology,
     GroundTruth,
+    SkinLabels,
 }
 
 impl Layer {
     /// Drawing order, bottom to top.
-    pub const ALL: [Layer; 14] = [
+    pub const ALL: [Layer; 15] = [
         Layer::Frame,
         Layer::SkinRaw,
         Layer::SkinClean,
@@ -40,6 +41,7 @@ impl Layer {
         Layer::Gwr,
         Layer::GwrTopology,
         Layer::GroundTruth,
+        Layer::SkinLabels,
     ];
 
     pub fn title(self) -> &'static str {
@@ -58,18 +60,19 @@ impl Layer {
             Layer::Gwr => "GWR (BMU, union A)",
             Layer::GwrTopology => "GWR topology",
             Layer::GroundTruth => "Ground truth",
+            Layer::SkinLabels => "Painted skin labels",
         }
     }
 
     /// The key that solos this layer (the frame has none).
     pub fn solo_key(self) -> Option<&'static str> {
-        const KEYS: [&str; 13] = ["1", "2", "3", "4", "5", "6", "7", "8", "9", "0", "G", "N", "T"];
+        const KEYS: [&str; 14] = ["1", "2", "3", "4", "5", "6", "7", "8", "9", "0", "G", "N", "T", "L"];
         Layer::ALL.iter().position(|&l| l == self).and_then(|i| i.checked_sub(1)).map(|i| KEYS[i])
     }
 
     /// Mask layers are drawn as textures, the others as shapes.
     pub fn is_mask(self) -> bool {
-        matches!(self, Layer::SkinRaw | Layer::SkinClean | Layer::ObjectMasks)
+        matches!(self, Layer::SkinRaw | Layer::SkinClean | Layer::ObjectMasks | Layer::SkinLabels)
     }
 }
 
@@ -96,7 +99,12 @@ impl Default for LayerSettings {
             .iter()
             .map(|&l| {
                 // Masks cover the frame: off by default, half transparent when on.
-                let (visible, opacity) = if l.is_mask() { (false, 0.5) } else { (true, 1.0) };
+                // Painted labels show only where there are any: on by default.
+                let (visible, opacity) = match l {
+                    Layer::SkinLabels => (true, 0.6),
+                    _ if l.is_mask() => (false, 0.5),
+                    _ => (true, 1.0),
+                };
                 (l, LayerStyle { visible, opacity })
             })
             .collect();

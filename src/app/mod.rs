@@ -31,6 +31,8 @@ pub mod recordings_panel;
 pub mod scan;
 pub mod settings;
 pub mod shortcuts;
+pub mod skin_paint_view;
+pub mod skin_teach;
 pub mod textures;
 pub mod timeline;
 pub mod topology;

@@ -94,11 +94,28 @@ pub struct AnnotateState {
     /// An interval end being dragged on the timeline: (interval, first end?, group).
     pub band_drag: Option<(usize, bool, u64)>,
     next_group: u64,
+    /// Painting skin labels instead of editing boxes.
+    pub skin_mode: bool,
+    pub brush: crate::annotation::skin_labels::Brush,
+    pub brush_radius_px: f64,
+    /// A skin stroke is being painted.
+    pub painting: bool,
 }
 
 impl Default for AnnotateState {
     fn default() -> Self {
-        Self { on: false, selected_box: None, label: "red".into(), drag: None, band_drag: None, next_group: 1 }
+        Self {
+            on: false,
+            selected_box: None,
+            label: "red".into(),
+            drag: None,
+            band_drag: None,
+            next_group: 1,
+            skin_mode: false,
+            brush: crate::annotation::skin_labels::Brush::Skin,
+            brush_radius_px: 10.0,
+            painting: false,
+        }
     }
 }
 

@@ -24,6 +24,7 @@ use crate::vision::objects::{
     clean_color_mask, color_masks, cube_candidates, pick_objects, separate_cubes_from_skin, CubeCandidate, DetectedObject,
 };
 use crate::vision::pointing_array::{pointing_array, PointingArray};
+use crate::vision::regions::regions;
 use crate::vision::skin::{classify_skin, classify_skin_region, ChromaGains, ChromaNormalization, SkinModel, SkinTable};
 use crate::vision::skin_adapt::{refit_table, RefitReport, SkinAdaptation};
 
@@ -90,6 +91,9 @@ pub struct FrameAnalysis {
     pub skin_raw: BitMask,
     /// The skin stage's result: `skin_raw` without cubes' pixels, holes filled.
     pub skin: BitMask,
+    /// Skin regions shaped like a cube (`[x1, y1, x2, y2)`), static ones
+    /// included: a recording drops those that stay put (see [`Tracker`]).
+    pub skin_squares: Vec<[u32; 4]>,
     /// The mask the hand was taken from (opened, or the tracking window).
     pub skin_clean: BitMask,
     /// `[x1, y1, x2, y2)` of the tracking window, when one was used.
@@ -106,6 +110,39 @@ pub struct FrameAnalysis {
     /// Present when a GWR model is loaded and the hand has a fingertip.
     pub gwr: Option<GwrVerdict>,
     pub times: StageTimes,
+}
+
+/// What a recording tells the analysis of a frame from earlier frames.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FrameContext<'a> {
+    /// The last frame's hands: the skin search is bounded to windows around them.
+    pub last_hand_boxes: &'a [[u32; 4]],
+    /// Cube-shaped skin regions that stayed put: skin-coloured objects, not hands.
+    pub static_squares: &'a [[u32; 4]],
+}
+
+/// A cube-shaped skin region in this many consecutive frames at the same
+/// place (box IoU ≥ [`STATIC_SQUARE_IOU`]) is a static skin-coloured object.
+pub const STATIC_SQUARE_FRAMES: usize = 5;
+pub const STATIC_SQUARE_IOU: f64 = 0.8;
+
+struct SkinStep {
+    skin: BitMask,
+    kept: Vec<CubeCandidate>,
+    squares: Vec<[u32; 4]>,
+}
+
+/// IoU of two `[x1, y1, x2, y2)` pixel boxes.
+fn box_iou(a: &[u32; 4], b: &[u32; 4]) -> f64 {
+    let (w, h) = (a[2].min(b[2]).saturating_sub(a[0].max(b[0])), a[3].min(b[3]).saturating_sub(a[1].max(b[1])));
+    let inter = w as f64 * h as f64;
+    let area = |c: &[u32; 4]| (c[2] - c[0]) as f64 * (c[3] - c[1]) as f64;
+    let union = area(a) + area(b) - inter;
+    if union > 0.0 {
+        inter / union
+    } else {
+        0.0
+    }
 }
 
 /// Runs the pipeline with fixed parameters and a skin model; the skin
@@ -216,18 +253,33 @@ impl Analyzer {
     }
 
     /// The skin stage's result from a raw classification: cubes separated,
-    /// holes filled. Returns it with the candidates that stay cubes.
-    fn skin_from_raw(&self, raw: &BitMask, cands: Vec<CubeCandidate>) -> (BitMask, Vec<CubeCandidate>) {
+    /// holes filled, static skin squares (`ctx`) cleared. Returns it with the
+    /// candidates that stay cubes and the cube-shaped skin regions seen.
+    fn skin_from_raw(&self, raw: &BitMask, cands: Vec<CubeCandidate>, ctx: &FrameContext) -> SkinStep {
         let mut skin = raw.clone();
         let kept = separate_cubes_from_skin(cands, &mut skin, &self.params.objects.shape);
         if self.params.skin.fill_holes {
             fill_holes(&mut skin);
         }
-        (skin, kept)
+        let mut squares = Vec::new();
+        for r in regions(&skin).into_iter().filter(|r| self.params.objects.shape.fits(r)) {
+            let b = [r.min_x, r.min_y, r.max_x + 1, r.max_y + 1];
+            if ctx.static_squares.iter().any(|s| box_iou(s, &b) >= STATIC_SQUARE_IOU) {
+                r.runs.iter().for_each(|run| (run.x1..run.x2).for_each(|x| skin.set(x, run.y, false)));
+            }
+            squares.push(b);
+        }
+        SkinStep { skin, kept, squares }
     }
 
     /// Every stage of Section 4 and the features, without the GWR.
     pub fn analyze_vision(&self, img: &RgbImage, last_hand_boxes: &[[u32; 4]]) -> FrameAnalysis {
+        self.analyze_vision_in(img, &FrameContext { last_hand_boxes, static_squares: &[] })
+    }
+
+    /// [`Self::analyze_vision`] with what a recording knows from earlier frames.
+    pub fn analyze_vision_in(&self, img: &RgbImage, ctx: &FrameContext) -> FrameAnalysis {
+        let last_hand_boxes = ctx.last_hand_boxes;
         let p = &self.params;
         let (width, height) = img.dimensions();
         let mut times = StageTimes::default();
@@ -252,27 +304,28 @@ impl Analyzer {
         times.skin_ms += ms_since(t);
         let t = Instant::now();
         let tracked = window_raw.map(|raw| {
-            let (skin, kept) = self.skin_from_raw(&raw, cands.clone());
+            let step = self.skin_from_raw(&raw, cands.clone(), ctx);
             let mut m = BitMask::new(width, height);
-            windows.iter().for_each(|&w| m.or_assign(&window_mask(&skin, w, &p.hand)));
+            windows.iter().for_each(|&w| m.or_assign(&window_mask(&step.skin, w, &p.hand)));
             let hands = find_hands(&m, &p.hand);
-            (raw, skin, m, hands, kept)
+            (raw, step, m, hands)
         });
         times.hand_ms = ms_since(t);
-        let (skin_raw, skin, skin_clean, hands, kept, search_window) = match tracked {
-            Some((raw, skin, m, hands, kept)) if !hands.is_empty() => (raw, skin, m, hands, kept, windows.first().copied()),
+        let (skin_raw, step, skin_clean, hands, search_window) = match tracked {
+            Some((raw, step, m, hands)) if !hands.is_empty() => (raw, step, m, hands, windows.first().copied()),
             _ => {
                 let t = Instant::now();
                 let raw = classify_skin(img, table, chroma_gains);
                 times.skin_ms += ms_since(t);
                 let t = Instant::now();
-                let (skin, kept) = self.skin_from_raw(&raw, cands);
-                let m = clean_skin(&skin, &p.hand);
+                let step = self.skin_from_raw(&raw, cands, ctx);
+                let m = clean_skin(&step.skin, &p.hand);
                 let hands = find_hands(&m, &p.hand);
                 times.hand_ms += ms_since(t);
-                (raw, skin, m, hands, kept, None)
+                (raw, step, m, hands, None)
             }
         };
+        let SkinStep { skin, kept, squares: skin_squares } = step;
 
         let t = Instant::now();
         let objects = pick_objects(&kept, &p.objects.colors, &skin_clean, p.objects.max_hand_overlap);
@@ -293,6 +346,7 @@ impl Analyzer {
             skin_stage,
             skin_raw,
             skin,
+            skin_squares,
             skin_clean,
             search_window,
             hand,
@@ -334,6 +388,8 @@ impl Analyzer {
 #[derive(Clone, Debug, Default)]
 pub struct Tracker {
     last_hand_boxes: Vec<[u32; 4]>,
+    /// Cube-shaped skin regions and for how many frames each stayed put.
+    squares: Vec<([u32; 4], usize)>,
     recent_alpha_deg: VecDeque<f64>,
 }
 
@@ -344,8 +400,20 @@ impl Tracker {
 
     /// Analyses the next frame of a recording.
     pub fn step(&mut self, analyzer: &Analyzer, img: &RgbImage) -> FrameAnalysis {
-        let mut fa = analyzer.analyze_vision(img, &self.last_hand_boxes);
+        let static_squares: Vec<[u32; 4]> = self.squares.iter().filter(|(_, n)| *n >= STATIC_SQUARE_FRAMES).map(|(b, _)| *b).collect();
+        let ctx = FrameContext { last_hand_boxes: &self.last_hand_boxes, static_squares: &static_squares };
+        let mut fa = analyzer.analyze_vision_in(img, &ctx);
         self.last_hand_boxes = fa.hands.iter().map(|h| h.hand.bbox).collect();
+        let seen =
+            |b: &[u32; 4]| self.squares.iter().filter(|(s, _)| box_iou(s, b) >= STATIC_SQUARE_IOU).map(|(_, n)| *n).max().unwrap_or(0);
+        let mut squares: Vec<([u32; 4], usize)> = fa.skin_squares.iter().map(|b| (*b, seen(b) + 1)).collect();
+        // A tracked frame classifies skin near the hands only: squares
+        // elsewhere were not looked at, and keep their count.
+        if fa.search_window.is_some() {
+            let unseen = self.squares.iter().filter(|(s, _)| !fa.skin_squares.iter().any(|b| box_iou(s, b) >= STATIC_SQUARE_IOU));
+            squares.extend(unseen.copied().collect::<Vec<_>>());
+        }
+        self.squares = squares;
         let window = analyzer.params().features.alpha_window_frames;
         match fa.hand.as_mut() {
             Some(h) => {

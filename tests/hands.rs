@@ -77,3 +77,47 @@ fn both_hands_are_tracked_through_a_recording() {
         }
     }
 }
+
+#[test]
+fn a_static_skin_coloured_square_stops_being_a_hand() {
+    use deixis::pipeline::STATIC_SQUARE_FRAMES;
+    let analyzer = Analyzer::new(Params::default(), builtin_model());
+    let mut tracker = deixis::pipeline::Tracker::new();
+    let mut counts = Vec::new();
+    for k in 0..STATIC_SQUARE_FRAMES + 3 {
+        let mut scene = Scene::sample();
+        scene.hand = Some(pose(330.0 + 2.0 * k as f64, HandForm::Pointing));
+        // A skin-coloured box on the table, in no cube colour's range.
+        let (x, y) = (520.0, 700.0);
+        scene.cubes.push(deixis::synth::scene::Cube {
+            color: "beige".into(),
+            rgb: scene.skin_rgb,
+            bbox: deixis::geometry::BoxPx::new(x, y, x + 95.0, y + 100.0),
+        });
+        let fa = tracker.step(&analyzer, &render(&scene));
+        if k == 0 {
+            assert_eq!(fa.skin_squares.len(), 1, "the square is seen");
+        }
+        counts.push(fa.hands.len());
+        assert!(fa.hand.as_ref().is_some_and(|h| h.pointing), "frame {k}: the pointing hand stays the hand");
+    }
+    assert_eq!(counts[0], 2, "at first the square is a second hand: {counts:?}");
+    assert_eq!(*counts.last().unwrap(), 1, "once static it is not: {counts:?}");
+}
+
+#[test]
+fn a_cube_in_skin_like_orange_is_neither_skin_nor_lost() {
+    let mut scene = Scene::sample();
+    // The red cube in orange, its lit side close to skin.
+    scene.cubes[0].rgb = [235, 120, 70];
+    let fa = Analyzer::new(Params::default(), builtin_model()).analyze(&render(&scene), &[]);
+    let b = scene.cubes[0].bbox;
+    let mut on_cube = 0;
+    for y in b.y1 as u32..b.y2 as u32 {
+        on_cube += (b.x1 as u32..b.x2 as u32).filter(|&x| fa.skin.get(x, y)).count();
+    }
+    let share = on_cube as f64 / b.width() / b.height();
+    assert!(share < 0.05, "{:.0} % of the orange cube is skin", share * 100.0);
+    assert!(fa.objects.iter().any(|o| o.color == "red" && o.bbox.iou(&b) > 0.6), "{:?}", fa.objects);
+    assert!(fa.hand.as_ref().is_some_and(|h| h.pointing));
+}

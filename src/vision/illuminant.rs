@@ -27,7 +27,7 @@ pub const DEFAULT_REFERENCE_LUMA: f64 = 108.5;
 /// A channel at or above this level may be clipped: its pixel is skipped.
 const CLIPPED_LEVEL: u8 = 250;
 /// Samples every `SAMPLE_STEP`-th pixel of every `SAMPLE_STEP`-th row.
-const SAMPLE_STEP: usize = 2;
+const SAMPLE_STEP: usize = 3;
 /// The exposure gain is kept inside this range.
 const EXPOSURE_RANGE: (f64, f64) = (0.5, 2.0);
 
@@ -36,21 +36,20 @@ const EXPOSURE_RANGE: (f64, f64) = (0.5, 2.0);
 pub fn grey_edge_gains(img: &RgbImage) -> ChromaGains {
     let (w, h) = (img.width() as usize, img.height() as usize);
     let raw = img.as_raw();
-    let px = |x: usize, y: usize| {
-        let i = (y * w + x) * 3;
-        [raw[i], raw[i + 1], raw[i + 2]]
-    };
+    let stride = w * 3;
     let mut sum = [0f64; 3];
     let mut n = 0u64;
     for y in (0..h.saturating_sub(SAMPLE_STEP)).step_by(SAMPLE_STEP) {
+        let (row, below) = (&raw[y * stride..(y + 1) * stride], &raw[(y + SAMPLE_STEP) * stride..(y + SAMPLE_STEP + 1) * stride]);
         for x in (0..w.saturating_sub(SAMPLE_STEP)).step_by(SAMPLE_STEP) {
-            let (p, right, down) = (px(x, y), px(x + SAMPLE_STEP, y), px(x, y + SAMPLE_STEP));
+            let i = 3 * x;
+            let (p, right, down) = (&row[i..i + 3], &row[i + 3 * SAMPLE_STEP..i + 3 * SAMPLE_STEP + 3], &below[i..i + 3]);
             if p.iter().any(|&c| c >= CLIPPED_LEVEL) {
                 continue;
             }
             for c in 0..3 {
-                let (gx, gy) = (p[c] as f64 - right[c] as f64, p[c] as f64 - down[c] as f64);
-                sum[c] += (gx * gx + gy * gy).sqrt();
+                let (gx, gy) = (p[c] as f32 - right[c] as f32, p[c] as f32 - down[c] as f32);
+                sum[c] += (gx * gx + gy * gy).sqrt() as f64;
             }
             n += 1;
         }

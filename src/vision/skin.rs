@@ -73,6 +73,13 @@ impl ChromaHistogram {
     /// Separable Gaussian blur with σ in bins; σ ≤ 0 returns a copy. Only
     /// the bins within 3σ of the non-zero ones are touched (the rest stay 0).
     pub fn smoothed(&self, sigma_bins: f64) -> ChromaHistogram {
+        self.smoothed_within(sigma_bins, None)
+    }
+
+    /// [`Self::smoothed`], computed only inside the inclusive bin bounds
+    /// `[cb1, cr1, cb2, cr2]` when given (the rest stay 0): a frame's
+    /// non-skin counts are needed only where its skin counts are.
+    pub fn smoothed_within(&self, sigma_bins: f64, bounds: Option<[usize; 4]>) -> ChromaHistogram {
         if sigma_bins <= 0.0 {
             return self.clone();
         }
@@ -81,7 +88,11 @@ impl ChromaHistogram {
             return self.clone();
         };
         let r = radius as usize;
-        let (cb_span, cr_span) = (cb1.saturating_sub(r)..(cb2 + r + 1).min(BINS), cr1.saturating_sub(r)..(cr2 + r + 1).min(BINS));
+        let (mut cb_span, mut cr_span) = (cb1.saturating_sub(r)..(cb2 + r + 1).min(BINS), cr1.saturating_sub(r)..(cr2 + r + 1).min(BINS));
+        if let Some([a, b, c, d]) = bounds {
+            cb_span = cb_span.start.max(a)..cb_span.end.min(c + 1);
+            cr_span = cr_span.start.max(b)..cr_span.end.min(d + 1);
+        }
         let kernel: Vec<f64> = (-radius..=radius).map(|i| (-(i * i) as f64 / (2.0 * sigma_bins * sigma_bins)).exp()).collect();
         let norm: f64 = kernel.iter().sum();
         let kernel: Vec<f64> = kernel.iter().map(|k| k / norm).collect();
@@ -98,7 +109,8 @@ impl ChromaHistogram {
             acc
         };
         let mut along_cb = vec![0.0; BINS * BINS];
-        for cr in cr1..=cr2 {
+        let rows = cr1.max(cr_span.start.saturating_sub(r))..=cr2.min(cr_span.end + r);
+        for cr in rows {
             for cb in cb_span.clone() {
                 along_cb[cr * BINS + cb] = blur_at(&self.counts, cb, cr, true);
             }
@@ -545,6 +557,46 @@ mod tests {
                 assert_eq!(part.get(x, y), inside_blocks && full.get(x, y), "({x}, {y})");
             }
         }
+    }
+
+    #[test]
+    fn bounded_smoothing_equals_full_smoothing_inside_the_bounds() {
+        let mut h = ChromaHistogram::default();
+        for (cb, cr) in [(100u8, 150u8), (104, 149), (130, 170), (90, 200)] {
+            h.add(cb, cr);
+        }
+        let full = h.smoothed(2.0);
+        let part = h.smoothed_within(2.0, Some([98, 145, 110, 160]));
+        for cr in 0..BINS {
+            for cb in 0..BINS {
+                let inside = (98..=110).contains(&cb) && (145..=160).contains(&cr);
+                let want = if inside { full.counts[cr * BINS + cb] } else { 0.0 };
+                assert!((part.counts[cr * BINS + cb] - want).abs() < 1e-12, "({cb}, {cr})");
+            }
+        }
+        // The support-bounded blur equals a plain blur over every bin.
+        let naive = |src: &ChromaHistogram| {
+            let k: Vec<f64> = (-6i64..=6).map(|i| (-(i * i) as f64 / 8.0).exp()).collect();
+            let n: f64 = k.iter().sum();
+            let mut out = vec![0.0; BINS * BINS];
+            for cr in 0..BINS as i64 {
+                for cb in 0..BINS as i64 {
+                    let mut acc = 0.0;
+                    for (a, wa) in k.iter().enumerate() {
+                        for (b, wb) in k.iter().enumerate() {
+                            let (y, x) = (cr + a as i64 - 6, cb + b as i64 - 6);
+                            if (0..BINS as i64).contains(&y) && (0..BINS as i64).contains(&x) {
+                                acc += wa * wb / (n * n) * src.counts[y as usize * BINS + x as usize];
+                            }
+                        }
+                    }
+                    out[cr as usize * BINS + cb as usize] = acc;
+                }
+            }
+            out
+        };
+        let want = naive(&h);
+        assert!(full.counts.iter().zip(&want).all(|(a, b)| (a - b).abs() < 1e-12));
     }
 
     #[test]

@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 
 use super::mask::BitMask;
 use super::regions::regions;
-use super::skin::{likelihood_ratio, ChromaGains, ChromaHistogram, ChromaTransform, SkinModel, SkinTable};
+use super::skin::{ChromaGains, ChromaHistogram, ChromaTransform, SkinModel, SkinTable};
 
 /// Statistics are taken on every 2nd pixel of every 2nd row.
 const STEP: u32 = 2;
@@ -93,26 +93,39 @@ struct Samples {
 fn sample(img: &RgbImage, gains: ChromaGains) -> Samples {
     let t = ChromaTransform::new(gains);
     let (width, height) = (img.width().div_ceil(STEP), img.height().div_ceil(STEP));
+    let row_bytes = img.width() as usize * 3;
     let mut index = Vec::with_capacity(width as usize * height as usize);
-    for y in (0..img.height()).step_by(STEP as usize) {
-        for x in (0..img.width()).step_by(STEP as usize) {
-            let p = img.get_pixel(x, y).0;
-            index.push(t.index(p[0], p[1], p[2]) as u16);
-        }
+    for row in img.as_raw().chunks_exact(row_bytes.max(1)).step_by(STEP as usize) {
+        index.extend(row.chunks_exact(3).step_by(STEP as usize).map(|p| t.index(p[0], p[1], p[2]) as u16));
     }
     Samples { width, height, index }
 }
 
 impl Samples {
+    /// The mask of samples whose index satisfies `on`, packed word by word.
     fn mask(&self, on: impl Fn(u16) -> bool) -> BitMask {
         let mut m = BitMask::new(self.width, self.height);
-        for (i, &k) in self.index.iter().enumerate() {
-            if on(k) {
-                m.set(i as u32 % self.width, i as u32 / self.width, true);
+        let w = self.width as usize;
+        for (y, row) in self.index.chunks_exact(w.max(1)).enumerate() {
+            for (word, chunk) in m.row_mut(y as u32).iter_mut().zip(row.chunks(64)) {
+                *word = chunk.iter().enumerate().fold(0u64, |acc, (k, &i)| acc | ((on(i) as u64) << k));
             }
         }
         m
     }
+}
+
+/// The frame's likelihood ratio as [`likelihood_ratio`] computes it, but
+/// with the non-skin counts smoothed only where the skin counts reach (the
+/// ratio is 0 elsewhere anyway) and the raw totals (the blur keeps mass).
+fn frame_ratio(skin: &ChromaHistogram, non_skin: &ChromaHistogram, sigma: f64) -> Vec<f64> {
+    use super::skin::{BINS, NON_SKIN_PSEUDO_COUNT};
+    let s = skin.smoothed(sigma);
+    let Some(bounds) = s.support() else { return vec![0.0; BINS * BINS] };
+    let n = non_skin.smoothed_within(sigma, Some(bounds));
+    let ts = skin.total().max(1.0);
+    let tn = non_skin.total() + NON_SKIN_PSEUDO_COUNT * (BINS * BINS) as f64;
+    s.counts.iter().zip(&n.counts).map(|(&sc, &nc)| if sc > 0.0 { (sc / ts) / ((nc + NON_SKIN_PSEUDO_COUNT) / tn) } else { 0.0 }).collect()
 }
 
 /// Odd kernel side at half resolution for a full-resolution radius.
@@ -160,17 +173,21 @@ pub fn refit_table(img: &RgbImage, model: &SkinModel, gains: ChromaGains, theta:
         return (None, report);
     }
     let (mut skin, mut non_skin) = (ChromaHistogram::default(), ChromaHistogram::default());
-    for (i, &k) in s.index.iter().enumerate() {
-        let (x, y) = (i as u32 % s.width, i as u32 / s.width);
-        if core.get(x, y) {
-            skin.counts[k as usize] += 1.0;
-        } else if background.get(x, y) {
-            non_skin.counts[k as usize] += 1.0;
+    let w = s.width as usize;
+    for (y, row) in s.index.chunks_exact(w.max(1)).enumerate() {
+        let (c, b) = (core.row(y as u32), background.row(y as u32));
+        for (x, &k) in row.iter().enumerate() {
+            let bit = 1u64 << (x % 64);
+            if c[x / 64] & bit != 0 {
+                skin.counts[k as usize] += 1.0;
+            } else if b[x / 64] & bit != 0 {
+                non_skin.counts[k as usize] += 1.0;
+            }
         }
     }
-    let frame = likelihood_ratio(&skin, &non_skin, p.smoothing_bins);
+    let frame = frame_ratio(&skin, &non_skin, p.smoothing_bins);
     let (w, bar) = (p.prior_weight, theta.powf(1.0 + p.prior_weight));
-    let table = SkinTable::from_fn(|i| frame[i] > 0.0 && frame[i] as f64 * (ratios[i] as f64).powf(w) >= bar);
+    let table = SkinTable::from_fn(|i| frame[i] > 0.0 && frame[i] * (ratios[i] as f64).powf(w) >= bar);
     report.applied = true;
     (Some(table), report)
 }

@@ -4,8 +4,11 @@ use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use deixis::params::Params;
 use deixis::pipeline::Analyzer;
 use deixis::synth::scene::{render, Scene};
+use deixis::vision::illuminant::grey_edge_exposure_gains;
 use deixis::vision::objects::{color_masks, default_colors};
 use deixis::vision::skin::{builtin_model, classify_skin, white_patch_gains, ChromaGains};
+use deixis::vision::skin_adapt::refit_table;
+use deixis::vision::skin_train::{adapt_skin_model, MaskedImage};
 
 fn stages(c: &mut Criterion) {
     let img = render(&Scene::sample());
@@ -23,6 +26,24 @@ fn stages(c: &mut Criterion) {
     let fa = analyzer.analyze(&img, &[]);
     c.bench_function("hand/open_2x2", |b| b.iter(|| fa.skin_raw.open(2, 2)));
     c.bench_function("pipeline/analyze", |b| b.iter(|| analyzer.analyze(black_box(&img), &[])));
+    let model = analyzer.skin_model().clone();
+    c.bench_function("skin/grey_edge_exposure_gains", |b| b.iter(|| grey_edge_exposure_gains(black_box(&img), 108.5)));
+    let refit = deixis::vision::skin_adapt::RefitParams::default();
+    c.bench_function("skin/refit_table", |b| b.iter(|| refit_table(black_box(&img), &model, gains, 5.0, &refit)));
+    // Teaching: a base model adapted to one frame's painted labels (a disc
+    // of skin, four of not skin), as after each stroke in the viewer.
+    let mut mask = image::GrayImage::from_pixel(img.width(), img.height(), image::Luma([128]));
+    for (x, y, r, v) in [(300, 420, 10, 255u8), (80, 80, 25, 0), (620, 120, 25, 0), (600, 860, 25, 0), (90, 820, 25, 0)] {
+        for yy in y - r..=y + r {
+            for xx in x - r..=x + r {
+                if (xx - x) * (xx - x) + (yy - y) * (yy - y) <= r * r {
+                    mask.put_pixel(xx as u32, yy as u32, image::Luma([v]));
+                }
+            }
+        }
+    }
+    let item = MaskedImage { name: "f".into(), image: img.clone(), mask };
+    c.bench_function("skin/adapt_to_one_labelled_frame", |b| b.iter(|| adapt_skin_model(&model, &[black_box(&item)], 1.0)));
     // A real frame when the paper's data is there ($DEIXIS_SHARED, default ../shared).
     let shared = std::env::var("DEIXIS_SHARED").unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared").into());
     if let Ok(real) = deixis::imageio::load_rgb(&std::path::Path::new(&shared).join("data/nico/skin/images/frame1.jpg")) {

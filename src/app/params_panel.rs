@@ -34,6 +34,28 @@ fn value_ui<T: Numeric + std::fmt::Display>(
     .inner
 }
 
+/// How the skin stage corrects and adapts (the paper: none and none).
+fn skin_stage_ui(ui: &mut egui::Ui, s: &mut crate::params::SkinParams) -> bool {
+    use crate::vision::skin::ChromaNormalization as N;
+    use crate::vision::skin_adapt::SkinAdaptation as A;
+    let mut changed = false;
+    ui.horizontal_wrapped(|ui| {
+        ui.label("light");
+        for (v, name) in
+            [(None, "model's"), (Some(N::GreyEdge), "grey edge"), (Some(N::WhitePatch), "white patch"), (Some(N::None), "none")]
+        {
+            changed |= ui.radio_value(&mut s.normalization, v, name).changed();
+        }
+    });
+    ui.horizontal_wrapped(|ui| {
+        ui.label("adapt");
+        changed |= ui.radio_value(&mut s.adaptation, A::Refit, "refit per frame").changed();
+        changed |= ui.radio_value(&mut s.adaptation, A::None, "none (paper)").changed();
+        changed |= ui.checkbox(&mut s.fill_holes, "fill holes").changed();
+    });
+    changed
+}
+
 pub fn params_panel_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand> {
     let mut out = Vec::new();
     ui.heading("Parameters");
@@ -54,6 +76,7 @@ pub fn params_panel_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand
     let mut changed = false;
     egui::CollapsingHeader::new("Skin").default_open(true).show(ui, |ui| {
         changed |= value_ui(ui, "Θ", &mut p.skin.theta, 0.1..=1000.0, d.skin.theta, true);
+        changed |= skin_stage_ui(ui, &mut p.skin);
     });
     egui::CollapsingHeader::new("Hand: morphology, blur, contour").default_open(true).show(ui, |ui| {
         let (h, dh) = (&mut p.hand, &d.hand);

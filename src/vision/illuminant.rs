@@ -21,13 +21,15 @@ use image::RgbImage;
 
 use super::skin::{ChromaGains, TRANSFORM_GAIN_RANGE};
 
-/// Median luma of the 12 shared real frames after their grey-edge gains:
+/// The 90 % luma quantile of the 12 shared real frames after their grey-edge gains:
 /// the reference exposure of models that do not record their own.
-pub const DEFAULT_REFERENCE_LUMA: f64 = 108.5;
+pub const DEFAULT_REFERENCE_LUMA: f64 = 233.0;
 /// A channel at or above this level may be clipped: its pixel is skipped.
 const CLIPPED_LEVEL: u8 = 250;
 /// Samples every `SAMPLE_STEP`-th pixel of every `SAMPLE_STEP`-th row.
 const SAMPLE_STEP: usize = 3;
+/// The luma quantile the exposure is read from (see [`median_luma`]).
+pub const EXPOSURE_QUANTILE: f64 = 0.9;
 /// The exposure gain is kept inside this range.
 const EXPOSURE_RANGE: (f64, f64) = (0.5, 2.0);
 
@@ -61,8 +63,16 @@ pub fn grey_edge_gains(img: &RgbImage) -> ChromaGains {
     ChromaGains { rgb: sum.map(|s| (mean / s) as f32) }
 }
 
-/// Median luma of `img` with `gains` applied (every 4th pixel and row).
+/// The luma below which [`EXPOSURE_QUANTILE`] of `img`'s pixels lie, with
+/// `gains` applied (every 4th pixel and row). A high quantile reads the
+/// exposure off the scene's bright surfaces (the curtain) rather than off
+/// how much of the frame the dark table fills.
 pub fn median_luma(img: &RgbImage, gains: ChromaGains) -> f64 {
+    luma_quantile(img, gains, EXPOSURE_QUANTILE)
+}
+
+/// The luma quantile `q` (0–1) of `img` with `gains` applied.
+pub fn luma_quantile(img: &RgbImage, gains: ChromaGains, q: f64) -> f64 {
     let [gr, gg, gb] = gains.rgb.map(f64::from);
     let mut hist = [0u32; 256];
     let w = img.width() as usize;
@@ -76,7 +86,7 @@ pub fn median_luma(img: &RgbImage, gains: ChromaGains) -> f64 {
     let mut seen = 0;
     for (l, &c) in hist.iter().enumerate() {
         seen += c;
-        if 2 * seen >= total && total > 0 {
+        if seen as f64 >= q * total as f64 && total > 0 {
             return l as f64;
         }
     }

@@ -29,6 +29,10 @@ pub struct ViewerBench {
     pub playback_frames: usize,
     /// One UI pass (all panels, all layers) with nothing new to show.
     pub ui_pass_ms_median: f64,
+    /// Median time from releasing a skin-label stroke (Skin mode) to the end
+    /// of the UI pass that draws the frame analysed with the taught model.
+    pub stroke_to_redrawn_ms_median: f64,
+    pub stroke_to_redrawn_ms_max: f64,
 }
 
 struct Headless {
@@ -47,6 +51,19 @@ impl Headless {
         let input = RawInput { screen_rect: Some(Rect::from_min_size(egui::Pos2::ZERO, Vec2::new(1400.0, 900.0))), ..Default::default() };
         let out = self.ctx.run_ui(input, |ui| app.ui_root(ui));
         let _ = self.ctx.tessellate(out.shapes, out.pixels_per_point);
+    }
+
+    /// Passes until the teach job is done and its model's frame is drawn.
+    fn until_taught(&self, app: &mut DeixisApp, timeout: Duration) -> bool {
+        let end = Instant::now() + timeout;
+        while app.doc.as_ref().is_some_and(|d| d.teach.busy()) {
+            self.pass(app);
+            if Instant::now() > end {
+                return false;
+            }
+            std::thread::sleep(Duration::from_micros(200));
+        }
+        self.until_fresh(app, end.saturating_duration_since(Instant::now()))
     }
 
     /// Passes until the requested frame with the current parameters is drawn.
@@ -117,6 +134,26 @@ pub fn viewer_bench(path: Option<&Path>, playback_frames: usize, changes: usize)
         }
         change_ms.push(t.elapsed().as_secs_f64() * 1e3);
     }
+    // Skin mode: a not-skin stroke in a corner, then erased, alternately;
+    // each is taught and the frame analysed again.
+    app.view.annotate.skin_mode = true;
+    let mut stroke_ms = Vec::new();
+    for k in 0..changes {
+        use super::command::StrokeStep;
+        use crate::annotation::skin_labels::Brush;
+        app.view.annotate.brush = if k % 2 == 0 { Brush::NotSkin } else { Brush::Erase };
+        app.view.annotate.brush_radius_px = 20.0;
+        let at = crate::geometry::Point::new(40.0, 40.0);
+        app.apply(AppCommand::SkinStroke(StrokeStep::Begin));
+        app.apply(AppCommand::SkinStroke(StrokeStep::Paint(at)));
+        let t = Instant::now();
+        app.apply(AppCommand::SkinStroke(StrokeStep::End));
+        if !h.until_taught(&mut app, timeout) {
+            return Err("a stroke was not taught and drawn in time".into());
+        }
+        stroke_ms.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    app.view.annotate.skin_mode = false;
     // Playback, every frame in turn, from the start frame.
     let n = playback_frames.min(frames.saturating_sub(start + 1)).max(1);
     let t = Instant::now();
@@ -136,5 +173,7 @@ pub fn viewer_bench(path: Option<&Path>, playback_frames: usize, changes: usize)
         playback_fps,
         playback_frames: n,
         ui_pass_ms_median: median(ui_ms),
+        stroke_to_redrawn_ms_median: median(stroke_ms.clone()),
+        stroke_to_redrawn_ms_max: stroke_ms.iter().copied().fold(0.0, f64::max),
     })
 }

@@ -44,9 +44,11 @@ fn stages(c: &mut Criterion) {
     }
     let item = MaskedImage { name: "f".into(), image: img.clone(), mask };
     c.bench_function("skin/adapt_to_one_labelled_frame", |b| b.iter(|| adapt_skin_model(&model, &[black_box(&item)], 1.0)));
-    // A real frame when the paper's data is there ($DEIXIS_SHARED, default ../shared).
-    let shared = std::env::var("DEIXIS_SHARED").unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared").into());
-    if let Ok(real) = deixis::imageio::load_rgb(&std::path::Path::new(&shared).join("data/nico/skin/images/frame1.jpg")) {
+    // A real frame of the authors' data (datasets/nico, or $DEIXIS_SHARED/data/nico).
+    let nico = std::env::var("DEIXIS_SHARED")
+        .map(|s| std::path::Path::new(&s).join("data/nico"))
+        .unwrap_or_else(|_| std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/nico"));
+    if let Ok(real) = deixis::imageio::load_rgb(&nico.join("skin/images/frame1.jpg")) {
         c.bench_function("pipeline/analyze_real_frame1", |b| b.iter(|| analyzer.analyze(black_box(&real), &[])));
         c.bench_function("skin/classify_real_frame1", |b| b.iter(|| classify_skin(black_box(&real), &table, gains)));
         c.bench_function("objects/color_masks_real_frame1", |b| b.iter(|| color_masks(black_box(&real), &colors)));

@@ -1,4 +1,4 @@
-//! The pipeline on the paper's real frames (`../shared/data/nico/skin`).
+//! The pipeline on the paper's real frames (`datasets/nico/skin`).
 
 mod common;
 

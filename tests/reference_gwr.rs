@@ -1,4 +1,4 @@
-//! The authors' trained GWR (`../shared/data/nico/reference-gwr`) through deixis.
+//! The authors' trained GWR (`datasets/nico/reference-gwr`) through deixis.
 
 mod common;
 

@@ -6,13 +6,14 @@ use std::path::PathBuf;
 #[cfg(feature = "app")]
 pub mod app;
 
-/// `$DEIXIS_SHARED/data/nico` (default `../shared` beside the crate), or
-/// `None` with a note on stderr when it is missing. Under `CI=true` missing
-/// data fails the test instead.
+/// The authors' real data: `$DEIXIS_SHARED/data/nico` when that is set,
+/// else the copy in `datasets/nico`; `None` with a note on stderr when it is
+/// missing. Under `CI=true` missing data fails the test instead.
 pub fn nico_dir() -> Option<PathBuf> {
-    let root =
-        std::env::var_os("DEIXIS_SHARED").map(PathBuf::from).unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared"));
-    let dir = root.join("data/nico");
+    let dir = match std::env::var_os("DEIXIS_SHARED") {
+        Some(root) => PathBuf::from(root).join("data/nico"),
+        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("datasets/nico"),
+    };
     if dir.join("skin/images").is_dir() {
         return Some(dir);
     }

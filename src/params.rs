@@ -24,11 +24,21 @@ pub struct SkinParams {
     pub refit: RefitParams,
     /// Holes inside skin regions (clipped highlights, nails) are filled.
     pub fill_holes: bool,
+    /// In a recording, while hands are tracked, the gains and the refitted
+    /// model are fitted anew every this many frames (1: every frame).
+    pub refit_every_frames: usize,
 }
 
 impl Default for SkinParams {
     fn default() -> Self {
-        Self { theta: 5.0, normalization: None, adaptation: SkinAdaptation::Refit, refit: RefitParams::default(), fill_holes: true }
+        Self {
+            theta: 5.0,
+            normalization: None,
+            adaptation: SkinAdaptation::Refit,
+            refit: RefitParams::default(),
+            fill_holes: true,
+            refit_every_frames: 10,
+        }
     }
 }
 
@@ -182,6 +192,8 @@ impl Params {
         let t = self.skin.theta;
         check(t.is_finite() && t > 0.0 && t <= 1e6, "skin.theta", t, "0 < Θ ≤ 1e6")?;
         validate_refit(&self.skin.refit)?;
+        let every = self.skin.refit_every_frames;
+        check((1..=10_000).contains(&every), "skin.refit_every_frames", every, "1–10000")?;
         let h = &self.hand;
         check(h.open_kernel_px <= 15, "hand.open_kernel_px", h.open_kernel_px, "0–15")?;
         check(h.min_contour_points <= 100_000, "hand.min_contour_points", h.min_contour_points, "0–100000")?;

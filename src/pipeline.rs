@@ -76,6 +76,19 @@ pub struct SkinStageReport {
     /// Present when adaptation is `refit`: whether the frame model was used.
     pub refit: Option<RefitReport>,
     pub theta: f64,
+    /// 0 when the gains and the model were fitted on this frame; k when a
+    /// recording took them from the frame k frames earlier.
+    pub age_frames: usize,
+}
+
+/// The skin stage's correction and decision table for a frame, which the
+/// next frames of a recording reuse for up to `skin.refit_every_frames`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AdaptedSkin {
+    pub gains: ChromaGains,
+    /// The frame model's table (`None`: the base model's).
+    pub table: Option<Arc<SkinTable>>,
+    pub report: SkinStageReport,
 }
 
 /// Everything the pipeline found on one frame.
@@ -86,6 +99,9 @@ pub struct FrameAnalysis {
     /// Colour correction applied before the skin lookup.
     pub chroma_gains: ChromaGains,
     pub skin_stage: SkinStageReport,
+    /// The same correction with its table, for the next frame of a recording.
+    #[serde(skip)]
+    pub adapted_skin: Option<Arc<AdaptedSkin>>,
     /// Skin classification before morphology (only inside the search window
     /// when one was used).
     pub skin_raw: BitMask,
@@ -119,6 +135,8 @@ pub struct FrameContext<'a> {
     pub last_hand_boxes: &'a [[u32; 4]],
     /// Cube-shaped skin regions that stayed put: skin-coloured objects, not hands.
     pub static_squares: &'a [[u32; 4]],
+    /// The previous frame's skin correction, reused while hands are tracked.
+    pub previous_skin: Option<&'a AdaptedSkin>,
 }
 
 /// A cube-shaped skin region in this many consecutive frames at the same
@@ -199,9 +217,32 @@ impl Analyzer {
     /// Analyses one frame; `last_hand_boxes` (from the previous frame of a
     /// recording) bound the hand search to windows around them.
     pub fn analyze(&self, img: &RgbImage, last_hand_boxes: &[[u32; 4]]) -> FrameAnalysis {
-        let mut fa = self.analyze_vision(img, last_hand_boxes);
+        self.analyze_in(img, &FrameContext { last_hand_boxes, ..Default::default() })
+    }
+
+    /// [`Self::analyze`] with what a recording knows from earlier frames.
+    pub fn analyze_in(&self, img: &RgbImage, ctx: &FrameContext) -> FrameAnalysis {
+        let mut fa = self.analyze_vision_in(img, ctx);
         self.attach_gwr(&mut fa);
         fa
+    }
+
+    /// The skin correction for `img`: the previous frame's while hands are
+    /// tracked and it is younger than `skin.refit_every_frames`, else fitted anew.
+    fn adapted_skin(&self, img: &RgbImage, ctx: &FrameContext) -> AdaptedSkin {
+        let every = self.params.skin.refit_every_frames;
+        let reuse = ctx.previous_skin.filter(|s| !ctx.last_hand_boxes.is_empty() && s.report.age_frames + 1 < every);
+        match reuse {
+            Some(s) => {
+                let mut s = s.clone();
+                s.report.age_frames += 1;
+                s
+            }
+            None => {
+                let (gains, table, report) = self.skin_table_for(img);
+                AdaptedSkin { gains, table: table.map(Arc::new), report }
+            }
+        }
     }
 
     /// The GWR verdict from the hand's features (α smoothed where a
@@ -236,7 +277,7 @@ impl Analyzer {
                 (t, Some(r))
             }
         };
-        (gains, table, SkinStageReport { normalization, adaptation: sp.adaptation, refit, theta: sp.theta })
+        (gains, table, SkinStageReport { normalization, adaptation: sp.adaptation, refit, theta: sp.theta, age_frames: 0 })
     }
 
     /// Cube candidates of every colour, with the cleaned colour masks.
@@ -274,7 +315,7 @@ impl Analyzer {
 
     /// Every stage of Section 4 and the features, without the GWR.
     pub fn analyze_vision(&self, img: &RgbImage, last_hand_boxes: &[[u32; 4]]) -> FrameAnalysis {
-        self.analyze_vision_in(img, &FrameContext { last_hand_boxes, static_squares: &[] })
+        self.analyze_vision_in(img, &FrameContext { last_hand_boxes, ..Default::default() })
     }
 
     /// [`Self::analyze_vision`] with what a recording knows from earlier frames.
@@ -285,7 +326,8 @@ impl Analyzer {
         let mut times = StageTimes::default();
 
         let t = Instant::now();
-        let (chroma_gains, adapted, skin_stage) = self.skin_table_for(img);
+        let adapted_skin = Arc::new(self.adapted_skin(img, ctx));
+        let (chroma_gains, skin_stage) = (adapted_skin.gains, adapted_skin.report.clone());
         times.skin_ms = ms_since(t);
         let t = Instant::now();
         let (object_masks, cands) = self.candidates(img, chroma_gains);
@@ -294,7 +336,7 @@ impl Analyzer {
         // In a recording, skin is classified in the search windows around
         // the last hands only (as the authors do); the whole frame when that fails.
         let t = Instant::now();
-        let table = adapted.as_ref().unwrap_or(&self.table);
+        let table = adapted_skin.table.as_deref().unwrap_or(&self.table);
         let windows: Vec<[u32; 4]> = last_hand_boxes.iter().map(|&b| search_window(b, p.hand.track_padding_px, width, height)).collect();
         let window_raw = (!windows.is_empty()).then(|| {
             let mut m = BitMask::new(width, height);
@@ -344,6 +386,7 @@ impl Analyzer {
             height,
             chroma_gains,
             skin_stage,
+            adapted_skin: Some(adapted_skin.clone()),
             skin_raw,
             skin,
             skin_squares,
@@ -388,6 +431,7 @@ impl Analyzer {
 #[derive(Clone, Debug, Default)]
 pub struct Tracker {
     last_hand_boxes: Vec<[u32; 4]>,
+    skin: Option<Arc<AdaptedSkin>>,
     /// Cube-shaped skin regions and for how many frames each stayed put.
     squares: Vec<([u32; 4], usize)>,
     recent_alpha_deg: VecDeque<f64>,
@@ -401,8 +445,10 @@ impl Tracker {
     /// Analyses the next frame of a recording.
     pub fn step(&mut self, analyzer: &Analyzer, img: &RgbImage) -> FrameAnalysis {
         let static_squares: Vec<[u32; 4]> = self.squares.iter().filter(|(_, n)| *n >= STATIC_SQUARE_FRAMES).map(|(b, _)| *b).collect();
-        let ctx = FrameContext { last_hand_boxes: &self.last_hand_boxes, static_squares: &static_squares };
+        let ctx =
+            FrameContext { last_hand_boxes: &self.last_hand_boxes, static_squares: &static_squares, previous_skin: self.skin.as_deref() };
         let mut fa = analyzer.analyze_vision_in(img, &ctx);
+        self.skin = fa.adapted_skin.clone();
         self.last_hand_boxes = fa.hands.iter().map(|h| h.hand.bbox).collect();
         let seen =
             |b: &[u32; 4]| self.squares.iter().filter(|(s, _)| box_iou(s, b) >= STATIC_SQUARE_IOU).map(|(_, n)| *n).max().unwrap_or(0);

@@ -16,7 +16,7 @@ use image::RgbImage;
 
 use crate::gwr::model_file::GwrModel;
 use crate::params::Params;
-use crate::pipeline::{Analyzer, FrameAnalysis};
+use crate::pipeline::{Analyzer, FrameAnalysis, FrameContext};
 use crate::recording::Recording;
 use crate::vision::skin::SkinModel;
 
@@ -179,9 +179,14 @@ impl<T> Worker<T> {
             Ok(img) => img,
             Err(e) => return Event::Failed { frame: n, message: e.to_string() },
         };
-        let last_boxes: Vec<[u32; 4]> =
-            n.checked_sub(1).and_then(|p| self.cached(p)).map_or_else(Vec::new, |r| r.analysis.hands.iter().map(|h| h.hand.bbox).collect());
-        let analysis = Arc::new(self.analyzer.analyze(&image, &last_boxes));
+        let previous = n.checked_sub(1).and_then(|p| self.cached(p)).map(|r| r.analysis.clone());
+        let last_boxes: Vec<[u32; 4]> = previous.as_ref().map_or_else(Vec::new, |a| a.hands.iter().map(|h| h.hand.bbox).collect());
+        let ctx = FrameContext {
+            last_hand_boxes: &last_boxes,
+            previous_skin: previous.as_ref().and_then(|a| a.adapted_skin.as_deref()),
+            ..Default::default()
+        };
+        let analysis = Arc::new(self.analyzer.analyze_in(&image, &ctx));
         let r = Analysed { frame: n, generation: self.generation, image, analysis, elapsed_ms: t.elapsed().as_secs_f64() * 1e3 };
         self.results.push_front(r.clone());
         self.results.truncate(RESULT_CACHE);

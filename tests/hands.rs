@@ -121,3 +121,28 @@ fn a_cube_in_skin_like_orange_is_neither_skin_nor_lost() {
     assert!(fa.objects.iter().any(|o| o.color == "red" && o.bbox.iou(&b) > 0.6), "{:?}", fa.objects);
     assert!(fa.hand.as_ref().is_some_and(|h| h.pointing));
 }
+
+#[test]
+fn a_recording_reuses_the_skin_correction_while_tracking_and_refits_on_schedule() {
+    let analyzer = Analyzer::new(Params::default(), builtin_model());
+    let mut p = Params::default();
+    p.skin.refit_every_frames = 1;
+    let every_frame = Analyzer::new(p, builtin_model());
+    let every = Params::default().skin.refit_every_frames;
+    let (mut reusing, mut fitting) = (deixis::pipeline::Tracker::new(), deixis::pipeline::Tracker::new());
+    let mut ages = Vec::new();
+    for k in 0..every + 3 {
+        let mut scene = Scene::sample();
+        scene.hand = Some(pose(300.0 + k as f64, HandForm::Pointing));
+        let img = render(&scene);
+        let (fa, fresh) = (reusing.step(&analyzer, &img), fitting.step(&every_frame, &img));
+        ages.push(fa.skin_stage.age_frames);
+        assert_eq!(fresh.skin_stage.age_frames, 0);
+        // Reusing the correction finds what fitting it anew on every frame finds.
+        let (a, b) = (fa.hand.as_ref().unwrap(), fresh.hand.as_ref().unwrap());
+        let d = a.fingertip().unwrap().dist(b.fingertip().unwrap());
+        assert!(a.pointing && b.pointing && d < 1.0, "frame {k}: fingertips {d:.2} px apart");
+    }
+    let want: Vec<usize> = (0..every + 3).map(|k| k % every).collect();
+    assert_eq!(ages, want);
+}

@@ -76,7 +76,7 @@ fn each_layer_alone() {
             assert!(h.state().doc.as_ref().unwrap().shown.as_ref().unwrap().analysis.gwr.is_some(), "the GWR layer has a verdict to draw");
         }
         let name = format!("layer_{}", serde_json::to_string(&layer).unwrap().trim_matches('"'));
-        snap(&mut h, &name);
+        common::app::snap_frame_view(&mut h, &name);
     }
 }
 

@@ -30,9 +30,48 @@ pub fn harness_sized(app: DeixisApp, size: [f32; 2]) -> Harness<'static, DeixisA
     harness_of(app, size, |ui, app| app.ui_root(ui))
 }
 
-/// The one set of snapshot options.
+/// Snapshots are kept at half the rendered size (each pixel the mean of a
+/// 2×2 block, 8-bit palette-free PNG): a quarter of the pixels, and far less
+/// sensor noise to store, so the history stays small.
+pub const SNAPSHOT_SCALE_DOWN: u32 = 2;
+
+/// `image` shrunk by [`SNAPSHOT_SCALE_DOWN`] with a box filter (integer,
+/// deterministic).
+pub fn shrink(image: &image::RgbaImage) -> image::RgbaImage {
+    let k = SNAPSHOT_SCALE_DOWN;
+    let (w, h) = (image.width() / k, image.height() / k);
+    image::RgbaImage::from_fn(w, h, |x, y| {
+        let mut sum = [0u32; 4];
+        for dy in 0..k {
+            for dx in 0..k {
+                let p = image.get_pixel(x * k + dx, y * k + dy).0;
+                (0..4).for_each(|c| sum[c] += p[c] as u32);
+            }
+        }
+        image::Rgba(sum.map(|v| ((v + k * k / 2) / (k * k)) as u8))
+    })
+}
+
+/// The one set of snapshot options, on the shrunk render.
 pub fn snap(h: &mut Harness<'_, DeixisApp>, name: &str) {
-    if let Err(e) = h.try_snapshot_options(name, &SnapshotOptions::new().threshold(0.6)) {
+    let image = h.render().unwrap_or_else(|e| panic!("snapshot {name}: cannot render: {e}"));
+    compare(&image, name);
+}
+
+/// [`snap`] of the frame view only (layer tests: the panels are in the
+/// whole-window snapshots already).
+pub fn snap_frame_view(h: &mut Harness<'_, DeixisApp>, name: &str) {
+    let image = h.render().unwrap_or_else(|e| panic!("snapshot {name}: cannot render: {e}"));
+    let view = h.state().view.last_view_on_screen.unwrap_or_else(|| panic!("snapshot {name}: no frame view drawn"));
+    let ppp = h.ctx.pixels_per_point();
+    let px = |v: f32| (v * ppp).round().max(0.0) as u32;
+    let (x, y) = (px(view.min.x).min(image.width()), px(view.min.y).min(image.height()));
+    let (w, hgt) = (px(view.width()).min(image.width() - x), px(view.height()).min(image.height() - y));
+    compare(&image::imageops::crop_imm(&image, x, y, w, hgt).to_image(), name);
+}
+
+fn compare(image: &image::RgbaImage, name: &str) {
+    if let Err(e) = egui_kittest::try_image_snapshot_options(&shrink(image), name, &SnapshotOptions::new().threshold(0.6)) {
         panic!("snapshot {name}: {e}");
     }
 }

@@ -71,10 +71,7 @@ pub fn load_masked_images(images: &Path, masks: &Path) -> Result<Vec<MaskedImage
                 .iter()
                 .find(|m| file_stem(m) == stem)
                 .ok_or_else(|| SkinDataError::NoMask { image: img_path.display().to_string(), masks: masks.display().to_string() })?;
-            let image = load_rgb(&img_path)?;
-            let mask = load_max_channel(mask_path)?;
-            check_size(mask_path, &mask, &image)?;
-            Ok(MaskedImage { name: stem, image, mask })
+            load_pair(&img_path, mask_path, stem)
         })
         .collect()
 }
@@ -133,17 +130,17 @@ pub fn load_labelled_images(images: &Path, masks: &Path) -> Result<Vec<MaskedIma
                 .iter()
                 .find(|p| file_stem(p) == stem)
                 .ok_or_else(|| SkinDataError::NoImage { mask: mask_path.display().to_string(), images: images.display().to_string() })?;
-            let image = load_rgb(img_path)?;
-            let mask = load_max_channel(&mask_path)?;
-            check_size(&mask_path, &mask, &image)?;
-            Ok(MaskedImage { name: stem, image, mask })
+            load_pair(img_path, &mask_path, stem)
         })
         .collect()
 }
 
-fn check_size(mask_path: &Path, mask: &GrayImage, image: &RgbImage) -> Result<(), SkinDataError> {
+/// One image and its mask, which must have the image's size.
+fn load_pair(img_path: &Path, mask_path: &Path, name: String) -> Result<MaskedImage, SkinDataError> {
+    let image = load_rgb(img_path)?;
+    let mask = load_max_channel(mask_path)?;
     if mask.dimensions() == image.dimensions() {
-        return Ok(());
+        return Ok(MaskedImage { name, image, mask });
     }
     Err(SkinDataError::SizeMismatch {
         mask: mask_path.display().to_string(),

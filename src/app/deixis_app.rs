@@ -48,6 +48,10 @@ struct DialogJob {
     result: std::sync::mpsc::Receiver<Option<PathBuf>>,
 }
 
+/// The painted pixels' chroma (Cb, Cr, skin?) for the inspector, keyed by
+/// (frame, label version, gains' bits).
+pub type PaintedPoints = ((usize, u64, [u32; 3]), Vec<(u8, u8, bool)>);
+
 /// The taught model's file name inside the recording's label folder.
 pub const TAUGHT_MODEL_FILE: &str = "model.json";
 
@@ -77,6 +81,8 @@ pub struct DeixisApp {
     pub chroma_plane: Option<ChromaPlaneTexture>,
     /// The painted labels of the frame shown: (frame, label version, texture).
     pub labels_texture: Option<(usize, u64, egui::TextureHandle)>,
+    /// The painted pixels' chroma for the inspector.
+    pub painted_points: Option<PaintedPoints>,
     pub parameter_set_name: String,
     /// Timings in the status line (off in snapshot tests: they vary).
     pub show_timings: bool,
@@ -155,6 +161,7 @@ impl DeixisApp {
             textures: None,
             chroma_plane: None,
             labels_texture: None,
+            painted_points: None,
             parameter_set_name: String::new(),
             show_timings: true,
             training: Default::default(),

@@ -52,23 +52,40 @@ pub fn inspector_panel_ui(ui: &mut egui::Ui, app: &mut DeixisApp) {
 }
 
 /// Painted labels of the frame shown on the Cb/Cr plane: skin green, not
-/// skin red (at most ~1500 of each, evenly sampled).
-fn painted_points_ui(ui: &egui::Ui, app: &DeixisApp, rect: Rect, side: f32) {
-    use crate::vision::skin_train::{MASK_NON_SKIN_MAX, MASK_SKIN_MIN};
+/// skin red (at most ~3000 points, evenly sampled). Their chroma is computed
+/// when the frame, its labels or its gains change, not on every repaint.
+fn painted_points_ui(ui: &egui::Ui, app: &mut DeixisApp, rect: Rect, side: f32) {
     let Some(doc) = &app.doc else { return };
     let Some(shown) = &doc.shown else { return };
     let Some(mask) = doc.teach.labels.frame(shown.frame) else { return };
-    let t = crate::vision::skin::ChromaTransform::new(shown.analysis.chroma_gains);
-    let labelled = mask.as_raw().iter().filter(|&&v| v >= MASK_SKIN_MIN || v <= MASK_NON_SKIN_MAX).count();
-    let step = (labelled / 3000).max(1);
-    let img = shown.image.as_raw();
-    let points = mask.as_raw().iter().enumerate().filter(|(_, &v)| v >= MASK_SKIN_MIN || v <= MASK_NON_SKIN_MAX).step_by(step);
-    for (i, &v) in points {
-        let (cb, cr) = t.chroma(img[3 * i], img[3 * i + 1], img[3 * i + 2]);
+    let key = (shown.frame, doc.teach.version, shown.analysis.chroma_gains.rgb.map(f32::to_bits));
+    if app.painted_points.as_ref().map(|(k, _)| *k) != Some(key) {
+        app.painted_points = Some((key, painted_chroma(mask, &shown.image, shown.analysis.chroma_gains)));
+    }
+    for &(cb, cr, skin) in app.painted_points.as_ref().map_or(&[][..], |(_, p)| p.as_slice()) {
         let at = rect.min + Vec2::new(cb as f32 + 0.5, 255.5 - cr as f32) * (side / 256.0);
-        let c = if v >= MASK_SKIN_MIN { Color32::from_rgb(60, 255, 100) } else { Color32::from_rgb(255, 60, 60) };
+        let c = if skin { Color32::from_rgb(60, 255, 100) } else { Color32::from_rgb(255, 60, 60) };
         ui.painter().circle_filled(at, 1.2, c);
     }
+}
+
+/// (Cb, Cr, skin?) of up to ~3000 labelled pixels of `mask` on `image`.
+fn painted_chroma(mask: &image::GrayImage, image: &image::RgbImage, gains: crate::vision::skin::ChromaGains) -> Vec<(u8, u8, bool)> {
+    use crate::vision::skin_train::{MASK_NON_SKIN_MAX, MASK_SKIN_MIN};
+    let t = crate::vision::skin::ChromaTransform::new(gains);
+    let labelled = |v: u8| v >= MASK_SKIN_MIN || v <= MASK_NON_SKIN_MAX;
+    let step = (mask.as_raw().iter().filter(|&&v| labelled(v)).count() / 3000).max(1);
+    let img = image.as_raw();
+    mask.as_raw()
+        .iter()
+        .enumerate()
+        .filter(|(_, &v)| labelled(v))
+        .step_by(step)
+        .map(|(i, &v)| {
+            let (cb, cr) = t.chroma(img[3 * i], img[3 * i + 1], img[3 * i + 2]);
+            (cb, cr, v >= MASK_SKIN_MIN)
+        })
+        .collect()
 }
 
 fn readout_ui(ui: &mut egui::Ui, r: &PixelReadout) {

@@ -9,6 +9,7 @@ pub mod hand;
 pub mod hsv_pass;
 pub mod hull;
 pub mod illuminant;
+pub mod landmarks;
 pub mod mask;
 pub mod objects;
 pub mod pointing_array;

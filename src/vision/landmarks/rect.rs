@@ -1,0 +1,157 @@
+//! Rotated rectangles in frame pixels, and the mapping between a rectangle
+//! and a model's square input tensor, as MediaPipe's `ImageToTensorCalculator`
+//! (OpenCV path) and `LandmarkProjectionCalculator` do it.
+
+use image::RgbImage;
+
+use crate::geometry::Point;
+
+/// A rectangle in frame pixels, rotated by `rotation_rad` about its centre
+/// (clockwise on screen, y down). Width and height are in pixels.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RotatedRect {
+    pub center: Point,
+    pub width_px: f64,
+    pub height_px: f64,
+    pub rotation_rad: f64,
+}
+
+/// An angle brought into [−π, π).
+pub fn normalize_radians(a: f64) -> f64 {
+    a - 2.0 * std::f64::consts::PI * ((a + std::f64::consts::PI) / (2.0 * std::f64::consts::PI)).floor()
+}
+
+impl RotatedRect {
+    /// The frame point at normalised rectangle coordinates (`u`, `v` in [0, 1],
+    /// (0, 0) the rectangle's top-left corner before rotation).
+    pub fn frame_from_unit(&self, u: f64, v: f64) -> Point {
+        let (s, c) = self.rotation_rad.sin_cos();
+        let (x, y) = ((u - 0.5) * self.width_px, (v - 0.5) * self.height_px);
+        Point::new(self.center.x + c * x - s * y, self.center.y + s * x + c * y)
+    }
+
+    /// MediaPipe's `RectTransformationCalculator`: shift along the rotated
+    /// axes by fractions of the size, make square on the long side, scale.
+    pub fn transformed(&self, scale: f64, shift_y: f64) -> RotatedRect {
+        let (s, c) = self.rotation_rad.sin_cos();
+        let dy = self.height_px * shift_y;
+        let center = Point::new(self.center.x - dy * s, self.center.y + dy * c);
+        let long = self.width_px.max(self.height_px) * scale;
+        RotatedRect { center, width_px: long, height_px: long, rotation_rad: self.rotation_rad }
+    }
+
+    /// The four corners, top-left first, clockwise on screen.
+    pub fn corners(&self) -> [Point; 4] {
+        [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)].map(|(u, v)| self.frame_from_unit(u, v))
+    }
+
+    pub fn is_finite(&self) -> bool {
+        [self.center.x, self.center.y, self.width_px, self.height_px, self.rotation_rad].iter().all(|v| v.is_finite())
+    }
+}
+
+/// What to sample outside the frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Border {
+    /// Black, as the palm detector's input (`BORDER_ZERO`).
+    Zero,
+    /// The nearest edge pixel, as the landmark model's input.
+    Replicate,
+}
+
+/// Samples `rect` of `img` into a `side`×`side` RGB tensor in [0, 1], HWC
+/// order, bilinear: tensor pixel (i, j) is the frame point at
+/// `(i / side, j / side)` of the rectangle, as OpenCV's `warpPerspective`
+/// maps the rectangle's corners onto the tensor's.
+pub fn sample_rect(img: &RgbImage, rect: &RotatedRect, side: usize, border: Border) -> Vec<f32> {
+    let mut out = vec![0f32; side * side * 3];
+    let (w, h) = (img.width() as i64, img.height() as i64);
+    let raw = img.as_raw();
+    let px = |x: i64, y: i64| -> [f32; 3] {
+        let (x, y) = match border {
+            Border::Replicate => (x.clamp(0, w - 1), y.clamp(0, h - 1)),
+            Border::Zero if x < 0 || y < 0 || x >= w || y >= h => return [0.0; 3],
+            Border::Zero => (x, y),
+        };
+        let k = (y * w + x) as usize * 3;
+        [raw[k] as f32, raw[k + 1] as f32, raw[k + 2] as f32]
+    };
+    if w == 0 || h == 0 || !rect.is_finite() {
+        return out;
+    }
+    let (s, c) = rect.rotation_rad.sin_cos();
+    let (du, dv) = (rect.width_px / side as f64, rect.height_px / side as f64);
+    let origin = rect.frame_from_unit(0.0, 0.0);
+    for j in 0..side {
+        for i in 0..side {
+            let (x, y) = (i as f64 * du, j as f64 * dv);
+            let fx = origin.x + c * x - s * y;
+            let fy = origin.y + s * x + c * y;
+            // Far outside: the corner's value without stepping integers out of range.
+            let (fx, fy) = (fx.clamp(-2.0, w as f64 + 1.0), fy.clamp(-2.0, h as f64 + 1.0));
+            let (x0, y0) = (fx.floor(), fy.floor());
+            let (ax, ay) = ((fx - x0) as f32, (fy - y0) as f32);
+            let (x0, y0) = (x0 as i64, y0 as i64);
+            let (p00, p10, p01, p11) = (px(x0, y0), px(x0 + 1, y0), px(x0, y0 + 1), px(x0 + 1, y0 + 1));
+            let o = (j * side + i) * 3;
+            for ch in 0..3 {
+                let top = p00[ch] + (p10[ch] - p00[ch]) * ax;
+                let bottom = p01[ch] + (p11[ch] - p01[ch]) * ax;
+                out[o + ch] = (top + (bottom - top) * ay) / 255.0;
+            }
+        }
+    }
+    out
+}
+
+/// The square that holds the whole frame, centred on it: the palm
+/// detector's letterboxed view.
+pub fn letterbox_rect(width: u32, height: u32) -> RotatedRect {
+    let side = width.max(height) as f64;
+    RotatedRect { center: Point::new(width as f64 / 2.0, height as f64 / 2.0), width_px: side, height_px: side, rotation_rad: 0.0 }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unit_square_maps_to_the_corners() {
+        let r = RotatedRect { center: Point::new(50.0, 40.0), width_px: 20.0, height_px: 10.0, rotation_rad: 0.0 };
+        assert_eq!(r.frame_from_unit(0.0, 0.0), Point::new(40.0, 35.0));
+        assert_eq!(r.frame_from_unit(1.0, 1.0), Point::new(60.0, 45.0));
+        let q = RotatedRect { rotation_rad: std::f64::consts::FRAC_PI_2, ..r };
+        // A quarter turn clockwise on screen: the rectangle's top edge points down the frame... its +u axis is +y.
+        let p = q.frame_from_unit(1.0, 0.5);
+        assert!((p.x - 50.0).abs() < 1e-9 && (p.y - 50.0).abs() < 1e-9, "{p:?}");
+    }
+
+    #[test]
+    fn transform_shifts_along_the_rotated_axis_and_squares() {
+        let r = RotatedRect { center: Point::new(0.0, 0.0), width_px: 10.0, height_px: 20.0, rotation_rad: 0.0 };
+        let t = r.transformed(2.0, -0.5);
+        assert_eq!((t.center, t.width_px, t.height_px), (Point::new(0.0, -10.0), 40.0, 40.0));
+        let q = RotatedRect { rotation_rad: std::f64::consts::FRAC_PI_2, ..r }.transformed(1.0, -0.5);
+        assert!((q.center.x - 10.0).abs() < 1e-9 && q.center.y.abs() < 1e-9, "{:?}", q.center);
+    }
+
+    #[test]
+    fn sampling_reads_the_pixels_under_the_rect() {
+        let img = RgbImage::from_fn(8, 8, |x, y| image::Rgb([(x * 30) as u8, (y * 30) as u8, 255]));
+        let r = RotatedRect { center: Point::new(4.0, 4.0), width_px: 8.0, height_px: 8.0, rotation_rad: 0.0 };
+        let t = sample_rect(&img, &r, 8, Border::Zero);
+        // Tensor pixel (i, j) reads frame pixel (i, j).
+        assert!((t[(2 * 8 + 3) * 3] - 90.0 / 255.0).abs() < 1e-6);
+        assert!((t[(2 * 8 + 3) * 3 + 1] - 60.0 / 255.0).abs() < 1e-6);
+        assert_eq!(t[2], 1.0);
+        let out = RotatedRect { center: Point::new(-100.0, 4.0), ..r };
+        assert!(sample_rect(&img, &out, 4, Border::Zero).iter().all(|&v| v == 0.0));
+        assert!(sample_rect(&img, &out, 4, Border::Replicate).chunks(3).all(|p| p[0] == 0.0 && p[2] == 1.0));
+    }
+
+    #[test]
+    fn radians_normalise() {
+        assert!((normalize_radians(3.0 * std::f64::consts::PI) + std::f64::consts::PI).abs() < 1e-12);
+        assert!((normalize_radians(0.5) - 0.5).abs() < 1e-12);
+    }
+}

@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::gwr::params::PredictParams;
 use crate::vision::hand::HandParams;
+use crate::vision::landmarks::LandmarkParams;
 use crate::vision::objects::{default_colors, CubeShape, ObjectColor};
 use crate::vision::skin::ChromaNormalization;
 use crate::vision::skin_adapt::{RefitParams, SkinAdaptation};
@@ -168,6 +169,8 @@ pub struct Params {
     pub features: FeatureParams,
     /// Prediction constants of the GWR (used when a model is loaded).
     pub gwr: PredictParams,
+    /// The landmark hand front end (`hand.source` `landmarks` or `fused`).
+    pub landmarks: LandmarkParams,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -241,6 +244,7 @@ impl Params {
         check((0.0..=1.0).contains(&self.array.min_phi), "array.min_phi", self.array.min_phi, "0–1")?;
         let w = self.features.alpha_window_frames;
         check((1..=1000).contains(&w), "features.alpha_window_frames", w, "1–1000")?;
+        self.landmarks.validate()?;
         self.gwr.validate().map_err(|e| format!("gwr.{e}"))
     }
 

@@ -19,6 +19,8 @@ use crate::vision::hand::{
     clean_skin, fill_holes, find_hands, finger_width_px, search_window, window_mask, Hand, FINGER_WIDTH_BEHIND_TIP_PX,
 };
 use crate::vision::hull::{convex_hull_indices, convexity_defects, Defect};
+use crate::vision::landmarks::model::HandModels;
+use crate::vision::landmarks::{HandLandmarks, HandSource, LandmarkTimes, ModelError};
 use crate::vision::mask::BitMask;
 use crate::vision::objects::{
     clean_color_mask, color_masks, cube_candidates, pick_objects, separate_cubes_from_skin, CubeCandidate, DetectedObject,
@@ -26,7 +28,10 @@ use crate::vision::objects::{
 use crate::vision::pointing_array::{pointing_array, PointingArray};
 use crate::vision::regions::regions;
 use crate::vision::skin::{classify_skin, classify_skin_region, ChromaGains, ChromaNormalization, SkinModel, SkinTable};
-use crate::vision::skin_adapt::{refit_table, RefitReport, SkinAdaptation};
+use crate::vision::skin_adapt::{refit_table, refit_table_seeded, RefitReport, SkinAdaptation};
+
+mod landmark_hands;
+pub use landmark_hands::{fused_hand, landmark_hand, outline as landmark_outline, skin_near, FUSED_HULL_MARGIN_PX, FUSED_TIP_MAX_PX};
 
 /// What the pointing-intention stage found on the hand.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -49,6 +54,13 @@ pub struct HandAnalysis {
     pub features: Option<HandFeatures>,
     /// α averaged over the last frames of a recording (= α on single frames).
     pub alpha_smoothed_deg: Option<f64>,
+    /// The hand's landmarks, when `hand.source` is `landmarks` or `fused`.
+    #[serde(default)]
+    pub landmarks: Option<HandLandmarks>,
+    /// Bends of the index, middle, ring and little fingers from the
+    /// landmarks (what the landmark intention test reads).
+    #[serde(default)]
+    pub finger_bends_deg: Option<[f64; 4]>,
 }
 
 impl HandAnalysis {
@@ -66,6 +78,9 @@ pub struct StageTimes {
     pub intention_ms: f64,
     pub array_ms: f64,
     pub features_ms: f64,
+    /// The landmark models (palm detector and hand model), when they ran.
+    #[serde(default)]
+    pub landmarks_ms: f64,
 }
 
 /// What the skin stage did on a frame: the correction and the model used.
@@ -126,6 +141,17 @@ pub struct FrameAnalysis {
     /// Present when a GWR model is loaded and the hand has a fingertip.
     pub gwr: Option<GwrVerdict>,
     pub times: StageTimes,
+    /// Where `hands` came from.
+    #[serde(default)]
+    pub hand_source: HandSource,
+    /// Every hand the landmark models found (`landmarks` and `fused`).
+    #[serde(default)]
+    pub landmarks: Vec<HandLandmarks>,
+    #[serde(default)]
+    pub landmark_times: Option<LandmarkTimes>,
+    /// Why the landmark models did not run, when they should have.
+    #[serde(default)]
+    pub landmark_error: Option<String>,
 }
 
 /// What a recording tells the analysis of a frame from earlier frames.
@@ -137,6 +163,10 @@ pub struct FrameContext<'a> {
     pub static_squares: &'a [[u32; 4]],
     /// The previous frame's skin correction, reused while hands are tracked.
     pub previous_skin: Option<&'a AdaptedSkin>,
+    /// The previous frame's landmarks: tracked without the palm detector.
+    pub previous_landmarks: &'a [HandLandmarks],
+    /// The frame's index in its recording (paces the palm re-detection).
+    pub frame_index: usize,
 }
 
 /// A cube-shaped skin region in this many consecutive frames at the same
@@ -171,6 +201,9 @@ pub struct Analyzer {
     skin: SkinModel,
     table: SkinTable,
     gwr: Option<Arc<GwrModel>>,
+    hand_models: Option<Arc<HandModels>>,
+    /// Why the landmark models last failed to load.
+    hand_models_error: Option<String>,
 }
 
 fn ms_since(t: Instant) -> f64 {
@@ -180,7 +213,32 @@ fn ms_since(t: Instant) -> f64 {
 impl Analyzer {
     pub fn new(params: Params, skin: SkinModel) -> Self {
         let table = skin.table(params.skin.theta);
-        Self { params, skin, table, gwr: None }
+        Self { params, skin, table, gwr: None, hand_models: None, hand_models_error: None }
+    }
+
+    /// Loads the landmark models the parameters name (the built-in ones by
+    /// default) when `hand.source` needs them and they are not loaded yet.
+    pub fn ensure_hand_models(&mut self) -> Result<(), ModelError> {
+        if self.params.hand.source.uses_landmarks() && self.hand_models.is_none() {
+            let l = &self.params.landmarks;
+            let loaded = match (&l.palm_model, &l.hand_model) {
+                (None, None) => HandModels::bundled_shared(),
+                (p, h) => HandModels::for_paths(p.as_ref(), h.as_ref()).map(Arc::new),
+            };
+            self.hand_models_error = loaded.as_ref().err().map(|e| e.to_string());
+            self.hand_models = Some(loaded?);
+        }
+        Ok(())
+    }
+
+    /// Uses already loaded landmark models (they load once, in ~0.1 s each).
+    pub fn with_hand_models(mut self, models: Option<Arc<HandModels>>) -> Self {
+        self.hand_models = models;
+        self
+    }
+
+    pub fn hand_models(&self) -> Option<&Arc<HandModels>> {
+        self.hand_models.as_ref()
     }
 
     /// Adds (or removes) the GWR model whose verdict frames then carry.
@@ -206,6 +264,11 @@ impl Analyzer {
         if params.skin.theta != self.params.skin.theta {
             self.table = self.skin.table(params.skin.theta);
         }
+        let (a, b) = (&params.landmarks, &self.params.landmarks);
+        if a.palm_model != b.palm_model || a.hand_model != b.hand_model {
+            self.hand_models = None;
+            self.hand_models_error = None;
+        }
         self.params = params;
     }
 
@@ -229,7 +292,7 @@ impl Analyzer {
 
     /// The skin correction for `img`: the previous frame's while hands are
     /// tracked and it is younger than `skin.refit_every_frames`, else fitted anew.
-    fn adapted_skin(&self, img: &RgbImage, ctx: &FrameContext) -> AdaptedSkin {
+    fn adapted_skin(&self, img: &RgbImage, ctx: &FrameContext, hulls: &[Vec<Point>]) -> AdaptedSkin {
         let every = self.params.skin.refit_every_frames;
         let reuse = ctx.previous_skin.filter(|s| !ctx.last_hand_boxes.is_empty() && s.report.age_frames + 1 < every);
         match reuse {
@@ -239,7 +302,7 @@ impl Analyzer {
                 s
             }
             None => {
-                let (gains, table, report) = self.skin_table_for(img);
+                let (gains, table, report) = self.skin_table_seeded(img, hulls);
                 AdaptedSkin { gains, table: table.map(Arc::new), report }
             }
         }
@@ -267,11 +330,21 @@ impl Analyzer {
     /// The frame's gains and the decision table for it (the frame model when
     /// the adaptation found enough skin to learn from), with the report.
     pub fn skin_table_for(&self, img: &RgbImage) -> (ChromaGains, Option<SkinTable>, SkinStageReport) {
+        self.skin_table_seeded(img, &[])
+    }
+
+    /// [`Self::skin_table_for`]; with `hulls` (the landmarks' outlines, in
+    /// `fused`) the refit learns skin inside them instead of from the base model.
+    pub fn skin_table_seeded(&self, img: &RgbImage, hulls: &[Vec<Point>]) -> (ChromaGains, Option<SkinTable>, SkinStageReport) {
         let sp = &self.params.skin;
         let normalization = self.normalization();
         let gains = self.skin.gains_with(normalization, img);
         let (table, refit) = match sp.adaptation {
             SkinAdaptation::None => (None, None),
+            SkinAdaptation::Refit if !hulls.is_empty() => {
+                let (t, r) = refit_table_seeded(img, &self.skin, gains, sp.theta, &sp.refit, hulls);
+                (t, Some(r))
+            }
             SkinAdaptation::Refit => {
                 let (t, r) = refit_table(img, &self.skin, gains, sp.theta, &sp.refit);
                 (t, Some(r))
@@ -327,8 +400,14 @@ impl Analyzer {
         let (width, height) = img.dimensions();
         let mut times = StageTimes::default();
 
+        let source = p.hand.source;
         let t = Instant::now();
-        let adapted_skin = Arc::new(self.adapted_skin(img, ctx));
+        let (landmarks, landmark_times, landmark_error) = self.find_landmarks(img, ctx);
+        times.landmarks_ms = ms_since(t);
+        let hulls: Vec<Vec<Point>> =
+            if source == HandSource::Fused { landmarks.iter().map(|l| landmark_outline(l, &p.landmarks)).collect() } else { Vec::new() };
+        let t = Instant::now();
+        let adapted_skin = Arc::new(self.adapted_skin(img, ctx, &hulls));
         let (chroma_gains, skin_stage) = (adapted_skin.gains, adapted_skin.report.clone());
         times.skin_ms = ms_since(t);
         let t = Instant::now();
@@ -375,7 +454,15 @@ impl Analyzer {
         let objects = pick_objects(&kept, &p.objects.colors, &skin_clean, p.objects.max_hand_overlap);
         times.objects_ms += ms_since(t);
 
-        let hands: Vec<HandAnalysis> = hands.into_iter().map(|h| self.analyze_hand(h, &skin_clean, &mut times)).collect();
+        let hands: Vec<HandAnalysis> = match source {
+            HandSource::Skin => hands.into_iter().map(|h| self.analyze_hand(h, &skin_clean, &mut times)).collect(),
+            HandSource::Landmarks => landmarks.iter().map(|l| landmark_hand(l, &p.landmarks, width, height)).collect(),
+            // No landmarks (the models missed the hand): the skin's hands.
+            HandSource::Fused if landmarks.is_empty() => hands.into_iter().map(|h| self.analyze_hand(h, &skin_clean, &mut times)).collect(),
+            HandSource::Fused => landmarks.iter().map(|l| self.fused(l, &skin_clean, &mut times, width, height)).collect(),
+        };
+        // A landmark source that could not run keeps the skin's hands.
+        let hands = if source.uses_landmarks() && landmark_error.is_some() { Vec::new() } else { hands };
         let hand = hands.iter().find(|h| h.pointing).or(hands.first()).cloned();
         let t = Instant::now();
         let array = hand.as_ref().filter(|h| h.pointing).and_then(|h| {
@@ -401,7 +488,35 @@ impl Analyzer {
             array,
             gwr: None,
             times,
+            hand_source: source,
+            landmarks,
+            landmark_times,
+            landmark_error,
         }
+    }
+
+    /// The landmark front end on this frame, when `hand.source` uses it.
+    fn find_landmarks(&self, img: &RgbImage, ctx: &FrameContext) -> (Vec<HandLandmarks>, Option<LandmarkTimes>, Option<String>) {
+        if !self.params.hand.source.uses_landmarks() {
+            return (Vec::new(), None, None);
+        }
+        let Some(models) = self.hand_models.as_deref() else {
+            let why = self.hand_models_error.clone().unwrap_or_else(|| "the landmark models are not loaded".to_string());
+            return (Vec::new(), None, Some(why));
+        };
+        let lp = &self.params.landmarks;
+        match crate::vision::landmarks::find_hands(models, img, ctx.previous_landmarks, ctx.frame_index, lp) {
+            Ok((hands, times)) => (hands, Some(times), None),
+            Err(e) => (Vec::new(), None, Some(e.to_string())),
+        }
+    }
+
+    /// `fused`: the skin hand inside this hand's landmarks, then the landmarks' intention.
+    fn fused(&self, lm: &HandLandmarks, skin_clean: &BitMask, times: &mut StageTimes, width: u32, height: u32) -> HandAnalysis {
+        let near = skin_near(lm, &self.params.landmarks, skin_clean);
+        let one = crate::vision::hand::HandParams { max_hands: 1, ..self.params.hand.clone() };
+        let skin = find_hands(&near, &one).into_iter().next().map(|h| self.analyze_hand(h, &near, times));
+        fused_hand(lm, skin, &self.params.landmarks, width, height)
     }
 
     fn analyze_hand(&self, hand: Hand, mask: &BitMask, times: &mut StageTimes) -> HandAnalysis {
@@ -424,7 +539,20 @@ impl Analyzer {
         let features = primary_cluster.and_then(|i| hand_features(&hand.contour, hand.centroid, clusters[i].rho));
         times.features_ms = ms_since(t);
         let alpha_smoothed_deg = features.map(|f| f.alpha_deg);
-        HandAnalysis { hand, hull, defects, triangles, clusters, primary_cluster, pointing, finger_width_px, features, alpha_smoothed_deg }
+        HandAnalysis {
+            hand,
+            hull,
+            defects,
+            triangles,
+            clusters,
+            primary_cluster,
+            pointing,
+            finger_width_px,
+            features,
+            alpha_smoothed_deg,
+            landmarks: None,
+            finger_bends_deg: None,
+        }
     }
 }
 
@@ -437,6 +565,8 @@ pub struct Tracker {
     /// Cube-shaped skin regions and for how many frames each stayed put.
     squares: Vec<([u32; 4], usize)>,
     recent_alpha_deg: VecDeque<f64>,
+    landmarks: Vec<HandLandmarks>,
+    frame_index: usize,
 }
 
 impl Tracker {
@@ -447,9 +577,16 @@ impl Tracker {
     /// Analyses the next frame of a recording.
     pub fn step(&mut self, analyzer: &Analyzer, img: &RgbImage) -> FrameAnalysis {
         let static_squares: Vec<[u32; 4]> = self.squares.iter().filter(|(_, n)| *n >= STATIC_SQUARE_FRAMES).map(|(b, _)| *b).collect();
-        let ctx =
-            FrameContext { last_hand_boxes: &self.last_hand_boxes, static_squares: &static_squares, previous_skin: self.skin.as_deref() };
+        let ctx = FrameContext {
+            last_hand_boxes: &self.last_hand_boxes,
+            static_squares: &static_squares,
+            previous_skin: self.skin.as_deref(),
+            previous_landmarks: &self.landmarks,
+            frame_index: self.frame_index,
+        };
         let mut fa = analyzer.analyze_vision_in(img, &ctx);
+        self.landmarks = fa.landmarks.clone();
+        self.frame_index += 1;
         self.skin = fa.adapted_skin.clone();
         self.last_hand_boxes = fa.hands.iter().map(|h| h.hand.bbox).collect();
         let seen =

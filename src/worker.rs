@@ -79,7 +79,9 @@ impl AnalysisWorker {
 impl<T: Send + 'static> AnalysisWorker<T> {
     /// A worker reporting `present(frame)` for every analysed frame, calling
     /// `wake` after each event.
-    pub fn spawn_with(recording: Arc<dyn Recording>, analyzer: Analyzer, present: Present<T>, wake: Wake) -> Self {
+    pub fn spawn_with(recording: Arc<dyn Recording>, mut analyzer: Analyzer, present: Present<T>, wake: Wake) -> Self {
+        // A failure is reported on every frame (`landmark_error`).
+        let _ = analyzer.ensure_hand_models();
         let (commands, inbox) = channel();
         let (outbox, events) = channel();
         let worker = Worker { recording, analyzer, generation: 0, results: VecDeque::new(), outbox, present, wake };
@@ -140,7 +142,11 @@ impl<T> Worker<T> {
             for c in std::iter::once(first).chain(inbox.try_iter()) {
                 match c {
                     Command::Show(n) => show = Some(n),
-                    Command::SetParams(p) => self.changed(|a| a.set_params(*p)),
+                    Command::SetParams(p) => self.changed(|a| {
+                        a.set_params(*p);
+                        // A failure is reported on every frame (`landmark_error`).
+                        let _ = a.ensure_hand_models();
+                    }),
                     Command::SetSkin(s) => self.changed(|a| a.set_skin_model(s)),
                     Command::SetGwr(g) => self.changed(|a| *a = a.clone().with_gwr(g)),
                 }
@@ -184,6 +190,8 @@ impl<T> Worker<T> {
         let ctx = FrameContext {
             last_hand_boxes: &last_boxes,
             previous_skin: previous.as_ref().and_then(|a| a.adapted_skin.as_deref()),
+            previous_landmarks: previous.as_ref().map_or(&[], |a| a.landmarks.as_slice()),
+            frame_index: n,
             ..Default::default()
         };
         let analysis = Arc::new(self.analyzer.analyze_in(&image, &ctx));

@@ -64,3 +64,88 @@ fn landmarks_match_mediapipe_on_the_shared_frames() {
     }
     eprintln!("worst landmark error over the frames: {worst:.2} px");
 }
+
+fn lowest_point(mask: &image::GrayImage) -> (f64, f64) {
+    let mask = deixis::vision::mask::BitMask::from_gray(mask, 127);
+    let r = deixis::vision::regions::largest_region(&mask).expect("mask has a hand");
+    let last = r.runs.iter().filter(|run| run.y == r.max_y).collect::<Vec<_>>();
+    let (x1, x2) = (last.iter().map(|r| r.x1).min().unwrap(), last.iter().map(|r| r.x2).max().unwrap());
+    ((x1 + x2 - 1) as f64 / 2.0, r.max_y as f64)
+}
+
+/// The fingertip of each hand source on the 12 frames against the mask's
+/// lowest pixel (the finger points down in all of them); the skin model is
+/// the authors' own data trained leave-one-out free (all 12 frames' masks
+/// are what the truth is taken from, so the skin figures are optimistic).
+#[test]
+fn fingertip_error_per_hand_source() {
+    use deixis::params::Params;
+    use deixis::pipeline::Analyzer;
+    use deixis::vision::landmarks::HandSource;
+    use deixis::vision::skin_train::{load_masked_images, train_skin_model};
+    let Some(dir) = common::nico_dir() else { return };
+    let items = load_masked_images(&dir.join("skin/images"), &dir.join("skin/masks")).expect("frames load");
+    let models = std::sync::Arc::new(HandModels::bundled().expect("models"));
+    let mut summary = Vec::new();
+    for source in HandSource::ALL {
+        let mut errs = Vec::new();
+        let mut pointing = 0;
+        for (k, item) in items.iter().enumerate() {
+            let others: Vec<_> = items.iter().enumerate().filter(|(j, _)| *j != k).map(|(_, i)| i).collect();
+            let model = train_skin_model(&others, deixis::vision::skin::ChromaNormalization::GreyEdge, 1.0);
+            let mut params = Params::default();
+            params.hand.source = source;
+            let analyzer = Analyzer::new(params, model).with_hand_models(Some(models.clone()));
+            let fa = analyzer.analyze(&item.image, &[]);
+            assert!(fa.landmark_error.is_none(), "{:?}", fa.landmark_error);
+            let (tx, ty) = lowest_point(&item.mask);
+            match fa.hand.as_ref().and_then(|h| h.fingertip().map(|t| (t, h.pointing))) {
+                Some((t, p)) => {
+                    let e = ((t.x - tx).powi(2) + (t.y - ty).powi(2)).sqrt();
+                    eprintln!("{} {}: fingertip error {e:.1} px, pointing {p}", source.name(), item.name);
+                    errs.push(e);
+                    pointing += p as usize;
+                }
+                None => eprintln!("{} {}: no hand", source.name(), item.name),
+            }
+        }
+        let mean = errs.iter().sum::<f64>() / errs.len().max(1) as f64;
+        let max = errs.iter().copied().fold(0.0, f64::max);
+        // MediaPipe misses frame5; fused falls back to skin there.
+        let found = if source == HandSource::Landmarks { 11 } else { 12 };
+        assert_eq!(errs.len(), found, "{}", source.name());
+        assert_eq!(pointing, found, "{}: every found hand points", source.name());
+        assert!(max <= 10.0, "{}: fingertip {max:.1} px off", source.name());
+        summary.push(format!("{}: {} of 12 found, pointing {pointing}, mean {mean:.1} px, max {max:.1} px", source.name(), errs.len()));
+    }
+    for s in &summary {
+        eprintln!("{s}");
+    }
+}
+
+/// `landmarks.tip_extension`: how far past landmark 8 (the pad) the mask's
+/// fingertip lies along 7→8, in bone lengths.
+#[test]
+fn tip_extension_calibration() {
+    use deixis::vision::skin_train::load_masked_images;
+    let Some(dir) = common::nico_dir() else { return };
+    let items = load_masked_images(&dir.join("skin/images"), &dir.join("skin/masks")).expect("frames load");
+    let models = HandModels::bundled().expect("models");
+    let mut ratios = Vec::new();
+    for item in &items {
+        let (hands, _) = find_hands(&models, &item.image, &[], 0, &LandmarkParams::default()).expect("runs");
+        let Some(h) = hands.first() else { continue };
+        let (tx, ty) = lowest_point(&item.mask);
+        let (d, t) = (h.landmarks[7].point(), h.landmarks[8].point());
+        let bone = t.minus(d);
+        let along = (tx - t.x) * bone.x / bone.norm() + (ty - t.y) * bone.y / bone.norm();
+        eprintln!("{}: along {along:.1} px, bone {:.1} px, ratio {:.2}", item.name, bone.norm(), along / bone.norm());
+        ratios.push(along / bone.norm());
+    }
+    ratios.sort_by(f64::total_cmp);
+    let median = ratios[ratios.len() / 2];
+    eprintln!("median ratio {median:.3}");
+    // The default is this calibration's result.
+    let d = deixis::vision::landmarks::DEFAULT_TIP_EXTENSION;
+    assert!((d - median).abs() < 0.02, "DEFAULT_TIP_EXTENSION {d} but the frames give {median:.3}");
+}

@@ -7,8 +7,9 @@ use serde::Serialize;
 
 use crate::gwr::model_file::GwrModel;
 use crate::params::Params;
-use crate::pipeline::{Analyzer, FrameAnalysis, HandAnalysis, SkinStageReport, Tracker};
+use crate::pipeline::{FrameAnalysis, HandAnalysis, SkinStageReport, Tracker};
 use crate::recording::{self, parse_frame_range, Backend};
+use crate::vision::landmarks::{HandLandmarks, HandSource};
 
 #[derive(Args, Debug)]
 pub struct AnalyzeArgs {
@@ -37,6 +38,9 @@ pub struct AnalyzeArgs {
     /// One JSON object per frame per line.
     #[arg(long)]
     json: bool,
+    /// Where hands come from (overrides `hand.source` of the parameters).
+    #[arg(long, value_parser = super::parse_hand_source)]
+    hand_source: Option<HandSource>,
 }
 
 /// The stable per-frame JSON that scripts rely on.
@@ -55,6 +59,9 @@ pub struct FrameRecord {
     /// Present only when a GWR model was given (`null` when it gave no verdict).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub gwr: Option<Option<GwrRecord>>,
+    pub hand_source: HandSource,
+    /// MediaPipe's hands (`landmarks` and `fused`): 21 landmarks each.
+    pub landmarks: Vec<HandLandmarks>,
 }
 
 #[derive(Serialize)]
@@ -83,6 +90,9 @@ pub struct HandRecord {
     pub pointing: bool,
     pub alpha_deg: Option<f64>,
     pub finger_width_px: Option<f64>,
+    /// Index, middle, ring, little finger bends from the landmarks.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub finger_bends_deg: Option<[f64; 4]>,
 }
 
 impl HandRecord {
@@ -94,6 +104,7 @@ impl HandRecord {
             pointing: h.pointing,
             alpha_deg: h.alpha_smoothed_deg,
             finger_width_px: h.finger_width_px,
+            finger_bends_deg: h.finger_bends_deg,
         }
     }
 }
@@ -129,7 +140,7 @@ impl FrameRecord {
                 candidates: g.candidates.clone(),
             })
         });
-        FrameRecord { source, frame, hand, hands, skin, objects, array, gwr }
+        FrameRecord { source, frame, hand, hands, skin, objects, array, gwr, hand_source: fa.hand_source, landmarks: fa.landmarks.clone() }
     }
 }
 
@@ -142,7 +153,8 @@ pub fn load_params(path: Option<&Path>) -> anyhow::Result<Params> {
 
 pub fn run(a: AnalyzeArgs) -> anyhow::Result<()> {
     let gwr = a.gwr.as_ref().map(|p| GwrModel::load(p).map(std::sync::Arc::new)).transpose()?;
-    let analyzer = Analyzer::new(load_params(a.params.as_deref())?, super::load_skin_model(a.skin.as_ref())?).with_gwr(gwr);
+    let analyzer =
+        super::prepared_analyzer(load_params(a.params.as_deref())?, super::load_skin_model(a.skin.as_ref())?, a.hand_source)?.with_gwr(gwr);
     // Open everything first: a bad path fails before any output.
     let recordings = a.paths.iter().map(|p| recording::open(p)).collect::<Result<Vec<_>, _>>()?;
     if !a.json {

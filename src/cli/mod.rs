@@ -62,6 +62,26 @@ pub fn load_skin_model(path: Option<&PathBuf>) -> anyhow::Result<crate::vision::
     }
 }
 
+/// An analyser for `params` with `--hand-source` applied, its landmark
+/// models loaded when the source needs them (a bad model file is an error here).
+pub fn prepared_analyzer(
+    mut params: crate::params::Params,
+    skin: crate::vision::skin::SkinModel,
+    hand_source: Option<crate::vision::landmarks::HandSource>,
+) -> anyhow::Result<crate::pipeline::Analyzer> {
+    if let Some(s) = hand_source {
+        params.hand.source = s;
+    }
+    let mut analyzer = crate::pipeline::Analyzer::new(params, skin);
+    analyzer.ensure_hand_models()?;
+    Ok(analyzer)
+}
+
+/// `--hand-source` values: `skin`, `landmarks`, `fused`.
+pub fn parse_hand_source(s: &str) -> Result<crate::vision::landmarks::HandSource, String> {
+    crate::vision::landmarks::HandSource::parse(s).ok_or_else(|| format!("unknown hand source {s:?} (skin, landmarks or fused)"))
+}
+
 /// Parses arguments, runs the command and returns the process exit code;
 /// errors print one line naming the problem.
 pub fn main() -> i32 {

@@ -6,7 +6,6 @@ use clap::{Args, Subcommand, ValueEnum};
 use serde_json::json;
 
 use crate::params::Params;
-use crate::pipeline::Analyzer;
 use crate::synth::light::{standard_conditions, LightCondition};
 use crate::vision::skin::ChromaNormalization;
 use crate::vision::skin_file;
@@ -191,6 +190,10 @@ fn check_smoothing(s: f64) -> anyhow::Result<()> {
 fn loo(a: LooArgs) -> anyhow::Result<()> {
     check_smoothing(a.smoothing)?;
     let scoring = a.scoring.scoring()?;
+    if let Scoring::Pipeline(p) = &scoring {
+        // A landmark model that cannot load is an error before any work.
+        super::prepared_analyzer((**p).clone(), crate::vision::skin::builtin_model(), None)?;
+    }
     let items = load_masked_images(&a.images, &a.masks)?;
     anyhow::ensure!(items.len() >= 2, "leave-one-out needs at least two images, found {}", items.len());
     if !a.conditions {
@@ -266,7 +269,7 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
     let refs: Vec<&MaskedImage> = items.iter().collect();
     let scores = match scoring {
         Scoring::Raw { theta } => evaluate_skin(&model, &model.table(theta), &refs),
-        Scoring::Pipeline(p) => evaluate_pipeline_skin(&Analyzer::new(*p, model), &refs),
+        Scoring::Pipeline(p) => evaluate_pipeline_skin(&super::prepared_analyzer(*p, model, None)?, &refs),
     };
     print_scores(&scores, a.json);
     Ok(())

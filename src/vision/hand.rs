@@ -34,6 +34,9 @@ pub struct HandParams {
     /// [`FINGER_WIDTH_BEHIND_TIP_PX`] behind the fingertip; wider is an
     /// open hand with its fingers together.
     pub max_finger_width_px: f64,
+    /// Where hands come from: `skin` (the paper), `landmarks` (MediaPipe's
+    /// models) or `fused` (landmarks seed the skin; contour from skin).
+    pub source: crate::vision::landmarks::HandSource,
 }
 
 /// Where the finger's width is measured, behind the fingertip.
@@ -52,6 +55,7 @@ impl Default for HandParams {
             max_hands: 2,
             second_hand_min_share: 0.25,
             max_finger_width_px: 42.0,
+            source: crate::vision::landmarks::HandSource::Skin,
         }
     }
 }

@@ -80,6 +80,35 @@ impl BitMask {
         }
     }
 
+    /// Sets every pixel whose centre lies inside the convex polygon `poly`
+    /// (any winding); parts outside the mask are ignored.
+    pub fn fill_convex_polygon(&mut self, poly: &[crate::geometry::Point]) {
+        if poly.len() < 3 || poly.iter().any(|p| !p.x.is_finite() || !p.y.is_finite()) {
+            return;
+        }
+        let (lo, hi) = poly.iter().fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.y), b.max(p.y)));
+        let (y0, y1) = (lo.ceil().max(0.0), hi.floor().min(self.height() as f64 - 1.0));
+        let mut y = y0;
+        while y <= y1 {
+            let (mut x0, mut x1) = (f64::MAX, f64::MIN);
+            for (a, b) in poly.iter().zip(poly.iter().cycle().skip(1)) {
+                let (ya, yb) = (a.y.min(b.y), a.y.max(b.y));
+                if y < ya || y > yb {
+                    continue;
+                }
+                let x = if yb > ya { a.x + (y - a.y) / (b.y - a.y) * (b.x - a.x) } else { a.x.min(b.x) };
+                let xe = if yb > ya { x } else { a.x.max(b.x) };
+                x0 = x0.min(x.min(xe));
+                x1 = x1.max(x.max(xe));
+            }
+            let (xa, xb) = (x0.ceil().max(0.0), (x1.floor() + 1.0).min(self.width() as f64));
+            if xa < xb {
+                self.set_span(y as u32, xa as u32, xb as u32);
+            }
+            y += 1.0;
+        }
+    }
+
     pub fn count_ones(&self) -> u64 {
         self.words.iter().map(|w| w.count_ones() as u64).sum()
     }
@@ -347,5 +376,18 @@ mod tests {
     fn gray_round_trip() {
         let m = from_rows(&["#..#", ".##."]);
         assert_eq!(BitMask::from_gray(&m.to_gray(), 127), m);
+    }
+
+    #[test]
+    fn convex_polygons_fill_their_inside() {
+        use crate::geometry::Point;
+        let mut m = BitMask::new(10, 10);
+        m.fill_convex_polygon(&[Point::new(2.0, 2.0), Point::new(6.0, 2.0), Point::new(6.0, 5.0), Point::new(2.0, 5.0)]);
+        assert_eq!(m.count_ones(), 5 * 4);
+        assert!(m.get(2, 2) && m.get(6, 5) && !m.get(7, 5) && !m.get(2, 6));
+        let mut t = BitMask::new(4, 4);
+        t.fill_convex_polygon(&[Point::new(-5.0, -5.0), Point::new(20.0, -5.0), Point::new(20.0, 20.0)]);
+        assert!(t.get(3, 0) && t.get(3, 3) && !t.get(0, 3));
+        t.fill_convex_polygon(&[Point::new(f64::NAN, 0.0), Point::new(1.0, 1.0), Point::new(0.0, 1.0)]);
     }
 }

@@ -168,6 +168,44 @@ pub fn refit_table(img: &RgbImage, model: &SkinModel, gains: ChromaGains, theta:
     core.and_assign(&sure);
     let background =
         s.mask(|k| at(k) >= theta * p.seed_theta_factor).dilate(kernel(p.background_gap_px), kernel(p.background_gap_px)).inverted();
+    table_from_masks(&s, &ratios, &core, &background, theta, p)
+}
+
+/// The frame-adapted table learnt from known hands: skin inside each
+/// polygon (the landmarks' hull; eroded by `core_erode_px`), non-skin at
+/// least `background_gap_px` from every polygon. The decision is the frame
+/// model's alone (`prior_weight` 0): the landmarks vouch for the skin, so a
+/// cast the base model misses entirely is still learnt.
+pub fn refit_table_seeded(
+    img: &RgbImage,
+    model: &SkinModel,
+    gains: ChromaGains,
+    theta: f64,
+    p: &RefitParams,
+    hulls: &[Vec<crate::geometry::Point>],
+) -> (Option<SkinTable>, RefitReport) {
+    let ratios = model.ratios();
+    let s = sample(img, gains);
+    let mut inside = BitMask::new(s.width, s.height);
+    for h in hulls {
+        let half: Vec<crate::geometry::Point> = h.iter().map(|q| q.scale(1.0 / STEP as f64)).collect();
+        inside.fill_convex_polygon(&half);
+    }
+    let core = if p.core_erode_px > 0 { inside.erode(kernel(p.core_erode_px), kernel(p.core_erode_px)) } else { inside.clone() };
+    let background = inside.dilate(kernel(p.background_gap_px), kernel(p.background_gap_px)).inverted();
+    let frame_only = RefitParams { prior_weight: 0.0, ..p.clone() };
+    table_from_masks(&s, ratios, &core, &background, theta, &frame_only)
+}
+
+fn table_from_masks(
+    s: &Samples,
+    ratios: &[f32],
+    core: &BitMask,
+    background: &BitMask,
+    theta: f64,
+    p: &RefitParams,
+) -> (Option<SkinTable>, RefitReport) {
+    let area_scale = (STEP * STEP) as u64;
     let mut report = RefitReport { applied: false, core_samples: core.count_ones(), background_samples: background.count_ones() };
     if report.core_samples * area_scale < p.min_core_px || report.background_samples == 0 {
         return (None, report);

@@ -265,7 +265,13 @@ impl Scoring {
     fn score(&self, model: SkinModel, item: &MaskedImage) -> MaskScore {
         match self {
             Scoring::Raw { theta } => evaluate_skin(&model, &model.table(*theta), &[item]).remove(0),
-            Scoring::Pipeline(p) => evaluate_pipeline_skin(&Analyzer::new((**p).clone(), model), &[item]).remove(0),
+            Scoring::Pipeline(p) => {
+                let mut analyzer = Analyzer::new((**p).clone(), model);
+                // A model that cannot load shows as `landmark_error` and the
+                // skin's own hands; callers check loading first.
+                let _ = analyzer.ensure_hand_models();
+                evaluate_pipeline_skin(&analyzer, &[item]).remove(0)
+            }
         }
     }
 }

@@ -7,6 +7,26 @@
 pub mod anchors;
 #[cfg(feature = "landmarks")]
 pub mod model;
+#[cfg(not(feature = "landmarks"))]
+pub mod model {
+    //! Built without the `landmarks` feature: loading says so.
+    use super::ModelError;
+
+    /// Never constructed in this build.
+    #[derive(Debug)]
+    pub enum HandModels {}
+
+    impl HandModels {
+        pub fn bundled_shared() -> Result<std::sync::Arc<Self>, ModelError> {
+            Self::for_paths(None, None).map(std::sync::Arc::new)
+        }
+
+        pub fn for_paths(_: Option<&std::path::PathBuf>, _: Option<&std::path::PathBuf>) -> Result<Self, ModelError> {
+            let reason = "this deixis was built without the `landmarks` feature (rebuild with default features)".to_string();
+            Err(ModelError { file: "hand models".to_string(), reason })
+        }
+    }
+}
 pub mod palm;
 pub mod rect;
 pub mod skeleton;
@@ -148,7 +168,7 @@ impl Default for LandmarkParams {
 
 /// Calibrated on the 12 shared real frames: the median of (distance from
 /// landmark 8 to the mask's fingertip along 7→8) / |7→8| (see the README).
-pub const DEFAULT_TIP_EXTENSION: f64 = 0.6;
+pub const DEFAULT_TIP_EXTENSION: f64 = 0.47;
 
 impl LandmarkParams {
     pub fn validate(&self) -> Result<(), String> {
@@ -200,6 +220,29 @@ pub fn same_hand(a: &RotatedRect, b: &RotatedRect) -> bool {
 
 #[cfg(feature = "landmarks")]
 pub use run::find_hands;
+
+#[cfg(not(feature = "landmarks"))]
+pub fn find_hands(
+    models: &model::HandModels,
+    _: &image::RgbImage,
+    _: &[HandLandmarks],
+    _: usize,
+    _: &LandmarkParams,
+) -> Result<(Vec<HandLandmarks>, LandmarkTimes), ModelError> {
+    match *models {}
+}
+
+/// The convex hull of the landmarks, in hull order (counter-clockwise on screen).
+pub fn hull_polygon(points: &[Point]) -> Vec<Point> {
+    let mut idx = crate::vision::hull::convex_hull_indices(points);
+    // Indices come ascending; order them around the centroid.
+    let c = crate::geometry::centroid(idx.iter().map(|&i| points[i])).unwrap_or(Point::new(0.0, 0.0));
+    idx.sort_by(|&a, &b| {
+        let (pa, pb) = (points[a].minus(c), points[b].minus(c));
+        pa.y.atan2(pa.x).total_cmp(&pb.y.atan2(pb.x))
+    });
+    idx.into_iter().map(|i| points[i]).collect()
+}
 
 #[cfg(feature = "landmarks")]
 mod run {

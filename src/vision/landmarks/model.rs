@@ -84,6 +84,12 @@ impl HandModels {
         Self::from_bytes(BUNDLED_PALM, BUNDLED_PALM_NAME, BUNDLED_HAND, BUNDLED_HAND_NAME)
     }
 
+    /// The built-in models, loaded once per process and shared.
+    pub fn bundled_shared() -> Result<Arc<Self>, ModelError> {
+        static SHARED: std::sync::OnceLock<Result<Arc<HandModels>, ModelError>> = std::sync::OnceLock::new();
+        SHARED.get_or_init(|| Self::bundled().map(Arc::new)).clone()
+    }
+
     /// Models from files (e.g. the `full` variants from the same wheel).
     pub fn load(palm: &Path, hand: &Path) -> Result<Self, ModelError> {
         let read =

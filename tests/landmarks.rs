@@ -149,3 +149,75 @@ fn tip_extension_calibration() {
     let d = deixis::vision::landmarks::DEFAULT_TIP_EXTENSION;
     assert!((d - median).abs() < 0.02, "DEFAULT_TIP_EXTENSION {d} but the frames give {median:.3}");
 }
+
+/// Missing, truncated and wrong model files are errors naming the file and
+/// what was expected; the skin source does not need them.
+#[test]
+fn bad_model_files_get_clear_messages() {
+    use deixis::params::Params;
+    use deixis::pipeline::Analyzer;
+    use deixis::vision::landmarks::HandSource;
+    let dir = common::temp_dir("bad-models");
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models/mediapipe");
+    let (palm, hand) = (root.join("palm_detection_lite.tflite"), root.join("hand_landmark_lite.tflite"));
+    let missing = dir.join("nope.tflite");
+    let e = HandModels::load(&missing, &hand).unwrap_err().to_string();
+    assert!(e.contains("nope.tflite") && e.contains("cannot read"), "{e}");
+    let truncated = dir.join("truncated.tflite");
+    std::fs::write(&truncated, &std::fs::read(&hand).unwrap()[..4096]).unwrap();
+    let e = HandModels::load(&palm, &truncated).unwrap_err().to_string();
+    assert!(e.contains("truncated.tflite") && e.contains("TFLite"), "{e}");
+    let e = HandModels::load(&hand, &palm).unwrap_err().to_string();
+    assert!(e.contains("hand_landmark_lite.tflite") && e.contains("expected one input of shape [1, 192, 192, 3]"), "{e}");
+    let text = dir.join("text.tflite");
+    std::fs::write(&text, "not a model").unwrap();
+    assert!(HandModels::load(&text, &hand).unwrap_err().to_string().contains("text.tflite"));
+
+    let mut params = Params::default();
+    params.landmarks.hand_model = Some(truncated.clone());
+    let mut skin = Analyzer::new(params.clone(), deixis::vision::skin::builtin_model());
+    skin.ensure_hand_models().expect("the skin source needs no models");
+    params.hand.source = HandSource::Landmarks;
+    let mut lm = Analyzer::new(params, deixis::vision::skin::builtin_model());
+    assert!(lm.ensure_hand_models().unwrap_err().to_string().contains("truncated.tflite"));
+    // Frames say why there are no hands.
+    let fa = lm.analyze(&image::RgbImage::new(64, 48), &[]);
+    assert!(fa.landmark_error.as_deref().is_some_and(|e| e.contains("truncated.tflite")), "{:?}", fa.landmark_error);
+
+    // The CLI exits 1 with the message before any output.
+    let p = dir.join("params.json");
+    std::fs::write(&p, format!(r#"{{"hand":{{"source":"landmarks"}},"landmarks":{{"palm_model":{:?}}}}}"#, missing)).unwrap();
+    let frame = dir.join("f.png");
+    image::RgbImage::new(64, 48).save(&frame).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_deixis"))
+        .args(["analyze", "--params"])
+        .arg(&p)
+        .arg(&frame)
+        .output()
+        .expect("deixis runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("nope.tflite") && out.stdout.is_empty(), "{err}");
+}
+
+/// In a recording the palm detector runs on the first frame and then only
+/// when tracking is lost (or to look for a second hand).
+#[test]
+fn recordings_track_without_the_palm_detector() {
+    use deixis::params::Params;
+    use deixis::pipeline::{Analyzer, Tracker};
+    use deixis::vision::landmarks::HandSource;
+    let Some(dir) = common::nico_dir() else { return };
+    let img = image::open(dir.join("skin/images/frame2.jpg")).expect("frame").to_rgb8();
+    let mut params = Params::default();
+    params.hand.source = HandSource::Landmarks;
+    params.landmarks.max_hands = 1;
+    let mut analyzer = Analyzer::new(params, deixis::vision::skin::builtin_model());
+    analyzer.ensure_hand_models().expect("models");
+    let mut tracker = Tracker::new();
+    let detected: Vec<bool> = (0..4).map(|_| tracker.step(&analyzer, &img).landmark_times.expect("ran").detected).collect();
+    assert_eq!(detected, [true, false, false, false]);
+    let fa = tracker.step(&analyzer, &image::RgbImage::new(700, 950));
+    assert!(fa.landmarks.is_empty());
+    assert!(tracker.step(&analyzer, &img).landmark_times.unwrap().detected, "lost: the detector runs again");
+}

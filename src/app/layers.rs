@@ -22,11 +22,12 @@ pub enum Layer {
     GwrTopology,
     GroundTruth,
     SkinLabels,
+    Landmarks,
 }
 
 impl Layer {
     /// Drawing order, bottom to top.
-    pub const ALL: [Layer; 15] = [
+    pub const ALL: [Layer; 16] = [
         Layer::Frame,
         Layer::SkinRaw,
         Layer::SkinClean,
@@ -42,6 +43,7 @@ impl Layer {
         Layer::GwrTopology,
         Layer::GroundTruth,
         Layer::SkinLabels,
+        Layer::Landmarks,
     ];
 
     pub fn title(self) -> &'static str {
@@ -61,12 +63,13 @@ impl Layer {
             Layer::GwrTopology => "GWR topology",
             Layer::GroundTruth => "Ground truth",
             Layer::SkinLabels => "Painted skin labels",
+            Layer::Landmarks => "Hand landmarks",
         }
     }
 
     /// The key that solos this layer (the frame has none).
     pub fn solo_key(self) -> Option<&'static str> {
-        const KEYS: [&str; 14] = ["1", "2", "3", "4", "5", "6", "7", "8", "9", "0", "G", "N", "T", "L"];
+        const KEYS: [&str; 15] = ["1", "2", "3", "4", "5", "6", "7", "8", "9", "0", "G", "N", "T", "L", "M"];
         Layer::ALL.iter().position(|&l| l == self).and_then(|i| i.checked_sub(1)).map(|i| KEYS[i])
     }
 

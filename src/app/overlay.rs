@@ -71,6 +71,8 @@ const DEFECT: Color32 = Color32::from_rgb(160, 110, 255);
 const RAY: Color32 = Color32::WHITE;
 const GWR: Color32 = Color32::from_rgb(120, 255, 140);
 const GWR_UNION: Color32 = Color32::from_rgb(60, 160, 255);
+const LANDMARK: Color32 = Color32::from_rgb(255, 235, 90);
+const LANDMARK_BONE: Color32 = Color32::from_rgb(255, 255, 255);
 
 impl Overlay {
     fn push(&mut self, layer: Layer, p: Primitive) {
@@ -98,10 +100,38 @@ impl Overlay {
     }
 }
 
+/// MediaPipe's hands: the skeleton, the 21 points (tips larger), the
+/// rectangle the model read, and handedness with presence.
+fn landmarks(o: &mut Overlay, fa: &FrameAnalysis) {
+    use crate::vision::landmarks::skeleton::BONES;
+    for h in &fa.landmarks {
+        let p = h.points();
+        for &(a, b) in &BONES {
+            o.line(Layer::Landmarks, &[p[a], p[b]], false, 1.5, LANDMARK_BONE);
+        }
+        for (i, &q) in p.iter().enumerate() {
+            let tip = matches!(i, 4 | 8 | 12 | 16 | 20);
+            o.push(Layer::Landmarks, Primitive::Dot { centre_in_image: pos(q), radius_pt: if tip { 3.5 } else { 2.5 }, color: LANDMARK });
+        }
+        o.line(Layer::Landmarks, &h.rect.corners(), true, 1.0, LANDMARK_BONE.gamma_multiply(0.5));
+        let side = match h.handedness {
+            crate::vision::landmarks::Handedness::Left => "left",
+            crate::vision::landmarks::Handedness::Right => "right",
+        };
+        let how = if h.palm.is_some() { "detected" } else { "tracked" };
+        let text = format!("{side} {:.2} · presence {:.2} · {how}", h.handedness_score, h.presence);
+        o.label(Layer::Landmarks, h.rect.corners()[0].clamp_to(fa.width, fa.height), text, LANDMARK);
+    }
+    if let Some(e) = &fa.landmark_error {
+        o.label(Layer::Landmarks, Point::new(8.0, 8.0), format!("landmarks: {e}"), LANDMARK);
+    }
+}
+
 /// Every shape of one frame's analysis.
 pub fn overlay_for(fa: &FrameAnalysis) -> Overlay {
     let mut o = Overlay::default();
     objects(&mut o, fa);
+    landmarks(&mut o, fa);
     if let Some(h) = &fa.hand {
         let c = &h.hand.contour;
         o.line(Layer::HandContour, c, true, 1.5, HAND);

@@ -56,6 +56,34 @@ fn skin_stage_ui(ui: &mut egui::Ui, s: &mut crate::params::SkinParams) -> bool {
     changed
 }
 
+/// Where hands come from, and the landmark front end's thresholds.
+fn hand_source_ui(
+    ui: &mut egui::Ui,
+    source: &mut crate::vision::landmarks::HandSource,
+    l: &mut crate::vision::landmarks::LandmarkParams,
+    dl: &crate::vision::landmarks::LandmarkParams,
+) -> bool {
+    use crate::vision::landmarks::HandSource as S;
+    let mut changed = false;
+    ui.horizontal_wrapped(|ui| {
+        for (v, name, tip) in [
+            (S::Skin, "skin (paper)", "Skin colour, hull and defects"),
+            (S::Landmarks, "landmarks", "MediaPipe's palm detector and 21 hand landmarks"),
+            (S::Fused, "fused", "Landmarks seed the skin refit; contour from skin inside them"),
+        ] {
+            changed |= ui.radio_value(source, v, name).on_hover_text(tip).changed();
+        }
+    });
+    if source.uses_landmarks() {
+        changed |= value_ui(ui, "min palm score", &mut l.min_palm_score, 0.0..=1.0, dl.min_palm_score, false);
+        changed |= value_ui(ui, "min presence", &mut l.min_presence, 0.0..=1.0, dl.min_presence, false);
+        changed |= value_ui(ui, "index bend ≤ °", &mut l.max_index_bend_deg, 0.0..=180.0, dl.max_index_bend_deg, false);
+        changed |= value_ui(ui, "others curled ≥ °", &mut l.min_curl_deg, 0.0..=360.0, dl.min_curl_deg, false);
+        changed |= value_ui(ui, "tip extension ×|7→8|", &mut l.tip_extension, 0.0..=2.0, dl.tip_extension, false);
+    }
+    changed
+}
+
 pub fn params_panel_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand> {
     let mut out = Vec::new();
     ui.heading("Parameters");
@@ -77,6 +105,9 @@ pub fn params_panel_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand
     egui::CollapsingHeader::new("Skin").default_open(true).show(ui, |ui| {
         changed |= value_ui(ui, "Θ", &mut p.skin.theta, 0.1..=1000.0, d.skin.theta, true);
         changed |= skin_stage_ui(ui, &mut p.skin);
+    });
+    egui::CollapsingHeader::new("Hand source").default_open(true).show(ui, |ui| {
+        changed |= hand_source_ui(ui, &mut p.hand.source, &mut p.landmarks, &d.landmarks);
     });
     egui::CollapsingHeader::new("Hand: morphology, blur, contour").default_open(true).show(ui, |ui| {
         let (h, dh) = (&mut p.hand, &d.hand);

@@ -21,6 +21,9 @@ pub struct FrameVerdict {
     pub pointing: bool,
     pub array_target: Option<String>,
     pub gwr_target: Option<String>,
+    /// With a landmark hand source: whether the skin source (the paper's)
+    /// disagrees on pointing or on the array's target in this frame.
+    pub sources_disagree: Option<bool>,
 }
 
 pub struct Scan {
@@ -39,6 +42,18 @@ impl Scan {
         let cancel = Arc::new(AtomicBool::new(false));
         let stop = cancel.clone();
         let spawned = std::thread::Builder::new().name("deixis-scan".into()).spawn(move || {
+            let mut analyzer = analyzer;
+            // A failure shows on every frame (`landmark_error`).
+            let _ = analyzer.ensure_hand_models();
+            // The paper's skin source beside a landmark one, for the disagreement band.
+            let skin_only = analyzer.params().hand.source.uses_landmarks().then(|| {
+                let mut p = analyzer.params().clone();
+                p.hand.source = crate::vision::landmarks::HandSource::Skin;
+                let mut a = analyzer.clone();
+                a.set_params(p);
+                (a, Tracker::new())
+            });
+            let mut skin_only = skin_only;
             let mut tracker = Tracker::new();
             let mut seen = 0;
             for (n, img) in recording.frames(0..frames) {
@@ -48,11 +63,13 @@ impl Scan {
                 }
                 let v = img.map_err(|e| e.to_string()).map(|img| {
                     let fa = tracker.step(&analyzer, &img);
-                    FrameVerdict {
-                        pointing: fa.hand.as_ref().is_some_and(|h| h.pointing),
-                        array_target: fa.array.and_then(|a| a.target),
-                        gwr_target: fa.gwr.and_then(|g| g.target),
-                    }
+                    let pointing = fa.hand.as_ref().is_some_and(|h| h.pointing);
+                    let array_target = fa.array.and_then(|a| a.target);
+                    let sources_disagree = skin_only.as_mut().map(|(a, t)| {
+                        let other = t.step(a, &img);
+                        other.hand.as_ref().is_some_and(|h| h.pointing) != pointing || other.array.and_then(|a| a.target) != array_target
+                    });
+                    FrameVerdict { pointing, array_target, gwr_target: fa.gwr.and_then(|g| g.target), sources_disagree }
                 });
                 let failed = v.is_err();
                 if tx.send(ScanMsg::Frame(n, v)).is_err() || failed {

@@ -90,6 +90,9 @@ fn runs(colors: impl Iterator<Item = Option<Color32>>) -> Vec<Run> {
     out
 }
 
+/// Frames where the skin source and the landmark source disagree.
+const DISAGREE: egui::Color32 = egui::Color32::from_rgb(255, 120, 60);
+
 /// Bands in order: label and the runs drawn in it.
 fn bands(doc: &Document) -> Vec<(&'static str, Vec<Run>)> {
     // Annotated intervals are runs already.
@@ -106,6 +109,12 @@ fn bands(doc: &Document) -> Vec<(&'static str, Vec<Run>)> {
     let gwr = of(|v| v.gwr_target.as_ref());
     if doc.shown.as_ref().is_some_and(|s| s.analysis.gwr.is_some()) || !gwr.is_empty() {
         out.push(("GWR", gwr));
+    }
+    let differ = doc.scan.as_ref().map_or_else(Vec::new, |scan| {
+        runs(scan.verdicts.iter().map(|v| v.as_ref().and_then(|v| v.sources_disagree).filter(|&d| d).map(|_| DISAGREE)))
+    });
+    if doc.scan.as_ref().is_some_and(|s| s.verdicts.iter().flatten().any(|v| v.sources_disagree.is_some())) {
+        out.push(("skin ≠ landmarks", differ));
     }
     out
 }

@@ -79,6 +79,10 @@ pub struct FrameBenchArgs {
     repeats: usize,
     #[arg(long)]
     json: bool,
+    /// Time the landmark front end too: palm detection plus hand model, and
+    /// a tracked frame (hand model only, from the last frame's landmarks).
+    #[arg(long, value_parser = super::parse_hand_source)]
+    hand_source: Option<crate::vision::landmarks::HandSource>,
 }
 
 /// One line of JSON, or pretty JSON for people.
@@ -222,7 +226,8 @@ fn bench_frame(a: FrameBenchArgs) -> anyhow::Result<()> {
         Some(p) => load_rgb(p)?,
         None => crate::synth::scene::render(&crate::synth::scene::Scene::sample()),
     };
-    let analyzer = Analyzer::new(Default::default(), super::load_skin_model(a.skin.as_ref())?);
+    let analyzer = super::prepared_analyzer(Default::default(), super::load_skin_model(a.skin.as_ref())?, a.hand_source)?;
+    let landmarks = bench_landmarks(&analyzer, &img, a.repeats)?;
     for _ in 0..5 {
         std::hint::black_box(analyzer.analyze(&img, &[]));
         std::hint::black_box(image::imageops::grayscale(&img));
@@ -262,6 +267,38 @@ fn bench_frame(a: FrameBenchArgs) -> anyhow::Result<()> {
         "height": img.height(),
         "repeats": a.repeats,
         "threads": rayon::current_num_threads(),
+        "hand_source": analyzer.params().hand.source,
+        "landmarks": landmarks,
     });
     print_json(&out, a.json)
+}
+
+/// The landmark front end's cost on `img`: a frame that needs the palm
+/// detector, and a tracked one (`null` for the skin source).
+fn bench_landmarks(analyzer: &Analyzer, img: &image::RgbImage, repeats: usize) -> anyhow::Result<serde_json::Value> {
+    use crate::vision::landmarks::{find_hands, LandmarkParams};
+    let Some(models) = analyzer.hand_models() else { return Ok(serde_json::Value::Null) };
+    let p = LandmarkParams { max_hands: 1, ..analyzer.params().landmarks.clone() };
+    let (first, _) = find_hands(models, img, &[], 0, &p)?;
+    anyhow::ensure!(!first.is_empty(), "the landmark models found no hand on the bench frame");
+    let n = repeats.clamp(1, 100);
+    let (mut detect, mut palm, mut tracked) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..n {
+        let t = Instant::now();
+        let (_, times) = find_hands(models, img, &[], 0, &p)?;
+        detect.push(t.elapsed().as_secs_f64() * 1e3);
+        palm.push(times.palm_ms);
+        let t = Instant::now();
+        let (hands, times) = find_hands(models, img, &first, 1, &p)?;
+        tracked.push(t.elapsed().as_secs_f64() * 1e3);
+        anyhow::ensure!(!times.detected && !hands.is_empty(), "tracking lost the hand on the bench frame");
+    }
+    Ok(json!({
+        "detect_ms_median": median(detect),
+        "palm_ms_median": median(palm),
+        "tracked_ms_median": median(tracked),
+        "repeats": n,
+        "palm_model": models.palm_source,
+        "hand_model": models.hand_source,
+    }))
 }

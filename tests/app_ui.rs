@@ -373,3 +373,27 @@ fn the_inspector_reads_the_pixel_under_the_cursor() {
     assert!(h.query_by_label_contains("→ skin").is_some(), "the readout is on screen");
     snap(&mut h, "inspector_on_the_hand");
 }
+
+/// The hand-source radio re-runs the frame with MediaPipe's landmarks; the
+/// landmarks layer draws the skeleton, and the timeline gains the band of
+/// frames where skin and landmarks disagree.
+#[cfg(feature = "landmarks")]
+#[test]
+fn the_hand_source_switch_runs_the_landmarks_and_draws_them() {
+    use deixis::vision::landmarks::HandSource;
+    let Some(nico) = common::nico_dir() else { return };
+    let path = nico.join("skin/images/frame2.jpg");
+    let app = DeixisApp::on_path(Settings { layers: LayerSettings::only(Layer::Landmarks), ..Settings::default() }, &path, 0).unwrap();
+    let mut h = harness(app);
+    h.get_by_label("landmarks").click();
+    settle(&mut h);
+    let doc = h.state().doc.as_ref().unwrap();
+    let fa = &doc.shown.as_ref().unwrap().analysis;
+    assert_eq!(fa.hand_source, HandSource::Landmarks);
+    assert!(fa.landmark_error.is_none(), "{:?}", fa.landmark_error);
+    assert_eq!(fa.landmarks.len(), 1);
+    assert!(fa.hand.as_ref().is_some_and(|h| h.pointing && h.landmarks.is_some()));
+    let scan = doc.scan.as_ref().unwrap();
+    assert!(scan.done && scan.verdicts.iter().flatten().all(|v| v.sources_disagree.is_some()));
+    common::app::snap_frame_view(&mut h, "layer_landmarks_real_frame");
+}

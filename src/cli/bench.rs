@@ -298,7 +298,7 @@ fn bench_landmarks(analyzer: &Analyzer, img: &image::RgbImage, repeats: usize) -
         "palm_ms_median": median(palm),
         "tracked_ms_median": median(tracked),
         "repeats": n,
-        "palm_model": models.palm_source,
-        "hand_model": models.hand_source,
+        "palm_model": models.sources().0,
+        "hand_model": models.sources().1,
     }))
 }

@@ -43,6 +43,11 @@ pub struct EvalArgs {
     /// Re-analyse frames even when cached features exist.
     #[arg(long)]
     no_cache: bool,
+    /// Run the protocol once per hand source (`skin,landmarks,fused`) and
+    /// print the tables side by side; `--json`/`--markdown` then get one
+    /// file per source (`NAME.SOURCE.EXT`).
+    #[arg(long, value_delimiter = ',', value_parser = super::parse_hand_source)]
+    hand_source: Vec<crate::vision::landmarks::HandSource>,
 }
 
 /// Where features are cached: beside the dataset.
@@ -78,12 +83,48 @@ pub fn grid_from(a: &EvalArgs) -> anyhow::Result<GridConfig> {
     })
 }
 
+/// `NAME.SOURCE.EXT` beside `p`.
+fn per_source(p: &Path, source: &str) -> PathBuf {
+    let stem = p.file_stem().map_or("eval".into(), |s| s.to_string_lossy().into_owned());
+    let ext = p.extension().map_or(String::new(), |e| format!(".{}", e.to_string_lossy()));
+    p.with_file_name(format!("{stem}.{source}{ext}"))
+}
+
 pub fn run(a: EvalArgs) -> anyhow::Result<()> {
+    if a.hand_source.is_empty() {
+        let analyzer =
+            super::prepared_analyzer(super::analyze::load_params(a.params.as_deref())?, super::load_skin_model(a.skin.as_ref())?, None)?;
+        return run_one(&a, analyzer, a.json.clone(), a.markdown.clone(), a.plots.clone(), true).map(|_| ());
+    }
+    let mut reports = Vec::new();
+    for &source in &a.hand_source {
+        let params = super::analyze::load_params(a.params.as_deref())?;
+        let analyzer = super::prepared_analyzer(params, super::load_skin_model(a.skin.as_ref())?, Some(source))?;
+        let name = source.name();
+        let (json, md, plots) = (
+            a.json.as_ref().map(|p| per_source(p, name)),
+            a.markdown.as_ref().map(|p| per_source(p, name)),
+            a.plots.as_ref().map(|p| p.join(name)),
+        );
+        eprintln!("hand source {name}");
+        reports.push((name, run_one(&a, analyzer, json, md, plots, false)?));
+    }
+    let refs: Vec<(&str, &crate::eval::EvalReport)> = reports.iter().map(|(n, r)| (*n, r)).collect();
+    print!("{}", markdown::sources_side_by_side(&refs));
+    Ok(())
+}
+
+fn run_one(
+    a: &EvalArgs,
+    analyzer: Analyzer,
+    json: Option<PathBuf>,
+    markdown_path: Option<PathBuf>,
+    plots: Option<PathBuf>,
+    print_tables: bool,
+) -> anyhow::Result<crate::eval::EvalReport> {
     let method: Method = a.method.parse().map_err(anyhow::Error::msg)?;
-    let grid = grid_from(&a)?;
+    let grid = grid_from(a)?;
     let entries = crate::dataset::open_dataset(&a.dataset).map_err(anyhow::Error::msg)?;
-    let params = super::analyze::load_params(a.params.as_deref())?;
-    let analyzer = Analyzer::new(params, super::load_skin_model(a.skin.as_ref())?);
     let cache = (!a.no_cache).then(|| cache_dir(&a.dataset));
     let frames = bar(extract::frames_to_extract(&entries) as u64, "features");
     let done = AtomicUsize::new(0);
@@ -102,18 +143,18 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         .map_err(anyhow::Error::msg)?;
     trainings.finish_and_clear();
     let md = markdown::to_markdown(&report);
-    if let Some(p) = &a.json {
+    if let Some(p) = &json {
         crate::fsutil::write_atomic(p, serde_json::to_string_pretty(&report)?.as_bytes())
             .map_err(|e| anyhow::anyhow!("{}: cannot write: {e}", p.display()))?;
     }
-    if let Some(p) = &a.markdown {
+    if let Some(p) = &markdown_path {
         crate::fsutil::write_atomic(p, md.as_bytes()).map_err(|e| anyhow::anyhow!("{}: cannot write: {e}", p.display()))?;
     }
-    if let Some(dir) = &a.plots {
+    if let Some(dir) = &plots {
         crate::eval::plots::write_plots(&report, dir).map_err(anyhow::Error::msg)?;
     }
-    if a.json.is_none() && a.markdown.is_none() {
+    if print_tables && json.is_none() && markdown_path.is_none() {
         print!("{md}");
     }
-    Ok(())
+    Ok(report)
 }

@@ -117,3 +117,32 @@ impl MeanStd {
         MeanStd { mean: self.mean.map(|m| m * k), std: self.std.map(|s| s * k), n: self.n }
     }
 }
+
+/// The GWR cell whose overall F1 (with objects) is highest.
+fn best_cell(r: &EvalReport) -> Option<&super::gwr_cv::CellResult> {
+    let f1 = |c: &super::gwr_cv::CellResult| c.with_objects.get("overall").and_then(|m| m[2].mean).unwrap_or(f64::MIN);
+    r.gwr.as_ref()?.iter().max_by(|a, b| f1(a).total_cmp(&f1(b)))
+}
+
+/// One report per hand source, side by side: the array's F1 and the best
+/// GWR cell's F1 (mean ± std over folds) per class.
+pub fn sources_side_by_side(reports: &[(&str, &EvalReport)]) -> String {
+    let mut md = String::from("## Hand sources side by side (F1 per class)\n\n| class |");
+    for (name, r) in reports {
+        let cell = best_cell(r).map_or(String::new(), |c| format!(" (a_T {}, {} epochs)", c.insertion_threshold, c.epochs));
+        let _ = write!(md, " {name}: array | {name}: GWR{cell} |");
+    }
+    md.push_str("\n|---|");
+    md.push_str(&"---|---|".repeat(reports.len()));
+    md.push('\n');
+    for c in columns() {
+        let _ = write!(md, "| {c} |");
+        for (_, r) in reports {
+            let array = r.array.as_ref().map_or("–".into(), |a| pct(a.table.scores[c].f1));
+            let gwr = best_cell(r).and_then(|cell| cell.with_objects.get(c)).map_or("–".into(), |m| ms(&m[2]));
+            let _ = write!(md, " {array} | {gwr} |");
+        }
+        md.push('\n');
+    }
+    md
+}

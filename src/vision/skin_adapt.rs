@@ -168,7 +168,7 @@ pub fn refit_table(img: &RgbImage, model: &SkinModel, gains: ChromaGains, theta:
     core.and_assign(&sure);
     let background =
         s.mask(|k| at(k) >= theta * p.seed_theta_factor).dilate(kernel(p.background_gap_px), kernel(p.background_gap_px)).inverted();
-    table_from_masks(&s, &ratios, &core, &background, theta, p)
+    table_from_masks(&s, ratios, &core, &background, theta, p)
 }
 
 /// The frame-adapted table learnt from known hands: skin inside each

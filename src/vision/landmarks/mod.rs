@@ -17,6 +17,10 @@ pub mod model {
     pub enum HandModels {}
 
     impl HandModels {
+        pub fn sources(&self) -> (&str, &str) {
+            match *self {}
+        }
+
         pub fn bundled_shared() -> Result<std::sync::Arc<Self>, ModelError> {
             Self::for_paths(None, None).map(std::sync::Arc::new)
         }

@@ -84,6 +84,11 @@ impl HandModels {
         Self::from_bytes(BUNDLED_PALM, BUNDLED_PALM_NAME, BUNDLED_HAND, BUNDLED_HAND_NAME)
     }
 
+    /// Where the palm and the hand model came from.
+    pub fn sources(&self) -> (&str, &str) {
+        (&self.palm_source, &self.hand_source)
+    }
+
     /// The built-in models, loaded once per process and shared.
     pub fn bundled_shared() -> Result<Arc<Self>, ModelError> {
         static SHARED: std::sync::OnceLock<Result<Arc<HandModels>, ModelError>> = std::sync::OnceLock::new();

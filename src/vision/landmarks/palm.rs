@@ -51,7 +51,8 @@ pub fn decode_palms(
     for (i, a) in anchors.iter().enumerate() {
         let (Some(raw), Some(&logit)) = (boxes.get(i * PALM_VALUES..(i + 1) * PALM_VALUES), scores.get(i)) else { break };
         let score = sigmoid(logit);
-        if !(score >= min_score) {
+        // NaN scores fail this too.
+        if score.partial_cmp(&min_score).is_none_or(|o| o.is_lt()) {
             continue;
         }
         let (cx, cy) = (raw[0] / side + a.x, raw[1] / side + a.y);
@@ -78,10 +79,14 @@ pub fn weighted_nms(mut palms: Vec<Palm>, max: usize) -> Vec<Palm> {
     while !palms.is_empty() && out.len() < max {
         let best = palms[0].clone();
         // The best is always in its own group, even with an empty box.
-        let (group, rest): (Vec<(usize, Palm)>, Vec<(usize, Palm)>) =
-            palms.into_iter().enumerate().partition(|(i, p)| *i == 0 || best.bbox.iou(&p.bbox) > NMS_MIN_IOU);
-        palms = rest.into_iter().map(|(_, p)| p).collect();
-        let group: Vec<Palm> = group.into_iter().map(|(_, p)| p).collect();
+        let mut group = Vec::new();
+        for (i, p) in std::mem::take(&mut palms).into_iter().enumerate() {
+            if i == 0 || best.bbox.iou(&p.bbox) > NMS_MIN_IOU {
+                group.push(p);
+            } else {
+                palms.push(p);
+            }
+        }
         let total: f64 = group.iter().map(|p| p.score).sum();
         let mean = |f: &dyn Fn(&Palm) -> f64| group.iter().map(|p| p.score * f(p)).sum::<f64>() / total;
         let mut merged = best.clone();
@@ -146,7 +151,7 @@ mod tests {
         assert!((p.bbox.x1 - 45.0).abs() < 1e-4 && (p.bbox.x2 - 55.0).abs() < 1e-4);
         assert!((p.keypoints[0].x - 55.0).abs() < 1e-4 && (p.keypoints[1].x - 50.0).abs() < 1e-4);
         // Too few values: no panic, nothing past the data.
-        assert!(decode_palms(&boxes[..10], &[2.0], &anchors, 0.5, |x, y| Point::new(x, y)).is_empty());
+        assert!(decode_palms(&boxes[..10], &[2.0], &anchors, 0.5, Point::new).is_empty());
     }
 
     #[test]

@@ -66,38 +66,48 @@ pub enum Border {
 pub fn sample_rect(img: &RgbImage, rect: &RotatedRect, side: usize, border: Border) -> Vec<f32> {
     let mut out = vec![0f32; side * side * 3];
     let (w, h) = (img.width() as i64, img.height() as i64);
-    let raw = img.as_raw();
-    let px = |x: i64, y: i64| -> [f32; 3] {
-        let (x, y) = match border {
-            Border::Replicate => (x.clamp(0, w - 1), y.clamp(0, h - 1)),
-            Border::Zero if x < 0 || y < 0 || x >= w || y >= h => return [0.0; 3],
-            Border::Zero => (x, y),
-        };
-        let k = (y * w + x) as usize * 3;
-        [raw[k] as f32, raw[k + 1] as f32, raw[k + 2] as f32]
-    };
     if w == 0 || h == 0 || !rect.is_finite() {
         return out;
     }
+    let raw = img.as_raw();
     let (s, c) = rect.rotation_rad.sin_cos();
     let (du, dv) = (rect.width_px / side as f64, rect.height_px / side as f64);
     let origin = rect.frame_from_unit(0.0, 0.0);
+    // One step right in the tensor is (c·du, s·du) in the frame; one step down (−s·dv, c·dv).
+    let (step_x, step_y) = (c * du, s * du);
     for j in 0..side {
+        let (row_x, row_y) = (origin.x - s * (j as f64 * dv), origin.y + c * (j as f64 * dv));
         for i in 0..side {
-            let (x, y) = (i as f64 * du, j as f64 * dv);
-            let fx = origin.x + c * x - s * y;
-            let fy = origin.y + s * x + c * y;
             // Far outside: the corner's value without stepping integers out of range.
-            let (fx, fy) = (fx.clamp(-2.0, w as f64 + 1.0), fy.clamp(-2.0, h as f64 + 1.0));
+            let fx = (row_x + step_x * i as f64).clamp(-2.0, w as f64 + 1.0);
+            let fy = (row_y + step_y * i as f64).clamp(-2.0, h as f64 + 1.0);
             let (x0, y0) = (fx.floor(), fy.floor());
             let (ax, ay) = ((fx - x0) as f32, (fy - y0) as f32);
             let (x0, y0) = (x0 as i64, y0 as i64);
-            let (p00, p10, p01, p11) = (px(x0, y0), px(x0 + 1, y0), px(x0, y0 + 1), px(x0 + 1, y0 + 1));
             let o = (j * side + i) * 3;
+            let taps = if x0 >= 0 && y0 >= 0 && x0 + 1 < w && y0 + 1 < h {
+                // Inside: the four neighbours directly.
+                let k = ((y0 * w + x0) * 3) as usize;
+                let k2 = k + w as usize * 3;
+                [&raw[k..k + 3], &raw[k + 3..k + 6], &raw[k2..k2 + 3], &raw[k2 + 3..k2 + 6]]
+                    .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32])
+            } else {
+                let px = |x: i64, y: i64| -> [f32; 3] {
+                    let (x, y) = match border {
+                        Border::Replicate => (x.clamp(0, w - 1), y.clamp(0, h - 1)),
+                        Border::Zero if x < 0 || y < 0 || x >= w || y >= h => return [0.0; 3],
+                        Border::Zero => (x, y),
+                    };
+                    let k = (y * w + x) as usize * 3;
+                    [raw[k] as f32, raw[k + 1] as f32, raw[k + 2] as f32]
+                };
+                [px(x0, y0), px(x0 + 1, y0), px(x0, y0 + 1), px(x0 + 1, y0 + 1)]
+            };
+            let [p00, p10, p01, p11] = taps;
             for ch in 0..3 {
                 let top = p00[ch] + (p10[ch] - p00[ch]) * ax;
                 let bottom = p01[ch] + (p11[ch] - p01[ch]) * ax;
-                out[o + ch] = (top + (bottom - top) * ay) / 255.0;
+                out[o + ch] = (top + (bottom - top) * ay) * (1.0 / 255.0);
             }
         }
     }
@@ -153,5 +163,48 @@ mod tests {
     fn radians_normalise() {
         assert!((normalize_radians(3.0 * std::f64::consts::PI) + std::f64::consts::PI).abs() < 1e-12);
         assert!((normalize_radians(0.5) - 0.5).abs() < 1e-12);
+    }
+
+    /// The plain definition: every tap through the border rule.
+    fn reference(img: &RgbImage, rect: &RotatedRect, side: usize, border: Border) -> Vec<f32> {
+        let (w, h) = (img.width() as i64, img.height() as i64);
+        let px = |x: i64, y: i64, ch: usize| -> f32 {
+            let (x, y) = match border {
+                Border::Replicate => (x.clamp(0, w - 1), y.clamp(0, h - 1)),
+                Border::Zero if x < 0 || y < 0 || x >= w || y >= h => return 0.0,
+                Border::Zero => (x, y),
+            };
+            img.get_pixel(x as u32, y as u32)[ch] as f32
+        };
+        let mut out = Vec::new();
+        for j in 0..side {
+            for i in 0..side {
+                let p = rect.frame_from_unit(i as f64 / side as f64, j as f64 / side as f64);
+                let (fx, fy) = (p.x.clamp(-2.0, w as f64 + 1.0), p.y.clamp(-2.0, h as f64 + 1.0));
+                let (x0, y0) = (fx.floor() as i64, fy.floor() as i64);
+                let (ax, ay) = ((fx - fx.floor()) as f32, (fy - fy.floor()) as f32);
+                for ch in 0..3 {
+                    let top = px(x0, y0, ch) + (px(x0 + 1, y0, ch) - px(x0, y0, ch)) * ax;
+                    let bottom = px(x0, y0 + 1, ch) + (px(x0 + 1, y0 + 1, ch) - px(x0, y0 + 1, ch)) * ax;
+                    out.push((top + (bottom - top) * ay) / 255.0);
+                }
+            }
+        }
+        out
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn the_fast_sampler_matches_the_definition(
+            cx in -20.0f64..60.0, cy in -20.0f64..50.0, size in 1.0f64..80.0, rot in -4.0f64..4.0, zero in proptest::bool::ANY,
+        ) {
+            let img = RgbImage::from_fn(40, 30, |x, y| image::Rgb([(x * 6) as u8, (y * 8) as u8, ((x * y) % 251) as u8]));
+            let rect = RotatedRect { center: Point::new(cx, cy), width_px: size, height_px: size, rotation_rad: rot };
+            let border = if zero { Border::Zero } else { Border::Replicate };
+            let (fast, slow) = (sample_rect(&img, &rect, 12, border), reference(&img, &rect, 12, border));
+            for (a, b) in fast.iter().zip(&slow) {
+                proptest::prop_assert!((a - b).abs() < 1e-3, "{a} vs {b}");
+            }
+        }
     }
 }

@@ -81,33 +81,39 @@ pub fn sample_rect(img: &RgbImage, rect: &RotatedRect, side: usize, border: Bord
             // Far outside: the corner's value without stepping integers out of range.
             let fx = (row_x + step_x * i as f64).clamp(-2.0, w as f64 + 1.0);
             let fy = (row_y + step_y * i as f64).clamp(-2.0, h as f64 + 1.0);
-            let (x0, y0) = (fx.floor(), fy.floor());
-            let (ax, ay) = ((fx - x0) as f32, (fy - y0) as f32);
-            let (x0, y0) = (x0 as i64, y0 as i64);
+            // floor() without the libm call baseline x86-64 makes of it:
+            // fx, fy ≥ −2, so truncating fx + 4 is flooring it.
+            let (x0, y0) = ((fx + 4.0) as i64 - 4, (fy + 4.0) as i64 - 4);
+            let (ax, ay) = ((fx - x0 as f64) as f32, (fy - y0 as f64) as f32);
             let o = (j * side + i) * 3;
-            let taps = if x0 >= 0 && y0 >= 0 && x0 + 1 < w && y0 + 1 < h {
-                // Inside: the four neighbours directly.
-                let k = ((y0 * w + x0) * 3) as usize;
-                let k2 = k + w as usize * 3;
-                [&raw[k..k + 3], &raw[k + 3..k + 6], &raw[k2..k2 + 3], &raw[k2 + 3..k2 + 6]]
-                    .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32])
-            } else {
-                let px = |x: i64, y: i64| -> [f32; 3] {
-                    let (x, y) = match border {
-                        Border::Replicate => (x.clamp(0, w - 1), y.clamp(0, h - 1)),
-                        Border::Zero if x < 0 || y < 0 || x >= w || y >= h => return [0.0; 3],
-                        Border::Zero => (x, y),
-                    };
-                    let k = (y * w + x) as usize * 3;
-                    [raw[k] as f32, raw[k + 1] as f32, raw[k + 2] as f32]
+            let px = |x: i64, y: i64| -> Option<usize> {
+                let (x, y) = match border {
+                    Border::Replicate => (x.clamp(0, w - 1), y.clamp(0, h - 1)),
+                    Border::Zero if x < 0 || y < 0 || x >= w || y >= h => return None,
+                    Border::Zero => (x, y),
                 };
-                [px(x0, y0), px(x0 + 1, y0), px(x0, y0 + 1), px(x0 + 1, y0 + 1)]
+                Some((y * w + x) as usize * 3)
             };
-            let [p00, p10, p01, p11] = taps;
-            for ch in 0..3 {
-                let top = p00[ch] + (p10[ch] - p00[ch]) * ax;
-                let bottom = p01[ch] + (p11[ch] - p01[ch]) * ax;
-                out[o + ch] = (top + (bottom - top) * ay) * (1.0 / 255.0);
+            let lerp = |p00: f32, p10: f32, p01: f32, p11: f32| {
+                let top = p00 + (p10 - p00) * ax;
+                let bottom = p01 + (p11 - p01) * ax;
+                (top + (bottom - top) * ay) * (1.0 / 255.0)
+            };
+            let dst = &mut out[o..o + 3];
+            if x0 >= 0 && y0 >= 0 && x0 + 1 < w && y0 + 1 < h {
+                // Inside: the four neighbours straight from the rows.
+                let k = ((y0 * w + x0) * 3) as usize;
+                let (a, b) = (&raw[k..k + 6], &raw[k + w as usize * 3..k + w as usize * 3 + 6]);
+                for ch in 0..3 {
+                    dst[ch] = lerp(a[ch] as f32, a[ch + 3] as f32, b[ch] as f32, b[ch + 3] as f32);
+                }
+            } else {
+                // Byte offsets of the four neighbours (None: black border).
+                let taps = [px(x0, y0), px(x0 + 1, y0), px(x0, y0 + 1), px(x0 + 1, y0 + 1)];
+                let at = |t: Option<usize>, ch: usize| t.map_or(0.0, |k| raw[k + ch] as f32);
+                for ch in 0..3 {
+                    dst[ch] = lerp(at(taps[0], ch), at(taps[1], ch), at(taps[2], ch), at(taps[3], ch));
+                }
             }
         }
     }

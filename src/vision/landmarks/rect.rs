@@ -104,15 +104,15 @@ pub fn sample_rect(img: &RgbImage, rect: &RotatedRect, side: usize, border: Bord
                 // Inside: the four neighbours straight from the rows.
                 let k = ((y0 * w + x0) * 3) as usize;
                 let (a, b) = (&raw[k..k + 6], &raw[k + w as usize * 3..k + w as usize * 3 + 6]);
-                for ch in 0..3 {
-                    dst[ch] = lerp(a[ch] as f32, a[ch + 3] as f32, b[ch] as f32, b[ch + 3] as f32);
+                for (ch, d) in dst.iter_mut().enumerate() {
+                    *d = lerp(a[ch] as f32, a[ch + 3] as f32, b[ch] as f32, b[ch + 3] as f32);
                 }
             } else {
                 // Byte offsets of the four neighbours (None: black border).
                 let taps = [px(x0, y0), px(x0 + 1, y0), px(x0, y0 + 1), px(x0 + 1, y0 + 1)];
                 let at = |t: Option<usize>, ch: usize| t.map_or(0.0, |k| raw[k + ch] as f32);
-                for ch in 0..3 {
-                    dst[ch] = lerp(at(taps[0], ch), at(taps[1], ch), at(taps[2], ch), at(taps[3], ch));
+                for (ch, d) in dst.iter_mut().enumerate() {
+                    *d = lerp(at(taps[0], ch), at(taps[1], ch), at(taps[2], ch), at(taps[3], ch));
                 }
             }
         }

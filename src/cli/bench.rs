@@ -288,15 +288,27 @@ fn bench_landmarks(analyzer: &Analyzer, img: &image::RgbImage, repeats: usize) -
         let (_, times) = find_hands(models, img, &[], 0, &p)?;
         detect.push(t.elapsed().as_secs_f64() * 1e3);
         palm.push(times.palm_ms);
+    }
+    // Tracked frames back to back, as in a recording.
+    for _ in 0..n {
         let t = Instant::now();
         let (hands, times) = find_hands(models, img, &first, 1, &p)?;
         tracked.push(t.elapsed().as_secs_f64() * 1e3);
         anyhow::ensure!(!times.detected && !hands.is_empty(), "tracking lost the hand on the bench frame");
     }
+    // And inside the whole pipeline of a recording (the skin stage between).
+    let mut params = analyzer.params().clone();
+    params.landmarks.max_hands = 1;
+    params.hand.source = crate::vision::landmarks::HandSource::Landmarks;
+    let mut a = analyzer.clone();
+    a.set_params(params);
+    let mut tracker = crate::pipeline::Tracker::new();
+    let in_pipeline: Vec<f64> = (0..=n).map(|_| tracker.step(&a, img).times.landmarks_ms).skip(1).collect();
     Ok(json!({
         "detect_ms_median": median(detect),
         "palm_ms_median": median(palm),
         "tracked_ms_median": median(tracked),
+        "tracked_in_pipeline_ms_median": median(in_pipeline),
         "repeats": n,
         "palm_model": models.sources().0,
         "hand_model": models.sources().1,

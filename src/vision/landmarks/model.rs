@@ -35,10 +35,38 @@ pub struct RawHand {
     pub left_score: f64,
 }
 
+/// A plan with a kept run state: its buffers are reused from frame to
+/// frame; a second thread at the same time gets a fresh state.
+struct Runner {
+    plan: Plan,
+    state: std::sync::Mutex<Option<TypedSimpleState>>,
+}
+
+impl Runner {
+    fn new(plan: Plan) -> Self {
+        Self { plan, state: std::sync::Mutex::new(None) }
+    }
+
+    fn run(&self, inputs: TVec<TValue>) -> TractResult<TVec<TValue>> {
+        match self.state.try_lock() {
+            Ok(mut kept) => {
+                if kept.is_none() {
+                    *kept = Some(self.plan.spawn()?);
+                }
+                match kept.as_mut() {
+                    Some(state) => state.run(inputs),
+                    None => self.plan.run(inputs),
+                }
+            }
+            Err(_) => self.plan.run(inputs),
+        }
+    }
+}
+
 /// The two models, optimised once.
 pub struct HandModels {
-    palm: Plan,
-    hand: Plan,
+    palm: Runner,
+    hand: Runner,
     /// Which output of the hand model is which: landmarks, presence, handedness.
     hand_outputs: [usize; 3],
     anchors: Vec<Anchor>,
@@ -137,8 +165,8 @@ impl HandModels {
             return Err(ModelError { file: hand_name.to_string(), reason });
         };
         Ok(Self {
-            palm: palm_plan,
-            hand: hand_plan,
+            palm: Runner::new(palm_plan),
+            hand: Runner::new(hand_plan),
             hand_outputs: [lm, *presence, *handedness],
             anchors: palm_anchors(),
             palm_source: palm_name.to_string(),
@@ -146,7 +174,7 @@ impl HandModels {
         })
     }
 
-    fn run(plan: &Plan, input: Vec<f32>, side: usize, name: &str) -> Result<TVec<TValue>, ModelError> {
+    fn run(plan: &Runner, input: Vec<f32>, side: usize, name: &str) -> Result<TVec<TValue>, ModelError> {
         let err = |e: anyhow::Error| ModelError { file: name.to_string(), reason: format!("inference failed: {e:#}") };
         let t = Tensor::from_shape(&[1, side, side, 3], &input).map_err(err)?;
         plan.run(tvec!(t.into_tvalue())).map_err(err)

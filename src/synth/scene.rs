@@ -259,11 +259,9 @@ fn paint_background(mut p: Painter, py: f64, cols: &[(f32, f32)]) {
     // Curtain everywhere first, then the torso and table spans over it.
     let g = p.gain;
     let (base, amp) = ([226.0 * g[0], 226.0 * g[1], 230.0 * g[2]], [8.0 * g[0], 8.0 * g[1], 8.0 * g[2]]);
-    let level = |v: f32| {
-        // SAFETY: clamped to 0..=255 first, so the value fits; the unchecked
-        // conversion is what lets this loop vectorise.
-        unsafe { v.clamp(0.0, 255.0).to_int_unchecked::<i32>() as u8 }
-    };
+    // `as` saturates and maps NaN to 0, so a scenario's huge or NaN gains
+    // give black or white pixels, never undefined behaviour.
+    let level = |v: f32| v.clamp(0.0, 255.0) as u8;
     for (px, &(sa, ca)) in p.row.chunks_exact_mut(3).zip(cols) {
         let fold = sa * cb + ca * sb;
         px[0] = level(base[0] + amp[0] * fold);

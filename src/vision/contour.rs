@@ -150,7 +150,7 @@ mod tests {
                     x ^= x >> 7;
                     x ^= x << 17;
                     let d = ((xx as f64 - 11.0).powi(2) + (y as f64 - 9.0).powi(2)).sqrt();
-                    m.set(xx, y, d < 4.0 || (d < 8.0 && x % 3 != 0));
+                    m.set(xx, y, d < 4.0 || (d < 8.0 && !x.is_multiple_of(3)));
                 }
             }
             let region = largest_region(&m).unwrap();

@@ -445,7 +445,8 @@ fn index_block_scalar(t: &ChromaTransform, p: &Planes, idx: &mut [u16; BLOCK]) {
 #[target_feature(enable = "avx2")]
 fn classify_row_avx2(px: &[u8], padded: &[u8], t: &ChromaTransform, out: &mut [u64]) {
     use std::arch::x86_64::*;
-    debug_assert!(padded.len() >= BINS * BINS + TABLE_PADDING);
+    // The gathers below rely on this; checked in release too (once per row).
+    assert!(padded.len() >= BINS * BINS + TABLE_PADDING, "skin table without its gather padding");
     let mut idx = [0u16; BLOCK];
     let mut planes = Planes::default();
     for (wi, chunk) in px.chunks(BLOCK * 3).enumerate() {

@@ -290,7 +290,7 @@ mod run {
             }
         }
         times.hand_ms = t.elapsed().as_secs_f64() * 1e3;
-        let redetect = hands.is_empty() || (hands.len() < p.max_hands && frame_index % p.redetect_every_frames == 0);
+        let redetect = hands.is_empty() || (hands.len() < p.max_hands && frame_index.is_multiple_of(p.redetect_every_frames));
         if redetect {
             let t = Instant::now();
             let palms = models.detect_palms(img, p.min_palm_score, p.max_hands)?;

@@ -22,13 +22,35 @@ pub fn is_image_path(path: &Path) -> bool {
     path.extension().and_then(|e| e.to_str()).is_some_and(|e| IMAGE_EXTENSIONS.iter().any(|x| x.eq_ignore_ascii_case(e)))
 }
 
-/// Decodes an image as 8-bit RGB. Truncated files are an error, not a grey tail.
+/// Whether JPEG data holds its end-of-image marker after its last scan.
+/// Inside entropy-coded data 0xFF is always followed by 0x00 or a restart
+/// marker, so FF D9 after the last start-of-scan (FF DA) is the end; data a
+/// camera appends after it is allowed.
+pub fn jpeg_is_complete(data: &[u8]) -> bool {
+    let last_scan = data.windows(2).rposition(|w| w == [0xFF, 0xDA]);
+    last_scan.is_some_and(|s| data[s..].windows(2).any(|w| w == [0xFF, 0xD9]))
+}
+
+/// Decodes image bytes as 8-bit RGB, strictly: empty data and JPEG data
+/// that ends early are errors (the decoder alone would fill the missing
+/// part with grey); PNG's own checks catch bad CRCs and missing data.
+pub fn decode_rgb(data: &[u8]) -> Result<RgbImage, String> {
+    if data.is_empty() {
+        return Err("empty file (0 bytes)".into());
+    }
+    let format = image::guess_format(data).map_err(|_| "not an image this build reads (PNG, JPEG, BMP)".to_string())?;
+    if format == image::ImageFormat::Jpeg && !jpeg_is_complete(data) {
+        return Err("JPEG data ends early (premature end of data: no end-of-image marker after the last scan)".into());
+    }
+    let img = image::load_from_memory_with_format(data, format).map_err(|e| e.to_string())?;
+    Ok(img.into_rgb8())
+}
+
+/// Decodes an image file as 8-bit RGB (see [`decode_rgb`]); errors name the file.
 pub fn load_rgb(path: &Path) -> Result<RgbImage, ImageIoError> {
     let err = |reason: String| ImageIoError::Decode { path: path.display().to_string(), reason };
-    let reader = image::ImageReader::open(path).map_err(|e| err(e.to_string()))?;
-    let reader = reader.with_guessed_format().map_err(|e| err(e.to_string()))?;
-    let img = reader.decode().map_err(|e| err(e.to_string()))?;
-    Ok(img.into_rgb8())
+    let data = std::fs::read(path).map_err(|e| err(e.to_string()))?;
+    decode_rgb(&data).map_err(err)
 }
 
 /// Decodes an image and keeps, per pixel, its brightest channel.
@@ -131,5 +153,46 @@ mod tests {
         let empty = dir.join("empty");
         std::fs::create_dir_all(&empty).unwrap();
         assert!(matches!(list_images(&empty), Err(ImageIoError::Empty { .. })));
+    }
+
+    fn encoded(format: image::ImageFormat) -> Vec<u8> {
+        let img = RgbImage::from_fn(64, 48, |x, y| image::Rgb([(x * 4) as u8, (y * 5) as u8, 90]));
+        let mut out = std::io::Cursor::new(Vec::new());
+        img.write_to(&mut out, format).unwrap();
+        out.into_inner()
+    }
+
+    #[test]
+    fn truncated_and_foreign_data_are_errors() {
+        let jpeg = encoded(image::ImageFormat::Jpeg);
+        assert!(decode_rgb(&jpeg).is_ok() && jpeg_is_complete(&jpeg));
+        let mut trailer = jpeg.clone();
+        trailer.extend(b"camera trailer");
+        assert!(decode_rgb(&trailer).is_ok(), "data after the end marker is allowed");
+        for cut in [jpeg.len() / 2, jpeg.len() - 2] {
+            let e = decode_rgb(&jpeg[..cut]).unwrap_err();
+            assert!(e.contains("JPEG data ends early"), "{e}");
+        }
+        let png = encoded(image::ImageFormat::Png);
+        assert!(decode_rgb(&png).is_ok());
+        assert!(decode_rgb(&png[..png.len() / 2]).is_err(), "truncated PNG");
+        let mut bad_crc = png.clone();
+        // The IHDR chunk's CRC sits at bytes 29..33.
+        bad_crc[30] ^= 0xFF;
+        assert!(decode_rgb(&bad_crc).is_err(), "PNG with a bad CRC");
+        assert_eq!(decode_rgb(&[]).unwrap_err(), "empty file (0 bytes)");
+        assert!(decode_rgb(b"just some notes").unwrap_err().contains("not an image"));
+    }
+
+    #[test]
+    fn errors_name_the_file() {
+        let dir = std::env::temp_dir().join(format!("deixis-imageio-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("frame3.jpg");
+        let jpeg = encoded(image::ImageFormat::Jpeg);
+        std::fs::write(&p, &jpeg[..jpeg.len() / 3]).unwrap();
+        let e = load_rgb(&p).unwrap_err().to_string();
+        assert!(e.contains("frame3.jpg") && e.contains("ends early"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -185,3 +185,35 @@ fn annotations_export_and_import_as_csv_and_json() {
     assert_eq!(app.doc.as_ref().unwrap().annotation(), &before);
     assert!(errors(&app).contains("no row for configuration \"amb2_o3_r2_li5\""), "{}", errors(&app));
 }
+
+/// In an image folder, a truncated frame is an error naming its file when
+/// shown, a mark on the timeline, and the scan goes on to the other frames.
+#[test]
+fn an_unreadable_image_frame_is_marked_and_the_others_go_on() {
+    let dir = common::temp_dir("unreadable-frame");
+    let frame = deixis::synth::scene::render(&deixis::synth::scene::Scene::sample());
+    for k in 0..4 {
+        frame.save(dir.join(format!("f{k}.jpg"))).unwrap();
+    }
+    let bytes = std::fs::read(dir.join("f2.jpg")).unwrap();
+    std::fs::write(dir.join("f2.jpg"), &bytes[..bytes.len() / 3]).unwrap();
+    let mut app = DeixisApp::on_path(Settings::default(), &dir, 0).unwrap();
+    app.settle(WAIT);
+    let deadline = std::time::Instant::now() + WAIT;
+    while !app.doc.as_ref().unwrap().scan.as_ref().unwrap().done && std::time::Instant::now() < deadline {
+        app.settle(Duration::from_millis(50));
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let scan = app.doc.as_ref().unwrap().scan.as_ref().unwrap();
+    assert!(scan.done, "the scan finishes");
+    assert_eq!(scan.unreadable, [2]);
+    assert!(scan.verdicts[3].is_some(), "the frame after it was scanned");
+    let e = errors(&app);
+    assert!(e.contains("f2.jpg") && e.contains("ends early"), "{e}");
+    app.apply(AppCommand::GoTo(2));
+    assert!(!app.settle(Duration::from_secs(10)), "frame 2 cannot be shown");
+    assert!(errors(&app).contains("f2.jpg"));
+    app.apply(AppCommand::GoTo(3));
+    app.settle(WAIT);
+    assert_eq!(app.doc.as_ref().unwrap().shown.as_ref().unwrap().frame, 3);
+}

@@ -31,6 +31,9 @@ pub struct Scan {
     pub verdicts: Vec<Option<FrameVerdict>>,
     pub done: bool,
     pub error: Option<String>,
+    /// Frames that could not be read (image folders go on past them).
+    pub unreadable: Vec<usize>,
+    images: bool,
     results: Receiver<ScanMsg>,
     cancel: Arc<AtomicBool>,
 }
@@ -38,6 +41,9 @@ pub struct Scan {
 impl Scan {
     pub fn start(recording: Arc<dyn Recording>, analyzer: Analyzer, generation: u64, wake: crate::worker::Wake) -> Self {
         let frames = recording.info().frames;
+        // In an image folder each frame is its own file: one that cannot be
+        // read is marked and the scan goes on. A video that fails has ended.
+        let images = recording.info().backend == crate::recording::Backend::Images;
         let (tx, results) = channel();
         let cancel = Arc::new(AtomicBool::new(false));
         let stop = cancel.clone();
@@ -71,7 +77,7 @@ impl Scan {
                     });
                     FrameVerdict { pointing, array_target, gwr_target: fa.gwr.and_then(|g| g.target), sources_disagree }
                 });
-                let failed = v.is_err();
+                let failed = v.is_err() && !images;
                 if tx.send(ScanMsg::Frame(n, v)).is_err() || failed {
                     wake();
                     return;
@@ -84,7 +90,7 @@ impl Scan {
             wake();
         });
         let error = spawned.err().map(|e| format!("cannot start the timeline scan: {e}"));
-        Self { generation, verdicts: vec![None; frames], done: error.is_some(), error, results, cancel }
+        Self { generation, verdicts: vec![None; frames], done: error.is_some(), error, unreadable: Vec::new(), images, results, cancel }
     }
 
     /// Takes in what arrived; true when something did.
@@ -96,6 +102,12 @@ impl Scan {
                 ScanMsg::Frame(n, Ok(v)) => {
                     if let Some(slot) = self.verdicts.get_mut(n) {
                         *slot = Some(v);
+                    }
+                }
+                ScanMsg::Frame(n, Err(e)) if self.images => {
+                    self.unreadable.push(n);
+                    if self.error.is_none() {
+                        self.error = Some(format!("frame {n} cannot be read (marked on the timeline; the other frames go on): {e}"));
                     }
                 }
                 ScanMsg::Frame(n, Err(e)) => {

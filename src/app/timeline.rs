@@ -90,6 +90,9 @@ fn runs(colors: impl Iterator<Item = Option<Color32>>) -> Vec<Run> {
     out
 }
 
+/// Frames whose file cannot be read.
+const UNREADABLE: egui::Color32 = egui::Color32::from_rgb(230, 30, 30);
+
 /// Frames where the skin source and the landmark source disagree.
 const DISAGREE: egui::Color32 = egui::Color32::from_rgb(255, 120, 60);
 
@@ -115,6 +118,10 @@ fn bands(doc: &Document) -> Vec<(&'static str, Vec<Run>)> {
     });
     if doc.scan.as_ref().is_some_and(|s| s.verdicts.iter().flatten().any(|v| v.sources_disagree.is_some())) {
         out.push(("skin ≠ landmarks", differ));
+    }
+    if let Some(scan) = doc.scan.as_ref().filter(|s| !s.unreadable.is_empty()) {
+        let bad = runs((0..scan.verdicts.len()).map(|f| scan.unreadable.contains(&f).then_some(UNREADABLE)));
+        out.push(("unreadable", bad));
     }
     out
 }

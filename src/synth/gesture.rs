@@ -87,8 +87,32 @@ fn rest_tip(hold_tip: Point) -> Point {
     Point::new(hold_tip.x * 0.6 + 330.0 * 0.4, 150.0)
 }
 
+/// A scenario holds at most this many frames (a day at 100 fps is 8.6 million).
+pub const MAX_FRAMES: usize = 10_000_000;
+/// Coordinates in a scenario stay within ± this many pixels.
+pub const MAX_COORD_PX: f64 = 100_000.0;
+
+impl Look {
+    /// Every number finite and in its range; the message names the field.
+    pub fn validate(&self) -> Result<(), String> {
+        let check = |ok: bool, field: &str, v: String, range: &str| {
+            if ok {
+                Ok(())
+            } else {
+                Err(format!("look.{field} = {v} is out of range ({range})"))
+            }
+        };
+        let in_range = |v: f64, lo: f64, hi: f64| v.is_finite() && (lo..=hi).contains(&v);
+        check(in_range(self.hand_scale, 0.05, 10.0), "hand_scale", self.hand_scale.to_string(), "0.05–10")?;
+        let g = self.light_gain;
+        check(g.iter().all(|&v| in_range(v as f64, 0.0, 8.0)), "light_gain", format!("{g:?}"), "0–8 each")?;
+        check(in_range(self.noise_sigma as f64, 0.0, 255.0), "noise_sigma", self.noise_sigma.to_string(), "0–255")?;
+        check(in_range(self.tremor_px, 0.0, 100.0), "tremor_px", self.tremor_px.to_string(), "0–100")
+    }
+}
+
 impl Scenario {
-    /// Checks the version and that every gesture fits the recording.
+    /// Checks the version, every number, and that every gesture fits the recording.
     pub fn validate(&self) -> Result<(), String> {
         if self.format != FORMAT {
             return Err(format!("\"format\" must be \"{FORMAT}\""));
@@ -99,7 +123,28 @@ impl Scenario {
         if self.frames == 0 || !(self.fps > 0.0 && self.fps <= 1000.0) {
             return Err("frames must be positive and fps within (0, 1000]".into());
         }
+        if self.frames > MAX_FRAMES {
+            return Err(format!("frames = {} is out of range (1–{MAX_FRAMES})", self.frames));
+        }
+        self.look.validate()?;
+        for (i, c) in self.cubes.iter().enumerate() {
+            let b = &c.bbox;
+            let inside = |v: f64| v.is_finite() && v.abs() <= MAX_COORD_PX;
+            if !([b.x1, b.y1, b.x2, b.y2].into_iter().all(inside) && b.x1 < b.x2 && b.y1 < b.y2) {
+                return Err(format!(
+                    "cubes[{i}].box = {:?} must be finite with x1 < x2 and y1 < y2 (|v| ≤ {MAX_COORD_PX})",
+                    [b.x1, b.y1, b.x2, b.y2]
+                ));
+            }
+        }
         for (i, g) in self.gestures.iter().enumerate() {
+            let finite = |p: Point| p.x.is_finite() && p.y.is_finite() && p.x.abs() <= MAX_COORD_PX && p.y.abs() <= MAX_COORD_PX;
+            if !finite(g.tip) || !finite(g.dir) || g.dir.norm() == 0.0 {
+                return Err(format!("gestures[{i}]: tip and dir must be finite (|v| ≤ {MAX_COORD_PX}) and dir non-zero"));
+            }
+            if g.approach_frames > MAX_FRAMES || g.retract_frames > MAX_FRAMES {
+                return Err(format!("gestures[{i}]: approach_frames and retract_frames must be at most {MAX_FRAMES}"));
+            }
             if g.hold[0] > g.hold[1] || g.hold[1] >= self.frames {
                 return Err(format!("gesture {i}: hold {:?} is not inside frames 0..{}", g.hold, self.frames));
             }
@@ -232,5 +277,29 @@ mod tests {
         let mut s = scenario();
         s.gestures[0].target = Some("blue".into());
         assert!(s.validate().unwrap_err().contains("blue"));
+    }
+
+    #[test]
+    fn hostile_numbers_are_errors_naming_the_field() {
+        type Edit = Box<dyn Fn(&mut Scenario)>;
+        let cases: Vec<(Edit, &str)> = vec![
+            (Box::new(|s| s.look.light_gain = [3e38, 3e38, 3e38]), "look.light_gain"),
+            (Box::new(|s| s.look.light_gain[1] = f32::NAN), "look.light_gain"),
+            (Box::new(|s| s.look.hand_scale = -1.0), "look.hand_scale"),
+            (Box::new(|s| s.look.noise_sigma = f32::INFINITY), "look.noise_sigma"),
+            (Box::new(|s| s.look.tremor_px = f64::NAN), "look.tremor_px"),
+            (Box::new(|s| s.cubes[0].bbox.x2 = s.cubes[0].bbox.x1 - 5.0), "cubes[0].box"),
+            (Box::new(|s| s.cubes[0].bbox.y1 = f64::NAN), "cubes[0].box"),
+            (Box::new(|s| s.gestures[0].dir = Point::new(0.0, 0.0)), "gestures[0]"),
+            (Box::new(|s| s.gestures[0].tip.x = 1e300), "gestures[0]"),
+            (Box::new(|s| s.frames = 0), "frames"),
+            (Box::new(|s| s.frames = MAX_FRAMES + 1), "frames"),
+        ];
+        for (edit, field) in cases {
+            let mut s = scenario();
+            edit(&mut s);
+            let e = s.validate().unwrap_err();
+            assert!(e.contains(field), "{field}: {e}");
+        }
     }
 }

@@ -84,3 +84,30 @@ fn eval_errors_are_clear() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("gone.avi") && o.status.code() == Some(1), "{err}");
 }
+
+/// `--hand-source skin,landmarks,fused` runs the protocol once per source,
+/// writes one report per source and prints the F1 tables side by side.
+#[cfg(feature = "landmarks")]
+#[test]
+fn eval_per_hand_source_side_by_side() {
+    let dir = common::temp_dir("eval-sources");
+    let data = dir.join("data");
+    assert!(deixis(&["synth", "-o", &s(&data), "--only", "amb1_o2_r1"]).status.success());
+    let json = dir.join("r.json");
+    let args =
+        ["eval", &s(&data), "--hand-source", "skin,landmarks,fused", "--epochs", "2", "--insertion-thresholds", "0.9", "--json", &s(&json)];
+    let o = deixis(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("## Hand sources side by side"), "{out}");
+    for name in ["skin", "landmarks", "fused"] {
+        assert!(out.contains(&format!("{name}: array")), "{out}");
+        let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join(format!("r.{name}.json"))).unwrap()).unwrap();
+        assert_eq!(v["params"]["hand"]["source"], name);
+        assert!(v["array"]["table"]["counts"]["a1"].is_object());
+    }
+    assert!(out.lines().any(|l| l.starts_with("| a1 |")) && out.lines().any(|l| l.starts_with("| overall |")), "{out}");
+    let bad = deixis(&["eval", &s(&data), "--hand-source", "skin,paws"]);
+    assert_eq!(bad.status.code(), Some(2), "a usage error");
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("paws"));
+}

@@ -35,6 +35,8 @@ fn eval_writes_json_markdown_and_plots_and_caches_features() {
     ];
     let o = deixis(&args);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("feature cache: 6 files") && err.contains(".deixis-cache"), "the cache's size is reported: {err}");
     let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert_eq!(v["dataset"]["recordings"], 6);
     assert_eq!(v["deixis_version"], env!("CARGO_PKG_VERSION"));

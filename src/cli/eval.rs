@@ -50,6 +50,12 @@ pub struct EvalArgs {
     hand_source: Vec<crate::vision::landmarks::HandSource>,
 }
 
+/// Files and bytes directly in `dir` (0, 0 when it cannot be read).
+fn dir_size(dir: &Path) -> (usize, u64) {
+    let Ok(entries) = std::fs::read_dir(dir) else { return (0, 0) };
+    entries.flatten().filter_map(|e| e.metadata().ok()).filter(|m| m.is_file()).fold((0, 0), |(n, b), m| (n + 1, b + m.len()))
+}
+
 /// Where features are cached: beside the dataset.
 pub fn cache_dir(dataset: &Path) -> PathBuf {
     if dataset.is_dir() {
@@ -138,6 +144,11 @@ fn run_one(
     })
     .map_err(anyhow::Error::msg)?;
     frames.finish_and_clear();
+    if let Some(dir) = &cache {
+        // The cache grows with every parameter set; say how big it is.
+        let (files, bytes) = dir_size(dir);
+        eprintln!("feature cache: {files} files, {:.1} MB in {} (delete it to free the space)", bytes as f64 / 1e6, dir.display());
+    }
     let trainings = bar((grid.insertion_thresholds.len() * grid.folds) as u64, "trainings");
     let report = crate::eval::evaluate(&recs, crate::dataset::summarize(&entries), &analyzer, method, &grid, &|| trainings.inc(1))
         .map_err(anyhow::Error::msg)?;

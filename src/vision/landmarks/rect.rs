@@ -137,7 +137,7 @@ mod tests {
         assert_eq!(r.frame_from_unit(0.0, 0.0), Point::new(40.0, 35.0));
         assert_eq!(r.frame_from_unit(1.0, 1.0), Point::new(60.0, 45.0));
         let q = RotatedRect { rotation_rad: std::f64::consts::FRAC_PI_2, ..r };
-        // A quarter turn clockwise on screen: the rectangle's top edge points down the frame... its +u axis is +y.
+        // A quarter turn clockwise on screen: the rectangle's +u axis runs down the frame (+y).
         let p = q.frame_from_unit(1.0, 0.5);
         assert!((p.x - 50.0).abs() < 1e-9 && (p.y - 50.0).abs() < 1e-9, "{p:?}");
     }

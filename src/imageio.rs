@@ -46,6 +46,15 @@ pub fn decode_rgb(data: &[u8]) -> Result<RgbImage, String> {
     Ok(img.into_rgb8())
 }
 
+/// An image's size from its header, without decoding; an empty file says so.
+pub fn header_size(path: &Path) -> Result<(u32, u32), ImageIoError> {
+    let err = |reason: String| ImageIoError::Decode { path: path.display().to_string(), reason };
+    if std::fs::metadata(path).map_err(|e| err(e.to_string()))?.len() == 0 {
+        return Err(err("empty file (0 bytes)".into()));
+    }
+    image::image_dimensions(path).map_err(|e| err(e.to_string()))
+}
+
 /// Decodes an image file as 8-bit RGB (see [`decode_rgb`]); errors name the file.
 pub fn load_rgb(path: &Path) -> Result<RgbImage, ImageIoError> {
     let err = |reason: String| ImageIoError::Decode { path: path.display().to_string(), reason };

@@ -152,7 +152,11 @@ impl AnnotationDoc {
                 return Err(format!("objects[{i}]: unknown colour {:?} (known: {})", o.color, colors.join(", ")));
             }
             let b = &o.bbox;
-            if !b.is_finite() || b.x1 < 0.0 || b.y1 < 0.0 || b.x2 > w || b.y2 > h || b.x1 >= b.x2 || b.y1 >= b.y2 {
+            if b.is_finite() && (b.x1 >= b.x2 || b.y1 >= b.y2) {
+                let why = "is inverted or empty (need x1 < x2 and y1 < y2)";
+                return Err(format!("objects[{i}] ({}): box {:?} {why}", o.color, <[f64; 4]>::from(*b)));
+            }
+            if !b.is_finite() || b.x1 < 0.0 || b.y1 < 0.0 || b.x2 > w || b.y2 > h {
                 return Err(format!("objects[{i}] ({}): box {:?} is not inside the {}×{} frame", o.color, <[f64; 4]>::from(*b), w, h));
             }
             if self.objects[..i].iter().any(|p| p.color == o.color) {

@@ -24,9 +24,7 @@ impl ImageFolder {
     }
 
     pub fn from_files(files: Vec<PathBuf>, source: &str) -> Result<Self, RecordingError> {
-        let dims = |p: &Path| {
-            image::image_dimensions(p).map_err(|e| ImageIoError::Decode { path: p.display().to_string(), reason: e.to_string() })
-        };
+        let dims = crate::imageio::header_size;
         let first = files.first().ok_or_else(|| ImageIoError::Empty { path: source.to_string() })?;
         let (w, h) = dims(first)?;
         for f in &files[1..] {

@@ -39,6 +39,7 @@ fn broken_images_are_errors_naming_the_file() {
     };
     let o = deixis(&["analyze", &s(&cut(&jpg, "frame3.jpg"))]);
     fails_with(&o, &["frame3.jpg", "JPEG data ends early"]);
+    assert!(o.stdout.is_empty(), "nothing printed for a frame that cannot be read: {}", String::from_utf8_lossy(&o.stdout));
     let o = deixis(&["analyze", &s(&cut(&png, "half.png"))]);
     fails_with(&o, &["half.png"]);
     let zero = dir.join("zero.png");

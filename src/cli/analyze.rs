@@ -157,12 +157,9 @@ pub fn run(a: AnalyzeArgs) -> anyhow::Result<()> {
         super::prepared_analyzer(load_params(a.params.as_deref())?, super::load_skin_model(a.skin.as_ref())?, a.hand_source)?.with_gwr(gwr);
     // Open everything first: a bad path fails before any output.
     let recordings = a.paths.iter().map(|p| recording::open(p)).collect::<Result<Vec<_>, _>>()?;
-    if !a.json {
-        println!(
-            "{:<20} {:>5} {:>20} {:>16} {:>5} {:>6} {:>8} {:>6}",
-            "source", "frame", "hand [x,y,w,h]", "fingertip", "point", "α°", "target", "φ"
-        );
-    }
+    // The table's header comes with its first row, so a first frame that
+    // cannot be read leaves stdout empty.
+    let mut header_due = !a.json;
     for rec in &recordings {
         let info = rec.info();
         let range = match &a.frames {
@@ -180,11 +177,21 @@ pub fn run(a: AnalyzeArgs) -> anyhow::Result<()> {
             if a.json {
                 println!("{}", serde_json::to_string(&out)?);
             } else {
+                if std::mem::take(&mut header_due) {
+                    print_header();
+                }
                 print_row(&out);
             }
         }
     }
     Ok(())
+}
+
+fn print_header() {
+    println!(
+        "{:<20} {:>5} {:>20} {:>16} {:>5} {:>6} {:>8} {:>6}",
+        "source", "frame", "hand [x,y,w,h]", "fingertip", "point", "α°", "target", "φ"
+    );
 }
 
 fn print_row(r: &FrameRecord) {

@@ -454,15 +454,14 @@ impl Analyzer {
         let objects = pick_objects(&kept, &p.objects.colors, &skin_clean, p.objects.max_hand_overlap);
         times.objects_ms += ms_since(t);
 
+        // `fused` where the models ran and missed the hand uses the skin's
+        // hands; a landmark source whose models could not run has none.
+        let skin_hands = source == HandSource::Skin || (source == HandSource::Fused && landmarks.is_empty() && landmark_error.is_none());
         let hands: Vec<HandAnalysis> = match source {
-            HandSource::Skin => hands.into_iter().map(|h| self.analyze_hand(h, &skin_clean, &mut times)).collect(),
-            HandSource::Landmarks => landmarks.iter().map(|l| landmark_hand(l, &p.landmarks, width, height)).collect(),
-            // No landmarks (the models missed the hand): the skin's hands.
-            HandSource::Fused if landmarks.is_empty() => hands.into_iter().map(|h| self.analyze_hand(h, &skin_clean, &mut times)).collect(),
+            _ if skin_hands => hands.into_iter().map(|h| self.analyze_hand(h, &skin_clean, &mut times)).collect(),
             HandSource::Fused => landmarks.iter().map(|l| self.fused(l, &skin_clean, &mut times, width, height)).collect(),
+            _ => landmarks.iter().map(|l| landmark_hand(l, &p.landmarks, width, height)).collect(),
         };
-        // A landmark source that could not run keeps the skin's hands.
-        let hands = if source.uses_landmarks() && landmark_error.is_some() { Vec::new() } else { hands };
         let hand = hands.iter().find(|h| h.pointing).or(hands.first()).cloned();
         let t = Instant::now();
         let array = hand.as_ref().filter(|h| h.pointing).and_then(|h| {

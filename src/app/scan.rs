@@ -52,14 +52,13 @@ impl Scan {
             // A failure shows on every frame (`landmark_error`).
             let _ = analyzer.ensure_hand_models();
             // The paper's skin source beside a landmark one, for the disagreement band.
-            let skin_only = analyzer.params().hand.source.uses_landmarks().then(|| {
+            let mut skin_only = analyzer.params().hand.source.uses_landmarks().then(|| {
                 let mut p = analyzer.params().clone();
                 p.hand.source = crate::vision::landmarks::HandSource::Skin;
                 let mut a = analyzer.clone();
                 a.set_params(p);
                 (a, Tracker::new())
             });
-            let mut skin_only = skin_only;
             let mut tracker = Tracker::new();
             let mut seen = 0;
             for (n, img) in recording.frames(0..frames) {

@@ -5,6 +5,7 @@
 
 use super::HandAnalysis;
 use crate::geometry::{polygon_area, Point};
+use crate::vision::contour::contour_centroid;
 use crate::vision::features::{alpha_deg, HandFeatures, Line};
 use crate::vision::fingertip::FingertipCluster;
 use crate::vision::hand::Hand;
@@ -18,17 +19,6 @@ pub const FUSED_TIP_MAX_PX: f64 = 20.0;
 /// In `fused`, skin belongs to a hand within this distance of its landmarks' hull
 /// (fingers are wider than the landmark line; the tip lies beyond landmark 8).
 pub const FUSED_HULL_MARGIN_PX: u32 = 24;
-
-fn polygon_centroid(poly: &[Point]) -> Option<Point> {
-    let (mut a, mut cx, mut cy) = (0.0, 0.0, 0.0);
-    for (p, q) in poly.iter().zip(poly.iter().cycle().skip(1)) {
-        let c = p.cross(*q);
-        a += c;
-        cx += (p.x + q.x) * c;
-        cy += (p.y + q.y) * c;
-    }
-    (a.abs() > 1e-9).then(|| Point::new(cx / (3.0 * a), cy / (3.0 * a)))
-}
 
 /// The landmarks' outline: their hull with the extended fingertip.
 pub fn outline(lm: &HandLandmarks, p: &LandmarkParams) -> Vec<Point> {
@@ -59,7 +49,7 @@ fn tip_cluster(lm: &HandLandmarks, tip: Point) -> FingertipCluster {
 /// The hand as the landmarks alone describe it.
 pub fn landmark_hand(lm: &HandLandmarks, p: &LandmarkParams, width: u32, height: u32) -> HandAnalysis {
     let contour = outline(lm, p);
-    let centroid = polygon_centroid(&contour).unwrap_or(lm.landmarks[0].point());
+    let centroid = contour_centroid(&contour).map_or(lm.landmarks[0].point(), |(_, c)| c);
     let tip = extended_tip(&lm.landmarks, p.tip_extension);
     let bends = finger_bends_deg(&lm.landmarks);
     let hull = (0..contour.len()).collect();

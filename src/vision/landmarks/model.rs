@@ -109,7 +109,7 @@ fn elements(shape: &[usize]) -> usize {
 impl HandModels {
     /// The lite models built into the binary.
     pub fn bundled() -> Result<Self, ModelError> {
-        Self::from_bytes(BUNDLED_PALM, BUNDLED_PALM_NAME, BUNDLED_HAND, BUNDLED_HAND_NAME)
+        Self::for_paths(None, None)
     }
 
     /// Where the palm and the hand model came from.
@@ -125,27 +125,21 @@ impl HandModels {
 
     /// Models from files (e.g. the `full` variants from the same wheel).
     pub fn load(palm: &Path, hand: &Path) -> Result<Self, ModelError> {
-        let read =
-            |p: &Path| std::fs::read(p).map_err(|e| ModelError { file: p.display().to_string(), reason: format!("cannot read: {e}") });
-        Self::from_bytes(&read(palm)?, &palm.display().to_string(), &read(hand)?, &hand.display().to_string())
+        Self::for_paths(Some(&palm.to_path_buf()), Some(&hand.to_path_buf()))
     }
 
-    /// The bundled models, or the files the parameters name.
+    /// The files the parameters name, the built-in model where they name none.
     pub fn for_paths(palm: Option<&PathBuf>, hand: Option<&PathBuf>) -> Result<Self, ModelError> {
-        match (palm, hand) {
-            (None, None) => Self::bundled(),
-            (p, h) => {
-                let read = |p: Option<&PathBuf>, bundled: &'static [u8], name: &str| match p {
-                    None => Ok((bundled.to_vec(), name.to_string())),
-                    Some(p) => std::fs::read(p)
-                        .map(|b| (b, p.display().to_string()))
-                        .map_err(|e| ModelError { file: p.display().to_string(), reason: format!("cannot read: {e}") }),
-                };
-                let (pb, pn) = read(p, BUNDLED_PALM, BUNDLED_PALM_NAME)?;
-                let (hb, hn) = read(h, BUNDLED_HAND, BUNDLED_HAND_NAME)?;
-                Self::from_bytes(&pb, &pn, &hb, &hn)
-            }
-        }
+        use std::borrow::Cow;
+        let read = |p: Option<&PathBuf>, bundled: &'static [u8], name: &str| match p {
+            None => Ok((Cow::Borrowed(bundled), name.to_string())),
+            Some(p) => std::fs::read(p)
+                .map(|b| (Cow::Owned(b), p.display().to_string()))
+                .map_err(|e| ModelError { file: p.display().to_string(), reason: format!("cannot read: {e}") }),
+        };
+        let (pb, pn) = read(palm, BUNDLED_PALM, BUNDLED_PALM_NAME)?;
+        let (hb, hn) = read(hand, BUNDLED_HAND, BUNDLED_HAND_NAME)?;
+        Self::from_bytes(&pb, &pn, &hb, &hn)
     }
 
     fn from_bytes(palm: &[u8], palm_name: &str, hand: &[u8], hand_name: &str) -> Result<Self, ModelError> {

@@ -113,15 +113,19 @@ fn bands(doc: &Document) -> Vec<(&'static str, Vec<Run>)> {
     if doc.shown.as_ref().is_some_and(|s| s.analysis.gwr.is_some()) || !gwr.is_empty() {
         out.push(("GWR", gwr));
     }
-    let differ = doc.scan.as_ref().map_or_else(Vec::new, |scan| {
-        runs(scan.verdicts.iter().map(|v| v.as_ref().and_then(|v| v.sources_disagree).filter(|&d| d).map(|_| DISAGREE)))
-    });
-    if doc.scan.as_ref().is_some_and(|s| s.verdicts.iter().flatten().any(|v| v.sources_disagree.is_some())) {
+    let Some(scan) = doc.scan.as_ref() else { return out };
+    if scan.verdicts.iter().flatten().any(|v| v.sources_disagree.is_some()) {
+        let differ = runs(scan.verdicts.iter().map(|v| v.as_ref().and_then(|v| v.sources_disagree).filter(|&d| d).map(|_| DISAGREE)));
         out.push(("skin ≠ landmarks", differ));
     }
-    if let Some(scan) = doc.scan.as_ref().filter(|s| !s.unreadable.is_empty()) {
-        let bad = runs((0..scan.verdicts.len()).map(|f| scan.unreadable.contains(&f).then_some(UNREADABLE)));
-        out.push(("unreadable", bad));
+    if !scan.unreadable.is_empty() {
+        let mut bad = vec![None; scan.verdicts.len()];
+        for &f in &scan.unreadable {
+            if let Some(b) = bad.get_mut(f) {
+                *b = Some(UNREADABLE);
+            }
+        }
+        out.push(("unreadable", runs(bad.into_iter())));
     }
     out
 }

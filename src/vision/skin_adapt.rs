@@ -191,8 +191,8 @@ pub fn refit_table_seeded(
         let half: Vec<crate::geometry::Point> = h.iter().map(|q| q.scale(1.0 / STEP as f64)).collect();
         inside.fill_convex_polygon(&half);
     }
-    let core = if p.core_erode_px > 0 { inside.erode(kernel(p.core_erode_px), kernel(p.core_erode_px)) } else { inside.clone() };
     let background = inside.dilate(kernel(p.background_gap_px), kernel(p.background_gap_px)).inverted();
+    let core = if p.core_erode_px > 0 { inside.erode(kernel(p.core_erode_px), kernel(p.core_erode_px)) } else { inside };
     let frame_only = RefitParams { prior_weight: 0.0, ..p.clone() };
     table_from_masks(&s, ratios, &core, &background, theta, &frame_only)
 }

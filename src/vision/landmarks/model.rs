@@ -170,7 +170,8 @@ impl HandModels {
 
     fn run(plan: &Runner, input: Vec<f32>, side: usize, name: &str) -> Result<TVec<TValue>, ModelError> {
         let err = |e: anyhow::Error| ModelError { file: name.to_string(), reason: format!("inference failed: {e:#}") };
-        let t = Tensor::from_shape(&[1, side, side, 3], &input).map_err(err)?;
+        // The crop becomes the input tensor without a copy.
+        let t: Tensor = tract_ndarray::Array4::from_shape_vec((1, side, side, 3), input).map_err(|e| err(e.into()))?.into();
         plan.run(tvec!(t.into_tvalue())).map_err(err)
     }
 

@@ -34,11 +34,19 @@ pub enum Opened {
     },
 }
 
-/// The built-in sample: a re-enacted a4 configuration (three cubes),
-/// rendered on the fly.
+/// The built-in sample: a re-enacted a4 configuration (three cubes) under
+/// the recorded light, rendered on the fly (photographic; the default skin
+/// model needs no cast removed).
 pub fn sample() -> OpenedRecording {
     let mut all = paper_dataset(1);
-    let i = all.iter().position(|r| r.annotation.ambiguity_class == AmbiguityClass::A4 && r.annotation.objects.len() == 3).unwrap_or(0);
+    let i = all
+        .iter()
+        .position(|r| {
+            r.annotation.ambiguity_class == AmbiguityClass::A4
+                && r.annotation.objects.len() == 3
+                && (5600.0..=7600.0).contains(&r.scenario.camera.kelvin)
+        })
+        .unwrap_or(0);
     let r = all.swap_remove(i);
     let title = format!("built-in sample ({})", r.annotation.configuration);
     OpenedRecording {

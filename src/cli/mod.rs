@@ -8,6 +8,7 @@ mod eval;
 mod gwr;
 mod skin;
 mod synth;
+mod synth_assets;
 mod view;
 
 use std::path::PathBuf;

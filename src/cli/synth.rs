@@ -10,8 +10,9 @@ use rayon::prelude::*;
 use crate::annotation::csv_io::import_csv;
 use crate::annotation::doc::sidecar_path;
 use crate::fsutil::write_atomic;
+use crate::synth::gesture::Style;
 use crate::synth::reenact::{csv_dataset, edge_cases, paper_dataset, Recorded};
-use crate::synth::scene::render;
+use crate::synth::render::Renderer;
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
 pub enum Format {
@@ -25,8 +26,9 @@ pub enum Format {
 
 #[derive(Args, Debug)]
 pub struct SynthArgs {
-    #[arg(short, long)]
-    output: PathBuf,
+    /// The dataset folder to write (or, with --build-assets, the assets folder).
+    #[arg(short, long, required_unless_present = "realism")]
+    output: Option<PathBuf>,
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Use the exact boxes and intervals of the authors' table instead of the paper's rules.
@@ -40,9 +42,61 @@ pub struct SynthArgs {
     /// Only recordings whose name starts with this.
     #[arg(long)]
     only: Option<String>,
+    /// How frames look: `photo` (composited from the real frames) or `flat` (drawn shapes).
+    #[arg(long, value_enum, default_value = "photo")]
+    style: StyleArg,
+    /// Build the photographic assets from a folder with `images/` and `masks/`
+    /// (the authors' `datasets/nico/skin`) into --output, instead of a dataset.
+    #[arg(long, value_name = "REAL_DIR", conflicts_with_all = ["layouts", "realism"])]
+    build_assets: Option<PathBuf>,
+    /// Measure how close rendered frames are to the real frames in this folder
+    /// (colour histograms; hand features against the authors' GWR), instead of writing.
+    #[arg(long, value_name = "DIR_OF_REAL_FRAMES")]
+    realism: Option<PathBuf>,
+    /// Rendered frames the realism measure samples (seeded by --seed).
+    #[arg(long, default_value_t = 48)]
+    sample: usize,
+    /// Print the realism report as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum StyleArg {
+    Photo,
+    Flat,
+}
+
+impl From<StyleArg> for Style {
+    fn from(s: StyleArg) -> Style {
+        match s {
+            StyleArg::Photo => Style::Photo,
+            StyleArg::Flat => Style::Flat,
+        }
+    }
 }
 
 pub fn run(a: SynthArgs) -> anyhow::Result<()> {
+    if let Some(real) = &a.build_assets {
+        let out = a.output.as_ref().ok_or_else(|| anyhow::anyhow!("--build-assets needs --output DIR"))?;
+        return super::synth_assets::build_assets(real, out);
+    }
+    let recs = recordings(&a)?;
+    if let Some(real) = &a.realism {
+        return super::synth_assets::realism(real, &recs, a.sample, a.seed, a.json);
+    }
+    let output = a.output.as_ref().ok_or_else(|| anyhow::anyhow!("--output DIR is needed"))?;
+    std::fs::create_dir_all(output).map_err(|e| anyhow::anyhow!("{}: cannot create: {e}", output.display()))?;
+    for r in &recs {
+        let path = write_recording(r, output, a.format)?;
+        r.annotation.save(&sidecar_path(&path))?;
+    }
+    eprintln!("wrote {} recordings to {}", recs.len(), output.display());
+    Ok(())
+}
+
+/// The recordings the arguments ask for, in the chosen style.
+fn recordings(a: &SynthArgs) -> anyhow::Result<Vec<Recorded>> {
     let mut recs = match &a.layouts {
         Some(csv) => {
             let text = std::fs::read_to_string(csv).map_err(|e| anyhow::anyhow!("{}: cannot read: {e}", csv.display()))?;
@@ -57,13 +111,10 @@ pub fn run(a: SynthArgs) -> anyhow::Result<()> {
         recs.retain(|r| r.scenario.name.starts_with(prefix.as_str()));
         anyhow::ensure!(!recs.is_empty(), "--only {prefix:?}: no recording has a name starting so");
     }
-    std::fs::create_dir_all(&a.output).map_err(|e| anyhow::anyhow!("{}: cannot create: {e}", a.output.display()))?;
-    for r in &recs {
-        let path = write_recording(r, &a.output, a.format)?;
-        r.annotation.save(&sidecar_path(&path))?;
+    for r in &mut recs {
+        r.scenario.style = a.style.into();
     }
-    eprintln!("wrote {} recordings to {}", recs.len(), a.output.display());
-    Ok(())
+    Ok(recs)
 }
 
 fn write_recording(r: &Recorded, dir: &Path, format: Format) -> anyhow::Result<PathBuf> {
@@ -79,9 +130,11 @@ fn write_recording(r: &Recorded, dir: &Path, format: Format) -> anyhow::Result<P
             // Render into a hidden folder, then rename: never half a recording.
             let (tmp, path) = (dir.join(format!(".{name}.partial")), dir.join(name));
             std::fs::create_dir_all(&tmp)?;
-            (0..r.scenario.frames)
-                .into_par_iter()
-                .try_for_each(|n| render(&r.scenario.scene_at(n)).save(tmp.join(format!("frame{n:04}.png"))))?;
+            let renderer = Renderer::new(r.scenario.clone());
+            (0..r.scenario.frames).into_par_iter().try_for_each(|n| -> anyhow::Result<()> {
+                renderer.frame(n).map_err(anyhow::Error::msg)?.save(tmp.join(format!("frame{n:04}.png")))?;
+                Ok(())
+            })?;
             if path.exists() {
                 std::fs::remove_dir_all(&path)?;
             }
@@ -108,8 +161,10 @@ fn write_video(r: &Recorded, dir: &Path) -> anyhow::Result<PathBuf> {
             _ => anyhow::anyhow!("cannot run ffmpeg: {e}"),
         })?;
     let mut stdin = child.stdin.take().ok_or_else(|| anyhow::anyhow!("ffmpeg has no input pipe"))?;
+    let renderer = Renderer::new(r.scenario.clone());
     for chunk in (0..r.scenario.frames).collect::<Vec<_>>().chunks(8) {
-        let frames: Vec<image::RgbImage> = chunk.par_iter().map(|&n| render(&r.scenario.scene_at(n))).collect();
+        let frames: Vec<image::RgbImage> =
+            chunk.par_iter().map(|&n| renderer.frame(n).map_err(anyhow::Error::msg)).collect::<anyhow::Result<_>>()?;
         for f in frames {
             stdin.write_all(f.as_raw())?;
         }

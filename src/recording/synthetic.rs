@@ -6,6 +6,7 @@ use std::sync::Arc;
 
 use super::{Backend, FrameCache, FrameResult, Recording, RecordingError, RecordingInfo};
 use crate::synth::gesture::Scenario;
+use crate::synth::render::Renderer;
 
 pub fn is_scenario_path(p: &Path) -> bool {
     p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.ends_with(".scenario.json"))
@@ -13,11 +14,10 @@ pub fn is_scenario_path(p: &Path) -> bool {
 
 pub struct SyntheticRecording {
     source: String,
-    scenario: Scenario,
+    /// Holds the scenario and the still part of every frame, made on first use.
+    renderer: Renderer,
     info: RecordingInfo,
     cache: FrameCache,
-    /// The still part of every frame, rendered on first use.
-    background: std::sync::OnceLock<image::RgbImage>,
 }
 
 impl SyntheticRecording {
@@ -29,7 +29,7 @@ impl SyntheticRecording {
             height: crate::synth::scene::FRAME_HEIGHT,
             backend: Backend::Synthetic,
         };
-        Self { source: source.to_string(), scenario, info, cache: FrameCache::new(8), background: std::sync::OnceLock::new() }
+        Self { source: source.to_string(), renderer: Renderer::new(scenario), info, cache: FrameCache::new(8) }
     }
 
     pub fn open(path: &Path) -> Result<Self, RecordingError> {
@@ -38,7 +38,7 @@ impl SyntheticRecording {
     }
 
     pub fn scenario(&self) -> &Scenario {
-        &self.scenario
+        self.renderer.scenario()
     }
 }
 
@@ -58,9 +58,8 @@ impl Recording for SyntheticRecording {
         if let Some(img) = self.cache.get(n) {
             return Ok(img);
         }
-        let scene = self.scenario.scene_at(n);
-        let background = self.background.get_or_init(|| crate::synth::scene::render_background(&scene));
-        let img = Arc::new(crate::synth::scene::render_over(background, &scene));
+        let img = self.renderer.frame(n).map_err(|reason| RecordingError::Other { path: self.source.clone(), reason })?;
+        let img = Arc::new(img);
         self.cache.put(n, img.clone());
         Ok(img)
     }

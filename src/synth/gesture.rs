@@ -59,6 +59,70 @@ pub struct Look {
     pub tremor_px: f64,
 }
 
+/// How frames are made.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Style {
+    /// Composited from plates and sprites of the authors' real frames.
+    #[default]
+    Photo,
+    /// Drawn from shapes: uniform curtain and table, a cartoon hand.
+    Flat,
+}
+
+/// The light and camera of a photographic recording.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Camera {
+    /// The real frame whose plate, person and hand this recording shows.
+    pub plate: usize,
+    /// Colour temperature of the light the camera was not balanced for
+    /// (6504 = as recorded; lower is warmer).
+    pub kelvin: f64,
+    /// Linear exposure factor.
+    pub exposure: f64,
+    /// Exposure drift: relative amplitude of a slow sine, and its period.
+    pub drift: f64,
+    pub drift_period_frames: f64,
+    /// Sensor noise added to the (already noisy) real pixels, in levels.
+    pub noise_sigma: f32,
+    /// Motion blur while the hand moves.
+    pub motion_blur: bool,
+}
+
+impl Default for Camera {
+    fn default() -> Self {
+        Camera { plate: 0, kelvin: 6504.0, exposure: 1.0, drift: 0.0, drift_period_frames: 300.0, noise_sigma: 0.0, motion_blur: true }
+    }
+}
+
+impl Camera {
+    /// Every number finite and in its range; the message names the field.
+    pub fn validate(&self) -> Result<(), String> {
+        let in_range = |v: f64, lo: f64, hi: f64| v.is_finite() && (lo..=hi).contains(&v);
+        let fail = |field: &str, v: String, range: &str| Err(format!("camera.{field} = {v} is out of range ({range})"));
+        if self.plate >= super::photo::PLATES {
+            return fail("plate", self.plate.to_string(), &format!("0–{}", super::photo::PLATES - 1));
+        }
+        if !in_range(self.kelvin, 1667.0, 25_000.0) {
+            return fail("kelvin", self.kelvin.to_string(), "1667–25000");
+        }
+        if !in_range(self.exposure, 0.1, 4.0) {
+            return fail("exposure", self.exposure.to_string(), "0.1–4");
+        }
+        if !in_range(self.drift, 0.0, 0.5) {
+            return fail("drift", self.drift.to_string(), "0–0.5");
+        }
+        if !in_range(self.drift_period_frames, 1.0, 1e7) {
+            return fail("drift_period_frames", self.drift_period_frames.to_string(), "1–1e7");
+        }
+        if !in_range(self.noise_sigma as f64, 0.0, 50.0) {
+            return fail("noise_sigma", self.noise_sigma.to_string(), "0–50");
+        }
+        Ok(())
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
@@ -68,9 +132,25 @@ pub struct Scenario {
     pub seed: u64,
     pub frames: usize,
     pub fps: f64,
+    /// `photo` when absent.
+    #[serde(default)]
+    pub style: Style,
+    /// The photographic style's light and camera (defaults: as recorded).
+    #[serde(default)]
+    pub camera: Camera,
     pub cubes: Vec<Cube>,
     pub look: Look,
     pub gestures: Vec<Gesture>,
+}
+
+/// Where a gesture's hand is in one frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HandAt {
+    /// Index into `Scenario::gestures`.
+    pub gesture: usize,
+    pub pose: HandPose,
+    /// 0 → 1 on the way in, 1 while holding, 1 → 0 on the way out.
+    pub progress: f64,
 }
 
 fn smoothstep(t: f64) -> f64 {
@@ -127,6 +207,7 @@ impl Scenario {
             return Err(format!("frames = {} is out of range (1–{MAX_FRAMES})", self.frames));
         }
         self.look.validate()?;
+        self.camera.validate()?;
         for (i, c) in self.cubes.iter().enumerate() {
             let b = &c.bbox;
             let inside = |v: f64| v.is_finite() && v.abs() <= MAX_COORD_PX;
@@ -171,7 +252,7 @@ impl Scenario {
         Scene {
             skin_rgb: self.look.skin_rgb,
             sleeve_rgb: self.look.sleeve_rgb,
-            hand: self.gestures.iter().find_map(|g| self.pose(g, n)),
+            hand: self.hand_at(n).map(|h| h.pose),
             other_hands: Vec::new(),
             cubes: self.cubes.clone(),
             light_gain: self.look.light_gain,
@@ -180,8 +261,13 @@ impl Scenario {
         }
     }
 
-    /// The hand of gesture `g` at frame `n`, if `g` is under way.
-    fn pose(&self, g: &Gesture, n: usize) -> Option<HandPose> {
+    /// The hand at frame `n`: the first gesture under way.
+    pub fn hand_at(&self, n: usize) -> Option<HandAt> {
+        self.gestures.iter().enumerate().find_map(|(i, g)| self.pose(g, n).map(|(pose, progress)| HandAt { gesture: i, pose, progress }))
+    }
+
+    /// The hand of gesture `g` at frame `n` and its progress, if `g` is under way.
+    fn pose(&self, g: &Gesture, n: usize) -> Option<(HandPose, f64)> {
         let start = g.hold[0].saturating_sub(g.approach_frames);
         let end = g.hold[1] + g.retract_frames;
         if n < start || n > end {
@@ -206,7 +292,7 @@ impl Scenario {
         if g.kind == GestureKind::Wave {
             tip.x += 60.0 * (n as f64 * 0.35).sin() * t;
         }
-        Some(HandPose { tip, dir: g.dir, scale: self.look.hand_scale, shape })
+        Some((HandPose { tip, dir: g.dir, scale: self.look.hand_scale, shape }, t))
     }
 
     /// The frames in which a hand points at something (`Point` holds).
@@ -232,6 +318,8 @@ mod tests {
             seed: 1,
             frames: 100,
             fps: 30.0,
+            style: Style::Photo,
+            camera: Camera::default(),
             cubes: vec![Cube { color: "red".into(), rgb: [200, 40, 30], bbox: BoxPx::new(300.0, 500.0, 390.0, 600.0) }],
             look: Look {
                 skin_rgb: [220, 160, 130],

@@ -4,5 +4,8 @@
 pub mod gesture;
 pub mod layout;
 pub mod light;
+pub mod photo;
+pub mod realism;
 pub mod reenact;
+pub mod render;
 pub mod scene;

@@ -2,7 +2,7 @@
 //! the paper's rules or from the authors' table, plus edge-case and noise
 //! recordings without a target.
 
-use super::gesture::{Gesture, GestureKind, Look, Scenario, FORMAT, VERSION};
+use super::gesture::{Camera, Gesture, GestureKind, Look, Scenario, Style, FORMAT, VERSION};
 use super::layout::{paper_layouts, Layout};
 use super::scene::Cube;
 use crate::annotation::{AmbiguityClass, AnnotatedObject, AnnotationDoc, Interval, RecordingKind};
@@ -53,6 +53,33 @@ fn look(rng: &mut Rng, class: AmbiguityClass) -> Look {
     }
 }
 
+/// The camera is drawn from its own stream, so that adding it left every
+/// other draw of a recording (layout, timing, look) as it was.
+const CAMERA_STREAM: u64 = 0x00CA_3E0A;
+
+/// The light and camera of one photographic recording.
+///
+/// - plate: one of the real frames' scenes, person and hand;
+/// - exposure: around the set's mean, with the spread measured between the
+///   real frames (`photo.json`), and drifting by as much over a few seconds;
+/// - cast: along the colour-temperature locus; mostly near the recorded
+///   balance, sometimes warm (3000–4200 K, skin turning orange-yellow),
+///   more often in a4 recordings, where the paper reports the yellow cast.
+fn camera(rng: &mut Rng, class: AmbiguityClass) -> Camera {
+    let (exposure_sd, noise) = super::photo::assets::bundled_measurements();
+    let cast_share = if class == AmbiguityClass::A4 { 0.35 } else { 0.1 };
+    let kelvin = if rng.uniform() < cast_share { rng.range(3000.0, 4200.0) } else { rng.range(5600.0, 7600.0) };
+    Camera {
+        plate: rng.below(super::photo::PLATES),
+        kelvin: kelvin.round(),
+        exposure: (1.0 + exposure_sd * rng.normal().clamp(-2.0, 2.0) * 1.0).clamp(0.5, 1.5),
+        drift: exposure_sd,
+        drift_period_frames: rng.range(150.0, 450.0).round(),
+        noise_sigma: (noise * 0.5) as f32,
+        motion_blur: true,
+    }
+}
+
 /// Where the fingertip holds when pointing at `b`: above it, aimed near its
 /// centre with the imprecision of a person pointing (a few pixels off the
 /// centre and a few degrees off the line).
@@ -79,6 +106,7 @@ pub fn pointing_scenario(
 ) -> Scenario {
     let mut rng = Rng::new(seed);
     let look = look(&mut rng, class);
+    let camera = camera(&mut Rng::new(seed ^ CAMERA_STREAM), class);
     let mut prev_end = 0usize;
     let gestures = intervals
         .iter()
@@ -112,6 +140,8 @@ pub fn pointing_scenario(
         seed,
         frames,
         fps: FPS,
+        style: Style::Photo,
+        camera,
         cubes: cubes_of(objects),
         look,
         gestures,
@@ -221,6 +251,8 @@ pub fn edge_cases(seed: u64) -> Vec<Recorded> {
                 seed: s,
                 frames: hold[1] + 40,
                 fps: FPS,
+                style: Style::Photo,
+                camera: camera(&mut Rng::new(s ^ CAMERA_STREAM), AmbiguityClass::None),
                 cubes: cubes_of(&l.cubes),
                 look: look(&mut rng, AmbiguityClass::None),
                 gestures: vec![gesture],

@@ -215,6 +215,33 @@ pub fn render_over(background: &RgbImage, scene: &Scene) -> RgbImage {
     img
 }
 
+/// A drawn hand as an RGBA sprite over its bounds (the photographic style
+/// uses it for the open hands no real frame shows, retextured).
+pub fn flat_hand_sprite(pose: &HandPose, skin_rgb: [u8; 3], sleeve_rgb: [u8; 3]) -> crate::synth::photo::Sprite {
+    let hs = hand_shape(pose);
+    let scene = Scene {
+        skin_rgb,
+        sleeve_rgb,
+        hand: None,
+        other_hands: Vec::new(),
+        cubes: Vec::new(),
+        light_gain: [1.0; 3],
+        noise_sigma: 0.0,
+        seed: 0,
+    };
+    let b = hs.bounds;
+    let (x1, y1) = (b.x1.floor() as i32, b.y1.floor().max(-2000.0) as i32);
+    let (w, h) = (((b.x2.ceil() as i32 - x1).max(1)) as u32, ((b.y2.ceil() as i32 - y1).max(1)) as u32);
+    let image = image::RgbaImage::from_fn(w, h, |x, y| {
+        let p = Point::new((x1 + x as i32) as f64 + 0.5, (y1 + y as i32) as f64 + 0.5);
+        match shade_hand(&scene, &hs, p) {
+            Some(c) => image::Rgba([c[0].clamp(0.0, 255.0) as u8, c[1].clamp(0.0, 255.0) as u8, c[2].clamp(0.0, 255.0) as u8, 255]),
+            None => image::Rgba([0, 0, 0, 0]),
+        }
+    });
+    crate::synth::photo::Sprite { image, origin_px: [x1, y1] }
+}
+
 /// Pixel columns whose centres lie in [x1, x2].
 fn span(x1: f64, x2: f64, w: u32) -> std::ops::Range<usize> {
     let a = (x1 - 0.5).ceil().max(0.0) as usize;

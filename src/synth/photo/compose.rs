@@ -1,0 +1,244 @@
+//! Photographic frames of a scenario: the real plate of its camera under
+//! the recording's light, real cube crops at the layout's boxes, and the
+//! real hand and sleeve, turned to the gesture's direction, with its shadow
+//! on the table, motion blur while it moves, exposure drift and noise.
+//!
+//! Everything that does not change between frames is prepared once per
+//! recording; a frame is a copy, a few sprite blits and one pass for light
+//! and noise.
+
+use image::{RgbImage, RgbaImage};
+
+use super::assets::{HandMeta, PhotoAssets};
+use super::sprite::{blit_over, blurred_alpha, shade_under, transformed, Sprite};
+use crate::geometry::Point;
+use crate::synth::gesture::{GestureKind, Scenario};
+use crate::synth::light::{linear_gains, LightCondition};
+use crate::synth::scene::{flat_hand_sprite, HandForm, HandPose};
+
+/// The arm's shadow: where it falls from the hand at the hold (measured on
+/// frame0's plate residue: about 55 px to the right), and how dark.
+const SHADOW_OFFSET_PX: [f64; 2] = [55.0, 8.0];
+const SHADOW_STRENGTH: f32 = 0.3;
+
+/// A gesture's hand in its three stages of finger extension, placed with
+/// the fingertip on the gesture's hold tip.
+struct GestureSprites {
+    hold_tip: Point,
+    /// Fist, finger half out, finger out (open hands: the same sprite thrice).
+    stages: [Sprite; 3],
+    shadow: Sprite,
+}
+
+/// What a recording's frames share.
+pub struct Prepared {
+    background: RgbImage,
+    table: &'static [bool],
+    gestures: Vec<GestureSprites>,
+}
+
+/// 8-bit lookup tables for a light condition, per channel.
+fn light_luts(kelvin: f64, exposure: f64) -> [[u8; 256]; 3] {
+    let g = linear_gains(&LightCondition { name: "scenario", kelvin, exposure, stress: false });
+    std::array::from_fn(|k| std::array::from_fn(|v| to_srgb(to_linear(v as u8) * g[k])))
+}
+
+fn to_linear(v: u8) -> f64 {
+    let c = v as f64 / 255.0;
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+fn to_srgb(l: f64) -> u8 {
+    let l = l.clamp(0.0, 1.0);
+    let c = if l <= 0.003_130_8 { 12.92 * l } else { 1.055 * l.powf(1.0 / 2.4) - 0.055 };
+    (255.0 * c).round() as u8
+}
+
+fn light_rgba(img: &mut RgbaImage, luts: &[[u8; 256]; 3]) {
+    for p in img.pixels_mut() {
+        for k in 0..3 {
+            p.0[k] = luts[k][p.0[k] as usize];
+        }
+    }
+}
+
+/// Prepares `s` (photo style) from `assets`.
+pub fn prepare(s: &Scenario, assets: &'static PhotoAssets) -> Prepared {
+    let cam = &s.camera;
+    let plate = cam.plate.min(assets.plates.len() - 1);
+    let luts = light_luts(cam.kelvin, cam.exposure);
+    let mut background = assets.plates[plate].clone();
+    // Cubes, the first on top; each from the crop of its colour taken
+    // nearest its position, so shading and lens distortion fit.
+    for cube in s.cubes.iter().rev() {
+        let best = assets
+            .meta
+            .cubes
+            .iter()
+            .enumerate()
+            .filter(|(_, m)| m.color == cube.color)
+            .min_by(|a, b| a.1.bbox.center().dist(cube.bbox.center()).total_cmp(&b.1.bbox.center().dist(cube.bbox.center())));
+        if let Some((i, m)) = best {
+            let scale = (cube.bbox.area() / m.bbox.area().max(1.0)).sqrt();
+            let src = &assets.cubes[i];
+            let pivot = m.bbox.center().minus(Point::new(src.origin_px[0] as f64, src.origin_px[1] as f64));
+            let placed = transformed(&src.image, pivot, cube.bbox.center(), 0.0, scale);
+            blit_over(&mut background, &placed, [0, 0], 1.0);
+        }
+    }
+    for p in background.pixels_mut() {
+        for k in 0..3 {
+            p.0[k] = luts[k][p.0[k] as usize];
+        }
+    }
+    let hand = &assets.hands[plate];
+    let meta = &assets.meta.hands[plate];
+    let gestures = s.gestures.iter().map(|g| gesture_sprites(s, g.kind, g.tip, g.dir, hand, meta, &luts)).collect();
+    Prepared { background, table: &assets.table[plate], gestures }
+}
+
+/// The hand of one gesture turned to its direction, at its three stages.
+fn gesture_sprites(
+    s: &Scenario,
+    kind: GestureKind,
+    tip: Point,
+    dir: Point,
+    hand: &Sprite,
+    meta: &HandMeta,
+    luts: &[[u8; 256]; 3],
+) -> GestureSprites {
+    let scale = s.look.hand_scale;
+    let open = matches!(kind, GestureKind::OpenHand | GestureKind::Wave);
+    let mut stages = if open {
+        let (skin, sleeve) = sampled_colours(hand, meta);
+        let pose = HandPose { tip, dir, scale, shape: HandForm::Open };
+        let sprite = textured(flat_hand_sprite(&pose, skin, sleeve), hand, meta);
+        [sprite.clone(), sprite.clone(), sprite]
+    } else {
+        let angle = dir.y.atan2(dir.x) - meta.finger_dir.y.atan2(meta.finger_dir.x);
+        let pivot = meta.tip_px.minus(Point::new(hand.origin_px[0] as f64, hand.origin_px[1] as f64));
+        let cut = |fraction: f64| {
+            let mut img = hand.image.clone();
+            let from_y = meta.knuckle_y_px + 3.0 + fraction * (meta.tip_px.y - meta.knuckle_y_px - 3.0);
+            if fraction < 1.0 {
+                for (_, y, p) in img.enumerate_pixels_mut() {
+                    if (y as i32 + hand.origin_px[1]) as f64 > from_y {
+                        p.0[3] = 0;
+                    }
+                }
+            }
+            transformed(&img, pivot, tip, angle, scale)
+        };
+        [cut(0.0), cut(0.5), cut(1.0)]
+    };
+    for st in &mut stages {
+        light_rgba(&mut st.image, luts);
+    }
+    let shadow = blurred_alpha(&stages[2], 7);
+    GestureSprites { hold_tip: tip, stages, shadow }
+}
+
+/// Mean skin (the hand between its top and the knuckles) and sleeve (the
+/// rows above the hand) of a real hand sprite.
+fn sampled_colours(hand: &Sprite, meta: &HandMeta) -> ([u8; 3], [u8; 3]) {
+    let top_y = meta.knuckle_y_px - 90.0;
+    let (mut skin, mut sleeve) = (([0f64; 3], 0f64), ([0f64; 3], 0f64));
+    for (_, y, p) in hand.image.enumerate_pixels() {
+        if p.0[3] < 250 {
+            continue;
+        }
+        let fy = (y as i32 + hand.origin_px[1]) as f64;
+        let acc = if fy > top_y && fy < meta.knuckle_y_px {
+            &mut skin
+        } else if fy < top_y - 40.0 {
+            &mut sleeve
+        } else {
+            continue;
+        };
+        (0..3).for_each(|k| acc.0[k] += p.0[k] as f64);
+        acc.1 += 1.0;
+    }
+    let mean = |a: ([f64; 3], f64), d: [u8; 3]| if a.1 > 0.0 { a.0.map(|v| (v / a.1) as u8) } else { d };
+    (mean(skin, [222, 160, 130]), mean(sleeve, [70, 72, 78]))
+}
+
+/// A drawn hand given the real hand's skin texture: each pixel's level is
+/// scaled by the real palm's relative luma at the same place modulo a tile.
+fn textured(mut drawn: Sprite, hand: &Sprite, meta: &HandMeta) -> Sprite {
+    let tile_y0 = ((meta.knuckle_y_px - 60.0) as i32 - hand.origin_px[1]).max(0) as u32;
+    let tile: Vec<f32> = (0..32u32)
+        .flat_map(|y| (0..32u32).map(move |x| (x, y)))
+        .map(|(x, y)| {
+            let cx = (hand.image.width() / 2).saturating_sub(16) + x;
+            let p = hand.image.get_pixel(cx.min(hand.image.width() - 1), (tile_y0 + y).min(hand.image.height() - 1)).0;
+            0.299 * p[0] as f32 + 0.587 * p[1] as f32 + 0.114 * p[2] as f32
+        })
+        .collect();
+    let mean = tile.iter().sum::<f32>() / tile.len() as f32;
+    for (x, y, p) in drawn.image.enumerate_pixels_mut() {
+        let k = tile[((y % 32) * 32 + x % 32) as usize] / mean.max(1.0);
+        for c in 0..3 {
+            p.0[c] = (p.0[c] as f32 * k).clamp(0.0, 255.0) as u8;
+        }
+    }
+    drawn
+}
+
+/// Frame `n` of `s`.
+pub fn render(s: &Scenario, p: &Prepared, n: usize) -> RgbImage {
+    let mut img = p.background.clone();
+    if let Some(h) = s.hand_at(n) {
+        let g = &p.gestures[h.gesture];
+        let stage = match (h.pose.shape, h.progress) {
+            (HandForm::Pointing, _) | (HandForm::Open, _) | (HandForm::Flat, _) => 2,
+            (HandForm::Fist, t) if t > 0.4 && s.gestures[h.gesture].kind == GestureKind::Point => 1,
+            _ => 0,
+        };
+        let at = |n: usize| s.hand_at(n).filter(|o| o.gesture == h.gesture).map(|o| o.pose.tip);
+        let offset_of = |tip: Point| [(tip.x - g.hold_tip.x).round() as i32, (tip.y - g.hold_tip.y).round() as i32];
+        let t = h.progress as f32;
+        let shadow_shift = [
+            offset_of(h.pose.tip)[0] + (SHADOW_OFFSET_PX[0] * (2.0 - h.progress)) as i32,
+            offset_of(h.pose.tip)[1] + SHADOW_OFFSET_PX[1] as i32,
+        ];
+        shade_under(&mut img, &g.shadow, shadow_shift, SHADOW_STRENGTH * t * t, p.table);
+        let previous = n.checked_sub(1).and_then(at).unwrap_or(h.pose.tip);
+        let motion = h.pose.tip.minus(previous);
+        // Exposure of about a frame: the hand smears over its last move.
+        let steps = if s.camera.motion_blur { (motion.norm() / 3.0).ceil().clamp(1.0, 6.0) as usize } else { 1 };
+        for k in 0..steps {
+            let f = if steps == 1 { 0.0 } else { 1.0 - k as f64 / (steps - 1) as f64 };
+            let tip = h.pose.tip.minus(motion.scale(f));
+            blit_over(&mut img, &g.stages[stage], offset_of(tip), 1.0 / (k + 1) as f32);
+        }
+    }
+    finish(&mut img, s, n);
+    img
+}
+
+/// Exposure drift and sensor noise in one pass.
+fn finish(img: &mut RgbImage, s: &Scenario, n: usize) {
+    let cam = &s.camera;
+    let phase = (s.seed % 1000) as f64 / 1000.0 * std::f64::consts::TAU;
+    let k = 1.0 + cam.drift * (std::f64::consts::TAU * n as f64 / cam.drift_period_frames + phase).sin();
+    let lut: [u8; 256] = std::array::from_fn(|v| to_srgb(to_linear(v as u8) * k));
+    let seed = (s.seed.wrapping_mul(100_003).wrapping_add(n as u64)) as u32;
+    let amp = (cam.noise_sigma * 2.45 * 256.0) as i32;
+    let w = img.width() as usize;
+    for (y, row) in img.chunks_exact_mut(3 * w).enumerate() {
+        for (x, px) in row.chunks_exact_mut(3).enumerate() {
+            let mut h = ((y * w + x) as u32) ^ seed;
+            h = (h ^ (h >> 16)).wrapping_mul(0x85eb_ca6b);
+            h = (h ^ (h >> 13)).wrapping_mul(0xc2b2_ae35);
+            h ^= h >> 16;
+            let noise = ((((h >> 16) + (h & 0xffff)) as i32 - 65536) * amp) >> 24;
+            for c in px.iter_mut() {
+                *c = (lut[*c as usize] as i32 + noise).clamp(0, 255) as u8;
+            }
+        }
+    }
+}

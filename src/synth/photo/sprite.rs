@@ -1,0 +1,217 @@
+//! RGBA sprites cut out of real frames: transformed once per recording
+//! (rotation and scale about an anchor, bilinear), then laid over each
+//! frame at an integer offset.
+
+use image::{RgbImage, RgbaImage};
+
+use crate::geometry::Point;
+
+/// An RGBA image whose pixel (0, 0) sits at `origin_px` in the frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sprite {
+    pub image: RgbaImage,
+    pub origin_px: [i32; 2],
+}
+
+/// Premultiplied bilinear sample; outside the image is transparent.
+fn sample(img: &RgbaImage, x: f64, y: f64) -> [f32; 4] {
+    let (x0, y0) = ((x - 0.5).floor(), (y - 0.5).floor());
+    let (fx, fy) = ((x - 0.5 - x0) as f32, (y - 0.5 - y0) as f32);
+    let mut acc = [0f32; 4];
+    for (dy, wy) in [(0, 1.0 - fy), (1, fy)] {
+        for (dx, wx) in [(0, 1.0 - fx), (1, fx)] {
+            let (sx, sy) = (x0 as i64 + dx, y0 as i64 + dy);
+            if sx < 0 || sy < 0 || sx >= img.width() as i64 || sy >= img.height() as i64 {
+                continue;
+            }
+            let p = img.get_pixel(sx as u32, sy as u32).0;
+            let w = wx * wy * p[3] as f32 / 255.0;
+            for k in 0..3 {
+                acc[k] += w * p[k] as f32;
+            }
+            acc[3] += w;
+        }
+    }
+    acc
+}
+
+/// `src` rotated by `angle_rad` and scaled by `scale` about `pivot_src`
+/// (sprite pixels), with the pivot landing on `pivot_frame`.
+pub fn transformed(src: &RgbaImage, pivot_src: Point, pivot_frame: Point, angle_rad: f64, scale: f64) -> Sprite {
+    let (c, s) = (angle_rad.cos() * scale, angle_rad.sin() * scale);
+    let to_frame = |p: Point| {
+        let d = p.minus(pivot_src);
+        Point::new(pivot_frame.x + c * d.x - s * d.y, pivot_frame.y + s * d.x + c * d.y)
+    };
+    let (w, h) = (src.width() as f64, src.height() as f64);
+    let corners = [Point::new(0.0, 0.0), Point::new(w, 0.0), Point::new(0.0, h), Point::new(w, h)].map(to_frame);
+    let x1 = corners.iter().map(|p| p.x).fold(f64::MAX, f64::min).floor();
+    let y1 = corners.iter().map(|p| p.y).fold(f64::MAX, f64::min).floor();
+    let x2 = corners.iter().map(|p| p.x).fold(f64::MIN, f64::max).ceil();
+    let y2 = corners.iter().map(|p| p.y).fold(f64::MIN, f64::max).ceil();
+    let (ow, oh) = ((x2 - x1).max(1.0) as u32, (y2 - y1).max(1.0) as u32);
+    let k = 1.0 / (scale * scale);
+    let mut out = RgbaImage::new(ow, oh);
+    for (ox, oy, px) in out.enumerate_pixels_mut() {
+        // Inverse rotation and scale back into the source.
+        let d = Point::new(x1 + ox as f64 + 0.5 - pivot_frame.x, y1 + oy as f64 + 0.5 - pivot_frame.y);
+        let q = Point::new(pivot_src.x + k * (c * d.x + s * d.y), pivot_src.y + k * (-s * d.x + c * d.y));
+        let [r, g, b, a] = sample(src, q.x, q.y);
+        if a > 0.0 {
+            px.0 = [(r / a).round() as u8, (g / a).round() as u8, (b / a).round() as u8, (a * 255.0).round() as u8];
+        }
+    }
+    Sprite { image: out, origin_px: [x1 as i32, y1 as i32] }
+}
+
+/// Frame pixels a sprite placed at `offset` covers: `(x range, y range)`
+/// in frame and the matching sprite start.
+fn overlap(frame: (u32, u32), s: &Sprite, offset: [i32; 2]) -> Option<([usize; 2], [usize; 2], [usize; 2])> {
+    let (ox, oy) = (s.origin_px[0] + offset[0], s.origin_px[1] + offset[1]);
+    let x1 = ox.max(0);
+    let y1 = oy.max(0);
+    let x2 = (ox + s.image.width() as i32).min(frame.0 as i32);
+    let y2 = (oy + s.image.height() as i32).min(frame.1 as i32);
+    (x1 < x2 && y1 < y2).then(|| ([x1 as usize, x2 as usize], [y1 as usize, y2 as usize], [(x1 - ox) as usize, (y1 - oy) as usize]))
+}
+
+/// Lays `s` over `frame`, moved by `offset`, at `opacity` (0–1).
+pub fn blit_over(frame: &mut RgbImage, s: &Sprite, offset: [i32; 2], opacity: f32) {
+    let Some((xs, ys, start)) = overlap(frame.dimensions(), s, offset) else { return };
+    let fw = frame.width() as usize;
+    let sw = s.image.width() as usize;
+    let k = (opacity.clamp(0.0, 1.0) * 256.0) as u32;
+    let (dst, src) = (frame.as_mut(), s.image.as_raw());
+    for (row, y) in (ys[0]..ys[1]).enumerate() {
+        let d = &mut dst[3 * (y * fw + xs[0])..3 * (y * fw + xs[1])];
+        let si = 4 * ((start[1] + row) * sw + start[0]);
+        let sr = &src[si..si + 4 * (xs[1] - xs[0])];
+        for (dp, sp) in d.chunks_exact_mut(3).zip(sr.chunks_exact(4)) {
+            let a = (sp[3] as u32 * k) >> 8;
+            if a == 0 {
+                continue;
+            }
+            for c in 0..3 {
+                dp[c] = ((dp[c] as u32 * (255 - a) + sp[c] as u32 * a + 127) / 255) as u8;
+            }
+        }
+    }
+}
+
+/// Darkens `frame` under the alpha of `s` moved by `offset`, by up to
+/// `strength` (0–1), where `receives` says a pixel can take a shadow.
+pub fn shade_under(frame: &mut RgbImage, s: &Sprite, offset: [i32; 2], strength: f32, receives: &[bool]) {
+    let Some((xs, ys, start)) = overlap(frame.dimensions(), s, offset) else { return };
+    let fw = frame.width() as usize;
+    let sw = s.image.width() as usize;
+    let k = (strength.clamp(0.0, 1.0) * 256.0) as u32;
+    let src = s.image.as_raw();
+    let dst = frame.as_mut();
+    for (row, y) in (ys[0]..ys[1]).enumerate() {
+        for x in xs[0]..xs[1] {
+            if !receives[y * fw + x] {
+                continue;
+            }
+            let a = (src[4 * ((start[1] + row) * sw + start[0] + x - xs[0]) + 3] as u32 * k) >> 8;
+            for c in 0..3 {
+                let v = &mut dst[3 * (y * fw + x) + c];
+                *v = ((*v as u32 * (255 - a)) / 255) as u8;
+            }
+        }
+    }
+}
+
+/// The alpha of `s` box-blurred by `radius_px`, as a sprite of its own
+/// (colour black), one pixel of margin per blur pixel.
+pub fn blurred_alpha(s: &Sprite, radius_px: u32) -> Sprite {
+    let r = radius_px as i64;
+    let (w, h) = (s.image.width() as i64 + 2 * r, s.image.height() as i64 + 2 * r);
+    let alpha = |x: i64, y: i64| -> u32 {
+        let (sx, sy) = (x - r, y - r);
+        if sx < 0 || sy < 0 || sx >= s.image.width() as i64 || sy >= s.image.height() as i64 {
+            0
+        } else {
+            s.image.get_pixel(sx as u32, sy as u32).0[3] as u32
+        }
+    };
+    // Horizontal then vertical running sums.
+    let n = (2 * r + 1) as u32;
+    let mut horiz = vec![0u32; (w * h) as usize];
+    for y in 0..h {
+        let mut sum: u32 = (-r..=r).map(|x| alpha(x, y)).sum();
+        for x in 0..w {
+            horiz[(y * w + x) as usize] = sum / n;
+            sum = sum + alpha(x + r + 1, y) - alpha(x - r, y);
+        }
+    }
+    let at = |x: i64, y: i64| if y < 0 || y >= h { 0 } else { horiz[(y * w + x) as usize] };
+    let mut out = RgbaImage::new(w as u32, h as u32);
+    for x in 0..w {
+        let mut sum: u32 = (-r..=r).map(|y| at(x, y)).sum();
+        for y in 0..h {
+            out.get_pixel_mut(x as u32, y as u32).0 = [0, 0, 0, (sum / n) as u8];
+            sum = sum + at(x, y + r + 1) - at(x, y - r);
+        }
+    }
+    Sprite { image: out, origin_px: [s.origin_px[0] - r as i32, s.origin_px[1] - r as i32] }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn square(size: u32, a: u8) -> RgbaImage {
+        RgbaImage::from_pixel(size, size, image::Rgba([200, 100, 50, a]))
+    }
+
+    #[test]
+    fn identity_transform_keeps_the_sprite() {
+        let src = square(6, 255);
+        let s = transformed(&src, Point::new(3.0, 3.0), Point::new(13.0, 23.0), 0.0, 1.0);
+        assert_eq!(s.origin_px, [10, 20]);
+        assert_eq!(s.image, src);
+    }
+
+    #[test]
+    fn quarter_turn_moves_a_corner_about_the_pivot() {
+        let mut src = RgbaImage::new(4, 2);
+        src.put_pixel(3, 0, image::Rgba([255, 0, 0, 255]));
+        // Pivot at the sprite's top-left corner; +90° maps (3.5, 0.5) to (-0.5, 3.5).
+        let s = transformed(&src, Point::new(0.0, 0.0), Point::new(10.0, 10.0), std::f64::consts::FRAC_PI_2, 1.0);
+        let at = |x: i32, y: i32| s.image.get_pixel((x - s.origin_px[0]) as u32, (y - s.origin_px[1]) as u32).0;
+        assert_eq!(at(9, 13), [255, 0, 0, 255]);
+        assert_eq!(at(9, 10)[3], 0);
+    }
+
+    #[test]
+    fn blit_blends_by_alpha_and_clips_at_the_border() {
+        let mut frame = RgbImage::from_pixel(4, 4, image::Rgb([0, 0, 0]));
+        let s = Sprite { image: square(3, 128), origin_px: [2, 2] };
+        blit_over(&mut frame, &s, [0, 0], 1.0);
+        assert_eq!(frame.get_pixel(3, 3).0, [100, 50, 25]);
+        assert_eq!(frame.get_pixel(1, 1).0, [0, 0, 0]);
+        let mut f2 = RgbImage::from_pixel(4, 4, image::Rgb([0, 0, 0]));
+        blit_over(&mut f2, &s, [-10, 0], 1.0);
+        assert_eq!(f2, RgbImage::from_pixel(4, 4, image::Rgb([0, 0, 0])));
+    }
+
+    #[test]
+    fn shadow_darkens_only_receiving_pixels() {
+        let mut frame = RgbImage::from_pixel(2, 1, image::Rgb([200, 200, 200]));
+        let s = Sprite { image: square(2, 255), origin_px: [0, 0] };
+        shade_under(&mut frame, &s, [0, 0], 0.5, &[true, false]);
+        assert_eq!(frame.get_pixel(0, 0).0, [100, 100, 100]);
+        assert_eq!(frame.get_pixel(1, 0).0, [200, 200, 200]);
+    }
+
+    #[test]
+    fn blur_spreads_alpha_and_keeps_its_mass() {
+        let mut img = RgbaImage::new(5, 5);
+        img.put_pixel(2, 2, image::Rgba([0, 0, 0, 225]));
+        let b = blurred_alpha(&Sprite { image: img, origin_px: [0, 0] }, 1);
+        assert_eq!(b.origin_px, [-1, -1]);
+        let total: u32 = b.image.pixels().map(|p| p.0[3] as u32).sum();
+        assert_eq!(total, 225);
+        assert_eq!(b.image.get_pixel(3, 3).0[3], 25);
+    }
+}

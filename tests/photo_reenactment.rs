@@ -1,0 +1,169 @@
+//! The photographic re-enactment: assets built from the authors' frames,
+//! frames pinned by golden crops, realism measured against the real frames,
+//! and a strong warm cast the skin stage must still see through.
+//! Regenerate the golden crops with `UPDATE_GOLDEN=1`.
+
+mod common;
+
+use std::path::PathBuf;
+
+use deixis::imageio::{file_name, list_images, load_max_channel, load_rgb};
+use deixis::pipeline::Analyzer;
+use deixis::synth::gesture::{Scenario, Style};
+use deixis::synth::photo::build::{build, RealCube, RealFrame};
+use deixis::synth::photo::PhotoAssets;
+use deixis::synth::realism::{colour_realism, crcb_histogram};
+use deixis::synth::reenact::{edge_cases, paper_dataset};
+use deixis::synth::render::Renderer;
+use deixis::vision::objects::color_masks;
+use deixis::vision::skin::{builtin_model, ChromaNormalization};
+use deixis::vision::skin_train::{load_masked_images, train_skin_model, MaskedImage};
+use image::RgbImage;
+
+fn golden(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/golden").join(name)
+}
+
+fn check_golden(name: &str, img: &RgbImage) {
+    let path = golden(name);
+    if std::env::var_os("UPDATE_GOLDEN").is_some() {
+        img.save(&path).unwrap();
+    }
+    let want = image::open(&path).unwrap_or_else(|e| panic!("{}: {e} (run with UPDATE_GOLDEN=1 once)", path.display())).into_rgb8();
+    assert_eq!(want.dimensions(), img.dimensions(), "{name}: size");
+    let differing = want.pixels().zip(img.pixels()).filter(|(a, b)| a != b).count();
+    assert_eq!(differing, 0, "{name}: {differing} pixels differ from the golden image");
+}
+
+/// A 200×240 crop around the gesture's hold tip.
+fn crop_at_tip(s: &Scenario, img: &RgbImage) -> RgbImage {
+    let tip = s.gestures[0].tip;
+    let x = (tip.x as i64 - 100).clamp(0, img.width() as i64 - 200) as u32;
+    let y = (tip.y as i64 - 160).clamp(0, img.height() as i64 - 240) as u32;
+    image::imageops::crop_imm(img, x, y, 200, 240).to_image()
+}
+
+#[test]
+fn bundled_assets_decode_and_carry_the_authors_licence() {
+    let a = PhotoAssets::bundled().unwrap();
+    assert_eq!(a.plates.len(), 12);
+    assert_eq!(a.hands.len(), 12);
+    for color in ["red", "yellow", "green"] {
+        assert!(a.meta.cubes.iter().filter(|c| c.color == color).count() >= 6, "{color} crops");
+    }
+    assert!(a.plates.iter().all(|p| p.dimensions() == (700, 950)));
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/reenactment");
+    assert!(std::fs::read_to_string(dir.join("LICENSE")).unwrap().contains("MIT License"));
+    assert!(std::fs::read_to_string(dir.join("README.md")).unwrap().contains("Jirak"));
+    let bytes: u64 = std::fs::read_dir(&dir).unwrap().flatten().map(|e| e.metadata().unwrap().len()).sum();
+    assert!(bytes < 5_000_000, "the assets stay small: {bytes} bytes");
+}
+
+#[test]
+fn the_builder_reproduces_the_bundled_assets() {
+    let Some(nico) = common::nico_dir() else { return };
+    let analyzer = Analyzer::new(Default::default(), builtin_model());
+    let colors = analyzer.params().objects.colors.clone();
+    let frames: Vec<RealFrame> = list_images(&nico.join("skin/images"))
+        .unwrap()
+        .iter()
+        .map(|p| {
+            let image = load_rgb(p).unwrap();
+            let mask = load_max_channel(&nico.join("skin/masks").join(file_name(p))).unwrap();
+            let raw = color_masks(&image, &colors);
+            let cubes = analyzer
+                .analyze(&image, &[])
+                .objects
+                .iter()
+                .map(|o| RealCube {
+                    color: o.color.clone(),
+                    bbox: o.bbox,
+                    mask: raw[colors.iter().position(|c| c.name == o.color).unwrap()].clone(),
+                })
+                .collect();
+            RealFrame { name: file_name(p), image, mask, cubes }
+        })
+        .collect();
+    let built = build(&frames, "x").unwrap();
+    let bundled = &PhotoAssets::bundled().unwrap().meta;
+    assert_eq!(built.meta.hands, bundled.hands, "hand sprites and their geometry");
+    assert_eq!(built.meta.cubes, bundled.cubes, "cube crops");
+    assert_eq!(built.meta.exposure_sd, bundled.exposure_sd);
+    // The fingertips are the masks' lowest pixels, pointing down.
+    assert!(built.meta.hands.iter().all(|h| h.finger_dir.y > 0.8 && h.tip_px.y > 350.0), "{:?}", built.meta.hands);
+}
+
+#[test]
+fn photographic_frames_are_pinned_by_golden_crops() {
+    let data = paper_dataset(1);
+    let edges = edge_cases(1);
+    for (name, r, stage) in [("photo_hold_o1.png", &data[0], 0), ("photo_hold_a4.png", &data[94], 0), ("photo_open_hand.png", &edges[9], 0)]
+    {
+        let s = &r.scenario;
+        assert_eq!(s.style, Style::Photo);
+        let g = &s.gestures[stage];
+        let n = (g.hold[0] + g.hold[1]) / 2;
+        let renderer = Renderer::new(s.clone());
+        let img = renderer.frame(n).unwrap();
+        assert_eq!(img, renderer.frame(n).unwrap(), "{name}: deterministic");
+        check_golden(name, &crop_at_tip(s, &img));
+    }
+}
+
+#[test]
+fn rendered_colours_are_close_to_the_real_frames() {
+    let Some(nico) = common::nico_dir() else { return };
+    let real: Vec<Vec<f64>> =
+        list_images(&nico.join("skin/images")).unwrap().iter().map(|p| crcb_histogram(&load_rgb(p).unwrap())).collect();
+    let data = paper_dataset(1);
+    let sample = |style: Style| -> Vec<Vec<f64>> {
+        (0..12)
+            .map(|k| {
+                let mut s = data[k * 7].scenario.clone();
+                s.style = style;
+                crcb_histogram(&Renderer::new(s.clone()).frame(k * 23 % s.frames).unwrap())
+            })
+            .collect()
+    };
+    let photo = colour_realism(&sample(Style::Photo), &real).unwrap();
+    let flat = colour_realism(&sample(Style::Flat), &real).unwrap();
+    eprintln!("colour realism ratio: photo {:.2}, flat {:.2}", photo.ratio, flat.ratio);
+    assert!(photo.ratio < 2.0, "photo {photo:?}");
+    assert!(flat.ratio > 2.0 * photo.ratio.min(1.5), "flat {flat:?}");
+}
+
+/// The skin stage as the real-footage work tuned it (grey-edge model,
+/// refit), trained on the real frames other than the plate's own: the
+/// sprite's skin pixels are never training pixels.
+#[test]
+fn a_strong_warm_cast_is_still_segmented() {
+    let Some(nico) = common::nico_dir() else { return };
+    let items = load_masked_images(&nico.join("skin/images"), &nico.join("skin/masks")).unwrap();
+    let data = paper_dataset(1);
+    let mut found = 0;
+    let plates: Vec<usize> = (0..12).collect();
+    let frame_name = |plate: usize| PhotoAssets::bundled().unwrap().meta.plates[plate].frame.clone();
+    for (k, &plate) in plates.iter().enumerate() {
+        let others: Vec<&MaskedImage> =
+            items.iter().filter(|m| frame_name(plate) != m.name && frame_name(plate) != format!("{}.jpg", m.name)).collect();
+        assert_eq!(others.len(), 11);
+        let analyzer = Analyzer::new(Default::default(), train_skin_model(&others, ChromaNormalization::GreyEdge, 1.0));
+        let mut s = data[k * 7].scenario.clone();
+        // The real-footage work's `warm_strong` condition (skin orange-yellow).
+        s.camera.kelvin = 3400.0;
+        s.camera.exposure = 1.25;
+        s.camera.plate = plate;
+        let g = &s.gestures[0];
+        let n = (g.hold[0] + g.hold[1]) / 2;
+        let img = Renderer::new(s.clone()).frame(n).unwrap();
+        let tip = s.hand_at(n).unwrap().pose.tip;
+        let fa = analyzer.analyze(&img, &[]);
+        let got = fa.hand.as_ref().and_then(|h| h.fingertip());
+        eprintln!("plate {plate}: fingertip {got:?}, true {tip:?}, pointing {:?}", fa.hand.as_ref().map(|h| h.pointing));
+        found += got.is_some_and(|t| t.dist(tip) <= 12.0) as usize;
+    }
+    // Measured: 10 of 12. The hands of frame3 and frame9, turned to reach
+    // their cubes, lose the fingertip under this cast: the kind of failure
+    // the photographic re-enactment is there to show.
+    assert!(found >= 10, "the fingertip is found under a 3400 K cast on {found} of {} plates", plates.len());
+}

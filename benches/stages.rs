@@ -16,6 +16,14 @@ fn stages(c: &mut Criterion) {
     let table = model.table(5.0);
     let gains = ChromaGains { rgb: [1.02, 1.0, 0.97] };
     c.bench_function("synth/render_frame", |b| b.iter(|| render(black_box(&Scene::sample()))));
+    // A photographic frame of a re-enactment recording: hold and approach
+    // (motion blur), the recording's still part prepared once.
+    let rec = deixis::synth::reenact::paper_dataset(1).swap_remove(40);
+    let g = rec.scenario.gestures[0].clone();
+    let photo = deixis::synth::render::Renderer::new(rec.scenario);
+    let (hold, moving) = (g.hold[0] + 5, g.hold[0] - g.approach_frames / 2);
+    c.bench_function("synth/render_photo_hold", |b| b.iter(|| photo.frame(black_box(hold))));
+    c.bench_function("synth/render_photo_moving", |b| b.iter(|| photo.frame(black_box(moving))));
     c.bench_function("grayscale (yardstick)", |b| b.iter(|| image::imageops::grayscale(black_box(&img))));
     c.bench_function("skin/decision_table_for_theta", |b| b.iter(|| model.table(black_box(7.5))));
     c.bench_function("skin/white_patch_gains", |b| b.iter(|| white_patch_gains(black_box(&img))));

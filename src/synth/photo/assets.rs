@@ -93,8 +93,9 @@ const CUBES_PNG: &[u8] = include_bytes!("../../../assets/reenactment/cubes.png")
 const META_JSON: &str = include_str!("../../../assets/reenactment/photo.json");
 
 /// How far a hand sprite is extended above the frame: enough for a hand
-/// placed up to this much lower than where it was photographed.
-pub const SLEEVE_EXTENSION_PX: u32 = 500;
+/// held up to this much lower than where it was photographed (the real
+/// fingertips are at y 440–540, the layouts' holds at 430–560).
+pub const SLEEVE_EXTENSION_PX: u32 = 240;
 
 /// The exposure SD and curtain noise the builder measured (only the JSON
 /// is read); `(0.03, 1.0)` if the bundled description cannot be read.

@@ -35,6 +35,27 @@ pub struct Prepared {
     background: RgbImage,
     table: &'static [bool],
     gestures: Vec<GestureSprites>,
+    /// Noise per byte (the same on a pixel's three channels), a frame and a
+    /// half long: each frame reads it from its own offset (one hash per
+    /// pixel per recording, not per frame).
+    noise: Vec<i8>,
+}
+
+/// Sensor noise: the sum of two uniforms from one 32-bit hash per pixel,
+/// scaled to `sigma` levels (as the flat style's).
+fn noise_table(len: usize, seed: u64, sigma: f32) -> Vec<i8> {
+    let amp = (sigma * 2.45 * 256.0) as i32;
+    let seed = (seed ^ (seed >> 32)) as u32;
+    (0..len as u32)
+        .map(|i| {
+            let mut h = i ^ seed;
+            h = (h ^ (h >> 16)).wrapping_mul(0x85eb_ca6b);
+            h = (h ^ (h >> 13)).wrapping_mul(0xc2b2_ae35);
+            h ^= h >> 16;
+            ((((((h >> 16) + (h & 0xffff)) as i32 - 65536) * amp) >> 24).clamp(-127, 127)) as i8
+        })
+        .flat_map(|z| [z; 3])
+        .collect()
 }
 
 /// 8-bit lookup tables for a light condition, per channel.
@@ -87,7 +108,7 @@ pub fn prepare(s: &Scenario, assets: &'static PhotoAssets) -> Prepared {
             let src = &assets.cubes[i];
             let pivot = m.bbox.center().minus(Point::new(src.origin_px[0] as f64, src.origin_px[1] as f64));
             let placed = transformed(&src.image, pivot, cube.bbox.center(), 0.0, scale);
-            blit_over(&mut background, &placed, [0, 0], 1.0);
+            blit_over(&mut background, &placed, [0, 0], 1.0, 256);
         }
     }
     for p in background.pixels_mut() {
@@ -98,7 +119,10 @@ pub fn prepare(s: &Scenario, assets: &'static PhotoAssets) -> Prepared {
     let hand = &assets.hands[plate];
     let meta = &assets.meta.hands[plate];
     let gestures = s.gestures.iter().map(|g| gesture_sprites(s, g.kind, g.tip, g.dir, hand, meta, &luts)).collect();
-    Prepared { background, table: &assets.table[plate], gestures }
+    let pixels = (background.width() * background.height()) as usize;
+    let noise = noise_table(pixels + pixels / 2, s.seed, cam.noise_sigma);
+    debug_assert_eq!(noise.len(), 3 * (pixels + pixels / 2));
+    Prepared { background, table: &assets.table[plate], gestures, noise }
 }
 
 /// The hand of one gesture turned to its direction, at its three stages.
@@ -190,7 +214,8 @@ fn textured(mut drawn: Sprite, hand: &Sprite, meta: &HandMeta) -> Sprite {
 
 /// Frame `n` of `s`.
 pub fn render(s: &Scenario, p: &Prepared, n: usize) -> RgbImage {
-    let mut img = p.background.clone();
+    let gain = drift_gain(s, n);
+    let mut img = lit_background(p, gain, n);
     if let Some(h) = s.hand_at(n) {
         let g = &p.gestures[h.gesture];
         let stage = match (h.pose.shape, h.progress) {
@@ -213,32 +238,38 @@ pub fn render(s: &Scenario, p: &Prepared, n: usize) -> RgbImage {
         for k in 0..steps {
             let f = if steps == 1 { 0.0 } else { 1.0 - k as f64 / (steps - 1) as f64 };
             let tip = h.pose.tip.minus(motion.scale(f));
-            blit_over(&mut img, &g.stages[stage], offset_of(tip), 1.0 / (k + 1) as f32);
+            blit_over(&mut img, &g.stages[stage], offset_of(tip), 1.0 / (k + 1) as f32, gain as u16);
         }
     }
-    finish(&mut img, s, n);
     img
 }
 
-/// Exposure drift and sensor noise in one pass.
-fn finish(img: &mut RgbImage, s: &Scenario, n: usize) {
+/// The exposure drift of frame `n` as a gain on stored (sRGB) levels in
+/// 8.8 fixed point: a drift of a few percent is within a level of the
+/// linear-light gain.
+fn drift_gain(s: &Scenario, n: usize) -> i16 {
     let cam = &s.camera;
     let phase = (s.seed % 1000) as f64 / 1000.0 * std::f64::consts::TAU;
     let k = 1.0 + cam.drift * (std::f64::consts::TAU * n as f64 / cam.drift_period_frames + phase).sin();
-    let lut: [u8; 256] = std::array::from_fn(|v| to_srgb(to_linear(v as u8) * k));
-    let seed = (s.seed.wrapping_mul(100_003).wrapping_add(n as u64)) as u32;
-    let amp = (cam.noise_sigma * 2.45 * 256.0) as i32;
-    let w = img.width() as usize;
-    for (y, row) in img.chunks_exact_mut(3 * w).enumerate() {
-        for (x, px) in row.chunks_exact_mut(3).enumerate() {
-            let mut h = ((y * w + x) as u32) ^ seed;
-            h = (h ^ (h >> 16)).wrapping_mul(0x85eb_ca6b);
-            h = (h ^ (h >> 13)).wrapping_mul(0xc2b2_ae35);
-            h ^= h >> 16;
-            let noise = ((((h >> 16) + (h & 0xffff)) as i32 - 65536) * amp) >> 24;
-            for c in px.iter_mut() {
-                *c = (lut[*c as usize] as i32 + noise).clamp(0, 255) as u8;
-            }
-        }
-    }
+    // Camera::validate bounds the drift to 0.5: the gain stays in 256 ± 127.
+    (k.powf(1.0 / 2.2) * 256.0).round().clamp(129.0, 383.0) as i16
+}
+
+/// The background under the frame's drift, with sensor noise, in one pass
+/// from the prepared background (the hand sprites carry their own real noise).
+fn lit_background(p: &Prepared, gain: i16, n: usize) -> RgbImage {
+    let (w, h) = p.background.dimensions();
+    let bytes = p.background.as_raw().len();
+    let start = 3 * ((n.wrapping_mul(0x9E37_79B9) >> 7) % ((p.noise.len() - bytes) / 3 + 1));
+    let noise = &p.noise[start..start + bytes];
+    // v + v·(gain − 256)/256 + z in 16 bits: |v·δ| ≤ 255·127 fits.
+    let delta = gain - 256;
+    let out: Vec<u8> = p
+        .background
+        .as_raw()
+        .iter()
+        .zip(noise)
+        .map(|(&v, &z)| (v as i16 + ((v as i16 * delta) >> 8) + z as i16).clamp(0, 255) as u8)
+        .collect();
+    RgbImage::from_raw(w, h, out).unwrap_or_else(|| unreachable!("the buffer has the background's size"))
 }

@@ -58,7 +58,8 @@ pub fn transformed(src: &RgbaImage, pivot_src: Point, pivot_frame: Point, angle_
         let q = Point::new(pivot_src.x + k * (c * d.x + s * d.y), pivot_src.y + k * (-s * d.x + c * d.y));
         let [r, g, b, a] = sample(src, q.x, q.y);
         if a > 0.0 {
-            px.0 = [(r / a).round() as u8, (g / a).round() as u8, (b / a).round() as u8, (a * 255.0).round() as u8];
+            // Colours are at most 255·a, so the +0.5 truncation rounds within u8.
+            px.0 = [(r / a + 0.5) as u8, (g / a + 0.5) as u8, (b / a + 0.5) as u8, (a * 255.0 + 0.5) as u8];
         }
     }
     Sprite { image: out, origin_px: [x1 as i32, y1 as i32] }
@@ -75,8 +76,9 @@ fn overlap(frame: (u32, u32), s: &Sprite, offset: [i32; 2]) -> Option<([usize; 2
     (x1 < x2 && y1 < y2).then(|| ([x1 as usize, x2 as usize], [y1 as usize, y2 as usize], [(x1 - ox) as usize, (y1 - oy) as usize]))
 }
 
-/// Lays `s` over `frame`, moved by `offset`, at `opacity` (0–1).
-pub fn blit_over(frame: &mut RgbImage, s: &Sprite, offset: [i32; 2], opacity: f32) {
+/// Lays `s` over `frame`, moved by `offset`, at `opacity` (0–1), its
+/// colours times `gain` / 256.
+pub fn blit_over(frame: &mut RgbImage, s: &Sprite, offset: [i32; 2], opacity: f32, gain: u16) {
     let Some((xs, ys, start)) = overlap(frame.dimensions(), s, offset) else { return };
     let fw = frame.width() as usize;
     let sw = s.image.width() as usize;
@@ -92,7 +94,8 @@ pub fn blit_over(frame: &mut RgbImage, s: &Sprite, offset: [i32; 2], opacity: f3
                 continue;
             }
             for c in 0..3 {
-                dp[c] = ((dp[c] as u32 * (255 - a) + sp[c] as u32 * a + 127) / 255) as u8;
+                let v = ((sp[c] as u32 * gain as u32) >> 8).min(255);
+                dp[c] = ((dp[c] as u32 * (255 - a) + v * a + 127) / 255) as u8;
             }
         }
     }
@@ -187,11 +190,11 @@ mod tests {
     fn blit_blends_by_alpha_and_clips_at_the_border() {
         let mut frame = RgbImage::from_pixel(4, 4, image::Rgb([0, 0, 0]));
         let s = Sprite { image: square(3, 128), origin_px: [2, 2] };
-        blit_over(&mut frame, &s, [0, 0], 1.0);
+        blit_over(&mut frame, &s, [0, 0], 1.0, 256);
         assert_eq!(frame.get_pixel(3, 3).0, [100, 50, 25]);
         assert_eq!(frame.get_pixel(1, 1).0, [0, 0, 0]);
         let mut f2 = RgbImage::from_pixel(4, 4, image::Rgb([0, 0, 0]));
-        blit_over(&mut f2, &s, [-10, 0], 1.0);
+        blit_over(&mut f2, &s, [-10, 0], 1.0, 256);
         assert_eq!(f2, RgbImage::from_pixel(4, 4, image::Rgb([0, 0, 0])));
     }
 

@@ -167,3 +167,40 @@ fn a_strong_warm_cast_is_still_segmented() {
     // the photographic re-enactment is there to show.
     assert!(found >= 10, "the fingertip is found under a 3400 K cast on {found} of {} plates", plates.len());
 }
+
+fn deixis(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_deixis")).args(args).output().unwrap()
+}
+
+#[test]
+fn realism_and_asset_building_name_what_is_wrong() {
+    let dir = common::temp_dir("realism-bad");
+    let missing = dir.join("nowhere");
+    let o = deixis(&["synth", "--realism", missing.to_str().unwrap(), "--only", "amb1_o2_r1_m"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("nowhere"), "{}", String::from_utf8_lossy(&o.stderr));
+    // One real frame is not a set to compare against.
+    std::fs::create_dir_all(dir.join("one")).unwrap();
+    image::RgbImage::new(8, 8).save(dir.join("one/a.png")).unwrap();
+    let o = deixis(&["synth", "--realism", dir.join("one").to_str().unwrap(), "--only", "amb1_o2_r1_m", "--sample", "2"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("at least two real frames"), "{}", String::from_utf8_lossy(&o.stderr));
+    // Frames without masks: the mask's path is named.
+    std::fs::create_dir_all(dir.join("real/images")).unwrap();
+    image::RgbImage::new(8, 8).save(dir.join("real/images/f.png")).unwrap();
+    let o = deixis(&["synth", "--build-assets", dir.join("real").to_str().unwrap(), "-o", dir.join("out").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("masks/f.png"), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!dir.join("out").exists(), "nothing is written when the input is bad");
+}
+
+#[test]
+fn realism_reports_json_for_a_small_sample() {
+    let Some(nico) = common::nico_dir() else { return };
+    let o = deixis(&["synth", "--realism", nico.join("skin/images").to_str().unwrap(), "--only", "amb2", "--sample", "6", "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["colour"]["rendered_frames"], 6);
+    assert!(v["colour"]["ratio"].as_f64().unwrap() < 2.5, "{v}");
+    assert_eq!(v["features"]["real_frames"], 12, "the reference GWR next to the frames was found");
+}

@@ -355,6 +355,13 @@ mod tests {
         let json = s.to_json_pretty();
         assert_eq!(serde_json::from_str::<Scenario>(&json).unwrap(), s);
         assert!(json.len() < 2000, "scenarios are small: {} bytes", json.len());
+        // A version-1 file from before the photographic style reads as photo
+        // with the recorded light.
+        let mut old: serde_json::Value = serde_json::from_str(&json).unwrap();
+        let fields = old.as_object_mut().unwrap();
+        assert!(fields.remove("style").is_some() && fields.remove("camera").is_some());
+        let back: Scenario = serde_json::from_value(old).unwrap();
+        assert_eq!((back.style, back.camera), (Style::Photo, Camera::default()));
     }
 
     #[test]
@@ -382,6 +389,13 @@ mod tests {
             (Box::new(|s| s.gestures[0].tip.x = 1e300), "gestures[0]"),
             (Box::new(|s| s.frames = 0), "frames"),
             (Box::new(|s| s.frames = MAX_FRAMES + 1), "frames"),
+            (Box::new(|s| s.camera.plate = 12), "camera.plate"),
+            (Box::new(|s| s.camera.kelvin = f64::NAN), "camera.kelvin"),
+            (Box::new(|s| s.camera.kelvin = 100.0), "camera.kelvin"),
+            (Box::new(|s| s.camera.exposure = 1e9), "camera.exposure"),
+            (Box::new(|s| s.camera.drift = 0.9), "camera.drift"),
+            (Box::new(|s| s.camera.drift_period_frames = 0.0), "camera.drift_period_frames"),
+            (Box::new(|s| s.camera.noise_sigma = f32::NAN), "camera.noise_sigma"),
         ];
         for (edit, field) in cases {
             let mut s = scenario();

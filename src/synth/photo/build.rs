@@ -128,6 +128,7 @@ fn round4(v: f64) -> f64 {
 }
 
 /// The pointing hand's shape, read from its mask.
+#[derive(Debug)]
 struct HandGeometry {
     tip: Point,
     top_y: u32,
@@ -156,8 +157,10 @@ fn hand_geometry(f: &RealFrame) -> Result<HandGeometry, String> {
     let centre = |y: u32| spans[y as usize].map(|(a, b)| (a + b) as f64 / 2.0);
     let width = |y: u32| spans[y as usize].map_or(0, |(a, b)| b - a + 1);
     let tip = Point::new(centre(bottom_y).unwrap_or(0.0), bottom_y as f64);
-    // The finger is the narrow run above the tip; the knuckles are where
-    // the row width first exceeds twice the finger's.
+    // The finger is the narrow run above the tip (its widest row among the
+    // 25 above the rounded tip: real fingers are 70–100 px long here, so
+    // those rows are all finger); the knuckles are where the row width
+    // first exceeds twice the finger's.
     let finger_w = (bottom_y.saturating_sub(30)..bottom_y.saturating_sub(5)).map(width).max().unwrap_or(20).max(8);
     let knuckle_y = (top_y..bottom_y.saturating_sub(10)).rev().find(|&y| width(y) > 2 * finger_w).unwrap_or(top_y + (bottom_y - top_y) / 2);
     let finger_base = Point::new(centre(knuckle_y + 4).unwrap_or(tip.x), knuckle_y as f64 + 4.0);
@@ -465,4 +468,83 @@ fn curtain_noise(frames: &[RealFrame]) -> f64 {
         }
     }
     (s / n.max(1.0)).sqrt() * (9.0f64 / 8.0).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 60×130 frame: grey curtain, a skin "hand" 20 px wide from row 10 to
+    /// 70 and a 6 px finger from 70 to 110, a sleeve above it.
+    fn hand_frame() -> RealFrame {
+        let (w, h) = (60, 130);
+        let in_hand =
+            |x: u32, y: u32| ((10..70).contains(&y) && (20..40).contains(&x)) || ((70..110).contains(&y) && (27..33).contains(&x));
+        let image = RgbImage::from_fn(w, h, |x, y| {
+            image::Rgb(if in_hand(x, y) {
+                [220, 160, 130]
+            } else if y < 10 && (18..42).contains(&x) {
+                [70, 70, 75]
+            } else {
+                [225, 225, 228]
+            })
+        });
+        let mask = GrayImage::from_fn(w, h, |x, y| image::Luma([if in_hand(x, y) { 255 } else { 0 }]));
+        RealFrame { name: "t".into(), image, mask, cubes: Vec::new() }
+    }
+
+    #[test]
+    fn hand_geometry_finds_tip_knuckles_and_direction() {
+        let g = hand_geometry(&hand_frame()).unwrap();
+        assert_eq!(g.tip, Point::new(29.5, 109.0));
+        assert_eq!(g.top_y, 10);
+        assert_eq!(g.knuckle_y, 69.0, "the last wide row above the finger");
+        assert!(g.finger_dir.y > 0.99, "{:?}", g.finger_dir);
+        assert_eq!(g.arm_slope, 0.0);
+        let empty = RealFrame { mask: GrayImage::new(60, 130), ..hand_frame() };
+        assert!(hand_geometry(&empty).unwrap_err().contains("no skin"));
+    }
+
+    #[test]
+    fn the_sprite_holds_hand_and_sleeve_but_not_the_curtain() {
+        let f = hand_frame();
+        let g = hand_geometry(&f).unwrap();
+        let bare = vec![[225f32, 225.0, 228.0]; 60 * 130];
+        let (sprite, origin) = hand_sprite(&f, &g, &bare, &[1.0; 3]);
+        assert_eq!(origin, [18, 0], "from the sleeve's left edge at the top");
+        let at = |x: u32, y: u32| sprite.get_pixel(x - origin[0] as u32, y - origin[1] as u32).0;
+        assert_eq!(at(30, 90)[3], 255, "finger");
+        assert_eq!(at(30, 5)[3], 255, "sleeve");
+        assert_eq!(at(25, 90)[3], 0, "curtain beside the finger");
+    }
+
+    #[test]
+    fn unknown_pixels_fill_from_their_neighbours_ring_by_ring() {
+        let mut px = vec![[10.0, 10.0, 10.0], [0.0; 3], [0.0; 3], [40.0, 40.0, 40.0]];
+        let mut known = vec![true, false, false, true];
+        fill_unknown(&mut px, &mut known, 4);
+        assert_eq!(px[1], [10.0; 3]);
+        assert_eq!(px[2], [40.0; 3]);
+        assert!(known.iter().all(|&k| k));
+    }
+
+    #[test]
+    fn packing_places_sprites_side_by_side_without_overlap() {
+        let a = RgbaImage::from_pixel(3, 2, image::Rgba([1, 2, 3, 255]));
+        let b = RgbaImage::from_pixel(2, 4, image::Rgba([9, 9, 9, 128]));
+        let (atlas, rects) = pack(&[a, b]);
+        assert_eq!(rects, vec![[0, 0, 3, 2], [3, 0, 2, 4]]);
+        assert_eq!(atlas.dimensions(), (5, 4));
+        assert_eq!(atlas.get_pixel(4, 3).0, [9, 9, 9, 128]);
+        assert_eq!(atlas.get_pixel(0, 3).0[3], 0);
+    }
+
+    #[test]
+    fn mismatched_frames_are_refused_by_name() {
+        let mut f = hand_frame();
+        f.mask = GrayImage::new(10, 10);
+        let e = build(&[f], "x").err().unwrap();
+        assert!(e.contains("t: frame and mask"), "{e}");
+        assert!(build(&[], "x").err().unwrap().contains("no real frames"));
+    }
 }

@@ -204,3 +204,28 @@ fn realism_reports_json_for_a_small_sample() {
     assert!(v["colour"]["ratio"].as_f64().unwrap() < 2.5, "{v}");
     assert_eq!(v["features"]["real_frames"], 12, "the reference GWR next to the frames was found");
 }
+
+#[test]
+fn two_open_hands_are_drawn_and_both_found() {
+    let edges = edge_cases(1);
+    let r = edges.iter().find(|r| r.scenario.name == "edge_open_hand_2").unwrap();
+    let g = &r.scenario.gestures[0];
+    let other = g.other_tip.expect("every second open-hand recording holds up both hands");
+    let n = (g.hold[0] + g.hold[1]) / 2;
+    let both = Renderer::new(r.scenario.clone()).frame(n).unwrap();
+    let mut one = r.scenario.clone();
+    one.gestures[0].other_tip = None;
+    let single = Renderer::new(one).frame(n).unwrap();
+    let changed = (0..60u32)
+        .flat_map(|dy| (0..60u32).map(move |dx| (dx, dy)))
+        .filter(|&(dx, dy)| {
+            let (x, y) = ((other.x as u32 + dx).saturating_sub(30), (other.y as u32 + dy).saturating_sub(50));
+            both.get_pixel(x, y) != single.get_pixel(x, y)
+        })
+        .count();
+    assert!(changed > 1000, "the second hand is drawn at {other:?}: {changed} pixels changed");
+    let fa = Analyzer::new(Default::default(), builtin_model()).analyze(&both, &[]);
+    eprintln!("hands {:?}", fa.hands.iter().map(|h| (h.hand.bbox, h.pointing)).collect::<Vec<_>>());
+    assert_eq!(fa.hands.len(), 2, "both hands are found");
+    assert!(fa.hands.iter().all(|h| !h.pointing), "open hands do not point");
+}

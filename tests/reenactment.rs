@@ -110,7 +110,8 @@ fn first_frames_of_gestures_are_pinned() {
         })
         .collect();
     eprintln!("pinned hashes: {got:#x?}");
-    let want = [0x4228945100c7e9b5, 0xaff905be5c827019, 0xa361b91ec4df9244, 0xeffd80471e3c0f7c];
+    // edges[12] (edge_open_hand_4) holds up both hands since the photographic work.
+    let want = [0x4228945100c7e9b5, 0xaff905be5c827019, 0xa361b91ec4df9244, 0x602cc76052e8c592];
     assert_eq!(got, want, "the first frame of a gesture changed for the same seed");
 }
 

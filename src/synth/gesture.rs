@@ -45,6 +45,9 @@ pub struct Gesture {
     /// Fingertip and finger direction during the hold.
     pub tip: Point,
     pub dir: Point,
+    /// A second hand (the other arm, mirrored) doing the same, held here.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub other_tip: Option<Point>,
 }
 
 /// How the person and the light look in this recording.
@@ -151,6 +154,8 @@ pub struct HandAt {
     pub pose: HandPose,
     /// 0 → 1 on the way in, 1 while holding, 1 → 0 on the way out.
     pub progress: f64,
+    /// The gesture's second hand, if it has one.
+    pub other: Option<HandPose>,
 }
 
 fn smoothstep(t: f64) -> f64 {
@@ -220,8 +225,8 @@ impl Scenario {
         }
         for (i, g) in self.gestures.iter().enumerate() {
             let finite = |p: Point| p.x.is_finite() && p.y.is_finite() && p.x.abs() <= MAX_COORD_PX && p.y.abs() <= MAX_COORD_PX;
-            if !finite(g.tip) || !finite(g.dir) || g.dir.norm() == 0.0 {
-                return Err(format!("gestures[{i}]: tip and dir must be finite (|v| ≤ {MAX_COORD_PX}) and dir non-zero"));
+            if !finite(g.tip) || !finite(g.dir) || g.dir.norm() == 0.0 || g.other_tip.is_some_and(|p| !finite(p)) {
+                return Err(format!("gestures[{i}]: tip, other_tip and dir must be finite (|v| ≤ {MAX_COORD_PX}) and dir non-zero"));
             }
             if g.approach_frames > MAX_FRAMES || g.retract_frames > MAX_FRAMES {
                 return Err(format!("gestures[{i}]: approach_frames and retract_frames must be at most {MAX_FRAMES}"));
@@ -253,7 +258,7 @@ impl Scenario {
             skin_rgb: self.look.skin_rgb,
             sleeve_rgb: self.look.sleeve_rgb,
             hand: self.hand_at(n).map(|h| h.pose),
-            other_hands: Vec::new(),
+            other_hands: self.hand_at(n).and_then(|h| h.other).into_iter().collect(),
             cubes: self.cubes.clone(),
             light_gain: self.look.light_gain,
             noise_sigma: self.look.noise_sigma,
@@ -263,7 +268,15 @@ impl Scenario {
 
     /// The hand at frame `n`: the first gesture under way.
     pub fn hand_at(&self, n: usize) -> Option<HandAt> {
-        self.gestures.iter().enumerate().find_map(|(i, g)| self.pose(g, n).map(|(pose, progress)| HandAt { gesture: i, pose, progress }))
+        self.gestures.iter().enumerate().find_map(|(i, g)| {
+            let (pose, progress) = self.pose(g, n)?;
+            let other = g.other_tip.map(|o| {
+                // The other arm: mirrored direction, the same way in and out.
+                let rest = rest_tip(o);
+                HandPose { tip: lerp(rest, o, progress), dir: Point::new(-g.dir.x, g.dir.y), ..pose }
+            });
+            Some(HandAt { gesture: i, pose, progress, other })
+        })
     }
 
     /// The hand of gesture `g` at frame `n` and its progress, if `g` is under way.
@@ -337,6 +350,7 @@ mod tests {
                 retract_frames: 20,
                 tip: Point::new(345.0, 450.0),
                 dir: Point::new(0.0, 1.0),
+                other_tip: None,
             }],
         }
     }

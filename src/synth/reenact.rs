@@ -116,6 +116,7 @@ pub fn pointing_scenario(
             let approach = 20.min(first.saturating_sub(prev_end) / 2).max(1);
             prev_end = *last;
             Some(Gesture {
+                other_tip: None,
                 kind: GestureKind::Point,
                 target: Some(color.clone()),
                 hold: [*first, *last],
@@ -241,8 +242,23 @@ pub fn edge_cases(seed: u64) -> Vec<Recorded> {
             tip.y = tip.y.min(470.0);
             let first = rng.range(40.0, 70.0) as usize;
             let hold = [first, first + rng.range(40.0, 70.0) as usize];
-            let gesture =
-                Gesture { kind, target: None, hold, approach_frames: 20, retract_frames: 15, tip, dir: dir.scale(1.0 / dir.norm()) };
+            // Every second open-hand recording holds up both hands (the
+            // real-footage failure: two open hands taken for pointing); the
+            // other hand mirrored across the table, from its own stream.
+            let other_tip = (kind == GestureKind::OpenHand && k % 2 == 1).then(|| {
+                let mut o = Rng::new(s ^ 0x0007_0BA2);
+                Point::new((700.0 - tip.x + o.range(-40.0, 40.0)).clamp(60.0, 640.0), tip.y + o.range(-30.0, 30.0))
+            });
+            let gesture = Gesture {
+                kind,
+                target: None,
+                hold,
+                approach_frames: 20,
+                retract_frames: 15,
+                tip,
+                dir: dir.scale(1.0 / dir.norm()),
+                other_tip,
+            };
             let name = format!("edge_{label}_{}", k + 1);
             let scenario = Scenario {
                 format: FORMAT.into(),

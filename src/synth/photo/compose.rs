@@ -14,7 +14,8 @@ use super::sprite::{blit_over, blurred_alpha, shade_under, transformed, Sprite};
 use crate::geometry::Point;
 use crate::synth::gesture::{GestureKind, Scenario};
 use crate::synth::light::{linear_gains, LightCondition};
-use crate::synth::scene::{flat_hand_sprite, HandForm, HandPose};
+use crate::synth::photo::PLATES;
+use crate::synth::scene::{flat_hand_sprite, HandForm, HandPose, FRAME_WIDTH};
 
 /// The arm's shadow: where it falls from the hand at the hold (measured on
 /// frame0's plate residue: about 55 px to the right), and how dark.
@@ -28,6 +29,8 @@ struct GestureSprites {
     /// Fist, finger half out, finger out (open hands: the same sprite thrice).
     stages: [Sprite; 3],
     shadow: Sprite,
+    /// The second hand: the same at its own hold tip.
+    other: Option<Box<GestureSprites>>,
 }
 
 /// What a recording's frames share.
@@ -118,7 +121,21 @@ pub fn prepare(s: &Scenario, assets: &'static PhotoAssets) -> Prepared {
     }
     let hand = &assets.hands[plate];
     let meta = &assets.meta.hands[plate];
-    let gestures = s.gestures.iter().map(|g| gesture_sprites(s, g.kind, g.tip, g.dir, hand, meta, &luts)).collect();
+    // The other arm is another frame's, mirrored: a left arm from a right one.
+    let other_plate = (plate + PLATES / 2) % PLATES;
+    let other_hand = mirrored(&assets.hands[other_plate]);
+    let other_meta = mirrored_meta(&assets.meta.hands[other_plate]);
+    let gestures = s
+        .gestures
+        .iter()
+        .map(|g| {
+            let mut sprites = gesture_sprites(s, g.kind, g.tip, g.dir, hand, meta, &luts);
+            sprites.other = g
+                .other_tip
+                .map(|o| Box::new(gesture_sprites(s, g.kind, o, Point::new(-g.dir.x, g.dir.y), &other_hand, &other_meta, &luts)));
+            sprites
+        })
+        .collect();
     let pixels = (background.width() * background.height()) as usize;
     let noise = noise_table(pixels + pixels / 2, s.seed, cam.noise_sigma);
     debug_assert_eq!(noise.len(), 3 * (pixels + pixels / 2));
@@ -140,7 +157,7 @@ fn gesture_sprites(
     let mut stages = if open {
         let (skin, sleeve) = sampled_colours(hand, meta);
         let pose = HandPose { tip, dir, scale, shape: HandForm::Open };
-        let sprite = textured(flat_hand_sprite(&pose, skin, sleeve), hand, meta);
+        let sprite = textured(flat_hand_sprite(&pose, skin, sleeve), hand, meta, sleeve);
         [sprite.clone(), sprite.clone(), sprite]
     } else {
         let angle = dir.y.atan2(dir.x) - meta.finger_dir.y.atan2(meta.finger_dir.x);
@@ -163,7 +180,24 @@ fn gesture_sprites(
         light_rgba(&mut st.image, luts);
     }
     let shadow = blurred_alpha(&stages[2], 7);
-    GestureSprites { hold_tip: tip, stages, shadow }
+    GestureSprites { hold_tip: tip, stages, shadow, other: None }
+}
+
+/// `s` flipped left to right about the frame's vertical centre line.
+fn mirrored(s: &Sprite) -> Sprite {
+    let image = image::imageops::flip_horizontal(&s.image);
+    Sprite { origin_px: [FRAME_WIDTH as i32 - s.origin_px[0] - s.image.width() as i32, s.origin_px[1]], image }
+}
+
+fn mirrored_meta(m: &HandMeta) -> HandMeta {
+    let w = FRAME_WIDTH as f64;
+    HandMeta {
+        tip_px: Point::new(w - m.tip_px.x, m.tip_px.y),
+        finger_dir: Point::new(-m.finger_dir.x, m.finger_dir.y),
+        sleeve_top_x_px: w - m.sleeve_top_x_px,
+        arm_slope: -m.arm_slope,
+        ..m.clone()
+    }
 }
 
 /// Mean skin (the hand between its top and the knuckles) and sleeve (the
@@ -190,9 +224,11 @@ fn sampled_colours(hand: &Sprite, meta: &HandMeta) -> ([u8; 3], [u8; 3]) {
     (mean(skin, [222, 160, 130]), mean(sleeve, [70, 72, 78]))
 }
 
-/// A drawn hand given the real hand's skin texture: each pixel's level is
-/// scaled by the real palm's relative luma at the same place modulo a tile.
-fn textured(mut drawn: Sprite, hand: &Sprite, meta: &HandMeta) -> Sprite {
+/// A drawn hand given the real hand's skin texture: each skin pixel's level
+/// follows a third of the real palm's relative luma at the same place, the
+/// 32 px patch mirrored at its edges so that no seams show. The sleeve
+/// (exactly `sleeve`, unshaded) keeps its colour.
+fn textured(mut drawn: Sprite, hand: &Sprite, meta: &HandMeta, sleeve: [u8; 3]) -> Sprite {
     let tile_y0 = ((meta.knuckle_y_px - 60.0) as i32 - hand.origin_px[1]).max(0) as u32;
     let tile: Vec<f32> = (0..32u32)
         .flat_map(|y| (0..32u32).map(move |x| (x, y)))
@@ -203,8 +239,12 @@ fn textured(mut drawn: Sprite, hand: &Sprite, meta: &HandMeta) -> Sprite {
         })
         .collect();
     let mean = tile.iter().sum::<f32>() / tile.len() as f32;
+    let fold = |v: u32| if v % 64 < 32 { v % 64 } else { 63 - v % 64 };
     for (x, y, p) in drawn.image.enumerate_pixels_mut() {
-        let k = tile[((y % 32) * 32 + x % 32) as usize] / mean.max(1.0);
+        if p.0[3] == 0 || [p.0[0], p.0[1], p.0[2]] == sleeve {
+            continue;
+        }
+        let k = 1.0 + (tile[(fold(y) * 32 + fold(x)) as usize] / mean.max(1.0) - 1.0) / 3.0;
         for c in 0..3 {
             p.0[c] = (p.0[c] as f32 * k).clamp(0.0, 255.0) as u8;
         }
@@ -223,25 +263,43 @@ pub fn render(s: &Scenario, p: &Prepared, n: usize) -> RgbImage {
             (HandForm::Fist, t) if t > 0.4 && s.gestures[h.gesture].kind == GestureKind::Point => 1,
             _ => 0,
         };
-        let at = |n: usize| s.hand_at(n).filter(|o| o.gesture == h.gesture).map(|o| o.pose.tip);
-        let offset_of = |tip: Point| [(tip.x - g.hold_tip.x).round() as i32, (tip.y - g.hold_tip.y).round() as i32];
-        let t = h.progress as f32;
-        let shadow_shift = [
-            offset_of(h.pose.tip)[0] + (SHADOW_OFFSET_PX[0] * (2.0 - h.progress)) as i32,
-            offset_of(h.pose.tip)[1] + SHADOW_OFFSET_PX[1] as i32,
-        ];
-        shade_under(&mut img, &g.shadow, shadow_shift, SHADOW_STRENGTH * t * t, p.table);
-        let previous = n.checked_sub(1).and_then(at).unwrap_or(h.pose.tip);
-        let motion = h.pose.tip.minus(previous);
-        // Exposure of about a frame: the hand smears over its last move.
-        let steps = if s.camera.motion_blur { (motion.norm() / 3.0).ceil().clamp(1.0, 6.0) as usize } else { 1 };
-        for k in 0..steps {
-            let f = if steps == 1 { 0.0 } else { 1.0 - k as f64 / (steps - 1) as f64 };
-            let tip = h.pose.tip.minus(motion.scale(f));
-            blit_over(&mut img, &g.stages[stage], offset_of(tip), 1.0 / (k + 1) as f32, gain as u16);
+        let previous = n.checked_sub(1).and_then(|m| s.hand_at(m)).filter(|o| o.gesture == h.gesture);
+        // The other hand first, so the first one is on top.
+        if let (Some(og), Some(other)) = (&g.other, h.other) {
+            let before = previous.and_then(|o| o.other).map_or(other.tip, |o| o.tip);
+            draw_hand(&mut img, p, s, og, stage, other.tip, before, h.progress, gain);
         }
+        let before = previous.map_or(h.pose.tip, |o| o.pose.tip);
+        draw_hand(&mut img, p, s, g, stage, h.pose.tip, before, h.progress, gain);
     }
     img
+}
+
+/// One hand with its shadow, smeared over its move from `before` to `tip`.
+#[allow(clippy::too_many_arguments)]
+fn draw_hand(
+    img: &mut RgbImage,
+    p: &Prepared,
+    s: &Scenario,
+    g: &GestureSprites,
+    stage: usize,
+    tip: Point,
+    before: Point,
+    progress: f64,
+    gain: i16,
+) {
+    let offset_of = |tip: Point| [(tip.x - g.hold_tip.x).round() as i32, (tip.y - g.hold_tip.y).round() as i32];
+    let t = progress as f32;
+    let at = offset_of(tip);
+    let shadow_shift = [at[0] + (SHADOW_OFFSET_PX[0] * (2.0 - progress)) as i32, at[1] + SHADOW_OFFSET_PX[1] as i32];
+    shade_under(img, &g.shadow, shadow_shift, SHADOW_STRENGTH * t * t, p.table);
+    let motion = tip.minus(before);
+    // Exposure of about a frame: the hand smears over its last move.
+    let steps = if s.camera.motion_blur { (motion.norm() / 3.0).ceil().clamp(1.0, 6.0) as usize } else { 1 };
+    for k in 0..steps {
+        let f = if steps == 1 { 0.0 } else { 1.0 - k as f64 / (steps - 1) as f64 };
+        blit_over(img, &g.stages[stage], offset_of(tip.minus(motion.scale(f))), 1.0 / (k + 1) as f32, gain as u16);
+    }
 }
 
 /// The exposure drift of frame `n` as a gain on stored (sRGB) levels in

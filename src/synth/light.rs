@@ -81,7 +81,8 @@ pub fn linear_gains(c: &LightCondition) -> [f64; 3] {
     g.map(|v| v / top * c.exposure)
 }
 
-fn srgb_to_linear(v: u8) -> f64 {
+/// An 8-bit sRGB level as linear light (0–1).
+pub fn srgb_to_linear(v: u8) -> f64 {
     let c = v as f64 / 255.0;
     if c <= 0.04045 {
         c / 12.92
@@ -90,7 +91,8 @@ fn srgb_to_linear(v: u8) -> f64 {
     }
 }
 
-fn linear_to_srgb(l: f64) -> u8 {
+/// Linear light (clipped to 0–1) as an 8-bit sRGB level.
+pub fn linear_to_srgb(l: f64) -> u8 {
     let l = l.clamp(0.0, 1.0);
     let c = if l <= 0.003_130_8 { 12.92 * l } else { 1.055 * l.powf(1.0 / 2.4) - 0.055 };
     (255.0 * c).round() as u8

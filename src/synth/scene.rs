@@ -315,6 +315,17 @@ fn paint_background(mut p: Painter, py: f64, cols: &[(f32, f32)]) {
     }
 }
 
+/// The sum of two 16-bit uniforms from one 32-bit hash of `index ^ seed`,
+/// centred: −65536..65534, triangular.
+#[inline]
+pub(crate) fn noise_sum(index: u32, seed: u32) -> i32 {
+    let mut h = index ^ seed;
+    h = (h ^ (h >> 16)).wrapping_mul(0x85eb_ca6b);
+    h = (h ^ (h >> 13)).wrapping_mul(0xc2b2_ae35);
+    h ^= h >> 16;
+    ((h >> 16) + (h & 0xffff)) as i32 - 65536
+}
+
 /// Sensor noise: the sum of two uniforms from one 32-bit hash per pixel,
 /// rounded to whole levels and added to all three channels. Two plain loops
 /// (noise per pixel, then per byte) so both vectorise.
@@ -323,12 +334,7 @@ fn add_noise(row: &mut [u8], first_pixel: u32, seed: u32, sigma: f32) {
     let k = (sigma * 2.45 * 256.0) as i32;
     let mut noise = [0i16; FRAME_WIDTH as usize];
     for (i, n) in noise.iter_mut().enumerate().take(row.len() / 3) {
-        let mut h = (first_pixel + i as u32) ^ seed;
-        h = (h ^ (h >> 16)).wrapping_mul(0x85eb_ca6b);
-        h = (h ^ (h >> 13)).wrapping_mul(0xc2b2_ae35);
-        h ^= h >> 16;
-        let sum = ((h >> 16) + (h & 0xffff)) as i32 - 65536;
-        *n = ((sum * k) >> 24) as i16;
+        *n = ((noise_sum(first_pixel + i as u32, seed) * k) >> 24) as i16;
     }
     for (px, &n) in row.chunks_exact_mut(3).zip(&noise) {
         px[0] = (px[0] as i16 + n).clamp(0, 255) as u8;

@@ -13,9 +13,9 @@ use super::assets::{HandMeta, PhotoAssets};
 use super::sprite::{blit_over, blurred_alpha, shade_under, transformed, Sprite};
 use crate::geometry::Point;
 use crate::synth::gesture::{GestureKind, Scenario};
-use crate::synth::light::{linear_gains, LightCondition};
+use crate::synth::light::{linear_gains, linear_to_srgb, srgb_to_linear, LightCondition};
 use crate::synth::photo::PLATES;
-use crate::synth::scene::{flat_hand_sprite, HandForm, HandPose, FRAME_WIDTH};
+use crate::synth::scene::{flat_hand_sprite, noise_sum, HandForm, HandPose, FRAME_WIDTH};
 
 /// The arm's shadow: where it falls from the hand at the hold (measured on
 /// frame0's plate residue: about 55 px to the right), and how dark.
@@ -49,37 +49,13 @@ pub struct Prepared {
 fn noise_table(len: usize, seed: u64, sigma: f32) -> Vec<i8> {
     let amp = (sigma * 2.45 * 256.0) as i32;
     let seed = (seed ^ (seed >> 32)) as u32;
-    (0..len as u32)
-        .map(|i| {
-            let mut h = i ^ seed;
-            h = (h ^ (h >> 16)).wrapping_mul(0x85eb_ca6b);
-            h = (h ^ (h >> 13)).wrapping_mul(0xc2b2_ae35);
-            h ^= h >> 16;
-            ((((((h >> 16) + (h & 0xffff)) as i32 - 65536) * amp) >> 24).clamp(-127, 127)) as i8
-        })
-        .flat_map(|z| [z; 3])
-        .collect()
+    (0..len as u32).map(|i| ((noise_sum(i, seed) * amp) >> 24).clamp(-127, 127) as i8).flat_map(|z| [z; 3]).collect()
 }
 
 /// 8-bit lookup tables for a light condition, per channel.
 fn light_luts(kelvin: f64, exposure: f64) -> [[u8; 256]; 3] {
     let g = linear_gains(&LightCondition { name: "scenario", kelvin, exposure, stress: false });
-    std::array::from_fn(|k| std::array::from_fn(|v| to_srgb(to_linear(v as u8) * g[k])))
-}
-
-fn to_linear(v: u8) -> f64 {
-    let c = v as f64 / 255.0;
-    if c <= 0.04045 {
-        c / 12.92
-    } else {
-        ((c + 0.055) / 1.055).powf(2.4)
-    }
-}
-
-fn to_srgb(l: f64) -> u8 {
-    let l = l.clamp(0.0, 1.0);
-    let c = if l <= 0.003_130_8 { 12.92 * l } else { 1.055 * l.powf(1.0 / 2.4) - 0.055 };
-    (255.0 * c).round() as u8
+    std::array::from_fn(|k| std::array::from_fn(|v| linear_to_srgb(srgb_to_linear(v as u8) * g[k])))
 }
 
 fn light_rgba(img: &mut RgbaImage, luts: &[[u8; 256]; 3]) {

@@ -7,32 +7,20 @@ mod common;
 
 use std::path::PathBuf;
 
-use deixis::imageio::{file_name, list_images, load_max_channel, load_rgb};
+use deixis::imageio::{list_images, load_rgb};
 use deixis::pipeline::Analyzer;
 use deixis::synth::gesture::{Scenario, Style};
-use deixis::synth::photo::build::{build, RealCube, RealFrame};
+use deixis::synth::photo::build::{build, load_real_frames};
 use deixis::synth::photo::PhotoAssets;
 use deixis::synth::realism::{colour_realism, crcb_histogram};
 use deixis::synth::reenact::{edge_cases, paper_dataset};
 use deixis::synth::render::Renderer;
-use deixis::vision::objects::color_masks;
 use deixis::vision::skin::{builtin_model, ChromaNormalization};
 use deixis::vision::skin_train::{load_masked_images, train_skin_model, MaskedImage};
 use image::RgbImage;
 
-fn golden(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/golden").join(name)
-}
-
 fn check_golden(name: &str, img: &RgbImage) {
-    let path = golden(name);
-    if std::env::var_os("UPDATE_GOLDEN").is_some() {
-        img.save(&path).unwrap();
-    }
-    let want = image::open(&path).unwrap_or_else(|e| panic!("{}: {e} (run with UPDATE_GOLDEN=1 once)", path.display())).into_rgb8();
-    assert_eq!(want.dimensions(), img.dimensions(), "{name}: size");
-    let differing = want.pixels().zip(img.pixels()).filter(|(a, b)| a != b).count();
-    assert_eq!(differing, 0, "{name}: {differing} pixels differ from the golden image");
+    common::check_golden(name, &image::DynamicImage::ImageRgb8(img.clone()));
 }
 
 /// A 200×240 crop around the gesture's hold tip.
@@ -62,28 +50,8 @@ fn bundled_assets_decode_and_carry_the_authors_licence() {
 #[test]
 fn the_builder_reproduces_the_bundled_assets() {
     let Some(nico) = common::nico_dir() else { return };
-    let analyzer = Analyzer::new(Default::default(), builtin_model());
-    let colors = analyzer.params().objects.colors.clone();
-    let frames: Vec<RealFrame> = list_images(&nico.join("skin/images"))
-        .unwrap()
-        .iter()
-        .map(|p| {
-            let image = load_rgb(p).unwrap();
-            let mask = load_max_channel(&nico.join("skin/masks").join(file_name(p))).unwrap();
-            let raw = color_masks(&image, &colors);
-            let cubes = analyzer
-                .analyze(&image, &[])
-                .objects
-                .iter()
-                .map(|o| RealCube {
-                    color: o.color.clone(),
-                    bbox: o.bbox,
-                    mask: raw[colors.iter().position(|c| c.name == o.color).unwrap()].clone(),
-                })
-                .collect();
-            RealFrame { name: file_name(p), image, mask, cubes }
-        })
-        .collect();
+    let images = list_images(&nico.join("skin/images")).unwrap();
+    let frames = load_real_frames(&images, &nico.join("skin/masks")).unwrap();
     let built = build(&frames, "x").unwrap();
     let bundled = &PhotoAssets::bundled().unwrap().meta;
     assert_eq!(built.meta.hands, bundled.hands, "hand sprites and their geometry");

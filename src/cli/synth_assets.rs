@@ -8,14 +8,13 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::fsutil::write_atomic;
-use crate::imageio::{file_name, list_images, load_max_channel, load_rgb};
+use crate::imageio::{list_images, load_rgb};
 use crate::pipeline::Analyzer;
 use crate::rng::Rng;
-use crate::synth::photo::build::{build, RealCube, RealFrame};
+use crate::synth::photo::build::{build, load_real_frames};
 use crate::synth::realism::{colour_realism, crcb_histogram, summary, ColourRealism};
 use crate::synth::reenact::Recorded;
 use crate::synth::render::Renderer;
-use crate::vision::objects::color_masks;
 
 const ATTRIBUTION: &str = "# Photographic re-enactment assets
 
@@ -43,29 +42,7 @@ fn real_images(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
 }
 
 pub fn build_assets(real: &Path, out: &Path) -> anyhow::Result<()> {
-    let images = real_images(real)?;
-    let analyzer = Analyzer::new(crate::params::Params::default(), crate::vision::skin::builtin_model());
-    let colors = analyzer.params().objects.colors.clone();
-    let frames = images
-        .par_iter()
-        .map(|path| -> anyhow::Result<RealFrame> {
-            let name = file_name(path);
-            let mask_path = real.join("masks").join(&name);
-            let image = load_rgb(path)?;
-            let mask = load_max_channel(&mask_path).with_context(|| format!("{}: the mask of {name}", mask_path.display()))?;
-            let fa = analyzer.analyze(&image, &[]);
-            let raw = color_masks(&image, &colors);
-            let cubes = fa
-                .objects
-                .iter()
-                .filter_map(|o| {
-                    let i = colors.iter().position(|c| c.name == o.color)?;
-                    Some(RealCube { color: o.color.clone(), bbox: o.bbox, mask: raw[i].clone() })
-                })
-                .collect();
-            Ok(RealFrame { name, image, mask, cubes })
-        })
-        .collect::<anyhow::Result<Vec<_>>>()?;
+    let frames = load_real_frames(&real_images(real)?, &real.join("masks")).map_err(anyhow::Error::msg)?;
     let built = build(&frames, &real.display().to_string()).map_err(anyhow::Error::msg)?;
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
     for (i, p) in built.plates.iter().enumerate() {

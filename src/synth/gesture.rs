@@ -254,11 +254,12 @@ impl Scenario {
 
     /// The scene at frame `n`.
     pub fn scene_at(&self, n: usize) -> Scene {
+        let hand = self.hand_at(n);
         Scene {
             skin_rgb: self.look.skin_rgb,
             sleeve_rgb: self.look.sleeve_rgb,
-            hand: self.hand_at(n).map(|h| h.pose),
-            other_hands: self.hand_at(n).and_then(|h| h.other).into_iter().collect(),
+            hand: hand.map(|h| h.pose),
+            other_hands: hand.and_then(|h| h.other).into_iter().collect(),
             cubes: self.cubes.clone(),
             light_gain: self.look.light_gain,
             noise_sigma: self.look.noise_sigma,

@@ -98,14 +98,23 @@ pub fn linear_to_srgb(l: f64) -> u8 {
     (255.0 * c).round() as u8
 }
 
+/// Per channel, what each 8-bit level becomes under `condition`.
+pub fn luts(condition: &LightCondition) -> [[u8; 256]; 3] {
+    let g = linear_gains(condition);
+    std::array::from_fn(|k| std::array::from_fn(|v| linear_to_srgb(srgb_to_linear(v as u8) * g[k])))
+}
+
+/// Looks every pixel's channels up in `luts`, in place.
+pub fn apply_luts(img: &mut RgbImage, luts: &[[u8; 256]; 3]) {
+    for p in img.pixels_mut() {
+        p.0 = std::array::from_fn(|k| luts[k][p.0[k] as usize]);
+    }
+}
+
 /// `img` as it would look under `condition`.
 pub fn apply(img: &RgbImage, condition: &LightCondition) -> RgbImage {
-    let g = linear_gains(condition);
-    let lut: [Vec<u8>; 3] = std::array::from_fn(|k| (0..=255u8).map(|v| linear_to_srgb(srgb_to_linear(v) * g[k])).collect());
     let mut out = img.clone();
-    for p in out.pixels_mut() {
-        p.0 = std::array::from_fn(|k| lut[k][p.0[k] as usize]);
-    }
+    apply_luts(&mut out, &luts(condition));
     out
 }
 

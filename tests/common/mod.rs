@@ -32,3 +32,23 @@ pub fn temp_dir(name: &str) -> PathBuf {
     std::fs::create_dir_all(&d).unwrap_or_else(|e| panic!("create {}: {e}", d.display()));
     d
 }
+
+/// Compares `img` with `tests/golden/NAME` pixel for pixel (written first
+/// under `UPDATE_GOLDEN=1`).
+pub fn check_golden(name: &str, img: &image::DynamicImage) {
+    use image::GenericImageView;
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/golden").join(name);
+    if std::env::var_os("UPDATE_GOLDEN").is_some() {
+        img.save(&path).unwrap();
+    }
+    let want = image::open(&path).unwrap_or_else(|e| panic!("{}: {e} (run with UPDATE_GOLDEN=1 once)", path.display()));
+    assert_eq!(want.color(), img.color(), "{name}: colour type");
+    assert_eq!(want.dimensions(), img.dimensions(), "{name}: size");
+    let differing = want
+        .as_bytes()
+        .chunks(img.color().bytes_per_pixel() as usize)
+        .zip(img.as_bytes().chunks(img.color().bytes_per_pixel() as usize))
+        .filter(|(a, b)| a != b)
+        .count();
+    assert_eq!(differing, 0, "{name}: {differing} pixels differ from the golden image");
+}

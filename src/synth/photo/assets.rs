@@ -98,10 +98,14 @@ const META_JSON: &str = include_str!("../../../assets/reenactment/photo.json");
 pub const SLEEVE_EXTENSION_PX: u32 = 240;
 
 /// The exposure SD and curtain noise the builder measured (only the JSON
-/// is read); `(0.03, 1.0)` if the bundled description cannot be read.
+/// is read). The JSON is compiled in and its decoding tested: a build whose
+/// copy does not read fails here rather than inventing numbers.
 pub fn bundled_measurements() -> (f64, f64) {
     static M: OnceLock<(f64, f64)> = OnceLock::new();
-    *M.get_or_init(|| serde_json::from_str::<AssetMeta>(META_JSON).map(|m| (m.exposure_sd, m.noise_sigma)).unwrap_or((0.03, 1.0)))
+    *M.get_or_init(|| match serde_json::from_str::<AssetMeta>(META_JSON) {
+        Ok(m) => (m.exposure_sd, m.noise_sigma),
+        Err(e) => unreachable!("the bundled photo.json reads (tests/photo_reenactment.rs): {e}"),
+    })
 }
 
 impl PhotoAssets {
@@ -152,21 +156,19 @@ fn table_pixels(plate: &RgbImage) -> Vec<bool> {
 /// A hand sprite whose sleeve reaches the frame's top, continued upward
 /// along the arm, so the hand can be placed lower than it was photographed.
 fn extend_sleeve(s: Sprite, h: &HandMeta) -> Sprite {
-    if s.origin_px[1] > 0 {
+    // Only a sleeve cut at the frame's top row continues above it.
+    if s.origin_px[1] != 0 {
         return s;
     }
     let (w, old_h) = (s.image.width(), s.image.height());
-    let top_row = (-s.origin_px[1]) as u32;
     let ext = SLEEVE_EXTENSION_PX;
     // Margin for the arm's slope, on both sides.
     let margin = (h.arm_slope.abs() * ext as f64).ceil() as u32 + 2;
-    let mut out = RgbaImage::new(w + 2 * margin, old_h - top_row.min(old_h) + ext);
+    let mut out = RgbaImage::new(w + 2 * margin, old_h + ext);
     for y in 0..out.height() {
         for x in 0..w {
-            let (src_y, shift) = if y < ext { (top_row, h.arm_slope * (ext - y) as f64) } else { (top_row + y - ext, 0.0) };
-            if src_y >= old_h {
-                continue;
-            }
+            // Above the frame: the top row, shifted along the arm.
+            let (src_y, shift) = if y < ext { (0, h.arm_slope * (ext - y) as f64) } else { (y - ext, 0.0) };
             let dx = (x as f64 + margin as f64 + shift).round() as i64;
             if dx >= 0 && (dx as u32) < out.width() {
                 out.put_pixel(dx as u32, y, *s.image.get_pixel(x, src_y));

@@ -7,11 +7,20 @@
 //! frames where those pixels show the bare scene, after each frame's
 //! exposure is brought to the set's mean.
 
+use std::path::{Path, PathBuf};
+
 use image::{GrayImage, RgbImage, RgbaImage};
+use rayon::prelude::*;
 
 use super::assets::{AssetMeta, AtlasRect, CubeMeta, HandMeta, PlateMeta, META_FORMAT, META_VERSION};
 use crate::geometry::{BoxPx, Point};
+use crate::imageio::{file_name, load_max_channel, load_rgb};
+use crate::params::Params;
+use crate::pipeline::Analyzer;
 use crate::vision::mask::BitMask;
+use crate::vision::objects::color_masks;
+use crate::vision::regions::regions;
+use crate::vision::skin::builtin_model;
 
 /// One real frame with its hand-drawn skin mask and the cubes found on it.
 pub struct RealFrame {
@@ -27,6 +36,33 @@ pub struct RealCube {
     pub bbox: BoxPx,
     /// The detector's cleaned colour mask (whole frame).
     pub mask: BitMask,
+}
+
+/// The frames `images` with their masks (same file name in `masks_dir`) and
+/// the cubes the default pipeline finds on them, with their raw colour masks.
+pub fn load_real_frames(images: &[PathBuf], masks_dir: &Path) -> Result<Vec<RealFrame>, String> {
+    let analyzer = Analyzer::new(Params::default(), builtin_model());
+    let colors = &analyzer.params().objects.colors;
+    images
+        .par_iter()
+        .map(|path| {
+            let name = file_name(path);
+            let mask_path = masks_dir.join(&name);
+            let image = load_rgb(path).map_err(|e| e.to_string())?;
+            let mask = load_max_channel(&mask_path).map_err(|e| format!("{}: the mask of {name}: {e}", mask_path.display()))?;
+            let raw = color_masks(&image, colors);
+            let cubes = analyzer
+                .analyze(&image, &[])
+                .objects
+                .into_iter()
+                .filter_map(|o| {
+                    let i = colors.iter().position(|c| c.name == o.color)?;
+                    Some(RealCube { color: o.color, bbox: o.bbox, mask: raw[i].clone() })
+                })
+                .collect();
+            Ok(RealFrame { name, image, mask, cubes })
+        })
+        .collect()
 }
 
 /// What [`build`] makes: plates, the two atlases and their description.
@@ -344,42 +380,31 @@ fn hand_sprite(f: &RealFrame, g: &HandGeometry, median: &[[f32; 3]], gains: &[f6
     (sprite, [x1 as i32, y1 as i32])
 }
 
-/// Zeroes alpha outside the 8-connected component (alpha > 64) that holds the mask.
+/// Zeroes alpha outside the 8-connected regions (alpha > 64) that hold
+/// mask pixels, except for the soft edge right next to them.
 fn keep_connected_to_hand(alpha: &mut [u8], w: usize, mask: &GrayImage) {
-    let n = alpha.len();
-    let mut seen = vec![false; n];
-    let mut stack: Vec<usize> = (0..n).filter(|&i| mask.as_raw()[i] > 127).collect();
-    stack.iter().for_each(|&i| seen[i] = true);
-    while let Some(i) = stack.pop() {
-        let (x, y) = ((i % w) as i64, (i / w) as i64);
-        for (dx, dy) in [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (1, 1), (-1, 1), (1, -1)] {
-            let (nx, ny) = (x + dx, y + dy);
-            if nx < 0 || ny < 0 || nx as usize >= w || ny as usize >= n / w {
-                continue;
-            }
-            let j = ny as usize * w + nx as usize;
-            if !seen[j] && alpha[j] > 64 {
-                seen[j] = true;
-                stack.push(j);
-            }
+    let h = alpha.len() / w;
+    let mut solid = BitMask::new(w as u32, h as u32);
+    for (i, &a) in alpha.iter().enumerate() {
+        if a > 64 {
+            solid.set((i % w) as u32, (i / w) as u32, true);
         }
     }
-    // Keep the soft edge next to kept pixels, drop everything else.
-    let keep: Vec<bool> = (0..n)
-        .map(|i| {
-            let (x, y) = (i % w, i / w);
-            seen[i]
-                || (alpha[i] > 0
-                    && [(x.wrapping_sub(1), y), (x + 1, y), (x, y.wrapping_sub(1)), (x, y + 1)]
-                        .iter()
-                        .any(|&(nx, ny)| nx < w && ny < n / w && seen[ny * w + nx]))
-        })
-        .collect();
-    alpha.iter_mut().zip(keep).for_each(|(a, k)| {
-        if !k {
-            *a = 0
+    let mut kept = BitMask::new(w as u32, h as u32);
+    for r in regions(&solid) {
+        if r.runs.iter().any(|run| (run.x1..run.x2).any(|x| mask.get_pixel(x, run.y).0[0] > 127)) {
+            r.runs.iter().for_each(|run| kept.set_span(run.y, run.x1, run.x2));
         }
-    });
+    }
+    let is_kept = |x: usize, y: usize| x < w && y < h && kept.get(x as u32, y as u32);
+    for (i, a) in alpha.iter_mut().enumerate() {
+        let (x, y) = (i % w, i / w);
+        let edge =
+            *a > 0 && [(x.wrapping_sub(1), y), (x + 1, y), (x, y.wrapping_sub(1)), (x, y + 1)].iter().any(|&(nx, ny)| is_kept(nx, ny));
+        if !is_kept(x, y) && !edge {
+            *a = 0;
+        }
+    }
 }
 
 /// A cube's pixels within its box (colour mask's convex hull, grown by 2 px

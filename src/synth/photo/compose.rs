@@ -13,7 +13,7 @@ use super::assets::{HandMeta, PhotoAssets};
 use super::sprite::{blit_over, blurred_alpha, shade_under, transformed, Sprite};
 use crate::geometry::Point;
 use crate::synth::gesture::{GestureKind, Scenario};
-use crate::synth::light::{linear_gains, linear_to_srgb, srgb_to_linear, LightCondition};
+use crate::synth::light::{apply_luts, luts, LightCondition};
 use crate::synth::photo::PLATES;
 use crate::synth::scene::{flat_hand_sprite, noise_sum, HandForm, HandPose, FRAME_WIDTH};
 
@@ -52,12 +52,6 @@ fn noise_table(len: usize, seed: u64, sigma: f32) -> Vec<i8> {
     (0..len as u32).map(|i| ((noise_sum(i, seed) * amp) >> 24).clamp(-127, 127) as i8).flat_map(|z| [z; 3]).collect()
 }
 
-/// 8-bit lookup tables for a light condition, per channel.
-fn light_luts(kelvin: f64, exposure: f64) -> [[u8; 256]; 3] {
-    let g = linear_gains(&LightCondition { name: "scenario", kelvin, exposure, stress: false });
-    std::array::from_fn(|k| std::array::from_fn(|v| linear_to_srgb(srgb_to_linear(v as u8) * g[k])))
-}
-
 fn light_rgba(img: &mut RgbaImage, luts: &[[u8; 256]; 3]) {
     for p in img.pixels_mut() {
         for k in 0..3 {
@@ -70,7 +64,7 @@ fn light_rgba(img: &mut RgbaImage, luts: &[[u8; 256]; 3]) {
 pub fn prepare(s: &Scenario, assets: &'static PhotoAssets) -> Prepared {
     let cam = &s.camera;
     let plate = cam.plate.min(assets.plates.len() - 1);
-    let luts = light_luts(cam.kelvin, cam.exposure);
+    let luts = luts(&LightCondition { name: "scenario", kelvin: cam.kelvin, exposure: cam.exposure, stress: false });
     let mut background = assets.plates[plate].clone();
     // Cubes, the first on top; each from the crop of its colour taken
     // nearest its position, so shading and lens distortion fit.
@@ -90,11 +84,7 @@ pub fn prepare(s: &Scenario, assets: &'static PhotoAssets) -> Prepared {
             blit_over(&mut background, &placed, [0, 0], 1.0, 256);
         }
     }
-    for p in background.pixels_mut() {
-        for k in 0..3 {
-            p.0[k] = luts[k][p.0[k] as usize];
-        }
-    }
+    apply_luts(&mut background, &luts);
     let hand = &assets.hands[plate];
     let meta = &assets.meta.hands[plate];
     // The other arm is another frame's, mirrored: a left arm from a right one.
@@ -235,9 +225,9 @@ pub fn render(s: &Scenario, p: &Prepared, n: usize) -> RgbImage {
     if let Some(h) = s.hand_at(n) {
         let g = &p.gestures[h.gesture];
         let stage = match (h.pose.shape, h.progress) {
-            (HandForm::Pointing, _) | (HandForm::Open, _) | (HandForm::Flat, _) => 2,
+            (HandForm::Pointing | HandForm::Open | HandForm::Flat, _) => 2,
             (HandForm::Fist, t) if t > 0.4 && s.gestures[h.gesture].kind == GestureKind::Point => 1,
-            _ => 0,
+            (HandForm::Fist, _) => 0,
         };
         let previous = n.checked_sub(1).and_then(|m| s.hand_at(m)).filter(|o| o.gesture == h.gesture);
         // The other hand first, so the first one is on top.

@@ -140,7 +140,9 @@ pub fn realism(real: &Path, recs: &[Recorded], sample: usize, seed: u64, json: b
     let real_frames = real_images(real)?.par_iter().map(|p| load_rgb(p)).collect::<Result<Vec<_>, _>>()?;
     let real_hists: Vec<Vec<f64>> = real_frames.iter().map(crcb_histogram).collect();
     anyhow::ensure!(real_hists.len() >= 2, "{}: the realism measure needs at least two real frames", real.display());
-    let render = |(r, n): (usize, usize)| Renderer::new(recs[r].scenario.clone()).frame(n).map_err(anyhow::Error::msg);
+    // One renderer per recording: its still part is prepared once, on first use.
+    let renderers: Vec<Renderer> = recs.iter().map(|r| Renderer::new(r.scenario.clone())).collect();
+    let render = |(r, n): (usize, usize)| renderers[r].frame(n).map_err(anyhow::Error::msg);
     let rendered = picks(recs, sample, seed, false)
         .into_par_iter()
         .map(|p| render(p).map(|i| crcb_histogram(&i)))

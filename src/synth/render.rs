@@ -46,8 +46,3 @@ impl Renderer {
         })
     }
 }
-
-/// Frame `n` of `s` without keeping anything (tests, single frames).
-pub fn render_frame(s: &Scenario, n: usize) -> Result<RgbImage, String> {
-    Renderer::new(s.clone()).frame(n)
-}

@@ -5,6 +5,7 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use deixis::recording::video::{self, Decoder};
 use deixis::recording::{self, RecordingError};
 use image::RgbImage;
 
@@ -19,7 +20,44 @@ fn test_video(dir: &Path) -> PathBuf {
 fn random_access_equals_sequential_decode() {
     let dir = common::temp_dir("video");
     let path = test_video(&dir);
-    let video = recording::open(&path).unwrap();
+    for &decoder in Decoder::available() {
+        eprintln!("decoder {decoder:?}");
+        random_access_matches(&path, decoder);
+    }
+}
+
+/// H.264 with B-frames in an MP4: decode order differs from presentation
+/// order, and every frame carries noise.
+#[test]
+fn random_access_in_h264_with_b_frames() {
+    let dir = common::temp_dir("video-h264");
+    let path = dir.join("count.mp4");
+    video::TestVideo { frames: 48, fps: 25, gop: 12, codec: video::TestCodec::H264, noise: 10 }.write(&path).unwrap();
+    for &decoder in Decoder::available() {
+        eprintln!("decoder {decoder:?}");
+        random_access_matches(&path, decoder);
+    }
+}
+
+/// Every decoder of the build gives the same pixels for every frame.
+#[test]
+fn decoders_agree() {
+    let dir = common::temp_dir("video-decoders");
+    let path = test_video(&dir);
+    let frames: Vec<Vec<RgbImage>> = Decoder::available()
+        .iter()
+        .map(|&d| video::open(&path, d).unwrap().frames(0..48).map(|(_, f)| (*f.unwrap()).clone()).collect())
+        .collect();
+    for (d, f) in Decoder::available().iter().zip(&frames).skip(1) {
+        assert_eq!(f.len(), frames[0].len());
+        for (n, (a, b)) in f.iter().zip(&frames[0]).enumerate() {
+            assert!(a == b, "{d:?} and {:?} differ on frame {n}", Decoder::available()[0]);
+        }
+    }
+}
+
+fn random_access_matches(path: &Path, decoder: Decoder) {
+    let video = video::open(path, decoder).unwrap();
     let info = video.info().clone();
     assert_eq!((info.frames, info.width, info.height, info.fps), (48, 700, 950, 25.0));
     let t = std::time::Instant::now();
@@ -27,8 +65,8 @@ fn random_access_equals_sequential_decode() {
     eprintln!("sequential decode: {:.0} frames/s", 48.0 / t.elapsed().as_secs_f64());
     assert_eq!(all.len(), 48);
     // A fresh handle, so no frame comes from the cache.
-    let fresh = recording::open(&path).unwrap();
-    for n in [0, 1, 5, 11, 12, 13, 23, 24, 30, 35, 46, 47] {
+    let fresh = video::open(path, decoder).unwrap();
+    for n in [0, 1, 5, 11, 12, 13, 23, 24, 30, 35, 46, 47, 3, 2, 1, 0, 40, 25] {
         let t = std::time::Instant::now();
         let f = fresh.frame(n).unwrap();
         eprintln!("frame {n}: seek and decode {:.1} ms", t.elapsed().as_secs_f64() * 1e3);
@@ -73,7 +111,19 @@ fn damaged_videos_and_folders_fail_cleanly() {
 fn missing_ffmpeg_says_how_to_install_it() {
     let dir = common::temp_dir("no-ffmpeg");
     let path = test_video(&dir);
-    let out = Command::new(env!("CARGO_BIN_EXE_deixis")).args(["recording", "info"]).arg(&path).env("PATH", "").output().unwrap();
+    let info = |decoder: &str| {
+        Command::new(env!("CARGO_BIN_EXE_deixis"))
+            .args(["recording", "info"])
+            .arg(&path)
+            .env("PATH", "")
+            .env("DEIXIS_VIDEO_DECODER", decoder)
+            .output()
+            .unwrap()
+    };
+    if cfg!(feature = "libav") {
+        assert!(info("libav").status.success(), "libav needs no ffmpeg executable");
+    }
+    let out = info("executable");
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1));
     assert!(err.contains("install ffmpeg") && err.contains("apt-get install ffmpeg"), "{err}");
@@ -86,4 +136,19 @@ fn recording_info_contract() {
     let out = Command::new(env!("CARGO_BIN_EXE_deixis")).args(["recording", "info", "--json"]).arg(&path).output().unwrap();
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v, serde_json::json!({"frames": 48, "fps": 25.0, "width": 700, "height": 950, "backend": "video"}));
+}
+
+#[test]
+fn a_bad_decoder_name_is_an_error() {
+    let dir = common::temp_dir("bad-decoder");
+    let path = test_video(&dir);
+    let out = Command::new(env!("CARGO_BIN_EXE_deixis"))
+        .args(["recording", "info"])
+        .arg(&path)
+        .env("DEIXIS_VIDEO_DECODER", "vlc")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(err.contains("DEIXIS_VIDEO_DECODER") && err.contains("\"vlc\" is no video decoder"), "{err}");
 }

@@ -23,7 +23,7 @@ pub struct BenchArgs {
 pub enum BenchWhat {
     /// GWR training speed on a fixed set: 5000 samples, 40 Gaussian clusters in [0,1]^5, σ 0.03, a_T 0.9, 10 epochs.
     Gwr(GwrBenchArgs),
-    /// Video decoding through ffmpeg: sequential frames/s and seek-plus-decode time.
+    /// Video decoding, per decoder of the build: sequential frames/s and random seek-plus-decode time.
     Video(VideoBenchArgs),
     /// The evaluation: feature extraction frames/s on the re-enactment, and the default GWR grid on extracted features.
     Eval(EvalBenchArgs),
@@ -55,10 +55,29 @@ pub struct EvalBenchArgs {
 
 #[derive(Args, Debug)]
 pub struct VideoBenchArgs {
-    /// A video (default: a 300-frame 700×950 test video written to a temporary folder).
+    /// A video (default: a 700×950 test video with sensor-like noise,
+    /// written to a temporary folder).
     video: Option<PathBuf>,
+    /// The generated video's codec.
+    #[arg(long, value_enum, default_value = "mpeg4")]
+    codec: BenchCodec,
+    /// The generated video's keyframe interval (the re-enactment's videos use 12).
+    #[arg(long, default_value_t = 12)]
+    gop: usize,
+    /// The generated video's length.
+    #[arg(long, default_value_t = 300)]
+    frames: usize,
+    /// Random seeks timed per decoder.
+    #[arg(long, default_value_t = 100)]
+    seeks: usize,
     #[arg(long)]
     json: bool,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+enum BenchCodec {
+    Mpeg4,
+    H264,
 }
 
 #[derive(Args, Debug)]
@@ -160,16 +179,37 @@ fn bench_dir(kind: &str) -> std::io::Result<PathBuf> {
 }
 
 fn bench_video(a: VideoBenchArgs) -> anyhow::Result<()> {
-    let path = match a.video {
-        Some(p) => p,
+    use crate::recording::video::{Decoder, TestCodec, TestVideo};
+    anyhow::ensure!(a.seeks >= 1 && a.frames >= 2 && a.gop >= 1, "--seeks, --frames (≥ 2) and --gop must be positive");
+    let (path, generated) = match a.video {
+        Some(p) => (p, None),
         None => {
-            let dir = bench_dir("video")?;
-            let p = dir.join("bench.avi");
-            crate::recording::video::write_test_video(&p, 300, 30, 30)?;
-            p
+            let codec = match a.codec {
+                BenchCodec::Mpeg4 => TestCodec::Mpeg4,
+                BenchCodec::H264 => TestCodec::H264,
+            };
+            let spec = TestVideo { frames: a.frames, fps: 30, gop: a.gop, codec, noise: 8 };
+            let p = bench_dir("video")?.join(if codec == TestCodec::H264 { "bench.mp4" } else { "bench.avi" });
+            spec.write(&p)?;
+            (p, Some(json!({ "codec": codec, "gop": a.gop, "frames": a.frames, "noise": 8 })))
         }
     };
-    let video = crate::recording::open(&path)?;
+    let mut per_decoder = serde_json::Map::new();
+    for &decoder in Decoder::available() {
+        per_decoder.insert(serde_json::to_value(decoder)?.as_str().unwrap_or("?").to_string(), time_decoder(&path, decoder, a.seeks)?);
+    }
+    let default = serde_json::to_value(Decoder::default())?.as_str().unwrap_or("?").to_string();
+    let mut out = per_decoder.get(&default).cloned().unwrap_or_default();
+    out["decoder"] = json!(default);
+    out["decoders"] = serde_json::Value::Object(per_decoder);
+    out["generated"] = generated.unwrap_or(serde_json::Value::Null);
+    print_json(&out, a.json)
+}
+
+/// Sequential decoding, then `seeks` random frames on a fresh handle (so
+/// none comes from the cache), each a jump away from the last.
+fn time_decoder(path: &std::path::Path, decoder: crate::recording::video::Decoder, seeks: usize) -> anyhow::Result<serde_json::Value> {
+    let video = crate::recording::video::open(path, decoder)?;
     let frames = video.info().frames;
     let t = Instant::now();
     let mut decoded = 0usize;
@@ -178,16 +218,29 @@ fn bench_video(a: VideoBenchArgs) -> anyhow::Result<()> {
         decoded += 1;
     }
     let sequential_fps = decoded as f64 / t.elapsed().as_secs_f64();
-    let fresh = crate::recording::open(&path)?;
-    let picks: Vec<usize> = (0..15).map(|i| (i * 7919) % frames).collect();
-    let mut seeks = Vec::new();
-    for &n in &picks {
+    let fresh = crate::recording::video::open(path, decoder)?;
+    let mut rng = crate::rng::Rng::new(7);
+    let mut times = Vec::with_capacity(seeks);
+    for _ in 0..seeks {
+        let n = rng.below(frames);
         let t = Instant::now();
         fresh.frame(n)?;
-        seeks.push(t.elapsed().as_secs_f64() * 1e3);
+        times.push(t.elapsed().as_secs_f64() * 1e3);
     }
-    let out = json!({ "frames": frames, "sequential_fps": sequential_fps, "seek_ms_median": median(seeks.clone()), "seek_ms_max": seeks.iter().cloned().fold(0.0, f64::max) });
-    print_json(&out, a.json)
+    Ok(json!({
+        "frames": frames,
+        "sequential_fps": sequential_fps,
+        "seeks": seeks,
+        "seek_ms_median": median(times.clone()),
+        "seek_ms_p90": quantile(&times, 0.9),
+        "seek_ms_max": times.iter().cloned().fold(0.0, f64::max),
+    }))
+}
+
+fn quantile(v: &[f64], q: f64) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    v.get(((v.len() as f64 - 1.0) * q).round() as usize).copied().unwrap_or(f64::NAN)
 }
 
 fn bench_eval(a: EvalBenchArgs) -> anyhow::Result<()> {

@@ -5,6 +5,8 @@
 
 mod cache;
 pub mod images;
+#[cfg(feature = "libav")]
+pub mod libav;
 pub mod synthetic;
 pub mod video;
 
@@ -109,7 +111,7 @@ pub fn open(path: &Path) -> Result<Box<dyn Recording>, RecordingError> {
         return Ok(Box::new(images::ImageFolder::from_files(vec![path.to_path_buf()], &p)?));
     }
     if is_video_path(path) {
-        return Ok(Box::new(video::VideoFile::open(path)?));
+        return video::open(path, video::Decoder::from_env()?);
     }
     Err(RecordingError::Other { path: p, reason: "not a recording (a folder of images, an image, a video or a *.scenario.json)".into() })
 }

@@ -19,6 +19,59 @@ use serde::Deserialize;
 
 use super::{Backend, FrameCache, FrameResult, Recording, RecordingError, RecordingInfo};
 
+/// Which decoder reads video files.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Decoder {
+    /// FFmpeg's libraries in-process (feature `libav`); the default where built.
+    #[cfg_attr(feature = "libav", default)]
+    Libav,
+    /// The `ffmpeg` executable through a pipe; the default without `libav`.
+    #[cfg_attr(not(feature = "libav"), default)]
+    Executable,
+}
+
+impl Decoder {
+    /// The decoders this build has, the default first.
+    pub fn available() -> &'static [Decoder] {
+        if cfg!(feature = "libav") {
+            &[Decoder::Libav, Decoder::Executable]
+        } else {
+            &[Decoder::Executable]
+        }
+    }
+}
+
+impl Decoder {
+    /// The decoder `DEIXIS_VIDEO_DECODER` names (`libav` or `executable`),
+    /// else the build's default.
+    pub fn from_env() -> Result<Decoder, RecordingError> {
+        match std::env::var("DEIXIS_VIDEO_DECODER").ok().as_deref().map(str::trim) {
+            None | Some("") => Ok(Decoder::default()),
+            Some("libav") => Ok(Decoder::Libav),
+            Some("executable") => Ok(Decoder::Executable),
+            Some(other) => Err(RecordingError::Other {
+                path: "DEIXIS_VIDEO_DECODER".into(),
+                reason: format!("{other:?} is no video decoder (libav or executable)"),
+            }),
+        }
+    }
+}
+
+/// Opens a video file with `decoder`.
+pub fn open(path: &Path, decoder: Decoder) -> Result<Box<dyn Recording>, RecordingError> {
+    match decoder {
+        #[cfg(feature = "libav")]
+        Decoder::Libav => Ok(Box::new(super::libav::LibavVideo::open(path)?)),
+        #[cfg(not(feature = "libav"))]
+        Decoder::Libav => Err(RecordingError::Other {
+            path: path.display().to_string(),
+            reason: "this build has no libav decoder (build with --features libav)".into(),
+        }),
+        Decoder::Executable => Ok(Box::new(VideoFile::open(path)?)),
+    }
+}
+
 pub struct VideoFile {
     path: PathBuf,
     info: RecordingInfo,
@@ -130,20 +183,57 @@ impl VideoFile {
     }
 }
 
-/// Writes a test video of `frames` 700×950 frames with ffmpeg's `testsrc`
-/// (a frame counter in every frame; MPEG-4, a keyframe every `gop` frames).
-pub fn write_test_video(path: &Path, frames: usize, fps: u32, gop: usize) -> Result<(), RecordingError> {
-    let status = Command::new("ffmpeg")
-        .args(["-v", "error", "-y", "-f", "lavfi", "-i", &format!("testsrc=size=700x950:rate={fps}"), "-frames:v", &frames.to_string()])
-        .args(["-c:v", "mpeg4", "-g", &gop.to_string(), "-q:v", "4"])
-        .arg(path)
-        .stdin(Stdio::null())
-        .status()
-        .map_err(|e| spawn_error(e, path))?;
-    if !status.success() {
-        return Err(RecordingError::Other { path: path.display().to_string(), reason: "ffmpeg could not write the test video".into() });
+/// How a generated test video is encoded.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TestCodec {
+    /// MPEG-4 part 2 at `-q:v 4`, no B-frames, as the authors' recordings.
+    Mpeg4,
+    /// H.264 (libx264, `-crf 23`, B-frames reordered in an MP4).
+    H264,
+}
+
+/// A generated test video: 700×950 frames of ffmpeg's `testsrc` (a frame
+/// counter in every frame), a keyframe every `gop` frames, and optional
+/// temporal noise of strength `noise` (0–100) so that every frame differs
+/// as camera frames do.
+#[derive(Clone, Copy, Debug)]
+pub struct TestVideo {
+    pub frames: usize,
+    pub fps: u32,
+    pub gop: usize,
+    pub codec: TestCodec,
+    pub noise: u8,
+}
+
+impl TestVideo {
+    pub fn write(&self, path: &Path) -> Result<(), RecordingError> {
+        let mut graph = format!("testsrc=size=700x950:rate={}", self.fps);
+        if self.noise > 0 {
+            graph += &format!(",noise=alls={}:allf=t", self.noise.min(100));
+        }
+        let codec: &[&str] = match self.codec {
+            TestCodec::Mpeg4 => &["-c:v", "mpeg4", "-q:v", "4"],
+            TestCodec::H264 => &["-c:v", "libx264", "-preset", "veryfast", "-crf", "23", "-pix_fmt", "yuv420p"],
+        };
+        let status = Command::new("ffmpeg")
+            .args(["-v", "error", "-y", "-f", "lavfi", "-i", &graph, "-frames:v", &self.frames.to_string()])
+            .args(codec)
+            .args(["-g", &self.gop.to_string()])
+            .arg(path)
+            .stdin(Stdio::null())
+            .status()
+            .map_err(|e| spawn_error(e, path))?;
+        if !status.success() {
+            return Err(RecordingError::Other { path: path.display().to_string(), reason: "ffmpeg could not write the test video".into() });
+        }
+        Ok(())
     }
-    Ok(())
+}
+
+/// Writes an MPEG-4 test video without noise (see [`TestVideo`]).
+pub fn write_test_video(path: &Path, frames: usize, fps: u32, gop: usize) -> Result<(), RecordingError> {
+    TestVideo { frames, fps, gop, codec: TestCodec::Mpeg4, noise: 0 }.write(path)
 }
 
 fn stop(stream: Option<(Child, usize)>) {
@@ -160,14 +250,14 @@ impl Drop for VideoFile {
 }
 
 /// Ends the decoder when the reader is done with it.
-struct Decoder<'a> {
+struct PipeReader<'a> {
     video: &'a VideoFile,
     child: Option<Child>,
     next: usize,
     end: usize,
 }
 
-impl Iterator for Decoder<'_> {
+impl Iterator for PipeReader<'_> {
     type Item = (usize, FrameResult);
 
     fn next(&mut self) -> Option<Self::Item> {
@@ -188,7 +278,7 @@ impl Iterator for Decoder<'_> {
     }
 }
 
-impl Drop for Decoder<'_> {
+impl Drop for PipeReader<'_> {
     fn drop(&mut self) {
         if let Some(mut c) = self.child.take() {
             let _ = c.kill();
@@ -243,7 +333,7 @@ impl Recording for VideoFile {
         let end = range.end.min(self.info.frames);
         let child = if range.start < end { self.decoder(range.start, Some(end - range.start)) } else { Err(RecordingError::FfmpegMissing) };
         match child {
-            Ok(c) => Box::new(Decoder { video: self, child: Some(c), next: range.start, end }),
+            Ok(c) => Box::new(PipeReader { video: self, child: Some(c), next: range.start, end }),
             Err(e) if range.start < end => Box::new(std::iter::once((range.start, Err(e)))),
             Err(_) => Box::new(std::iter::empty()),
         }

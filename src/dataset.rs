@@ -71,10 +71,11 @@ fn from_manifest(path: &Path) -> Result<Vec<Entry>, String> {
     let base = path.parent().unwrap_or(Path::new("."));
     m.recordings
         .into_iter()
-        .map(|r| {
+        .enumerate()
+        .map(|(i, r)| {
             let recording = base.join(&r.recording);
             let annotation_path = r.annotations.map(|a| base.join(a)).unwrap_or_else(|| sidecar_path(&recording));
-            let annotation = AnnotationDoc::load(&annotation_path).map_err(|e| e.to_string())?;
+            let annotation = AnnotationDoc::load(&annotation_path).map_err(|e| format!("{p}: recordings[{i}]: {e}"))?;
             Ok(Entry { recording, annotation_path, annotation })
         })
         .collect()

@@ -217,3 +217,31 @@ fn an_unreadable_image_frame_is_marked_and_the_others_go_on() {
     app.settle(WAIT);
     assert_eq!(app.doc.as_ref().unwrap().shown.as_ref().unwrap().frame, 3);
 }
+
+#[test]
+fn the_timeline_scan_stops_on_request_and_scans_again() {
+    let dir = common::temp_dir("scan-cancel");
+    let r = deixis::synth::reenact::paper_dataset(1).remove(60);
+    let path = dir.join("r.scenario.json");
+    std::fs::write(&path, r.scenario.to_json_pretty()).unwrap();
+    let mut app = DeixisApp::on_path(Settings::default(), &path, 0).unwrap();
+    let scanned = |app: &DeixisApp| app.doc.as_ref().unwrap().scan.as_ref().map_or(0, |s| s.scanned());
+    let deadline = std::time::Instant::now() + WAIT;
+    while scanned(&app) < 3 && std::time::Instant::now() < deadline {
+        app.settle(Duration::from_millis(20));
+    }
+    app.apply(AppCommand::CancelScan);
+    let at = scanned(&app);
+    let scan = app.doc.as_ref().unwrap().scan.as_ref().unwrap();
+    assert!(scan.done && scan.cancelled && at >= 3 && at < r.scenario.frames, "{at}");
+    app.settle(Duration::from_millis(300));
+    assert!(scanned(&app) <= at + 1, "no scan after cancel");
+    assert!(app.doc.as_ref().unwrap().scan.as_ref().unwrap().cancelled, "a cancelled scan does not restart by itself");
+    app.apply(AppCommand::RestartScan);
+    let deadline = std::time::Instant::now() + WAIT;
+    while !app.doc.as_ref().unwrap().scan.as_ref().is_some_and(|s| s.done) && std::time::Instant::now() < deadline {
+        app.settle(Duration::from_millis(50));
+    }
+    let scan = app.doc.as_ref().unwrap().scan.as_ref().unwrap();
+    assert!(scan.done && !scan.cancelled && scan.scanned() == r.scenario.frames);
+}

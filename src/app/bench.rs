@@ -35,19 +35,19 @@ pub struct ViewerBench {
     pub stroke_to_redrawn_ms_max: f64,
 }
 
-struct Headless {
+pub(super) struct Headless {
     ctx: Context,
 }
 
 impl Headless {
-    fn new() -> Self {
+    pub(super) fn new() -> Self {
         let ctx = Context::default();
         super::install_fonts(&ctx);
         Self { ctx }
     }
 
     /// One UI pass and its tessellation, as eframe does per frame.
-    fn pass(&self, app: &mut DeixisApp) {
+    pub(super) fn pass(&self, app: &mut DeixisApp) {
         let input = RawInput { screen_rect: Some(Rect::from_min_size(egui::Pos2::ZERO, Vec2::new(1400.0, 900.0))), ..Default::default() };
         let out = self.ctx.run_ui(input, |ui| app.ui_root(ui));
         let _ = self.ctx.tessellate(out.shapes, out.pixels_per_point);

@@ -77,6 +77,10 @@ pub enum AppCommand {
     OpenDatasetEntry(usize),
     GoTo(usize),
     StepBy(i64),
+    /// Stops the timeline scan where it is.
+    CancelScan,
+    /// Scans the timeline again from the start.
+    RestartScan,
     TogglePlay,
     /// The parameters in the settings were edited in place.
     ParamsEdited,

@@ -539,6 +539,16 @@ impl DeixisApp {
             AppCommand::UnloadGwr => self.set_gwr(None, None),
             AppCommand::StartEyedropper(i) => self.view.eyedropper = Some(i),
             AppCommand::PickRanges { color, rect_in_image } => self.pick_ranges(color, rect_in_image),
+            AppCommand::CancelScan => {
+                if let Some(d) = &mut self.doc {
+                    d.cancel_scan();
+                }
+            }
+            AppCommand::RestartScan => {
+                if let Some(d) = &mut self.doc {
+                    d.restart_scan();
+                }
+            }
             AppCommand::FitView => self.view.transform.keep_fitted = true,
             AppCommand::OneToOne => self.view.transform.one_to_one(),
             AppCommand::Dismiss(i) => self.messages.dismiss(i),

@@ -202,6 +202,18 @@ impl Document {
         }
     }
 
+    pub fn cancel_scan(&mut self) {
+        self.scan_due = None;
+        if let Some(scan) = &mut self.scan {
+            scan.cancel();
+        }
+    }
+
+    pub fn restart_scan(&mut self) {
+        self.scan = None;
+        self.scan_due = Some(Instant::now());
+    }
+
     /// Messages for the user since the last call.
     pub fn take_messages(&mut self) -> Vec<String> {
         std::mem::take(&mut self.messages)

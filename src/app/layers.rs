@@ -116,6 +116,16 @@ impl Default for LayerSettings {
 }
 
 impl LayerSettings {
+    /// Every opacity is finite and in 0–1; names the first layer that is not.
+    pub fn validate(&self) -> Result<(), String> {
+        for (layer, style) in &self.styles {
+            if !style.opacity.is_finite() || !(0.0..=1.0).contains(&style.opacity) {
+                return Err(format!("layers: {layer:?} opacity {} is outside 0–1", style.opacity));
+            }
+        }
+        Ok(())
+    }
+
     /// Every layer visible at full opacity (masks at half).
     pub fn all_on() -> Self {
         let mut s = Self::default();

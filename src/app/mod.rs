@@ -18,6 +18,7 @@ pub mod frame_view;
 pub mod inspector_panel;
 pub mod layers;
 pub mod layers_panel;
+pub mod long_run;
 pub mod masks;
 pub mod menu_bar;
 pub mod messages;

@@ -33,6 +33,8 @@ pub struct Scan {
     pub error: Option<String>,
     /// Frames that could not be read (image folders go on past them).
     pub unreadable: Vec<usize>,
+    /// Stopped by the user before the end.
+    pub cancelled: bool,
     images: bool,
     results: Receiver<ScanMsg>,
     cancel: Arc<AtomicBool>,
@@ -89,7 +91,17 @@ impl Scan {
             wake();
         });
         let error = spawned.err().map(|e| format!("cannot start the timeline scan: {e}"));
-        Self { generation, verdicts: vec![None; frames], done: error.is_some(), error, unreadable: Vec::new(), images, results, cancel }
+        Self {
+            generation,
+            verdicts: vec![None; frames],
+            done: error.is_some(),
+            error,
+            unreadable: Vec::new(),
+            cancelled: false,
+            images,
+            results,
+            cancel,
+        }
     }
 
     /// Takes in what arrived; true when something did.
@@ -122,6 +134,16 @@ impl Scan {
             }
         }
         any
+    }
+
+    /// Stops the scan where it is; the frames scanned so far stay shown.
+    pub fn cancel(&mut self) {
+        self.cancel.store(true, Ordering::Relaxed);
+        self.update();
+        if !self.done {
+            self.done = true;
+            self.cancelled = true;
+        }
     }
 
     pub fn scanned(&self) -> usize {
@@ -161,5 +183,25 @@ mod tests {
         let mid = scan.verdicts[(iv.first + iv.last) / 2].clone().unwrap();
         assert_eq!(mid.array_target.as_deref(), Some(iv.object.as_str()));
         assert!(scan.verdicts[0].as_ref().unwrap().array_target.is_none());
+    }
+
+    #[test]
+    fn a_cancelled_scan_stops_and_keeps_what_it_has() {
+        let r = paper_dataset(1).remove(60);
+        let rec: Arc<dyn Recording> = Arc::new(SyntheticRecording::new(r.scenario, "t"));
+        let frames = rec.info().frames;
+        let mut scan = Scan::start(rec, Analyzer::new(Params::default(), crate::vision::skin::builtin_model()), 0, Arc::new(|| {}));
+        let t = Instant::now();
+        while scan.scanned() < 5 && t.elapsed() < Duration::from_secs(60) {
+            scan.update();
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        scan.cancel();
+        let at = scan.scanned();
+        assert!(scan.done && scan.cancelled && at >= 5 && at < frames, "{at} of {frames}");
+        std::thread::sleep(Duration::from_millis(300));
+        scan.update();
+        assert!(scan.scanned() <= at + 1, "the scan went on after cancel: {} after {at}", scan.scanned());
+        assert!(scan.error.is_none());
     }
 }

@@ -40,6 +40,23 @@ pub struct Settings {
 }
 
 impl Settings {
+    /// Keeps what is valid of loaded settings: bad parameters or layer
+    /// styles fall back to their defaults, with a message naming the file.
+    fn checked(self, path: &Path) -> (Settings, Option<String>) {
+        let mut s = self;
+        let mut problems = Vec::new();
+        if let Err(reason) = s.params.validate() {
+            s.params = Params::default();
+            problems.push(format!("saved parameters ignored: {reason}"));
+        }
+        if let Err(reason) = s.layers.validate() {
+            s.layers = LayerSettings::default();
+            problems.push(format!("saved layer styles ignored: {reason}"));
+        }
+        let message = (!problems.is_empty()).then(|| format!("{}: {}", path.display(), problems.join("; ")));
+        (s, message)
+    }
+
     /// Puts `path` first in the recent list (no duplicates, at most ten).
     pub fn remember(&mut self, path: &Path) {
         self.recent.retain(|p| p != path);
@@ -54,11 +71,7 @@ impl Settings {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => (Settings::default(), None),
             Err(e) => (Settings::default(), Some(format!("{}: cannot read the saved session: {e}", path.display()))),
             Ok(text) => match serde_json::from_str::<Settings>(&text) {
-                Ok(s) if s.params.validate().is_ok() => (s, None),
-                Ok(s) => {
-                    let reason = s.params.validate().err().unwrap_or_default();
-                    (Settings { params: Params::default(), ..s }, Some(format!("{}: saved parameters ignored: {reason}", path.display())))
-                }
+                Ok(s) => s.checked(path),
                 Err(e) => (Settings::default(), Some(format!("{}: saved session ignored: {e}", path.display()))),
             },
         }
@@ -107,6 +120,13 @@ mod tests {
         let (d, msg) = Settings::load(&path);
         assert_eq!((d.frame, d.params.skin.theta), (3, 5.0));
         assert!(msg.unwrap().contains("skin.theta"));
+        let mut bad_layers = serde_json::to_value(Settings::default()).unwrap();
+        bad_layers["layers"]["styles"][0][1]["opacity"] = serde_json::json!(7.0);
+        std::fs::write(&path, bad_layers.to_string()).unwrap();
+        let (d, msg) = Settings::load(&path);
+        assert_eq!(d.layers, LayerSettings::default());
+        let msg = msg.unwrap();
+        assert!(msg.contains("session.json") && msg.contains("opacity 7 is outside 0–1"), "{msg}");
         assert_eq!(Settings::load(&dir.join("none.json")), (Settings::default(), None));
         let _ = std::fs::remove_dir_all(dir);
     }

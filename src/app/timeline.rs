@@ -54,6 +54,7 @@ pub fn timeline_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand> {
         }
         ui.label(format!("of {} · {:.0} frames/s · {}", doc.frames(), doc.info.fps, doc.recording.frame_name(doc.requested)));
         ui.separator();
+        out.extend(scan_status_ui(ui, doc));
         if app.show_timings {
             status_ui(ui, doc);
         }
@@ -67,11 +68,25 @@ fn status_ui(ui: &mut egui::Ui, doc: &Document) {
         let stale = if doc.is_fresh() { "" } else { " · updating…" };
         ui.weak(format!("analysis {:.1} ms · draw data {:.1} ms{stale}", s.analysis_ms, s.present_ms));
     }
-    if let Some(scan) = &doc.scan {
-        if !scan.done {
-            ui.weak(format!("timeline {}/{}", scan.scanned(), doc.frames()));
-        }
+}
+
+/// The timeline scan's progress with a stop button, or where it was
+/// stopped with a button to scan again; nothing once it is complete.
+fn scan_status_ui(ui: &mut egui::Ui, doc: &Document) -> Option<AppCommand> {
+    let scan = doc.scan.as_ref()?;
+    if !scan.done {
+        ui.weak(format!("timeline {}/{}", scan.scanned(), doc.frames()));
+        return ui.small_button("✕").on_hover_text("Stop the timeline scan").clicked().then_some(AppCommand::CancelScan);
     }
+    if scan.cancelled {
+        ui.weak(format!("timeline stopped at {}/{}", scan.scanned(), doc.frames()));
+        return ui
+            .small_button("scan again")
+            .on_hover_text("Scan the timeline from the start")
+            .clicked()
+            .then_some(AppCommand::RestartScan);
+    }
+    None
 }
 
 /// A run of frames `[start, end)` drawn in one colour.

@@ -29,6 +29,25 @@ pub enum BenchWhat {
     Eval(EvalBenchArgs),
     /// The viewer without a window: parameter change → redrawn frame, and playback with every layer on.
     Viewer(ViewerBenchArgs),
+    /// The viewer on a long video: play, scan the whole timeline, seek at random and train a GWR, measuring resident memory and the longest UI pass.
+    Long(LongBenchArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct LongBenchArgs {
+    /// A video (default: a generated 700×950 MPEG-4 video of --minutes at 10 frames/s, kept in the temporary folder for later runs).
+    video: Option<PathBuf>,
+    /// The generated video's length.
+    #[arg(long, default_value_t = 120.0)]
+    minutes: f64,
+    /// Frames played in turn.
+    #[arg(long, default_value_t = 300)]
+    play: usize,
+    /// Random seeks.
+    #[arg(long, default_value_t = 1000)]
+    seeks: usize,
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args, Debug)]
@@ -136,6 +155,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         Some(BenchWhat::Video(v)) => bench_video(v),
         Some(BenchWhat::Eval(e)) => bench_eval(e),
         Some(BenchWhat::Viewer(v)) => bench_viewer(v),
+        Some(BenchWhat::Long(l)) => bench_long(l),
         None => bench_frame(a.frame),
     }
 }
@@ -144,6 +164,25 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
 fn bench_viewer(a: ViewerBenchArgs) -> anyhow::Result<()> {
     let r = crate::app::bench::viewer_bench(a.recording.as_deref(), a.frames, a.changes).map_err(anyhow::Error::msg)?;
     print_json(&serde_json::to_value(&r)?, a.json)
+}
+
+#[cfg(feature = "app")]
+fn bench_long(a: LongBenchArgs) -> anyhow::Result<()> {
+    use crate::app::long_run;
+    anyhow::ensure!(a.minutes.is_finite() && a.minutes > 0.0 && a.minutes <= 24.0 * 60.0, "--minutes must be in (0, 1440]");
+    let scratch = std::env::temp_dir().join("deixis-bench-long");
+    std::fs::create_dir_all(&scratch)?;
+    let video = match a.video {
+        Some(v) => v,
+        None => long_run::write_long_video(&scratch, (a.minutes * 60.0 * 10.0).round().max(2.0) as usize).map_err(anyhow::Error::msg)?,
+    };
+    let r = long_run::long_run_bench(&video, a.play, a.seeks, &scratch).map_err(anyhow::Error::msg)?;
+    print_json(&serde_json::to_value(&r)?, a.json)
+}
+
+#[cfg(not(feature = "app"))]
+fn bench_long(_: LongBenchArgs) -> anyhow::Result<()> {
+    anyhow::bail!("this deixis was built without the viewer (cargo feature `app`)")
 }
 
 #[cfg(not(feature = "app"))]

@@ -98,6 +98,9 @@ impl LibavVideo {
         if width == 0 || height == 0 {
             return Err(not_video("the video stream has no frame size".into()));
         }
+        if width > super::video::MAX_SIDE_PX || height > super::video::MAX_SIDE_PX {
+            return Err(not_video(format!("frame size {width}×{height} is over {} px a side", super::video::MAX_SIDE_PX)));
+        }
         let index = index_packets(&mut input, stream_index).map_err(|e| not_video(format!("cannot read the packets: {e}")))?;
         if index.pts.is_empty() {
             return Err(not_video("no frames".into()));

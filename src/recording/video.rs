@@ -113,8 +113,35 @@ fn spawn_error(e: std::io::Error, path: &Path) -> RecordingError {
 fn parse_rate(s: &str) -> Option<f64> {
     let (n, d) = s.split_once('/').unwrap_or((s, "1"));
     let (n, d) = (n.parse::<f64>().ok()?, d.parse::<f64>().ok()?);
-    (d > 0.0 && n > 0.0).then_some(n / d)
+    let fps = n / d;
+    (d > 0.0 && n > 0.0 && fps.is_finite() && fps <= 10_000.0).then_some(fps)
 }
+
+/// Reads `ffprobe -of json` output for the first video stream: the
+/// recording's size, rate and frame count, and its start time in seconds.
+pub fn parse_ffprobe(json: &[u8], path: &Path) -> Result<(RecordingInfo, f64), RecordingError> {
+    let not_video = |reason: String| RecordingError::NotAVideo { path: path.display().to_string(), reason };
+    let probe: Probe = serde_json::from_slice(json).map_err(|e| not_video(format!("unreadable ffprobe output: {e}")))?;
+    let s = probe.streams.first().ok_or_else(|| not_video("no video stream".into()))?;
+    let (width, height) = match (s.width, s.height) {
+        (Some(w), Some(h)) if w > 0 && h > 0 && w <= MAX_SIDE_PX && h <= MAX_SIDE_PX => (w, h),
+        (Some(w), Some(h)) if w > 0 && h > 0 => return Err(not_video(format!("frame size {w}×{h} is over {MAX_SIDE_PX} px a side"))),
+        _ => return Err(not_video("the video stream has no frame size".into())),
+    };
+    let fps = [&s.avg_frame_rate, &s.r_frame_rate].iter().find_map(|r| r.as_deref().and_then(parse_rate)).unwrap_or(30.0);
+    let count = |v: &Option<String>| v.as_deref().and_then(|v| v.parse::<usize>().ok()).filter(|&n| n > 0);
+    let frames = count(&s.nb_read_packets).or(count(&s.nb_frames)).ok_or_else(|| not_video("no frames".into()))?;
+    if frames > MAX_FRAMES {
+        return Err(not_video(format!("{frames} frames is over the {MAX_FRAMES} deixis reads")));
+    }
+    let start_time_s = s.start_time.as_deref().and_then(|t| t.parse::<f64>().ok()).filter(|t| t.is_finite()).unwrap_or(0.0);
+    Ok((RecordingInfo { frames, fps, width, height, backend: Backend::Video }, start_time_s))
+}
+
+/// Larger frames than this are refused before a buffer is made for them.
+pub const MAX_SIDE_PX: u32 = 16_384;
+/// More frames than this (about 19 days at 60 frames/s) are refused.
+pub const MAX_FRAMES: usize = 100_000_000;
 
 impl VideoFile {
     /// Probes the file with `ffprobe` (frame count from demuxed packets).
@@ -131,17 +158,7 @@ impl VideoFile {
         if !out.status.success() {
             return Err(not_video(String::from_utf8_lossy(&out.stderr).trim().lines().last().unwrap_or("ffprobe failed").to_string()));
         }
-        let probe: Probe = serde_json::from_slice(&out.stdout).map_err(|e| not_video(format!("unreadable ffprobe output: {e}")))?;
-        let s = probe.streams.first().ok_or_else(|| not_video("no video stream".into()))?;
-        let (width, height) = match (s.width, s.height) {
-            (Some(w), Some(h)) if w > 0 && h > 0 => (w, h),
-            _ => return Err(not_video("the video stream has no frame size".into())),
-        };
-        let fps = [&s.avg_frame_rate, &s.r_frame_rate].iter().find_map(|r| r.as_deref().and_then(parse_rate)).unwrap_or(30.0);
-        let count = |v: &Option<String>| v.as_deref().and_then(|v| v.parse::<usize>().ok()).filter(|&n| n > 0);
-        let frames = count(&s.nb_read_packets).or(count(&s.nb_frames)).ok_or_else(|| not_video("no frames".into()))?;
-        let start_time_s = s.start_time.as_deref().and_then(|t| t.parse().ok()).unwrap_or(0.0);
-        let info = RecordingInfo { frames, fps, width, height, backend: Backend::Video };
+        let (info, start_time_s) = parse_ffprobe(&out.stdout, path)?;
         Ok(Self { path: path.to_path_buf(), info, start_time_s, cache: FrameCache::new(32), stream: Default::default() })
     }
 

@@ -152,3 +152,29 @@ fn a_bad_decoder_name_is_an_error() {
     assert_eq!(out.status.code(), Some(1));
     assert!(err.contains("DEIXIS_VIDEO_DECODER") && err.contains("\"vlc\" is no video decoder"), "{err}");
 }
+
+/// `bench long` on a short generated video: every phase runs, the scan
+/// fills progressively, restarts on a parameter change and completes.
+#[cfg(feature = "app")]
+#[test]
+fn the_long_run_bench_plays_scans_seeks_and_trains() {
+    let dir = common::temp_dir("bench-long");
+    let path = dir.join("short.avi");
+    video::TestVideo { frames: 240, fps: 10, gop: 12, codec: video::TestCodec::Mpeg4, noise: 0 }.write(&path).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_deixis"))
+        .args(["bench", "long", "--play", "10", "--seeks", "20", "--json"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["frames"], 240);
+    let scan = &v["scan"];
+    assert_eq!((scan["completed"].as_bool(), scan["restarted_on_param_change"].as_bool()), (Some(true), Some(true)), "{scan}");
+    assert!(scan["progressive_updates"].as_u64().unwrap() > 10, "{scan}");
+    assert_eq!(v["seeks"]["frames"], 20);
+    assert!(v["training"]["frames"].as_u64().unwrap() > 0);
+    let rss = v["rss_peak_mib"].as_f64().unwrap();
+    assert!(rss > 10.0 && rss < 4096.0, "{rss}");
+    assert!(v["ui_ms_max"].as_f64().unwrap() > 0.0);
+}

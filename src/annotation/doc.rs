@@ -21,23 +21,7 @@ pub const VERSION: u32 = 1;
 /// Colours the authors' scene has; others must be declared with `--colors`.
 pub const KNOWN_COLORS: [&str; 3] = ["red", "yellow", "green"];
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum AmbiguityClass {
-    #[default]
-    None,
-    A1,
-    A2,
-    A3,
-    A4,
-}
-
-impl AmbiguityClass {
-    pub const ALL: [AmbiguityClass; 5] = [Self::None, Self::A1, Self::A2, Self::A3, Self::A4];
-    pub fn key(self) -> &'static str {
-        ["none", "a1", "a2", "a3", "a4"][self as usize]
-    }
-}
+pub use super::class::AmbiguityClass;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]

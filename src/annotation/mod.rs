@@ -4,6 +4,7 @@
 //! authors' CSV table.
 
 pub mod boxes;
+pub mod class;
 pub mod csv_io;
 pub mod doc;
 pub mod editor;

@@ -2,7 +2,7 @@
 //! `amb4_o3_li1_^`: class `ambK` (none when absent), object count `oN`, then
 //! row and position.
 
-use super::doc::AmbiguityClass;
+use super::class::AmbiguityClass;
 
 /// Ambiguity class and object count read from a name; `None` where the name
 /// does not say.

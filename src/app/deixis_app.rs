@@ -355,9 +355,9 @@ impl DeixisApp {
     }
 
     pub fn load_skin(&mut self, path: &Path) {
-        match crate::cli::load_skin_model(Some(&path.to_path_buf())) {
+        match crate::vision::skin_file::load_any(Some(path)) {
             Ok(m) => self.set_skin(m, Some(path)),
-            Err(e) => self.messages.error(format!("skin model not loaded: {e:#}")),
+            Err(e) => self.messages.error(format!("skin model not loaded: {e}")),
         }
     }
 

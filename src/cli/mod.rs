@@ -55,12 +55,7 @@ pub enum Command {
 /// Where a skin model comes from: a deixis JSON model, a folder with the
 /// authors' `cr_cb_skin.npy` and `cr_cb_no_skin.npy`, or the built-in one.
 pub fn load_skin_model(path: Option<&PathBuf>) -> anyhow::Result<crate::vision::skin::SkinModel> {
-    use crate::vision::skin_file;
-    match path {
-        None => Ok(crate::vision::skin::builtin_model()),
-        Some(p) if p.is_dir() => Ok(skin_file::import_authors_npy(&p.join("cr_cb_skin.npy"), &p.join("cr_cb_no_skin.npy"))?),
-        Some(p) => Ok(skin_file::load(p)?),
-    }
+    Ok(crate::vision::skin_file::load_any(path.map(PathBuf::as_path))?)
 }
 
 /// An analyser for `params` with `--hand-source` applied, its landmark

@@ -174,8 +174,10 @@ impl Decoding {
         let k = self.index.keyframe_before(n);
         let ts = self.index.pts[k];
         // SAFETY: `as_mut_ptr` is the live format context this `Input` owns,
-        // borrowed mutably for the call; av_seek_frame takes any stream
-        // index and timestamp and reports a bad one as a negative code.
+        // borrowed mutably for the call. libav indexes its streams with the
+        // stream index unchecked; `self.stream` came from `streams().best()`
+        // of this same input (see `decoding`), so it is in range. Any
+        // timestamp is accepted (a failed seek returns a negative code).
         let r = unsafe { ff::ffi::av_seek_frame(self.input.as_mut_ptr(), self.stream as i32, ts, ff::ffi::AVSEEK_FLAG_BACKWARD) };
         if r < 0 {
             return Err(ff::Error::from(r));

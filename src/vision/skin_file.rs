@@ -113,6 +113,17 @@ pub fn from_json(text: &str, path: &str) -> Result<SkinModel, SkinFileError> {
     }
 }
 
+/// A skin model from a deixis model file, or from a folder holding the
+/// authors' two histograms (`cr_cb_skin.npy`, `cr_cb_no_skin.npy`); the
+/// built-in model when `path` is `None`.
+pub fn load_any(path: Option<&Path>) -> Result<SkinModel, SkinFileError> {
+    match path {
+        None => Ok(super::skin::builtin_model()),
+        Some(p) if p.is_dir() => import_authors_npy(&p.join("cr_cb_skin.npy"), &p.join("cr_cb_no_skin.npy")),
+        Some(p) => load(p),
+    }
+}
+
 pub fn load(path: &Path) -> Result<SkinModel, SkinFileError> {
     let text = std::fs::read_to_string(path).map_err(|source| SkinFileError::Read { path: path.display().to_string(), source })?;
     from_json(&text, &path.display().to_string())

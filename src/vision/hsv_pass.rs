@@ -29,12 +29,14 @@ fn bounds(colors: &[ObjectColor]) -> Vec<Bounds> {
     colors.iter().enumerate().flat_map(|(c, col)| col.ranges.iter().map(move |r| b(c, r))).collect()
 }
 
-/// `round(num / d)` for 1 ≤ d ≤ 255 and 0 < num < 2^21, in f32.
+/// `round(NUM / d)` in f32, with d clamped to 1..=255.
 #[inline(always)]
-fn rounded_quotient(num: i32, d: i32) -> i32 {
-    let q = num as f32 / d.clamp(1, 255) as f32 + 0.5;
-    // SAFETY: q is finite and in 0..2^21 because d ≥ 1 and num < 2^21, so
-    // it fits i32; the unchecked cast is what lets the loop vectorise.
+fn rounded_quotient<const NUM: i32>(d: i32) -> i32 {
+    const { assert!(NUM > 0 && NUM < 1 << 21, "NUM must be in 1..2^21") };
+    let q = NUM as f32 / d.clamp(1, 255) as f32 + 0.5;
+    // SAFETY: 0 < NUM < 2^21 (asserted at compile time) and 1 ≤ d ≤ 255, so
+    // q is finite and in 0..2^21 + 1 and fits i32. The unchecked cast is what
+    // lets the loop vectorise.
     unsafe { q.to_int_unchecked::<i32>() }
 }
 
@@ -42,13 +44,13 @@ fn rounded_quotient(num: i32, d: i32) -> i32 {
 /// it is multiplied by diff = 0.
 #[inline(always)]
 fn sdiv(v: i32) -> i32 {
-    rounded_quotient(255 << HSV_SHIFT, v)
+    rounded_quotient::<{ 255 << HSV_SHIFT }>(v)
 }
 
 /// `TABLES.hdiv[d]` (= round(180·2^12 / 6d)); for d = 0 any value does.
 #[inline(always)]
 fn hdiv(d: i32) -> i32 {
-    rounded_quotient(30 << HSV_SHIFT, d)
+    rounded_quotient::<{ 30 << HSV_SHIFT }>(d)
 }
 
 /// H, S, V of one block of planes into `hsv` (three planes of 64).

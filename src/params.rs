@@ -12,6 +12,8 @@ use crate::vision::objects::{default_colors, CubeShape, ObjectColor};
 use crate::vision::skin::ChromaNormalization;
 use crate::vision::skin_adapt::{RefitParams, SkinAdaptation};
 
+pub mod schema;
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SkinParams {
@@ -129,32 +131,14 @@ impl Default for FeatureParams {
     }
 }
 
-fn in_range(v: f64, lo: f64, hi: f64) -> bool {
-    v.is_finite() && (lo..=hi).contains(&v)
-}
-
-fn validate_refit(r: &RefitParams) -> Result<(), String> {
-    check(in_range(r.core_theta_factor, 1.0, 1e4), "skin.refit.core_theta_factor", r.core_theta_factor, "1–10000")?;
-    check(r.core_erode_px <= 50, "skin.refit.core_erode_px", r.core_erode_px, "0–50")?;
-    check((1..=200).contains(&r.background_gap_px), "skin.refit.background_gap_px", r.background_gap_px, "1–200")?;
-    check(in_range(r.seed_theta_factor, 1e-4, 1.0), "skin.refit.seed_theta_factor", r.seed_theta_factor, "0.0001–1")?;
-    check(r.min_region_px <= 10_000_000, "skin.refit.min_region_px", r.min_region_px, "0–10000000")?;
-    check(r.min_core_px <= 10_000_000, "skin.refit.min_core_px", r.min_core_px, "0–10000000")?;
-    check(in_range(r.smoothing_bins, 0.0, 16.0), "skin.refit.smoothing_bins", r.smoothing_bins, "0–16")?;
-    check(in_range(r.prior_weight, 0.0, 8.0), "skin.refit.prior_weight", r.prior_weight, "0–8")
-}
-
-fn validate_shape(c: &CubeShape) -> Result<(), String> {
+fn validate_side(c: &CubeShape) -> Result<(), String> {
     let [lo, hi] = c.side_px;
     check(
         lo.is_finite() && hi.is_finite() && 0.0 <= lo && lo <= hi && hi <= 10_000.0,
         "objects.shape.side_px",
         format!("{:?}", c.side_px),
         "0 ≤ lo ≤ hi ≤ 10000",
-    )?;
-    check(in_range(c.max_aspect, 1.0, 100.0), "objects.shape.max_aspect", c.max_aspect, "1–100")?;
-    check(in_range(c.min_fill, 0.0, 1.0), "objects.shape.min_fill", c.min_fill, "0–1")?;
-    check(in_range(c.max_skin_share, 0.0, 1.0), "objects.shape.max_skin_share", c.max_skin_share, "0–1")
+    )
 }
 
 /// All pipeline parameters.
@@ -190,25 +174,22 @@ fn check(ok: bool, field: &str, value: impl std::fmt::Display, range: &str) -> R
 }
 
 impl Params {
-    /// Checks every value; the message names the field and its allowed range.
+    /// Checks every value; the message names the field and its allowed
+    /// range. Numbers are checked against [`schema::TUNABLES`].
     pub fn validate(&self) -> Result<(), String> {
-        let t = self.skin.theta;
-        check(t.is_finite() && t > 0.0 && t <= 1e6, "skin.theta", t, "0 < Θ ≤ 1e6")?;
-        validate_refit(&self.skin.refit)?;
-        let every = self.skin.refit_every_frames;
-        check((1..=10_000).contains(&every), "skin.refit_every_frames", every, "1–10000")?;
-        let h = &self.hand;
-        check(h.open_kernel_px <= 15, "hand.open_kernel_px", h.open_kernel_px, "0–15")?;
-        check(h.min_contour_points <= 100_000, "hand.min_contour_points", h.min_contour_points, "0–100000")?;
-        check(h.track_padding_px <= 1000, "hand.track_padding_px", h.track_padding_px, "0–1000")?;
-        check(h.track_blur_px <= 51, "hand.track_blur_px", h.track_blur_px, "0–51")?;
-        check((1..=2).contains(&h.max_hands), "hand.max_hands", h.max_hands, "1–2")?;
-        let share = h.second_hand_min_share;
-        check((0.0..=1.0).contains(&share), "hand.second_hand_min_share", share, "0–1")?;
-        let fw = h.max_finger_width_px;
-        check(fw.is_finite() && fw > 0.0 && fw <= 1000.0, "hand.max_finger_width_px", fw, "0 < w ≤ 1000")?;
+        schema::TUNABLES.iter().try_for_each(|t| t.check(self))?;
+        self.validate_colors()?;
+        validate_side(&self.objects.shape)
+    }
+
+    /// The tunables under `prefix` (e.g. `gwr.`), for the sections that are
+    /// also validated on their own.
+    pub fn validate_section(&self, prefix: &str) -> Result<(), String> {
+        schema::TUNABLES.iter().filter(|t| t.path.starts_with(prefix)).try_for_each(|t| t.check(self))
+    }
+
+    fn validate_colors(&self) -> Result<(), String> {
         let o = &self.objects;
-        check(o.min_contour_points <= 100_000, "objects.min_contour_points", o.min_contour_points, "0–100000")?;
         for c in &o.colors {
             check(!c.name.trim().is_empty(), "objects.colors[].name", "\"\"", "a non-empty name")?;
             check(!c.ranges.is_empty(), &format!("objects.colors[{}].ranges", c.name), "[]", "at least one range")?;
@@ -223,29 +204,8 @@ impl Params {
                 check(m.kernel_px <= 31 && m.iterations <= 20, &f, format!("{m:?}"), "kernel ≤ 31, iterations ≤ 20")?;
             }
         }
-        validate_shape(&o.shape)?;
-        let ho = o.max_hand_overlap;
-        check((0.0..=1.0).contains(&ho), "objects.max_hand_overlap", ho, "0–1")?;
         let names: std::collections::BTreeSet<&str> = o.colors.iter().map(|c| c.name.as_str()).collect();
-        check(names.len() == o.colors.len(), "objects.colors", "duplicate names", "unique colour names")?;
-        let i = &self.intention;
-        check(i.contour_step >= 1 && i.contour_step <= 500, "intention.contour_step", i.contour_step, "1–500")?;
-        check(i.max_angle_deg > 0.0 && i.max_angle_deg <= 180.0, "intention.max_angle_deg", i.max_angle_deg, "0 < δ ≤ 180")?;
-        check(i.cluster_cut_px >= 0.0 && i.cluster_cut_px <= 1e4, "intention.cluster_cut_px", i.cluster_cut_px, "0–10000")?;
-        check(
-            i.defect_min_depth_px >= 0.0 && i.defect_min_depth_px <= 1e4,
-            "intention.defect_min_depth_px",
-            i.defect_min_depth_px,
-            "0–10000",
-        )?;
-        let es = i.extremity_slack_px;
-        check(es.is_finite() && (0.0..=1e4).contains(&es), "intention.extremity_slack_px", es, "0–10000")?;
-        check(i.max_defects_near_tip <= 1000, "intention.max_defects_near_tip", i.max_defects_near_tip, "0–1000")?;
-        check((0.0..=1.0).contains(&self.array.min_phi), "array.min_phi", self.array.min_phi, "0–1")?;
-        let w = self.features.alpha_window_frames;
-        check((1..=1000).contains(&w), "features.alpha_window_frames", w, "1–1000")?;
-        self.landmarks.validate()?;
-        self.gwr.validate().map_err(|e| format!("gwr.{e}"))
+        check(names.len() == o.colors.len(), "objects.colors", "duplicate names", "unique colour names")
     }
 
     /// Parses and validates parameters; `path` names them in errors.

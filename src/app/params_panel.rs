@@ -2,36 +2,49 @@
 //! default (↺ resets one value), HSV ranges with swatches and an eyedropper,
 //! GWR prediction constants, and named parameter sets.
 
-use std::ops::RangeInclusive;
-
-use egui::emath::Numeric;
 use egui::{Color32, Slider};
 
 use super::command::{AppCommand, PathPurpose};
 use super::DeixisApp;
 use crate::gwr::params::UnionRule;
+use crate::params::schema::{number, Kind, Tunable, TUNABLES};
 use crate::params::Params;
 use crate::vision::contour::ContourApprox;
 use crate::vision::objects::{HsvRange, Morph};
 
-/// One slider with its default; true when changed.
-fn value_ui<T: Numeric + std::fmt::Display>(
-    ui: &mut egui::Ui,
-    label: &str,
-    v: &mut T,
-    range: RangeInclusive<T>,
-    default: T,
-    log: bool,
-) -> bool {
-    ui.horizontal(|ui| {
-        let mut changed = ui.add(Slider::new(v, range).text(label).logarithmic(log)).on_hover_text(format!("default {default}")).changed();
-        if v.to_f64() != default.to_f64() && ui.small_button("↺").on_hover_text(format!("back to {default}")).clicked() {
-            *v = default;
-            changed = true;
-        }
-        changed
-    })
-    .inner
+/// The slider of one tunable, its range, scale, label and tooltip from the
+/// schema; true when changed.
+fn tunable_ui(ui: &mut egui::Ui, p: &mut Params, t: &Tunable) -> bool {
+    let mut v = (t.get)(p);
+    let d = t.default_value();
+    let tip = format!("{}\n`{}` · {} · default {}", t.doc, t.path, t.range_text(), number(d));
+    let changed = ui
+        .horizontal(|ui| {
+            let mut slider = Slider::new(&mut v, t.min..=t.max).text(t.label).logarithmic(t.log);
+            if t.kind == Kind::Int {
+                slider = slider.integer();
+            }
+            let mut changed = ui.add(slider).on_hover_text(tip).changed();
+            if v != d && ui.small_button("↺").on_hover_text(format!("back to {}", number(d))).clicked() {
+                v = d;
+                changed = true;
+            }
+            changed
+        })
+        .inner;
+    if changed {
+        (t.set)(p, v);
+    }
+    changed
+}
+
+/// The sliders of every tunable in `group`, in the schema's order.
+fn group_ui(ui: &mut egui::Ui, p: &mut Params, group: &str) -> bool {
+    let mut changed = false;
+    for t in TUNABLES.iter().filter(|t| t.group == group) {
+        changed |= tunable_ui(ui, p, t);
+    }
+    changed
 }
 
 /// How the skin stage corrects and adapts (the paper: none and none).
@@ -57,12 +70,7 @@ fn skin_stage_ui(ui: &mut egui::Ui, s: &mut crate::params::SkinParams) -> bool {
 }
 
 /// Where hands come from, and the landmark front end's thresholds.
-fn hand_source_ui(
-    ui: &mut egui::Ui,
-    source: &mut crate::vision::landmarks::HandSource,
-    l: &mut crate::vision::landmarks::LandmarkParams,
-    dl: &crate::vision::landmarks::LandmarkParams,
-) -> bool {
+fn hand_source_ui(ui: &mut egui::Ui, p: &mut Params) -> bool {
     use crate::vision::landmarks::HandSource as S;
     let mut changed = false;
     ui.horizontal_wrapped(|ui| {
@@ -71,15 +79,11 @@ fn hand_source_ui(
             (S::Landmarks, "landmarks", "MediaPipe's palm detector and 21 hand landmarks"),
             (S::Fused, "fused", "Landmarks seed the skin refit; contour from skin inside them"),
         ] {
-            changed |= ui.radio_value(source, v, name).on_hover_text(tip).changed();
+            changed |= ui.radio_value(&mut p.hand.source, v, name).on_hover_text(tip).changed();
         }
     });
-    if source.uses_landmarks() {
-        changed |= value_ui(ui, "min palm score", &mut l.min_palm_score, 0.0..=1.0, dl.min_palm_score, false);
-        changed |= value_ui(ui, "min presence", &mut l.min_presence, 0.0..=1.0, dl.min_presence, false);
-        changed |= value_ui(ui, "index bend ≤ °", &mut l.max_index_bend_deg, 0.0..=180.0, dl.max_index_bend_deg, false);
-        changed |= value_ui(ui, "others curled ≥ °", &mut l.min_curl_deg, 0.0..=360.0, dl.min_curl_deg, false);
-        changed |= value_ui(ui, "tip extension ×|7→8|", &mut l.tip_extension, 0.0..=2.0, dl.tip_extension, false);
+    if p.hand.source.uses_landmarks() {
+        changed |= group_ui(ui, p, "Landmarks");
     }
     changed
 }
@@ -99,33 +103,27 @@ pub fn params_panel_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand
         }
     });
     out.extend(parameter_sets_ui(ui, app));
-    let d = Params::default();
     let p = &mut app.settings.params;
     let mut changed = false;
     egui::CollapsingHeader::new("Skin").default_open(true).show(ui, |ui| {
-        changed |= value_ui(ui, "Θ", &mut p.skin.theta, 0.1..=1000.0, d.skin.theta, true);
+        changed |= group_ui(ui, p, "Skin");
         changed |= skin_stage_ui(ui, &mut p.skin);
+        egui::CollapsingHeader::new("refit").default_open(false).show(ui, |ui| changed |= group_ui(ui, p, "Skin refit"));
     });
     egui::CollapsingHeader::new("Hand source").default_open(true).show(ui, |ui| {
-        changed |= hand_source_ui(ui, &mut p.hand.source, &mut p.landmarks, &d.landmarks);
+        changed |= hand_source_ui(ui, p);
     });
     egui::CollapsingHeader::new("Hand: morphology, blur, contour").default_open(true).show(ui, |ui| {
-        let (h, dh) = (&mut p.hand, &d.hand);
-        changed |= value_ui(ui, "opening kernel px", &mut h.open_kernel_px, 0..=15, dh.open_kernel_px, false);
-        changed |= value_ui(ui, "min contour points", &mut h.min_contour_points, 0..=2000, dh.min_contour_points, false);
         ui.horizontal(|ui| {
             ui.label("contour");
             for (a, name) in [(ContourApprox::Resampled, "resampled"), (ContourApprox::Simple, "simple"), (ContourApprox::None, "none")] {
-                changed |= ui.radio_value(&mut h.contour_approx, a, name).changed();
+                changed |= ui.radio_value(&mut p.hand.contour_approx, a, name).changed();
             }
         });
-        changed |= value_ui(ui, "contour spacing px", &mut h.contour_spacing_px, 1.0..=20.0, dh.contour_spacing_px, false);
-        changed |= value_ui(ui, "track padding px", &mut h.track_padding_px, 0..=200, dh.track_padding_px, false);
-        changed |= value_ui(ui, "track blur px", &mut h.track_blur_px, 0..=51, dh.track_blur_px, false);
-        changed |= value_ui(ui, "track threshold", &mut h.track_threshold, 0..=255, dh.track_threshold, false);
+        changed |= group_ui(ui, p, "Hand");
     });
     egui::CollapsingHeader::new("Objects: HSV ranges").default_open(false).show(ui, |ui| {
-        changed |= value_ui(ui, "min contour points", &mut p.objects.min_contour_points, 0..=500, d.objects.min_contour_points, false);
+        changed |= group_ui(ui, p, "Objects");
         for (i, c) in p.objects.colors.iter_mut().enumerate() {
             ui.separator();
             ui.horizontal(|ui| {
@@ -144,16 +142,10 @@ pub fn params_panel_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand
         }
     });
     egui::CollapsingHeader::new("Pointing intention").default_open(true).show(ui, |ui| {
-        let (t, dt) = (&mut p.intention, &d.intention);
-        changed |= value_ui(ui, "contour step", &mut t.contour_step, 1..=60, dt.contour_step, false);
-        changed |= value_ui(ui, "fingertip angle δ°", &mut t.max_angle_deg, 1.0..=180.0, dt.max_angle_deg, false);
-        changed |= value_ui(ui, "cluster distance px", &mut t.cluster_cut_px, 0.0..=200.0, dt.cluster_cut_px, false);
-        changed |= value_ui(ui, "defect depth px", &mut t.defect_min_depth_px, 0.0..=100.0, dt.defect_min_depth_px, false);
-        changed |= value_ui(ui, "defects near tip", &mut t.max_defects_near_tip, 0..=20, dt.max_defects_near_tip, false);
+        changed |= group_ui(ui, p, "Pointing intention");
     });
     egui::CollapsingHeader::new("Pointing array, features").default_open(true).show(ui, |ui| {
-        changed |= value_ui(ui, "φ cutoff", &mut p.array.min_phi, 0.0..=1.0, d.array.min_phi, false);
-        changed |= value_ui(ui, "α window frames", &mut p.features.alpha_window_frames, 1..=60, d.features.alpha_window_frames, false);
+        changed |= group_ui(ui, p, "Pointing array, features");
     });
     egui::CollapsingHeader::new("GWR").default_open(true).show(ui, |ui| {
         ui.horizontal(|ui| {
@@ -172,17 +164,12 @@ pub fn params_panel_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand
                 }
             }
         });
-        let (g, dg) = (&mut p.gwr, &d.gwr);
-        changed |= value_ui(ui, "noise threshold n_T", &mut g.noise_threshold, 0.0..=1.0, dg.noise_threshold, false);
-        changed |= value_ui(ui, "F_A slope", &mut g.fa_slope, 0.0..=0.1, dg.fa_slope, false);
-        changed |= value_ui(ui, "F_A offset", &mut g.fa_offset, 0.0..=50.0, dg.fa_offset, false);
+        changed |= group_ui(ui, p, "GWR");
         ui.horizontal(|ui| {
             ui.label("union");
-            changed |= ui.radio_value(&mut g.union_rule, UnionRule::Paper, "paper F_A").changed();
-            changed |= ui.radio_value(&mut g.union_rule, UnionRule::AuthorsCode, "authors' ranks 2..15").changed();
+            changed |= ui.radio_value(&mut p.gwr.union_rule, UnionRule::Paper, "paper F_A").changed();
+            changed |= ui.radio_value(&mut p.gwr.union_rule, UnionRule::AuthorsCode, "authors' ranks 2..15").changed();
         });
-        changed |= value_ui(ui, "inside share", &mut g.inside_share, 0.0..=1.0, dg.inside_share, false);
-        changed |= value_ui(ui, "target IoU", &mut g.target_iou, 0.0..=1.0, dg.target_iou, false);
     });
     if changed {
         out.push(AppCommand::ParamsEdited);

@@ -6,6 +6,7 @@ mod bench;
 mod dataset;
 mod eval;
 mod gwr;
+mod params;
 mod skin;
 mod synth;
 mod synth_assets;
@@ -48,6 +49,8 @@ pub enum Command {
     Analyze(analyze::AnalyzeArgs),
     /// Time the pipeline and its stages on one frame, or `bench gwr`.
     Bench(bench::BenchArgs),
+    /// The parameter schema (defaults, ranges, units, docs), or check a parameter file.
+    Params(params::ParamsArgs),
     /// The desktop viewer: step through a recording with every stage drawn, tune parameters live.
     View(view::ViewArgs),
 }
@@ -102,6 +105,7 @@ pub fn main() -> i32 {
         Command::Eval(a) => eval::run(a),
         Command::Analyze(a) => analyze::run(a),
         Command::Bench(b) => bench::run(b),
+        Command::Params(p) => params::run(p),
         Command::View(a) => view::run(a),
     };
     report(result)

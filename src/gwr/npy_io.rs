@@ -30,8 +30,16 @@ pub enum NpyModelError {
 pub fn import_npy(dir: &Path, ranges: &[(f64, f64)], frame_size: [u32; 2]) -> Result<(GwrModel, Vec<String>), NpyModelError> {
     let weights = read_f64(&dir.join("weights.npy"), &[None, Some(ranges.len())])?;
     let n = weights.shape[0];
-    let labels = read_f64(&dir.join("labels.npy"), &[Some(n), Some(4)])?;
-    let edges = read_f64(&dir.join("edges.npy"), &[Some(n), Some(n)])?;
+    // A shape that disagrees with weights.npy says so: either file may be the wrong one.
+    let per_node = |e: NpyError| match e {
+        NpyError::Shape { path, expected, found } => NpyModelError::Invalid {
+            path,
+            reason: format!("expected shape {expected}, one row per node of weights.npy ({n} nodes), found {found:?}"),
+        },
+        other => other.into(),
+    };
+    let labels = read_f64(&dir.join("labels.npy"), &[Some(n), Some(4)]).map_err(per_node)?;
+    let edges = read_f64(&dir.join("edges.npy"), &[Some(n), Some(n)]).map_err(per_node)?;
     let invalid = |file: &str, reason: String| NpyModelError::Invalid { path: dir.join(file).display().to_string(), reason };
     if weights.data.iter().any(|v| !v.is_finite()) {
         return Err(invalid("weights.npy", "holds a NaN or infinite value".into()));

@@ -124,18 +124,9 @@ impl PredictParams {
         ((nodes as f64 * self.fa_slope + self.fa_offset).ceil().max(1.0) as usize).min(nodes)
     }
 
+    /// Checks every value against the parameter schema (`gwr.*`).
     pub fn validate(&self) -> Result<(), String> {
-        let ok = |v: f64, lo: f64, hi: f64| v.is_finite() && v >= lo && v <= hi;
-        if !ok(self.noise_threshold, 0.0, 1.0) {
-            return Err(format!("noise_threshold = {} must be within 0–1", self.noise_threshold));
-        }
-        if !ok(self.fa_slope, 0.0, 1.0) || !ok(self.fa_offset, 0.0, 1e6) {
-            return Err("fa_slope must be within 0–1 and fa_offset within 0–1e6".into());
-        }
-        if !ok(self.inside_share, 0.0, 1.0) || !ok(self.target_iou, 0.0, 1.0) {
-            return Err("inside_share and target_iou must be within 0–1".into());
-        }
-        Ok(())
+        crate::params::Params { gwr: self.clone(), ..Default::default() }.validate_section("gwr.")
     }
 }
 

@@ -241,8 +241,24 @@ fn mutate_bytes(data: &mut Vec<u8>, rng: &mut Rng, donor: &[u8]) {
     }
 }
 
+/// Inputs are kept below this size: a file of hundreds of MB is slow to
+/// read, not a find.
+pub const MAX_INPUT_BYTES: usize = 1 << 20;
+
 /// One mutated input from `seed` (with material from `donor`).
 pub fn mutate(seed: &[u8], donor: &[u8], rng: &mut Rng) -> Vec<u8> {
+    for _ in 0..4 {
+        let out = mutate_once(seed, donor, rng);
+        if out.len() <= MAX_INPUT_BYTES.max(seed.len()) {
+            return out;
+        }
+    }
+    let mut out = seed.to_vec();
+    mutate_bytes(&mut out, rng, &[]);
+    out
+}
+
+fn mutate_once(seed: &[u8], donor: &[u8], rng: &mut Rng) -> Vec<u8> {
     if rng.chance(70) {
         if let Ok(mut v) = serde_json::from_slice::<Value>(seed) {
             let donor_v = serde_json::from_slice::<Value>(donor).unwrap_or(Value::Null);

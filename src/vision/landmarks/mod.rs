@@ -175,32 +175,9 @@ impl Default for LandmarkParams {
 pub const DEFAULT_TIP_EXTENSION: f64 = 0.47;
 
 impl LandmarkParams {
+    /// Checks every value against the parameter schema (`landmarks.*`).
     pub fn validate(&self) -> Result<(), String> {
-        let unit = |v: f64, f: &str| {
-            if v.is_finite() && (0.0..=1.0).contains(&v) {
-                Ok(())
-            } else {
-                Err(format!("landmarks.{f} = {v} is out of range (0–1)"))
-            }
-        };
-        unit(self.min_palm_score, "min_palm_score")?;
-        unit(self.min_presence, "min_presence")?;
-        if !(1..=4).contains(&self.max_hands) {
-            return Err(format!("landmarks.max_hands = {} is out of range (1–4)", self.max_hands));
-        }
-        if !(1..=10_000).contains(&self.redetect_every_frames) {
-            return Err(format!("landmarks.redetect_every_frames = {} is out of range (1–10000)", self.redetect_every_frames));
-        }
-        for (f, v) in [("max_index_bend_deg", self.max_index_bend_deg), ("min_curl_deg", self.min_curl_deg)] {
-            if !(v.is_finite() && (0.0..=360.0).contains(&v)) {
-                return Err(format!("landmarks.{f} = {v} is out of range (0–360)"));
-            }
-        }
-        let e = self.tip_extension;
-        if !(e.is_finite() && (-1.0..=5.0).contains(&e)) {
-            return Err(format!("landmarks.tip_extension = {e} is out of range (−1–5)"));
-        }
-        Ok(())
+        crate::params::Params { landmarks: self.clone(), ..Default::default() }.validate_section("landmarks.")
     }
 }
 

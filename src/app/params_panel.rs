@@ -14,7 +14,7 @@ use crate::vision::objects::{HsvRange, Morph};
 
 /// The slider of one tunable, its range, scale, label and tooltip from the
 /// schema; true when changed.
-fn tunable_ui(ui: &mut egui::Ui, p: &mut Params, t: &Tunable) -> bool {
+pub fn tunable_ui<P: Default>(ui: &mut egui::Ui, p: &mut P, t: &Tunable<P>) -> bool {
     let mut v = (t.get)(p);
     let d = t.default_value();
     let tip = format!("{}\n`{}` · {} · default {}", t.doc, t.path, t.range_text(), number(d));

@@ -90,29 +90,12 @@ fn plots_ui(ui: &mut egui::Ui, app: &DeixisApp) {
 }
 
 fn params_ui(ui: &mut egui::Ui, p: &mut GwrParams, running: bool) {
-    let d = GwrParams::default();
     ui.add_enabled_ui(!running, |ui| {
         egui::Grid::new("gwr_params").num_columns(1).show(ui, |ui| {
-            let f = |ui: &mut egui::Ui, name: &str, v: &mut f64, range: std::ops::RangeInclusive<f64>, default: f64| {
-                ui.add(egui::Slider::new(v, range).text(name)).on_hover_text(format!("default {default}"));
+            for t in crate::params::schema::GWR_TRAINING {
+                super::params_panel::tunable_ui(ui, p, t);
                 ui.end_row();
-            };
-            f(ui, "insertion threshold a_T", &mut p.insertion_threshold, 0.5..=0.999, d.insertion_threshold);
-            f(ui, "habituation threshold h_T", &mut p.habituation_threshold, 0.0..=1.0, d.habituation_threshold);
-            f(ui, "ε_b", &mut p.eps_b, 0.0..=1.0, d.eps_b);
-            f(ui, "ε_n", &mut p.eps_n, 0.0..=1.0, d.eps_n);
-            f(ui, "τ_b", &mut p.tau_b, 0.0..=10.0, d.tau_b);
-            f(ui, "τ_n", &mut p.tau_n, 0.0..=10.0, d.tau_n);
-            f(ui, "α_b", &mut p.alpha_b, 0.0..=10.0, d.alpha_b);
-            f(ui, "α_n", &mut p.alpha_n, 0.0..=10.0, d.alpha_n);
-            f(ui, "h_0", &mut p.h0, 0.0..=1.0, d.h0);
-            f(ui, "S", &mut p.s, 0.0..=10.0, d.s);
-            ui.add(egui::Slider::new(&mut p.max_age, 1..=500).text("max edge age"));
-            ui.end_row();
-            ui.add(egui::Slider::new(&mut p.max_neighbours, 1..=100).text("max neighbours"));
-            ui.end_row();
-            ui.add(egui::Slider::new(&mut p.epochs, 1..=300).text("epochs"));
-            ui.end_row();
+            }
             ui.add(egui::DragValue::new(&mut p.seed).prefix("seed "));
             ui.end_row();
         });

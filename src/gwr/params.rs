@@ -52,36 +52,10 @@ impl Default for GwrParams {
 }
 
 impl GwrParams {
-    /// Checks every value; the message names the field.
+    /// Checks every value against the parameter schema; the message names
+    /// the field and its range.
     pub fn validate(&self) -> Result<(), String> {
-        let unit = |v: f64, name: &str| {
-            if v.is_finite() && (0.0..=1.0).contains(&v) {
-                Ok(())
-            } else {
-                Err(format!("{name} = {v} must be within 0–1"))
-            }
-        };
-        unit(self.insertion_threshold, "insertion_threshold")?;
-        unit(self.habituation_threshold, "habituation_threshold")?;
-        unit(self.eps_b, "eps_b")?;
-        unit(self.eps_n, "eps_n")?;
-        unit(self.tau_b, "tau_b")?;
-        unit(self.tau_n, "tau_n")?;
-        for (v, name) in [(self.alpha_b, "alpha_b"), (self.alpha_n, "alpha_n"), (self.h0, "h0"), (self.s, "s")] {
-            if !v.is_finite() || v <= 0.0 || v > 100.0 {
-                return Err(format!("{name} = {v} must be within (0, 100]"));
-            }
-        }
-        if self.max_age == 0 {
-            return Err("max_age must be at least 1".into());
-        }
-        if self.max_neighbours == 0 {
-            return Err("max_neighbours must be at least 1".into());
-        }
-        if self.epochs == 0 || self.epochs > 100_000 {
-            return Err(format!("epochs = {} must be within 1–100000", self.epochs));
-        }
-        Ok(())
+        crate::params::schema::GWR_TRAINING.iter().try_for_each(|t| t.check(self))
     }
 }
 

@@ -15,8 +15,9 @@ pub enum Kind {
     Int,
 }
 
-#[derive(Clone, Copy)]
-pub struct Tunable {
+/// One tunable of the parameter set `P` (the pipeline's [`Params`], or the
+/// GWR's training parameters).
+pub struct Tunable<P: 'static = Params> {
     /// The JSON path, e.g. `skin.theta`.
     pub path: &'static str,
     /// The parameter panel's group.
@@ -31,17 +32,17 @@ pub struct Tunable {
     pub log: bool,
     pub unit: &'static str,
     pub doc: &'static str,
-    pub get: fn(&Params) -> f64,
-    pub set: fn(&mut Params, f64),
+    pub get: fn(&P) -> f64,
+    pub set: fn(&mut P, f64),
 }
 
-impl Tunable {
+impl<P: Default> Tunable<P> {
     pub fn default_value(&self) -> f64 {
-        (self.get)(&Params::default())
+        (self.get)(&P::default())
     }
 
     /// The value of `p` when it is finite, in range (and whole for an `Int`).
-    pub fn check(&self, p: &Params) -> Result<(), String> {
+    pub fn check(&self, p: &P) -> Result<(), String> {
         let v = (self.get)(p);
         let whole = self.kind == Kind::Float || v.fract() == 0.0;
         if v.is_finite() && whole && (self.min..=self.max).contains(&v) {
@@ -69,7 +70,10 @@ pub fn number(v: f64) -> String {
 
 macro_rules! tunable {
     ($group:literal, $label:literal, $($field:ident).+ : $kind:ident, $min:expr, $max:expr, $log:expr, $unit:literal, $doc:literal) => {
-        Tunable {
+        tunable!(Params; $group, $label, $($field).+ : $kind, $min, $max, $log, $unit, $doc)
+    };
+    ($root:ty; $group:literal, $label:literal, $($field:ident).+ : $kind:ident, $min:expr, $max:expr, $log:expr, $unit:literal, $doc:literal) => {
+        Tunable::<$root> {
             path: stringify!($($field).+),
             group: $group,
             label: $label,
@@ -79,10 +83,10 @@ macro_rules! tunable {
             log: $log,
             unit: $unit,
             doc: $doc,
-            get: |p: &Params| p.$($field).+ as f64,
+            get: |p: &$root| p.$($field).+ as f64,
             // Values come from sliders within [min, max] or from checked
             // JSON, so the conversion back never saturates.
-            set: |p: &mut Params, v: f64| p.$($field).+ = v as _,
+            set: |p: &mut $root, v: f64| p.$($field).+ = v as _,
         }
     };
 }
@@ -135,6 +139,26 @@ pub static TUNABLES: &[Tunable] = &[
     tunable!("Landmarks", "tip extension", landmarks.tip_extension: Float, -1, 5, false, "×|7→8|", "the fingertip is landmark 8 plus this many times the last joint's length"),
 ];
 
+use crate::gwr::params::GwrParams;
+
+/// The GWR's training parameters (Marsland et al. 2002; the paper's values
+/// as defaults), as the training panel and model files use them.
+pub static GWR_TRAINING: &[Tunable<GwrParams>] = &[
+    tunable!(GwrParams; "GWR training", "insertion threshold a_T", insertion_threshold: Float, 0, 1, false, "", "insert a node when the BMU's activity is below a_T"),
+    tunable!(GwrParams; "GWR training", "habituation threshold h_T", habituation_threshold: Float, 0, 1, false, "", "only BMUs habituated below h_T spawn nodes"),
+    tunable!(GwrParams; "GWR training", "ε_b", eps_b: Float, 0, 1, false, "", "learning rate of the BMU"),
+    tunable!(GwrParams; "GWR training", "ε_n", eps_n: Float, 0, 1, false, "", "learning rate of the BMU's neighbours"),
+    tunable!(GwrParams; "GWR training", "τ_b", tau_b: Float, 0, 1, false, "", "habituation rate of the BMU"),
+    tunable!(GwrParams; "GWR training", "τ_n", tau_n: Float, 0, 1, false, "", "habituation rate of the neighbours"),
+    tunable!(GwrParams; "GWR training", "α_b", alpha_b: Float, 0.01, 100, true, "", "habituation curve of the BMU"),
+    tunable!(GwrParams; "GWR training", "α_n", alpha_n: Float, 0.01, 100, true, "", "habituation curve of the neighbours"),
+    tunable!(GwrParams; "GWR training", "h_0", h0: Float, 0.01, 100, true, "", "a new node's habituation"),
+    tunable!(GwrParams; "GWR training", "S", s: Float, 0.01, 100, true, "", "habituation stimulus strength"),
+    tunable!(GwrParams; "GWR training", "max edge age", max_age: Int, 1, 10_000, true, "epochs", "edges older than this are removed"),
+    tunable!(GwrParams; "GWR training", "max neighbours", max_neighbours: Int, 1, 1000, true, "", "at most this many neighbours per node (the oldest edge goes first)"),
+    tunable!(GwrParams; "GWR training", "epochs", epochs: Int, 1, 100_000, true, "", "passes over the training samples"),
+];
+
 /// The tunable at `path`.
 pub fn tunable(path: &str) -> Option<&'static Tunable> {
     TUNABLES.iter().find(|t| t.path == path)
@@ -144,23 +168,35 @@ pub fn tunable(path: &str) -> Option<&'static Tunable> {
 pub fn markdown_table() -> String {
     let mut out = String::from("| parameter | default | range | what it does |\n| --- | --- | --- | --- |\n");
     for t in TUNABLES {
-        out += &format!("| `{}` | {} | {} | {} |\n", t.path, number(t.default_value()), t.range_text(), t.doc.replace('|', "\\|"));
+        out += &row(t);
+    }
+    out += "\nThe GWR's training parameters (`deixis gwr train`, the training panel, a model file's `params`):\n\n";
+    out += "| parameter | default | range | what it does |\n| --- | --- | --- | --- |\n";
+    for t in GWR_TRAINING {
+        out += &row(t);
     }
     out
 }
 
+fn row<P: Default>(t: &Tunable<P>) -> String {
+    format!("| `{}` | {} | {} | {} |\n", t.path, number(t.default_value()), t.range_text(), t.doc.replace('|', "\\|"))
+}
+
 /// The list as JSON (`deixis params --schema`).
 pub fn to_json() -> serde_json::Value {
-    let rows: Vec<serde_json::Value> = TUNABLES
-        .iter()
-        .map(|t| {
-            serde_json::json!({
-                "path": t.path, "group": t.group, "label": t.label, "kind": t.kind, "default": t.default_value(),
-                "min": t.min, "max": t.max, "log": t.log, "unit": t.unit, "doc": t.doc,
+    fn rows<P: Default>(set: &str, list: &[Tunable<P>]) -> Vec<serde_json::Value> {
+        list.iter()
+            .map(|t| {
+                serde_json::json!({
+                    "set": set, "path": t.path, "group": t.group, "label": t.label, "kind": t.kind, "default": t.default_value(),
+                    "min": t.min, "max": t.max, "log": t.log, "unit": t.unit, "doc": t.doc,
+                })
             })
-        })
-        .collect();
-    serde_json::Value::Array(rows)
+            .collect()
+    }
+    let mut all = rows("pipeline", TUNABLES);
+    all.extend(rows("gwr_training", GWR_TRAINING));
+    serde_json::Value::Array(all)
 }
 
 #[cfg(test)]
@@ -186,6 +222,16 @@ mod tests {
             let mut p = Params::default();
             (t.set)(&mut p, t.max);
             assert_eq!((t.get)(&p), t.max, "{} holds its maximum", t.path);
+        }
+    }
+
+    #[test]
+    fn the_training_parameters_are_checked() {
+        for t in GWR_TRAINING {
+            assert!(t.check(&GwrParams::default()).is_ok(), "{}", t.path);
+            let mut p = GwrParams::default();
+            (t.set)(&mut p, t.max * 2.0);
+            assert!(p.validate().unwrap_err().contains(t.path));
         }
     }
 

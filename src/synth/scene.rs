@@ -326,6 +326,13 @@ pub(crate) fn noise_sum(index: u32, seed: u32) -> i32 {
     ((h >> 16) + (h & 0xffff)) as i32 - 65536
 }
 
+/// [`noise_sum`] times `k`, over 2^24: in i64, since for σ above about 53
+/// levels the product leaves i32 (the result itself stays within ±2^18).
+#[inline]
+pub(crate) fn scaled_noise(index: u32, seed: u32, k: i32) -> i32 {
+    ((noise_sum(index, seed) as i64 * k as i64) >> 24) as i32
+}
+
 /// Sensor noise: the sum of two uniforms from one 32-bit hash per pixel,
 /// rounded to whole levels and added to all three channels. Two plain loops
 /// (noise per pixel, then per byte) so both vectorise.
@@ -334,7 +341,8 @@ fn add_noise(row: &mut [u8], first_pixel: u32, seed: u32, sigma: f32) {
     let k = (sigma * 2.45 * 256.0) as i32;
     let mut noise = [0i16; FRAME_WIDTH as usize];
     for (i, n) in noise.iter_mut().enumerate().take(row.len() / 3) {
-        *n = ((noise_sum(first_pixel + i as u32, seed) * k) >> 24) as i16;
+        // |n| ≤ 625 for σ ≤ 255 (the scenario's limit): the clamp only guards the cast.
+        *n = scaled_noise(first_pixel + i as u32, seed, k).clamp(-1024, 1024) as i16;
     }
     for (px, &n) in row.chunks_exact_mut(3).zip(&noise) {
         px[0] = (px[0] as i16 + n).clamp(0, 255) as u8;

@@ -15,7 +15,7 @@ use crate::geometry::Point;
 use crate::synth::gesture::{GestureKind, Scenario};
 use crate::synth::light::{apply_luts, luts, LightCondition};
 use crate::synth::photo::PLATES;
-use crate::synth::scene::{flat_hand_sprite, noise_sum, HandForm, HandPose, FRAME_WIDTH};
+use crate::synth::scene::{flat_hand_sprite, scaled_noise, HandForm, HandPose, FRAME_WIDTH};
 
 /// The arm's shadow: where it falls from the hand at the hold (measured on
 /// frame0's plate residue: about 55 px to the right), and how dark.
@@ -49,7 +49,7 @@ pub struct Prepared {
 fn noise_table(len: usize, seed: u64, sigma: f32) -> Vec<i8> {
     let amp = (sigma * 2.45 * 256.0) as i32;
     let seed = (seed ^ (seed >> 32)) as u32;
-    (0..len as u32).map(|i| ((noise_sum(i, seed) * amp) >> 24).clamp(-127, 127) as i8).flat_map(|z| [z; 3]).collect()
+    (0..len as u32).map(|i| scaled_noise(i, seed, amp).clamp(-127, 127) as i8).flat_map(|z| [z; 3]).collect()
 }
 
 fn light_rgba(img: &mut RgbaImage, luts: &[[u8; 256]; 3]) {

@@ -116,7 +116,10 @@ fn mutate_json(v: &mut Value, rng: &mut Rng, donor: &Value) {
                 2 => a.truncate(rng.below(a.len())),
                 _ => {
                     let e = a[rng.below(a.len())].clone();
-                    let most = if rng.chance(10) { 5000 } else { 8 };
+                    // Bounded by bytes added, or nested repeats grow without
+                    // limit in memory before the size check sees them.
+                    let len = serde_json::to_vec(&e).map_or(1, |v| v.len().max(1));
+                    let most = if rng.chance(10) { 5000 } else { 8 }.min(MAX_INPUT_BYTES / len).max(1);
                     let times = 1 + rng.below(most);
                     a.extend(std::iter::repeat_n(e, times));
                 }

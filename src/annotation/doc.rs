@@ -112,7 +112,7 @@ impl AnnotationDoc {
 
     /// Frames inside pointing intervals.
     pub fn pointing_frames(&self) -> usize {
-        self.intervals.iter().map(|i| i.last + 1 - i.first.min(i.last + 1)).sum()
+        self.intervals.iter().map(|i| if i.first <= i.last { (i.last - i.first).saturating_add(1) } else { 0 }).sum()
     }
 
     /// The object pointed at in frame `n`.
@@ -153,6 +153,10 @@ impl AnnotationDoc {
             }
             if iv.first > iv.last {
                 return Err(format!("intervals[{i}] ({}): first frame {} is after the last {}", iv.object, iv.first, iv.last));
+            }
+            if iv.last >= crate::recording::video::MAX_FRAMES {
+                let most = crate::recording::video::MAX_FRAMES - 1;
+                return Err(format!("intervals[{i}] ({}): last frame {} is out of range (0–{most})", iv.object, iv.last));
             }
             if let Some(n) = self.frames {
                 if iv.last >= n {
@@ -235,6 +239,12 @@ mod tests {
         let mut d = doc();
         d.objects[0].color = "purple".into();
         assert!(d.validate(&KNOWN_COLORS).unwrap_err().contains("unknown colour \"purple\""));
+        // Found by the fuzzer: a last frame of usize::MAX overflowed the count.
+        let mut d = doc();
+        d.frames = None;
+        d.intervals[0] = Interval { object: "red".into(), first: 0, last: usize::MAX };
+        assert_eq!(d.pointing_frames(), usize::MAX);
+        assert!(d.validate(&KNOWN_COLORS).unwrap_err().contains("last frame 18446744073709551615 is out of range"));
     }
 
     #[test]

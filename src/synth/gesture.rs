@@ -234,6 +234,18 @@ impl Scenario {
             if g.hold[0] > g.hold[1] || g.hold[1] >= self.frames {
                 return Err(format!("gesture {i}: hold {:?} is not inside frames 0..{}", g.hold, self.frames));
             }
+            // One hand gestures at a time (the earlier would hide the later),
+            // which also bounds the gestures by the frames.
+            if let Some(prev) = i.checked_sub(1).map(|k| &self.gestures[k]) {
+                if g.hold[0] <= prev.hold[1] {
+                    return Err(format!(
+                        "gesture {i}: hold {:?} does not start after gesture {}'s hold {:?} ends",
+                        g.hold,
+                        i - 1,
+                        prev.hold
+                    ));
+                }
+            }
             if g.kind == GestureKind::Point && !g.target.as_ref().is_some_and(|t| self.cubes.iter().any(|c| &c.color == t)) {
                 return Err(format!("gesture {i}: target {:?} is not one of the cubes", g.target));
             }
@@ -411,6 +423,8 @@ mod tests {
             (Box::new(|s| s.camera.drift = 0.9), "camera.drift"),
             (Box::new(|s| s.camera.drift_period_frames = 0.0), "camera.drift_period_frames"),
             (Box::new(|s| s.camera.noise_sigma = f32::NAN), "camera.noise_sigma"),
+            // Thousands of copies of one gesture (found by the fuzzer: > 10 s to prepare).
+            (Box::new(|s| s.gestures = vec![s.gestures[0].clone(); 3000]), "gesture 1"),
         ];
         for (edit, field) in cases {
             let mut s = scenario();

@@ -5,33 +5,11 @@
 
 use serde_json::Value;
 
-/// A small deterministic generator (SplitMix64).
-pub struct Rng(u64);
+pub use deixis::rng::Rng;
 
-impl Rng {
-    pub fn new(seed: u64) -> Self {
-        Self(seed ^ 0x9E37_79B9_7F4A_7C15)
-    }
-
-    pub fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    pub fn below(&mut self, n: usize) -> usize {
-        if n == 0 {
-            0
-        } else {
-            (self.next() % n as u64) as usize
-        }
-    }
-
-    fn chance(&mut self, percent: u64) -> bool {
-        self.next() % 100 < percent
-    }
+/// True with `percent` % probability.
+fn chance(rng: &mut Rng, percent: usize) -> bool {
+    rng.below(100) < percent
 }
 
 const NUMBERS: &[&str] = &[
@@ -119,7 +97,7 @@ fn mutate_json(v: &mut Value, rng: &mut Rng, donor: &Value) {
                     // Bounded by bytes added, or nested repeats grow without
                     // limit in memory before the size check sees them.
                     let len = serde_json::to_vec(&e).map_or(1, |v| v.len().max(1));
-                    let most = if rng.chance(10) { 5000 } else { 8 }.min(MAX_INPUT_BYTES / len).max(1);
+                    let most = if chance(rng, 10) { 5000 } else { 8 }.min(MAX_INPUT_BYTES / len).max(1);
                     let times = 1 + rng.below(most);
                     a.extend(std::iter::repeat_n(e, times));
                 }
@@ -202,7 +180,7 @@ const WORDS: &[u32] = &[0, 1, 0x7F, 0x80, 0xFF, 0xFFFF, 0x7FFF_FFFF, 0x8000_0000
 fn mutate_bytes(data: &mut Vec<u8>, rng: &mut Rng, donor: &[u8]) {
     for _ in 0..1 + rng.below(8) {
         if data.is_empty() {
-            data.push(rng.next() as u8);
+            data.push(rng.next_u64() as u8);
             continue;
         }
         let i = rng.below(data.len());
@@ -211,7 +189,7 @@ fn mutate_bytes(data: &mut Vec<u8>, rng: &mut Rng, donor: &[u8]) {
             1 => data[i] = [0u8, 0xFF, 0x7F, 0x80, b'0', b'9', b'-', b'.', b'e', b'"', b'{', b'['][rng.below(12)],
             2 => {
                 let w = WORDS[rng.below(WORDS.len())].to_le_bytes();
-                let w = if rng.chance(50) { w } else { WORDS[rng.below(WORDS.len())].to_be_bytes() };
+                let w = if chance(rng, 50) { w } else { WORDS[rng.below(WORDS.len())].to_be_bytes() };
                 for (k, b) in w.iter().enumerate() {
                     if let Some(d) = data.get_mut(i + k) {
                         *d = *b;
@@ -220,7 +198,7 @@ fn mutate_bytes(data: &mut Vec<u8>, rng: &mut Rng, donor: &[u8]) {
             }
             3 => {
                 let n = 1 + rng.below(16);
-                let bytes: Vec<u8> = (0..n).map(|_| rng.next() as u8).collect();
+                let bytes: Vec<u8> = (0..n).map(|_| rng.next_u64() as u8).collect();
                 data.splice(i..i, bytes);
             }
             4 => {
@@ -239,7 +217,7 @@ fn mutate_bytes(data: &mut Vec<u8>, rng: &mut Rng, donor: &[u8]) {
                 let at = rng.below(data.len() + 1);
                 data.splice(at..at, donor[j..end].iter().copied());
             }
-            _ => data[i] = rng.next() as u8,
+            _ => data[i] = rng.next_u64() as u8,
         }
     }
 }
@@ -262,14 +240,14 @@ pub fn mutate(seed: &[u8], donor: &[u8], rng: &mut Rng) -> Vec<u8> {
 }
 
 fn mutate_once(seed: &[u8], donor: &[u8], rng: &mut Rng) -> Vec<u8> {
-    if rng.chance(70) {
+    if chance(rng, 70) {
         if let Ok(mut v) = serde_json::from_slice::<Value>(seed) {
             let donor_v = serde_json::from_slice::<Value>(donor).unwrap_or(Value::Null);
             for _ in 0..1 + rng.below(4) {
                 mutate_json(&mut v, rng, &donor_v);
             }
-            let mut out = if rng.chance(50) { serde_json::to_vec(&v) } else { serde_json::to_vec_pretty(&v) }.unwrap_or_default();
-            if rng.chance(10) {
+            let mut out = if chance(rng, 50) { serde_json::to_vec(&v) } else { serde_json::to_vec_pretty(&v) }.unwrap_or_default();
+            if chance(rng, 10) {
                 mutate_bytes(&mut out, rng, donor);
             }
             return out;

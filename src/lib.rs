@@ -20,6 +20,7 @@ pub mod params;
 pub mod pipeline;
 pub mod recording;
 pub mod rng;
+pub mod stats;
 pub mod synth;
 pub mod versioned;
 pub mod vision;

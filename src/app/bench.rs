@@ -13,6 +13,7 @@ use super::layers::LayerSettings;
 use super::open::{open_path, sample, Opened};
 use super::settings::Settings;
 use super::DeixisApp;
+use crate::stats::median;
 
 /// What `deixis bench viewer` reports.
 #[derive(Clone, Debug, serde::Serialize)]
@@ -68,9 +69,14 @@ impl Headless {
 
     /// Passes until the requested frame with the current parameters is drawn.
     fn until_fresh(&self, app: &mut DeixisApp, timeout: Duration) -> bool {
+        self.until_fresh_with(app, timeout, |h, app| h.pass(app))
+    }
+
+    /// As [`Self::until_fresh`], each pass made by `pass` (which may time it).
+    pub(super) fn until_fresh_with(&self, app: &mut DeixisApp, timeout: Duration, mut pass: impl FnMut(&Self, &mut DeixisApp)) -> bool {
         let end = Instant::now() + timeout;
         loop {
-            self.pass(app);
+            pass(self, app);
             let fresh = app.doc.as_ref().is_some_and(|d| d.is_fresh() && d.shown.as_ref().is_some_and(|s| s.images.is_none()));
             if fresh {
                 return true;
@@ -81,11 +87,6 @@ impl Headless {
             std::thread::sleep(Duration::from_micros(500));
         }
     }
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
 }
 
 /// Runs the benchmark on `path` (default: the built-in sample) from frame

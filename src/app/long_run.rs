@@ -12,6 +12,7 @@ use super::layers::LayerSettings;
 use super::open::open_path;
 use super::settings::Settings;
 use super::DeixisApp;
+use crate::stats::{median, quantile};
 
 /// What `deixis bench long` reports.
 #[derive(Clone, Debug, Default, serde::Serialize)]
@@ -100,34 +101,21 @@ impl Meter {
     }
 
     fn finish(self, frames: usize) -> Phase {
-        let mut v = self.passes;
-        v.sort_by(f64::total_cmp);
-        let p99 = v.get(((v.len() as f64 - 1.0) * 0.99).round() as usize).copied().unwrap_or(0.0);
+        let v = self.passes;
         Phase {
             frames,
             seconds: self.start.elapsed().as_secs_f64(),
             ui_passes: v.len(),
-            ui_ms_max: v.last().copied().unwrap_or(0.0),
-            ui_ms_p99: p99,
+            ui_ms_max: v.iter().copied().fold(0.0, f64::max),
+            ui_ms_p99: if v.is_empty() { 0.0 } else { quantile(&v, 0.99) },
             rss_peak_mib: self.rss_peak,
         }
     }
 }
 
-/// Passes until the requested frame is drawn with the current parameters.
+/// Passes, each timed, until the requested frame is drawn with the current parameters.
 fn until_fresh(h: &Headless, app: &mut DeixisApp, m: &mut Meter, timeout: Duration) -> Result<(), String> {
-    let end = Instant::now() + timeout;
-    loop {
-        m.pass(h, app);
-        let fresh = app.doc.as_ref().is_some_and(|d| d.is_fresh() && d.shown.as_ref().is_some_and(|s| s.images.is_none()));
-        if fresh {
-            return Ok(());
-        }
-        if Instant::now() > end {
-            return Err("a frame was not drawn in time".into());
-        }
-        std::thread::sleep(Duration::from_micros(500));
-    }
+    h.until_fresh_with(app, timeout, |h, app| m.pass(h, app)).then_some(()).ok_or_else(|| "a frame was not drawn in time".to_string())
 }
 
 /// Writes the long test video: 72,000 frames of 700×950 at 10 frames/s (two
@@ -256,9 +244,12 @@ fn seek_phase(h: &Headless, app: &mut DeixisApp, frames: usize, seeks: usize, ti
         until_fresh(h, app, &mut m, timeout)?;
         times.push(t.elapsed().as_secs_f64() * 1e3);
     }
-    times.sort_by(f64::total_cmp);
-    let at = |q: f64| times.get(((times.len() as f64 - 1.0) * q).round() as usize).copied().unwrap_or(f64::NAN);
-    Ok(SeekPhase { seek_ms_median: at(0.5), seek_ms_p90: at(0.9), seek_ms_max: at(1.0), phase: m.finish(seeks) })
+    Ok(SeekPhase {
+        seek_ms_median: median(times.clone()),
+        seek_ms_p90: quantile(&times, 0.9),
+        seek_ms_max: quantile(&times, 1.0),
+        phase: m.finish(seeks),
+    })
 }
 
 /// Trains a GWR on an annotated re-enactment recording (30 epochs).

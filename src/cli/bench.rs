@@ -9,6 +9,7 @@ use serde_json::json;
 
 use crate::imageio::load_rgb;
 use crate::pipeline::Analyzer;
+use crate::stats::{median, quantile};
 
 #[derive(Args, Debug)]
 #[command(args_conflicts_with_subcommands = true)]
@@ -136,19 +137,6 @@ fn print_json(out: &serde_json::Value, one_line: bool) -> anyhow::Result<()> {
 /// Runs per block of the alternation.
 const BLOCK: usize = 100;
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        (v[n / 2 - 1] + v[n / 2]) / 2.0
-    }
-}
-
 pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     match a.what {
         Some(BenchWhat::Gwr(g)) => bench_gwr(g),
@@ -274,12 +262,6 @@ fn time_decoder(path: &std::path::Path, decoder: crate::recording::video::Decode
         "seek_ms_p90": quantile(&times, 0.9),
         "seek_ms_max": times.iter().cloned().fold(0.0, f64::max),
     }))
-}
-
-fn quantile(v: &[f64], q: f64) -> f64 {
-    let mut v = v.to_vec();
-    v.sort_by(f64::total_cmp);
-    v.get(((v.len() as f64 - 1.0) * q).round() as usize).copied().unwrap_or(f64::NAN)
 }
 
 fn bench_eval(a: EvalBenchArgs) -> anyhow::Result<()> {

@@ -22,3 +22,21 @@ fn sample_frame_and_its_masks_match_the_golden_images() {
     fa.object_masks[1..].iter().for_each(|m| objects.or_assign(m));
     check("sample_object_masks.png", &objects.to_gray());
 }
+
+/// Every snapshot and golden image stays in the history forever: together
+/// they stay under 6 MB (renewed snapshots are stored at half size).
+#[test]
+fn snapshot_and_golden_images_stay_under_6_mb() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests");
+    let mut total = 0u64;
+    for dir in ["snapshots", "golden"] {
+        for e in std::fs::read_dir(root.join(dir)).unwrap().flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let scratch = [".new.", ".diff.", ".old."].iter().any(|s| name.contains(s));
+            if name.ends_with(".png") && !scratch {
+                total += e.metadata().unwrap().len();
+            }
+        }
+    }
+    assert!(total < 6_000_000, "snapshots and golden images take {total} bytes (limit 6 MB)");
+}

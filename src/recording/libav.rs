@@ -30,11 +30,11 @@ pub struct LibavVideo {
 }
 
 /// Every frame's presentation timestamp (ascending: frame n is the n-th)
-/// and the keyframes among them.
+/// and the numbers of the keyframes among them (ascending, frame 0 first).
 #[derive(Debug)]
 struct FrameIndex {
     pts: Vec<i64>,
-    key: Vec<bool>,
+    keyframes: Vec<usize>,
 }
 
 impl FrameIndex {
@@ -44,7 +44,8 @@ impl FrameIndex {
 
     /// The last keyframe at or before frame `n` (frame 0 when none).
     fn keyframe_before(&self, n: usize) -> usize {
-        (0..=n.min(self.key.len().saturating_sub(1))).rev().find(|&i| self.key[i]).unwrap_or(0)
+        let after = self.keyframes.partition_point(|&k| k <= n);
+        after.checked_sub(1).map_or(0, |i| self.keyframes[i])
     }
 }
 
@@ -161,11 +162,9 @@ fn index_packets(input: &mut ff::format::context::Input, stream: usize) -> Resul
     }
     frames.sort_unstable_by_key(|f| f.0);
     frames.dedup_by_key(|f| f.0);
-    let (pts, mut key): (Vec<i64>, Vec<bool>) = frames.into_iter().unzip();
-    if let Some(k) = key.first_mut() {
-        *k = true;
-    }
-    Ok(FrameIndex { pts, key })
+    // Frame 0 is where decoding starts whatever its flag says.
+    let keyframes = frames.iter().enumerate().filter(|&(i, f)| i == 0 || f.1).map(|(i, _)| i).collect();
+    Ok(FrameIndex { pts: frames.into_iter().map(|f| f.0).collect(), keyframes })
 }
 
 impl Decoding {

@@ -19,11 +19,7 @@ fn test_video(dir: &Path) -> PathBuf {
 #[test]
 fn random_access_equals_sequential_decode() {
     let dir = common::temp_dir("video");
-    let path = test_video(&dir);
-    for &decoder in Decoder::available() {
-        eprintln!("decoder {decoder:?}");
-        random_access_matches(&path, decoder);
-    }
+    random_access_matches_for_every_decoder(&test_video(&dir));
 }
 
 /// H.264 with B-frames in an MP4: decode order differs from presentation
@@ -33,9 +29,13 @@ fn random_access_in_h264_with_b_frames() {
     let dir = common::temp_dir("video-h264");
     let path = dir.join("count.mp4");
     video::TestVideo { frames: 48, fps: 25, gop: 12, codec: video::TestCodec::H264, noise: 10 }.write(&path).unwrap();
+    random_access_matches_for_every_decoder(&path);
+}
+
+fn random_access_matches_for_every_decoder(path: &Path) {
     for &decoder in Decoder::available() {
         eprintln!("decoder {decoder:?}");
-        random_access_matches(&path, decoder);
+        random_access_matches(path, decoder);
     }
 }
 

@@ -8,7 +8,7 @@ use deixis::vision::landmarks::rect::{letterbox_rect, sample_rect, Border};
 use deixis::vision::landmarks::{find_hands, LandmarkParams};
 
 fn landmarks(c: &mut Criterion) {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/nico/skin/images/frame2.jpg");
+    let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../..")).join("datasets/nico/skin/images/frame2.jpg");
     let img = image::open(&path).expect("datasets/nico/skin/images/frame2.jpg").to_rgb8();
     let models = HandModels::bundled().expect("models");
     let p = LandmarkParams { max_hands: 1, ..LandmarkParams::default() };

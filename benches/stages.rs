@@ -55,7 +55,7 @@ fn stages(c: &mut Criterion) {
     // A real frame of the authors' data (datasets/nico, or $DEIXIS_SHARED/data/nico).
     let nico = std::env::var("DEIXIS_SHARED")
         .map(|s| std::path::Path::new(&s).join("data/nico"))
-        .unwrap_or_else(|_| std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/nico"));
+        .unwrap_or_else(|_| std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../..")).join("datasets/nico"));
     if let Ok(real) = deixis::imageio::load_rgb(&nico.join("skin/images/frame1.jpg")) {
         c.bench_function("pipeline/analyze_real_frame1", |b| b.iter(|| analyzer.analyze(black_box(&real), &[])));
         c.bench_function("skin/classify_real_frame1", |b| b.iter(|| classify_skin(black_box(&real), &table, gains)));

@@ -11,9 +11,9 @@ use std::time::{Duration, Instant};
 use common::app::snap;
 use deixis::annotation::doc::AnnotationDoc;
 use deixis::annotation::editor::AUTOSAVE_DELAY;
-use deixis::app::command::AppCommand;
-use deixis::app::settings::Settings;
-use deixis::app::DeixisApp;
+use deixis_viewer::command::AppCommand;
+use deixis_viewer::settings::Settings;
+use deixis_viewer::DeixisApp;
 use egui::{Modifiers, Pos2};
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
@@ -24,7 +24,7 @@ fn fresh_recording(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("deixis-ui-{name}"));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/reenactment/amb1_o2_r1_m.scenario.json");
+    let src = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../..")).join("datasets/reenactment/amb1_o2_r1_m.scenario.json");
     let dst = dir.join("rec.scenario.json");
     std::fs::copy(src, &dst).unwrap();
     dst

@@ -7,9 +7,9 @@ mod common;
 use std::time::{Duration, Instant};
 
 use common::app::{snap, view_menu};
-use deixis::app::command::{AppCommand, PathPurpose};
-use deixis::app::settings::Settings;
-use deixis::app::DeixisApp;
+use deixis_viewer::command::{AppCommand, PathPurpose};
+use deixis_viewer::settings::Settings;
+use deixis_viewer::DeixisApp;
 use egui_kittest::kittest::Queryable;
 
 #[test]

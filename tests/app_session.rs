@@ -8,17 +8,17 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Duration;
 
-use deixis::app::command::{AppCommand, PathPurpose};
-use deixis::app::layers::Layer;
-use deixis::app::open::{Opened, OpenedRecording};
-use deixis::app::settings::Settings;
-use deixis::app::{DeixisApp, Launch};
 use deixis::recording::{Recording, RecordingError, RecordingInfo};
+use deixis_viewer::command::{AppCommand, PathPurpose};
+use deixis_viewer::layers::Layer;
+use deixis_viewer::open::{Opened, OpenedRecording};
+use deixis_viewer::settings::Settings;
+use deixis_viewer::{DeixisApp, Launch};
 
 const WAIT: Duration = Duration::from_secs(120);
 
 fn scenario() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/reenactment/amb2_o3_r2_li5.scenario.json")
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../..")).join("datasets/reenactment/amb2_o3_r2_li5.scenario.json")
 }
 
 fn errors(app: &DeixisApp) -> String {
@@ -130,7 +130,7 @@ impl Recording for EndsEarly {
 
 #[test]
 fn a_recording_that_ends_early_is_reported_and_the_app_goes_on() {
-    let s = deixis::app::open::sample();
+    let s = deixis_viewer::open::sample();
     let mut info = s.recording.info().clone();
     info.frames = 20;
     let rec: Arc<dyn Recording> = Arc::new(EndsEarly { info, inner: s.recording });

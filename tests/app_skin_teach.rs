@@ -11,14 +11,14 @@ use std::time::Duration;
 
 use common::app::snap;
 use deixis::annotation::skin_labels::{labels_dir, Brush};
-use deixis::app::command::{AppCommand, StrokeStep};
-use deixis::app::layers::{Layer, LayerSettings};
-use deixis::app::settings::Settings;
-use deixis::app::DeixisApp;
 use deixis::geometry::Point;
 use deixis::synth::light::standard_conditions;
 use deixis::vision::skin::ChromaNormalization;
 use deixis::vision::skin_train::{load_masked_images, score_labelled, train_skin_model, MaskedImage};
+use deixis_viewer::command::{AppCommand, StrokeStep};
+use deixis_viewer::layers::{Layer, LayerSettings};
+use deixis_viewer::settings::Settings;
+use deixis_viewer::DeixisApp;
 use egui::Pos2;
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;

@@ -54,7 +54,7 @@ fn broken_images_are_errors_naming_the_file() {
 #[test]
 fn hostile_scenarios_are_errors_naming_the_field() {
     let dir = common::temp_dir("bad-scenarios");
-    let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/reenactment/amb1_o2_r1_m.scenario.json");
+    let base = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../..")).join("datasets/reenactment/amb1_o2_r1_m.scenario.json");
     let good: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&base).unwrap()).unwrap();
     let cases: [(&str, serde_json::Value, &str); 4] = [
         ("/look/light_gain", serde_json::json!([3e38, 3e38, 3e38]), "look.light_gain"),
@@ -84,7 +84,7 @@ fn out_of_range_parameters_inverted_boxes_and_broken_csv() {
     // An annotation whose box is inverted.
     let data = dir.join("data");
     std::fs::create_dir_all(&data).unwrap();
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/reenactment/amb1_o2_r1_m.scenario.json");
+    let src = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../..")).join("datasets/reenactment/amb1_o2_r1_m.scenario.json");
     std::fs::copy(&src, data.join("r.scenario.json")).unwrap();
     let mut a: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(src.with_file_name("amb1_o2_r1_m.scenario.json.deixis.json")).unwrap()).unwrap();

@@ -27,7 +27,7 @@ fn sample_frame_and_its_masks_match_the_golden_images() {
 /// they stay under 6 MB (renewed snapshots are stored at half size).
 #[test]
 fn snapshot_and_golden_images_stay_under_6_mb() {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests");
+    let root = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../..")).join("tests");
     let mut total = 0u64;
     for dir in ["snapshots", "golden"] {
         for e in std::fs::read_dir(root.join(dir)).unwrap().flatten() {

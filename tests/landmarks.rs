@@ -158,7 +158,7 @@ fn bad_model_files_get_clear_messages() {
     use deixis::pipeline::Analyzer;
     use deixis::vision::landmarks::HandSource;
     let dir = common::temp_dir("bad-models");
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models/mediapipe");
+    let root = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../..")).join("assets/models/mediapipe");
     let (palm, hand) = (root.join("palm_detection_lite.tflite"), root.join("hand_landmark_lite.tflite"));
     let missing = dir.join("nope.tflite");
     let e = HandModels::load(&missing, &hand).unwrap_err().to_string();

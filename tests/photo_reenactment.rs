@@ -40,7 +40,7 @@ fn bundled_assets_decode_and_carry_the_authors_licence() {
         assert!(a.meta.cubes.iter().filter(|c| c.color == color).count() >= 6, "{color} crops");
     }
     assert!(a.plates.iter().all(|p| p.dimensions() == (700, 950)));
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/reenactment");
+    let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../..")).join("assets/reenactment");
     assert!(std::fs::read_to_string(dir.join("LICENSE")).unwrap().contains("MIT License"));
     assert!(std::fs::read_to_string(dir.join("README.md")).unwrap().contains("Jirak"));
     let bytes: u64 = std::fs::read_dir(&dir).unwrap().flatten().map(|e| e.metadata().unwrap().len()).sum();

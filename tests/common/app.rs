@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use deixis::app::DeixisApp;
+use deixis_viewer::DeixisApp;
 use egui_kittest::{Harness, SnapshotOptions};
 
 /// The window size of whole-window tests.
@@ -16,7 +16,7 @@ pub const WINDOW: [f32; 2] = [1360.0, 860.0];
 pub fn harness_of(mut app: DeixisApp, size: [f32; 2], draw: fn(&mut egui::Ui, &mut DeixisApp)) -> Harness<'static, DeixisApp> {
     assert!(app.settle(Duration::from_secs(120)), "the frame and the timeline were not ready in time");
     app.show_timings = false;
-    let mut h = Harness::builder().with_size(size).wgpu().with_context_setup(deixis::app::install_fonts).build_ui_state(draw, app);
+    let mut h = Harness::builder().with_size(size).wgpu().with_context_setup(deixis_viewer::install_fonts).build_ui_state(draw, app);
     h.run_steps(3);
     h
 }
@@ -71,7 +71,11 @@ pub fn snap_frame_view(h: &mut Harness<'_, DeixisApp>, name: &str) {
 }
 
 fn compare(image: &image::RgbaImage, name: &str) {
-    if let Err(e) = egui_kittest::try_image_snapshot_options(&shrink(image), name, &SnapshotOptions::new().threshold(0.6)) {
+    if let Err(e) = egui_kittest::try_image_snapshot_options(
+        &shrink(image),
+        name,
+        &SnapshotOptions::new().threshold(0.6).output_path(concat!(env!("CARGO_MANIFEST_DIR"), "/../../tests/snapshots")),
+    ) {
         panic!("snapshot {name}: {e}");
     }
 }
@@ -89,7 +93,7 @@ pub fn tiny_dataset(folder: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(folder);
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/reenactment");
+    let src = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../..")).join("datasets/reenactment");
     for name in ["amb1_o2_r1_li5", "amb1_o2_r1_m", "amb1_o2_r1_re5"] {
         for ext in [".scenario.json", ".scenario.json.deixis.json"] {
             std::fs::copy(src.join(format!("{name}{ext}")), dir.join(format!("{name}{ext}"))).unwrap();

@@ -12,7 +12,7 @@ pub mod app;
 pub fn nico_dir() -> Option<PathBuf> {
     let dir = match std::env::var_os("DEIXIS_SHARED") {
         Some(root) => PathBuf::from(root).join("data/nico"),
-        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("datasets/nico"),
+        None => PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../..")).join("datasets/nico"),
     };
     if dir.join("skin/images").is_dir() {
         return Some(dir);
@@ -37,7 +37,7 @@ pub fn temp_dir(name: &str) -> PathBuf {
 /// under `UPDATE_GOLDEN=1`).
 pub fn check_golden(name: &str, img: &image::DynamicImage) {
     use image::GenericImageView;
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/golden").join(name);
+    let path = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../..")).join("tests/golden").join(name);
     if std::env::var_os("UPDATE_GOLDEN").is_some() {
         img.save(&path).unwrap();
     }

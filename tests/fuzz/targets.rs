@@ -21,6 +21,7 @@ pub struct Target {
     pub data_seeds: &'static [&'static str],
 }
 
+#[cfg_attr(not(feature = "app"), allow(unused_mut))]
 pub fn all() -> Vec<Target> {
     let mut t = vec![
         Target { name: "image", run: image, seeds: image_seeds, data_seeds: &[] },
@@ -56,9 +57,9 @@ pub fn all() -> Vec<Target> {
     t
 }
 
-/// The repository's root (tests and examples run from the package root).
+/// The repository's root (the tests and the fuzz example belong to crates/deixis-cli).
 pub fn repo_root() -> std::path::PathBuf {
-    std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+    std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
 }
 
 fn write(dir: &Path, file: &str, data: &[u8]) -> std::path::PathBuf {
@@ -336,7 +337,7 @@ fn features_seeds() -> Vec<(String, Vec<u8>)> {
 #[cfg(feature = "app")]
 fn session(dir: &Path, file: &str, data: &[u8], _: bool) {
     let p = write(dir, file, data);
-    let (_, message) = deixis::app::settings::Settings::load(&p);
+    let (_, message) = deixis_viewer::settings::Settings::load(&p);
     if let Some(m) = message {
         names_file(m, file);
     }
@@ -344,7 +345,7 @@ fn session(dir: &Path, file: &str, data: &[u8], _: bool) {
 
 #[cfg(feature = "app")]
 fn session_seeds() -> Vec<(String, Vec<u8>)> {
-    let mut s = deixis::app::settings::Settings { frame: 42, ..Default::default() };
+    let mut s = deixis_viewer::settings::Settings { frame: 42, ..Default::default() };
     s.remember(Path::new("/data/o1_r1_m.avi"));
     s.params.skin.theta = 6.5;
     let text = serde_json::to_string_pretty(&s).expect("settings serialise");

@@ -1,0 +1,122 @@
+//! The `deixis` command line: argument parsing and one module per command.
+
+mod analyze;
+mod annotations;
+mod bench;
+mod dataset;
+mod eval;
+mod gwr;
+mod params;
+mod skin;
+mod synth;
+mod synth_assets;
+mod view;
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser, Debug)]
+#[command(name = "deixis", version, about = "Pointing-gesture analysis after Jirak et al. (2020)")]
+pub struct Cli {
+    /// Without a command: the viewer (as `deixis view`).
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Train, score and import skin models.
+    #[command(subcommand)]
+    Skin(skin::SkinCommand),
+    /// Train, inspect, import and export growing-when-required networks.
+    #[command(subcommand)]
+    Gwr(gwr::GwrCommand),
+    /// Import and export annotation documents (the authors' CSV table).
+    #[command(subcommand)]
+    Annotations(annotations::AnnotationsCommand),
+    /// Summaries of annotated datasets.
+    #[command(subcommand)]
+    Dataset(dataset::DatasetCommand),
+    /// Facts about one recording (video, image folder, scenario).
+    #[command(subcommand)]
+    Recording(dataset::RecordingCommand),
+    /// The paper's evaluation: pointing array and cross-validated GWR grid, per ambiguity class.
+    Eval(eval::EvalArgs),
+    /// Write the re-enactment of the paper's 95 configurations (and 23 edge cases).
+    Synth(synth::SynthArgs),
+    /// Run the per-frame pipeline on recordings: image folders, images, videos, scenarios.
+    Analyze(analyze::AnalyzeArgs),
+    /// Time the pipeline and its stages on one frame, or `bench gwr`.
+    Bench(bench::BenchArgs),
+    /// The parameter schema (defaults, ranges, units, docs), or check a parameter file.
+    Params(params::ParamsArgs),
+    /// The desktop viewer: step through a recording with every stage drawn, tune parameters live.
+    View(view::ViewArgs),
+}
+
+/// Where a skin model comes from: a deixis JSON model, a folder with the
+/// authors' `cr_cb_skin.npy` and `cr_cb_no_skin.npy`, or the built-in one.
+pub fn load_skin_model(path: Option<&PathBuf>) -> anyhow::Result<deixis::vision::skin::SkinModel> {
+    Ok(deixis::vision::skin_file::load_any(path.map(PathBuf::as_path))?)
+}
+
+/// An analyser for `params` with `--hand-source` applied, its landmark
+/// models loaded when the source needs them (a bad model file is an error here).
+pub fn prepared_analyzer(
+    mut params: deixis::params::Params,
+    skin: deixis::vision::skin::SkinModel,
+    hand_source: Option<deixis::vision::landmarks::HandSource>,
+) -> anyhow::Result<deixis::pipeline::Analyzer> {
+    if let Some(s) = hand_source {
+        params.hand.source = s;
+    }
+    let mut analyzer = deixis::pipeline::Analyzer::new(params, skin);
+    analyzer.ensure_hand_models()?;
+    Ok(analyzer)
+}
+
+/// `--hand-source` values: `skin`, `landmarks`, `fused`.
+pub fn parse_hand_source(s: &str) -> Result<deixis::vision::landmarks::HandSource, String> {
+    deixis::vision::landmarks::HandSource::parse(s).ok_or_else(|| format!("unknown hand source {s:?} (skin, landmarks or fused)"))
+}
+
+/// Parses arguments, runs the command and returns the process exit code;
+/// errors print one line naming the problem.
+pub fn main() -> i32 {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return code;
+        }
+    };
+    let Some(command) = cli.command else {
+        return report(view::run(view::ViewArgs::default()));
+    };
+    let result = match command {
+        Command::Skin(c) => skin::run(c),
+        Command::Gwr(c) => gwr::run(c),
+        Command::Annotations(c) => annotations::run(c),
+        Command::Dataset(c) => dataset::run_dataset(c),
+        Command::Recording(c) => dataset::run_recording(c),
+        Command::Synth(a) => synth::run(a),
+        Command::Eval(a) => eval::run(a),
+        Command::Analyze(a) => analyze::run(a),
+        Command::Bench(b) => bench::run(b),
+        Command::Params(p) => params::run(p),
+        Command::View(a) => view::run(a),
+    };
+    report(result)
+}
+
+fn report(result: anyhow::Result<()>) -> i32 {
+    match result {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("deixis: error: {}", format!("{e:#}").replace('\n', " "));
+            1
+        }
+    }
+}

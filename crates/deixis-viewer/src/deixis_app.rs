@@ -1,0 +1,868 @@
+//! The app root: owns saved settings, view state and the open document,
+//! polls the background threads, lays out the panels and applies the
+//! commands they return.
+
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use super::command::{AppCommand, PathPurpose};
+use super::document::Document;
+use super::messages::Messages;
+use super::open::{open_path, sample, Opened, OpenedRecording, Opening};
+use super::playback::Playback;
+use super::settings::Settings;
+use super::textures::{ChromaPlaneTexture, FrameTextures};
+use super::view::ViewState;
+use deixis::dataset::Entry;
+use deixis::gwr::model_file::GwrModel;
+use deixis::params::Params;
+use deixis::pipeline::Analyzer;
+use deixis::vision::skin::{builtin_model, SkinModel};
+use deixis::worker::Wake;
+
+/// How the app starts.
+#[derive(Clone, Debug, Default)]
+pub struct Launch {
+    /// Open this; else the last session's recording, else the sample.
+    pub path: Option<PathBuf>,
+    /// Open the built-in sample whatever the last session was.
+    pub sample: bool,
+    /// Where the session is remembered; `None` remembers nothing (tests).
+    pub settings_path: Option<PathBuf>,
+    pub params: Option<PathBuf>,
+    pub skin: Option<PathBuf>,
+    pub gwr: Option<PathBuf>,
+}
+
+pub struct DatasetState {
+    pub path: PathBuf,
+    pub entries: Vec<Entry>,
+    pub selected: Option<usize>,
+}
+
+/// A native file dialog running on its own thread.
+struct DialogJob {
+    purpose: PathPurpose,
+    started: Instant,
+    result: std::sync::mpsc::Receiver<Option<PathBuf>>,
+}
+
+/// The painted pixels' chroma (Cb, Cr, skin?) for the inspector, keyed by
+/// (frame, label version, gains' bits).
+pub type PaintedPoints = ((usize, u64, [u32; 3]), Vec<(u8, u8, bool)>);
+
+/// The taught model's file name inside the recording's label folder.
+pub const TAUGHT_MODEL_FILE: &str = "model.json";
+
+/// Settings are written this long after the last change.
+const SAVE_DELAY: Duration = Duration::from_secs(1);
+/// A dialog that answers "no file" faster than this never showed.
+const NO_DIALOG: Duration = Duration::from_millis(400);
+
+pub struct DeixisApp {
+    pub settings: Settings,
+    settings_path: Option<PathBuf>,
+    settings_changed_at: Option<Instant>,
+    pub view: ViewState,
+    pub doc: Option<Document>,
+    pub dataset: Option<DatasetState>,
+    pub messages: Messages,
+    pub skin: SkinModel,
+    /// Changes with every skin model loaded (texture cache key).
+    pub skin_id: u64,
+    pub gwr: Option<Arc<GwrModel>>,
+    opening: Option<Opening>,
+    dialog: Option<DialogJob>,
+    /// The typed-path field, when open.
+    pub path_prompt: Option<(PathPurpose, String)>,
+    pub playback: Playback,
+    pub textures: Option<FrameTextures>,
+    pub chroma_plane: Option<ChromaPlaneTexture>,
+    /// The painted labels of the frame shown: (frame, label version, texture).
+    pub labels_texture: Option<(usize, u64, egui::TextureHandle)>,
+    /// The painted pixels' chroma for the inspector.
+    pub painted_points: Option<PaintedPoints>,
+    pub parameter_set_name: String,
+    /// Timings in the status line (off in snapshot tests: they vary).
+    pub show_timings: bool,
+    pub training: super::training::Training,
+    pub evaluation: super::evaluation::Evaluation,
+    ctx_slot: Arc<Mutex<Option<egui::Context>>>,
+    wake: Wake,
+}
+
+impl DeixisApp {
+    /// The app as `launch` says; opening runs in the background.
+    pub fn new(launch: Launch) -> Self {
+        let (settings, problem) = match &launch.settings_path {
+            Some(p) => Settings::load(p),
+            None => (Settings::default(), None),
+        };
+        let mut app = Self::with_settings(settings, launch.settings_path.clone());
+        if let Some(p) = problem {
+            app.messages.error(p);
+        }
+        app.apply_launch_models(&launch);
+        let restore = app.settings.recording.clone().filter(|p| p.exists());
+        match (launch.sample, &launch.path, restore) {
+            (false, Some(p), _) => app.open_in_background(p.clone(), 0),
+            (false, None, Some(p)) => {
+                let frame = app.settings.frame;
+                app.open_in_background(p, frame)
+            }
+            (forced, _, _) => {
+                // The sample was the last session's recording too: its frame.
+                let frame = if forced { 0 } else { app.settings.frame };
+                app.show_recording(sample(), frame)
+            }
+        }
+        app
+    }
+
+    /// The app on the built-in sample at `frame`, opened synchronously
+    /// (tests); nothing is remembered.
+    pub fn on_sample(settings: Settings, frame: usize) -> Self {
+        let mut app = Self::with_settings(settings, None);
+        app.show_recording(sample(), frame);
+        app
+    }
+
+    /// The app on `path`, opened synchronously (tests); nothing remembered.
+    pub fn on_path(settings: Settings, path: &Path, frame: usize) -> Result<Self, String> {
+        let mut app = Self::with_settings(settings, None);
+        app.opened(open_path(path)?, frame);
+        Ok(app)
+    }
+
+    fn with_settings(settings: Settings, settings_path: Option<PathBuf>) -> Self {
+        let ctx_slot: Arc<Mutex<Option<egui::Context>>> = Arc::default();
+        let slot = ctx_slot.clone();
+        let wake: Wake = Arc::new(move || {
+            if let Some(ctx) = slot.lock().ok().and_then(|g| g.clone()) {
+                ctx.request_repaint();
+            }
+        });
+        Self {
+            settings,
+            settings_path,
+            settings_changed_at: None,
+            view: ViewState::default(),
+            doc: None,
+            dataset: None,
+            messages: Messages::default(),
+            skin: builtin_model(),
+            skin_id: 0,
+            gwr: None,
+            opening: None,
+            dialog: None,
+            path_prompt: None,
+            playback: Playback::default(),
+            textures: None,
+            chroma_plane: None,
+            labels_texture: None,
+            painted_points: None,
+            parameter_set_name: String::new(),
+            show_timings: true,
+            training: Default::default(),
+            evaluation: Default::default(),
+            ctx_slot,
+            wake,
+        }
+    }
+
+    fn apply_launch_models(&mut self, launch: &Launch) {
+        if let Some(p) = &launch.params {
+            match Params::load(p) {
+                Ok(params) => self.settings.params = params,
+                Err(e) => self.messages.error(e.to_string()),
+            }
+        }
+        let skin = launch.skin.clone().or_else(|| self.settings.skin_model.clone().filter(|p| p.exists()));
+        if let Some(p) = skin {
+            self.load_skin(&p);
+        }
+        let gwr = launch.gwr.clone().or_else(|| self.settings.gwr_model.clone().filter(|p| p.exists()));
+        if let Some(p) = gwr {
+            self.load_gwr(&p);
+        }
+    }
+
+    pub fn analyzer(&self) -> Analyzer {
+        Analyzer::new(self.settings.params.clone(), self.skin.clone()).with_gwr(self.gwr.clone())
+    }
+
+    fn open_in_background(&mut self, path: PathBuf, frame: usize) {
+        let what = path.display().to_string();
+        self.opening = Some(Opening::start(what, frame, move || open_path(&path), self.wake.clone()));
+    }
+
+    /// Shows a freshly opened recording or dataset.
+    pub fn opened(&mut self, opened: Opened, frame: usize) {
+        match opened {
+            Opened::Recording(r) => {
+                self.dataset = None;
+                self.show_recording(*r, frame);
+            }
+            Opened::Dataset { path, entries, first } => {
+                self.settings.remember(&path);
+                let selected = match *first {
+                    Ok(r) => {
+                        let i = entries.iter().position(|e| Some(&e.recording) == r.path.as_ref());
+                        self.show_recording(r, frame);
+                        i
+                    }
+                    Err(e) => {
+                        self.messages.error(e);
+                        None
+                    }
+                };
+                self.dataset = Some(DatasetState { path, entries, selected });
+            }
+        }
+    }
+
+    fn show_recording(&mut self, r: OpenedRecording, frame: usize) {
+        if let Some(e) = &r.annotation_error {
+            self.messages.error(format!("annotation not loaded: {e}"));
+        }
+        if let Some(p) = &r.path {
+            if self.dataset.is_none() {
+                self.settings.remember(p);
+            }
+        }
+        self.settings.recording = r.path.clone();
+        self.playback.stop();
+        // Pending annotation edits of the recording being left are written now.
+        if let Err(e) = self.flush_annotation() {
+            self.messages.error(e);
+        }
+        self.view.annotate.selected_box = None;
+        self.doc = Some(Document::new(r, self.analyzer(), self.wake.clone(), frame));
+        self.settings_changed();
+    }
+
+    /// Writes unsaved annotation edits that have a file to go to.
+    fn flush_annotation(&mut self) -> Result<(), String> {
+        if let Some(e) = self.doc.as_mut().filter(|d| d.teach.pending_save()).and_then(|d| d.teach.save()) {
+            return Err(e);
+        }
+        match self.doc.as_mut().filter(|d| d.editor.is_unsaved() && d.editor.path.is_some()) {
+            Some(d) => d.editor.save(),
+            None => Ok(()),
+        }
+    }
+
+    /// After an edit or undo the selected box may be gone.
+    fn keep_selection_valid(&mut self) {
+        let boxes = self.doc.as_ref().map_or(0, |d| d.annotation().objects.len());
+        let a = &mut self.view.annotate;
+        a.selected_box = a.selected_box.filter(|&i| i < boxes);
+    }
+
+    pub fn settings_changed(&mut self) {
+        self.settings_changed_at = Some(Instant::now());
+    }
+
+    /// Waits until the current frame and the timeline are computed (tests).
+    pub fn settle(&mut self, timeout: Duration) -> bool {
+        if let Some(o) = self.opening.take() {
+            let frame = o.frame;
+            match o.wait() {
+                Ok(opened) => self.opened(opened, frame),
+                Err(e) => self.messages.error(e),
+            }
+        }
+        let Some(doc) = &mut self.doc else { return true };
+        let ok = doc.settle(timeout);
+        for m in doc.take_messages() {
+            self.messages.error(m);
+        }
+        ok
+    }
+
+    /// Everything that arrived from background threads.
+    fn poll_background(&mut self, now: Instant) {
+        if let Some(result) = self.opening.as_ref().and_then(Opening::poll) {
+            let frame = self.opening.take().map_or(0, |o| o.frame);
+            match result {
+                Ok(opened) => self.opened(opened, frame),
+                Err(e) => self.messages.error(e),
+            }
+        }
+        if let Some(job) = &self.dialog {
+            if let Ok(choice) = job.result.try_recv() {
+                let (purpose, quick) = (job.purpose, job.started.elapsed() < NO_DIALOG);
+                self.dialog = None;
+                match choice {
+                    Some(path) => self.apply(AppCommand::UsePath(purpose, path)),
+                    None if quick => {
+                        self.messages.info("No file dialog is available here (no desktop portal): type the path instead.");
+                        self.path_prompt = Some((purpose, String::new()));
+                    }
+                    None => {}
+                }
+            }
+        }
+        if let Some(e) = self.training.update() {
+            self.messages.error(e);
+        }
+        if let Some(e) = self.evaluation.update() {
+            self.messages.error(e);
+        }
+        if let Some(doc) = &mut self.doc {
+            doc.update(now);
+            for m in doc.take_messages() {
+                self.messages.error(m);
+            }
+        }
+    }
+
+    fn advance_playback(&mut self, now: Instant) {
+        let mode = self.settings.play_mode;
+        let Some(doc) = &mut self.doc else { return };
+        let fresh = doc.is_fresh();
+        if let Some(n) = self.playback.advance(mode, now, doc.info.fps, doc.requested, fresh, doc.frames()) {
+            doc.request(n);
+        }
+    }
+
+    fn save_settings_when_due(&mut self, now: Instant) {
+        let (Some(t), true) = (self.settings_changed_at, self.settings_path.is_some()) else { return };
+        if now.duration_since(t) < SAVE_DELAY {
+            return;
+        }
+        self.settings_changed_at = None;
+        if let Err(e) = self.write_settings() {
+            self.messages.error(e);
+        }
+    }
+
+    /// Saves the session now (on exit).
+    pub fn save_settings(&mut self) {
+        if let Err(e) = self.write_settings() {
+            eprintln!("deixis: {e}");
+        }
+    }
+
+    /// The settings with the frame on screen, to the session file.
+    fn write_settings(&mut self) -> Result<(), String> {
+        let Some(path) = &self.settings_path else { return Ok(()) };
+        if let Some(d) = &self.doc {
+            self.settings.frame = d.requested;
+        }
+        self.settings.save(path)
+    }
+
+    pub fn load_skin(&mut self, path: &Path) {
+        match deixis::vision::skin_file::load_any(Some(path)) {
+            Ok(m) => self.set_skin(m, Some(path)),
+            Err(e) => self.messages.error(format!("skin model not loaded: {e}")),
+        }
+    }
+
+    /// The skin model of the app and its analysis; `path` is remembered.
+    fn set_skin(&mut self, m: SkinModel, path: Option<&Path>) {
+        self.skin = m.clone();
+        self.skin_id += 1;
+        self.settings.skin_model = path.map(Path::to_path_buf);
+        if let Some(d) = &mut self.doc {
+            d.set_skin(m);
+        }
+    }
+
+    pub fn load_gwr(&mut self, path: &Path) {
+        match GwrModel::load(path) {
+            Ok(m) => self.set_gwr(Some(Arc::new(m)), Some(path)),
+            Err(e) => self.messages.error(format!("GWR model not loaded: {e}")),
+        }
+    }
+
+    /// The GWR of the app and its analysis; `path` is remembered.
+    fn set_gwr(&mut self, m: Option<Arc<GwrModel>>, path: Option<&Path>) {
+        self.gwr = m.clone();
+        self.settings.gwr_model = path.map(Path::to_path_buf);
+        if let Some(d) = &mut self.doc {
+            d.set_gwr(m);
+        }
+    }
+
+    /// Sends the edited parameters on, when they are valid.
+    fn params_edited(&mut self) {
+        match self.settings.params.validate() {
+            Ok(()) => {
+                if let Some(d) = &mut self.doc {
+                    d.set_params(self.settings.params.clone());
+                }
+            }
+            Err(e) => self.messages.error(format!("parameters not applied: {e}")),
+        }
+        self.settings_changed();
+    }
+
+    fn choose_path(&mut self, purpose: PathPurpose) {
+        let (tx, result) = std::sync::mpsc::channel();
+        let wake = self.wake.clone();
+        let save = purpose.saves();
+        let spawned = std::thread::Builder::new().name("deixis-dialog".into()).spawn(move || {
+            let dialog = rfd::FileDialog::new().set_title(purpose.title());
+            let dialog = match purpose {
+                PathPurpose::LoadParams | PathPurpose::SaveParams => dialog.add_filter("parameters", &["json"]),
+                PathPurpose::ImportAnnotationCsv | PathPurpose::ExportAnnotationCsv => dialog.add_filter("CSV", &["csv"]),
+                PathPurpose::ImportAnnotationJson | PathPurpose::ExportAnnotationJson | PathPurpose::SaveAnnotationAs => {
+                    dialog.add_filter("deixis JSON", &["json"])
+                }
+                _ => dialog,
+            };
+            let _ = tx.send(if save { dialog.save_file() } else { dialog.pick_file() });
+            wake();
+        });
+        match spawned {
+            Ok(_) => self.dialog = Some(DialogJob { purpose, started: Instant::now(), result }),
+            Err(_) => self.path_prompt = Some((purpose, String::new())),
+        }
+    }
+
+    fn use_path(&mut self, purpose: PathPurpose, path: PathBuf) {
+        self.path_prompt = None;
+        match purpose {
+            PathPurpose::Open => self.open_in_background(path, 0),
+            PathPurpose::LoadParams => match Params::load(&path) {
+                Ok(p) => {
+                    self.settings.params = p;
+                    self.params_edited();
+                }
+                Err(e) => self.messages.error(e.to_string()),
+            },
+            PathPurpose::SaveParams => match deixis::fsutil::write_atomic(&path, self.settings.params.to_json_pretty().as_bytes()) {
+                Ok(()) => self.messages.info(format!("parameters saved to {}", path.display())),
+                Err(e) => self.messages.error(format!("{}: cannot save: {e}", path.display())),
+            },
+            PathPurpose::LoadSkin => self.load_skin(&path),
+            PathPurpose::LoadGwr => self.load_gwr(&path),
+            PathPurpose::ExportGwrJson | PathPurpose::ExportGwrNpy => self.export_model(purpose, &path),
+            PathPurpose::ExportEvalMarkdown | PathPurpose::ExportEvalCsv | PathPurpose::ExportEvalJson => {
+                self.export_evaluation(purpose, &path)
+            }
+            annotation => {
+                if let Err(e) = self.annotation_file(annotation, &path) {
+                    self.messages.error(e);
+                }
+            }
+        }
+        self.settings_changed();
+    }
+
+    /// The folder of named parameter sets.
+    pub fn parameter_sets_dir(&self) -> Option<PathBuf> {
+        self.settings.parameter_sets_dir.clone().or_else(|| self.settings_path.as_ref()?.parent().map(|d| d.join("parameter-sets")))
+    }
+
+    /// Names of the saved parameter sets, sorted.
+    pub fn parameter_sets(&self) -> Vec<String> {
+        let Some(dir) = self.parameter_sets_dir() else { return Vec::new() };
+        let mut names: Vec<String> = std::fs::read_dir(dir)
+            .map(|r| r.flatten().filter_map(|e| e.file_name().to_string_lossy().strip_suffix(".json").map(str::to_string)).collect())
+            .unwrap_or_default();
+        names.sort();
+        names
+    }
+
+    fn parameter_set_path(&mut self, name: &str) -> Option<PathBuf> {
+        let clean = name.trim();
+        if clean.is_empty() || clean.contains(['/', '\\']) || clean.starts_with('.') {
+            self.messages.error(format!("{name:?} is not a usable name for a parameter set (no slashes, not empty)"));
+            return None;
+        }
+        let Some(dir) = self.parameter_sets_dir() else {
+            self.messages.error("no folder for parameter sets (set DEIXIS_CONFIG_DIR or HOME)");
+            return None;
+        };
+        if let Err(e) = std::fs::create_dir_all(&dir) {
+            self.messages.error(format!("{}: cannot create: {e}", dir.display()));
+            return None;
+        }
+        Some(dir.join(format!("{clean}.json")))
+    }
+
+    fn pick_ranges(&mut self, color: usize, rect_in_image: [u32; 4]) {
+        self.view.eyedropper = None;
+        let Some(img) = self.doc.as_ref().and_then(|d| d.shown.as_ref()).map(|s| s.image.clone()) else { return };
+        let Some(ranges) = super::eyedropper::ranges_from_pixels(&img, rect_in_image) else {
+            self.messages.info("the eyedropper's rectangle holds no pixel: drag over the object");
+            return;
+        };
+        if let Some(c) = self.settings.params.objects.colors.get_mut(color) {
+            c.ranges = ranges;
+            self.params_edited();
+        }
+    }
+
+    /// Applies one command from a panel.
+    pub fn apply(&mut self, c: AppCommand) {
+        match c {
+            AppCommand::ChoosePath(p) => self.choose_path(p),
+            AppCommand::TypePath(p) => self.path_prompt = Some((p, String::new())),
+            AppCommand::UsePath(p, path) => self.use_path(p, path),
+            AppCommand::OpenSample => {
+                self.dataset = None;
+                self.show_recording(sample(), 0);
+            }
+            AppCommand::OpenDatasetEntry(i) => self.open_dataset_entry(i),
+            AppCommand::GoTo(n) => self.go_to(n),
+            AppCommand::StepBy(k) => {
+                self.playback.stop();
+                let cur = self.doc.as_ref().map_or(0, |d| d.requested) as i64;
+                self.go_to((cur + k).max(0) as usize);
+            }
+            AppCommand::TogglePlay => {
+                if let Some(d) = &self.doc {
+                    self.playback.toggle(d.requested, d.frames());
+                }
+            }
+            AppCommand::ParamsEdited => self.params_edited(),
+            AppCommand::ResetParams => {
+                self.settings.params = Params::default();
+                self.params_edited();
+            }
+            AppCommand::SaveParameterSet(name) => {
+                if let Some(path) = self.parameter_set_path(&name) {
+                    self.use_path(PathPurpose::SaveParams, path);
+                }
+            }
+            AppCommand::LoadParameterSet(name) => {
+                if let Some(path) = self.parameter_set_path(&name) {
+                    self.use_path(PathPurpose::LoadParams, path);
+                }
+            }
+            AppCommand::BuiltinSkin => self.set_skin(builtin_model(), None),
+            AppCommand::UnloadGwr => self.set_gwr(None, None),
+            AppCommand::StartEyedropper(i) => self.view.eyedropper = Some(i),
+            AppCommand::PickRanges { color, rect_in_image } => self.pick_ranges(color, rect_in_image),
+            AppCommand::CancelScan => {
+                if let Some(d) = &mut self.doc {
+                    d.cancel_scan();
+                }
+            }
+            AppCommand::RestartScan => {
+                if let Some(d) = &mut self.doc {
+                    d.restart_scan();
+                }
+            }
+            AppCommand::FitView => self.view.transform.keep_fitted = true,
+            AppCommand::OneToOne => self.view.transform.one_to_one(),
+            AppCommand::Dismiss(i) => self.messages.dismiss(i),
+            AppCommand::ToggleAnnotate => {
+                let a = &mut self.view.annotate;
+                a.on = !a.on;
+                a.drag = None;
+                self.view.eyedropper = None;
+            }
+            AppCommand::Annotate { edit, group } => {
+                let Some(d) = &mut self.doc else { return };
+                if let Err(e) = d.editor.apply_in(edit, group, Instant::now()) {
+                    self.messages.error(format!("annotation: {e}"));
+                }
+                self.keep_selection_valid();
+            }
+            AppCommand::SelectBox(i) => self.view.annotate.selected_box = i,
+            AppCommand::SkinStroke(step) => self.skin_stroke(step),
+            AppCommand::SaveTaughtModel => {
+                if let Err(e) = self.save_taught_model() {
+                    self.messages.error(e);
+                }
+            }
+            AppCommand::Undo | AppCommand::Redo if self.view.annotate.skin_mode => {
+                let Some(d) = &mut self.doc else { return };
+                let l = &mut d.teach.labels;
+                if (if c == AppCommand::Undo { l.undo() } else { l.redo() }).is_some() {
+                    d.teach.edited(Instant::now());
+                    d.reteach();
+                }
+            }
+            AppCommand::Undo | AppCommand::Redo => {
+                let Some(d) = &mut self.doc else { return };
+                if c == AppCommand::Undo {
+                    d.editor.undo(Instant::now());
+                } else {
+                    d.editor.redo(Instant::now());
+                }
+                self.keep_selection_valid();
+            }
+            AppCommand::SaveAnnotation => {
+                self.save_annotation();
+                if let Some(e) = self.doc.as_mut().and_then(|d| d.teach.labels.is_unsaved().then(|| d.teach.save()).flatten()) {
+                    self.messages.error(e);
+                }
+            }
+            AppCommand::ToggleTraining => self.training.open = !self.training.open,
+            AppCommand::ToggleEvaluation => self.evaluation.open = !self.evaluation.open,
+            AppCommand::StartEvaluation => match self.evaluation.grid(self.settings.params.gwr.clone()) {
+                Ok(grid) => {
+                    let entries: Vec<_> = self.evaluation_entries().cloned().collect();
+                    let cache = self.dataset.as_ref().map(|d| d.path.join(".deixis-cache"));
+                    let (analyzer, wake, method) = (self.analyzer(), self.wake.clone(), self.evaluation.method);
+                    self.evaluation.status = format!("evaluating {} recordings…", entries.len());
+                    self.evaluation.job = Some(deixis::eval::job::EvalJob::start(entries, analyzer, method, grid, cache, wake));
+                }
+                Err(e) => self.messages.error(format!("evaluation: {e}")),
+            },
+            AppCommand::CancelEvaluation => {
+                if let Some(j) = &self.evaluation.job {
+                    j.cancel();
+                }
+            }
+            AppCommand::SelectEvalCell(cell) => {
+                let pp = self.settings.params.gwr.clone();
+                self.evaluation.select(cell, self.gwr.as_ref(), &pp);
+            }
+            AppCommand::OpenEntryAt { entry, frame } => {
+                let Some(rec) = self.evaluation_entries().nth(entry).map(|e| e.recording.clone()) else { return };
+                let i = self.dataset.as_ref().and_then(|ds| ds.entries.iter().position(|e| e.recording == rec));
+                if let Some(i) = i {
+                    if self.doc.as_ref().and_then(|d| d.path.as_ref()) != Some(&rec) {
+                        self.open_dataset_entry(i);
+                    }
+                    self.go_to(frame);
+                }
+            }
+            AppCommand::StartTraining => {
+                let entries = self.training_entries();
+                let cache = self.dataset.as_ref().map(|d| d.path.join(".deixis-cache"));
+                self.training.start(entries, self.analyzer(), cache, self.wake.clone());
+            }
+            AppCommand::CancelTraining => {
+                if let Some(j) = &self.training.job {
+                    j.cancel();
+                }
+            }
+            AppCommand::StopTrainingEarly => {
+                if let Some(j) = &self.training.job {
+                    j.stop_early();
+                }
+            }
+            AppCommand::UseTrainedModel => {
+                if let Some(m) = self.training.model.clone() {
+                    self.set_gwr(Some(m), None);
+                }
+            }
+        }
+    }
+
+    /// What the evaluation runs on: every recording of the open dataset.
+    pub fn evaluation_entries(&self) -> impl Iterator<Item = &deixis::dataset::Entry> {
+        self.dataset.iter().flat_map(|ds| ds.entries.iter()).filter(|e| e.recording.exists())
+    }
+
+    fn export_evaluation(&mut self, purpose: PathPurpose, path: &Path) {
+        let Some((report, _)) = &self.evaluation.result else { return };
+        let text = match purpose {
+            PathPurpose::ExportEvalMarkdown => deixis::eval::markdown::to_markdown(report),
+            PathPurpose::ExportEvalCsv => deixis::eval::job::report_csv(report),
+            _ => serde_json::to_string_pretty(report).unwrap_or_default(),
+        };
+        match deixis::fsutil::write_atomic(path, text.as_bytes()) {
+            Ok(()) => self.messages.info(format!("evaluation written to {}", path.display())),
+            Err(e) => self.messages.error(format!("{}: cannot write: {e}", path.display())),
+        }
+    }
+
+    /// What training learns from: the open dataset's annotated recordings,
+    /// or the open recording when its annotation is saved.
+    pub fn training_entries(&self) -> Vec<deixis::dataset::Entry> {
+        if let Some(ds) = &self.dataset {
+            return ds.entries.iter().filter(|e| trains_on(e)).cloned().collect();
+        }
+        self.doc.as_ref().and_then(Document::as_entry).filter(trains_on).into_iter().collect()
+    }
+
+    /// How many recordings training would use (drawn every frame: no copies).
+    pub fn training_entry_count(&self) -> usize {
+        match &self.dataset {
+            Some(ds) => ds.entries.iter().filter(|e| trains_on(e)).count(),
+            None => self.doc.as_ref().is_some_and(|d| d.path.is_some() && d.editor.path.is_some() && !d.annotation().intervals.is_empty())
+                as usize,
+        }
+    }
+
+    fn export_model(&mut self, purpose: PathPurpose, path: &Path) {
+        let Some(m) = self.training.model.clone().or_else(|| self.gwr.clone()) else {
+            self.messages.error("no GWR model to export: train one or load one");
+            return;
+        };
+        let result = match purpose {
+            PathPurpose::ExportGwrNpy => deixis::gwr::npy_io::export_npy(&m, path).map_err(|e| e.to_string()),
+            _ => m.save(path).map_err(|e| e.to_string()),
+        };
+        match result {
+            Ok(()) => self.messages.info(format!("model written to {}", path.display())),
+            Err(e) => self.messages.error(e),
+        }
+    }
+
+    /// One step of painting skin labels on the frame shown.
+    fn skin_stroke(&mut self, step: super::command::StrokeStep) {
+        use super::command::StrokeStep;
+        let (brush, radius) = (self.view.annotate.brush, self.view.annotate.brush_radius_px);
+        let Some(d) = &mut self.doc else { return };
+        let frame = d.shown.as_ref().map_or(d.requested, |s| s.frame);
+        let result = match step {
+            StrokeStep::Begin => {
+                self.view.annotate.painting = true;
+                d.teach.labels.begin_stroke(frame)
+            }
+            StrokeStep::Paint(at) => d.teach.labels.paint(at, radius, brush),
+            StrokeStep::End => {
+                self.view.annotate.painting = false;
+                if d.teach.labels.end_stroke() {
+                    d.teach.edited(Instant::now());
+                    d.reteach();
+                }
+                Ok(())
+            }
+        };
+        match result {
+            Ok(()) => d.teach.version += 1,
+            Err(e) => self.messages.error(e.to_string()),
+        }
+    }
+
+    /// Writes the taught model to `<recording>.skin/model.json` and names it
+    /// in the recording's sidecar, so reopening the recording uses it.
+    fn save_taught_model(&mut self) -> Result<(), String> {
+        let Some(d) = &mut self.doc else { return Err("no recording is open".into()) };
+        let model = d.teach.taught.clone().ok_or("nothing taught yet: paint skin or not-skin labels first")?;
+        let dir = d.teach.labels.dir.clone().ok_or("this recording has no folder to keep a taught model in")?;
+        std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        let path = dir.join(TAUGHT_MODEL_FILE);
+        deixis::vision::skin_file::save(&model, &path).map_err(|e| e.to_string())?;
+        let name = format!("{}/{TAUGHT_MODEL_FILE}", dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default());
+        d.editor.apply(deixis::annotation::editor::Edit::SetSkinModel(Some(name)), Instant::now())?;
+        self.messages.info(format!("taught skin model saved to {}", path.display()));
+        Ok(())
+    }
+
+    fn save_annotation(&mut self) {
+        let Some(d) = &mut self.doc else { return };
+        if d.editor.path.is_none() {
+            self.choose_path(PathPurpose::SaveAnnotationAs);
+            return;
+        }
+        match d.editor.save() {
+            Ok(()) => {}
+            Err(e) => self.messages.error(e),
+        }
+    }
+
+    /// Writes unsaved annotation edits once they have settled.
+    fn autosave_annotation(&mut self, now: Instant) {
+        let Some(d) = &mut self.doc else { return };
+        if d.editor.autosave_due(now) {
+            if let Err(e) = d.editor.save() {
+                self.messages.error(e);
+            }
+        }
+    }
+
+    /// Import and export of the annotation.
+    fn annotation_file(&mut self, purpose: PathPurpose, path: &Path) -> Result<(), String> {
+        let Some(d) = &mut self.doc else { return Err("no recording is open".into()) };
+        let p = path.display().to_string();
+        let now = Instant::now();
+        match purpose {
+            PathPurpose::SaveAnnotationAs => d.editor.save_as(path),
+            PathPurpose::ExportAnnotationJson => {
+                deixis::fsutil::write_atomic(path, d.annotation().to_json_pretty().as_bytes()).map_err(|e| format!("{p}: {e}"))
+            }
+            PathPurpose::ExportAnnotationCsv => {
+                let colors: Vec<&str> = d.editor.colors.iter().map(String::as_str).collect();
+                let text = deixis::annotation::csv_io::export_csv(std::slice::from_ref(d.annotation()), &colors)?;
+                deixis::fsutil::write_atomic(path, text.as_bytes()).map_err(|e| format!("{p}: {e}"))
+            }
+            PathPurpose::ImportAnnotationJson => {
+                let doc = deixis::annotation::doc::AnnotationDoc::load(path).map_err(|e| e.to_string())?;
+                d.editor.apply(deixis::annotation::editor::Edit::Replace(Box::new(doc)), now)
+            }
+            PathPurpose::ImportAnnotationCsv => {
+                let text = std::fs::read_to_string(path).map_err(|e| format!("{p}: cannot read: {e}"))?;
+                let mut doc = deixis::annotation::csv_io::row_for(&text, &p, &d.annotation().configuration)?;
+                doc.frames = d.annotation().frames;
+                d.editor.apply(deixis::annotation::editor::Edit::Replace(Box::new(doc)), now)
+            }
+            _ => Ok(()),
+        }
+    }
+
+    fn go_to(&mut self, n: usize) {
+        if let Some(d) = &mut self.doc {
+            d.request(n);
+            self.settings_changed();
+        }
+    }
+
+    fn open_dataset_entry(&mut self, i: usize) {
+        let Some(ds) = &mut self.dataset else { return };
+        let Some(e) = ds.entries.get(i) else { return };
+        ds.selected = Some(i);
+        match super::open::open_recording(&e.recording, Some(&e.annotation_path)) {
+            Ok(r) => self.show_recording(r, 0),
+            Err(e) => self.messages.error(e),
+        }
+    }
+
+    /// One UI frame: poll, lay out the panels, apply their commands.
+    pub fn ui_root(&mut self, ui: &mut egui::Ui) {
+        let ctx = ui.ctx().clone();
+        if let Ok(mut slot) = self.ctx_slot.lock() {
+            if slot.is_none() {
+                super::install_fonts(&ctx);
+                *slot = Some(ctx.clone());
+            }
+        }
+        let now = Instant::now();
+        self.poll_background(now);
+        self.advance_playback(now);
+        if let Some(s) = self.doc.as_mut().and_then(|d| d.shown.as_mut()) {
+            FrameTextures::sync(&mut self.textures, &ctx, s);
+        }
+        let target = super::shortcuts::EditTarget::of(self);
+        let mut commands = super::shortcuts::shortcuts(&ctx, &mut self.settings.layers, target);
+        commands.extend(super::shortcuts::dropped_files(&ctx));
+        commands.extend(super::panels_ui(ui, self));
+        commands.extend(super::training_panel::training_panel_ui(&ctx, self));
+        commands.extend(super::evaluation_panel::evaluation_panel_ui(&ctx, self));
+        for c in commands {
+            self.apply(c);
+        }
+        self.save_settings_when_due(now);
+        self.autosave_annotation(now);
+        let unsaved = self.doc.as_ref().is_some_and(|d| d.editor.is_unsaved() && d.editor.path.is_some() && d.editor.save_error.is_none());
+        let teaching = self.doc.as_ref().is_some_and(|d| d.teach.busy() || d.teach.pending_save());
+        let busy = unsaved
+            || teaching
+            || self.playback.playing
+            || self.opening.is_some()
+            || self.dialog.is_some()
+            || self.settings_changed_at.is_some();
+        if busy {
+            ctx.request_repaint_after(Duration::from_millis(16));
+        }
+    }
+}
+
+fn trains_on(e: &deixis::dataset::Entry) -> bool {
+    e.recording.exists() && !e.annotation.intervals.is_empty()
+}
+
+impl eframe::App for DeixisApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.ui_root(ui);
+    }
+
+    fn on_exit(&mut self) {
+        self.save_settings();
+        if let Err(e) = self.flush_annotation() {
+            eprintln!("deixis: {e}");
+        }
+    }
+}

@@ -1,0 +1,97 @@
+//! The pixel inspector's numbers and the skin model's Cb/Cr plane, both
+//! computed outside the UI code.
+
+use egui::{Color32, ColorImage};
+use image::RgbImage;
+
+use deixis::vision::color::{rgb_to_hsv, rgb_to_ycbcr, Hsv, YCbCr};
+use deixis::vision::skin::{ChromaGains, ChromaTransform, SkinModel};
+
+/// What the inspector shows of the pixel under the cursor.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PixelReadout {
+    pub x_px: u32,
+    pub y_px: u32,
+    pub rgb: [u8; 3],
+    pub ycbcr: YCbCr,
+    pub hsv: Hsv,
+    /// Cb/Cr after the frame's colour correction: where the skin model looks.
+    pub corrected_cb: u8,
+    pub corrected_cr: u8,
+    pub skin_ratio: f32,
+    pub is_skin: bool,
+}
+
+pub fn readout(img: &RgbImage, x_px: u32, y_px: u32, gains: ChromaGains, model: &SkinModel, theta: f64) -> Option<PixelReadout> {
+    let [r, g, b] = img.get_pixel_checked(x_px, y_px)?.0;
+    let (cb, cr) = ChromaTransform::new(gains).chroma(r, g, b);
+    let ratio = model.ratio(cb, cr);
+    Some(PixelReadout {
+        x_px,
+        y_px,
+        rgb: [r, g, b],
+        ycbcr: rgb_to_ycbcr(r, g, b),
+        hsv: rgb_to_hsv(r, g, b),
+        corrected_cb: cb,
+        corrected_cr: cr,
+        skin_ratio: ratio,
+        is_skin: ratio as f64 >= theta,
+    })
+}
+
+/// The skin model over the Cb (x) / Cr (y, up) plane: log likelihood ratio
+/// as brightness, the region at or over Θ tinted, and its boundary drawn.
+pub fn chroma_plane_image(model: &SkinModel, theta: f64) -> ColorImage {
+    let mut img = ColorImage::filled([256, 256], Color32::BLACK);
+    let skin = |cb: usize, cr: usize| model.ratio(cb as u8, cr as u8) as f64 >= theta;
+    for cr in 0..256usize {
+        for cb in 0..256usize {
+            let r = model.ratio(cb as u8, cr as u8).max(1e-6) as f64;
+            let level = ((r.ln() + 8.0) / 16.0).clamp(0.0, 1.0);
+            let v = (40.0 + 180.0 * level) as u8;
+            let inside = skin(cb, cr);
+            let edge = inside
+                && [(1, 0), (-1, 0), (0, 1), (0, -1)].iter().any(|&(dx, dy): &(i32, i32)| {
+                    let (x, y) = (cb as i32 + dx, cr as i32 + dy);
+                    !(0..256).contains(&x) || !(0..256).contains(&y) || !skin(x as usize, y as usize)
+                });
+            let c = if edge {
+                Color32::from_rgb(255, 230, 0)
+            } else if inside {
+                Color32::from_rgb(v, v / 2, v / 3)
+            } else {
+                Color32::from_gray(v / 2)
+            };
+            // Cr grows upwards on screen.
+            img.pixels[(255 - cr) * 256 + cb] = c;
+        }
+    }
+    img
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use deixis::vision::skin::builtin_model;
+
+    #[test]
+    fn a_skin_pixel_reads_as_skin_and_a_blue_one_does_not() {
+        let img = RgbImage::from_fn(2, 1, |x, _| if x == 0 { image::Rgb([200, 140, 110]) } else { image::Rgb([30, 60, 200]) });
+        let m = builtin_model();
+        let skin = readout(&img, 0, 0, ChromaGains::default(), &m, 5.0).unwrap();
+        let blue = readout(&img, 1, 0, ChromaGains::default(), &m, 5.0).unwrap();
+        assert!(skin.is_skin && !blue.is_skin, "{skin:?} {blue:?}");
+        assert_eq!(skin.rgb, [200, 140, 110]);
+        assert!(readout(&img, 2, 0, ChromaGains::default(), &m, 5.0).is_none(), "outside the image");
+    }
+
+    #[test]
+    fn the_plane_marks_the_theta_boundary() {
+        let m = builtin_model();
+        let low = chroma_plane_image(&m, 1.0);
+        let high = chroma_plane_image(&m, 1e5);
+        let edges = |i: &ColorImage| i.pixels.iter().filter(|c| **c == Color32::from_rgb(255, 230, 0)).count();
+        assert!(edges(&low) > 0);
+        assert!(edges(&low) != edges(&high));
+    }
+}

@@ -1,0 +1,207 @@
+//! The timeline scan: every frame of the recording analysed in order (with
+//! tracking, as playback would) on a background thread, keeping only what
+//! the timeline bands show. Restarted when parameters change.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{channel, Receiver};
+use std::sync::Arc;
+
+use deixis::pipeline::{Analyzer, Tracker};
+use deixis::recording::Recording;
+
+enum ScanMsg {
+    Frame(usize, Result<FrameVerdict, String>),
+    /// The recording gave this many frames.
+    End(usize),
+}
+
+/// What the timeline shows of one frame.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FrameVerdict {
+    pub pointing: bool,
+    pub array_target: Option<String>,
+    pub gwr_target: Option<String>,
+    /// With a landmark hand source: whether the skin source (the paper's)
+    /// disagrees on pointing or on the array's target in this frame.
+    pub sources_disagree: Option<bool>,
+}
+
+pub struct Scan {
+    pub generation: u64,
+    pub verdicts: Vec<Option<FrameVerdict>>,
+    pub done: bool,
+    pub error: Option<String>,
+    /// Frames that could not be read (image folders go on past them).
+    pub unreadable: Vec<usize>,
+    /// Stopped by the user before the end.
+    pub cancelled: bool,
+    images: bool,
+    results: Receiver<ScanMsg>,
+    cancel: Arc<AtomicBool>,
+}
+
+impl Scan {
+    pub fn start(recording: Arc<dyn Recording>, analyzer: Analyzer, generation: u64, wake: deixis::worker::Wake) -> Self {
+        let frames = recording.info().frames;
+        // In an image folder each frame is its own file: one that cannot be
+        // read is marked and the scan goes on. A video that fails has ended.
+        let images = recording.info().backend == deixis::recording::Backend::Images;
+        let (tx, results) = channel();
+        let cancel = Arc::new(AtomicBool::new(false));
+        let stop = cancel.clone();
+        let spawned = std::thread::Builder::new().name("deixis-scan".into()).spawn(move || {
+            let mut analyzer = analyzer;
+            // A failure shows on every frame (`landmark_error`).
+            let _ = analyzer.ensure_hand_models();
+            // The paper's skin source beside a landmark one, for the disagreement band.
+            let mut skin_only = analyzer.params().hand.source.uses_landmarks().then(|| {
+                let mut p = analyzer.params().clone();
+                p.hand.source = deixis::vision::landmarks::HandSource::Skin;
+                let mut a = analyzer.clone();
+                a.set_params(p);
+                (a, Tracker::new())
+            });
+            let mut tracker = Tracker::new();
+            let mut seen = 0;
+            for (n, img) in recording.frames(0..frames) {
+                seen = n + 1;
+                if stop.load(Ordering::Relaxed) {
+                    return;
+                }
+                let v = img.map_err(|e| e.to_string()).map(|img| {
+                    let fa = tracker.step(&analyzer, &img);
+                    let pointing = fa.hand.as_ref().is_some_and(|h| h.pointing);
+                    let array_target = fa.array.and_then(|a| a.target);
+                    let sources_disagree = skin_only.as_mut().map(|(a, t)| {
+                        let other = t.step(a, &img);
+                        other.hand.as_ref().is_some_and(|h| h.pointing) != pointing || other.array.and_then(|a| a.target) != array_target
+                    });
+                    FrameVerdict { pointing, array_target, gwr_target: fa.gwr.and_then(|g| g.target), sources_disagree }
+                });
+                let failed = v.is_err() && !images;
+                if tx.send(ScanMsg::Frame(n, v)).is_err() || failed {
+                    wake();
+                    return;
+                }
+                if n % 16 == 15 {
+                    wake();
+                }
+            }
+            let _ = tx.send(ScanMsg::End(seen));
+            wake();
+        });
+        let error = spawned.err().map(|e| format!("cannot start the timeline scan: {e}"));
+        Self {
+            generation,
+            verdicts: vec![None; frames],
+            done: error.is_some(),
+            error,
+            unreadable: Vec::new(),
+            cancelled: false,
+            images,
+            results,
+            cancel,
+        }
+    }
+
+    /// Takes in what arrived; true when something did.
+    pub fn update(&mut self) -> bool {
+        let mut any = false;
+        for msg in self.results.try_iter() {
+            any = true;
+            match msg {
+                ScanMsg::Frame(n, Ok(v)) => {
+                    if let Some(slot) = self.verdicts.get_mut(n) {
+                        *slot = Some(v);
+                    }
+                }
+                ScanMsg::Frame(n, Err(e)) if self.images => {
+                    self.unreadable.push(n);
+                    if self.error.is_none() {
+                        self.error = Some(format!("frame {n} cannot be read (marked on the timeline; the other frames go on): {e}"));
+                    }
+                }
+                ScanMsg::Frame(n, Err(e)) => {
+                    self.error = Some(format!("timeline stopped at frame {n}: {e}"));
+                    self.done = true;
+                }
+                ScanMsg::End(seen) => {
+                    if seen < self.verdicts.len() {
+                        self.error = Some(format!("the recording ends after {seen} of its {} frames", self.verdicts.len()));
+                    }
+                    self.done = true;
+                }
+            }
+        }
+        any
+    }
+
+    /// Stops the scan where it is; the frames scanned so far stay shown.
+    pub fn cancel(&mut self) {
+        self.cancel.store(true, Ordering::Relaxed);
+        self.update();
+        if !self.done {
+            self.done = true;
+            self.cancelled = true;
+        }
+    }
+
+    pub fn scanned(&self) -> usize {
+        self.verdicts.iter().filter(|v| v.is_some()).count()
+    }
+}
+
+impl Drop for Scan {
+    fn drop(&mut self) {
+        self.cancel.store(true, Ordering::Relaxed);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use deixis::params::Params;
+    use deixis::recording::synthetic::SyntheticRecording;
+    use deixis::synth::reenact::paper_dataset;
+    use std::time::{Duration, Instant};
+
+    #[test]
+    fn scans_every_frame_and_marks_targets_inside_the_annotated_intervals() {
+        let r = paper_dataset(1).remove(60);
+        let mut scenario = r.scenario;
+        let iv = r.annotation.intervals[0].clone();
+        scenario.frames = iv.last + 20;
+        let rec: Arc<dyn Recording> = Arc::new(SyntheticRecording::new(scenario, "t"));
+        let mut scan = Scan::start(rec, Analyzer::new(Params::default(), deixis::vision::skin::builtin_model()), 0, Arc::new(|| {}));
+        let t = Instant::now();
+        while !scan.done && t.elapsed() < Duration::from_secs(120) {
+            scan.update();
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        assert!(scan.done && scan.error.is_none(), "{:?}", scan.error);
+        assert_eq!(scan.scanned(), iv.last + 20);
+        let mid = scan.verdicts[(iv.first + iv.last) / 2].clone().unwrap();
+        assert_eq!(mid.array_target.as_deref(), Some(iv.object.as_str()));
+        assert!(scan.verdicts[0].as_ref().unwrap().array_target.is_none());
+    }
+
+    #[test]
+    fn a_cancelled_scan_stops_and_keeps_what_it_has() {
+        let r = paper_dataset(1).remove(60);
+        let rec: Arc<dyn Recording> = Arc::new(SyntheticRecording::new(r.scenario, "t"));
+        let frames = rec.info().frames;
+        let mut scan = Scan::start(rec, Analyzer::new(Params::default(), deixis::vision::skin::builtin_model()), 0, Arc::new(|| {}));
+        let t = Instant::now();
+        while scan.scanned() < 5 && t.elapsed() < Duration::from_secs(60) {
+            scan.update();
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        scan.cancel();
+        let at = scan.scanned();
+        assert!(scan.done && scan.cancelled && at >= 5 && at < frames, "{at} of {frames}");
+        std::thread::sleep(Duration::from_millis(300));
+        scan.update();
+        assert!(scan.scanned() <= at + 1, "the scan went on after cancel: {} after {at}", scan.scanned());
+        assert!(scan.error.is_none());
+    }
+}

@@ -1,5 +1,0 @@
-//! The `deixis` binary: all logic lives in the library.
-
-fn main() {
-    std::process::exit(deixis::cli::main());
-}

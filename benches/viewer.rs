@@ -8,8 +8,8 @@ use deixis::params::Params;
 use deixis::pipeline::Analyzer;
 use deixis::synth::scene::{render, Scene};
 use deixis::vision::skin::builtin_model;
-use deixis_viewer::masks::frame_images;
-use deixis_viewer::overlay::overlay_for;
+use deixis_viewer::overlays::masks::frame_images;
+use deixis_viewer::overlays::primitives::overlay_for;
 
 fn viewer(c: &mut Criterion) {
     let img = render(&Scene::sample());

@@ -12,7 +12,7 @@ use common::app::snap;
 use deixis::annotation::doc::AnnotationDoc;
 use deixis::annotation::editor::AUTOSAVE_DELAY;
 use deixis_viewer::command::AppCommand;
-use deixis_viewer::settings::Settings;
+use deixis_viewer::state::settings::Settings;
 use deixis_viewer::DeixisApp;
 use egui::{Modifiers, Pos2};
 use egui_kittest::kittest::Queryable;

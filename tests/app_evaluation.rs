@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 
 use common::app::{snap, view_menu};
 use deixis_viewer::command::{AppCommand, PathPurpose};
-use deixis_viewer::settings::Settings;
+use deixis_viewer::state::settings::Settings;
 use deixis_viewer::DeixisApp;
 use egui_kittest::kittest::Queryable;
 

@@ -10,9 +10,9 @@ use std::time::Duration;
 
 use deixis::recording::{Recording, RecordingError, RecordingInfo};
 use deixis_viewer::command::{AppCommand, PathPurpose};
-use deixis_viewer::layers::Layer;
-use deixis_viewer::open::{Opened, OpenedRecording};
-use deixis_viewer::settings::Settings;
+use deixis_viewer::jobs::open::{Opened, OpenedRecording};
+use deixis_viewer::overlays::layers::Layer;
+use deixis_viewer::state::settings::Settings;
 use deixis_viewer::{DeixisApp, Launch};
 
 const WAIT: Duration = Duration::from_secs(120);
@@ -130,7 +130,7 @@ impl Recording for EndsEarly {
 
 #[test]
 fn a_recording_that_ends_early_is_reported_and_the_app_goes_on() {
-    let s = deixis_viewer::open::sample();
+    let s = deixis_viewer::jobs::open::sample();
     let mut info = s.recording.info().clone();
     info.frames = 20;
     let rec: Arc<dyn Recording> = Arc::new(EndsEarly { info, inner: s.recording });

@@ -8,15 +8,15 @@ mod common;
 use std::time::Duration;
 
 use common::app::{harness, harness_of, harness_sized, settle, snap};
-use deixis_viewer::layers::{Layer, LayerSettings};
-use deixis_viewer::settings::Settings;
+use deixis_viewer::overlays::layers::{Layer, LayerSettings};
+use deixis_viewer::state::settings::Settings;
 use deixis_viewer::DeixisApp;
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 
 /// A frame of the built-in sample inside its first pointing interval.
 fn pointing_frame() -> usize {
-    let a = deixis_viewer::open::sample().annotation.unwrap();
+    let a = deixis_viewer::jobs::open::sample().annotation.unwrap();
     a.intervals[0].first + 12
 }
 
@@ -30,7 +30,7 @@ fn sample_gwr(dir: &std::path::Path) -> std::path::PathBuf {
     use deixis::gwr::model_file::GwrModel;
     use deixis::gwr::params::GwrParams;
     use deixis::gwr::train::{train, Control};
-    let s = deixis_viewer::open::sample();
+    let s = deixis_viewer::jobs::open::sample();
     let a = s.annotation.unwrap();
     let analyzer = deixis::pipeline::Analyzer::new(Default::default(), deixis::vision::skin::builtin_model());
     let mut tracker = deixis::pipeline::Tracker::new();
@@ -95,7 +95,7 @@ fn whole_window_on_a_real_frame_with_every_layer() {
 #[test]
 fn parameter_panel() {
     let mut h = harness_of(sample_with(LayerSettings::default()), [330.0, 1000.0], |ui, app| {
-        deixis_viewer::params_panel::params_panel_ui(ui, app);
+        deixis_viewer::panels::params_panel::params_panel_ui(ui, app);
     });
     snap(&mut h, "parameter_panel");
 }
@@ -103,7 +103,7 @@ fn parameter_panel() {
 #[test]
 fn timeline_with_bands() {
     let mut h = harness_of(sample_with(LayerSettings::default()), [1200.0, 90.0], |ui, app| {
-        deixis_viewer::timeline::timeline_ui(ui, app);
+        deixis_viewer::panels::timeline::timeline_ui(ui, app);
     });
     let scan = h.state().doc.as_ref().unwrap().scan.as_ref().unwrap();
     assert!(scan.done && scan.verdicts.iter().flatten().any(|v| v.array_target.is_some()), "the array band has targets");
@@ -369,7 +369,8 @@ fn the_inspector_reads_the_pixel_under_the_cursor() {
     let p = app.view.hover_in_image.expect("the cursor is over the frame");
     assert!((p.x - tip.x as f32).abs() < 1.5 && (p.y - tip.y as f32).abs() < 1.5);
     let shown = app.doc.as_ref().unwrap().shown.as_ref().unwrap();
-    let r = deixis_viewer::pixel::readout(&shown.image, p.x as u32, p.y as u32, shown.analysis.chroma_gains, &app.skin, 5.0).unwrap();
+    let r =
+        deixis_viewer::panels::pixel::readout(&shown.image, p.x as u32, p.y as u32, shown.analysis.chroma_gains, &app.skin, 5.0).unwrap();
     assert!(r.is_skin, "the hand's centre is skin: {r:?}");
     assert!(h.query_by_label_contains("→ skin").is_some(), "the readout is on screen");
     snap(&mut h, "inspector_on_the_hand");

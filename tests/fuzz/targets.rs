@@ -337,7 +337,7 @@ fn features_seeds() -> Vec<(String, Vec<u8>)> {
 #[cfg(feature = "app")]
 fn session(dir: &Path, file: &str, data: &[u8], _: bool) {
     let p = write(dir, file, data);
-    let (_, message) = deixis_viewer::settings::Settings::load(&p);
+    let (_, message) = deixis_viewer::state::settings::Settings::load(&p);
     if let Some(m) = message {
         names_file(m, file);
     }
@@ -345,7 +345,7 @@ fn session(dir: &Path, file: &str, data: &[u8], _: bool) {
 
 #[cfg(feature = "app")]
 fn session_seeds() -> Vec<(String, Vec<u8>)> {
-    let mut s = deixis_viewer::settings::Settings { frame: 42, ..Default::default() };
+    let mut s = deixis_viewer::state::settings::Settings { frame: 42, ..Default::default() };
     s.remember(Path::new("/data/o1_r1_m.avi"));
     s.params.skin.theta = 6.5;
     let text = serde_json::to_string_pretty(&s).expect("settings serialise");

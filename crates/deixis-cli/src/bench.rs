@@ -156,7 +156,7 @@ fn bench_viewer(a: ViewerBenchArgs) -> anyhow::Result<()> {
 
 #[cfg(feature = "app")]
 fn bench_long(a: LongBenchArgs) -> anyhow::Result<()> {
-    use deixis_viewer::long_run;
+    use deixis_viewer::bench::long_run;
     anyhow::ensure!(a.minutes.is_finite() && a.minutes > 0.0 && a.minutes <= 24.0 * 60.0, "--minutes must be in (0, 1440]");
     let scratch = std::env::temp_dir().join("deixis-bench-long");
     std::fs::create_dir_all(&scratch)?;

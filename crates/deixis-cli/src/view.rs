@@ -32,7 +32,7 @@ pub fn run(a: ViewArgs) -> anyhow::Result<()> {
     if let Some(p) = &a.path {
         anyhow::ensure!(p.exists(), "{}: no such file or folder", p.display());
     }
-    let settings_path = if a.no_session { None } else { deixis_viewer::settings::session_path() };
+    let settings_path = if a.no_session { None } else { deixis_viewer::state::settings::session_path() };
     Ok(deixis_viewer::run(deixis_viewer::Launch {
         path: a.path,
         sample: a.sample,

@@ -122,7 +122,7 @@ pub enum AppCommand {
     ToggleEvaluation,
     StartEvaluation,
     CancelEvaluation,
-    SelectEvalCell(super::evaluation::Cell),
+    SelectEvalCell(crate::state::evaluation_window::Cell),
     /// Recording `entry` of the evaluated list, at `frame`.
     OpenEntryAt {
         entry: usize,

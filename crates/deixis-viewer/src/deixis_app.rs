@@ -6,14 +6,14 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use super::command::{AppCommand, PathPurpose};
-use super::document::Document;
-use super::messages::Messages;
-use super::open::{open_path, sample, Opened, OpenedRecording, Opening};
-use super::playback::Playback;
-use super::settings::Settings;
-use super::textures::{ChromaPlaneTexture, FrameTextures};
-use super::view::ViewState;
+use crate::command::{AppCommand, PathPurpose};
+use crate::jobs::open::{open_path, sample, Opened, OpenedRecording, Opening};
+use crate::overlays::textures::{ChromaPlaneTexture, FrameTextures};
+use crate::panels::messages::Messages;
+use crate::state::document::Document;
+use crate::state::playback::Playback;
+use crate::state::settings::Settings;
+use crate::state::view::ViewState;
 use deixis::dataset::Entry;
 use deixis::gwr::model_file::GwrModel;
 use deixis::params::Params;
@@ -86,8 +86,8 @@ pub struct DeixisApp {
     pub parameter_set_name: String,
     /// Timings in the status line (off in snapshot tests: they vary).
     pub show_timings: bool,
-    pub training: super::training::Training,
-    pub evaluation: super::evaluation::Evaluation,
+    pub training: crate::state::training_window::Training,
+    pub evaluation: crate::state::evaluation_window::Evaluation,
     ctx_slot: Arc<Mutex<Option<egui::Context>>>,
     wake: Wake,
 }
@@ -488,7 +488,7 @@ impl DeixisApp {
     fn pick_ranges(&mut self, color: usize, rect_in_image: [u32; 4]) {
         self.view.eyedropper = None;
         let Some(img) = self.doc.as_ref().and_then(|d| d.shown.as_ref()).map(|s| s.image.clone()) else { return };
-        let Some(ranges) = super::eyedropper::ranges_from_pixels(&img, rect_in_image) else {
+        let Some(ranges) = crate::panels::eyedropper::ranges_from_pixels(&img, rect_in_image) else {
             self.messages.info("the eyedropper's rectangle holds no pixel: drag over the object");
             return;
         };
@@ -603,7 +603,7 @@ impl DeixisApp {
                     let cache = self.dataset.as_ref().map(|d| d.path.join(".deixis-cache"));
                     let (analyzer, wake, method) = (self.analyzer(), self.wake.clone(), self.evaluation.method);
                     self.evaluation.status = format!("evaluating {} recordings…", entries.len());
-                    self.evaluation.job = Some(deixis::eval::job::EvalJob::start(entries, analyzer, method, grid, cache, wake));
+                    self.evaluation.job = Some(deixis::jobs::evaluation::EvalJob::start(entries, analyzer, method, grid, cache, wake));
                 }
                 Err(e) => self.messages.error(format!("evaluation: {e}")),
             },
@@ -658,7 +658,7 @@ impl DeixisApp {
         let Some((report, _)) = &self.evaluation.result else { return };
         let text = match purpose {
             PathPurpose::ExportEvalMarkdown => deixis::eval::markdown::to_markdown(report),
-            PathPurpose::ExportEvalCsv => deixis::eval::job::report_csv(report),
+            PathPurpose::ExportEvalCsv => deixis::jobs::evaluation::report_csv(report),
             _ => serde_json::to_string_pretty(report).unwrap_or_default(),
         };
         match deixis::fsutil::write_atomic(path, text.as_bytes()) {
@@ -701,8 +701,8 @@ impl DeixisApp {
     }
 
     /// One step of painting skin labels on the frame shown.
-    fn skin_stroke(&mut self, step: super::command::StrokeStep) {
-        use super::command::StrokeStep;
+    fn skin_stroke(&mut self, step: crate::command::StrokeStep) {
+        use crate::command::StrokeStep;
         let (brush, radius) = (self.view.annotate.brush, self.view.annotate.brush_radius_px);
         let Some(d) = &mut self.doc else { return };
         let frame = d.shown.as_ref().map_or(d.requested, |s| s.frame);
@@ -804,7 +804,7 @@ impl DeixisApp {
         let Some(ds) = &mut self.dataset else { return };
         let Some(e) = ds.entries.get(i) else { return };
         ds.selected = Some(i);
-        match super::open::open_recording(&e.recording, Some(&e.annotation_path)) {
+        match crate::jobs::open::open_recording(&e.recording, Some(&e.annotation_path)) {
             Ok(r) => self.show_recording(r, 0),
             Err(e) => self.messages.error(e),
         }
@@ -815,7 +815,7 @@ impl DeixisApp {
         let ctx = ui.ctx().clone();
         if let Ok(mut slot) = self.ctx_slot.lock() {
             if slot.is_none() {
-                super::install_fonts(&ctx);
+                crate::install_fonts(&ctx);
                 *slot = Some(ctx.clone());
             }
         }
@@ -825,12 +825,12 @@ impl DeixisApp {
         if let Some(s) = self.doc.as_mut().and_then(|d| d.shown.as_mut()) {
             FrameTextures::sync(&mut self.textures, &ctx, s);
         }
-        let target = super::shortcuts::EditTarget::of(self);
-        let mut commands = super::shortcuts::shortcuts(&ctx, &mut self.settings.layers, target);
-        commands.extend(super::shortcuts::dropped_files(&ctx));
-        commands.extend(super::panels_ui(ui, self));
-        commands.extend(super::training_panel::training_panel_ui(&ctx, self));
-        commands.extend(super::evaluation_panel::evaluation_panel_ui(&ctx, self));
+        let target = crate::panels::shortcuts::EditTarget::of(self);
+        let mut commands = crate::panels::shortcuts::shortcuts(&ctx, &mut self.settings.layers, target);
+        commands.extend(crate::panels::shortcuts::dropped_files(&ctx));
+        commands.extend(crate::panels::panels_ui(ui, self));
+        commands.extend(crate::panels::training_panel::training_panel_ui(&ctx, self));
+        commands.extend(crate::panels::evaluation_panel::evaluation_panel_ui(&ctx, self));
         for c in commands {
             self.apply(c);
         }

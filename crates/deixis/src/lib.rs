@@ -14,6 +14,7 @@ pub mod fsutil;
 pub mod geometry;
 pub mod gwr;
 pub mod imageio;
+pub mod jobs;
 pub mod npy;
 pub mod params;
 pub mod pipeline;

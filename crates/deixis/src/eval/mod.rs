@@ -2,14 +2,11 @@
 //! array baseline and the GWR's cross-validated grid, with every count kept.
 
 pub mod array;
-pub mod background;
 pub mod extract;
 pub mod gwr_cv;
-pub mod job;
 pub mod markdown;
 pub mod metrics;
 pub mod plots;
-pub mod training;
 
 use std::sync::atomic::AtomicUsize;
 

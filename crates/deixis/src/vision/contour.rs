@@ -210,4 +210,44 @@ mod tests {
         assert_eq!(r[5], Point::new(12.0, 6.0), "steps go round corners by arc length");
         assert!(r.iter().all(|p| p.x == 3.0 || p.x == 12.0 || p.y == 5.0 || p.y == 9.0));
     }
+
+    mod props {
+        use super::*;
+        use crate::vision::regions::regions;
+        use imageproc::contours::{find_contours, BorderType};
+        use proptest::prelude::*;
+
+        fn arbitrary_mask() -> impl Strategy<Value = BitMask> {
+            (1u32..48, 1u32..48, 20u32..=90, any::<u64>()).prop_map(|(w, h, density, seed)| {
+                let mut rng = crate::rng::Rng::new(seed);
+                let mut m = BitMask::new(w, h);
+                for y in 0..h {
+                    for x in 0..w {
+                        m.set(x, y, rng.below(100) < density as usize);
+                    }
+                }
+                m
+            })
+        }
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(300))]
+            /// Every region's outer border, traced on its crop, equals the
+            /// outer border imageproc (Suzuki–Abe) finds on the region alone.
+            #[test]
+            fn outer_contours_equal_imageproc(m in arbitrary_mask()) {
+                for region in regions(&m) {
+                    let (crop, (ox, oy)) = region.to_cropped_mask(1);
+                    let gray = image::GrayImage::from_fn(crop.width(), crop.height(), |a, b| image::Luma([crop.get(a, b) as u8]));
+                    let outer = find_contours::<i32>(&gray).into_iter().find(|c| c.border_type == BorderType::Outer);
+                    prop_assert!(outer.is_some(), "imageproc finds the region's border");
+                    let theirs: Vec<Point> = outer.map(|c| c.points).unwrap_or_default()
+                        .iter()
+                        .map(|p| Point::new((p.x + ox as i32 - 1) as f64, (p.y + oy as i32 - 1) as f64))
+                        .collect();
+                    prop_assert_eq!(outer_contour(&region), theirs);
+                }
+            }
+        }
+    }
 }

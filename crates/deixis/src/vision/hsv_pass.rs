@@ -187,4 +187,53 @@ mod tests {
             }
         }
     }
+
+    mod props {
+        use super::*;
+        use proptest::prelude::*;
+
+        /// An image of any size up to 150×6 (words crossed, ragged tails)
+        /// with any pixels.
+        fn arbitrary_image() -> impl Strategy<Value = RgbImage> {
+            (1u32..150, 1u32..6).prop_flat_map(|(w, h)| {
+                proptest::collection::vec(any::<u8>(), (w * h * 3) as usize)
+                    .prop_map(move |v| RgbImage::from_raw(w, h, v).expect("w·h·3 bytes"))
+            })
+        }
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(200))]
+            /// The vector pass equals OpenCV's HSV conversion tested pixel by pixel.
+            #[test]
+            fn masks_equal_per_pixel_hsv(img in arbitrary_image()) {
+                let colors = default_colors();
+                let masks = color_masks(&img, &colors);
+                for (c, color) in colors.iter().enumerate() {
+                    for (px, py, p) in img.enumerate_pixels() {
+                        let hsv = rgb_to_hsv(p.0[0], p.0[1], p.0[2]);
+                        let want = color.ranges.iter().any(|r| r.contains(hsv.h, hsv.s, hsv.v));
+                        prop_assert_eq!(masks[c].get(px, py), want);
+                    }
+                }
+            }
+
+            /// The AVX2 row equals the scalar row word for word.
+            #[cfg(target_arch = "x86_64")]
+            #[test]
+            fn avx2_row_equals_scalar_row(img in arbitrary_image()) {
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    let colors = default_colors();
+                    let ranges = bounds(&colors);
+                    let (k, wpr) = (colors.len(), (img.width() as usize).div_ceil(64));
+                    for px in img.as_raw().chunks_exact(img.width() as usize * 3) {
+                        let (mut a, mut b) = (vec![0u64; k * wpr], vec![0u64; k * wpr]);
+                        row_body(px, &ranges, k, wpr, &mut a, deinterleave_scalar, pack_flags_scalar);
+                        // SAFETY: AVX2 is present, checked above.
+                        unsafe { row_avx2(px, &ranges, k, wpr, &mut b) };
+                        prop_assert_eq!(a, b);
+                    }
+                }
+            }
+        }
+    }
 }

@@ -390,4 +390,44 @@ mod tests {
         assert!(t.get(3, 0) && t.get(3, 3) && !t.get(0, 3));
         t.fill_convex_polygon(&[Point::new(f64::NAN, 0.0), Point::new(1.0, 1.0), Point::new(0.0, 1.0)]);
     }
+
+    mod props {
+        use super::*;
+        use imageproc::morphology::{grayscale_dilate, grayscale_erode, Mask};
+        use proptest::prelude::*;
+
+        /// A mask of any size up to 140×40 (several words a row, ragged last
+        /// word) with any density.
+        fn arbitrary_mask() -> impl Strategy<Value = BitMask> {
+            (1u32..140, 1u32..40, 0u32..=100, any::<u64>()).prop_map(|(w, h, density, seed)| {
+                let mut rng = crate::rng::Rng::new(seed);
+                let mut m = BitMask::new(w, h);
+                for y in 0..h {
+                    for x in 0..w {
+                        m.set(x, y, rng.below(100) < density as usize);
+                    }
+                }
+                m
+            })
+        }
+
+        /// imageproc's morphology with OpenCV's rectangle: `kw × kh`
+        /// anchored at `(kw/2, kh/2)`.
+        fn theirs(m: &BitMask, kw: u32, kh: u32, erode: bool) -> BitMask {
+            let rect = GrayImage::from_pixel(kw, kh, image::Luma([255]));
+            let kernel = Mask::from_image(&rect, (kw / 2) as u8, (kh / 2) as u8);
+            let gray = m.to_gray();
+            let out = if erode { grayscale_erode(&gray, &kernel) } else { grayscale_dilate(&gray, &kernel) };
+            BitMask::from_gray(&out, 128)
+        }
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(300))]
+            #[test]
+            fn erosion_and_dilation_equal_imageproc(m in arbitrary_mask(), kw in 1u32..12, kh in 1u32..12) {
+                prop_assert_eq!(m.erode(kw, kh).to_gray(), theirs(&m, kw, kh, true).to_gray(), "erode {}×{}", kw, kh);
+                prop_assert_eq!(m.dilate(kw, kh).to_gray(), theirs(&m, kw, kh, false).to_gray(), "dilate {}×{}", kw, kh);
+            }
+        }
+    }
 }

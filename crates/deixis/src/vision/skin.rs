@@ -674,6 +674,36 @@ mod tests {
         }
     }
 
+    /// Rows of any length (word boundaries, ragged tails), any pixels, any
+    /// white-balance gains and threshold: the AVX2 row equals the scalar one.
+    #[cfg(target_arch = "x86_64")]
+    mod simd_props {
+        use super::*;
+        use proptest::prelude::*;
+
+        fn arbitrary_row() -> impl Strategy<Value = Vec<u8>> {
+            (1usize..300).prop_flat_map(|n| proptest::collection::vec(any::<u8>(), 3 * n))
+        }
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(300))]
+            #[test]
+            fn avx2_row_equals_scalar_row(px in arbitrary_row(), gains in [0.5f32..2.0, 0.5f32..2.0, 0.5f32..2.0], theta in 0.2f64..40.0) {
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    let table = toy_model().table(theta);
+                    let t = ChromaTransform::new(ChromaGains { rgb: gains });
+                    let words = (px.len() / 3).div_ceil(BLOCK);
+                    let (mut a, mut b) = (vec![0u64; words], vec![0u64; words]);
+                    let bits: &[u8; BINS * BINS] = table.bits[..BINS * BINS].try_into().unwrap();
+                    classify_row_scalar(&px, bits, &t, &mut a);
+                    // SAFETY: AVX2 is present, checked above.
+                    unsafe { classify_row_avx2(&px, &table.bits, &t, &mut b) };
+                    prop_assert_eq!(a, b);
+                }
+            }
+        }
+    }
+
     #[test]
     fn unit_transform_is_opencv_within_one_level() {
         let t = ChromaTransform::new(ChromaGains::default());

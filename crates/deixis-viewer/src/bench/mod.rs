@@ -1,0 +1,183 @@
+//! Timing the viewer end to end without a window: the app's own UI pass
+//! (layout, commands, texture hand-over, tessellation) driven by a headless
+//! egui context, with analysis and draw data made by the background threads
+//! as in the app. GPU upload and rasterisation are not included. `long_run`
+//! is the same on a long video, for memory and the longest UI pass.
+
+pub mod long_run;
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use egui::{Context, RawInput, Rect, Vec2};
+
+use crate::command::AppCommand;
+use crate::jobs::open::{open_path, sample, Opened};
+use crate::overlays::layers::LayerSettings;
+use crate::state::settings::Settings;
+use crate::DeixisApp;
+use deixis::stats::median;
+
+/// What `deixis bench viewer` reports.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ViewerBench {
+    pub recording: String,
+    pub width: u32,
+    pub height: u32,
+    /// Median time from a parameter change to the end of the UI pass that
+    /// draws its result on the current frame.
+    pub param_change_ms_median: f64,
+    pub param_change_ms_max: f64,
+    /// Playback with every layer on, every frame in turn, UI included.
+    pub playback_fps: f64,
+    pub playback_frames: usize,
+    /// One UI pass (all panels, all layers) with nothing new to show.
+    pub ui_pass_ms_median: f64,
+    /// Median time from releasing a skin-label stroke (Skin mode) to the end
+    /// of the UI pass that draws the frame analysed with the taught model.
+    pub stroke_to_redrawn_ms_median: f64,
+    pub stroke_to_redrawn_ms_max: f64,
+}
+
+pub(super) struct Headless {
+    ctx: Context,
+}
+
+impl Headless {
+    pub(super) fn new() -> Self {
+        let ctx = Context::default();
+        crate::install_fonts(&ctx);
+        Self { ctx }
+    }
+
+    /// One UI pass and its tessellation, as eframe does per frame.
+    pub(super) fn pass(&self, app: &mut DeixisApp) {
+        let input = RawInput { screen_rect: Some(Rect::from_min_size(egui::Pos2::ZERO, Vec2::new(1400.0, 900.0))), ..Default::default() };
+        let out = self.ctx.run_ui(input, |ui| app.ui_root(ui));
+        let _ = self.ctx.tessellate(out.shapes, out.pixels_per_point);
+    }
+
+    /// Passes until the teach job is done and its model's frame is drawn.
+    fn until_taught(&self, app: &mut DeixisApp, timeout: Duration) -> bool {
+        let end = Instant::now() + timeout;
+        while app.doc.as_ref().is_some_and(|d| d.teach.busy()) {
+            self.pass(app);
+            if Instant::now() > end {
+                return false;
+            }
+            std::thread::sleep(Duration::from_micros(200));
+        }
+        self.until_fresh(app, end.saturating_duration_since(Instant::now()))
+    }
+
+    /// Passes until the requested frame with the current parameters is drawn.
+    fn until_fresh(&self, app: &mut DeixisApp, timeout: Duration) -> bool {
+        self.until_fresh_with(app, timeout, |h, app| h.pass(app))
+    }
+
+    /// As [`Self::until_fresh`], each pass made by `pass` (which may time it).
+    pub(super) fn until_fresh_with(&self, app: &mut DeixisApp, timeout: Duration, mut pass: impl FnMut(&Self, &mut DeixisApp)) -> bool {
+        let end = Instant::now() + timeout;
+        loop {
+            pass(self, app);
+            let fresh = app.doc.as_ref().is_some_and(|d| d.is_fresh() && d.shown.as_ref().is_some_and(|s| s.images.is_none()));
+            if fresh {
+                return true;
+            }
+            if Instant::now() > end {
+                return false;
+            }
+            std::thread::sleep(Duration::from_micros(500));
+        }
+    }
+}
+
+/// Runs the benchmark on `path` (default: the built-in sample) from frame
+/// `start` (default: the first annotated pointing frame + 10).
+pub fn viewer_bench(path: Option<&Path>, playback_frames: usize, changes: usize) -> Result<ViewerBench, String> {
+    let settings = Settings { layers: LayerSettings::all_on(), ..Settings::default() };
+    let (mut app, start) = match path {
+        None => {
+            let s = sample();
+            let start = s.annotation.as_ref().and_then(|a| a.intervals.first()).map_or(0, |i| i.first + 10);
+            (DeixisApp::on_sample(settings, start), start)
+        }
+        Some(p) => {
+            let opened = open_path(p)?;
+            let start = match &opened {
+                Opened::Recording(r) => r.annotation.as_ref().and_then(|a| a.intervals.first()).map_or(0, |i| i.first + 10),
+                Opened::Dataset { .. } => 0,
+            };
+            let mut app = DeixisApp::on_sample(settings, 0);
+            app.opened(opened, start);
+            (app, start)
+        }
+    };
+    let h = Headless::new();
+    let timeout = Duration::from_secs(60);
+    if !h.until_fresh(&mut app, timeout) {
+        return Err("the first frame did not arrive".into());
+    }
+    let doc = app.doc.as_ref().ok_or("no recording")?;
+    let (recording, width, height, frames) = (doc.title.clone(), doc.info.width, doc.info.height, doc.frames());
+    // Nothing new: the cost of drawing everything.
+    let mut ui_ms = Vec::new();
+    for _ in 0..30 {
+        let t = Instant::now();
+        h.pass(&mut app);
+        ui_ms.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    // Θ nudged back and forth: a re-run of the whole frame each time.
+    let mut change_ms = Vec::new();
+    for k in 0..changes {
+        app.settings.params.skin.theta = if k % 2 == 0 { 5.5 } else { 5.0 };
+        let t = Instant::now();
+        app.apply(AppCommand::ParamsEdited);
+        if !h.until_fresh(&mut app, timeout) {
+            return Err("a parameter change was not drawn in time".into());
+        }
+        change_ms.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    // Skin mode: a not-skin stroke in a corner, then erased, alternately;
+    // each is taught and the frame analysed again.
+    app.view.annotate.skin_mode = true;
+    let mut stroke_ms = Vec::new();
+    for k in 0..changes {
+        use crate::command::StrokeStep;
+        use deixis::annotation::skin_labels::Brush;
+        app.view.annotate.brush = if k % 2 == 0 { Brush::NotSkin } else { Brush::Erase };
+        app.view.annotate.brush_radius_px = 20.0;
+        let at = deixis::geometry::Point::new(40.0, 40.0);
+        app.apply(AppCommand::SkinStroke(StrokeStep::Begin));
+        app.apply(AppCommand::SkinStroke(StrokeStep::Paint(at)));
+        let t = Instant::now();
+        app.apply(AppCommand::SkinStroke(StrokeStep::End));
+        if !h.until_taught(&mut app, timeout) {
+            return Err("a stroke was not taught and drawn in time".into());
+        }
+        stroke_ms.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    app.view.annotate.skin_mode = false;
+    // Playback, every frame in turn, from the start frame.
+    let n = playback_frames.min(frames.saturating_sub(start + 1)).max(1);
+    let t = Instant::now();
+    for f in start + 1..=start + n {
+        app.apply(AppCommand::GoTo(f));
+        if !h.until_fresh(&mut app, timeout) {
+            return Err(format!("frame {f} was not drawn in time"));
+        }
+    }
+    let playback_fps = n as f64 / t.elapsed().as_secs_f64();
+    Ok(ViewerBench {
+        recording,
+        width,
+        height,
+        param_change_ms_median: median(change_ms.clone()),
+        param_change_ms_max: change_ms.iter().copied().fold(0.0, f64::max),
+        playback_fps,
+        playback_frames: n,
+        ui_pass_ms_median: median(ui_ms),
+        stroke_to_redrawn_ms_median: median(stroke_ms.clone()),
+        stroke_to_redrawn_ms_max: stroke_ms.iter().copied().fold(0.0, f64::max),
+    })
+}

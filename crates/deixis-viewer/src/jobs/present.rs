@@ -1,0 +1,59 @@
+//! The viewer's analysis worker: each analysed frame is turned into what
+//! the UI draws (overlay primitives, frame and mask images) on the worker's
+//! thread, so the UI thread only uploads textures and paints.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use image::RgbImage;
+
+use crate::overlays::masks::{frame_images, FrameImages};
+use crate::overlays::primitives::{overlay_for, Overlay};
+use deixis::pipeline::{Analyzer, FrameAnalysis};
+use deixis::recording::Recording;
+use deixis::worker::{Analysed, AnalysisWorker, Event, Wake};
+
+/// One frame ready to draw.
+pub struct Presented {
+    pub frame: usize,
+    pub generation: u64,
+    pub image: Arc<RgbImage>,
+    pub analysis: Arc<FrameAnalysis>,
+    pub overlay: Overlay,
+    /// Taken by the UI when it uploads them.
+    pub images: Option<FrameImages>,
+    /// Decode and analysis.
+    pub analysis_ms: f64,
+    /// Building the overlay and the images.
+    pub present_ms: f64,
+}
+
+pub type Presentation = Event<Box<Presented>>;
+
+/// The analysis worker of a viewer: each frame comes back as draw data,
+/// made on the worker's thread; `wake` asks the UI to repaint.
+pub fn spawn_presenter(recording: Arc<dyn Recording>, analyzer: Analyzer, wake: Wake) -> AnalysisWorker<Box<Presented>> {
+    let mut last_image = None;
+    AnalysisWorker::spawn_with(recording, analyzer, Box::new(move |a, analyzer| present(a, analyzer, &mut last_image)), wake)
+}
+
+/// Turns one analysed frame into draw data; the frame image is converted
+/// only when it differs from `last_image`.
+pub fn present(a: Analysed, analyzer: &Analyzer, last_image: &mut Option<Arc<RgbImage>>) -> Box<Presented> {
+    let t = Instant::now();
+    let names: Vec<String> = analyzer.params().objects.colors.iter().map(|c| c.name.clone()).collect();
+    let overlay = overlay_for(&a.analysis);
+    let same = last_image.as_ref().is_some_and(|l| Arc::ptr_eq(l, &a.image));
+    let images = frame_images(&a.image, &a.analysis, &names, same);
+    *last_image = Some(a.image.clone());
+    Box::new(Presented {
+        frame: a.frame,
+        generation: a.generation,
+        image: a.image,
+        analysis: a.analysis,
+        overlay,
+        images: Some(images),
+        analysis_ms: a.elapsed_ms,
+        present_ms: t.elapsed().as_secs_f64() * 1e3,
+    })
+}

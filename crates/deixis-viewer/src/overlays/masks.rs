@@ -1,0 +1,83 @@
+//! Mask layers and the frame as images ready to upload as textures, built
+//! off the UI thread. Opacity is applied at draw time as a tint.
+
+use egui::{Color32, ColorImage};
+use image::RgbImage;
+
+use crate::overlays::primitives::color_for;
+use deixis::pipeline::FrameAnalysis;
+use deixis::vision::mask::BitMask;
+
+/// Everything of one frame that becomes a texture.
+#[derive(Clone)]
+pub struct FrameImages {
+    /// `None` when the frame is the one presented just before (only the
+    /// parameters changed): its texture stays.
+    pub frame: Option<ColorImage>,
+    pub skin_raw: ColorImage,
+    pub skin_clean: ColorImage,
+    /// All object colours in one image, each in its cube's colour.
+    pub objects: ColorImage,
+}
+
+pub const SKIN_RAW: Color32 = Color32::from_rgb(255, 0, 200);
+pub const SKIN_CLEAN: Color32 = Color32::from_rgb(0, 255, 255);
+
+pub fn frame_image(img: &RgbImage) -> ColorImage {
+    ColorImage::from_rgb([img.width() as usize, img.height() as usize], img.as_raw())
+}
+
+/// `mask` painted in `color` (opaque where set, transparent elsewhere).
+pub fn mask_image(mask: &BitMask, color: Color32) -> ColorImage {
+    let mut out = ColorImage::filled([mask.width() as usize, mask.height() as usize], Color32::TRANSPARENT);
+    paint_mask(&mut out, mask, color);
+    out
+}
+
+fn paint_mask(out: &mut ColorImage, mask: &BitMask, color: Color32) {
+    let w = mask.width() as usize;
+    for y in 0..mask.height() {
+        let row = &mut out.pixels[y as usize * w..(y as usize + 1) * w];
+        // Skip empty 64-pixel words: masks are mostly empty.
+        for (wi, &word) in mask.row(y).iter().enumerate() {
+            let mut bits = word;
+            while bits != 0 {
+                let x = wi * 64 + bits.trailing_zeros() as usize;
+                if x < w {
+                    row[x] = color;
+                }
+                bits &= bits - 1;
+            }
+        }
+    }
+}
+
+pub fn frame_images(img: &RgbImage, fa: &FrameAnalysis, color_names: &[String], same_frame: bool) -> FrameImages {
+    let mut objects = ColorImage::filled([fa.width as usize, fa.height as usize], Color32::TRANSPARENT);
+    for (mask, name) in fa.object_masks.iter().zip(color_names) {
+        paint_mask(&mut objects, mask, color_for(name));
+    }
+    FrameImages {
+        frame: (!same_frame).then(|| frame_image(img)),
+        skin_raw: mask_image(&fa.skin_raw, SKIN_RAW),
+        skin_clean: mask_image(&fa.skin_clean, SKIN_CLEAN),
+        objects,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mask_pixels_take_the_colour_and_the_rest_stays_transparent() {
+        let mut m = BitMask::new(70, 3);
+        m.set(0, 0, true);
+        m.set(65, 1, true);
+        m.set(69, 2, true);
+        let img = mask_image(&m, SKIN_RAW);
+        let on: Vec<usize> = img.pixels.iter().enumerate().filter(|(_, c)| **c == SKIN_RAW).map(|(i, _)| i).collect();
+        assert_eq!(on, vec![0, 70 + 65, 140 + 69]);
+        assert_eq!(img.pixels.iter().filter(|c| **c == Color32::TRANSPARENT).count(), 70 * 3 - 3);
+    }
+}

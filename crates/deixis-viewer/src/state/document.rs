@@ -1,0 +1,316 @@
+//! The open recording: its presenter (analysis and draw data off the UI
+//! thread), the frame asked for and the one on screen, the annotation, and
+//! the timeline scan.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use crate::jobs::open::OpenedRecording;
+use crate::jobs::present::{spawn_presenter, Presentation, Presented};
+use crate::jobs::scan::Scan;
+use deixis::annotation::doc::{AnnotationDoc, KNOWN_COLORS};
+use deixis::annotation::editor::AnnotationEditor;
+use deixis::gwr::model_file::GwrModel;
+use deixis::params::Params;
+use deixis::pipeline::Analyzer;
+use deixis::recording::{Recording, RecordingInfo};
+use deixis::vision::skin::SkinModel;
+use deixis::worker::{AnalysisWorker, Command, Wake};
+
+/// The timeline scan starts this long after the last parameter change, so
+/// dragging a slider does not restart it on every step.
+const SCAN_DELAY: Duration = Duration::from_millis(400);
+
+pub struct Document {
+    pub path: Option<PathBuf>,
+    pub title: String,
+    pub recording: Arc<dyn Recording>,
+    pub info: RecordingInfo,
+    /// The ground truth being viewed and edited (a new, empty document
+    /// when the recording had none).
+    pub editor: AnnotationEditor,
+    presenter: AnalysisWorker<Box<Presented>>,
+    /// A mirror of the worker's analyser, for timeline scans.
+    analyzer: Analyzer,
+    /// The frame asked for.
+    pub requested: usize,
+    /// The latest frame on screen (possibly older than `requested`, or of
+    /// older parameters, while the new one is computed).
+    pub shown: Option<Box<Presented>>,
+    /// Results of this generation are fresh.
+    pub generation: u64,
+    pub scan: Option<Scan>,
+    scan_due: Option<Instant>,
+    /// Painted skin labels and the model taught from them.
+    pub teach: crate::jobs::skin_teach::SkinTeach,
+    /// The model the labels adapt (the app's loaded one).
+    base_skin: SkinModel,
+    /// Problems for the user, taken by the app.
+    messages: Vec<String>,
+    wake: Wake,
+}
+
+impl Document {
+    pub fn new(opened: OpenedRecording, analyzer: Analyzer, wake: Wake, frame: usize) -> Self {
+        let info = opened.recording.info().clone();
+        let presenter = spawn_presenter(opened.recording.clone(), analyzer.clone(), wake.clone());
+        let editor = editor_for(opened.annotation, opened.annotation_path, &opened.title, &info, analyzer.params());
+        let (teach, problem) = crate::jobs::skin_teach::SkinTeach::open(opened.path.as_deref(), opened.recording.as_ref());
+        let base_skin = analyzer.skin_model().clone();
+        let mut d = Self {
+            path: opened.path,
+            title: opened.title,
+            recording: opened.recording,
+            info,
+            editor,
+            presenter,
+            analyzer,
+            requested: 0,
+            shown: None,
+            generation: 0,
+            scan: None,
+            scan_due: Some(Instant::now()),
+            teach,
+            base_skin,
+            messages: problem.into_iter().collect(),
+            wake,
+        };
+        d.request(frame);
+        if !d.use_named_model() {
+            d.reteach();
+        }
+        d
+    }
+
+    /// Uses the skin model the sidecar names (relative to its folder), if
+    /// any; whether one was named.
+    fn use_named_model(&mut self) -> bool {
+        let Some(name) = self.annotation().skin_model.clone() else { return false };
+        let folder = self.editor.path.as_ref().and_then(|p| p.parent()).map(std::path::Path::to_path_buf).unwrap_or_default();
+        match deixis::vision::skin_file::load(&folder.join(&name)) {
+            Ok(m) => {
+                self.teach.taught = Some(m.clone());
+                self.use_taught(Some(m));
+            }
+            Err(e) => self.messages.push(format!("the skin model the annotation names is not loaded: {e}")),
+        }
+        true
+    }
+
+    /// Adapts the base model to the painted labels again (nothing when
+    /// there are none and none were taught).
+    pub fn reteach(&mut self) {
+        if self.teach.labels.labelled_frames().is_empty() && self.teach.taught.is_none() {
+            return;
+        }
+        let theta = self.analyzer.params().skin.theta;
+        self.teach.teach(&self.base_skin, self.recording.clone(), self.requested, theta, self.wake.clone());
+    }
+
+    /// The skin model in use: taught or base.
+    fn use_taught(&mut self, model: Option<SkinModel>) {
+        let m = model.unwrap_or_else(|| self.base_skin.clone());
+        self.analyzer.set_skin_model(m.clone());
+        self.changed(Command::SetSkin(m));
+    }
+
+    /// The model the analysis uses, taught from the labels when there are any.
+    pub fn skin_in_use(&self) -> &SkinModel {
+        self.analyzer.skin_model()
+    }
+
+    pub fn annotation(&self) -> &AnnotationDoc {
+        self.editor.doc()
+    }
+
+    /// The recording as a dataset entry, when it and its annotation have files.
+    pub fn as_entry(&self) -> Option<deixis::dataset::Entry> {
+        Some(deixis::dataset::Entry {
+            recording: self.path.clone()?,
+            annotation_path: self.editor.path.clone()?,
+            annotation: self.annotation().clone(),
+        })
+    }
+
+    pub fn frames(&self) -> usize {
+        self.info.frames
+    }
+
+    /// Asks for frame `n` (clamped to the recording).
+    pub fn request(&mut self, n: usize) {
+        self.requested = n.min(self.frames().saturating_sub(1));
+        self.presenter.send(Command::Show(self.requested));
+    }
+
+    /// The requested frame, with the current parameters, is on screen.
+    pub fn is_fresh(&self) -> bool {
+        self.shown.as_ref().is_some_and(|s| s.frame == self.requested && s.generation == self.generation)
+    }
+
+    fn changed(&mut self, c: Command) {
+        self.presenter.send(c);
+        self.generation += 1;
+        self.scan = None;
+        self.scan_due = Some(Instant::now() + SCAN_DELAY);
+        self.presenter.send(Command::Show(self.requested));
+    }
+
+    pub fn set_params(&mut self, p: Params) {
+        self.editor.colors = box_colors(&p);
+        self.analyzer.set_params(p.clone());
+        self.changed(Command::SetParams(Box::new(p)));
+    }
+
+    /// A new base model: used as it is, or taught again when there are labels.
+    pub fn set_skin(&mut self, s: SkinModel) {
+        self.base_skin = s;
+        self.teach.taught = None;
+        self.use_taught(None);
+        self.reteach();
+    }
+
+    pub fn set_gwr(&mut self, g: Option<Arc<GwrModel>>) {
+        self.analyzer = self.analyzer.clone().with_gwr(g.clone());
+        self.changed(Command::SetGwr(g));
+    }
+
+    /// Takes in what the threads produced.
+    pub fn update(&mut self, now: Instant) {
+        for p in self.presenter.poll() {
+            self.receive(p);
+        }
+        if let Some((taught, again)) = self.teach.poll() {
+            self.use_taught(taught.model);
+            if again {
+                self.reteach();
+            }
+        }
+        if let Some(e) = self.teach.autosave(now) {
+            self.messages.push(e);
+        }
+        if self.scan_due.is_some_and(|t| now >= t) {
+            self.scan_due = None;
+            self.scan = Some(Scan::start(self.recording.clone(), self.analyzer.clone(), self.generation, self.wake.clone()));
+        }
+        if let Some(scan) = &mut self.scan {
+            let was_error = scan.error.is_some();
+            scan.update();
+            if let (false, Some(e)) = (was_error, &scan.error) {
+                self.messages.push(format!("{}: {e}", self.title));
+            }
+        }
+    }
+
+    pub fn cancel_scan(&mut self) {
+        self.scan_due = None;
+        if let Some(scan) = &mut self.scan {
+            scan.cancel();
+        }
+    }
+
+    pub fn restart_scan(&mut self) {
+        self.scan = None;
+        self.scan_due = Some(Instant::now());
+    }
+
+    /// Messages for the user since the last call.
+    pub fn take_messages(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.messages)
+    }
+
+    fn receive(&mut self, p: Presentation) {
+        match p {
+            Presentation::Ready(p) => self.take(p),
+            Presentation::Failed { frame, message } => self.messages.push(format!("frame {frame}: {message}")),
+        }
+    }
+
+    fn take(&mut self, p: Box<Presented>) {
+        // Keep the newest useful frame: the requested one of the current
+        // generation wins; a stale one is shown only until then.
+        let better = match &self.shown {
+            None => true,
+            Some(s) => p.generation >= s.generation || p.frame == self.requested,
+        };
+        if better {
+            self.shown = Some(p);
+        }
+    }
+
+    /// Waits until the requested frame is fresh and the scan is done
+    /// (tests and benchmarks); false on timeout.
+    pub fn settle(&mut self, timeout: Duration) -> bool {
+        let end = Instant::now() + timeout;
+        while let Some((taught, again)) = self.teach.wait(timeout) {
+            self.use_taught(taught.model);
+            if !again {
+                break;
+            }
+            self.reteach();
+        }
+        loop {
+            let now = Instant::now();
+            if let Some(p) = self.presenter.wait(Duration::from_millis(5)) {
+                let failed = matches!(p, Presentation::Failed { .. });
+                self.receive(p);
+                if failed {
+                    return false;
+                }
+            }
+            // Scans start at once when settling.
+            if self.scan_due.is_some() {
+                self.scan_due = Some(now);
+            }
+            self.update(now);
+            let scanned = self.scan.as_ref().is_some_and(|s| s.done);
+            if self.is_fresh() && scanned {
+                return true;
+            }
+            if now > end {
+                return false;
+            }
+        }
+    }
+
+    /// Waits only for the requested frame (benchmarks).
+    pub fn wait_frame(&mut self, timeout: Duration) -> bool {
+        let end = Instant::now() + timeout;
+        while !self.is_fresh() {
+            if Instant::now() > end {
+                return false;
+            }
+            match self.presenter.wait(Duration::from_millis(50)) {
+                Some(p @ Presentation::Failed { .. }) => {
+                    self.receive(p);
+                    return false;
+                }
+                Some(p) => self.receive(p),
+                None => {}
+            }
+        }
+        true
+    }
+}
+
+/// Box colours: the detector's colours and the authors' three.
+pub fn box_colors(p: &Params) -> Vec<String> {
+    let mut c: Vec<String> = KNOWN_COLORS.iter().map(|s| s.to_string()).collect();
+    for o in &p.objects.colors {
+        if !c.contains(&o.name) {
+            c.push(o.name.clone());
+        }
+    }
+    c
+}
+
+fn editor_for(doc: Option<AnnotationDoc>, path: Option<PathBuf>, title: &str, info: &RecordingInfo, p: &Params) -> AnnotationEditor {
+    let doc = doc.unwrap_or_else(|| {
+        // A new document named after the recording (its class from the name).
+        let name = title.split('.').next().unwrap_or(title);
+        let mut d = AnnotationDoc::new(name, [info.width, info.height]);
+        d.frames = Some(info.frames);
+        d
+    });
+    AnnotationEditor::new(doc, path, box_colors(p))
+}

@@ -1,0 +1,8 @@
+//! The viewer's state: saved settings, view state, the open document, playback, and the training and evaluation windows.
+
+pub mod document;
+pub mod evaluation_window;
+pub mod playback;
+pub mod settings;
+pub mod training_window;
+pub mod view;

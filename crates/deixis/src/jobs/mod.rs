@@ -1,0 +1,111 @@
+//! Background jobs of the core, egui-free and tested on their own: the
+//! evaluation (`evaluation`) and GWR training (`training`) jobs, and what they
+//! share: a thread of its own that reports events, a cancel flag, frame
+//! progress, and feature extraction in chunks with a cancellation check
+//! between them.
+
+pub mod evaluation;
+pub mod training;
+
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::mpsc::{channel, Receiver};
+use std::sync::Arc;
+use std::time::Duration;
+
+use crate::dataset::Entry;
+use crate::eval::extract::{extract_dataset, RecordingFeatures};
+use crate::pipeline::Analyzer;
+
+pub use crate::worker::Wake;
+
+pub struct Background<E> {
+    events: Receiver<E>,
+    cancel: Arc<AtomicBool>,
+    frames_done: Arc<AtomicUsize>,
+    frames_total: usize,
+}
+
+/// What a job's body gets: a way to report, the cancel flag, frame progress.
+pub struct JobContext<'a, E> {
+    pub send: &'a dyn Fn(E),
+    pub cancel: &'a AtomicBool,
+    pub frames_done: &'a AtomicUsize,
+}
+
+impl<E: Send + 'static> Background<E> {
+    /// Runs `body` on a new thread; when no thread can be made, the job
+    /// reports `failed(reason)` at once.
+    pub fn spawn(
+        name: &str,
+        frames_total: usize,
+        wake: Wake,
+        failed: fn(String) -> E,
+        body: impl FnOnce(JobContext<E>) + Send + 'static,
+    ) -> Self {
+        let (tx, events) = channel();
+        let cancel = Arc::new(AtomicBool::new(false));
+        let frames_done = Arc::new(AtomicUsize::new(0));
+        let (c, done) = (cancel.clone(), frames_done.clone());
+        let tx_thread = tx.clone();
+        let spawned = std::thread::Builder::new().name(name.into()).spawn(move || {
+            let send = |e: E| {
+                let _ = tx_thread.send(e);
+                wake();
+            };
+            body(JobContext { send: &send, cancel: &c, frames_done: &done });
+        });
+        if let Err(e) = spawned {
+            let _ = tx.send(failed(format!("cannot start {name}: {e}")));
+        }
+        Self { events, cancel, frames_done, frames_total }
+    }
+
+    pub fn poll(&self) -> Vec<E> {
+        self.events.try_iter().collect()
+    }
+
+    /// Waits for the next event (tests).
+    pub fn wait(&self, timeout: Duration) -> Option<E> {
+        self.events.recv_timeout(timeout).ok()
+    }
+
+    pub fn cancel(&self) {
+        self.cancel.store(true, Ordering::Relaxed);
+    }
+
+    /// Frames analysed so far, and how many will be.
+    pub fn progress(&self) -> (usize, usize) {
+        (self.frames_done.load(Ordering::Relaxed), self.frames_total)
+    }
+}
+
+impl<E> Drop for Background<E> {
+    fn drop(&mut self) {
+        self.cancel.store(true, Ordering::Relaxed);
+    }
+}
+
+/// Recordings extracted per step between cancellation checks.
+const CHUNK: usize = 2;
+
+/// Features of every recording, `CHUNK` at a time; `Ok(None)` when
+/// cancelled; `on_chunk` is told how many recordings are done.
+pub fn extract_cancellable(
+    entries: &[Entry],
+    analyzer: &Analyzer,
+    cache: Option<&Path>,
+    done: &AtomicUsize,
+    cancel: &AtomicBool,
+    mut on_chunk: impl FnMut(usize),
+) -> Result<Option<Vec<RecordingFeatures>>, String> {
+    let mut recs = Vec::new();
+    for chunk in entries.chunks(CHUNK) {
+        if cancel.load(Ordering::Relaxed) {
+            return Ok(None);
+        }
+        recs.extend(extract_dataset(chunk, analyzer, cache, done)?);
+        on_chunk(recs.len());
+    }
+    Ok(Some(recs))
+}

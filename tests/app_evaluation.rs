@@ -7,7 +7,7 @@ mod common;
 use std::time::{Duration, Instant};
 
 use common::app::{snap, view_menu};
-use deixis_viewer::command::{AppCommand, PathPurpose};
+use deixis_viewer::command::{DocumentCommand, JobCommand, PathPurpose};
 use deixis_viewer::state::settings::Settings;
 use deixis_viewer::DeixisApp;
 use egui_kittest::kittest::Queryable;
@@ -20,8 +20,8 @@ fn the_tables_appear_and_a_cell_lists_frames_to_jump_to() {
     view_menu(&mut h, "Evaluation…");
     assert!(h.state().evaluation.open);
     // A small grid: one threshold, 5 epochs.
-    h.state_mut().evaluation.thresholds = "0.9".into();
-    h.state_mut().evaluation.epochs = "5".into();
+    h.state_mut().evaluation.setup.thresholds = "0.9".into();
+    h.state_mut().evaluation.setup.epochs = "5".into();
     h.get_by_label("run the evaluation").click();
     h.run_steps(1);
     let t = Instant::now();
@@ -42,7 +42,7 @@ fn the_tables_appear_and_a_cell_lists_frames_to_jump_to() {
     h.remove_cursor();
     h.run_steps(1);
     snap(&mut h, "evaluation_tables");
-    h.state_mut().apply(AppCommand::OpenEntryAt { entry: target.recording, frame: target.frame });
+    h.state_mut().apply(DocumentCommand::OpenEntryAt { entry: target.recording, frame: target.frame });
     assert!(h.state_mut().settle(Duration::from_secs(60)));
     let doc = h.state().doc.as_ref().unwrap();
     assert_eq!(doc.requested, target.frame);
@@ -52,7 +52,7 @@ fn the_tables_appear_and_a_cell_lists_frames_to_jump_to() {
     for (p, f) in
         [(PathPurpose::ExportEvalMarkdown, "r.md"), (PathPurpose::ExportEvalCsv, "r.csv"), (PathPurpose::ExportEvalJson, "r.json")]
     {
-        h.state_mut().apply(AppCommand::UsePath(p, out.join(f)));
+        h.state_mut().apply(JobCommand::UsePath(p, out.join(f)));
         assert!(std::fs::metadata(out.join(f)).unwrap().len() > 100, "{f}");
     }
     let csv = std::fs::read_to_string(out.join("r.csv")).unwrap();

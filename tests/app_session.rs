@@ -9,7 +9,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use deixis::recording::{Recording, RecordingError, RecordingInfo};
-use deixis_viewer::command::{AppCommand, PathPurpose};
+use deixis_viewer::command::{DocumentCommand, JobCommand, PathPurpose, SettingsCommand, ViewCommand};
 use deixis_viewer::jobs::open::{Opened, OpenedRecording};
 use deixis_viewer::overlays::layers::Layer;
 use deixis_viewer::state::settings::Settings;
@@ -33,11 +33,14 @@ fn the_last_session_comes_back() {
     let mut app = DeixisApp::new(launch(Some(scenario())));
     assert!(app.settle(WAIT));
     assert!(!app.doc.as_ref().unwrap().annotation().objects.is_empty(), "the sidecar annotation is loaded");
-    app.apply(AppCommand::GoTo(40));
-    app.settings.layers.style_mut(Layer::Hull).visible = false;
-    app.settings.layers.style_mut(Layer::SkinRaw).opacity = 0.25;
-    app.settings.params.skin.theta = 7.0;
-    app.apply(AppCommand::ParamsEdited);
+    app.apply(DocumentCommand::GoTo(40));
+    let mut layers = app.settings.layers.clone();
+    layers.style_mut(Layer::Hull).visible = false;
+    layers.style_mut(Layer::SkinRaw).opacity = 0.25;
+    app.apply(SettingsCommand::SetLayers(layers));
+    let mut params = app.settings.params.clone();
+    params.skin.theta = 7.0;
+    app.apply(SettingsCommand::SetParams(Box::new(params)));
     assert!(app.settle(WAIT));
     app.save_settings();
     drop(app);
@@ -64,14 +67,14 @@ fn named_parameter_sets_save_and_load() {
     let dir = common::temp_dir("param-sets");
     let mut app = DeixisApp::on_sample(Settings { parameter_sets_dir: Some(dir.clone()), ..Settings::default() }, 0);
     app.settings.params.intention.max_angle_deg = 33.0;
-    app.apply(AppCommand::SaveParameterSet("sharp tips".into()));
+    app.apply(SettingsCommand::SaveParameterSet("sharp tips".into()));
     assert!(dir.join("sharp tips.json").exists(), "{}", errors(&app));
-    app.apply(AppCommand::ResetParams);
+    app.apply(SettingsCommand::ResetParams);
     assert_eq!(app.settings.params.intention.max_angle_deg, 40.0);
     assert_eq!(app.parameter_sets(), vec!["sharp tips".to_string()]);
-    app.apply(AppCommand::LoadParameterSet("sharp tips".into()));
+    app.apply(SettingsCommand::LoadParameterSet("sharp tips".into()));
     assert_eq!(app.settings.params.intention.max_angle_deg, 33.0);
-    app.apply(AppCommand::SaveParameterSet("../escape".into()));
+    app.apply(SettingsCommand::SaveParameterSet("../escape".into()));
     assert!(errors(&app).contains("not a usable name"), "{}", errors(&app));
     assert!(app.settle(WAIT));
 }
@@ -82,28 +85,28 @@ fn bad_files_become_messages() {
     let mut app = DeixisApp::on_sample(Settings::default(), 0);
     let garbage = dir.join("model.json");
     std::fs::write(&garbage, "not a model").unwrap();
-    app.apply(AppCommand::UsePath(PathPurpose::LoadGwr, garbage.clone()));
+    app.apply(JobCommand::UsePath(PathPurpose::LoadGwr, garbage.clone()));
     assert!(errors(&app).contains("model.json"), "{}", errors(&app));
     assert!(app.gwr.is_none());
     let newer = dir.join("newer.json");
     std::fs::write(&newer, r#"{"format":"deixis-gwr-model","version":99}"#).unwrap();
-    app.apply(AppCommand::UsePath(PathPurpose::LoadGwr, newer));
+    app.apply(JobCommand::UsePath(PathPurpose::LoadGwr, newer));
     assert!(errors(&app).contains("version"), "{}", errors(&app));
     let params = dir.join("params.json");
     std::fs::write(&params, r#"{"skin":{"theta":-3}}"#).unwrap();
-    app.apply(AppCommand::UsePath(PathPurpose::LoadParams, params));
+    app.apply(JobCommand::UsePath(PathPurpose::LoadParams, params));
     assert!(errors(&app).contains("skin.theta"), "{}", errors(&app));
     assert_eq!(app.settings.params.skin.theta, 5.0, "bad parameters are not applied");
-    app.apply(AppCommand::UsePath(PathPurpose::LoadSkin, dir.join("missing-skin.json")));
+    app.apply(JobCommand::UsePath(PathPurpose::LoadSkin, dir.join("missing-skin.json")));
     assert!(errors(&app).contains("missing-skin.json"), "{}", errors(&app));
     let fake_video = dir.join("notes.mp4");
     std::fs::write(&fake_video, "just text").unwrap();
-    app.apply(AppCommand::UsePath(PathPurpose::Open, fake_video));
+    app.apply(JobCommand::UsePath(PathPurpose::Open, fake_video));
     app.settle(WAIT);
     assert!(errors(&app).contains("notes.mp4"), "{}", errors(&app));
     assert!(app.doc.as_ref().unwrap().title.contains("sample"), "the open recording stays");
     let n = app.messages.items.len();
-    app.apply(AppCommand::Dismiss(0));
+    app.apply(ViewCommand::Dismiss(0));
     assert_eq!(app.messages.items.len(), n - 1);
 }
 
@@ -145,12 +148,12 @@ fn a_recording_that_ends_early_is_reported_and_the_app_goes_on() {
     };
     app.opened(Opened::Recording(Box::new(opened)), 3);
     app.settle(WAIT);
-    app.apply(AppCommand::GoTo(12));
+    app.apply(DocumentCommand::GoTo(12));
     assert!(!app.settle(WAIT), "frame 12 cannot be shown");
     let e = errors(&app);
     assert!(e.contains("frame 12") && e.contains("short.avi"), "{e}");
     assert!(e.contains("timeline stopped at frame 8"), "{e}");
-    app.apply(AppCommand::GoTo(5));
+    app.apply(DocumentCommand::GoTo(5));
     assert!(app.settle(Duration::from_secs(5)) || app.doc.as_ref().unwrap().is_fresh());
     assert_eq!(app.doc.as_ref().unwrap().shown.as_ref().unwrap().frame, 5, "earlier frames still show");
 }
@@ -163,25 +166,25 @@ fn annotations_export_and_import_as_csv_and_json() {
     let mut app = DeixisApp::on_path(Settings::default(), &scenario(), 0).unwrap();
     assert!(app.settle(WAIT));
     let original = app.doc.as_ref().unwrap().annotation().clone();
-    app.apply(AppCommand::UsePath(PathPurpose::ExportAnnotationCsv, dir.join("table.csv")));
-    app.apply(AppCommand::UsePath(PathPurpose::ExportAnnotationJson, dir.join("doc.json")));
+    app.apply(JobCommand::UsePath(PathPurpose::ExportAnnotationCsv, dir.join("table.csv")));
+    app.apply(JobCommand::UsePath(PathPurpose::ExportAnnotationJson, dir.join("doc.json")));
     assert!(dir.join("table.csv").exists() && dir.join("doc.json").exists(), "{}", errors(&app));
     // Change it, then bring the exported versions back (each one undo step).
-    app.apply(AppCommand::Annotate { edit: Edit::RemoveBox { index: 0 }, group: None });
+    app.apply(DocumentCommand::Annotate { edit: Edit::RemoveBox { index: 0 }, group: None });
     assert_ne!(app.doc.as_ref().unwrap().annotation(), &original);
-    app.apply(AppCommand::UsePath(PathPurpose::ImportAnnotationJson, dir.join("doc.json")));
+    app.apply(JobCommand::UsePath(PathPurpose::ImportAnnotationJson, dir.join("doc.json")));
     assert_eq!(app.doc.as_ref().unwrap().annotation(), &original);
-    app.apply(AppCommand::Annotate { edit: Edit::SetBox { index: 0, bbox: BoxPx::new(1.0, 1.0, 9.0, 9.0) }, group: None });
-    app.apply(AppCommand::UsePath(PathPurpose::ImportAnnotationCsv, dir.join("table.csv")));
+    app.apply(DocumentCommand::Annotate { edit: Edit::SetBox { index: 0, bbox: BoxPx::new(1.0, 1.0, 9.0, 9.0) }, group: None });
+    app.apply(JobCommand::UsePath(PathPurpose::ImportAnnotationCsv, dir.join("table.csv")));
     let back = app.doc.as_ref().unwrap().annotation();
     assert_eq!((&back.objects, &back.intervals), (&original.objects, &original.intervals), "{}", errors(&app));
-    app.apply(AppCommand::Undo);
+    app.apply(DocumentCommand::Undo);
     assert_eq!(app.doc.as_ref().unwrap().annotation().objects[0].bbox, BoxPx::new(1.0, 1.0, 9.0, 9.0), "an import is undoable");
     // A CSV without this configuration: a message, nothing changes.
     std::fs::write(dir.join("other.csv"), std::fs::read_to_string(dir.join("table.csv")).unwrap().replace("amb2_o3_r2_li5", "amb9_zz"))
         .unwrap();
     let before = app.doc.as_ref().unwrap().annotation().clone();
-    app.apply(AppCommand::UsePath(PathPurpose::ImportAnnotationCsv, dir.join("other.csv")));
+    app.apply(JobCommand::UsePath(PathPurpose::ImportAnnotationCsv, dir.join("other.csv")));
     assert_eq!(app.doc.as_ref().unwrap().annotation(), &before);
     assert!(errors(&app).contains("no row for configuration \"amb2_o3_r2_li5\""), "{}", errors(&app));
 }
@@ -210,10 +213,10 @@ fn an_unreadable_image_frame_is_marked_and_the_others_go_on() {
     assert!(scan.verdicts[3].is_some(), "the frame after it was scanned");
     let e = errors(&app);
     assert!(e.contains("f2.jpg") && e.contains("ends early"), "{e}");
-    app.apply(AppCommand::GoTo(2));
+    app.apply(DocumentCommand::GoTo(2));
     assert!(!app.settle(Duration::from_secs(10)), "frame 2 cannot be shown");
     assert!(errors(&app).contains("f2.jpg"));
-    app.apply(AppCommand::GoTo(3));
+    app.apply(DocumentCommand::GoTo(3));
     app.settle(WAIT);
     assert_eq!(app.doc.as_ref().unwrap().shown.as_ref().unwrap().frame, 3);
 }
@@ -230,14 +233,14 @@ fn the_timeline_scan_stops_on_request_and_scans_again() {
     while scanned(&app) < 3 && std::time::Instant::now() < deadline {
         app.settle(Duration::from_millis(20));
     }
-    app.apply(AppCommand::CancelScan);
+    app.apply(JobCommand::CancelScan);
     let at = scanned(&app);
     let scan = app.doc.as_ref().unwrap().scan.as_ref().unwrap();
     assert!(scan.done && scan.cancelled && at >= 3 && at < r.scenario.frames, "{at}");
     app.settle(Duration::from_millis(300));
     assert!(scanned(&app) <= at + 1, "no scan after cancel");
     assert!(app.doc.as_ref().unwrap().scan.as_ref().unwrap().cancelled, "a cancelled scan does not restart by itself");
-    app.apply(AppCommand::RestartScan);
+    app.apply(JobCommand::RestartScan);
     let deadline = std::time::Instant::now() + WAIT;
     while !app.doc.as_ref().unwrap().scan.as_ref().is_some_and(|s| s.done) && std::time::Instant::now() < deadline {
         app.settle(Duration::from_millis(50));

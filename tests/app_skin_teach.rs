@@ -15,7 +15,7 @@ use deixis::geometry::Point;
 use deixis::synth::light::standard_conditions;
 use deixis::vision::skin::ChromaNormalization;
 use deixis::vision::skin_train::{load_masked_images, score_labelled, train_skin_model, MaskedImage};
-use deixis_viewer::command::{AppCommand, StrokeStep};
+use deixis_viewer::command::{DocumentCommand, StrokeStep};
 use deixis_viewer::overlays::layers::{Layer, LayerSettings};
 use deixis_viewer::state::settings::Settings;
 use deixis_viewer::DeixisApp;
@@ -68,7 +68,7 @@ fn stroke(h: &mut Harness<'_, DeixisApp>, brush: Brush, radius_px: f64, at: (f64
     app.view.annotate.brush = brush;
     app.view.annotate.brush_radius_px = radius_px;
     for step in [StrokeStep::Begin, StrokeStep::Paint(Point::new(at.0, at.1)), StrokeStep::End] {
-        app.apply(AppCommand::SkinStroke(step));
+        app.apply(DocumentCommand::SkinStroke(step));
     }
     common::app::settle(h);
 }
@@ -117,10 +117,10 @@ fn skin_teach_strokes_fix_a_cast_frame_and_undo_removes_one() {
         m.as_raw().iter().filter(|&&v| v == 0).count()
     };
     let n = labelled(&h);
-    h.state_mut().apply(AppCommand::Undo);
+    h.state_mut().apply(DocumentCommand::Undo);
     common::app::settle(&mut h);
     assert!(labelled(&h) < n, "undo removed the stroke");
-    h.state_mut().apply(AppCommand::Redo);
+    h.state_mut().apply(DocumentCommand::Redo);
     common::app::settle(&mut h);
     assert_eq!(labelled(&h), n);
 }
@@ -152,10 +152,10 @@ fn labels_and_the_taught_model_survive_a_restart() {
         stroke(&mut h, Brush::NotSkin, 25.0, p);
     }
     let taught_iou = skin_iou(&h, &frame);
-    h.state_mut().apply(AppCommand::SaveAnnotation);
+    h.state_mut().apply(DocumentCommand::SaveAnnotation);
     assert!(labels_dir(&rec).join("frame0.png").exists(), "labels written");
-    h.state_mut().apply(AppCommand::SaveTaughtModel);
-    h.state_mut().apply(AppCommand::SaveAnnotation);
+    h.state_mut().apply(DocumentCommand::SaveTaughtModel);
+    h.state_mut().apply(DocumentCommand::SaveAnnotation);
     drop(h);
     assert!(labels_dir(&rec).join("model.json").exists());
     // A new viewer on the same recording with the same base model.

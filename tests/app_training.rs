@@ -7,7 +7,7 @@ mod common;
 use std::time::{Duration, Instant};
 
 use common::app::{snap, view_menu};
-use deixis_viewer::command::{AppCommand, PathPurpose};
+use deixis_viewer::command::{JobCommand, PathPurpose, ViewCommand};
 use deixis_viewer::overlays::layers::LayerSettings;
 use deixis_viewer::state::settings::Settings;
 use deixis_viewer::DeixisApp;
@@ -46,15 +46,15 @@ fn a_training_run_shows_its_plots_and_then_its_topology() {
     assert!(app.gwr.is_some());
     assert!(app.doc.as_ref().unwrap().shown.as_ref().unwrap().analysis.gwr.is_some(), "the frame now has a GWR verdict");
     // Close the window and look at the topology over the frame.
-    h.state_mut().apply(AppCommand::ToggleTraining);
+    h.state_mut().apply(ViewCommand::ToggleTraining);
     h.run_steps(2);
     snap(&mut h, "topology_over_frame");
     // Export both layouts.
     let out = std::env::temp_dir().join(format!("deixis-ui-export-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     std::fs::create_dir_all(&out).unwrap();
-    h.state_mut().apply(AppCommand::UsePath(PathPurpose::ExportGwrJson, out.join("model.json")));
-    h.state_mut().apply(AppCommand::UsePath(PathPurpose::ExportGwrNpy, out.join("npy")));
+    h.state_mut().apply(JobCommand::UsePath(PathPurpose::ExportGwrJson, out.join("model.json")));
+    h.state_mut().apply(JobCommand::UsePath(PathPurpose::ExportGwrNpy, out.join("npy")));
     let back = deixis::gwr::model_file::GwrModel::load(&out.join("model.json")).unwrap();
     assert_eq!(back.network.len(), h.state().training.model.as_ref().unwrap().network.len());
     for f in ["weights.npy", "labels.npy", "edges.npy"] {

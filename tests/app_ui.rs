@@ -95,7 +95,7 @@ fn whole_window_on_a_real_frame_with_every_layer() {
 #[test]
 fn parameter_panel() {
     let mut h = harness_of(sample_with(LayerSettings::default()), [330.0, 1000.0], |ui, app| {
-        deixis_viewer::panels::params_panel::params_panel_ui(ui, app);
+        deixis_viewer::panels::params_panel::params_panel_ui(ui, &app.context());
     });
     snap(&mut h, "parameter_panel");
 }
@@ -103,7 +103,7 @@ fn parameter_panel() {
 #[test]
 fn timeline_with_bands() {
     let mut h = harness_of(sample_with(LayerSettings::default()), [1200.0, 90.0], |ui, app| {
-        deixis_viewer::panels::timeline::timeline_ui(ui, app);
+        deixis_viewer::panels::timeline::timeline_ui(ui, &app.context());
     });
     let scan = h.state().doc.as_ref().unwrap().scan.as_ref().unwrap();
     assert!(scan.done && scan.verdicts.iter().flatten().any(|v| v.array_target.is_some()), "the array band has targets");
@@ -295,16 +295,16 @@ fn a_dropped_file_is_opened() {
 
 #[test]
 fn without_a_file_dialog_the_app_offers_a_path_field() {
-    use deixis_viewer::command::{AppCommand, PathPurpose};
+    use deixis_viewer::command::{JobCommand, PathPurpose};
     let mut h = harness(sample_with(LayerSettings::default()));
-    h.state_mut().apply(AppCommand::ChoosePath(PathPurpose::Open));
+    h.state_mut().apply(JobCommand::ChoosePath(PathPurpose::Open));
     let t = std::time::Instant::now();
     // No desktop portal here: rfd answers "no file" at once.
-    while h.state().path_prompt.is_none() && t.elapsed() < Duration::from_secs(20) {
+    while h.state().view.path_prompt.is_none() && t.elapsed() < Duration::from_secs(20) {
         h.run_steps(1);
         std::thread::sleep(Duration::from_millis(20));
     }
-    if h.state().path_prompt.is_none() {
+    if h.state().view.path_prompt.is_none() {
         // A real dialog opened (a desktop session): nothing more to check here.
         return;
     }
@@ -316,13 +316,13 @@ fn without_a_file_dialog_the_app_offers_a_path_field() {
     h.run_steps(1);
     h.get_by_label("Open a recording or dataset:").type_text(&path.display().to_string());
     h.run_steps(1);
-    let typed = h.state().path_prompt.as_ref().map(|p| p.1.clone());
+    let typed = h.state().view.path_prompt.as_ref().map(|p| p.1.clone());
     assert_eq!(typed.as_deref(), Some(path.display().to_string().as_str()));
     h.get_by_label("OK").click();
     h.run_steps(2);
     settle(&mut h);
     assert_eq!(h.state().doc.as_ref().unwrap().path.as_deref(), Some(path.as_path()));
-    assert!(h.state().path_prompt.is_none());
+    assert!(h.state().view.path_prompt.is_none());
 }
 
 #[test]

@@ -1,9 +1,20 @@
-//! What panels ask the app to do. Panels draw and return commands; the app
-//! applies them in one place.
+//! What panels ask the app to do. Panels read a [`crate::ViewerContext`]
+//! and return commands; only the root (`deixis_app`) applies them, one area
+//! at a time: the document, the view, the jobs and the settings.
 
 use std::path::PathBuf;
 
 use deixis::annotation::editor::Edit;
+use deixis::annotation::skin_labels::Brush;
+use deixis::gwr::params::GwrParams;
+use deixis::params::Params;
+use egui::{Pos2, Rect};
+
+use crate::overlays::layers::LayerSettings;
+use crate::overlays::topology::NodeColour;
+use crate::state::evaluation_window::{Cell, EvaluationSetup};
+use crate::state::settings::PlayMode;
+use crate::state::view::{BoxDragStart, ViewTransform};
 
 /// Files chosen through a dialog or a typed path.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -66,46 +77,33 @@ pub enum StrokeStep {
     End,
 }
 
+/// One request from a panel, by the area it changes.
 #[derive(Clone, Debug, PartialEq)]
 pub enum AppCommand {
-    /// Ask for a path: a native dialog when one exists, else a path field.
-    ChoosePath(PathPurpose),
-    /// Show the typed-path field for `purpose`.
-    TypePath(PathPurpose),
-    UsePath(PathPurpose, PathBuf),
+    Document(DocumentCommand),
+    View(ViewCommand),
+    Jobs(JobCommand),
+    Settings(SettingsCommand),
+}
+
+/// The open recording or dataset and its annotation.
+#[derive(Clone, Debug, PartialEq)]
+pub enum DocumentCommand {
     OpenSample,
     OpenDatasetEntry(usize),
+    /// Recording `entry` of the evaluated list, at `frame`.
+    OpenEntryAt {
+        entry: usize,
+        frame: usize,
+    },
     GoTo(usize),
     StepBy(i64),
-    /// Stops the timeline scan where it is.
-    CancelScan,
-    /// Scans the timeline again from the start.
-    RestartScan,
     TogglePlay,
-    /// The parameters in the settings were edited in place.
-    ParamsEdited,
-    ResetParams,
-    SaveParameterSet(String),
-    LoadParameterSet(String),
-    BuiltinSkin,
-    UnloadGwr,
-    StartEyedropper(usize),
-    /// Sets an object colour's ranges from the pixels in a rectangle.
-    PickRanges {
-        color: usize,
-        rect_in_image: [u32; 4],
-    },
-    FitView,
-    OneToOne,
-    Dismiss(usize),
-    /// Annotation mode on or off.
-    ToggleAnnotate,
     /// An edit of the ground truth; edits of one `group` are one undo step.
     Annotate {
         edit: Edit,
         group: Option<u64>,
     },
-    SelectBox(Option<usize>),
     /// A step of a skin-label stroke on the frame shown.
     SkinStroke(StrokeStep),
     /// Writes the taught skin model beside the labels and names it in the sidecar.
@@ -113,19 +111,143 @@ pub enum AppCommand {
     Undo,
     Redo,
     SaveAnnotation,
+}
+
+/// How the frame is looked at, and which windows and fields are open;
+/// nothing here is saved.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ViewCommand {
+    /// Zoom and pan of the frame view.
+    SetTransform(ViewTransform),
+    /// What the frame view saw this frame: its rectangle on screen, the image
+    /// pixel and the GWR node under the cursor.
+    FrameViewShown {
+        rect: Rect,
+        hover_in_image: Option<Pos2>,
+        hovered_node: Option<usize>,
+    },
+    FitView,
+    OneToOne,
+    SetNodeColour(NodeColour),
+    StartEyedropper(usize),
+    /// Where an eyedropper drag started (`None`: it ended).
+    SetPickStart(Option<Pos2>),
+    Dismiss(usize),
+    /// Annotation mode on or off.
+    ToggleAnnotate,
+    /// Boxes (`false`) or skin labels (`true`) in annotation mode.
+    SetSkinMode(bool),
+    SelectBox(Option<usize>),
+    /// The colour new boxes get.
+    SetNewBoxLabel(String),
+    SetBrush(Brush),
+    SetBrushRadius(f64),
+    /// A box drag begins; the root gives it its undo group.
+    BeginBoxDrag(BoxDragStart),
+    EndBoxDrag,
+    /// An interval end on the timeline is grabbed; the root gives the drag its undo group.
+    BeginBandDrag {
+        interval: usize,
+        first_end: bool,
+    },
+    EndBandDrag,
+    /// Show the typed-path field for `purpose`.
+    TypePath(PathPurpose),
+    SetPathText(String),
+    ClosePathPrompt,
+    SetParameterSetName(String),
     ToggleTraining,
+    ShowTraining(bool),
+    ToggleEvaluation,
+    ShowEvaluation(bool),
+    SetEvaluationSetup(EvaluationSetup),
+    /// The GWR grid cell whose table is shown.
+    SelectGwrCell(usize),
+    SelectEvalCell(Cell),
+}
+
+/// Work off the UI thread: dialogs, opening, the scan, training, evaluation.
+#[derive(Clone, Debug, PartialEq)]
+pub enum JobCommand {
+    /// Ask for a path: a native dialog when one exists, else a path field.
+    ChoosePath(PathPurpose),
+    /// A path for `purpose` (from the dialog, the field, a drop or a menu).
+    UsePath(PathPurpose, PathBuf),
+    /// Stops the timeline scan where it is.
+    CancelScan,
+    /// Scans the timeline again from the start.
+    RestartScan,
+    SetTrainingParams(GwrParams),
     StartTraining,
     CancelTraining,
     StopTrainingEarly,
-    /// The trained model becomes the viewer's GWR.
-    UseTrainedModel,
-    ToggleEvaluation,
     StartEvaluation,
     CancelEvaluation,
-    SelectEvalCell(crate::state::evaluation_window::Cell),
-    /// Recording `entry` of the evaluated list, at `frame`.
-    OpenEntryAt {
-        entry: usize,
-        frame: usize,
+}
+
+/// What is saved between sessions: parameters, layers, models, play mode.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SettingsCommand {
+    /// New pipeline parameters (applied when valid).
+    SetParams(Box<Params>),
+    ResetParams,
+    SaveParameterSet(String),
+    LoadParameterSet(String),
+    /// Sets an object colour's ranges from the pixels in a rectangle.
+    PickRanges {
+        color: usize,
+        rect_in_image: [u32; 4],
     },
+    SetLayers(LayerSettings),
+    SetPlayMode(PlayMode),
+    BuiltinSkin,
+    UnloadGwr,
+    /// The trained model becomes the viewer's GWR.
+    UseTrainedModel,
+}
+
+impl From<DocumentCommand> for AppCommand {
+    fn from(c: DocumentCommand) -> Self {
+        AppCommand::Document(c)
+    }
+}
+
+impl From<ViewCommand> for AppCommand {
+    fn from(c: ViewCommand) -> Self {
+        AppCommand::View(c)
+    }
+}
+
+impl From<JobCommand> for AppCommand {
+    fn from(c: JobCommand) -> Self {
+        AppCommand::Jobs(c)
+    }
+}
+
+impl From<SettingsCommand> for AppCommand {
+    fn from(c: SettingsCommand) -> Self {
+        AppCommand::Settings(c)
+    }
+}
+
+/// Where panels put their commands (rerun's `CommandSender`).
+#[derive(Debug, Default)]
+pub struct Commands(Vec<AppCommand>);
+
+impl Commands {
+    pub fn send(&mut self, c: impl Into<AppCommand>) {
+        self.0.push(c.into());
+    }
+
+    pub fn extend(&mut self, other: Commands) {
+        self.0.extend(other.0);
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+
+    pub fn into_vec(self) -> Vec<AppCommand> {
+        self.0
+    }
 }

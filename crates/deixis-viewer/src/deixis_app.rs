@@ -6,7 +6,8 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use crate::command::{AppCommand, PathPurpose};
+use crate::command::{AppCommand, DocumentCommand, JobCommand, PathPurpose, SettingsCommand, ViewCommand};
+use crate::context::{trains_on, Textures, ViewerContext};
 use crate::jobs::open::{open_path, sample, Opened, OpenedRecording, Opening};
 use crate::overlays::textures::{ChromaPlaneTexture, FrameTextures};
 use crate::panels::messages::Messages;
@@ -74,8 +75,6 @@ pub struct DeixisApp {
     pub gwr: Option<Arc<GwrModel>>,
     opening: Option<Opening>,
     dialog: Option<DialogJob>,
-    /// The typed-path field, when open.
-    pub path_prompt: Option<(PathPurpose, String)>,
     pub playback: Playback,
     pub textures: Option<FrameTextures>,
     pub chroma_plane: Option<ChromaPlaneTexture>,
@@ -83,7 +82,6 @@ pub struct DeixisApp {
     pub labels_texture: Option<(usize, u64, egui::TextureHandle)>,
     /// The painted pixels' chroma for the inspector.
     pub painted_points: Option<PaintedPoints>,
-    pub parameter_set_name: String,
     /// Timings in the status line (off in snapshot tests: they vary).
     pub show_timings: bool,
     pub training: crate::state::training_window::Training,
@@ -156,13 +154,11 @@ impl DeixisApp {
             gwr: None,
             opening: None,
             dialog: None,
-            path_prompt: None,
             playback: Playback::default(),
             textures: None,
             chroma_plane: None,
             labels_texture: None,
             painted_points: None,
-            parameter_set_name: String::new(),
             show_timings: true,
             training: Default::default(),
             evaluation: Default::default(),
@@ -295,10 +291,10 @@ impl DeixisApp {
                 let (purpose, quick) = (job.purpose, job.started.elapsed() < NO_DIALOG);
                 self.dialog = None;
                 match choice {
-                    Some(path) => self.apply(AppCommand::UsePath(purpose, path)),
+                    Some(path) => self.apply(JobCommand::UsePath(purpose, path)),
                     None if quick => {
                         self.messages.info("No file dialog is available here (no desktop portal): type the path instead.");
-                        self.path_prompt = Some((purpose, String::new()));
+                        self.view.path_prompt = Some((purpose, String::new()));
                     }
                     None => {}
                 }
@@ -419,12 +415,12 @@ impl DeixisApp {
         });
         match spawned {
             Ok(_) => self.dialog = Some(DialogJob { purpose, started: Instant::now(), result }),
-            Err(_) => self.path_prompt = Some((purpose, String::new())),
+            Err(_) => self.view.path_prompt = Some((purpose, String::new())),
         }
     }
 
     fn use_path(&mut self, purpose: PathPurpose, path: PathBuf) {
-        self.path_prompt = None;
+        self.view.path_prompt = None;
         match purpose {
             PathPurpose::Open => self.open_in_background(path, 0),
             PathPurpose::LoadParams => match Params::load(&path) {
@@ -460,12 +456,7 @@ impl DeixisApp {
 
     /// Names of the saved parameter sets, sorted.
     pub fn parameter_sets(&self) -> Vec<String> {
-        let Some(dir) = self.parameter_sets_dir() else { return Vec::new() };
-        let mut names: Vec<String> = std::fs::read_dir(dir)
-            .map(|r| r.flatten().filter_map(|e| e.file_name().to_string_lossy().strip_suffix(".json").map(str::to_string)).collect())
-            .unwrap_or_default();
-        names.sort();
-        names
+        self.context().parameter_sets()
     }
 
     fn parameter_set_path(&mut self, name: &str) -> Option<PathBuf> {
@@ -498,150 +489,227 @@ impl DeixisApp {
         }
     }
 
-    /// Applies one command from a panel.
-    pub fn apply(&mut self, c: AppCommand) {
+    /// Applies one command from a panel, by its area.
+    pub fn apply(&mut self, c: impl Into<AppCommand>) {
+        match c.into() {
+            AppCommand::Document(c) => self.apply_document(c),
+            AppCommand::View(c) => self.apply_view(c),
+            AppCommand::Jobs(c) => self.apply_jobs(c),
+            AppCommand::Settings(c) => self.apply_settings(c),
+        }
+    }
+
+    fn apply_document(&mut self, c: DocumentCommand) {
         match c {
-            AppCommand::ChoosePath(p) => self.choose_path(p),
-            AppCommand::TypePath(p) => self.path_prompt = Some((p, String::new())),
-            AppCommand::UsePath(p, path) => self.use_path(p, path),
-            AppCommand::OpenSample => {
+            DocumentCommand::OpenSample => {
                 self.dataset = None;
                 self.show_recording(sample(), 0);
             }
-            AppCommand::OpenDatasetEntry(i) => self.open_dataset_entry(i),
-            AppCommand::GoTo(n) => self.go_to(n),
-            AppCommand::StepBy(k) => {
+            DocumentCommand::OpenDatasetEntry(i) => self.open_dataset_entry(i),
+            DocumentCommand::OpenEntryAt { entry, frame } => self.open_entry_at(entry, frame),
+            DocumentCommand::GoTo(n) => self.go_to(n),
+            DocumentCommand::StepBy(k) => {
                 self.playback.stop();
                 let cur = self.doc.as_ref().map_or(0, |d| d.requested) as i64;
                 self.go_to((cur + k).max(0) as usize);
             }
-            AppCommand::TogglePlay => {
+            DocumentCommand::TogglePlay => {
                 if let Some(d) = &self.doc {
                     self.playback.toggle(d.requested, d.frames());
                 }
             }
-            AppCommand::ParamsEdited => self.params_edited(),
-            AppCommand::ResetParams => {
-                self.settings.params = Params::default();
-                self.params_edited();
-            }
-            AppCommand::SaveParameterSet(name) => {
-                if let Some(path) = self.parameter_set_path(&name) {
-                    self.use_path(PathPurpose::SaveParams, path);
-                }
-            }
-            AppCommand::LoadParameterSet(name) => {
-                if let Some(path) = self.parameter_set_path(&name) {
-                    self.use_path(PathPurpose::LoadParams, path);
-                }
-            }
-            AppCommand::BuiltinSkin => self.set_skin(builtin_model(), None),
-            AppCommand::UnloadGwr => self.set_gwr(None, None),
-            AppCommand::StartEyedropper(i) => self.view.eyedropper = Some(i),
-            AppCommand::PickRanges { color, rect_in_image } => self.pick_ranges(color, rect_in_image),
-            AppCommand::CancelScan => {
-                if let Some(d) = &mut self.doc {
-                    d.cancel_scan();
-                }
-            }
-            AppCommand::RestartScan => {
-                if let Some(d) = &mut self.doc {
-                    d.restart_scan();
-                }
-            }
-            AppCommand::FitView => self.view.transform.keep_fitted = true,
-            AppCommand::OneToOne => self.view.transform.one_to_one(),
-            AppCommand::Dismiss(i) => self.messages.dismiss(i),
-            AppCommand::ToggleAnnotate => {
-                let a = &mut self.view.annotate;
-                a.on = !a.on;
-                a.drag = None;
-                self.view.eyedropper = None;
-            }
-            AppCommand::Annotate { edit, group } => {
+            DocumentCommand::Annotate { edit, group } => {
                 let Some(d) = &mut self.doc else { return };
                 if let Err(e) = d.editor.apply_in(edit, group, Instant::now()) {
                     self.messages.error(format!("annotation: {e}"));
                 }
                 self.keep_selection_valid();
             }
-            AppCommand::SelectBox(i) => self.view.annotate.selected_box = i,
-            AppCommand::SkinStroke(step) => self.skin_stroke(step),
-            AppCommand::SaveTaughtModel => {
+            DocumentCommand::SkinStroke(step) => self.skin_stroke(step),
+            DocumentCommand::SaveTaughtModel => {
                 if let Err(e) = self.save_taught_model() {
                     self.messages.error(e);
                 }
             }
-            AppCommand::Undo | AppCommand::Redo if self.view.annotate.skin_mode => {
-                let Some(d) = &mut self.doc else { return };
-                let l = &mut d.teach.labels;
-                if (if c == AppCommand::Undo { l.undo() } else { l.redo() }).is_some() {
-                    d.teach.edited(Instant::now());
-                    d.reteach();
-                }
-            }
-            AppCommand::Undo | AppCommand::Redo => {
-                let Some(d) = &mut self.doc else { return };
-                if c == AppCommand::Undo {
-                    d.editor.undo(Instant::now());
-                } else {
-                    d.editor.redo(Instant::now());
-                }
-                self.keep_selection_valid();
-            }
-            AppCommand::SaveAnnotation => {
+            DocumentCommand::Undo | DocumentCommand::Redo => self.undo_redo(c == DocumentCommand::Undo),
+            DocumentCommand::SaveAnnotation => {
                 self.save_annotation();
                 if let Some(e) = self.doc.as_mut().and_then(|d| d.teach.labels.is_unsaved().then(|| d.teach.save()).flatten()) {
                     self.messages.error(e);
                 }
             }
-            AppCommand::ToggleTraining => self.training.open = !self.training.open,
-            AppCommand::ToggleEvaluation => self.evaluation.open = !self.evaluation.open,
-            AppCommand::StartEvaluation => match self.evaluation.grid(self.settings.params.gwr.clone()) {
-                Ok(grid) => {
-                    let entries: Vec<_> = self.evaluation_entries().cloned().collect();
-                    let cache = self.dataset.as_ref().map(|d| d.path.join(".deixis-cache"));
-                    let (analyzer, wake, method) = (self.analyzer(), self.wake.clone(), self.evaluation.method);
-                    self.evaluation.status = format!("evaluating {} recordings…", entries.len());
-                    self.evaluation.job = Some(deixis::jobs::evaluation::EvalJob::start(entries, analyzer, method, grid, cache, wake));
-                }
-                Err(e) => self.messages.error(format!("evaluation: {e}")),
-            },
-            AppCommand::CancelEvaluation => {
-                if let Some(j) = &self.evaluation.job {
-                    j.cancel();
+        }
+    }
+
+    /// Undo or redo of the skin labels in Skin mode, else of the annotation.
+    fn undo_redo(&mut self, undo: bool) {
+        let skin_mode = self.view.annotate.skin_mode;
+        let Some(d) = &mut self.doc else { return };
+        if skin_mode {
+            let l = &mut d.teach.labels;
+            if (if undo { l.undo() } else { l.redo() }).is_some() {
+                d.teach.edited(Instant::now());
+                d.reteach();
+            }
+            return;
+        }
+        if undo {
+            d.editor.undo(Instant::now());
+        } else {
+            d.editor.redo(Instant::now());
+        }
+        self.keep_selection_valid();
+    }
+
+    fn open_entry_at(&mut self, entry: usize, frame: usize) {
+        let Some(rec) = self.evaluation_entries().nth(entry).map(|e| e.recording.clone()) else { return };
+        let i = self.dataset.as_ref().and_then(|ds| ds.entries.iter().position(|e| e.recording == rec));
+        if let Some(i) = i {
+            if self.doc.as_ref().and_then(|d| d.path.as_ref()) != Some(&rec) {
+                self.open_dataset_entry(i);
+            }
+            self.go_to(frame);
+        }
+    }
+
+    fn apply_view(&mut self, c: ViewCommand) {
+        let v = &mut self.view;
+        match c {
+            ViewCommand::SetTransform(t) => v.transform = t,
+            ViewCommand::FrameViewShown { rect, hover_in_image, hovered_node } => {
+                (v.last_view_on_screen, v.hover_in_image, v.hovered_node) = (Some(rect), hover_in_image, hovered_node);
+            }
+            ViewCommand::FitView => v.transform.keep_fitted = true,
+            ViewCommand::OneToOne => v.transform.one_to_one(),
+            ViewCommand::SetNodeColour(c) => v.node_colour = c,
+            ViewCommand::StartEyedropper(i) => v.eyedropper = Some(i),
+            ViewCommand::SetPickStart(p) => v.pick_start_in_image = p,
+            ViewCommand::Dismiss(i) => self.messages.dismiss(i),
+            ViewCommand::ToggleAnnotate => {
+                v.annotate.on = !v.annotate.on;
+                v.annotate.drag = None;
+                v.eyedropper = None;
+            }
+            ViewCommand::SetSkinMode(on) => v.annotate.skin_mode = on,
+            ViewCommand::SelectBox(i) => v.annotate.selected_box = i,
+            ViewCommand::SetNewBoxLabel(l) => v.annotate.label = l,
+            ViewCommand::SetBrush(b) => v.annotate.brush = b,
+            ViewCommand::SetBrushRadius(r) => {
+                let (lo, hi) = deixis::annotation::skin_labels::BRUSH_RADIUS_PX;
+                v.annotate.brush_radius_px = r.clamp(lo, hi);
+            }
+            ViewCommand::BeginBoxDrag(start) => v.annotate.begin_drag(start),
+            ViewCommand::EndBoxDrag => v.annotate.drag = None,
+            ViewCommand::BeginBandDrag { interval, first_end } => {
+                let group = v.annotate.new_group();
+                v.annotate.band_drag = Some((interval, first_end, group));
+            }
+            ViewCommand::EndBandDrag => v.annotate.band_drag = None,
+            ViewCommand::TypePath(p) => v.path_prompt = Some((p, String::new())),
+            ViewCommand::SetPathText(t) => {
+                if let Some((_, text)) = &mut v.path_prompt {
+                    *text = t;
                 }
             }
-            AppCommand::SelectEvalCell(cell) => {
+            ViewCommand::ClosePathPrompt => v.path_prompt = None,
+            ViewCommand::SetParameterSetName(n) => v.parameter_set_name = n,
+            ViewCommand::ToggleTraining => self.training.open = !self.training.open,
+            ViewCommand::ShowTraining(open) => self.training.open = open,
+            ViewCommand::ToggleEvaluation => self.evaluation.open = !self.evaluation.open,
+            ViewCommand::ShowEvaluation(open) => self.evaluation.open = open,
+            ViewCommand::SetEvaluationSetup(setup) => self.evaluation.setup = setup,
+            ViewCommand::SelectGwrCell(i) => self.evaluation.gwr_cell = i,
+            ViewCommand::SelectEvalCell(cell) => {
                 let pp = self.settings.params.gwr.clone();
                 self.evaluation.select(cell, self.gwr.as_ref(), &pp);
             }
-            AppCommand::OpenEntryAt { entry, frame } => {
-                let Some(rec) = self.evaluation_entries().nth(entry).map(|e| e.recording.clone()) else { return };
-                let i = self.dataset.as_ref().and_then(|ds| ds.entries.iter().position(|e| e.recording == rec));
-                if let Some(i) = i {
-                    if self.doc.as_ref().and_then(|d| d.path.as_ref()) != Some(&rec) {
-                        self.open_dataset_entry(i);
-                    }
-                    self.go_to(frame);
+        }
+    }
+
+    fn apply_jobs(&mut self, c: JobCommand) {
+        match c {
+            JobCommand::ChoosePath(p) => self.choose_path(p),
+            JobCommand::UsePath(p, path) => self.use_path(p, path),
+            JobCommand::CancelScan => {
+                if let Some(d) = &mut self.doc {
+                    d.cancel_scan();
                 }
             }
-            AppCommand::StartTraining => {
+            JobCommand::RestartScan => {
+                if let Some(d) = &mut self.doc {
+                    d.restart_scan();
+                }
+            }
+            JobCommand::SetTrainingParams(p) => self.training.params = p,
+            JobCommand::StartTraining => {
                 let entries = self.training_entries();
                 let cache = self.dataset.as_ref().map(|d| d.path.join(".deixis-cache"));
                 self.training.start(entries, self.analyzer(), cache, self.wake.clone());
             }
-            AppCommand::CancelTraining => {
+            JobCommand::CancelTraining => {
                 if let Some(j) = &self.training.job {
                     j.cancel();
                 }
             }
-            AppCommand::StopTrainingEarly => {
+            JobCommand::StopTrainingEarly => {
                 if let Some(j) = &self.training.job {
                     j.stop_early();
                 }
             }
-            AppCommand::UseTrainedModel => {
+            JobCommand::StartEvaluation => self.start_evaluation(),
+            JobCommand::CancelEvaluation => {
+                if let Some(j) = &self.evaluation.job {
+                    j.cancel();
+                }
+            }
+        }
+    }
+
+    fn start_evaluation(&mut self) {
+        match self.evaluation.grid(self.settings.params.gwr.clone()) {
+            Ok(grid) => {
+                let entries: Vec<_> = self.evaluation_entries().cloned().collect();
+                let cache = self.dataset.as_ref().map(|d| d.path.join(".deixis-cache"));
+                let (analyzer, wake, method) = (self.analyzer(), self.wake.clone(), self.evaluation.setup.method);
+                self.evaluation.status = format!("evaluating {} recordings…", entries.len());
+                self.evaluation.job = Some(deixis::jobs::evaluation::EvalJob::start(entries, analyzer, method, grid, cache, wake));
+            }
+            Err(e) => self.messages.error(format!("evaluation: {e}")),
+        }
+    }
+
+    fn apply_settings(&mut self, c: SettingsCommand) {
+        match c {
+            SettingsCommand::SetParams(p) => {
+                self.settings.params = *p;
+                self.params_edited();
+            }
+            SettingsCommand::ResetParams => {
+                self.settings.params = Params::default();
+                self.params_edited();
+            }
+            SettingsCommand::SaveParameterSet(name) => {
+                if let Some(path) = self.parameter_set_path(&name) {
+                    self.use_path(PathPurpose::SaveParams, path);
+                }
+            }
+            SettingsCommand::LoadParameterSet(name) => {
+                if let Some(path) = self.parameter_set_path(&name) {
+                    self.use_path(PathPurpose::LoadParams, path);
+                }
+            }
+            SettingsCommand::PickRanges { color, rect_in_image } => self.pick_ranges(color, rect_in_image),
+            SettingsCommand::SetLayers(l) => {
+                self.settings.layers = l;
+                self.settings_changed();
+            }
+            SettingsCommand::SetPlayMode(m) => {
+                self.settings.play_mode = m;
+                self.settings_changed();
+            }
+            SettingsCommand::BuiltinSkin => self.set_skin(builtin_model(), None),
+            SettingsCommand::UnloadGwr => self.set_gwr(None, None),
+            SettingsCommand::UseTrainedModel => {
                 if let Some(m) = self.training.model.clone() {
                     self.set_gwr(Some(m), None);
                 }
@@ -651,7 +719,7 @@ impl DeixisApp {
 
     /// What the evaluation runs on: every recording of the open dataset.
     pub fn evaluation_entries(&self) -> impl Iterator<Item = &deixis::dataset::Entry> {
-        self.dataset.iter().flat_map(|ds| ds.entries.iter()).filter(|e| e.recording.exists())
+        crate::context::evaluation_entries(self.dataset.as_ref())
     }
 
     fn export_evaluation(&mut self, purpose: PathPurpose, path: &Path) {
@@ -678,11 +746,7 @@ impl DeixisApp {
 
     /// How many recordings training would use (drawn every frame: no copies).
     pub fn training_entry_count(&self) -> usize {
-        match &self.dataset {
-            Some(ds) => ds.entries.iter().filter(|e| trains_on(e)).count(),
-            None => self.doc.as_ref().is_some_and(|d| d.path.is_some() && d.editor.path.is_some() && !d.annotation().intervals.is_empty())
-                as usize,
-        }
+        crate::context::training_entry_count(self.dataset.as_ref(), self.doc.as_ref())
     }
 
     fn export_model(&mut self, purpose: PathPurpose, path: &Path) {
@@ -810,7 +874,51 @@ impl DeixisApp {
         }
     }
 
-    /// One UI frame: poll, lay out the panels, apply their commands.
+    /// What the panels read this frame.
+    pub fn context(&self) -> ViewerContext<'_> {
+        ViewerContext {
+            settings: &self.settings,
+            view: &self.view,
+            doc: self.doc.as_ref(),
+            dataset: self.dataset.as_ref(),
+            messages: &self.messages,
+            skin: &self.skin,
+            skin_id: self.skin_id,
+            gwr: self.gwr.as_ref(),
+            playback: &self.playback,
+            training: &self.training,
+            evaluation: &self.evaluation,
+            opening: self.opening.as_ref().map(|o| o.what.as_str()),
+            parameter_sets_dir: self.parameter_sets_dir(),
+            show_timings: self.show_timings,
+            textures: Textures {
+                frame: self.textures.as_ref(),
+                chroma_plane: self.chroma_plane.as_ref().map(|c| &c.texture),
+                labels: self.labels_texture.as_ref().filter(|(f, _, _)| self.shown_frame() == Some(*f)).map(|(_, _, t)| t),
+                painted_points: self.painted_points.as_ref(),
+            },
+        }
+    }
+
+    fn shown_frame(&self) -> Option<usize> {
+        self.doc.as_ref().and_then(|d| d.shown.as_ref()).map(|s| s.frame)
+    }
+
+    /// Uploads what changed since the last frame (frame and mask textures,
+    /// the skin plane, painted labels) before the panels draw.
+    fn prepare_textures(&mut self, ctx: &egui::Context) {
+        if let Some(s) = self.doc.as_mut().and_then(|d| d.shown.as_mut()) {
+            FrameTextures::sync(&mut self.textures, ctx, s);
+        }
+        let (model, model_id, _) = crate::context::skin_in_use(self.doc.as_ref(), &self.skin, self.skin_id);
+        ChromaPlaneTexture::sync(&mut self.chroma_plane, ctx, model, model_id, self.settings.params.skin.theta);
+        let Some(doc) = &self.doc else { return };
+        crate::overlays::textures::sync_labels_texture(&mut self.labels_texture, ctx, doc);
+        crate::overlays::textures::sync_painted_points(&mut self.painted_points, doc);
+    }
+
+    /// One UI frame: poll, prepare textures, lay out the panels (which only
+    /// read), then apply their commands.
     pub fn ui_root(&mut self, ui: &mut egui::Ui) {
         let ctx = ui.ctx().clone();
         if let Ok(mut slot) = self.ctx_slot.lock() {
@@ -822,15 +930,17 @@ impl DeixisApp {
         let now = Instant::now();
         self.poll_background(now);
         self.advance_playback(now);
-        if let Some(s) = self.doc.as_mut().and_then(|d| d.shown.as_mut()) {
-            FrameTextures::sync(&mut self.textures, &ctx, s);
-        }
-        let target = crate::panels::shortcuts::EditTarget::of(self);
-        let mut commands = crate::panels::shortcuts::shortcuts(&ctx, &mut self.settings.layers, target);
-        commands.extend(crate::panels::shortcuts::dropped_files(&ctx));
-        commands.extend(crate::panels::panels_ui(ui, self));
-        commands.extend(crate::panels::training_panel::training_panel_ui(&ctx, self));
-        commands.extend(crate::panels::evaluation_panel::evaluation_panel_ui(&ctx, self));
+        self.prepare_textures(&ctx);
+        let commands = {
+            let cx = self.context();
+            let mut out = crate::panels::shortcuts::shortcuts(&ctx, &cx);
+            out.extend(crate::panels::shortcuts::dropped_files(&ctx));
+            out.extend(crate::panels::panels_ui(ui, &cx));
+            out.extend(crate::panels::training_panel::training_panel_ui(&ctx, &cx));
+            out.extend(crate::panels::evaluation_panel::evaluation_panel_ui(&ctx, &cx));
+            out.into_vec()
+        };
+        let changed = !commands.is_empty();
         for c in commands {
             self.apply(c);
         }
@@ -838,6 +948,10 @@ impl DeixisApp {
         self.autosave_annotation(now);
         let unsaved = self.doc.as_ref().is_some_and(|d| d.editor.is_unsaved() && d.editor.path.is_some() && d.editor.save_error.is_none());
         let teaching = self.doc.as_ref().is_some_and(|d| d.teach.busy() || d.teach.pending_save());
+        if changed {
+            // Panels drew from the state before their commands: show the result.
+            ctx.request_repaint();
+        }
         let busy = unsaved
             || teaching
             || self.playback.playing
@@ -848,10 +962,6 @@ impl DeixisApp {
             ctx.request_repaint_after(Duration::from_millis(16));
         }
     }
-}
-
-fn trains_on(e: &deixis::dataset::Entry) -> bool {
-    e.recording.exists() && !e.annotation.intervals.is_empty()
 }
 
 impl eframe::App for DeixisApp {

@@ -9,19 +9,24 @@
 //!   evaluation jobs themselves are core (`deixis::jobs`).
 //! - `overlays`: the draw primitives, the layers and their fixed order, mask
 //!   images, textures and the GWR topology.
-//! - `panels`: one file per panel (functions ending in `_ui`); they draw and
-//!   return [`command::AppCommand`]s, which only the root (`deixis_app`)
-//!   applies.
+//! - `panels`: one file per panel (functions ending in `_ui`). Each reads a
+//!   [`ViewerContext`] (settings, view state, document, models, jobs,
+//!   textures; nothing it can change) and returns [`command::Commands`].
+//!   Only the root (`deixis_app`) applies them, by area: document, view,
+//!   jobs, settings. The root also prepares the textures before the panels
+//!   draw.
 //! - `bench`: the viewer timed end to end without a window.
 
 pub mod bench;
 pub mod command;
+pub mod context;
 pub mod deixis_app;
 pub mod jobs;
 pub mod overlays;
 pub mod panels;
 pub mod state;
 
+pub use context::ViewerContext;
 pub use deixis_app::{DeixisApp, Launch};
 
 /// Adds DejaVu Sans (bundled, with its licence) after egui's fonts, for

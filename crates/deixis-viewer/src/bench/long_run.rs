@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use crate::bench::Headless;
-use crate::command::AppCommand;
+use crate::command::{DocumentCommand, JobCommand, SettingsCommand};
 use crate::jobs::open::open_path;
 use crate::overlays::layers::LayerSettings;
 use crate::state::settings::Settings;
@@ -161,7 +161,7 @@ pub fn long_run_bench(video: &Path, play: usize, seeks: usize, scratch: &Path) -
     // Play: every frame in turn from the start.
     let n = play.min(out.frames.saturating_sub(1));
     for f in 1..=n {
-        app.apply(AppCommand::GoTo(f));
+        app.apply(DocumentCommand::GoTo(f));
         until_fresh(&h, &mut app, &mut m, timeout)?;
     }
     out.play = m.finish(n);
@@ -200,8 +200,9 @@ fn scan_phase(h: &Headless, app: &mut DeixisApp, frames: usize) -> Result<ScanPh
             match before_change {
                 None if scanned >= restart_after => {
                     before_change = Some(scan.generation);
-                    app.settings.params.skin.theta += 0.5;
-                    app.apply(AppCommand::ParamsEdited);
+                    let mut params = app.settings.params.clone();
+                    params.skin.theta += 0.5;
+                    app.apply(SettingsCommand::SetParams(Box::new(params)));
                     last = 0;
                 }
                 Some(g) if scan.generation > g => {
@@ -240,7 +241,7 @@ fn seek_phase(h: &Headless, app: &mut DeixisApp, frames: usize, seeks: usize, ti
     for _ in 0..seeks {
         let f = rng.below(frames);
         let t = Instant::now();
-        app.apply(AppCommand::GoTo(f));
+        app.apply(DocumentCommand::GoTo(f));
         until_fresh(h, app, &mut m, timeout)?;
         times.push(t.elapsed().as_secs_f64() * 1e3);
     }
@@ -258,7 +259,7 @@ fn training_phase(h: &Headless, app: &mut DeixisApp, scratch: &Path, timeout: Du
     let mut m = Meter::new();
     until_fresh(h, app, &mut m, timeout)?;
     app.training.params.epochs = 30;
-    app.apply(AppCommand::StartTraining);
+    app.apply(JobCommand::StartTraining);
     let end = Instant::now() + Duration::from_secs(1800);
     while app.training.running() {
         m.pass(h, app);

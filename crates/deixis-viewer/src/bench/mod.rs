@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use egui::{Context, RawInput, Rect, Vec2};
 
-use crate::command::AppCommand;
+use crate::command::{DocumentCommand, SettingsCommand};
 use crate::jobs::open::{open_path, sample, Opened};
 use crate::overlays::layers::LayerSettings;
 use crate::state::settings::Settings;
@@ -130,9 +130,10 @@ pub fn viewer_bench(path: Option<&Path>, playback_frames: usize, changes: usize)
     // Θ nudged back and forth: a re-run of the whole frame each time.
     let mut change_ms = Vec::new();
     for k in 0..changes {
-        app.settings.params.skin.theta = if k % 2 == 0 { 5.5 } else { 5.0 };
+        let mut params = app.settings.params.clone();
+        params.skin.theta = if k % 2 == 0 { 5.5 } else { 5.0 };
         let t = Instant::now();
-        app.apply(AppCommand::ParamsEdited);
+        app.apply(SettingsCommand::SetParams(Box::new(params)));
         if !h.until_fresh(&mut app, timeout) {
             return Err("a parameter change was not drawn in time".into());
         }
@@ -143,15 +144,15 @@ pub fn viewer_bench(path: Option<&Path>, playback_frames: usize, changes: usize)
     app.view.annotate.skin_mode = true;
     let mut stroke_ms = Vec::new();
     for k in 0..changes {
-        use crate::command::StrokeStep;
+        use crate::command::{DocumentCommand, StrokeStep};
         use deixis::annotation::skin_labels::Brush;
         app.view.annotate.brush = if k % 2 == 0 { Brush::NotSkin } else { Brush::Erase };
         app.view.annotate.brush_radius_px = 20.0;
         let at = deixis::geometry::Point::new(40.0, 40.0);
-        app.apply(AppCommand::SkinStroke(StrokeStep::Begin));
-        app.apply(AppCommand::SkinStroke(StrokeStep::Paint(at)));
+        app.apply(DocumentCommand::SkinStroke(StrokeStep::Begin));
+        app.apply(DocumentCommand::SkinStroke(StrokeStep::Paint(at)));
         let t = Instant::now();
-        app.apply(AppCommand::SkinStroke(StrokeStep::End));
+        app.apply(DocumentCommand::SkinStroke(StrokeStep::End));
         if !h.until_taught(&mut app, timeout) {
             return Err("a stroke was not taught and drawn in time".into());
         }
@@ -162,7 +163,7 @@ pub fn viewer_bench(path: Option<&Path>, playback_frames: usize, changes: usize)
     let n = playback_frames.min(frames.saturating_sub(start + 1)).max(1);
     let t = Instant::now();
     for f in start + 1..=start + n {
-        app.apply(AppCommand::GoTo(f));
+        app.apply(DocumentCommand::GoTo(f));
         if !h.until_fresh(&mut app, timeout) {
             return Err(format!("frame {f} was not drawn in time"));
         }

@@ -4,9 +4,9 @@
 
 use egui::{Color32, Pos2, Rect, Stroke, StrokeKind, Vec2};
 
-use crate::command::AppCommand;
-use crate::state::view::{BoxDrag, ViewTransform};
-use crate::DeixisApp;
+use crate::command::{Commands, DocumentCommand, ViewCommand};
+use crate::context::ViewerContext;
+use crate::state::view::{BoxDrag, BoxDragStart, ViewTransform};
 use deixis::annotation::boxes::{box_from_corners, drag_box, handle_point, hit_handle, Handle, RESIZE_HANDLES};
 use deixis::annotation::editor::Edit;
 use deixis::geometry::{BoxPx, Point};
@@ -22,16 +22,16 @@ pub fn annotate_view_ui(
     ui: &egui::Ui,
     response: &egui::Response,
     painter: &egui::Painter,
-    app: &mut DeixisApp,
+    cx: &ViewerContext,
     view: Rect,
     t: ViewTransform,
-) -> Vec<AppCommand> {
-    let mut out = Vec::new();
-    let Some(doc) = &app.doc else { return out };
+) -> Commands {
+    let mut out = Commands::default();
+    let Some(doc) = cx.doc else { return out };
     let frame_size = [doc.info.width, doc.info.height];
     let boxes: Vec<BoxPx> = doc.annotation().objects.iter().map(|o| o.bbox).collect();
     let radius_px = (HANDLE_PT / t.screen_per_image_px) as f64;
-    let state = &mut app.view.annotate;
+    let state = &cx.view.annotate;
     let to_image = |p: Pos2| t.image_from_screen(view, p);
     // Which box and handle a point hits: the selected box first.
     let hit = |p: Point, selected: Option<usize>| -> Option<(usize, Handle)> {
@@ -41,24 +41,25 @@ pub fn annotate_view_ui(
     if response.drag_started_by(egui::PointerButton::Primary) {
         // Where the button went down, not where the drag was recognised.
         if let Some(p) = ui.input(|i| i.pointer.press_origin()).map(to_image) {
-            state.drag = Some(match hit(point(p), state.selected_box) {
+            let start = match hit(point(p), state.selected_box) {
                 Some((index, handle)) => {
-                    out.push(AppCommand::SelectBox(Some(index)));
-                    BoxDrag::Edit { index, handle, start_in_image: p, original: boxes[index], group: state.new_group() }
+                    out.send(ViewCommand::SelectBox(Some(index)));
+                    BoxDragStart::Edit { index, handle, start_in_image: p, original: boxes[index] }
                 }
-                None => BoxDrag::Draw { start_in_image: p },
-            });
+                None => BoxDragStart::Draw { start_in_image: p },
+            };
+            out.send(ViewCommand::BeginBoxDrag(start));
         }
     } else if response.clicked() {
         let p = response.interact_pointer_pos().map(to_image);
-        out.push(AppCommand::SelectBox(p.and_then(|p| hit(point(p), None)).map(|(i, _)| i)));
+        out.send(ViewCommand::SelectBox(p.and_then(|p| hit(point(p), None)).map(|(i, _)| i)));
     }
     let current = ui.input(|i| i.pointer.interact_pos()).map(to_image);
     match (&state.drag, current) {
         (Some(BoxDrag::Edit { index, handle, start_in_image, original, group }), Some(cur)) => {
             let bbox = drag_box(original, *handle, point(cur).minus(point(*start_in_image)), frame_size);
             if boxes.get(*index) != Some(&bbox) {
-                out.push(AppCommand::Annotate { edit: Edit::SetBox { index: *index, bbox }, group: Some(*group) });
+                out.send(DocumentCommand::Annotate { edit: Edit::SetBox { index: *index, bbox }, group: Some(*group) });
             }
         }
         (Some(BoxDrag::Draw { start_in_image }), Some(cur)) => {
@@ -69,14 +70,14 @@ pub fn annotate_view_ui(
             );
             painter.rect_stroke(r, 0.0, Stroke::new(1.5, crate::overlays::primitives::color_for(&state.label)), StrokeKind::Middle);
             if response.drag_stopped() && b.width() >= 3.0 && b.height() >= 3.0 {
-                out.push(AppCommand::Annotate { edit: Edit::AddBox { color: state.label.clone(), bbox: b }, group: None });
-                out.push(AppCommand::SelectBox(Some(boxes.len())));
+                out.send(DocumentCommand::Annotate { edit: Edit::AddBox { color: state.label.clone(), bbox: b }, group: None });
+                out.send(ViewCommand::SelectBox(Some(boxes.len())));
             }
         }
         _ => {}
     }
-    if response.drag_stopped() {
-        state.drag = None;
+    if response.drag_stopped() && state.drag.is_some() {
+        out.send(ViewCommand::EndBoxDrag);
     }
     if let Some(b) = state.selected_box.and_then(|i| boxes.get(i)) {
         for h in RESIZE_HANDLES {

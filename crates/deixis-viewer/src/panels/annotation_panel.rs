@@ -2,15 +2,15 @@
 //! recording, detector proposals, configuration and class, undo/redo, save
 //! (with the unsaved marker) and CSV/JSON import and export.
 
-use crate::command::{AppCommand, PathPurpose};
+use crate::command::{Commands, DocumentCommand, JobCommand, PathPurpose, ViewCommand};
+use crate::context::ViewerContext;
 use crate::overlays::primitives::color_for;
-use crate::DeixisApp;
 use deixis::annotation::doc::AmbiguityClass;
 use deixis::annotation::editor::Edit;
 
-pub fn annotation_panel_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand> {
-    let mut out = Vec::new();
-    let Some(doc) = &app.doc else { return out };
+pub fn annotation_panel_ui(ui: &mut egui::Ui, cx: &ViewerContext) -> Commands {
+    let mut out = Commands::default();
+    let Some(doc) = cx.doc else { return out };
     let ed = &doc.editor;
     ui.horizontal(|ui| {
         ui.heading("Annotation");
@@ -20,40 +20,43 @@ pub fn annotation_panel_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCom
         }
     });
     ui.horizontal(|ui| {
-        let mut on = app.view.annotate.on;
+        let mut on = cx.view.annotate.on;
         if ui.toggle_value(&mut on, "✎ annotate").on_hover_text("Draw and edit ground-truth boxes in the frame").changed() {
-            out.push(AppCommand::ToggleAnnotate);
+            out.send(ViewCommand::ToggleAnnotate);
         }
         if ui.add_enabled(ed.can_undo(), egui::Button::new("undo")).on_hover_text("Ctrl+Z").clicked() {
-            out.push(AppCommand::Undo);
+            out.send(DocumentCommand::Undo);
         }
         if ui.add_enabled(ed.can_redo(), egui::Button::new("redo")).on_hover_text("Ctrl+Shift+Z").clicked() {
-            out.push(AppCommand::Redo);
+            out.send(DocumentCommand::Redo);
         }
         if ui.button("save").on_hover_text("Ctrl+S").clicked() {
-            out.push(AppCommand::SaveAnnotation);
+            out.send(DocumentCommand::SaveAnnotation);
         }
     });
     ui.weak(ed.path.as_ref().map_or("not saved anywhere yet".into(), |p| p.display().to_string()));
     ui.horizontal(|ui| {
         ui.label("mode");
-        let a = &mut app.view.annotate;
-        ui.selectable_value(&mut a.skin_mode, false, "boxes").on_hover_text("Ground-truth boxes and pointing intervals");
-        ui.selectable_value(&mut a.skin_mode, true, "skin").on_hover_text("Paint skin / not-skin labels: the skin model learns them");
+        let mut skin_mode = cx.view.annotate.skin_mode;
+        ui.selectable_value(&mut skin_mode, false, "boxes").on_hover_text("Ground-truth boxes and pointing intervals");
+        ui.selectable_value(&mut skin_mode, true, "skin").on_hover_text("Paint skin / not-skin labels: the skin model learns them");
+        if skin_mode != cx.view.annotate.skin_mode {
+            out.send(ViewCommand::SetSkinMode(skin_mode));
+        }
     });
-    if app.view.annotate.skin_mode {
-        skin_mode_ui(ui, app, &mut out);
+    if cx.view.annotate.skin_mode {
+        skin_mode_ui(ui, cx, &mut out);
         return out;
     }
-    let Some(doc) = &app.doc else { return out };
+    let Some(doc) = cx.doc else { return out };
     let ed = &doc.editor;
     let a = ed.doc();
     ui.horizontal(|ui| {
         ui.label("new boxes:");
         for c in &ed.colors {
-            let on = app.view.annotate.label == *c;
+            let on = cx.view.annotate.label == *c;
             if ui.selectable_label(on, egui::RichText::new(c).color(color_for(c))).clicked() {
-                app.view.annotate.label = c.clone();
+                out.send(ViewCommand::SetNewBoxLabel(c.clone()));
             }
         }
     });
@@ -61,40 +64,40 @@ pub fn annotation_panel_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCom
     ui.horizontal(|ui| {
         let l = ui.label("configuration");
         if ui.text_edit_singleline(&mut name).labelled_by(l.id).lost_focus() && name != a.configuration {
-            out.push(AppCommand::Annotate { edit: Edit::SetConfiguration(name.clone()), group: None });
+            out.send(DocumentCommand::Annotate { edit: Edit::SetConfiguration(name.clone()), group: None });
         }
     });
     ui.horizontal(|ui| {
         ui.label("class");
         for c in AmbiguityClass::ALL {
             if ui.selectable_label(a.ambiguity_class == c, c.key()).clicked() && a.ambiguity_class != c {
-                out.push(AppCommand::Annotate { edit: Edit::SetClass(c), group: None });
+                out.send(DocumentCommand::Annotate { edit: Edit::SetClass(c), group: None });
             }
         }
     });
     ui.label("boxes");
     for (i, o) in a.objects.iter().enumerate() {
         ui.horizontal(|ui| {
-            let sel = app.view.annotate.selected_box == Some(i);
+            let sel = cx.view.annotate.selected_box == Some(i);
             let b = &o.bbox;
             let text = format!("{} [{:.0}, {:.0}, {:.0}, {:.0})", o.color, b.x1, b.y1, b.x2, b.y2);
             if ui.selectable_label(sel, egui::RichText::new(text).color(color_for(&o.color))).clicked() {
-                out.push(AppCommand::SelectBox(Some(i)));
+                out.send(ViewCommand::SelectBox(Some(i)));
             }
             egui::ComboBox::from_id_salt(("box_colour", i)).selected_text(&o.color).width(70.0).show_ui(ui, |ui| {
                 for c in &ed.colors {
                     if ui.selectable_label(*c == o.color, c).clicked() && *c != o.color {
-                        out.push(AppCommand::Annotate { edit: Edit::SetColor { index: i, color: c.clone() }, group: None });
+                        out.send(DocumentCommand::Annotate { edit: Edit::SetColor { index: i, color: c.clone() }, group: None });
                     }
                 }
             });
             if ui.small_button("delete").clicked() {
-                out.push(AppCommand::Annotate { edit: Edit::RemoveBox { index: i }, group: None });
+                out.send(DocumentCommand::Annotate { edit: Edit::RemoveBox { index: i }, group: None });
             }
         });
     }
-    proposals_ui(ui, app, &mut out);
-    intervals_ui(ui, app, &mut out);
+    proposals_ui(ui, cx, &mut out);
+    intervals_ui(ui, cx, &mut out);
     ui.horizontal_wrapped(|ui| {
         for (label, p) in [
             ("save as…", PathPurpose::SaveAnnotationAs),
@@ -104,7 +107,7 @@ pub fn annotation_panel_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCom
             ("export JSON…", PathPurpose::ExportAnnotationJson),
         ] {
             if ui.small_button(label).clicked() {
-                out.push(AppCommand::ChoosePath(p));
+                out.send(JobCommand::ChoosePath(p));
             }
         }
     });
@@ -112,20 +115,27 @@ pub fn annotation_panel_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCom
 }
 
 /// The Skin mode: brush, size, what the labels taught, saving the model.
-fn skin_mode_ui(ui: &mut egui::Ui, app: &mut DeixisApp, out: &mut Vec<AppCommand>) {
+fn skin_mode_ui(ui: &mut egui::Ui, cx: &ViewerContext, out: &mut Commands) {
     use deixis::annotation::skin_labels::{Brush, BRUSH_RADIUS_PX};
-    let a = &mut app.view.annotate;
+    let a = &cx.view.annotate;
+    let (mut brush, mut radius) = (a.brush, a.brush_radius_px);
     ui.horizontal(|ui| {
         ui.label("brush");
-        ui.selectable_value(&mut a.brush, Brush::Skin, egui::RichText::new("skin").color(egui::Color32::from_rgb(80, 255, 120)));
-        ui.selectable_value(&mut a.brush, Brush::NotSkin, egui::RichText::new("not skin").color(egui::Color32::from_rgb(255, 80, 80)));
-        ui.selectable_value(&mut a.brush, Brush::Erase, "eraser");
+        ui.selectable_value(&mut brush, Brush::Skin, egui::RichText::new("skin").color(egui::Color32::from_rgb(80, 255, 120)));
+        ui.selectable_value(&mut brush, Brush::NotSkin, egui::RichText::new("not skin").color(egui::Color32::from_rgb(255, 80, 80)));
+        ui.selectable_value(&mut brush, Brush::Erase, "eraser");
     });
     ui.horizontal(|ui| {
-        let s = ui.add(egui::Slider::new(&mut a.brush_radius_px, BRUSH_RADIUS_PX.0..=BRUSH_RADIUS_PX.1).logarithmic(true).suffix(" px"));
+        let s = ui.add(egui::Slider::new(&mut radius, BRUSH_RADIUS_PX.0..=BRUSH_RADIUS_PX.1).logarithmic(true).suffix(" px"));
         s.on_hover_text("brush radius (Ctrl+wheel over the frame)");
     });
-    let Some(doc) = &app.doc else { return };
+    if brush != a.brush {
+        out.send(ViewCommand::SetBrush(brush));
+    }
+    if radius != a.brush_radius_px {
+        out.send(ViewCommand::SetBrushRadius(radius));
+    }
+    let Some(doc) = cx.doc else { return };
     let t = &doc.teach;
     let frames = t.labels.labelled_frames();
     ui.label(format!("labelled frames: {}", if frames.is_empty() { "none".into() } else { format!("{frames:?}") }));
@@ -139,22 +149,22 @@ fn skin_mode_ui(ui: &mut egui::Ui, app: &mut DeixisApp, out: &mut Vec<AppCommand
     }
     ui.horizontal(|ui| {
         if ui.add_enabled(t.labels.can_undo(), egui::Button::new("undo")).clicked() {
-            out.push(AppCommand::Undo);
+            out.send(DocumentCommand::Undo);
         }
         if ui.add_enabled(t.labels.can_redo(), egui::Button::new("redo")).clicked() {
-            out.push(AppCommand::Redo);
+            out.send(DocumentCommand::Redo);
         }
         let save = ui.add_enabled(t.taught.is_some(), egui::Button::new("save taught model"));
         if save.on_hover_text("writes <recording>.skin/model.json and names it in the annotation").clicked() {
-            out.push(AppCommand::SaveTaughtModel);
+            out.send(DocumentCommand::SaveTaughtModel);
         }
     });
     ui.weak(t.labels.dir.as_ref().map_or("labels are not saved for this recording".into(), |d| d.display().to_string()));
 }
 
 /// Objects the HSV detector found on this frame, to accept as boxes.
-fn proposals_ui(ui: &mut egui::Ui, app: &DeixisApp, out: &mut Vec<AppCommand>) {
-    let Some(doc) = &app.doc else { return };
+fn proposals_ui(ui: &mut egui::Ui, cx: &ViewerContext, out: &mut Commands) {
+    let Some(doc) = cx.doc else { return };
     let Some(shown) = &doc.shown else { return };
     let a = doc.annotation();
     let found = &shown.analysis.objects;
@@ -172,14 +182,14 @@ fn proposals_ui(ui: &mut egui::Ui, app: &DeixisApp, out: &mut Vec<AppCommand>) {
                     Some(index) => Edit::SetBox { index, bbox: d.bbox },
                     None => Edit::AddBox { color: d.color.clone(), bbox: d.bbox },
                 };
-                out.push(AppCommand::Annotate { edit, group: None });
+                out.send(DocumentCommand::Annotate { edit, group: None });
             }
         }
     });
 }
 
-fn intervals_ui(ui: &mut egui::Ui, app: &DeixisApp, out: &mut Vec<AppCommand>) {
-    let Some(doc) = &app.doc else { return };
+fn intervals_ui(ui: &mut egui::Ui, cx: &ViewerContext, out: &mut Commands) {
+    let Some(doc) = cx.doc else { return };
     let a = doc.annotation();
     ui.label("pointing intervals ([ first, ] last: the selected box at this frame)");
     let last_frame = doc.frames().saturating_sub(1);
@@ -191,13 +201,13 @@ fn intervals_ui(ui: &mut egui::Ui, app: &DeixisApp, out: &mut Vec<AppCommand>) {
             ui.label("–");
             let l = ui.add(egui::DragValue::new(&mut last).range(0..=last_frame)).changed();
             if f || l {
-                out.push(AppCommand::Annotate { edit: Edit::SetInterval { index: i, first, last }, group: None });
+                out.send(DocumentCommand::Annotate { edit: Edit::SetInterval { index: i, first, last }, group: None });
             }
             if ui.small_button("go").clicked() {
-                out.push(AppCommand::GoTo(iv.first));
+                out.send(DocumentCommand::GoTo(iv.first));
             }
             if ui.small_button("delete").clicked() {
-                out.push(AppCommand::Annotate { edit: Edit::RemoveInterval { index: i }, group: None });
+                out.send(DocumentCommand::Annotate { edit: Edit::RemoveInterval { index: i }, group: None });
             }
         });
     }

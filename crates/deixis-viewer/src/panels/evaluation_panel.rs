@@ -3,9 +3,9 @@
 //! and the GWR side by side, a click on a cell lists its frames (a click on
 //! a frame goes there), and export as Markdown, CSV or JSON.
 
-use crate::command::{AppCommand, PathPurpose};
+use crate::command::{Commands, DocumentCommand, JobCommand, PathPurpose, ViewCommand};
+use crate::context::ViewerContext;
 use crate::state::evaluation_window::Cell;
-use crate::DeixisApp;
 use deixis::eval::array::CLASSES;
 use deixis::eval::metrics::{MeanStd, Outcome};
 use deixis::eval::Method;
@@ -25,49 +25,52 @@ fn mean_std(m: &MeanStd) -> String {
     }
 }
 
-pub fn evaluation_panel_ui(ctx: &egui::Context, app: &mut DeixisApp) -> Vec<AppCommand> {
-    let mut out = Vec::new();
-    let mut open = app.evaluation.open;
+pub fn evaluation_panel_ui(ctx: &egui::Context, cx: &ViewerContext) -> Commands {
+    let mut out = Commands::default();
+    let mut open = cx.evaluation.open;
     egui::Window::new("Evaluation").open(&mut open).default_size([760.0, 560.0]).show(ctx, |ui| {
-        let n = app.evaluation_entries().count();
-        ui.label(match &app.dataset {
+        let n = cx.evaluation_entries().count();
+        ui.label(match cx.dataset {
             Some(d) => format!("dataset {} · {n} recordings", d.path.display()),
             None => "open a dataset (a folder of annotated recordings) to evaluate".into(),
         });
-        settings_ui(ui, app, n, &mut out);
-        if let Some(job) = &app.evaluation.job {
+        settings_ui(ui, cx, n, &mut out);
+        if let Some(job) = &cx.evaluation.job {
             let (done, total) = job.progress();
             ui.add(
                 egui::ProgressBar::new(done as f32 / total.max(1) as f32).text(format!("features {done}/{} frames, then the grid", total)),
             );
         }
-        ui.label(&app.evaluation.status);
-        tables_ui(ui, app, &mut out);
-        frames_ui(ui, app, &mut out);
+        ui.label(&cx.evaluation.status);
+        tables_ui(ui, cx, &mut out);
+        frames_ui(ui, cx, &mut out);
     });
-    app.evaluation.open = open;
+    if open != cx.evaluation.open {
+        out.send(ViewCommand::ShowEvaluation(open));
+    }
     out
 }
 
-fn settings_ui(ui: &mut egui::Ui, app: &mut DeixisApp, n: usize, out: &mut Vec<AppCommand>) {
-    let e = &mut app.evaluation;
+fn settings_ui(ui: &mut egui::Ui, cx: &ViewerContext, n: usize, out: &mut Commands) {
+    let e = cx.evaluation;
+    let mut setup = e.setup.clone();
     ui.horizontal(|ui| {
         for (m, name) in [(Method::Array, "array"), (Method::Gwr, "GWR"), (Method::Both, "both")] {
-            ui.radio_value(&mut e.method, m, name);
+            ui.radio_value(&mut setup.method, m, name);
         }
-        ui.add(egui::DragValue::new(&mut e.folds).range(2..=10).prefix("folds "));
+        ui.add(egui::DragValue::new(&mut setup.folds).range(2..=10).prefix("folds "));
     });
     ui.horizontal(|ui| {
         let l = ui.label("a_T");
-        ui.add(egui::TextEdit::singleline(&mut e.thresholds).desired_width(120.0)).labelled_by(l.id);
+        ui.add(egui::TextEdit::singleline(&mut setup.thresholds).desired_width(120.0)).labelled_by(l.id);
         let l = ui.label("epochs");
-        ui.add(egui::TextEdit::singleline(&mut e.epochs).desired_width(90.0)).labelled_by(l.id);
+        ui.add(egui::TextEdit::singleline(&mut setup.epochs).desired_width(90.0)).labelled_by(l.id);
         if e.running() {
             if ui.button("cancel").clicked() {
-                out.push(AppCommand::CancelEvaluation);
+                out.send(JobCommand::CancelEvaluation);
             }
         } else if ui.add_enabled(n > 0, egui::Button::new("run the evaluation")).clicked() {
-            out.push(AppCommand::StartEvaluation);
+            out.send(JobCommand::StartEvaluation);
         }
         if e.result.is_some() {
             for (label, p) in [
@@ -76,26 +79,34 @@ fn settings_ui(ui: &mut egui::Ui, app: &mut DeixisApp, n: usize, out: &mut Vec<A
                 ("JSON…", PathPurpose::ExportEvalJson),
             ] {
                 if ui.small_button(label).clicked() {
-                    out.push(AppCommand::ChoosePath(p));
+                    out.send(JobCommand::ChoosePath(p));
                 }
             }
         }
     });
+    if setup != e.setup {
+        out.send(ViewCommand::SetEvaluationSetup(setup));
+    }
 }
 
-fn tables_ui(ui: &mut egui::Ui, app: &mut DeixisApp, out: &mut Vec<AppCommand>) {
-    let Some((report, _)) = &app.evaluation.result else { return };
+fn tables_ui(ui: &mut egui::Ui, cx: &ViewerContext, out: &mut Commands) {
+    let Some((report, _)) = &cx.evaluation.result else { return };
     let cells = report.gwr.as_deref().unwrap_or_default();
     if !cells.is_empty() {
         let current =
-            cells.get(app.evaluation.gwr_cell).map_or(String::new(), |c| format!("a_T {:.2}, {} epochs", c.insertion_threshold, c.epochs));
+            cells.get(cx.evaluation.gwr_cell).map_or(String::new(), |c| format!("a_T {:.2}, {} epochs", c.insertion_threshold, c.epochs));
         egui::ComboBox::from_label("GWR cell").selected_text(current).show_ui(ui, |ui| {
             for (i, c) in cells.iter().enumerate() {
-                ui.selectable_value(&mut app.evaluation.gwr_cell, i, format!("a_T {:.2}, {} epochs", c.insertion_threshold, c.epochs));
+                if ui
+                    .selectable_label(cx.evaluation.gwr_cell == i, format!("a_T {:.2}, {} epochs", c.insertion_threshold, c.epochs))
+                    .clicked()
+                {
+                    out.send(ViewCommand::SelectGwrCell(i));
+                }
             }
         });
     }
-    let cell = cells.get(app.evaluation.gwr_cell);
+    let cell = cells.get(cx.evaluation.gwr_cell);
     egui::Grid::new("eval_table").striped(true).num_columns(12).show(ui, |ui| {
         for h in ["class", "array TP", "FP", "FN", "miss", "P %", "R %", "F1 %", "GWR P %", "R %", "F1 %", "GWR frames (viewer model)"] {
             ui.strong(h);
@@ -107,7 +118,7 @@ fn tables_ui(ui: &mut egui::Ui, app: &mut DeixisApp, out: &mut Vec<AppCommand>) 
                 Some((c, s)) => {
                     for ((o, _), v) in OUTCOMES.iter().zip([c.tp, c.fp, c.fn_, c.miss]) {
                         if ui.button(v.to_string()).on_hover_text("list these frames").clicked() {
-                            out.push(AppCommand::SelectEvalCell(Cell { gwr: false, class: class.into(), outcome: *o }));
+                            out.send(ViewCommand::SelectEvalCell(Cell { gwr: false, class: class.into(), outcome: *o }));
                         }
                     }
                     for v in [s.precision, s.recall, s.f1] {
@@ -128,8 +139,8 @@ fn tables_ui(ui: &mut egui::Ui, app: &mut DeixisApp, out: &mut Vec<AppCommand>) 
             }
             ui.horizontal(|ui| {
                 for (o, name) in OUTCOMES {
-                    if ui.add_enabled(app.gwr.is_some(), egui::Button::new(name).small()).clicked() {
-                        out.push(AppCommand::SelectEvalCell(Cell { gwr: true, class: class.into(), outcome: o }));
+                    if ui.add_enabled(cx.gwr.is_some(), egui::Button::new(name).small()).clicked() {
+                        out.send(ViewCommand::SelectEvalCell(Cell { gwr: true, class: class.into(), outcome: o }));
                     }
                 }
             });
@@ -141,8 +152,8 @@ fn tables_ui(ui: &mut egui::Ui, app: &mut DeixisApp, out: &mut Vec<AppCommand>) 
     }
 }
 
-fn frames_ui(ui: &mut egui::Ui, app: &DeixisApp, out: &mut Vec<AppCommand>) {
-    let e = &app.evaluation;
+fn frames_ui(ui: &mut egui::Ui, cx: &ViewerContext, out: &mut Commands) {
+    let e = &cx.evaluation;
     let (Some(cell), Some((_, recs))) = (&e.cell, &e.result) else { return };
     let who = if cell.gwr { "GWR (viewer model)" } else { "array" };
     ui.separator();
@@ -152,7 +163,7 @@ fn frames_ui(ui: &mut egui::Ui, app: &DeixisApp, out: &mut Vec<AppCommand>) {
             for f in e.frames.iter().take(2000) {
                 let name = recs.get(f.recording).map_or("?", |r| r.name.as_str());
                 if ui.small_button(format!("{name} #{}", f.frame)).clicked() {
-                    out.push(AppCommand::OpenEntryAt { entry: f.recording, frame: f.frame });
+                    out.send(DocumentCommand::OpenEntryAt { entry: f.recording, frame: f.frame });
                 }
             }
         });

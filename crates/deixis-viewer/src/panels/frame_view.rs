@@ -4,20 +4,22 @@
 
 use egui::{Color32, Pos2, Rect, Sense, Shape, Stroke, StrokeKind, Vec2};
 
-use crate::command::AppCommand;
+use crate::command::{Commands, SettingsCommand, ViewCommand};
+use crate::context::ViewerContext;
 use crate::overlays::layers::{Layer, LayerSettings};
 use crate::overlays::primitives::{ground_truth, Overlay, Primitive};
 use crate::overlays::textures::FrameTextures;
 use crate::overlays::topology::{topology_overlay, Topology};
 use crate::state::view::ViewTransform;
-use crate::DeixisApp;
 
-pub fn frame_view_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand> {
-    let mut out = Vec::new();
+pub fn frame_view_ui(ui: &mut egui::Ui, cx: &ViewerContext) -> Commands {
+    let mut out = Commands::default();
     let view = ui.available_rect_before_wrap();
     let response = ui.allocate_rect(view, Sense::click_and_drag());
-    app.view.last_view_on_screen = Some(view);
-    let (Some(doc), Some(textures)) = (&app.doc, &app.textures) else {
+    let (Some(doc), Some(textures)) = (cx.doc, cx.textures.frame) else {
+        if cx.view.last_view_on_screen != Some(view) {
+            out.send(ViewCommand::FrameViewShown { rect: view, hover_in_image: None, hovered_node: None });
+        }
         ui.painter().text(
             view.center(),
             egui::Align2::CENTER_CENTER,
@@ -29,21 +31,20 @@ pub fn frame_view_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand> 
     };
     let Some(shown) = &doc.shown else { return out };
     let size_px = Vec2::new(shown.analysis.width as f32, shown.analysis.height as f32);
-    let t = &mut app.view.transform;
+    // The view is moved on a copy and drawn with it; the root gets the copy.
+    let mut t = cx.view.transform;
     if t.keep_fitted {
         t.fit(view, size_px);
     }
-    let picking = app.view.eyedropper;
-    let annotating = app.view.annotate.on && picking.is_none();
+    let picking = cx.view.eyedropper;
+    let annotating = cx.view.annotate.on && picking.is_none();
     // Zoom about the cursor (wheel or pinch), pan with a drag; in Skin mode
     // Ctrl+wheel sizes the brush instead.
     if let Some(cursor) = response.hover_pos() {
         let (scroll, zoom, ctrl) = ui.input(|i| (i.smooth_scroll_delta.y, i.zoom_delta(), i.modifiers.ctrl));
         let factor = zoom * (scroll / 200.0).exp();
-        if factor != 1.0 && annotating && app.view.annotate.skin_mode && ctrl {
-            let (lo, hi) = deixis::annotation::skin_labels::BRUSH_RADIUS_PX;
-            let r = &mut app.view.annotate.brush_radius_px;
-            *r = (*r * factor as f64).clamp(lo, hi);
+        if factor != 1.0 && annotating && cx.view.annotate.skin_mode && ctrl {
+            out.send(ViewCommand::SetBrushRadius(cx.view.annotate.brush_radius_px * factor as f64));
         } else if factor != 1.0 {
             t.zoom_about(view, cursor, factor);
         }
@@ -56,85 +57,57 @@ pub fn frame_view_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand> 
     if response.double_clicked() && !annotating {
         t.keep_fitted = true;
     }
-    let t = *t;
-    app.view.hover_in_image = response
+    if t != cx.view.transform {
+        out.send(ViewCommand::SetTransform(t));
+    }
+    let hover_in_image = response
         .hover_pos()
         .map(|p| t.image_from_screen(view, p))
         .filter(|p| p.x >= 0.0 && p.y >= 0.0 && p.x < size_px.x && p.y < size_px.y);
     let painter = ui.painter_at(view);
     painter.rect_filled(view, 0.0, Color32::from_gray(24));
-    let layers = &app.settings.layers;
+    let layers = &cx.settings.layers;
     let image_rect = t.image_rect_on_screen(view, size_px);
     draw_textures(&painter, textures, layers, image_rect);
     let labels_alpha = layers.effective_opacity(Layer::SkinLabels);
-    if labels_alpha > 0.0 {
-        if let Some(tex) = labels_texture(&mut app.labels_texture, ui.ctx(), doc, shown.frame) {
-            let uv = Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0));
-            painter.image(tex.id(), image_rect, uv, Color32::WHITE.gamma_multiply(labels_alpha));
-        }
+    if let Some(tex) = cx.textures.labels.filter(|_| labels_alpha > 0.0 && doc.teach.labels.frame(shown.frame).is_some()) {
+        let uv = Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0));
+        painter.image(tex.id(), image_rect, uv, Color32::WHITE.gamma_multiply(labels_alpha));
     }
-    let layers = &app.settings.layers;
     let gt = ground_truth(doc.annotation(), shown.frame);
-    let (topo, hovered_node) = topology_ui(app, t, layers.effective_opacity(Layer::GwrTopology) > 0.0);
+    let (topo, hovered_node) = topology_ui(cx, t, hover_in_image, layers.effective_opacity(Layer::GwrTopology) > 0.0);
     draw_overlay(&painter, &[&shown.overlay, &gt, &topo], layers, |p| t.screen_from_image(view, p));
-    app.view.hovered_node = hovered_node;
+    let v = cx.view;
+    if (v.last_view_on_screen, v.hover_in_image, v.hovered_node) != (Some(view), hover_in_image, hovered_node) {
+        out.send(ViewCommand::FrameViewShown { rect: view, hover_in_image, hovered_node });
+    }
     if let Some(color) = picking {
-        out.extend(eyedropper_ui(ui, &response, &painter, app, color, view, t));
-    } else if annotating && app.view.annotate.skin_mode {
-        out.extend(crate::panels::skin_paint_view::skin_paint_view_ui(ui, &response, &painter, app, view, t));
+        out.extend(eyedropper_ui(ui, &response, &painter, cx, color, view, t));
+    } else if annotating && cx.view.annotate.skin_mode {
+        out.extend(crate::panels::skin_paint_view::skin_paint_view_ui(ui, &response, &painter, cx, view, t));
     } else if annotating {
-        out.extend(crate::panels::annotate_view::annotate_view_ui(ui, &response, &painter, app, view, t));
+        out.extend(crate::panels::annotate_view::annotate_view_ui(ui, &response, &painter, cx, view, t));
     }
     out
 }
 
-/// The painted labels of `frame` as a texture (skin green, not skin red),
-/// rebuilt only when the labels changed; `None` when the frame has none.
-fn labels_texture<'a>(
-    cache: &'a mut Option<(usize, u64, egui::TextureHandle)>,
-    ctx: &egui::Context,
-    doc: &crate::state::document::Document,
-    frame: usize,
-) -> Option<&'a egui::TextureHandle> {
-    let version = doc.teach.version;
-    let mask = doc.teach.labels.frame(frame)?;
-    if !cache.as_ref().is_some_and(|(f, v, _)| *f == frame && *v == version) {
-        let (w, h) = mask.dimensions();
-        let pixels = mask
-            .as_raw()
-            .iter()
-            .map(|&v| match v {
-                v if v >= deixis::vision::skin_train::MASK_SKIN_MIN => Color32::from_rgba_unmultiplied(60, 255, 100, 200),
-                v if v <= deixis::vision::skin_train::MASK_NON_SKIN_MAX => Color32::from_rgba_unmultiplied(255, 60, 60, 200),
-                _ => Color32::TRANSPARENT,
-            })
-            .collect();
-        let image = egui::ColorImage { size: [w as usize, h as usize], source_size: egui::Vec2::new(w as f32, h as f32), pixels };
-        *cache = Some((frame, version, ctx.load_texture("skin-labels", image, egui::TextureOptions::NEAREST)));
-    }
-    cache.as_ref().map(|(_, _, t)| t)
-}
-
 /// The GWR topology to draw: the network being trained, else the viewer's
 /// model (then with this frame's BMU and union); the hovered node is kept.
-fn topology_ui(app: &DeixisApp, t: ViewTransform, visible: bool) -> (Overlay, Option<usize>) {
-    let live = app.training.live.as_ref().filter(|_| app.training.running());
-    let (network, normalization, frame_size, verdict) = match (live, &app.gwr) {
+fn topology_ui(cx: &ViewerContext, t: ViewTransform, hover_in_image: Option<Pos2>, visible: bool) -> (Overlay, Option<usize>) {
+    let live = cx.training.live.as_ref().filter(|_| cx.training.running());
+    let (network, normalization, frame_size, verdict) = match (live, cx.gwr) {
         (Some((n, f, s)), _) => (n, f, *s, None),
-        (None, Some(m)) => (
-            &m.network,
-            &m.normalization,
-            m.frame_size,
-            app.doc.as_ref().and_then(|d| d.shown.as_ref()).and_then(|s| s.analysis.gwr.as_ref()),
-        ),
+        (None, Some(m)) => {
+            (&m.network, &m.normalization, m.frame_size, cx.doc.and_then(|d| d.shown.as_ref()).and_then(|s| s.analysis.gwr.as_ref()))
+        }
         (None, None) => return (Overlay::default(), None),
     };
     if !visible {
         return (Overlay::default(), None);
     }
     let topo = Topology { network, normalization, frame_size };
-    let hovered = app.view.hover_in_image.and_then(|p| topo.node_at(p, 6.0 / t.screen_per_image_px));
-    (topology_overlay(&topo, verdict, app.view.node_colour, hovered), hovered)
+    let hovered = hover_in_image.and_then(|p| topo.node_at(p, 6.0 / t.screen_per_image_px));
+    (topology_overlay(&topo, verdict, cx.view.node_colour, hovered), hovered)
 }
 
 fn draw_textures(painter: &egui::Painter, tex: &FrameTextures, layers: &LayerSettings, image_rect: Rect) {
@@ -196,24 +169,26 @@ fn eyedropper_ui(
     ui: &egui::Ui,
     response: &egui::Response,
     painter: &egui::Painter,
-    app: &mut DeixisApp,
+    cx: &ViewerContext,
     color: usize,
     view: Rect,
     t: ViewTransform,
-) -> Vec<AppCommand> {
-    let mut out = Vec::new();
+) -> Commands {
+    let mut out = Commands::default();
+    let mut start = cx.view.pick_start_in_image;
     if response.drag_started() {
-        app.view.pick_start_in_image = ui.input(|i| i.pointer.press_origin()).map(|p| t.image_from_screen(view, p));
+        start = ui.input(|i| i.pointer.press_origin()).map(|p| t.image_from_screen(view, p));
+        out.send(ViewCommand::SetPickStart(start));
     }
     let current = ui.input(|i| i.pointer.interact_pos()).map(|p| t.image_from_screen(view, p));
-    if let (Some(a), Some(b)) = (app.view.pick_start_in_image, current) {
+    if let (Some(a), Some(b)) = (start, current) {
         let r = Rect::from_two_pos(t.screen_from_image(view, a), t.screen_from_image(view, b));
         painter.rect_stroke(r, 0.0, Stroke::new(1.5, Color32::WHITE), StrokeKind::Outside);
         if response.drag_stopped() {
-            app.view.pick_start_in_image = None;
+            out.send(ViewCommand::SetPickStart(None));
             let q = Rect::from_two_pos(a, b);
             let c = |v: f32| v.max(0.0).round() as u32;
-            out.push(AppCommand::PickRanges {
+            out.send(SettingsCommand::PickRanges {
                 color,
                 rect_in_image: [c(q.min.x), c(q.min.y), c(q.max.x).max(c(q.min.x) + 1), c(q.max.y).max(c(q.min.y) + 1)],
             });

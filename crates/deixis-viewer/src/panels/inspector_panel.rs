@@ -4,22 +4,16 @@
 
 use egui::{Color32, Pos2, Rect, Stroke, Vec2};
 
-use crate::overlays::textures::ChromaPlaneTexture;
+use crate::context::ViewerContext;
 use crate::panels::pixel::{readout, PixelReadout};
-use crate::DeixisApp;
 use deixis::pipeline::FrameAnalysis;
 
-pub fn inspector_panel_ui(ui: &mut egui::Ui, app: &mut DeixisApp) {
+pub fn inspector_panel_ui(ui: &mut egui::Ui, cx: &ViewerContext) {
     ui.heading("Pixel");
-    let theta = app.settings.params.skin.theta;
-    // The model in use: taught from painted labels, else the loaded one.
-    let taught = app.doc.as_ref().and_then(|d| d.teach.taught.as_ref().map(|m| (m, d.teach.taught_id)));
-    let (model, model_id) = match taught {
-        Some((m, k)) => (m, (app.skin_id << 32) + k + 1),
-        None => (&app.skin, app.skin_id << 32),
-    };
-    let shown = app.doc.as_ref().and_then(|d| d.shown.as_ref());
-    let pixel = shown.zip(app.view.hover_in_image).and_then(|(s, p)| {
+    let theta = cx.settings.params.skin.theta;
+    let (model, _, taught) = cx.skin_in_use();
+    let shown = cx.doc.and_then(|d| d.shown.as_ref());
+    let pixel = shown.zip(cx.view.hover_in_image).and_then(|(s, p)| {
         if p.x < 0.0 || p.y < 0.0 {
             return None;
         }
@@ -31,13 +25,14 @@ pub fn inspector_panel_ui(ui: &mut egui::Ui, app: &mut DeixisApp) {
             ui.weak("Hover over the frame.");
         }
     }
-    let which = if taught.is_some() { "Taught skin model" } else { "Skin model" };
+    let which = if taught { "Taught skin model" } else { "Skin model" };
     ui.label(format!("{which}, Cb → / Cr ↑, Θ = {theta:.2} (yellow boundary)"));
-    let texture = ChromaPlaneTexture::get(&mut app.chroma_plane, ui.ctx(), model, model_id, theta);
     let side = ui.available_width().min(256.0);
     let (rect, _) = ui.allocate_exact_size(Vec2::splat(side), egui::Sense::hover());
-    ui.painter().image(texture.id(), rect, Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)), Color32::WHITE);
-    painted_points_ui(ui, app, rect, side);
+    if let Some(texture) = cx.textures.chroma_plane {
+        ui.painter().image(texture.id(), rect, Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)), Color32::WHITE);
+    }
+    painted_points_ui(ui, cx, rect, side);
     if let Some(r) = &pixel {
         let at = rect.min + Vec2::new(r.corrected_cb as f32 + 0.5, 255.5 - r.corrected_cr as f32) * (side / 256.0);
         let s = Stroke::new(1.5, Color32::from_rgb(0, 255, 255));
@@ -46,46 +41,29 @@ pub fn inspector_panel_ui(ui: &mut egui::Ui, app: &mut DeixisApp) {
     }
     ui.separator();
     ui.heading("Frame");
-    if let Some(s) = app.doc.as_ref().and_then(|d| d.shown.as_ref()) {
-        analysis_ui(ui, &s.analysis, app.show_timings);
+    if let Some(s) = shown {
+        analysis_ui(ui, &s.analysis, cx.show_timings);
     }
 }
 
 /// Painted labels of the frame shown on the Cb/Cr plane: skin green, not
-/// skin red (at most ~3000 points, evenly sampled). Their chroma is computed
-/// when the frame, its labels or its gains change, not on every repaint.
-fn painted_points_ui(ui: &egui::Ui, app: &mut DeixisApp, rect: Rect, side: f32) {
-    let Some(doc) = &app.doc else { return };
-    let Some(shown) = &doc.shown else { return };
-    let Some(mask) = doc.teach.labels.frame(shown.frame) else { return };
-    let key = (shown.frame, doc.teach.version, shown.analysis.chroma_gains.rgb.map(f32::to_bits));
-    if app.painted_points.as_ref().map(|(k, _)| *k) != Some(key) {
-        app.painted_points = Some((key, painted_chroma(mask, &shown.image, shown.analysis.chroma_gains)));
+/// skin red (at most ~3000 points, evenly sampled; the root computes them
+/// when the frame, its labels or its gains change).
+fn painted_points_ui(ui: &egui::Ui, cx: &ViewerContext, rect: Rect, side: f32) {
+    let shown = cx.doc.and_then(|d| d.shown.as_ref().map(|s| (d, s)));
+    let Some((doc, shown)) = shown else { return };
+    if doc.teach.labels.frame(shown.frame).is_none() {
+        return;
     }
-    for &(cb, cr, skin) in app.painted_points.as_ref().map_or(&[][..], |(_, p)| p.as_slice()) {
+    let Some((key, points)) = cx.textures.painted_points else { return };
+    if key.0 != shown.frame {
+        return;
+    }
+    for &(cb, cr, skin) in points {
         let at = rect.min + Vec2::new(cb as f32 + 0.5, 255.5 - cr as f32) * (side / 256.0);
         let c = if skin { Color32::from_rgb(60, 255, 100) } else { Color32::from_rgb(255, 60, 60) };
         ui.painter().circle_filled(at, 1.2, c);
     }
-}
-
-/// (Cb, Cr, skin?) of up to ~3000 labelled pixels of `mask` on `image`.
-fn painted_chroma(mask: &image::GrayImage, image: &image::RgbImage, gains: deixis::vision::skin::ChromaGains) -> Vec<(u8, u8, bool)> {
-    use deixis::vision::skin_train::{MASK_NON_SKIN_MAX, MASK_SKIN_MIN};
-    let t = deixis::vision::skin::ChromaTransform::new(gains);
-    let labelled = |v: u8| v >= MASK_SKIN_MIN || v <= MASK_NON_SKIN_MAX;
-    let step = (mask.as_raw().iter().filter(|&&v| labelled(v)).count() / 3000).max(1);
-    let img = image.as_raw();
-    mask.as_raw()
-        .iter()
-        .enumerate()
-        .filter(|(_, &v)| labelled(v))
-        .step_by(step)
-        .map(|(i, &v)| {
-            let (cb, cr) = t.chroma(img[3 * i], img[3 * i + 1], img[3 * i + 2]);
-            (cb, cr, v >= MASK_SKIN_MIN)
-        })
-        .collect()
 }
 
 fn readout_ui(ui: &mut egui::Ui, r: &PixelReadout) {

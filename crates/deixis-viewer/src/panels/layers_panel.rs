@@ -1,9 +1,26 @@
 //! The layers panel: visibility, opacity and solo per layer, in drawing order.
 
+use crate::command::{Commands, SettingsCommand, ViewCommand};
+use crate::context::ViewerContext;
 use crate::overlays::layers::{Layer, LayerSettings};
 use crate::overlays::topology::NodeColour;
 
-pub fn layers_panel_ui(ui: &mut egui::Ui, layers: &mut LayerSettings, node_colour: &mut NodeColour) {
+/// Edits a copy of the layer settings and the node colouring; sends them
+/// when they changed.
+pub fn layers_panel_ui(ui: &mut egui::Ui, cx: &ViewerContext) -> Commands {
+    let mut out = Commands::default();
+    let (mut layers, mut node_colour) = (cx.settings.layers.clone(), cx.view.node_colour);
+    layers_ui(ui, &mut layers, &mut node_colour);
+    if layers != cx.settings.layers {
+        out.send(SettingsCommand::SetLayers(layers));
+    }
+    if node_colour != cx.view.node_colour {
+        out.send(ViewCommand::SetNodeColour(node_colour));
+    }
+    out
+}
+
+fn layers_ui(ui: &mut egui::Ui, layers: &mut LayerSettings, node_colour: &mut NodeColour) {
     ui.heading("Layers");
     if let Some(s) = layers.solo {
         ui.horizontal(|ui| {

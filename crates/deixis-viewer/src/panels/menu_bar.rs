@@ -3,96 +3,101 @@
 
 use std::path::PathBuf;
 
-use crate::command::{AppCommand, PathPurpose};
+use crate::command::{AppCommand, Commands, DocumentCommand, JobCommand, PathPurpose, SettingsCommand, ViewCommand};
+use crate::context::ViewerContext;
 use crate::state::settings::PlayMode;
-use crate::DeixisApp;
 
-pub fn menu_bar_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand> {
-    let mut out = Vec::new();
+pub fn menu_bar_ui(ui: &mut egui::Ui, cx: &ViewerContext) -> Commands {
+    let mut out = Commands::default();
     egui::MenuBar::new().ui(ui, |ui| {
-        ui.menu_button("File", |ui| file_menu_ui(ui, app, &mut out));
+        ui.menu_button("File", |ui| file_menu_ui(ui, cx, &mut out));
         ui.menu_button("View", |ui| {
             if ui.button("Fit to window (F)").clicked() {
-                out.push(AppCommand::FitView);
+                out.send(ViewCommand::FitView);
             }
             if ui.button("One image pixel per point (Z)").clicked() {
-                out.push(AppCommand::OneToOne);
+                out.send(ViewCommand::OneToOne);
             }
             ui.separator();
             if ui.button("Train a GWR…").clicked() {
-                out.push(AppCommand::ToggleTraining);
+                out.send(ViewCommand::ToggleTraining);
                 ui.close();
             }
             if ui.button("Evaluation…").clicked() {
-                out.push(AppCommand::ToggleEvaluation);
+                out.send(ViewCommand::ToggleEvaluation);
                 ui.close();
             }
             ui.separator();
-            ui.radio_value(&mut app.settings.play_mode, PlayMode::EveryFrame, "Play every frame");
-            ui.radio_value(&mut app.settings.play_mode, PlayMode::RealTime, "Play in real time");
+            let mut mode = cx.settings.play_mode;
+            ui.radio_value(&mut mode, PlayMode::EveryFrame, "Play every frame");
+            ui.radio_value(&mut mode, PlayMode::RealTime, "Play in real time");
+            if mode != cx.settings.play_mode {
+                out.send(SettingsCommand::SetPlayMode(mode));
+            }
         });
         ui.separator();
-        let title = app.doc.as_ref().map_or("no recording".to_string(), |d| d.title.clone());
+        let title = cx.doc.map_or("no recording".to_string(), |d| d.title.clone());
         ui.label(title);
-        if let Some(g) = &app.gwr {
+        if let Some(g) = cx.gwr {
             ui.weak(format!("· GWR {} nodes", g.network.len()));
         }
     });
-    if let Some((purpose, text)) = &mut app.path_prompt {
-        let mut keep = true;
+    if let Some((purpose, typed)) = &cx.view.path_prompt {
+        let mut text = typed.clone();
         egui::Frame::new().inner_margin(4.0).show(ui, |ui| {
             ui.horizontal(|ui| {
                 let label = ui.label(format!("{}:", purpose.title()));
-                let field = ui.add(egui::TextEdit::singleline(text).desired_width(420.0).hint_text("/path/to/file")).labelled_by(label.id);
+                let field =
+                    ui.add(egui::TextEdit::singleline(&mut text).desired_width(420.0).hint_text("/path/to/file")).labelled_by(label.id);
                 let enter = field.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
                 if (ui.button("OK").clicked() || enter) && !text.trim().is_empty() {
-                    out.push(AppCommand::UsePath(*purpose, PathBuf::from(text.trim())));
+                    out.send(JobCommand::UsePath(*purpose, PathBuf::from(text.trim())));
                 }
                 if ui.button("Cancel").clicked() {
-                    keep = false;
+                    out.send(ViewCommand::ClosePathPrompt);
                 }
             });
         });
-        if !keep {
-            app.path_prompt = None;
+        if text != *typed {
+            out.send(ViewCommand::SetPathText(text));
         }
     }
     out
 }
 
-fn file_menu_ui(ui: &mut egui::Ui, app: &DeixisApp, out: &mut Vec<AppCommand>) {
+fn file_menu_ui(ui: &mut egui::Ui, cx: &ViewerContext, out: &mut Commands) {
     let mut item = |ui: &mut egui::Ui, label: &str, c: AppCommand| {
         if ui.button(label).clicked() {
-            out.push(c);
+            out.send(c);
             ui.close();
         }
     };
-    item(ui, "Open… (Ctrl+O)", AppCommand::ChoosePath(PathPurpose::Open));
-    item(ui, "Open path…", AppCommand::TypePath(PathPurpose::Open));
-    item(ui, "Open the built-in sample", AppCommand::OpenSample);
+    item(ui, "Open… (Ctrl+O)", JobCommand::ChoosePath(PathPurpose::Open).into());
+    item(ui, "Open path…", ViewCommand::TypePath(PathPurpose::Open).into());
+    item(ui, "Open the built-in sample", DocumentCommand::OpenSample.into());
     ui.menu_button("Recent", |ui| {
-        if app.settings.recent.is_empty() {
+        if cx.settings.recent.is_empty() {
             ui.weak("nothing yet");
         }
-        for p in &app.settings.recent {
-            item(ui, &p.display().to_string(), AppCommand::UsePath(PathPurpose::Open, p.clone()));
+        for p in &cx.settings.recent {
+            item(ui, &p.display().to_string(), JobCommand::UsePath(PathPurpose::Open, p.clone()).into());
         }
     });
     ui.separator();
-    item(ui, "Load parameters…", AppCommand::ChoosePath(PathPurpose::LoadParams));
-    item(ui, "Save parameters as…", AppCommand::ChoosePath(PathPurpose::SaveParams));
-    item(ui, "Reset parameters to the paper's", AppCommand::ResetParams);
+    item(ui, "Load parameters…", JobCommand::ChoosePath(PathPurpose::LoadParams).into());
+    item(ui, "Save parameters as…", JobCommand::ChoosePath(PathPurpose::SaveParams).into());
+    item(ui, "Reset parameters to the paper's", SettingsCommand::ResetParams.into());
     ui.separator();
-    item(ui, "Load skin model…", AppCommand::ChoosePath(PathPurpose::LoadSkin));
-    item(ui, "Use the built-in skin model", AppCommand::BuiltinSkin);
-    item(ui, "Load GWR model…", AppCommand::ChoosePath(PathPurpose::LoadGwr));
-    if app.gwr.is_some() {
-        item(ui, "Unload the GWR model", AppCommand::UnloadGwr);
+    item(ui, "Load skin model…", JobCommand::ChoosePath(PathPurpose::LoadSkin).into());
+    item(ui, "Use the built-in skin model", SettingsCommand::BuiltinSkin.into());
+    item(ui, "Load GWR model…", JobCommand::ChoosePath(PathPurpose::LoadGwr).into());
+    if cx.gwr.is_some() {
+        item(ui, "Unload the GWR model", SettingsCommand::UnloadGwr.into());
     }
     ui.separator();
     ui.menu_button("Type a path instead", |ui| {
         for p in [PathPurpose::Open, PathPurpose::LoadParams, PathPurpose::SaveParams, PathPurpose::LoadSkin, PathPurpose::LoadGwr] {
-            item(ui, p.title(), AppCommand::TypePath(p));
+            item(ui, p.title(), ViewCommand::TypePath(p).into());
         }
     });
 }

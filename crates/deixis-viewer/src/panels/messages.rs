@@ -2,7 +2,7 @@
 
 use egui::{Color32, RichText};
 
-use crate::command::AppCommand;
+use crate::command::{Commands, ViewCommand};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Level {
@@ -52,8 +52,8 @@ impl Messages {
 }
 
 /// The message strip at the top of the frame view.
-pub fn messages_ui(ui: &mut egui::Ui, messages: &Messages) -> Vec<AppCommand> {
-    let mut out = Vec::new();
+pub fn messages_ui(ui: &mut egui::Ui, messages: &Messages) -> Commands {
+    let mut out = Commands::default();
     for (i, m) in messages.items.iter().enumerate() {
         let (fill, icon) = match m.level {
             Level::Error => (Color32::from_rgb(110, 20, 20), "⚠"),
@@ -63,7 +63,7 @@ pub fn messages_ui(ui: &mut egui::Ui, messages: &Messages) -> Vec<AppCommand> {
             ui.horizontal(|ui| {
                 // The cross first, so a long message never pushes it away.
                 if ui.small_button("✕").on_hover_text("Dismiss").clicked() {
-                    out.push(AppCommand::Dismiss(i));
+                    out.send(ViewCommand::Dismiss(i));
                 }
                 ui.add(egui::Label::new(RichText::new(format!("{icon} {}", m.text)).color(Color32::WHITE)).wrap());
             });

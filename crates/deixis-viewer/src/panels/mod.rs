@@ -17,43 +17,43 @@ pub mod skin_paint_view;
 pub mod timeline;
 pub mod training_panel;
 
-use crate::command::AppCommand;
-use crate::DeixisApp;
+use crate::command::Commands;
+use crate::context::ViewerContext;
 
 /// Lays out every panel of one frame; returns what they asked for.
-pub fn panels_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand> {
-    let mut out = Vec::new();
-    egui::Panel::top("menu").show(ui, |ui| out.extend(menu_bar::menu_bar_ui(ui, app)));
-    egui::Panel::bottom("timeline").resizable(false).show(ui, |ui| out.extend(timeline::timeline_ui(ui, app)));
+pub fn panels_ui(ui: &mut egui::Ui, cx: &ViewerContext) -> Commands {
+    let mut out = Commands::default();
+    egui::Panel::top("menu").show(ui, |ui| out.extend(menu_bar::menu_bar_ui(ui, cx)));
+    egui::Panel::bottom("timeline").resizable(false).show(ui, |ui| out.extend(timeline::timeline_ui(ui, cx)));
     egui::Panel::left("parameters").resizable(true).default_size(310.0).show(ui, |ui| {
         egui::ScrollArea::vertical().id_salt("parameters_scroll").show(ui, |ui| {
-            if app.dataset.is_some() {
-                out.extend(recordings_panel::recordings_panel_ui(ui, app));
+            if cx.dataset.is_some() {
+                out.extend(recordings_panel::recordings_panel_ui(ui, cx));
                 ui.separator();
             }
             egui::CollapsingHeader::new("Annotation")
                 .default_open(false)
-                .show(ui, |ui| out.extend(annotation_panel::annotation_panel_ui(ui, app)));
+                .show(ui, |ui| out.extend(annotation_panel::annotation_panel_ui(ui, cx)));
             ui.separator();
-            out.extend(params_panel::params_panel_ui(ui, app));
+            out.extend(params_panel::params_panel_ui(ui, cx));
         });
     });
     egui::Panel::right("inspect").resizable(true).default_size(290.0).show(ui, |ui| {
         egui::ScrollArea::vertical().id_salt("inspect_scroll").show(ui, |ui| {
-            layers_panel::layers_panel_ui(ui, &mut app.settings.layers, &mut app.view.node_colour);
+            out.extend(layers_panel::layers_panel_ui(ui, cx));
             ui.separator();
-            inspector_panel::inspector_panel_ui(ui, app);
+            inspector_panel::inspector_panel_ui(ui, cx);
         });
     });
-    let central = egui::CentralPanel::default().show(ui, |ui| out.extend(frame_view::frame_view_ui(ui, app))).response.rect;
+    let central = egui::CentralPanel::default().show(ui, |ui| out.extend(frame_view::frame_view_ui(ui, cx))).response.rect;
     // Messages float over the top of the frame view: the frame never moves.
-    if !app.messages.items.is_empty() {
+    if !cx.messages.items.is_empty() {
         egui::Area::new(egui::Id::unique("messages"))
             .order(egui::Order::Foreground)
             .fixed_pos(central.left_top() + egui::vec2(8.0, 8.0))
             .show(ui.ctx(), |ui| {
                 ui.set_max_width(central.width() - 16.0);
-                out.extend(messages::messages_ui(ui, &app.messages));
+                out.extend(messages::messages_ui(ui, cx.messages));
             });
     }
     out

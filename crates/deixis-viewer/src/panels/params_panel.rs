@@ -4,8 +4,8 @@
 
 use egui::{Color32, Slider};
 
-use crate::command::{AppCommand, PathPurpose};
-use crate::DeixisApp;
+use crate::command::{Commands, JobCommand, PathPurpose, SettingsCommand, ViewCommand};
+use crate::context::ViewerContext;
 use deixis::gwr::params::UnionRule;
 use deixis::params::schema::{number, Kind, Tunable, TUNABLES};
 use deixis::params::Params;
@@ -88,22 +88,24 @@ fn hand_source_ui(ui: &mut egui::Ui, p: &mut Params) -> bool {
     changed
 }
 
-pub fn params_panel_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand> {
-    let mut out = Vec::new();
+pub fn params_panel_ui(ui: &mut egui::Ui, cx: &ViewerContext) -> Commands {
+    let mut out = Commands::default();
     ui.heading("Parameters");
     ui.horizontal(|ui| {
         if ui.button("Reset all").on_hover_text("The paper's defaults").clicked() {
-            out.push(AppCommand::ResetParams);
+            out.send(SettingsCommand::ResetParams);
         }
         if ui.button("Load…").clicked() {
-            out.push(AppCommand::ChoosePath(PathPurpose::LoadParams));
+            out.send(JobCommand::ChoosePath(PathPurpose::LoadParams));
         }
         if ui.button("Save as…").clicked() {
-            out.push(AppCommand::ChoosePath(PathPurpose::SaveParams));
+            out.send(JobCommand::ChoosePath(PathPurpose::SaveParams));
         }
     });
-    out.extend(parameter_sets_ui(ui, app));
-    let p = &mut app.settings.params;
+    out.extend(parameter_sets_ui(ui, cx));
+    // Edited on a copy; the root gets it when anything changed.
+    let mut params = cx.settings.params.clone();
+    let p = &mut params;
     let mut changed = false;
     egui::CollapsingHeader::new("Skin").default_open(true).show(ui, |ui| {
         changed |= group_ui(ui, p, "Skin");
@@ -128,10 +130,10 @@ pub fn params_panel_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand
             ui.separator();
             ui.horizontal(|ui| {
                 ui.strong(&c.name);
-                let picking = app.view.eyedropper == Some(i);
+                let picking = cx.view.eyedropper == Some(i);
                 let text = if picking { "drag over the object…" } else { "eyedropper" };
                 if ui.selectable_label(picking, text).on_hover_text("Drag a rectangle over the object in the frame").clicked() {
-                    out.push(AppCommand::StartEyedropper(i));
+                    out.send(ViewCommand::StartEyedropper(i));
                 }
             });
             for (k, r) in c.ranges.iter_mut().enumerate() {
@@ -150,13 +152,13 @@ pub fn params_panel_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand
     egui::CollapsingHeader::new("GWR").default_open(true).show(ui, |ui| {
         ui.horizontal(|ui| {
             if ui.button("Load model…").clicked() {
-                out.push(AppCommand::ChoosePath(PathPurpose::LoadGwr));
+                out.send(JobCommand::ChoosePath(PathPurpose::LoadGwr));
             }
-            match &app.gwr {
+            match cx.gwr {
                 Some(g) => {
                     ui.weak(format!("{} nodes", g.network.len()));
                     if ui.small_button("unload").clicked() {
-                        out.push(AppCommand::UnloadGwr);
+                        out.send(SettingsCommand::UnloadGwr);
                     }
                 }
                 None => {
@@ -172,7 +174,7 @@ pub fn params_panel_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand
         });
     });
     if changed {
-        out.push(AppCommand::ParamsEdited);
+        out.send(SettingsCommand::SetParams(Box::new(params)));
     }
     out
 }
@@ -220,22 +222,26 @@ fn morph_ui(ui: &mut egui::Ui, name: &str, m: &mut Morph) -> bool {
     .inner
 }
 
-fn parameter_sets_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand> {
-    let mut out = Vec::new();
+fn parameter_sets_ui(ui: &mut egui::Ui, cx: &ViewerContext) -> Commands {
+    let mut out = Commands::default();
     ui.horizontal(|ui| {
-        ui.add(egui::TextEdit::singleline(&mut app.parameter_set_name).hint_text("set name").desired_width(110.0));
+        let mut name = cx.view.parameter_set_name.clone();
+        ui.add(egui::TextEdit::singleline(&mut name).hint_text("set name").desired_width(110.0));
         if ui.button("Save set").clicked() {
-            out.push(AppCommand::SaveParameterSet(app.parameter_set_name.clone()));
+            out.send(SettingsCommand::SaveParameterSet(name.clone()));
+        }
+        if name != cx.view.parameter_set_name {
+            out.send(ViewCommand::SetParameterSetName(name));
         }
         egui::ComboBox::from_label("saved sets").selected_text("load…").show_ui(ui, |ui| {
             // Listed only while the list is open.
-            let sets = app.parameter_sets();
+            let sets = cx.parameter_sets();
             if sets.is_empty() {
                 ui.weak("no saved sets");
             }
             for s in &sets {
                 if ui.selectable_label(false, s).clicked() {
-                    out.push(AppCommand::LoadParameterSet(s.clone()));
+                    out.send(SettingsCommand::LoadParameterSet(s.clone()));
                 }
             }
         });

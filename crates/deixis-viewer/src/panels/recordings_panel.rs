@@ -1,12 +1,12 @@
 //! The recordings of an open dataset: configuration, class, and which one
 //! is shown.
 
-use crate::command::AppCommand;
-use crate::DeixisApp;
+use crate::command::{Commands, DocumentCommand};
+use crate::context::ViewerContext;
 
-pub fn recordings_panel_ui(ui: &mut egui::Ui, app: &DeixisApp) -> Vec<AppCommand> {
-    let mut out = Vec::new();
-    let Some(ds) = &app.dataset else { return out };
+pub fn recordings_panel_ui(ui: &mut egui::Ui, cx: &ViewerContext) -> Commands {
+    let mut out = Commands::default();
+    let Some(ds) = cx.dataset else { return out };
     ui.heading("Dataset");
     ui.weak(ds.path.display().to_string());
     egui::ScrollArea::vertical().id_salt("recordings").max_height(220.0).show(ui, |ui| {
@@ -16,7 +16,7 @@ pub fn recordings_panel_ui(ui: &mut egui::Ui, app: &DeixisApp) -> Vec<AppCommand
             let missing = !e.recording.exists();
             let label = ui.add_enabled(!missing, egui::Button::selectable(ds.selected == Some(i), text));
             if label.clicked() {
-                out.push(AppCommand::OpenDatasetEntry(i));
+                out.send(DocumentCommand::OpenDatasetEntry(i));
             }
         }
     });

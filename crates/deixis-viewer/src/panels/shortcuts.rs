@@ -3,9 +3,9 @@
 
 use egui::{Context, Key, Modifiers};
 
-use crate::command::{AppCommand, PathPurpose};
-use crate::overlays::layers::{Layer, LayerSettings};
-use crate::DeixisApp;
+use crate::command::{Commands, DocumentCommand, JobCommand, PathPurpose, SettingsCommand, ViewCommand};
+use crate::context::ViewerContext;
+use crate::overlays::layers::Layer;
 use deixis::annotation::boxes::{drag_box, Handle};
 use deixis::annotation::editor::Edit;
 use deixis::geometry::{BoxPx, Point};
@@ -19,45 +19,45 @@ pub struct EditTarget {
 }
 
 impl EditTarget {
-    pub fn of(app: &DeixisApp) -> Option<Self> {
-        let d = app.doc.as_ref().filter(|_| app.view.annotate.on)?;
+    pub fn of(cx: &ViewerContext) -> Option<Self> {
+        let d = cx.doc.filter(|_| cx.view.annotate.on)?;
         let a = d.annotation();
-        let selected = app.view.annotate.selected_box.and_then(|i| a.objects.get(i).map(|o| (i, o.bbox, o.color.clone())));
+        let selected = cx.view.annotate.selected_box.and_then(|i| a.objects.get(i).map(|o| (i, o.bbox, o.color.clone())));
         Some(Self { selected, frame: d.requested, frame_size: [d.info.width, d.info.height] })
     }
 }
 
 /// Undo, redo, save; in annotation mode also delete, nudge and `[` `]`.
-fn edit_keys(i: &mut egui::InputState, target: Option<&EditTarget>, out: &mut Vec<AppCommand>) {
+fn edit_keys(i: &mut egui::InputState, target: Option<&EditTarget>, out: &mut Commands) {
     if i.consume_key(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z) || i.consume_key(Modifiers::COMMAND, Key::Y) {
-        out.push(AppCommand::Redo);
+        out.send(DocumentCommand::Redo);
     }
     if i.consume_key(Modifiers::COMMAND, Key::Z) {
-        out.push(AppCommand::Undo);
+        out.send(DocumentCommand::Undo);
     }
     if i.consume_key(Modifiers::COMMAND, Key::S) {
-        out.push(AppCommand::SaveAnnotation);
+        out.send(DocumentCommand::SaveAnnotation);
     }
     let Some((index, bbox, color)) = target.and_then(|t| t.selected.clone()) else { return };
     let Some(t) = target else { return };
     if i.consume_key(Modifiers::NONE, Key::Delete) || i.consume_key(Modifiers::NONE, Key::Backspace) {
-        out.push(AppCommand::Annotate { edit: Edit::RemoveBox { index }, group: None });
-        out.push(AppCommand::SelectBox(None));
+        out.send(DocumentCommand::Annotate { edit: Edit::RemoveBox { index }, group: None });
+        out.send(ViewCommand::SelectBox(None));
         return;
     }
     for (key, dx, dy) in [(Key::ArrowLeft, -1.0, 0.0), (Key::ArrowRight, 1.0, 0.0), (Key::ArrowUp, 0.0, -1.0), (Key::ArrowDown, 0.0, 1.0)] {
         for (m, step) in [(Modifiers::SHIFT, 10.0), (Modifiers::NONE, 1.0)] {
             if i.consume_key(m, key) {
                 let moved = drag_box(&bbox, Handle::Move, Point::new(dx * step, dy * step), t.frame_size);
-                out.push(AppCommand::Annotate { edit: Edit::SetBox { index, bbox: moved }, group: None });
+                out.send(DocumentCommand::Annotate { edit: Edit::SetBox { index, bbox: moved }, group: None });
             }
         }
     }
     if i.consume_key(Modifiers::NONE, Key::OpenBracket) {
-        out.push(AppCommand::Annotate { edit: Edit::MarkFirst { object: color.clone(), frame: t.frame }, group: None });
+        out.send(DocumentCommand::Annotate { edit: Edit::MarkFirst { object: color.clone(), frame: t.frame }, group: None });
     }
     if i.consume_key(Modifiers::NONE, Key::CloseBracket) {
-        out.push(AppCommand::Annotate { edit: Edit::MarkLast { object: color, frame: t.frame }, group: None });
+        out.send(DocumentCommand::Annotate { edit: Edit::MarkLast { object: color, frame: t.frame }, group: None });
     }
 }
 
@@ -65,45 +65,48 @@ fn solo_key(layer: Layer) -> Option<Key> {
     layer.solo_key().and_then(Key::from_name)
 }
 
-/// Commands for the keys pressed this frame; solo keys act on `layers`.
-pub fn shortcuts(ctx: &Context, layers: &mut LayerSettings, target: Option<EditTarget>) -> Vec<AppCommand> {
+/// Commands for the keys pressed this frame; solo keys change a copy of the
+/// layer settings.
+pub fn shortcuts(ctx: &Context, cx: &ViewerContext) -> Commands {
+    let mut out = Commands::default();
     if ctx.egui_wants_keyboard_input() {
-        return Vec::new();
+        return out;
     }
-    let mut out = Vec::new();
+    let target = EditTarget::of(cx);
+    let mut layers = cx.settings.layers.clone();
     ctx.input_mut(|i| {
         // Editing keys first: with a box selected, arrows nudge it.
         edit_keys(i, target.as_ref(), &mut out);
         let big = 10;
         if i.consume_key(Modifiers::NONE, Key::Space) {
-            out.push(AppCommand::TogglePlay);
+            out.send(DocumentCommand::TogglePlay);
         }
         if i.consume_key(Modifiers::SHIFT, Key::ArrowRight) {
-            out.push(AppCommand::StepBy(big));
+            out.send(DocumentCommand::StepBy(big));
         }
         if i.consume_key(Modifiers::SHIFT, Key::ArrowLeft) {
-            out.push(AppCommand::StepBy(-big));
+            out.send(DocumentCommand::StepBy(-big));
         }
         if i.consume_key(Modifiers::NONE, Key::ArrowRight) {
-            out.push(AppCommand::StepBy(1));
+            out.send(DocumentCommand::StepBy(1));
         }
         if i.consume_key(Modifiers::NONE, Key::ArrowLeft) {
-            out.push(AppCommand::StepBy(-1));
+            out.send(DocumentCommand::StepBy(-1));
         }
         if i.consume_key(Modifiers::NONE, Key::Home) {
-            out.push(AppCommand::GoTo(0));
+            out.send(DocumentCommand::GoTo(0));
         }
         if i.consume_key(Modifiers::NONE, Key::End) {
-            out.push(AppCommand::GoTo(usize::MAX));
+            out.send(DocumentCommand::GoTo(usize::MAX));
         }
         if i.consume_key(Modifiers::NONE, Key::F) {
-            out.push(AppCommand::FitView);
+            out.send(ViewCommand::FitView);
         }
         if i.consume_key(Modifiers::NONE, Key::Z) {
-            out.push(AppCommand::OneToOne);
+            out.send(ViewCommand::OneToOne);
         }
         if i.consume_key(Modifiers::COMMAND, Key::O) {
-            out.push(AppCommand::ChoosePath(PathPurpose::Open));
+            out.send(JobCommand::ChoosePath(PathPurpose::Open));
         }
         if i.consume_key(Modifiers::NONE, Key::Escape) {
             layers.solo = None;
@@ -116,13 +119,17 @@ pub fn shortcuts(ctx: &Context, layers: &mut LayerSettings, target: Option<EditT
             }
         }
     });
+    if layers != cx.settings.layers {
+        out.send(SettingsCommand::SetLayers(layers));
+    }
     out
 }
 
 /// Files dropped on the window: the first one is opened.
-pub fn dropped_files(ctx: &Context) -> Vec<AppCommand> {
-    ctx.input(|i| i.raw.dropped_files.first().map(|f| f.path().to_path_buf()))
-        .map(|p| AppCommand::UsePath(PathPurpose::Open, p))
-        .into_iter()
-        .collect()
+pub fn dropped_files(ctx: &Context) -> Commands {
+    let mut out = Commands::default();
+    if let Some(p) = ctx.input(|i| i.raw.dropped_files.first().map(|f| f.path().to_path_buf())) {
+        out.send(JobCommand::UsePath(PathPurpose::Open, p));
+    }
+    out
 }

@@ -4,9 +4,9 @@
 
 use egui::{Color32, Pos2, Rect, Stroke};
 
-use crate::command::{AppCommand, StrokeStep};
+use crate::command::{Commands, DocumentCommand, StrokeStep};
+use crate::context::ViewerContext;
 use crate::state::view::ViewTransform;
-use crate::DeixisApp;
 use deixis::annotation::skin_labels::Brush;
 use deixis::geometry::Point;
 
@@ -14,37 +14,39 @@ pub fn skin_paint_view_ui(
     ui: &egui::Ui,
     response: &egui::Response,
     painter: &egui::Painter,
-    app: &mut DeixisApp,
+    cx: &ViewerContext,
     view: Rect,
     t: ViewTransform,
-) -> Vec<AppCommand> {
-    let mut out = Vec::new();
-    let state = &mut app.view.annotate;
+) -> Commands {
+    let mut out = Commands::default();
+    let state = &cx.view.annotate;
     let to_image = |p: Pos2| t.image_from_screen(view, p);
-    let in_frame = |p: Pos2| app.view.hover_in_image.is_some() || response.rect.contains(p);
+    let in_frame = |p: Pos2| cx.view.hover_in_image.is_some() || response.rect.contains(p);
     let pointer = ui.input(|i| i.pointer.interact_pos());
     let image_point = |p: Pos2| {
         let q = to_image(p);
         Point::new(q.x as f64, q.y as f64)
     };
     if response.drag_started_by(egui::PointerButton::Primary) {
-        out.push(AppCommand::SkinStroke(StrokeStep::Begin));
+        out.send(DocumentCommand::SkinStroke(StrokeStep::Begin));
         if let Some(p) = ui.input(|i| i.pointer.press_origin()).filter(|&p| in_frame(p)) {
-            out.push(AppCommand::SkinStroke(StrokeStep::Paint(image_point(p))));
+            out.send(DocumentCommand::SkinStroke(StrokeStep::Paint(image_point(p))));
         }
     }
     if state.painting && response.dragged_by(egui::PointerButton::Primary) {
         if let Some(p) = pointer {
-            out.push(AppCommand::SkinStroke(StrokeStep::Paint(image_point(p))));
+            out.send(DocumentCommand::SkinStroke(StrokeStep::Paint(image_point(p))));
         }
     }
     if response.clicked() {
         if let Some(p) = response.interact_pointer_pos() {
-            out.extend([StrokeStep::Begin, StrokeStep::Paint(image_point(p)), StrokeStep::End].map(AppCommand::SkinStroke));
+            for step in [StrokeStep::Begin, StrokeStep::Paint(image_point(p)), StrokeStep::End] {
+                out.send(DocumentCommand::SkinStroke(step));
+            }
         }
     }
     if state.painting && response.drag_stopped() {
-        out.push(AppCommand::SkinStroke(StrokeStep::End));
+        out.send(DocumentCommand::SkinStroke(StrokeStep::End));
     }
     if let Some(p) = response.hover_pos() {
         let colour = match state.brush {

@@ -4,62 +4,64 @@
 
 use egui::{Color32, Pos2, Rect, Sense, Stroke, Vec2};
 
-use crate::command::AppCommand;
+use crate::command::{Commands, DocumentCommand, JobCommand, ViewCommand};
+use crate::context::ViewerContext;
 use crate::jobs::scan::FrameVerdict;
 use crate::overlays::primitives::color_for;
 use crate::state::document::Document;
 use crate::state::view::AnnotateState;
-use crate::DeixisApp;
 use deixis::annotation::editor::Edit;
 
 const BAND_H: f32 = 10.0;
 const LEGEND_W: f32 = 70.0;
 
-pub fn timeline_ui(ui: &mut egui::Ui, app: &mut DeixisApp) -> Vec<AppCommand> {
-    let mut out = Vec::new();
-    let Some(doc) = &app.doc else {
+pub fn timeline_ui(ui: &mut egui::Ui, cx: &ViewerContext) -> Commands {
+    let mut out = Commands::default();
+    let Some(doc) = cx.doc else {
         ui.label("Open a recording (File › Open, or drop a file here).");
         return out;
     };
     ui.horizontal(|ui| {
         let b = |ui: &mut egui::Ui, text: &str, tip: &str| ui.button(text).on_hover_text(tip).clicked();
         if b(ui, "|◀", "First frame (Home)") {
-            out.push(AppCommand::GoTo(0));
+            out.send(DocumentCommand::GoTo(0));
         }
         if b(ui, "◀◀", "Back 10 frames (Shift+←)") {
-            out.push(AppCommand::StepBy(-10));
+            out.send(DocumentCommand::StepBy(-10));
         }
         if b(ui, "‹", "Previous frame (←)") {
-            out.push(AppCommand::StepBy(-1));
+            out.send(DocumentCommand::StepBy(-1));
         }
-        let play = if app.playback.playing { "❚❚" } else { "▶" };
+        let play = if cx.playback.playing { "❚❚" } else { "▶" };
         if b(ui, play, "Play / pause (Space)") {
-            out.push(AppCommand::TogglePlay);
+            out.send(DocumentCommand::TogglePlay);
         }
         if b(ui, "›", "Next frame (→)") {
-            out.push(AppCommand::StepBy(1));
+            out.send(DocumentCommand::StepBy(1));
         }
         if b(ui, "▶▶", "Forward 10 frames (Shift+→)") {
-            out.push(AppCommand::StepBy(10));
+            out.send(DocumentCommand::StepBy(10));
         }
         if b(ui, "▶|", "Last frame (End)") {
-            out.push(AppCommand::GoTo(usize::MAX));
+            out.send(DocumentCommand::GoTo(usize::MAX));
         }
         ui.separator();
         let mut n = doc.requested;
         let last = doc.frames().saturating_sub(1);
         let field = ui.add(egui::DragValue::new(&mut n).range(0..=last).prefix("frame "));
         if field.changed() {
-            out.push(AppCommand::GoTo(n));
+            out.send(DocumentCommand::GoTo(n));
         }
         ui.label(format!("of {} · {:.0} frames/s · {}", doc.frames(), doc.info.fps, doc.recording.frame_name(doc.requested)));
         ui.separator();
-        out.extend(scan_status_ui(ui, doc));
-        if app.show_timings {
+        if let Some(c) = scan_status_ui(ui, doc) {
+            out.send(c);
+        }
+        if cx.show_timings {
             status_ui(ui, doc);
         }
     });
-    out.extend(scrub_bar_ui(ui, doc, &mut app.view.annotate));
+    out.extend(scrub_bar_ui(ui, doc, &cx.view.annotate));
     out
 }
 
@@ -72,11 +74,11 @@ fn status_ui(ui: &mut egui::Ui, doc: &Document) {
 
 /// The timeline scan's progress with a stop button, or where it was
 /// stopped with a button to scan again; nothing once it is complete.
-fn scan_status_ui(ui: &mut egui::Ui, doc: &Document) -> Option<AppCommand> {
+fn scan_status_ui(ui: &mut egui::Ui, doc: &Document) -> Option<JobCommand> {
     let scan = doc.scan.as_ref()?;
     if !scan.done {
         ui.weak(format!("timeline {}/{}", scan.scanned(), doc.frames()));
-        return ui.small_button("✕").on_hover_text("Stop the timeline scan").clicked().then_some(AppCommand::CancelScan);
+        return ui.small_button("✕").on_hover_text("Stop the timeline scan").clicked().then_some(JobCommand::CancelScan);
     }
     if scan.cancelled {
         ui.weak(format!("timeline stopped at {}/{}", scan.scanned(), doc.frames()));
@@ -84,7 +86,7 @@ fn scan_status_ui(ui: &mut egui::Ui, doc: &Document) -> Option<AppCommand> {
             .small_button("scan again")
             .on_hover_text("Scan the timeline from the start")
             .clicked()
-            .then_some(AppCommand::RestartScan);
+            .then_some(JobCommand::RestartScan);
     }
     None
 }
@@ -145,7 +147,7 @@ fn bands(doc: &Document) -> Vec<(&'static str, Vec<Run>)> {
     out
 }
 
-fn scrub_bar_ui(ui: &mut egui::Ui, doc: &Document, annotate: &mut AnnotateState) -> Vec<AppCommand> {
+fn scrub_bar_ui(ui: &mut egui::Ui, doc: &Document, annotate: &AnnotateState) -> Commands {
     let bands = bands(doc);
     let height = 14.0 + bands.len() as f32 * (BAND_H + 3.0);
     let (rect, response) = ui.allocate_exact_size(Vec2::new(ui.available_width(), height), Sense::click_and_drag());
@@ -170,35 +172,36 @@ fn scrub_bar_ui(ui: &mut egui::Ui, doc: &Document, annotate: &mut AnnotateState)
     }
     let x = x_of(doc.requested) + bar.width() / frames as f32 / 2.0;
     painter.line_segment([Pos2::new(x, rect.top()), Pos2::new(x, rect.bottom())], Stroke::new(2.0, ui.visuals().strong_text_color()));
-    let mut out = Vec::new();
+    let mut out = Commands::default();
     let frame_at = |x: f32| ((x - bar.left()) / bar.width() * frames as f32).floor().clamp(0.0, (frames - 1) as f32) as usize;
     let band_y = rect.top() + 12.0..=rect.top() + 12.0 + BAND_H;
     if annotate.on && response.drag_started() {
         // An interval end under the pointer on the annotated band: drag it.
         let p = ui.input(|i| i.pointer.press_origin()).filter(|p| band_y.contains(&p.y));
-        annotate.band_drag = p
-            .and_then(|p| {
-                doc.annotation().intervals.iter().enumerate().find_map(|(i, iv)| {
-                    let near = |f: usize, end: bool| (x_of(f + end as usize) - p.x).abs() <= 5.0;
-                    if near(iv.first, false) {
-                        Some((i, true))
-                    } else {
-                        near(iv.last, true).then_some((i, false))
-                    }
-                })
+        let grabbed = p.and_then(|p| {
+            doc.annotation().intervals.iter().enumerate().find_map(|(i, iv)| {
+                let near = |f: usize, end: bool| (x_of(f + end as usize) - p.x).abs() <= 5.0;
+                if near(iv.first, false) {
+                    Some((i, true))
+                } else {
+                    near(iv.last, true).then_some((i, false))
+                }
             })
-            .map(|(i, first)| (i, first, annotate.new_group()));
+        });
+        if let Some((interval, first_end)) = grabbed {
+            out.send(ViewCommand::BeginBandDrag { interval, first_end });
+        }
     }
     if let (Some((index, first_end, group)), Some(p)) = (annotate.band_drag, response.interact_pointer_pos()) {
         if let Some(iv) = doc.annotation().intervals.get(index) {
             let f = frame_at(p.x);
             let (first, last) = if first_end { (f.min(iv.last), iv.last) } else { (iv.first, f.max(iv.first)) };
             if (first, last) != (iv.first, iv.last) {
-                out.push(AppCommand::Annotate { edit: Edit::SetInterval { index, first, last }, group: Some(group) });
+                out.send(DocumentCommand::Annotate { edit: Edit::SetInterval { index, first, last }, group: Some(group) });
             }
         }
         if response.drag_stopped() {
-            annotate.band_drag = None;
+            out.send(ViewCommand::EndBandDrag);
         }
         return out;
     }
@@ -206,7 +209,7 @@ fn scrub_bar_ui(ui: &mut egui::Ui, doc: &Document, annotate: &mut AnnotateState)
         if let Some(p) = response.interact_pointer_pos() {
             let f = frame_at(p.x);
             if f != doc.requested {
-                out.push(AppCommand::GoTo(f));
+                out.send(DocumentCommand::GoTo(f));
             }
         }
     }

@@ -4,33 +4,37 @@
 
 use egui_plot::{Legend, Line, Plot};
 
-use crate::command::{AppCommand, PathPurpose};
-use crate::DeixisApp;
+use crate::command::{Commands, JobCommand, PathPurpose, SettingsCommand, ViewCommand};
+use crate::context::ViewerContext;
 use deixis::gwr::params::GwrParams;
 
-pub fn training_panel_ui(ctx: &egui::Context, app: &mut DeixisApp) -> Vec<AppCommand> {
-    let mut out = Vec::new();
-    let mut open = app.training.open;
+pub fn training_panel_ui(ctx: &egui::Context, cx: &ViewerContext) -> Commands {
+    let mut out = Commands::default();
+    let mut open = cx.training.open;
     egui::Window::new("Train a GWR").open(&mut open).default_size([460.0, 620.0]).show(ctx, |ui| {
-        let n = app.training_entry_count();
-        let source = match &app.dataset {
+        let n = cx.training_entry_count();
+        let source = match cx.dataset {
             Some(d) => format!("dataset {} · {n} annotated recordings", d.path.display()),
             None => format!("the open recording only ({n} with a saved annotation); open a dataset for more"),
         };
         ui.label(source);
-        let running = app.training.running();
-        params_ui(ui, &mut app.training.params, running);
-        let t = &app.training;
+        let running = cx.training.running();
+        let mut params = cx.training.params.clone();
+        params_ui(ui, &mut params, running);
+        if params != cx.training.params {
+            out.send(JobCommand::SetTrainingParams(params));
+        }
+        let t = &cx.training;
         ui.horizontal(|ui| {
             if t.running() {
                 if ui.button("cancel").on_hover_text("Stop and keep nothing").clicked() {
-                    out.push(AppCommand::CancelTraining);
+                    out.send(JobCommand::CancelTraining);
                 }
                 if ui.button("stop early").on_hover_text("Keep the model after the current epoch").clicked() {
-                    out.push(AppCommand::StopTrainingEarly);
+                    out.send(JobCommand::StopTrainingEarly);
                 }
             } else if ui.add_enabled(n > 0, egui::Button::new("extract features and train")).clicked() {
-                out.push(AppCommand::StartTraining);
+                out.send(JobCommand::StartTraining);
             }
         });
         if let Some(job) = &t.job {
@@ -47,33 +51,35 @@ pub fn training_panel_ui(ctx: &egui::Context, app: &mut DeixisApp) -> Vec<AppCom
             }
         }
         ui.label(&t.status);
-        plots_ui(ui, app);
-        let t = &app.training;
+        plots_ui(ui, cx);
+        let t = &cx.training;
         if let Some(m) = &t.model {
             ui.horizontal(|ui| {
                 if ui.button("use in the viewer").clicked() {
-                    out.push(AppCommand::UseTrainedModel);
+                    out.send(SettingsCommand::UseTrainedModel);
                 }
                 if ui.button("export JSON…").clicked() {
-                    out.push(AppCommand::ChoosePath(PathPurpose::ExportGwrJson));
+                    out.send(JobCommand::ChoosePath(PathPurpose::ExportGwrJson));
                 }
                 if ui
                     .button("export npy…")
                     .on_hover_text("The authors' layout: a folder of weights/labels/edges/error_count .npy")
                     .clicked()
                 {
-                    out.push(AppCommand::ChoosePath(PathPurpose::ExportGwrNpy));
+                    out.send(JobCommand::ChoosePath(PathPurpose::ExportGwrNpy));
                 }
                 ui.weak(format!("{} nodes", m.network.len()));
             });
         }
     });
-    app.training.open = open;
+    if open != cx.training.open {
+        out.send(ViewCommand::ShowTraining(open));
+    }
     out
 }
 
-fn plots_ui(ui: &mut egui::Ui, app: &DeixisApp) {
-    let h = &app.training.history;
+fn plots_ui(ui: &mut egui::Ui, cx: &ViewerContext) {
+    let h = &cx.training.history;
     if h.is_empty() {
         return;
     }

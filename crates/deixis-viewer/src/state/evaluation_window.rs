@@ -11,6 +11,23 @@ use deixis::gwr::model_file::GwrModel;
 use deixis::gwr::params::PredictParams;
 use deixis::jobs::evaluation::{array_frames, gwr_frames, CellFrame, EvalEvent, EvalJob};
 
+/// The protocol as the window's fields hold it (lists as typed).
+#[derive(Clone, Debug, PartialEq)]
+pub struct EvaluationSetup {
+    pub method: Method,
+    pub folds: usize,
+    /// Insertion thresholds a_T, comma-separated.
+    pub thresholds: String,
+    /// Epoch counts, comma-separated.
+    pub epochs: String,
+}
+
+impl Default for EvaluationSetup {
+    fn default() -> Self {
+        Self { method: Method::Both, folds: 3, thresholds: "0.85, 0.90, 0.95".into(), epochs: "30, 50, 100".into() }
+    }
+}
+
 /// A clicked cell: which method, class and outcome.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Cell {
@@ -19,12 +36,10 @@ pub struct Cell {
     pub outcome: Outcome,
 }
 
+#[derive(Default)]
 pub struct Evaluation {
     pub open: bool,
-    pub method: Method,
-    pub folds: usize,
-    pub thresholds: String,
-    pub epochs: String,
+    pub setup: EvaluationSetup,
     pub job: Option<EvalJob>,
     pub result: Option<(EvalReport, Vec<RecordingFeatures>)>,
     /// The GWR grid cell shown (index into the report's cells).
@@ -34,24 +49,6 @@ pub struct Evaluation {
     pub status: String,
 }
 
-impl Default for Evaluation {
-    fn default() -> Self {
-        Self {
-            open: false,
-            method: Method::Both,
-            folds: 3,
-            thresholds: "0.85, 0.90, 0.95".into(),
-            epochs: "30, 50, 100".into(),
-            job: None,
-            result: None,
-            gwr_cell: 0,
-            cell: None,
-            frames: Vec::new(),
-            status: String::new(),
-        }
-    }
-}
-
 fn list<T: std::str::FromStr>(s: &str, what: &str) -> Result<Vec<T>, String> {
     s.split(',').map(|v| v.trim().parse::<T>().map_err(|_| format!("{what}: {v:?} is not a number"))).collect()
 }
@@ -59,12 +56,12 @@ fn list<T: std::str::FromStr>(s: &str, what: &str) -> Result<Vec<T>, String> {
 impl Evaluation {
     /// The grid from the typed settings, or what is wrong with them.
     pub fn grid(&self, predict: PredictParams) -> Result<GridConfig, String> {
-        let insertion_thresholds = list(&self.thresholds, "insertion thresholds")?;
-        let epochs = list(&self.epochs, "epochs")?;
+        let insertion_thresholds = list(&self.setup.thresholds, "insertion thresholds")?;
+        let epochs = list(&self.setup.epochs, "epochs")?;
         if insertion_thresholds.is_empty() || epochs.is_empty() {
             return Err("give at least one insertion threshold and one epoch count".into());
         }
-        Ok(GridConfig { folds: self.folds, insertion_thresholds, epochs, predict, ..GridConfig::default() })
+        Ok(GridConfig { folds: self.setup.folds, insertion_thresholds, epochs, predict, ..GridConfig::default() })
     }
 
     pub fn running(&self) -> bool {

@@ -81,6 +81,10 @@ pub struct ViewState {
     /// The GWR node under the cursor, and how nodes are coloured.
     pub hovered_node: Option<usize>,
     pub node_colour: crate::overlays::topology::NodeColour,
+    /// The typed-path field, when open: what the path is for, and the text.
+    pub path_prompt: Option<(crate::command::PathPurpose, String)>,
+    /// The name typed for saving a parameter set.
+    pub parameter_set_name: String,
 }
 
 /// Annotation mode: what is selected and what a drag is doing.
@@ -127,12 +131,31 @@ impl AnnotateState {
     }
 }
 
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum BoxDrag {
     /// Resizing or moving box `index` from its shape when the drag began.
     Edit { index: usize, handle: deixis::annotation::boxes::Handle, start_in_image: Pos2, original: deixis::geometry::BoxPx, group: u64 },
     /// Drawing a new box from this corner.
     Draw { start_in_image: Pos2 },
+}
+
+/// How a box drag begins, as the frame view saw it; the root adds the undo group.
+#[derive(Clone, Debug, PartialEq)]
+pub enum BoxDragStart {
+    Edit { index: usize, handle: deixis::annotation::boxes::Handle, start_in_image: Pos2, original: deixis::geometry::BoxPx },
+    Draw { start_in_image: Pos2 },
+}
+
+impl AnnotateState {
+    /// Starts a box drag; an edit gets a fresh undo group.
+    pub fn begin_drag(&mut self, start: BoxDragStart) {
+        self.drag = Some(match start {
+            BoxDragStart::Edit { index, handle, start_in_image, original } => {
+                BoxDrag::Edit { index, handle, start_in_image, original, group: self.new_group() }
+            }
+            BoxDragStart::Draw { start_in_image } => BoxDrag::Draw { start_in_image },
+        });
+    }
 }
 
 #[cfg(test)]

@@ -80,6 +80,69 @@ fn each_layer_alone() {
     }
 }
 
+/// The draw primitives of every layer on the sample's pointing frame, in
+/// image coordinates, as the analysis worker's present step makes them (the
+/// ground truth and the GWR topology as the frame view adds them): one text
+/// golden per layer in `tests/golden/overlays/`, renewed with `UPDATE_GOLDEN=1`.
+#[test]
+fn overlay_primitives_of_each_layer_match_their_golden_files() {
+    use deixis_viewer::overlays::primitives::{ground_truth, Primitive};
+    use deixis_viewer::overlays::topology::{topology_overlay, NodeColour, Topology};
+    let gwr = sample_gwr(&common::temp_dir("overlay-goldens"));
+    let mut app = sample_with(LayerSettings::all_on());
+    app.load_gwr(&gwr);
+    assert!(app.settle(Duration::from_secs(120)));
+    let doc = app.doc.as_ref().unwrap();
+    let shown = doc.shown.as_ref().unwrap();
+    let model = app.gwr.as_ref().unwrap();
+    let topo = Topology { network: &model.network, normalization: &model.normalization, frame_size: model.frame_size };
+    let topology = topology_overlay(&topo, shown.analysis.gwr.as_ref(), NodeColour::Habituation, None);
+    let gt = ground_truth(doc.annotation(), shown.frame);
+    let all: Vec<_> = [&shown.overlay, &gt, &topology].into_iter().flat_map(|o| o.items.iter()).collect();
+    let xy = |p: &egui::Pos2| format!("{:.2},{:.2}", p.x, p.y);
+    let rgba = |c: &egui::Color32| format!("#{:02x}{:02x}{:02x}{:02x}", c.r(), c.g(), c.b(), c.a());
+    let mut drawn = 0;
+    for layer in Layer::ALL {
+        let mut text = String::new();
+        for (_, p) in all.iter().filter(|(l, _)| *l == layer) {
+            let line = match p {
+                Primitive::Polyline { points_in_image, closed, width_pt, color } => {
+                    let pts: Vec<String> = points_in_image.iter().map(xy).collect();
+                    format!("polyline closed={closed} width={width_pt:.2} color={} points={}", rgba(color), pts.join(" "))
+                }
+                Primitive::Rect { min_in_image, max_in_image, width_pt, color, fill } => format!(
+                    "rect min={} max={} width={width_pt:.2} color={} fill={}",
+                    xy(min_in_image),
+                    xy(max_in_image),
+                    rgba(color),
+                    rgba(fill)
+                ),
+                Primitive::Dot { centre_in_image, radius_pt, color } => {
+                    format!("dot centre={} radius={radius_pt:.2} color={}", xy(centre_in_image), rgba(color))
+                }
+                Primitive::Label { at_in_image, text, color } => {
+                    format!("label at={} color={} text={text:?}", xy(at_in_image), rgba(color))
+                }
+            };
+            text.push_str(&line);
+            text.push('\n');
+            drawn += 1;
+        }
+        let name = serde_json::to_string(&layer).unwrap();
+        let path = format!("overlays/{}.txt", name.trim_matches('"'));
+        // Texture layers (frame, masks, labels) and the landmarks (the sample
+        // uses the skin source) draw no primitives here.
+        let textures = [Layer::Frame, Layer::SkinRaw, Layer::SkinClean, Layer::ObjectMasks, Layer::SkinLabels, Layer::Landmarks];
+        if textures.contains(&layer) {
+            assert!(text.is_empty(), "{path}: {text}");
+            continue;
+        }
+        assert!(!text.is_empty(), "{path}: the pointing frame draws this layer");
+        common::check_golden_text(&path, &text);
+    }
+    assert!(drawn > 50, "the pointing frame draws every stage ({drawn} primitives)");
+}
+
 #[test]
 fn whole_window_on_a_real_frame_with_every_layer() {
     let Some(nico) = common::nico_dir() else { return };

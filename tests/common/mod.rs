@@ -52,3 +52,30 @@ pub fn check_golden(name: &str, img: &image::DynamicImage) {
         .count();
     assert_eq!(differing, 0, "{name}: {differing} pixels differ from the golden image");
 }
+
+/// Compares `text` with `tests/golden/NAME` (written first under
+/// `UPDATE_GOLDEN=1`); the first differing line is reported.
+pub fn check_golden_text(name: &str, text: &str) {
+    let path = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../..")).join("tests/golden").join(name);
+    if std::env::var_os("UPDATE_GOLDEN").is_some() {
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir).unwrap();
+        }
+        std::fs::write(&path, text).unwrap();
+    }
+    let want = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e} (run with UPDATE_GOLDEN=1 once)", path.display()));
+    if want != text {
+        let (n, (a, b)) = want
+            .lines()
+            .zip(text.lines())
+            .enumerate()
+            .find(|(_, (a, b))| a != b)
+            .unwrap_or((want.lines().count().min(text.lines().count()), ("(end)", "(end)")));
+        panic!(
+            "{name}: line {} differs from the golden file:\n  want {a}\n  got  {b}\n({} lines wanted, {} got)",
+            n + 1,
+            want.lines().count(),
+            text.lines().count()
+        );
+    }
+}

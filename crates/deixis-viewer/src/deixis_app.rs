@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 
 use crate::command::{AppCommand, DocumentCommand, JobCommand, PathPurpose, SettingsCommand, ViewCommand};
 use crate::context::{trains_on, Textures, ViewerContext};
+use crate::jobs::dialog::{DialogAnswer, DialogJob};
 use crate::jobs::open::{open_path, sample, Opened, OpenedRecording, Opening};
 use crate::overlays::textures::{ChromaPlaneTexture, FrameTextures};
 use crate::panels::messages::Messages;
@@ -42,13 +43,6 @@ pub struct DatasetState {
     pub selected: Option<usize>,
 }
 
-/// A native file dialog running on its own thread.
-struct DialogJob {
-    purpose: PathPurpose,
-    started: Instant,
-    result: std::sync::mpsc::Receiver<Option<PathBuf>>,
-}
-
 /// The painted pixels' chroma (Cb, Cr, skin?) for the inspector, keyed by
 /// (frame, label version, gains' bits).
 pub type PaintedPoints = ((usize, u64, [u32; 3]), Vec<(u8, u8, bool)>);
@@ -58,8 +52,6 @@ pub const TAUGHT_MODEL_FILE: &str = "model.json";
 
 /// Settings are written this long after the last change.
 const SAVE_DELAY: Duration = Duration::from_secs(1);
-/// A dialog that answers "no file" faster than this never showed.
-const NO_DIALOG: Duration = Duration::from_millis(400);
 
 pub struct DeixisApp {
     pub settings: Settings,
@@ -286,18 +278,15 @@ impl DeixisApp {
                 Err(e) => self.messages.error(e),
             }
         }
-        if let Some(job) = &self.dialog {
-            if let Ok(choice) = job.result.try_recv() {
-                let (purpose, quick) = (job.purpose, job.started.elapsed() < NO_DIALOG);
-                self.dialog = None;
-                match choice {
-                    Some(path) => self.apply(JobCommand::UsePath(purpose, path)),
-                    None if quick => {
-                        self.messages.info("No file dialog is available here (no desktop portal): type the path instead.");
-                        self.view.path_prompt = Some((purpose, String::new()));
-                    }
-                    None => {}
+        if let Some((purpose, answer)) = self.dialog.as_ref().and_then(|d| Some((d.purpose, d.poll()?))) {
+            self.dialog = None;
+            match answer {
+                DialogAnswer::Path(path) => self.apply(JobCommand::UsePath(purpose, path)),
+                DialogAnswer::Unavailable => {
+                    self.messages.info("No file dialog is available here (no desktop portal): type the path instead.");
+                    self.view.path_prompt = Some((purpose, String::new()));
                 }
+                DialogAnswer::Cancelled => {}
             }
         }
         if let Some(e) = self.training.update() {
@@ -397,25 +386,9 @@ impl DeixisApp {
     }
 
     fn choose_path(&mut self, purpose: PathPurpose) {
-        let (tx, result) = std::sync::mpsc::channel();
-        let wake = self.wake.clone();
-        let save = purpose.saves();
-        let spawned = std::thread::Builder::new().name("deixis-dialog".into()).spawn(move || {
-            let dialog = rfd::FileDialog::new().set_title(purpose.title());
-            let dialog = match purpose {
-                PathPurpose::LoadParams | PathPurpose::SaveParams => dialog.add_filter("parameters", &["json"]),
-                PathPurpose::ImportAnnotationCsv | PathPurpose::ExportAnnotationCsv => dialog.add_filter("CSV", &["csv"]),
-                PathPurpose::ImportAnnotationJson | PathPurpose::ExportAnnotationJson | PathPurpose::SaveAnnotationAs => {
-                    dialog.add_filter("deixis JSON", &["json"])
-                }
-                _ => dialog,
-            };
-            let _ = tx.send(if save { dialog.save_file() } else { dialog.pick_file() });
-            wake();
-        });
-        match spawned {
-            Ok(_) => self.dialog = Some(DialogJob { purpose, started: Instant::now(), result }),
-            Err(_) => self.view.path_prompt = Some((purpose, String::new())),
+        match DialogJob::start(purpose, self.wake.clone()) {
+            Some(job) => self.dialog = Some(job),
+            None => self.view.path_prompt = Some((purpose, String::new())),
         }
     }
 

@@ -2,11 +2,11 @@
 //! sample that works on a fresh machine without data.
 
 use std::path::{Path, PathBuf};
-use std::sync::mpsc::{channel, Receiver};
 use std::sync::Arc;
 
 use deixis::annotation::doc::{sidecar_path, AmbiguityClass, AnnotationDoc};
 use deixis::dataset::{open_dataset, Entry};
+use deixis::jobs::Job;
 use deixis::recording::synthetic::SyntheticRecording;
 use deixis::recording::{open, Recording};
 use deixis::synth::reenact::paper_dataset;
@@ -110,36 +110,27 @@ pub struct Opening {
     pub what: String,
     /// The frame to show once open (a restored session's frame).
     pub frame: usize,
-    result: Receiver<Result<Opened, String>>,
+    job: Job<Result<Opened, String>>,
 }
 
 impl Opening {
     pub fn start(
         what: String,
         frame: usize,
-        job: impl FnOnce() -> Result<Opened, String> + Send + 'static,
+        body: impl FnOnce() -> Result<Opened, String> + Send + 'static,
         wake: deixis::worker::Wake,
     ) -> Self {
-        let (tx, result) = channel();
-        let spawned = std::thread::Builder::new().name("deixis-open".into()).spawn(move || {
-            let _ = tx.send(job());
-            wake();
-        });
-        if let Err(e) = spawned {
-            let (tx, rx) = channel();
-            let _ = tx.send(Err(format!("cannot start opening: {e}")));
-            return Self { what, frame, result: rx };
-        }
-        Self { what, frame, result }
+        let job = Job::spawn("deixis-open", 0, wake, Err, move |cx| (cx.send)(body()));
+        Self { what, frame, job }
     }
 
     pub fn poll(&self) -> Option<Result<Opened, String>> {
-        self.result.try_recv().ok()
+        self.job.try_next()
     }
 
     /// Blocks until done (tests).
     pub fn wait(&self) -> Result<Opened, String> {
-        self.result.recv().unwrap_or_else(|_| Err("the open was abandoned".into()))
+        self.job.wait_forever().unwrap_or_else(|| Err("the open was abandoned".into()))
     }
 }
 

@@ -2,10 +2,10 @@
 //! tracking, as playback would) on a background thread, keeping only what
 //! the timeline bands show. Restarted when parameters change.
 
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{channel, Receiver};
+use std::sync::atomic::Ordering;
 use std::sync::Arc;
 
+use deixis::jobs::Job;
 use deixis::pipeline::{Analyzer, Tracker};
 use deixis::recording::Recording;
 
@@ -36,8 +36,8 @@ pub struct Scan {
     /// Stopped by the user before the end.
     pub cancelled: bool,
     images: bool,
-    results: Receiver<ScanMsg>,
-    cancel: Arc<AtomicBool>,
+    /// `None` when no thread could be made (`error` says so).
+    job: Option<Job<ScanMsg>>,
 }
 
 impl Scan {
@@ -46,10 +46,7 @@ impl Scan {
         // In an image folder each frame is its own file: one that cannot be
         // read is marked and the scan goes on. A video that fails has ended.
         let images = recording.info().backend == deixis::recording::Backend::Images;
-        let (tx, results) = channel();
-        let cancel = Arc::new(AtomicBool::new(false));
-        let stop = cancel.clone();
-        let spawned = std::thread::Builder::new().name("deixis-scan".into()).spawn(move || {
+        let spawned = Job::try_spawn("deixis-scan", frames, wake, move |cx| {
             let mut analyzer = analyzer;
             // A failure shows on every frame (`landmark_error`).
             let _ = analyzer.ensure_hand_models();
@@ -65,7 +62,7 @@ impl Scan {
             let mut seen = 0;
             for (n, img) in recording.frames(0..frames) {
                 seen = n + 1;
-                if stop.load(Ordering::Relaxed) {
+                if cx.cancel.load(Ordering::Relaxed) {
                     return;
                 }
                 let v = img.map_err(|e| e.to_string()).map(|img| {
@@ -79,18 +76,21 @@ impl Scan {
                     FrameVerdict { pointing, array_target, gwr_target: fa.gwr.and_then(|g| g.target), sources_disagree }
                 });
                 let failed = v.is_err() && !images;
-                if tx.send(ScanMsg::Frame(n, v)).is_err() || failed {
-                    wake();
+                cx.frames_done.store(seen, Ordering::Relaxed);
+                if !(cx.send_quiet)(ScanMsg::Frame(n, v)) || failed {
+                    (cx.wake)();
                     return;
                 }
                 if n % 16 == 15 {
-                    wake();
+                    (cx.wake)();
                 }
             }
-            let _ = tx.send(ScanMsg::End(seen));
-            wake();
+            (cx.send)(ScanMsg::End(seen));
         });
-        let error = spawned.err().map(|e| format!("cannot start the timeline scan: {e}"));
+        let (job, error) = match spawned {
+            Ok(job) => (Some(job), None),
+            Err(e) => (None, Some(format!("cannot start the timeline scan: {e}"))),
+        };
         Self {
             generation,
             verdicts: vec![None; frames],
@@ -99,15 +99,14 @@ impl Scan {
             unreadable: Vec::new(),
             cancelled: false,
             images,
-            results,
-            cancel,
+            job,
         }
     }
 
     /// Takes in what arrived; true when something did.
     pub fn update(&mut self) -> bool {
         let mut any = false;
-        for msg in self.results.try_iter() {
+        for msg in self.job.as_ref().map(Job::poll).unwrap_or_default() {
             any = true;
             match msg {
                 ScanMsg::Frame(n, Ok(v)) => {
@@ -138,7 +137,9 @@ impl Scan {
 
     /// Stops the scan where it is; the frames scanned so far stay shown.
     pub fn cancel(&mut self) {
-        self.cancel.store(true, Ordering::Relaxed);
+        if let Some(j) = &self.job {
+            j.cancel();
+        }
         self.update();
         if !self.done {
             self.done = true;
@@ -148,12 +149,6 @@ impl Scan {
 
     pub fn scanned(&self) -> usize {
         self.verdicts.iter().filter(|v| v.is_some()).count()
-    }
-}
-
-impl Drop for Scan {
-    fn drop(&mut self) {
-        self.cancel.store(true, Ordering::Relaxed);
     }
 }
 

@@ -3,11 +3,11 @@
 //! and the labels' agreement before and after.
 
 use std::path::{Path, PathBuf};
-use std::sync::mpsc::{channel, Receiver};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use deixis::annotation::skin_labels::{labels_dir, SkinLabels};
+use deixis::jobs::Job;
 use deixis::recording::Recording;
 use deixis::vision::skin::SkinModel;
 use deixis::vision::skin_train::{adapt_skin_model, label_agreement, DEFAULT_TEACH_WEIGHT};
@@ -26,7 +26,7 @@ pub struct Taught {
 
 pub struct SkinTeach {
     pub labels: SkinLabels,
-    job: Option<Receiver<Taught>>,
+    job: Option<Job<Taught>>,
     /// A stroke ended while a job ran: teach again when it is done.
     again: bool,
     pub agreement: Option<(f64, f64)>,
@@ -82,8 +82,7 @@ impl SkinTeach {
             return;
         }
         let (labels, base) = (self.labels.clone(), base.clone());
-        let (tx, rx) = channel();
-        let spawned = std::thread::Builder::new().name("deixis-teach".into()).spawn(move || {
+        let spawned = Job::try_spawn("deixis-teach", 0, wake, move |cx| {
             let items = labels.masked_images(|n| recording.frame(n).ok().map(|img| (*img).clone()));
             let refs: Vec<_> = items.iter().collect();
             let model = (!refs.is_empty()).then(|| adapt_skin_model(&base, &refs, DEFAULT_TEACH_WEIGHT));
@@ -92,18 +91,18 @@ impl SkinTeach {
                 (Some(m), Some(item)) => Some((label_agreement(&base, theta, item).share(), label_agreement(m, theta, item).share())),
                 _ => None,
             };
-            let _ = tx.send(Taught { model, agreement });
-            wake();
+            (cx.send)(Taught { model, agreement });
         });
-        if spawned.is_ok() {
-            self.job = Some(rx);
+        match spawned {
+            Ok(job) => self.job = Some(job),
+            Err(e) => self.save_error = Some(format!("cannot start teaching the skin model: {e}")),
         }
     }
 
     /// The finished job's result, if one finished; `true` in the second
     /// field when another teach was asked for meanwhile.
     pub fn poll(&mut self) -> Option<(Taught, bool)> {
-        let taught = self.job.as_ref()?.try_recv().ok()?;
+        let taught = self.job.as_ref()?.try_next()?;
         Some(self.received(taught))
     }
 
@@ -117,7 +116,7 @@ impl SkinTeach {
 
     /// Waits for a running job (tests).
     pub fn wait(&mut self, timeout: Duration) -> Option<(Taught, bool)> {
-        let taught = self.job.as_ref()?.recv_timeout(timeout).ok()?;
+        let taught = self.job.as_ref()?.wait(timeout)?;
         Some(self.received(taught))
     }
 

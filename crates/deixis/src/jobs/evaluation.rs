@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use super::{extract_cancellable, Background, JobContext, Wake};
+use super::{extract_cancellable, Job, JobContext, Wake};
 use crate::dataset::{summarize, Entry};
 use crate::eval::extract::{frames_to_extract, RecordingFeatures};
 use crate::eval::gwr_cv::GridConfig;
@@ -20,24 +20,23 @@ pub enum EvalEvent {
 }
 
 pub struct EvalJob {
-    job: Background<EvalEvent>,
+    job: Job<EvalEvent>,
 }
 
 impl EvalJob {
     pub fn start(entries: Vec<Entry>, analyzer: Analyzer, method: Method, grid: GridConfig, cache: Option<PathBuf>, wake: Wake) -> Self {
-        let job =
-            Background::spawn("deixis-eval", frames_to_extract(&entries), wake, EvalEvent::Failed, move |cx: JobContext<EvalEvent>| {
-                let recs = match extract_cancellable(&entries, &analyzer, cache.as_deref(), cx.frames_done, cx.cancel, |_| {}) {
-                    Ok(Some(r)) => r,
-                    Ok(None) => return (cx.send)(EvalEvent::Cancelled),
-                    Err(e) => return (cx.send)(EvalEvent::Failed(e)),
-                };
-                (cx.send)(match evaluate(&recs, summarize(&entries), &analyzer, method, &grid, &|| {}) {
-                    _ if cx.cancel.load(std::sync::atomic::Ordering::Relaxed) => EvalEvent::Cancelled,
-                    Ok(report) => EvalEvent::Done(Box::new((report, recs))),
-                    Err(e) => EvalEvent::Failed(e),
-                });
+        let job = Job::spawn("deixis-eval", frames_to_extract(&entries), wake, EvalEvent::Failed, move |cx: JobContext<EvalEvent>| {
+            let recs = match extract_cancellable(&entries, &analyzer, cache.as_deref(), cx.frames_done, cx.cancel, |_| {}) {
+                Ok(Some(r)) => r,
+                Ok(None) => return (cx.send)(EvalEvent::Cancelled),
+                Err(e) => return (cx.send)(EvalEvent::Failed(e)),
+            };
+            (cx.send)(match evaluate(&recs, summarize(&entries), &analyzer, method, &grid, &|| {}) {
+                _ if cx.cancel.load(std::sync::atomic::Ordering::Relaxed) => EvalEvent::Cancelled,
+                Ok(report) => EvalEvent::Done(Box::new((report, recs))),
+                Err(e) => EvalEvent::Failed(e),
             });
+        });
         Self { job }
     }
 

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
-use super::{extract_cancellable, Background, JobContext, Wake};
+use super::{extract_cancellable, Job, JobContext, Wake};
 use crate::dataset::Entry;
 use crate::eval::extract::{frames_to_extract, RecordingFeatures};
 use crate::eval::gwr_cv::training_data;
@@ -40,7 +40,7 @@ pub enum TrainEvent {
 }
 
 pub struct TrainJob {
-    job: Background<TrainEvent>,
+    job: Job<TrainEvent>,
     stop: Arc<AtomicBool>,
 }
 
@@ -50,19 +50,18 @@ impl TrainJob {
     pub fn start(entries: Vec<Entry>, analyzer: Analyzer, params: GwrParams, cache: Option<PathBuf>, wake: Wake) -> Self {
         let stop = Arc::new(AtomicBool::new(false));
         let s = stop.clone();
-        let job =
-            Background::spawn("deixis-train", frames_to_extract(&entries), wake, TrainEvent::Failed, move |cx: JobContext<TrainEvent>| {
-                let of = entries.len();
-                let extracted = extract_cancellable(&entries, &analyzer, cache.as_deref(), cx.frames_done, cx.cancel, |recordings| {
-                    (cx.send)(TrainEvent::Extracted { recordings, of })
-                });
-                let recs = match extracted {
-                    Ok(Some(r)) => r,
-                    Ok(None) => return (cx.send)(TrainEvent::Cancelled),
-                    Err(e) => return (cx.send)(TrainEvent::Failed(e)),
-                };
-                (cx.send)(train_on(&recs, params, &s, cx.cancel, cx.send));
+        let job = Job::spawn("deixis-train", frames_to_extract(&entries), wake, TrainEvent::Failed, move |cx: JobContext<TrainEvent>| {
+            let of = entries.len();
+            let extracted = extract_cancellable(&entries, &analyzer, cache.as_deref(), cx.frames_done, cx.cancel, |recordings| {
+                (cx.send)(TrainEvent::Extracted { recordings, of })
             });
+            let recs = match extracted {
+                Ok(Some(r)) => r,
+                Ok(None) => return (cx.send)(TrainEvent::Cancelled),
+                Err(e) => return (cx.send)(TrainEvent::Failed(e)),
+            };
+            (cx.send)(train_on(&recs, params, &s, cx.cancel, cx.send));
+        });
         Self { job, stop }
     }
 

@@ -236,7 +236,7 @@ impl DeixisApp {
             return Err(e);
         }
         match self.doc.as_mut().filter(|d| d.editor.is_unsaved() && d.editor.path.is_some()) {
-            Some(d) => d.editor.save(),
+            Some(d) => d.editor.save().map_err(|e| e.to_string()),
             None => Ok(()),
         }
     }
@@ -774,7 +774,7 @@ impl DeixisApp {
         let path = dir.join(TAUGHT_MODEL_FILE);
         deixis::vision::skin_file::save(&model, &path).map_err(|e| e.to_string())?;
         let name = format!("{}/{TAUGHT_MODEL_FILE}", dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default());
-        d.editor.apply(deixis::annotation::editor::Edit::SetSkinModel(Some(name)), Instant::now())?;
+        d.editor.apply(deixis::annotation::editor::Edit::SetSkinModel(Some(name)), Instant::now()).map_err(|e| e.to_string())?;
         self.messages.info(format!("taught skin model saved to {}", path.display()));
         Ok(())
     }
@@ -807,24 +807,25 @@ impl DeixisApp {
         let p = path.display().to_string();
         let now = Instant::now();
         match purpose {
-            PathPurpose::SaveAnnotationAs => d.editor.save_as(path),
+            PathPurpose::SaveAnnotationAs => d.editor.save_as(path).map_err(|e| e.to_string()),
             PathPurpose::ExportAnnotationJson => {
                 deixis::fsutil::write_atomic(path, d.annotation().to_json_pretty().as_bytes()).map_err(|e| format!("{p}: {e}"))
             }
             PathPurpose::ExportAnnotationCsv => {
                 let colors: Vec<&str> = d.editor.colors.iter().map(String::as_str).collect();
-                let text = deixis::annotation::csv_io::export_csv(std::slice::from_ref(d.annotation()), &colors)?;
+                let text =
+                    deixis::annotation::csv_io::export_csv(std::slice::from_ref(d.annotation()), &colors).map_err(|e| e.to_string())?;
                 deixis::fsutil::write_atomic(path, text.as_bytes()).map_err(|e| format!("{p}: {e}"))
             }
             PathPurpose::ImportAnnotationJson => {
                 let doc = deixis::annotation::doc::AnnotationDoc::load(path).map_err(|e| e.to_string())?;
-                d.editor.apply(deixis::annotation::editor::Edit::Replace(Box::new(doc)), now)
+                d.editor.apply(deixis::annotation::editor::Edit::Replace(Box::new(doc)), now).map_err(|e| e.to_string())
             }
             PathPurpose::ImportAnnotationCsv => {
                 let text = std::fs::read_to_string(path).map_err(|e| format!("{p}: cannot read: {e}"))?;
-                let mut doc = deixis::annotation::csv_io::row_for(&text, &p, &d.annotation().configuration)?;
+                let mut doc = deixis::annotation::csv_io::row_for(&text, &p, &d.annotation().configuration).map_err(|e| e.to_string())?;
                 doc.frames = d.annotation().frames;
-                d.editor.apply(deixis::annotation::editor::Edit::Replace(Box::new(doc)), now)
+                d.editor.apply(deixis::annotation::editor::Edit::Replace(Box::new(doc)), now).map_err(|e| e.to_string())
             }
             _ => Ok(()),
         }

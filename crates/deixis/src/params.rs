@@ -131,7 +131,7 @@ impl Default for FeatureParams {
     }
 }
 
-fn validate_side(c: &CubeShape) -> Result<(), String> {
+fn validate_side(c: &CubeShape) -> Result<(), InvalidParameter> {
     let [lo, hi] = c.side_px;
     check(
         lo.is_finite() && hi.is_finite() && 0.0 <= lo && lo <= hi && hi <= 10_000.0,
@@ -161,22 +161,36 @@ pub struct Params {
 pub enum ParamsError {
     #[error("{path}: cannot read: {source}")]
     Read { path: String, source: std::io::Error },
+    /// Not JSON, or not the parameters' shape (unknown or mistyped fields).
     #[error("{path}: {reason}")]
     Invalid { path: String, reason: String },
+    /// Well-formed, but a value is not allowed.
+    #[error("{path}: {source}")]
+    Value { path: String, source: InvalidParameter },
 }
 
-fn check(ok: bool, field: &str, value: impl std::fmt::Display, range: &str) -> Result<(), String> {
+/// A parameter whose value is not allowed: which one (its JSON path), the
+/// value, and what is allowed.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{field} = {value} is out of range ({allowed})")]
+pub struct InvalidParameter {
+    pub field: String,
+    pub value: String,
+    pub allowed: String,
+}
+
+fn check(ok: bool, field: &str, value: impl std::fmt::Display, range: &str) -> Result<(), InvalidParameter> {
     if ok {
         Ok(())
     } else {
-        Err(format!("{field} = {value} is out of range ({range})"))
+        Err(InvalidParameter { field: field.into(), value: value.to_string(), allowed: range.into() })
     }
 }
 
 impl Params {
     /// Checks every value; the message names the field and its allowed
     /// range. Numbers are checked against [`schema::TUNABLES`].
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), InvalidParameter> {
         schema::TUNABLES.iter().try_for_each(|t| t.check(self))?;
         self.validate_colors()?;
         validate_side(&self.objects.shape)
@@ -184,11 +198,11 @@ impl Params {
 
     /// The tunables under `prefix` (e.g. `gwr.`), for the sections that are
     /// also validated on their own.
-    pub fn validate_section(&self, prefix: &str) -> Result<(), String> {
+    pub fn validate_section(&self, prefix: &str) -> Result<(), InvalidParameter> {
         schema::TUNABLES.iter().filter(|t| t.path.starts_with(prefix)).try_for_each(|t| t.check(self))
     }
 
-    fn validate_colors(&self) -> Result<(), String> {
+    fn validate_colors(&self) -> Result<(), InvalidParameter> {
         let o = &self.objects;
         for c in &o.colors {
             check(!c.name.trim().is_empty(), "objects.colors[].name", "\"\"", "a non-empty name")?;
@@ -212,7 +226,7 @@ impl Params {
     pub fn from_json(text: &str, path: &str) -> Result<Params, ParamsError> {
         let invalid = |reason: String| ParamsError::Invalid { path: path.to_string(), reason };
         let p: Params = serde_json::from_str(text).map_err(|e| invalid(e.to_string()))?;
-        p.validate().map_err(invalid)?;
+        p.validate().map_err(|source| ParamsError::Value { path: path.to_string(), source })?;
         Ok(p)
     }
 

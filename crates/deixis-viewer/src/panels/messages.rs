@@ -25,12 +25,13 @@ pub struct Messages {
 const MAX_MESSAGES: usize = 8;
 
 impl Messages {
-    pub fn error(&mut self, text: impl Into<String>) {
-        self.push(Level::Error, text.into());
+    /// An error (a message or a typed error: its text is shown).
+    pub fn error(&mut self, text: impl std::fmt::Display) {
+        self.push(Level::Error, text.to_string());
     }
 
-    pub fn info(&mut self, text: impl Into<String>) {
-        self.push(Level::Info, text.into());
+    pub fn info(&mut self, text: impl std::fmt::Display) {
+        self.push(Level::Info, text.to_string());
     }
 
     fn push(&mut self, level: Level, text: String) {

@@ -26,37 +26,53 @@ fn parse_cell(cell: &str) -> Result<Option<(BoxPx, usize, usize)>, String> {
     Ok(Some((BoxPx::new(f(nums[0])?, f(nums[1])?, f(nums[2])?, f(nums[3])?), u(nums[4])?, u(nums[5])?)))
 }
 
+/// The authors' table could not be read or written.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum CsvError {
+    /// The file (or text) named `path` is not the authors' table.
+    #[error("{path}: {reason}")]
+    Import { path: String, reason: String },
+    #[error("{path}: no row for configuration {configuration:?} (it has {first_rows}, …); set the configuration name first")]
+    NoRow { path: String, configuration: String, first_rows: String },
+    /// A recording's annotation does not fit the table.
+    #[error("{configuration}: {reason}")]
+    Export { configuration: String, reason: String },
+    #[error("cannot write the table: {0}")]
+    Write(String),
+}
+
 /// One document per configuration row (the empty rows are skipped).
-pub fn import_csv(text: &str, what: &str) -> Result<Vec<AnnotationDoc>, String> {
+pub fn import_csv(text: &str, what: &str) -> Result<Vec<AnnotationDoc>, CsvError> {
+    let err = |reason: String| CsvError::Import { path: what.into(), reason };
     let mut reader = csv::ReaderBuilder::new().flexible(false).from_reader(text.as_bytes());
-    let header = reader.headers().map_err(|e| format!("{what}: {e}"))?.clone();
+    let header = reader.headers().map_err(|e| err(e.to_string()))?.clone();
     if header.get(0) != Some("Filename") || header.len() < 2 {
-        return Err(format!("{what}: the first column must be \"Filename\", then one column per colour"));
+        return Err(err("the first column must be \"Filename\", then one column per colour".into()));
     }
     let colors: Vec<String> = header.iter().skip(1).map(|h| h.split_whitespace().next().unwrap_or("").to_string()).collect();
     let mut docs = Vec::new();
     for (i, rec) in reader.records().enumerate() {
         let line = i + 2;
-        let rec = rec.map_err(|e| format!("{what}: line {line}: {e}"))?;
+        let rec = rec.map_err(|e| err(format!("line {line}: {e}")))?;
         let name = rec.get(0).unwrap_or("").trim();
         if name.is_empty() {
             if rec.iter().all(|c| c.trim().is_empty()) {
                 continue;
             }
-            return Err(format!("{what}: line {line}: a row without a Filename"));
+            return Err(err(format!("line {line}: a row without a Filename")));
         }
         let mut doc = AnnotationDoc::new(name, AUTHORS_FRAME_SIZE);
         doc.source_row = Some(i);
         for (c, color) in colors.iter().enumerate() {
             let cell = rec.get(c + 1).unwrap_or("");
-            let parsed = parse_cell(cell).map_err(|e| format!("{what}: line {line}, column {color:?}: {e}"))?;
+            let parsed = parse_cell(cell).map_err(|e| err(format!("line {line}, column {color:?}: {e}")))?;
             if let Some((bbox, first, last)) = parsed {
                 doc.objects.push(AnnotatedObject { color: color.clone(), bbox });
                 doc.intervals.push(Interval { object: color.clone(), first, last });
             }
         }
         let known: Vec<&str> = colors.iter().map(String::as_str).collect();
-        doc.validate(&known).map_err(|e| format!("{what}: line {line} ({name}): {e}"))?;
+        doc.validate(&known).map_err(|e| err(format!("line {line} ({name}): {e}")))?;
         docs.push(doc);
     }
     Ok(docs)
@@ -64,17 +80,17 @@ pub fn import_csv(text: &str, what: &str) -> Result<Vec<AnnotationDoc>, String> 
 
 /// The row of the authors' table for `configuration` (matched by name, so
 /// a recording never takes another configuration's boxes).
-pub fn row_for(text: &str, what: &str, configuration: &str) -> Result<AnnotationDoc, String> {
+pub fn row_for(text: &str, what: &str, configuration: &str) -> Result<AnnotationDoc, CsvError> {
     let rows = import_csv(text, what)?;
     rows.iter().find(|r| r.configuration == configuration).cloned().ok_or_else(|| {
         let names: Vec<&str> = rows.iter().take(5).map(|r| r.configuration.as_str()).collect();
-        format!("{what}: no row for configuration {configuration:?} (it has {}, …); set the configuration name first", names.join(", "))
+        CsvError::NoRow { path: what.into(), configuration: configuration.into(), first_rows: names.join(", ") }
     })
 }
 
 /// The table for `docs` with one column per colour in `colors`, in the
 /// documents' original row order (others after, by name).
-pub fn export_csv(docs: &[AnnotationDoc], colors: &[&str]) -> Result<String, String> {
+pub fn export_csv(docs: &[AnnotationDoc], colors: &[&str]) -> Result<String, CsvError> {
     let mut order: Vec<&AnnotationDoc> = docs.iter().collect();
     order.sort_by(|a, b| match (a.source_row, b.source_row) {
         (Some(x), Some(y)) => x.cmp(&y),
@@ -85,7 +101,7 @@ pub fn export_csv(docs: &[AnnotationDoc], colors: &[&str]) -> Result<String, Str
     let mut w = csv::WriterBuilder::new().terminator(csv::Terminator::Any(b'\n')).from_writer(Vec::new());
     let mut header = vec!["Filename".to_string()];
     header.extend(colors.iter().map(|c| format!("{c} (bb, start, end)")));
-    let csv_err = |e: csv::Error| e.to_string();
+    let csv_err = |e: csv::Error| CsvError::Write(e.to_string());
     w.write_record(&header).map_err(csv_err)?;
     w.write_record(vec![""; header.len()]).map_err(csv_err)?;
     for d in order {
@@ -94,16 +110,20 @@ pub fn export_csv(docs: &[AnnotationDoc], colors: &[&str]) -> Result<String, Str
             row.push(cell_for(d, color)?);
         }
         if let Some(o) = d.objects.iter().find(|o| !colors.contains(&o.color.as_str())) {
-            return Err(format!("{}: colour {:?} has no column in the table", d.configuration, o.color));
+            return Err(CsvError::Export {
+                configuration: d.configuration.clone(),
+                reason: format!("colour {:?} has no column in the table", o.color),
+            });
         }
         w.write_record(&row).map_err(csv_err)?;
     }
-    let bytes = w.into_inner().map_err(|e| e.to_string())?;
-    let text = String::from_utf8(bytes).map_err(|e| e.to_string())?;
+    let bytes = w.into_inner().map_err(|e| CsvError::Write(e.to_string()))?;
+    let text = String::from_utf8(bytes).map_err(|e| CsvError::Write(e.to_string()))?;
     Ok(text.trim_end_matches('\n').to_string())
 }
 
-fn cell_for(d: &AnnotationDoc, color: &str) -> Result<String, String> {
+fn cell_for(d: &AnnotationDoc, color: &str) -> Result<String, CsvError> {
+    let export = |reason: String| CsvError::Export { configuration: d.configuration.clone(), reason };
     let object = d.objects.iter().find(|o| o.color == color);
     let intervals: Vec<&Interval> = d.intervals.iter().filter(|i| i.object == color).collect();
     match (object, intervals.as_slice()) {
@@ -112,10 +132,8 @@ fn cell_for(d: &AnnotationDoc, color: &str) -> Result<String, String> {
             let b = o.bbox;
             Ok(format!("[({}, {}), ({}, {})], {}, {}", b.x1, b.y1, b.x2, b.y2, iv.first, iv.last))
         }
-        (Some(_), []) => {
-            Err(format!("{}: the {color} object has no pointing interval; the table holds a box only with one", d.configuration))
-        }
-        (_, many) => Err(format!("{}: {} intervals for {color}; the table holds one per colour", d.configuration, many.len())),
+        (Some(_), []) => Err(export(format!("the {color} object has no pointing interval; the table holds a box only with one"))),
+        (_, many) => Err(export(format!("{} intervals for {color}; the table holds one per colour", many.len()))),
     }
 }
 
@@ -140,11 +158,11 @@ mod tests {
     fn malformed_rows_are_named() {
         let bad = TABLE.replace("[(96, 504), (182, 604)], 62, 100", "[(96, 504)], 62");
         let e = import_csv(&bad, "t.csv").unwrap_err();
-        assert!(e.contains("line 3, column \"green\""), "{e}");
+        assert!(matches!(&e, CsvError::Import { path, reason } if path == "t.csv" && reason.contains("line 3, column \"green\"")), "{e}");
         let outside = TABLE.replace("(182, 604)", "(982, 604)");
-        assert!(import_csv(&outside, "t.csv").unwrap_err().contains("line 3 (o1_r1_li1)"));
+        assert!(import_csv(&outside, "t.csv").unwrap_err().to_string().contains("line 3 (o1_r1_li1)"));
         let backwards = TABLE.replace("62, 100", "100, 62");
-        assert!(import_csv(&backwards, "t.csv").unwrap_err().contains("after the last"));
-        assert!(import_csv("Name,red\n", "t.csv").unwrap_err().contains("Filename"));
+        assert!(import_csv(&backwards, "t.csv").unwrap_err().to_string().contains("after the last"));
+        assert!(import_csv("Name,red\n", "t.csv").unwrap_err().to_string().contains("Filename"));
     }
 }

@@ -96,17 +96,17 @@ impl AnnotationEditor {
     }
 
     /// Applies `edit` as its own undo step.
-    pub fn apply(&mut self, edit: Edit, now: Instant) -> Result<(), String> {
+    pub fn apply(&mut self, edit: Edit, now: Instant) -> Result<(), EditError> {
         self.apply_in(edit, None, now)
     }
 
     /// Applies `edit`; consecutive edits of the same `group` (one drag) are
     /// one undo step. Nothing changes when the result would be invalid.
-    pub fn apply_in(&mut self, edit: Edit, group: Option<u64>, now: Instant) -> Result<(), String> {
+    pub fn apply_in(&mut self, edit: Edit, group: Option<u64>, now: Instant) -> Result<(), EditError> {
         let mut next = self.doc.clone();
         apply_to(&mut next, edit)?;
         let colors: Vec<&str> = self.colors.iter().map(String::as_str).collect();
-        next.validate(&colors)?;
+        next.validate(&colors).map_err(EditError::Invalid)?;
         if next == self.doc {
             return Ok(());
         }
@@ -156,8 +156,8 @@ impl AnnotationEditor {
     }
 
     /// Writes the document to its path, atomically.
-    pub fn save(&mut self) -> Result<(), String> {
-        let Some(path) = self.path.clone() else { return Err("choose where to save the annotation first (Save as…)".into()) };
+    pub fn save(&mut self) -> Result<(), SaveError> {
+        let Some(path) = self.path.clone() else { return Err(SaveError::NoPath) };
         let result = self.write(&path);
         self.changed_at = None;
         match &result {
@@ -165,24 +165,45 @@ impl AnnotationEditor {
                 self.saved = Some(self.doc.clone());
                 self.save_error = None;
             }
-            Err(e) => self.save_error = Some(e.clone()),
+            Err(e) => self.save_error = Some(e.to_string()),
         }
         result
     }
 
     /// Saves to `path` from now on.
-    pub fn save_as(&mut self, path: &Path) -> Result<(), String> {
+    pub fn save_as(&mut self, path: &Path) -> Result<(), SaveError> {
         self.path = Some(path.to_path_buf());
         self.saved = None;
         self.save()
     }
 
-    fn write(&self, path: &Path) -> Result<(), String> {
+    fn write(&self, path: &Path) -> Result<(), SaveError> {
         let colors: Vec<&str> = self.colors.iter().map(String::as_str).collect();
-        self.doc.validate(&colors).map_err(|e| format!("{}: not saved: {e}", path.display()))?;
-        write_atomic(path, self.doc.to_json_pretty().as_bytes())
-            .map_err(|e| format!("{}: cannot save ({e}); the previous file is unchanged and the edits are kept", path.display()))
+        let p = || path.display().to_string();
+        self.doc.validate(&colors).map_err(|reason| SaveError::Invalid { path: p(), reason })?;
+        write_atomic(path, self.doc.to_json_pretty().as_bytes()).map_err(|source| SaveError::Write { path: p(), source })
     }
+}
+
+/// An edit that cannot be applied; the document is unchanged.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum EditError {
+    #[error("no {what} {index}")]
+    NoSuch { what: &'static str, index: usize },
+    /// The result would not be a valid annotation.
+    #[error("{0}")]
+    Invalid(String),
+}
+
+/// The annotation could not be written; the edits are kept.
+#[derive(Debug, thiserror::Error)]
+pub enum SaveError {
+    #[error("choose where to save the annotation first (Save as…)")]
+    NoPath,
+    #[error("{path}: not saved: {reason}")]
+    Invalid { path: String, reason: String },
+    #[error("{path}: cannot save ({source}); the previous file is unchanged and the edits are kept")]
+    Write { path: String, source: std::io::Error },
 }
 
 /// Declares a colour the authors' table does not have, so the file loads again.
@@ -192,9 +213,9 @@ fn declare(doc: &mut AnnotationDoc, color: &str) {
     }
 }
 
-fn apply_to(doc: &mut AnnotationDoc, edit: Edit) -> Result<(), String> {
+fn apply_to(doc: &mut AnnotationDoc, edit: Edit) -> Result<(), EditError> {
     let boxes = doc.objects.len();
-    let check = |i: usize, n: usize, what: &str| if i < n { Ok(()) } else { Err(format!("no {what} {i}")) };
+    let check = |index: usize, n: usize, what: &'static str| if index < n { Ok(()) } else { Err(EditError::NoSuch { what, index }) };
     match edit {
         Edit::AddBox { color, bbox } => {
             declare(doc, &color);
@@ -307,8 +328,9 @@ mod tests {
         e.apply(Edit::MarkFirst { object: "red".into(), frame: 50 }, now).unwrap();
         assert_eq!((e.doc().intervals[0].first, e.doc().intervals[0].last), (50, 90), "[ inside an interval moves its start");
         let before = e.doc().clone();
-        assert!(e.apply(red_box(), now).unwrap_err().contains("second red"));
-        assert!(e.apply(Edit::MarkLast { object: "red".into(), frame: 400 }, now).unwrap_err().contains("past the recording"));
+        let err = e.apply(red_box(), now).unwrap_err();
+        assert!(matches!(&err, EditError::Invalid(m) if m.contains("second red")), "{err}");
+        assert!(e.apply(Edit::MarkLast { object: "red".into(), frame: 400 }, now).unwrap_err().to_string().contains("past the recording"));
         assert!(
             e.apply(Edit::AddBox { color: "blue".into(), bbox: BoxPx::new(0.0, 0.0, 5.0, 5.0) }, now).is_err(),
             "not a colour of the editor"
@@ -367,7 +389,7 @@ mod tests {
         std::fs::create_dir_all(blocker.join("x")).unwrap();
         e.apply(Edit::SetConfiguration("renamed".into()), t0).unwrap();
         let err = e.save().unwrap_err();
-        assert!(err.contains("previous file is unchanged"), "{err}");
+        assert!(matches!(err, SaveError::Write { .. }) && err.to_string().contains("previous file is unchanged"), "{err}");
         assert_eq!(std::fs::read(&path).unwrap(), before);
         assert!(e.is_unsaved() && e.save_error.is_some(), "the edit is kept and marked unsaved");
         std::fs::remove_dir_all(&blocker).unwrap();

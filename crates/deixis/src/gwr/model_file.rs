@@ -44,12 +44,23 @@ impl FeatureNormalization {
     }
 
     /// Raw → normalised; a feature with no range maps to 0.
-    pub fn apply(&self, v: &[f64]) -> Result<Vec<f64>, String> {
+    pub fn apply(&self, v: &[f64]) -> Result<Vec<f64>, ObservationError> {
         if v.len() != self.min.len() {
-            return Err(format!("observation has {} values, the model expects {}", v.len(), self.min.len()));
+            return Err(ObservationError::Dimensions { got: v.len(), expected: self.min.len() });
         }
         Ok(v.iter().zip(self.min.iter().zip(&self.max)).map(|(x, (lo, hi))| if hi > lo { (x - lo) / (hi - lo) } else { 0.0 }).collect())
     }
+}
+
+/// A feature vector the model cannot take.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ObservationError {
+    #[error("observation has {got} values, the model expects {expected}")]
+    Dimensions { got: usize, expected: usize },
+    #[error("observation has a NaN or infinite value")]
+    NotFinite,
+    #[error("the model has no nodes")]
+    EmptyModel,
 }
 
 /// Everything needed to predict with, and to audit, a trained network.

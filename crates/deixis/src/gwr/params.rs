@@ -54,7 +54,7 @@ impl Default for GwrParams {
 impl GwrParams {
     /// Checks every value against the parameter schema; the message names
     /// the field and its range.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), crate::params::InvalidParameter> {
         crate::params::schema::GWR_TRAINING.iter().try_for_each(|t| t.check(self))
     }
 }
@@ -99,7 +99,7 @@ impl PredictParams {
     }
 
     /// Checks every value against the parameter schema (`gwr.*`).
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), crate::params::InvalidParameter> {
         crate::params::Params { gwr: self.clone(), ..Default::default() }.validate_section("gwr.")
     }
 }
@@ -115,6 +115,6 @@ mod tests {
         assert_eq!(p.union_size(500), 10);
         assert_eq!(p.union_size(3), 3);
         GwrParams::default().validate().unwrap();
-        assert!(GwrParams { eps_b: 2.0, ..Default::default() }.validate().unwrap_err().contains("eps_b"));
+        assert!(GwrParams { eps_b: 2.0, ..Default::default() }.validate().unwrap_err().field == "eps_b");
     }
 }

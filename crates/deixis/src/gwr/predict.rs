@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::model_file::GwrModel;
+use super::model_file::{GwrModel, ObservationError};
 use super::network::LabelBox;
 use super::params::{PredictParams, UnionRule};
 use crate::geometry::BoxPx;
@@ -42,16 +42,16 @@ impl GwrModel {
     }
 
     /// Prediction for an observation already in the model's normalised space.
-    pub fn predict_normalized(&self, o: &[f64], pp: &PredictParams) -> Result<Prediction, String> {
+    pub fn predict_normalized(&self, o: &[f64], pp: &PredictParams) -> Result<Prediction, ObservationError> {
         let net = &self.network;
         if o.len() != net.dim() {
-            return Err(format!("observation has {} values, the model expects {}", o.len(), net.dim()));
+            return Err(ObservationError::Dimensions { got: o.len(), expected: net.dim() });
         }
         if o.iter().any(|v| !v.is_finite()) {
-            return Err("observation has a NaN or infinite value".into());
+            return Err(ObservationError::NotFinite);
         }
         if net.is_empty() {
-            return Err("the model has no nodes".into());
+            return Err(ObservationError::EmptyModel);
         }
         let (k, skip) = match pp.union_rule {
             UnionRule::Paper => (pp.union_size(net.len()), 0),
@@ -69,12 +69,12 @@ impl GwrModel {
     }
 
     /// Prediction for raw features (α in degrees, pixels), normalised first.
-    pub fn predict_raw(&self, v: &[f64], pp: &PredictParams) -> Result<Prediction, String> {
+    pub fn predict_raw(&self, v: &[f64], pp: &PredictParams) -> Result<Prediction, ObservationError> {
         self.predict_normalized(&self.normalization.apply(v)?, pp)
     }
 
     /// Prediction and ambiguity resolution against the detected objects.
-    pub fn verdict(&self, raw: &[f64], objects: &[DetectedObject], pp: &PredictParams) -> Result<GwrVerdict, String> {
+    pub fn verdict(&self, raw: &[f64], objects: &[DetectedObject], pp: &PredictParams) -> Result<GwrVerdict, ObservationError> {
         let observation = self.normalization.apply(raw)?;
         let prediction = self.predict_normalized(&observation, pp)?;
         Ok(resolve(prediction, observation, objects, pp))

@@ -29,21 +29,36 @@ impl TrainData {
         &self.xs[i * self.dim..(i + 1) * self.dim]
     }
     /// Checks shapes and values before training.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), TrainError> {
         if self.dim == 0 {
-            return Err("features have no dimensions".into());
+            return Err(TrainError::NoDimensions);
         }
         if self.xs.len() != self.dim * self.labels.len() {
-            return Err(format!("{} feature values for {} samples of {} features", self.xs.len(), self.labels.len(), self.dim));
+            return Err(TrainError::Shape { values: self.xs.len(), samples: self.labels.len(), dim: self.dim });
         }
         if self.len() < 2 {
-            return Err(format!("training needs at least two samples, got {}", self.len()));
+            return Err(TrainError::TooFewSamples(self.len()));
         }
         if let Some(i) = (0..self.len()).find(|&i| self.x(i).iter().chain(&self.labels[i]).any(|v| !v.is_finite())) {
-            return Err(format!("sample {i} has a NaN or infinite value"));
+            return Err(TrainError::NotFinite { sample: i });
         }
         Ok(())
     }
+}
+
+/// Why training cannot start.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum TrainError {
+    #[error("features have no dimensions")]
+    NoDimensions,
+    #[error("{values} feature values for {samples} samples of {dim} features")]
+    Shape { values: usize, samples: usize, dim: usize },
+    #[error("training needs at least two samples, got {0}")]
+    TooFewSamples(usize),
+    #[error("sample {sample} has a NaN or infinite value")]
+    NotFinite { sample: usize },
+    #[error(transparent)]
+    Parameter(#[from] crate::params::InvalidParameter),
 }
 
 /// What happened in one epoch.
@@ -88,7 +103,7 @@ pub fn train(
     p: &GwrParams,
     on_epoch: &mut dyn FnMut(&EpochStats, &Network) -> Control,
     cancel: Option<&AtomicBool>,
-) -> Result<Trained, String> {
+) -> Result<Trained, TrainError> {
     data.validate()?;
     p.validate()?;
     let mut net = Network::new(data.dim);
@@ -259,8 +274,8 @@ mod tests {
     fn bad_data_is_refused() {
         let mut d = blobs(10, 1);
         d.xs[3] = f64::NAN;
-        assert!(train(&d, &GwrParams::default(), &mut |_, _| Control::Continue, None).unwrap_err().contains("sample 1"));
+        assert_eq!(train(&d, &GwrParams::default(), &mut |_, _| Control::Continue, None).unwrap_err(), TrainError::NotFinite { sample: 1 });
         let one = TrainData { dim: 2, xs: vec![0.0, 0.0], labels: vec![[0.0; 4]] };
-        assert!(train(&one, &GwrParams::default(), &mut |_, _| Control::Continue, None).unwrap_err().contains("two samples"));
+        assert_eq!(train(&one, &GwrParams::default(), &mut |_, _| Control::Continue, None).unwrap_err(), TrainError::TooFewSamples(1));
     }
 }

@@ -123,7 +123,7 @@ fn train_on(
     match result {
         _ if cancel.load(Ordering::Relaxed) => TrainEvent::Cancelled,
         Ok(t) => TrainEvent::Done(Box::new(GwrModel { params, normalization, frame_size, network: t.network, history: t.history })),
-        Err(e) => TrainEvent::Failed(e),
+        Err(e) => TrainEvent::Failed(e.to_string()),
     }
 }
 

@@ -42,13 +42,13 @@ impl<P: Default> Tunable<P> {
     }
 
     /// The value of `p` when it is finite, in range (and whole for an `Int`).
-    pub fn check(&self, p: &P) -> Result<(), String> {
+    pub fn check(&self, p: &P) -> Result<(), crate::params::InvalidParameter> {
         let v = (self.get)(p);
         let whole = self.kind == Kind::Float || v.fract() == 0.0;
         if v.is_finite() && whole && (self.min..=self.max).contains(&v) {
             Ok(())
         } else {
-            Err(format!("{} = {v} is out of range ({})", self.path, self.range_text()))
+            Err(crate::params::InvalidParameter { field: self.path.into(), value: v.to_string(), allowed: self.range_text() })
         }
     }
 
@@ -216,7 +216,8 @@ mod tests {
                 // Unsigned fields cannot hold a value below 0: the set saturates.
                 if read == bad {
                     let e = p.validate().unwrap_err();
-                    assert!(e.contains(t.path), "{e}");
+                    assert_eq!(e.field, t.path, "{e}");
+                    assert!(e.to_string().starts_with(t.path), "{e}");
                 }
             }
             let mut p = Params::default();
@@ -231,7 +232,7 @@ mod tests {
             assert!(t.check(&GwrParams::default()).is_ok(), "{}", t.path);
             let mut p = GwrParams::default();
             (t.set)(&mut p, t.max * 2.0);
-            assert!(p.validate().unwrap_err().contains(t.path));
+            assert_eq!(p.validate().unwrap_err().field, t.path);
         }
     }
 

@@ -53,6 +53,8 @@ pub enum RecordingError {
     Image(#[from] crate::imageio::ImageIoError),
     #[error("{path}: {reason}")]
     Other { path: String, reason: String },
+    #[error(transparent)]
+    Scenario(#[from] crate::synth::gesture::ScenarioError),
 }
 
 pub type FrameResult = Result<Arc<RgbImage>, RecordingError>;

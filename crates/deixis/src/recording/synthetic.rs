@@ -33,7 +33,7 @@ impl SyntheticRecording {
     }
 
     pub fn open(path: &Path) -> Result<Self, RecordingError> {
-        let scenario = Scenario::load(path).map_err(|reason| RecordingError::Other { path: path.display().to_string(), reason })?;
+        let scenario = Scenario::load(path)?;
         Ok(Self::new(scenario, &path.display().to_string()))
     }
 

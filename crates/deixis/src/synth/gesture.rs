@@ -253,10 +253,12 @@ impl Scenario {
         Ok(())
     }
 
-    pub fn load(path: &Path) -> Result<Scenario, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read: {e}"))?;
-        let s: Scenario = serde_json::from_str(&text).map_err(|e| format!("not a scenario: {e}"))?;
-        s.validate()?;
+    /// Reads and checks a scenario file; the error names the file.
+    pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
+        let p = || path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read { path: p(), source })?;
+        let s: Scenario = serde_json::from_str(&text).map_err(|e| ScenarioError::Parse { path: p(), reason: e.to_string() })?;
+        s.validate().map_err(|reason| ScenarioError::Invalid { path: p(), reason })?;
         Ok(s)
     }
 
@@ -329,6 +331,17 @@ impl Scenario {
             .filter_map(|g| Some((g.target.clone()?, g.hold[0], g.hold[1])))
             .collect()
     }
+}
+
+/// A scenario file that cannot be rendered.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    #[error("{path}: cannot read: {source}")]
+    Read { path: String, source: std::io::Error },
+    #[error("{path}: not a scenario: {reason}")]
+    Parse { path: String, reason: String },
+    #[error("{path}: {reason}")]
+    Invalid { path: String, reason: String },
 }
 
 #[cfg(test)]

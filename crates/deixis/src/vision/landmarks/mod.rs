@@ -176,7 +176,7 @@ pub const DEFAULT_TIP_EXTENSION: f64 = 0.47;
 
 impl LandmarkParams {
     /// Checks every value against the parameter schema (`landmarks.*`).
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), crate::params::InvalidParameter> {
         crate::params::Params { landmarks: self.clone(), ..Default::default() }.validate_section("landmarks.")
     }
 }

@@ -138,6 +138,9 @@ fn gwr_grid_on_separable_features_is_perfect_and_complete() {
 fn folds_without_test_data_are_refused() {
     let recs: Vec<RecordingFeatures> = separable_dataset().into_iter().take(2).collect();
     let e = split_folds(&recs, 3, 0).unwrap_err();
-    assert!(e.contains("no test data"), "{e}");
-    assert!(split_folds(&recs, 1, 0).unwrap_err().contains("at least 2 folds"));
+    assert!(
+        matches!(e, deixis::eval::EvalError::TooFewRecordings { folds: 3, recordings: 2 }) && e.to_string().contains("no test data"),
+        "{e}"
+    );
+    assert!(split_folds(&recs, 1, 0).unwrap_err().to_string().contains("at least 2 folds"));
 }

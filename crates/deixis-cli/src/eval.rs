@@ -140,9 +140,8 @@ fn run_one(
             frames.set_position(done.load(Ordering::Relaxed) as u64);
             std::thread::sleep(std::time::Duration::from_millis(100));
         }
-        worker.join().unwrap_or_else(|_| Err("feature extraction stopped unexpectedly".into()))
-    })
-    .map_err(anyhow::Error::msg)?;
+        worker.join().map_err(|_| anyhow::anyhow!("feature extraction stopped unexpectedly"))
+    })??;
     frames.finish_and_clear();
     if let Some(dir) = &cache {
         // The cache grows with every parameter set; say how big it is.

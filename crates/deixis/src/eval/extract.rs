@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::annotation::{AmbiguityClass, AnnotationDoc, RecordingKind};
 use crate::dataset::Entry;
+use crate::eval::EvalError;
 use crate::pipeline::{Analyzer, Tracker};
 use crate::vision::objects::DetectedObject;
 
@@ -86,18 +87,19 @@ fn sample(n: usize, fa: &crate::pipeline::FrameAnalysis) -> FrameSample {
 }
 
 /// Extracts one recording, frame by frame with tracking.
-pub fn extract_recording(entry: &Entry, analyzer: &Analyzer, done: &AtomicUsize) -> Result<RecordingFeatures, String> {
-    let rec = crate::recording::open(&entry.recording).map_err(|e| format!("{} (annotated in {})", e, entry.annotation_path.display()))?;
+pub fn extract_recording(entry: &Entry, analyzer: &Analyzer, done: &AtomicUsize) -> Result<RecordingFeatures, EvalError> {
+    let annotation = || entry.annotation_path.display().to_string();
+    let rec = crate::recording::open(&entry.recording).map_err(|source| EvalError::Open { annotation: annotation(), source })?;
     let a = &entry.annotation;
     let frames = rec.info().frames;
     if let Some(last) = a.intervals.iter().map(|i| i.last).max().filter(|&l| l >= frames) {
-        return Err(format!("{}: interval ends at frame {last} but the recording has {frames} frames", entry.annotation_path.display()));
+        return Err(EvalError::IntervalPastEnd { annotation: annotation(), last, frames });
     }
     let mut samples = Vec::new();
     for range in frame_ranges(a, frames) {
         let mut tracker = Tracker::new();
         for (n, img) in rec.frames(range) {
-            let img = img.map_err(|e| e.to_string())?;
+            let img = img.map_err(EvalError::Frame)?;
             let fa = tracker.step(analyzer, &img);
             if is_scored(a, n) {
                 samples.push(sample(n, &fa));
@@ -148,10 +150,10 @@ pub fn extract_dataset(
     analyzer: &Analyzer,
     cache: Option<&Path>,
     done: &AtomicUsize,
-) -> Result<Vec<RecordingFeatures>, String> {
+) -> Result<Vec<RecordingFeatures>, EvalError> {
     let key = parameter_key(analyzer);
     if let Some(dir) = cache {
-        std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create the feature cache: {e}", dir.display()))?;
+        std::fs::create_dir_all(dir).map_err(|source| EvalError::Cache { dir: dir.display().to_string(), source })?;
     }
     entries
         .par_iter()

@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 use super::array::{empty_counts, ClassTable};
 use super::extract::RecordingFeatures;
 use super::metrics::{box_outcome, mean_std, outcome, Counts, MeanStd};
+use super::EvalError;
 use crate::gwr::model_file::{FeatureNormalization, GwrModel};
 use crate::gwr::network::Network;
 use crate::gwr::params::{GwrParams, PredictParams};
@@ -87,16 +88,13 @@ pub struct CellResult {
 }
 
 /// Recordings with targets, shuffled with the seed and dealt into folds.
-pub fn split_folds(recs: &[RecordingFeatures], k: usize, seed: u64) -> Result<Vec<Vec<usize>>, String> {
+pub fn split_folds(recs: &[RecordingFeatures], k: usize, seed: u64) -> Result<Vec<Vec<usize>>, EvalError> {
     let mut idx: Vec<usize> = (0..recs.len()).filter(|&i| recs[i].has_targets()).collect();
     if k < 2 {
-        return Err(format!("--folds {k}: cross-validation needs at least 2 folds"));
+        return Err(EvalError::TooFewFolds(k));
     }
     if idx.len() < k {
-        return Err(format!(
-            "{k} folds need at least {k} annotated configuration recordings; the dataset has {}: a fold would have no test data",
-            idx.len()
-        ));
+        return Err(EvalError::TooFewRecordings { folds: k, recordings: idx.len() });
     }
     Rng::new(seed).shuffle(&mut idx);
     let mut folds = vec![Vec::new(); k];
@@ -125,12 +123,12 @@ pub fn training_data(recs: &[RecordingFeatures], train: &[usize]) -> (Vec<Vec<f6
 }
 
 /// Runs the whole grid; `progress` is told each finished training.
-pub fn evaluate_gwr(recs: &[RecordingFeatures], cfg: &GridConfig, progress: &(dyn Fn() + Sync)) -> Result<Vec<CellResult>, String> {
+pub fn evaluate_gwr(recs: &[RecordingFeatures], cfg: &GridConfig, progress: &(dyn Fn() + Sync)) -> Result<Vec<CellResult>, EvalError> {
     let folds = split_folds(recs, cfg.folds, cfg.seed)?;
     let mut epochs = cfg.epochs.clone();
     epochs.sort_unstable();
     epochs.dedup();
-    let max_epochs = *epochs.last().ok_or("no epoch counts given")?;
+    let max_epochs = *epochs.last().ok_or(EvalError::NoEpochs)?;
     let jobs: Vec<(usize, f64)> = cfg.insertion_thresholds.iter().flat_map(|&a| (0..folds.len()).map(move |f| (f, a))).collect();
     let results: Vec<Vec<(usize, f64, usize, FoldResult)>> = jobs
         .par_iter()
@@ -153,7 +151,7 @@ pub fn evaluate_gwr(recs: &[RecordingFeatures], cfg: &GridConfig, progress: &(dy
                 },
                 None,
             )
-            .map_err(|e| format!("fold {f}, a_T {a_t}: {e}"))?;
+            .map_err(|source| EvalError::Training { fold: f, insertion_threshold: a_t, source })?;
             progress();
             let history = trained.history;
             Ok(snapshots
@@ -171,7 +169,7 @@ pub fn evaluate_gwr(recs: &[RecordingFeatures], cfg: &GridConfig, progress: &(dy
                 })
                 .collect())
         })
-        .collect::<Result<_, String>>()?;
+        .collect::<Result<_, EvalError>>()?;
     let mut by_cell: BTreeMap<(u64, usize), Vec<FoldResult>> = BTreeMap::new();
     for (_, a_t, e, r) in results.into_iter().flatten() {
         by_cell.entry((a_t.to_bits(), e)).or_default().push(r);

@@ -18,6 +18,32 @@ use array::{evaluate_array, ArrayReport};
 use extract::{extract_dataset, RecordingFeatures};
 use gwr_cv::{evaluate_gwr, CellResult, GridConfig};
 
+/// Why an evaluation (or its feature extraction) stopped; each names the
+/// file or the setting at fault.
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    /// A recording of the dataset cannot be opened.
+    #[error("{source} (annotated in {annotation})")]
+    Open { annotation: String, source: crate::recording::RecordingError },
+    #[error("{annotation}: interval ends at frame {last} but the recording has {frames} frames")]
+    IntervalPastEnd { annotation: String, last: usize, frames: usize },
+    /// A frame cannot be read.
+    #[error(transparent)]
+    Frame(crate::recording::RecordingError),
+    #[error("{dir}: cannot create the feature cache: {source}")]
+    Cache { dir: String, source: std::io::Error },
+    #[error("the dataset has no annotated pointing intervals to evaluate")]
+    NothingToEvaluate,
+    #[error("--folds {0}: cross-validation needs at least 2 folds")]
+    TooFewFolds(usize),
+    #[error("{folds} folds need at least {folds} annotated configuration recordings; the dataset has {recordings}: a fold would have no test data")]
+    TooFewRecordings { folds: usize, recordings: usize },
+    #[error("no epoch counts given")]
+    NoEpochs,
+    #[error("fold {fold}, a_T {insertion_threshold}: {source}")]
+    Training { fold: usize, insertion_threshold: f64, source: crate::gwr::train::TrainError },
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Method {
@@ -80,9 +106,9 @@ pub fn evaluate(
     method: Method,
     grid: &GridConfig,
     progress: &(dyn Fn() + Sync),
-) -> Result<EvalReport, String> {
+) -> Result<EvalReport, EvalError> {
     if !recs.iter().any(|r| r.has_targets() && !r.annotation.intervals.is_empty()) {
-        return Err("the dataset has no annotated pointing intervals to evaluate".into());
+        return Err(EvalError::NothingToEvaluate);
     }
     let array = matches!(method, Method::Array | Method::Both).then(|| evaluate_array(recs));
     let gwr = match method {
@@ -111,7 +137,7 @@ pub fn run(
     cache: Option<&std::path::Path>,
     frames_done: &AtomicUsize,
     progress: &(dyn Fn() + Sync),
-) -> Result<EvalReport, String> {
+) -> Result<EvalReport, EvalError> {
     let recs = extract_dataset(entries, analyzer, cache, frames_done)?;
     evaluate(&recs, summarize(entries), analyzer, method, grid, progress)
 }

@@ -29,12 +29,12 @@ impl EvalJob {
             let recs = match extract_cancellable(&entries, &analyzer, cache.as_deref(), cx.frames_done, cx.cancel, |_| {}) {
                 Ok(Some(r)) => r,
                 Ok(None) => return (cx.send)(EvalEvent::Cancelled),
-                Err(e) => return (cx.send)(EvalEvent::Failed(e)),
+                Err(e) => return (cx.send)(EvalEvent::Failed(e.to_string())),
             };
             (cx.send)(match evaluate(&recs, summarize(&entries), &analyzer, method, &grid, &|| {}) {
                 _ if cx.cancel.load(std::sync::atomic::Ordering::Relaxed) => EvalEvent::Cancelled,
                 Ok(report) => EvalEvent::Done(Box::new((report, recs))),
-                Err(e) => EvalEvent::Failed(e),
+                Err(e) => EvalEvent::Failed(e.to_string()),
             });
         });
         Self { job }

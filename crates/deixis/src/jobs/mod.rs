@@ -131,7 +131,7 @@ pub fn extract_cancellable(
     done: &AtomicUsize,
     cancel: &AtomicBool,
     mut on_chunk: impl FnMut(usize),
-) -> Result<Option<Vec<RecordingFeatures>>, String> {
+) -> Result<Option<Vec<RecordingFeatures>>, crate::eval::EvalError> {
     let mut recs = Vec::new();
     for chunk in entries.chunks(CHUNK) {
         if cancel.load(Ordering::Relaxed) {

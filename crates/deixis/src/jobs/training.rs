@@ -58,7 +58,7 @@ impl TrainJob {
             let recs = match extracted {
                 Ok(Some(r)) => r,
                 Ok(None) => return (cx.send)(TrainEvent::Cancelled),
-                Err(e) => return (cx.send)(TrainEvent::Failed(e)),
+                Err(e) => return (cx.send)(TrainEvent::Failed(e.to_string())),
             };
             (cx.send)(train_on(&recs, params, &s, cx.cancel, cx.send));
         });

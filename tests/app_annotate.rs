@@ -136,7 +136,7 @@ fn brackets_mark_a_pointing_interval_and_its_end_drags_on_the_timeline() {
     assert!(h.state_mut().settle(Duration::from_secs(60)));
     h.remove_cursor();
     h.run_steps(3);
-    snap(&mut h, "annotate_interval_band");
+    common::app::snap_timeline(&mut h, "annotate_interval_band");
     // Drag the interval's end from frame 80 to frame 120 on the band.
     let bar = h.get_by_label("timeline").rect();
     let frames = h.state().doc.as_ref().unwrap().frames() as f32;

@@ -97,7 +97,7 @@ fn skin_teach_strokes_fix_a_cast_frame_and_undo_removes_one() {
     let Some((rec, base, frame)) = setup("teach") else { return };
     let mut h = harness(&rec, &base);
     let before = skin_iou(&h, &frame);
-    snap(&mut h, "skin_teach_before");
+    common::app::snap_frame_view(&mut h, "skin_teach_before");
     stroke(&mut h, Brush::Skin, 10.0, deepest(&frame));
     for p in NOT_SKIN_AT {
         stroke(&mut h, Brush::NotSkin, 25.0, p);
@@ -140,7 +140,7 @@ fn skin_teach_cbcr_plane_shows_the_painted_pixels() {
             .to_image();
     let green = crop.pixels().filter(|p| p.0[1] > 200 && p.0[0] < 120 && p.0[2] < 160).count();
     assert!(green > 20, "painted skin points on the plane: {green}");
-    snap(&mut h, "skin_teach_cbcr");
+    common::app::snap_region(&mut h, "skin_teach_cbcr", r);
 }
 
 #[test]

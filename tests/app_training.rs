@@ -48,7 +48,7 @@ fn a_training_run_shows_its_plots_and_then_its_topology() {
     // Close the window and look at the topology over the frame.
     h.state_mut().apply(ViewCommand::ToggleTraining);
     h.run_steps(2);
-    snap(&mut h, "topology_over_frame");
+    common::app::snap_frame_view(&mut h, "topology_over_frame");
     // Export both layouts.
     let out = std::env::temp_dir().join(format!("deixis-ui-export-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);

@@ -189,7 +189,7 @@ fn moving_the_theta_slider_changes_the_skin_layer() {
     let after_px = skin_pixels(&h);
     assert!(after_px < before_px, "a higher Θ keeps fewer skin pixels: {before_px} → {after_px}");
     assert!(h.render().unwrap() != before, "the skin layer is drawn anew");
-    snap(&mut h, "theta_400_skin_raw");
+    common::app::snap_frame_view(&mut h, "theta_400_skin_raw");
 }
 
 #[test]
@@ -203,7 +203,7 @@ fn toggling_a_layer_changes_the_picture() {
     h.run_steps(3);
     assert!(!h.state().settings.layers.style(Layer::Hull).visible);
     assert!(h.render().unwrap() != before, "the hull is gone from the picture");
-    snap(&mut h, "hull_hidden");
+    common::app::snap_frame_view(&mut h, "hull_hidden");
     h.get_by_label("Convex hull").click();
     h.remove_cursor();
     h.run_steps(3);
@@ -282,7 +282,7 @@ fn a_bad_file_shows_a_message_that_the_cross_dismisses() {
     assert_eq!(h.state().messages.items.len(), 1);
     assert!(h.state().messages.items[0].text.contains("broken-model.json"));
     let frame_view = h.state().view.last_view_on_screen;
-    snap(&mut h, "message_strip");
+    common::app::snap_frame_view(&mut h, "message_strip");
     h.get_by_label("✕").click();
     h.run_steps(3);
     assert!(h.state().messages.items.is_empty(), "dismissed");
@@ -394,7 +394,7 @@ fn a_solo_key_shows_one_layer_and_escape_ends_it() {
     h.key_press(egui::Key::Num4);
     h.run_steps(2);
     assert_eq!(h.state().settings.layers.solo, Some(Layer::ObjectBoxes));
-    snap(&mut h, "solo_object_boxes");
+    common::app::snap_frame_view(&mut h, "solo_object_boxes");
     h.key_press(egui::Key::Escape);
     h.run_steps(2);
     assert_eq!(h.state().settings.layers.solo, None);
@@ -436,7 +436,13 @@ fn the_inspector_reads_the_pixel_under_the_cursor() {
         deixis_viewer::panels::pixel::readout(&shown.image, p.x as u32, p.y as u32, shown.analysis.chroma_gains, &app.skin, 5.0).unwrap();
     assert!(r.is_skin, "the hand's centre is skin: {r:?}");
     assert!(h.query_by_label_contains("→ skin").is_some(), "the readout is on screen");
-    snap(&mut h, "inspector_on_the_hand");
+    let readout = h.get_by_label_contains("→ skin").rect();
+    // The inspector's section of the right panel, around the readout.
+    let screen = h.ctx.content_rect();
+    let panel =
+        egui::Rect::from_min_max(egui::pos2(readout.min.x - 220.0, readout.min.y - 140.0), egui::pos2(screen.max.x, readout.max.y + 40.0));
+    let panel = panel.intersect(screen);
+    common::app::snap_region(&mut h, "inspector_on_the_hand", panel);
 }
 
 /// The hand-source radio re-runs the frame with MediaPipe's landmarks; the

@@ -8,7 +8,7 @@ use deixis_viewer::DeixisApp;
 use egui_kittest::{Harness, SnapshotOptions};
 
 /// The window size of whole-window tests.
-pub const WINDOW: [f32; 2] = [1360.0, 860.0];
+pub const WINDOW: [f32; 2] = [1200.0, 760.0];
 
 /// The one harness factory: `app` settled (frame and timeline computed,
 /// timings hidden), drawn by `draw` (the whole window: `DeixisApp::ui_root`)
@@ -61,12 +61,26 @@ pub fn snap(h: &mut Harness<'_, DeixisApp>, name: &str) {
 /// [`snap`] of the frame view only (layer tests: the panels are in the
 /// whole-window snapshots already).
 pub fn snap_frame_view(h: &mut Harness<'_, DeixisApp>, name: &str) {
-    let image = h.render().unwrap_or_else(|e| panic!("snapshot {name}: cannot render: {e}"));
     let view = h.state().view.last_view_on_screen.unwrap_or_else(|| panic!("snapshot {name}: no frame view drawn"));
+    snap_region(h, name, view);
+}
+
+/// [`snap`] of the window below the frame view: the timeline and its bands.
+pub fn snap_timeline(h: &mut Harness<'_, DeixisApp>, name: &str) {
+    let view = h.state().view.last_view_on_screen.unwrap_or_else(|| panic!("snapshot {name}: no frame view drawn"));
+    let screen = h.ctx.content_rect();
+    snap_region(h, name, egui::Rect::from_min_max(egui::pos2(screen.min.x, view.max.y), screen.max));
+}
+
+/// [`snap`] of one region of the window, in points (the interaction's
+/// panel, not the whole window: smaller files, and unrelated panels do not
+/// break the snapshot).
+pub fn snap_region(h: &mut Harness<'_, DeixisApp>, name: &str, region: egui::Rect) {
+    let image = h.render().unwrap_or_else(|e| panic!("snapshot {name}: cannot render: {e}"));
     let ppp = h.ctx.pixels_per_point();
     let px = |v: f32| (v * ppp).round().max(0.0) as u32;
-    let (x, y) = (px(view.min.x).min(image.width()), px(view.min.y).min(image.height()));
-    let (w, hgt) = (px(view.width()).min(image.width() - x), px(view.height()).min(image.height() - y));
+    let (x, y) = (px(region.min.x).min(image.width()), px(region.min.y).min(image.height()));
+    let (w, hgt) = (px(region.width()).min(image.width() - x), px(region.height()).min(image.height() - y));
     compare(&image::imageops::crop_imm(&image, x, y, w, hgt).to_image(), name);
 }
 

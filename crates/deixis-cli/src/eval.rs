@@ -161,7 +161,7 @@ fn run_one(
         deixis::fsutil::write_atomic(p, md.as_bytes()).map_err(|e| anyhow::anyhow!("{}: cannot write: {e}", p.display()))?;
     }
     if let Some(dir) = &plots {
-        deixis::eval::plots::write_plots(&report, dir).map_err(anyhow::Error::msg)?;
+        deixis::eval::plots::write_plots(&report, dir)?;
     }
     if print_tables && json.is_none() && markdown_path.is_none() {
         print!("{md}");

@@ -85,8 +85,8 @@ pub fn run(cmd: GwrCommand) -> anyhow::Result<()> {
         GwrCommand::Predict(a) => predict(a),
         GwrCommand::Info(a) => info(a),
         GwrCommand::ImportNpy(a) => {
-            let ranges = parse_ranges(&a.feature_ranges).map_err(anyhow::Error::msg)?;
-            let (model, notes) = import_npy(&a.dir, &ranges, parse_frame_size(&a.frame_size).map_err(anyhow::Error::msg)?)?;
+            let ranges = parse_ranges(&a.feature_ranges)?;
+            let (model, notes) = import_npy(&a.dir, &ranges, parse_frame_size(&a.frame_size)?)?;
             notes.iter().for_each(|n| eprintln!("note: {n}"));
             model.save(&a.output)?;
             eprintln!("imported {} nodes, {} edges -> {}", model.network.len(), model.network.edge_count(), a.output.display());
@@ -100,7 +100,7 @@ fn train_cmd(a: TrainArgs) -> anyhow::Result<()> {
     let set = read_features(&a.features).map_err(anyhow::Error::msg)?;
     let frame_size = match set.frame_size {
         Some(fs) => fs,
-        None => parse_frame_size(&a.frame_size).map_err(anyhow::Error::msg)?,
+        None => parse_frame_size(&a.frame_size)?,
     };
     let normalization = set.normalization();
     let data = set.to_train_data(&normalization, frame_size).map_err(anyhow::Error::msg)?;

@@ -132,7 +132,7 @@ fn write_recording(r: &Recorded, dir: &Path, format: Format) -> anyhow::Result<P
             std::fs::create_dir_all(&tmp)?;
             let renderer = Renderer::new(r.scenario.clone());
             (0..r.scenario.frames).into_par_iter().try_for_each(|n| -> anyhow::Result<()> {
-                renderer.frame(n).map_err(anyhow::Error::msg)?.save(tmp.join(format!("frame{n:04}.png")))?;
+                renderer.frame(n)?.save(tmp.join(format!("frame{n:04}.png")))?;
                 Ok(())
             })?;
             if path.exists() {
@@ -164,7 +164,7 @@ fn write_video(r: &Recorded, dir: &Path) -> anyhow::Result<PathBuf> {
     let renderer = Renderer::new(r.scenario.clone());
     for chunk in (0..r.scenario.frames).collect::<Vec<_>>().chunks(8) {
         let frames: Vec<image::RgbImage> =
-            chunk.par_iter().map(|&n| renderer.frame(n).map_err(anyhow::Error::msg)).collect::<anyhow::Result<_>>()?;
+            chunk.par_iter().map(|&n| renderer.frame(n).map_err(anyhow::Error::from)).collect::<anyhow::Result<_>>()?;
         for f in frames {
             stdin.write_all(f.as_raw())?;
         }

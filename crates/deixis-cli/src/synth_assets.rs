@@ -42,7 +42,7 @@ fn real_images(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
 }
 
 pub fn build_assets(real: &Path, out: &Path) -> anyhow::Result<()> {
-    let frames = load_real_frames(&real_images(real)?, &real.join("masks")).map_err(anyhow::Error::msg)?;
+    let frames = load_real_frames(&real_images(real)?, &real.join("masks"))?;
     let built = build(&frames, &real.display().to_string()).map_err(anyhow::Error::msg)?;
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
     for (i, p) in built.plates.iter().enumerate() {
@@ -142,7 +142,7 @@ pub fn realism(real: &Path, recs: &[Recorded], sample: usize, seed: u64, json: b
     anyhow::ensure!(real_hists.len() >= 2, "{}: the realism measure needs at least two real frames", real.display());
     // One renderer per recording: its still part is prepared once, on first use.
     let renderers: Vec<Renderer> = recs.iter().map(|r| Renderer::new(r.scenario.clone())).collect();
-    let render = |(r, n): (usize, usize)| renderers[r].frame(n).map_err(anyhow::Error::msg);
+    let render = |(r, n): (usize, usize)| renderers[r].frame(n).map_err(anyhow::Error::from);
     let rendered = picks(recs, sample, seed, false)
         .into_par_iter()
         .map(|p| render(p).map(|i| crcb_histogram(&i)))

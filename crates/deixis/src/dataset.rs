@@ -9,7 +9,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::annotation::{doc::sidecar_path, AmbiguityClass, AnnotationDoc, RecordingKind};
+use crate::annotation::doc::{sidecar_path, AnnotationError};
+use crate::annotation::{AmbiguityClass, AnnotationDoc, RecordingKind};
 use crate::imageio::natural_cmp;
 
 pub const SIDECAR_SUFFIX: &str = ".deixis.json";
@@ -37,36 +38,57 @@ struct ManifestEntry {
     annotations: Option<PathBuf>,
 }
 
+/// A dataset that cannot be opened; each names the folder or manifest.
+#[derive(Debug, thiserror::Error)]
+pub enum DatasetError {
+    #[error("{path}: no annotated recordings (expected <recording>{SIDECAR_SUFFIX} files)")]
+    Empty { path: String },
+    #[error("{path}: cannot list: {source}")]
+    List { path: String, source: std::io::Error },
+    #[error("{path}: cannot read: {source}")]
+    Read { path: String, source: std::io::Error },
+    #[error("{path}: not a dataset folder or manifest: {reason}")]
+    NotAManifest { path: String, reason: String },
+    #[error("{path}: expected \"format\": \"deixis-dataset\", \"version\": 1")]
+    Version { path: String },
+    /// A sidecar of a folder's recording.
+    #[error(transparent)]
+    Annotation(#[from] AnnotationError),
+    /// The annotation of a manifest's entry.
+    #[error("{path}: recordings[{index}]: {source}")]
+    Entry { path: String, index: usize, source: AnnotationError },
+}
+
 /// The entries of a dataset folder or manifest, in natural order of names.
-pub fn open_dataset(path: &Path) -> Result<Vec<Entry>, String> {
+pub fn open_dataset(path: &Path) -> Result<Vec<Entry>, DatasetError> {
     let p = path.display().to_string();
     let mut entries = if path.is_dir() { from_folder(path)? } else { from_manifest(path)? };
     if entries.is_empty() {
-        return Err(format!("{p}: no annotated recordings (expected <recording>{SIDECAR_SUFFIX} files)"));
+        return Err(DatasetError::Empty { path: p });
     }
     entries.sort_by(|a, b| natural_cmp(&a.annotation.configuration, &b.annotation.configuration).then(a.recording.cmp(&b.recording)));
     Ok(entries)
 }
 
-fn from_folder(dir: &Path) -> Result<Vec<Entry>, String> {
-    let read = std::fs::read_dir(dir).map_err(|e| format!("{}: cannot list: {e}", dir.display()))?;
+fn from_folder(dir: &Path) -> Result<Vec<Entry>, DatasetError> {
+    let read = std::fs::read_dir(dir).map_err(|source| DatasetError::List { path: dir.display().to_string(), source })?;
     let mut out = Vec::new();
     for e in read.flatten() {
         let path = e.path();
         let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         let Some(stem) = name.strip_suffix(SIDECAR_SUFFIX) else { continue };
-        let annotation = AnnotationDoc::load(&path).map_err(|e| e.to_string())?;
+        let annotation = AnnotationDoc::load(&path)?;
         out.push(Entry { recording: dir.join(stem), annotation_path: path, annotation });
     }
     Ok(out)
 }
 
-fn from_manifest(path: &Path) -> Result<Vec<Entry>, String> {
+fn from_manifest(path: &Path) -> Result<Vec<Entry>, DatasetError> {
     let p = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{p}: cannot read: {e}"))?;
-    let m: Manifest = serde_json::from_str(&text).map_err(|e| format!("{p}: not a dataset folder or manifest: {e}"))?;
+    let text = std::fs::read_to_string(path).map_err(|source| DatasetError::Read { path: p.clone(), source })?;
+    let m: Manifest = serde_json::from_str(&text).map_err(|e| DatasetError::NotAManifest { path: p.clone(), reason: e.to_string() })?;
     if m.format != "deixis-dataset" || m.version != 1 {
-        return Err(format!("{p}: expected \"format\": \"deixis-dataset\", \"version\": 1"));
+        return Err(DatasetError::Version { path: p });
     }
     let base = path.parent().unwrap_or(Path::new("."));
     m.recordings
@@ -75,7 +97,8 @@ fn from_manifest(path: &Path) -> Result<Vec<Entry>, String> {
         .map(|(i, r)| {
             let recording = base.join(&r.recording);
             let annotation_path = r.annotations.map(|a| base.join(a)).unwrap_or_else(|| sidecar_path(&recording));
-            let annotation = AnnotationDoc::load(&annotation_path).map_err(|e| format!("{p}: recordings[{i}]: {e}"))?;
+            let annotation =
+                AnnotationDoc::load(&annotation_path).map_err(|source| DatasetError::Entry { path: p.clone(), index: i, source })?;
             Ok(Entry { recording, annotation_path, annotation })
         })
         .collect()

@@ -15,6 +15,20 @@ pub enum ImageIoError {
     Empty { path: String },
 }
 
+/// Why image bytes do not decode (the caller names the file).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum DecodeError {
+    #[error("empty file (0 bytes)")]
+    Empty,
+    #[error("not an image this build reads (PNG, JPEG, BMP)")]
+    UnknownFormat,
+    #[error("JPEG data ends early (premature end of data: no end-of-image marker after the last scan)")]
+    JpegEndsEarly,
+    /// The codec's own message (bad CRC, missing data, …).
+    #[error("{0}")]
+    Codec(String),
+}
+
 /// File endings read as images.
 pub const IMAGE_EXTENSIONS: [&str; 4] = ["png", "jpg", "jpeg", "bmp"];
 
@@ -34,15 +48,15 @@ pub fn jpeg_is_complete(data: &[u8]) -> bool {
 /// Decodes image bytes as 8-bit RGB, strictly: empty data and JPEG data
 /// that ends early are errors (the decoder alone would fill the missing
 /// part with grey); PNG's own checks catch bad CRCs and missing data.
-pub fn decode_rgb(data: &[u8]) -> Result<RgbImage, String> {
+pub fn decode_rgb(data: &[u8]) -> Result<RgbImage, DecodeError> {
     if data.is_empty() {
-        return Err("empty file (0 bytes)".into());
+        return Err(DecodeError::Empty);
     }
-    let format = image::guess_format(data).map_err(|_| "not an image this build reads (PNG, JPEG, BMP)".to_string())?;
+    let format = image::guess_format(data).map_err(|_| DecodeError::UnknownFormat)?;
     if format == image::ImageFormat::Jpeg && !jpeg_is_complete(data) {
-        return Err("JPEG data ends early (premature end of data: no end-of-image marker after the last scan)".into());
+        return Err(DecodeError::JpegEndsEarly);
     }
-    let img = image::load_from_memory_with_format(data, format).map_err(|e| e.to_string())?;
+    let img = image::load_from_memory_with_format(data, format).map_err(|e| DecodeError::Codec(e.to_string()))?;
     Ok(img.into_rgb8())
 }
 
@@ -59,7 +73,7 @@ pub fn header_size(path: &Path) -> Result<(u32, u32), ImageIoError> {
 pub fn load_rgb(path: &Path) -> Result<RgbImage, ImageIoError> {
     let err = |reason: String| ImageIoError::Decode { path: path.display().to_string(), reason };
     let data = std::fs::read(path).map_err(|e| err(e.to_string()))?;
-    decode_rgb(&data).map_err(err)
+    decode_rgb(&data).map_err(|e| err(e.to_string()))
 }
 
 /// Decodes an image and keeps, per pixel, its brightest channel.
@@ -180,7 +194,8 @@ mod tests {
         assert!(decode_rgb(&trailer).is_ok(), "data after the end marker is allowed");
         for cut in [jpeg.len() / 2, jpeg.len() - 2] {
             let e = decode_rgb(&jpeg[..cut]).unwrap_err();
-            assert!(e.contains("JPEG data ends early"), "{e}");
+            assert_eq!(e, DecodeError::JpegEndsEarly);
+            assert!(e.to_string().contains("JPEG data ends early"), "{e}");
         }
         let png = encoded(image::ImageFormat::Png);
         assert!(decode_rgb(&png).is_ok());
@@ -189,8 +204,9 @@ mod tests {
         // The IHDR chunk's CRC sits at bytes 29..33.
         bad_crc[30] ^= 0xFF;
         assert!(decode_rgb(&bad_crc).is_err(), "PNG with a bad CRC");
-        assert_eq!(decode_rgb(&[]).unwrap_err(), "empty file (0 bytes)");
-        assert!(decode_rgb(b"just some notes").unwrap_err().contains("not an image"));
+        assert_eq!(decode_rgb(&[]).unwrap_err().to_string(), "empty file (0 bytes)");
+        let e = decode_rgb(b"just some notes").unwrap_err();
+        assert!(e == DecodeError::UnknownFormat && e.to_string().contains("not an image"));
     }
 
     #[test]

@@ -22,6 +22,7 @@ pub mod recording;
 pub mod rng;
 pub mod stats;
 pub mod synth;
+pub mod values;
 pub mod versioned;
 pub mod vision;
 pub mod worker;

@@ -95,7 +95,7 @@ fn looks_like_dataset(path: &Path) -> bool {
 /// recording (video, image folder, image, scenario).
 pub fn open_path(path: &Path) -> Result<Opened, String> {
     if looks_like_dataset(path) {
-        let entries = open_dataset(path)?;
+        let entries = open_dataset(path).map_err(|e| e.to_string())?;
         let first = entries.iter().find(|e| e.recording.exists()).map_or_else(
             || Err(format!("{}: none of its recordings exists", path.display())),
             |e| open_recording(&e.recording, Some(&e.annotation_path)),

@@ -85,8 +85,38 @@ pub enum AnnotationError {
     Read { path: String, source: std::io::Error },
     #[error("{path}: cannot save ({source}); the previous file is unchanged")]
     Write { path: String, source: std::io::Error },
+    /// Not JSON of an annotation document.
     #[error("{path}: {reason}")]
     Invalid { path: String, reason: String },
+    /// A document that reads but breaks a rule.
+    #[error("{path}: {problem}")]
+    Problem { path: String, problem: Box<DocProblem> },
+}
+
+/// A rule an annotation document breaks, with the place named
+/// (`objects[1]`, `intervals[0]`).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum DocProblem {
+    #[error("\"format\" must be \"{FORMAT}\"")]
+    Format,
+    #[error("annotation version {0} is not supported (this deixis reads version {VERSION})")]
+    Version(u32),
+    #[error("objects[{index}]: unknown colour {colour:?} (known: {known})")]
+    UnknownColour { index: usize, colour: String, known: String },
+    #[error("objects[{index}] ({colour}): box {bbox:?} is inverted or empty (need x1 < x2 and y1 < y2)")]
+    InvertedBox { index: usize, colour: String, bbox: [f64; 4] },
+    #[error("objects[{index}] ({colour}): box {bbox:?} is not inside the {width}×{height} frame")]
+    BoxOutside { index: usize, colour: String, bbox: [f64; 4], width: f64, height: f64 },
+    #[error("objects[{index}]: a second {colour} object")]
+    SecondObject { index: usize, colour: String },
+    #[error("intervals[{index}]: object {object:?} has no box")]
+    NoBox { index: usize, object: String },
+    #[error("intervals[{index}] ({object}): first frame {first} is after the last {last}")]
+    Reversed { index: usize, object: String, first: usize, last: usize },
+    #[error("intervals[{index}] ({object}): last frame {last} is out of range (0–{most})")]
+    OutOfRange { index: usize, object: String, last: usize, most: usize },
+    #[error("intervals[{index}] ({object}): last frame {last} is past the recording's last frame {final_frame}")]
+    PastEnd { index: usize, object: String, last: usize, final_frame: usize },
 }
 
 impl AnnotationDoc {
@@ -123,50 +153,45 @@ impl AnnotationDoc {
 
     /// Every check, with the place named: version, boxes inside the frame,
     /// intervals inside the recording, known colours, one box per colour.
-    pub fn validate(&self, colors: &[&str]) -> Result<(), String> {
+    pub fn validate(&self, colors: &[&str]) -> Result<(), DocProblem> {
         if self.format != FORMAT {
-            return Err(format!("\"format\" must be \"{FORMAT}\""));
+            return Err(DocProblem::Format);
         }
         if self.version != VERSION {
-            return Err(format!("annotation version {} is not supported (this deixis reads version {VERSION})", self.version));
+            return Err(DocProblem::Version(self.version));
         }
         let [w, h] = self.frame_size.map(f64::from);
-        for (i, o) in self.objects.iter().enumerate() {
+        for (index, o) in self.objects.iter().enumerate() {
+            let colour = o.color.clone();
             if !colors.contains(&o.color.as_str()) {
-                return Err(format!("objects[{i}]: unknown colour {:?} (known: {})", o.color, colors.join(", ")));
+                return Err(DocProblem::UnknownColour { index, colour, known: colors.join(", ") });
             }
             let b = &o.bbox;
+            let bbox = <[f64; 4]>::from(*b);
             if b.is_finite() && (b.x1 >= b.x2 || b.y1 >= b.y2) {
-                let why = "is inverted or empty (need x1 < x2 and y1 < y2)";
-                return Err(format!("objects[{i}] ({}): box {:?} {why}", o.color, <[f64; 4]>::from(*b)));
+                return Err(DocProblem::InvertedBox { index, colour, bbox });
             }
             if !b.is_finite() || b.x1 < 0.0 || b.y1 < 0.0 || b.x2 > w || b.y2 > h {
-                return Err(format!("objects[{i}] ({}): box {:?} is not inside the {}×{} frame", o.color, <[f64; 4]>::from(*b), w, h));
+                return Err(DocProblem::BoxOutside { index, colour, bbox, width: w, height: h });
             }
-            if self.objects[..i].iter().any(|p| p.color == o.color) {
-                return Err(format!("objects[{i}]: a second {} object", o.color));
+            if self.objects[..index].iter().any(|p| p.color == o.color) {
+                return Err(DocProblem::SecondObject { index, colour });
             }
         }
-        for (i, iv) in self.intervals.iter().enumerate() {
+        for (index, iv) in self.intervals.iter().enumerate() {
+            let object = iv.object.clone();
             if !self.objects.iter().any(|o| o.color == iv.object) {
-                return Err(format!("intervals[{i}]: object {:?} has no box", iv.object));
+                return Err(DocProblem::NoBox { index, object });
             }
             if iv.first > iv.last {
-                return Err(format!("intervals[{i}] ({}): first frame {} is after the last {}", iv.object, iv.first, iv.last));
+                return Err(DocProblem::Reversed { index, object, first: iv.first, last: iv.last });
             }
             if iv.last >= crate::recording::video::MAX_FRAMES {
                 let most = crate::recording::video::MAX_FRAMES - 1;
-                return Err(format!("intervals[{i}] ({}): last frame {} is out of range (0–{most})", iv.object, iv.last));
+                return Err(DocProblem::OutOfRange { index, object, last: iv.last, most });
             }
-            if let Some(n) = self.frames {
-                if iv.last >= n {
-                    return Err(format!(
-                        "intervals[{i}] ({}): last frame {} is past the recording's last frame {}",
-                        iv.object,
-                        iv.last,
-                        n.saturating_sub(1)
-                    ));
-                }
+            if let Some(n) = self.frames.filter(|&n| iv.last >= n) {
+                return Err(DocProblem::PastEnd { index, object, last: iv.last, final_frame: n.saturating_sub(1) });
             }
         }
         Ok(())
@@ -184,7 +209,8 @@ impl AnnotationDoc {
     /// Saves atomically after validating: a failed save leaves the old file.
     pub fn save(&self, path: &Path) -> Result<(), AnnotationError> {
         let p = path.display().to_string();
-        self.validate(&self.allowed_colors()).map_err(|reason| AnnotationError::Invalid { path: p.clone(), reason })?;
+        self.validate(&self.allowed_colors())
+            .map_err(|problem| AnnotationError::Problem { path: p.clone(), problem: Box::new(problem) })?;
         write_atomic(path, self.to_json_pretty().as_bytes()).map_err(|source| AnnotationError::Write { path: p, source })
     }
 
@@ -193,7 +219,7 @@ impl AnnotationDoc {
         let text = std::fs::read_to_string(path).map_err(|source| AnnotationError::Read { path: p.clone(), source })?;
         let doc: AnnotationDoc =
             serde_json::from_str(&text).map_err(|e| AnnotationError::Invalid { path: p.clone(), reason: e.to_string() })?;
-        doc.validate(&doc.allowed_colors()).map_err(|reason| AnnotationError::Invalid { path: p, reason })?;
+        doc.validate(&doc.allowed_colors()).map_err(|problem| AnnotationError::Problem { path: p, problem: Box::new(problem) })?;
         Ok(doc)
     }
 }
@@ -232,19 +258,20 @@ mod tests {
     fn each_bad_field_is_named() {
         let mut d = doc();
         d.objects[1].bbox = BoxPx::new(650.0, 508.0, 720.0, 617.0);
-        assert!(d.validate(&KNOWN_COLORS).unwrap_err().contains("objects[1] (yellow)"));
+        let e = d.validate(&KNOWN_COLORS).unwrap_err();
+        assert!(matches!(e, DocProblem::BoxOutside { index: 1, .. }) && e.to_string().contains("objects[1] (yellow)"), "{e}");
         let mut d = doc();
         d.intervals[0].last = 250;
-        assert!(d.validate(&KNOWN_COLORS).unwrap_err().contains("past the recording"));
+        assert!(d.validate(&KNOWN_COLORS).unwrap_err().to_string().contains("past the recording"));
         let mut d = doc();
         d.objects[0].color = "purple".into();
-        assert!(d.validate(&KNOWN_COLORS).unwrap_err().contains("unknown colour \"purple\""));
+        assert!(d.validate(&KNOWN_COLORS).unwrap_err().to_string().contains("unknown colour \"purple\""));
         // Found by the fuzzer: a last frame of usize::MAX overflowed the count.
         let mut d = doc();
         d.frames = None;
         d.intervals[0] = Interval { object: "red".into(), first: 0, last: usize::MAX };
         assert_eq!(d.pointing_frames(), usize::MAX);
-        assert!(d.validate(&KNOWN_COLORS).unwrap_err().contains("last frame 18446744073709551615 is out of range"));
+        assert!(d.validate(&KNOWN_COLORS).unwrap_err().to_string().contains("last frame 18446744073709551615 is out of range"));
     }
 
     #[test]

@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use super::doc::{AmbiguityClass, AnnotatedObject, AnnotationDoc, Interval};
+use super::doc::{AmbiguityClass, AnnotatedObject, AnnotationDoc, DocProblem, Interval};
 use crate::fsutil::write_atomic;
 use crate::geometry::BoxPx;
 
@@ -180,7 +180,7 @@ impl AnnotationEditor {
     fn write(&self, path: &Path) -> Result<(), SaveError> {
         let colors: Vec<&str> = self.colors.iter().map(String::as_str).collect();
         let p = || path.display().to_string();
-        self.doc.validate(&colors).map_err(|reason| SaveError::Invalid { path: p(), reason })?;
+        self.doc.validate(&colors).map_err(|problem| SaveError::Invalid { path: p(), problem })?;
         write_atomic(path, self.doc.to_json_pretty().as_bytes()).map_err(|source| SaveError::Write { path: p(), source })
     }
 }
@@ -192,7 +192,7 @@ pub enum EditError {
     NoSuch { what: &'static str, index: usize },
     /// The result would not be a valid annotation.
     #[error("{0}")]
-    Invalid(String),
+    Invalid(DocProblem),
 }
 
 /// The annotation could not be written; the edits are kept.
@@ -200,8 +200,8 @@ pub enum EditError {
 pub enum SaveError {
     #[error("choose where to save the annotation first (Save as…)")]
     NoPath,
-    #[error("{path}: not saved: {reason}")]
-    Invalid { path: String, reason: String },
+    #[error("{path}: not saved: {problem}")]
+    Invalid { path: String, problem: DocProblem },
     #[error("{path}: cannot save ({source}); the previous file is unchanged and the edits are kept")]
     Write { path: String, source: std::io::Error },
 }
@@ -329,7 +329,7 @@ mod tests {
         assert_eq!((e.doc().intervals[0].first, e.doc().intervals[0].last), (50, 90), "[ inside an interval moves its start");
         let before = e.doc().clone();
         let err = e.apply(red_box(), now).unwrap_err();
-        assert!(matches!(&err, EditError::Invalid(m) if m.contains("second red")), "{err}");
+        assert!(matches!(&err, EditError::Invalid(DocProblem::SecondObject { colour, .. }) if colour == "red"), "{err}");
         assert!(e.apply(Edit::MarkLast { object: "red".into(), frame: 400 }, now).unwrap_err().to_string().contains("past the recording"));
         assert!(
             e.apply(Edit::AddBox { color: "blue".into(), bbox: BoxPx::new(0.0, 0.0, 5.0, 5.0) }, now).is_err(),

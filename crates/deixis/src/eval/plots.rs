@@ -24,14 +24,27 @@ fn err(e: impl std::fmt::Display) -> String {
 
 /// Writes `f1_by_class.png` (pointing array vs GWR with objects, per class)
 /// and `network_size.png` (nodes against a_T per epoch count) into `dir`.
-pub fn write_plots(report: &EvalReport, dir: &Path) -> Result<(), String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;
+pub fn write_plots(report: &EvalReport, dir: &Path) -> Result<(), PlotError> {
+    std::fs::create_dir_all(dir).map_err(|source| PlotError::Folder { path: dir.display().to_string(), source })?;
     ensure_font();
-    f1_chart(report, &dir.join("f1_by_class.png"))?;
+    let drawn =
+        |path: std::path::PathBuf, r: Result<(), String>| r.map_err(|reason| PlotError::Draw { path: path.display().to_string(), reason });
+    let f1 = dir.join("f1_by_class.png");
+    drawn(f1.clone(), f1_chart(report, &f1))?;
     if report.gwr.is_some() {
-        size_chart(report, &dir.join("network_size.png"))?;
+        let size = dir.join("network_size.png");
+        drawn(size.clone(), size_chart(report, &size))?;
     }
     Ok(())
+}
+
+/// A chart that could not be written; each names the file or folder.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    #[error("{path}: cannot create: {source}")]
+    Folder { path: String, source: std::io::Error },
+    #[error("{path}: {reason}")]
+    Draw { path: String, reason: String },
 }
 
 /// The cell shown against the array: a_T 0.90 / 30 epochs when present (the

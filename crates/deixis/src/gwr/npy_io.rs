@@ -9,6 +9,7 @@ use super::network::Network;
 use super::params::GwrParams;
 use super::train::EpochStats;
 use crate::npy::{read_f64, write_f64, NpyError};
+use crate::values::ValueError;
 
 /// The feature ranges of the authors' demo model (its `predictions.json`).
 pub const AUTHORS_FEATURE_RANGES: [(f64, f64); 5] = [(74.20, 114.01), (86.0, 543.0), (216.0, 375.0), (59.0, 610.0), (384.0, 619.0)];
@@ -120,14 +121,15 @@ pub fn export_npy(model: &GwrModel, dir: &Path) -> Result<(), NpyModelError> {
 }
 
 /// Parses `"74.20:114.01,86:543,..."`.
-pub fn parse_ranges(s: &str) -> Result<Vec<(f64, f64)>, String> {
+pub fn parse_ranges(s: &str) -> Result<Vec<(f64, f64)>, ValueError> {
     s.split(',')
         .map(|part| {
-            let (lo, hi) = part.split_once(':').ok_or_else(|| format!("range {part:?} is not LO:HI"))?;
-            let num = |v: &str| v.trim().parse::<f64>().map_err(|_| format!("{v:?} in {part:?} is not a number"));
+            let fail = |problem: String| ValueError::new("range", part, problem);
+            let (lo, hi) = part.split_once(':').ok_or_else(|| fail("is not LO:HI".into()))?;
+            let num = |v: &str| v.trim().parse::<f64>().map_err(|_| fail(format!("{v:?} is not a number")));
             let (lo, hi) = (num(lo)?, num(hi)?);
             if !(lo.is_finite() && hi.is_finite() && hi > lo) {
-                return Err(format!("range {part:?} needs finite LO < HI"));
+                return Err(fail("needs finite LO < HI".into()));
             }
             Ok((lo, hi))
         })
@@ -135,11 +137,10 @@ pub fn parse_ranges(s: &str) -> Result<Vec<(f64, f64)>, String> {
 }
 
 /// Parses `"700x950"`.
-pub fn parse_frame_size(s: &str) -> Result<[u32; 2], String> {
-    let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| format!("frame size {s:?} is not WxH"))?;
-    let p = |v: &str| {
-        v.trim().parse::<u32>().ok().filter(|&v| v > 0).ok_or_else(|| format!("frame size {s:?}: {v:?} is not a positive integer"))
-    };
+pub fn parse_frame_size(s: &str) -> Result<[u32; 2], ValueError> {
+    let fail = |problem: String| ValueError::new("frame size", s, problem);
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| fail("is not WxH".into()))?;
+    let p = |v: &str| v.trim().parse::<u32>().ok().filter(|&v| v > 0).ok_or_else(|| fail(format!("{v:?} is not a positive integer")));
     Ok([p(w)?, p(h)?])
 }
 
@@ -152,6 +153,8 @@ mod tests {
         assert_eq!(parse_ranges("1:2,3.5:4").unwrap(), vec![(1.0, 2.0), (3.5, 4.0)]);
         assert!(parse_ranges("1:1").is_err() && parse_ranges("x").is_err());
         assert_eq!(parse_frame_size("700x950").unwrap(), [700, 950]);
-        assert!(parse_frame_size("700").is_err() && parse_frame_size("0x5").is_err());
+        assert!(parse_frame_size("700").is_err());
+        assert_eq!(parse_frame_size("0x5").unwrap_err().to_string(), r#"frame size "0x5": "0" is not a positive integer"#);
+        assert_eq!(parse_ranges("1:2,3:x").unwrap_err().value, "3:x");
     }
 }

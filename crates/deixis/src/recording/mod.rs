@@ -17,6 +17,8 @@ use std::sync::Arc;
 use image::RgbImage;
 use serde::{Deserialize, Serialize};
 
+use crate::values::ValueError;
+
 pub use cache::FrameCache;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -119,18 +121,19 @@ pub fn open(path: &Path) -> Result<Box<dyn Recording>, RecordingError> {
 }
 
 /// Parses `A..B` (end exclusive), `A..=B`, `A..` or a single `N`.
-pub fn parse_frame_range(s: &str, frames: usize) -> Result<Range<usize>, String> {
-    let num = |v: &str| v.trim().parse::<usize>().map_err(|_| format!("frame range {s:?}: {v:?} is not a frame number"));
+pub fn parse_frame_range(s: &str, frames: usize) -> Result<Range<usize>, ValueError> {
+    let fail = |problem: String| ValueError::new("frame range", s, problem);
+    let num = |v: &str| v.trim().parse::<usize>().map_err(|_| fail(format!("{v:?} is not a frame number")));
     let r = if let Some((a, b)) = s.split_once("..=") {
-        num(a)?..num(b)? + 1
+        num(a)?..num(b)?.saturating_add(1)
     } else if let Some((a, b)) = s.split_once("..") {
         num(a)?..if b.trim().is_empty() { frames } else { num(b)? }
     } else {
         let n = num(s)?;
-        n..n + 1
+        n..n.saturating_add(1)
     };
     if r.start >= r.end || r.end > frames {
-        return Err(format!("frame range {s:?} is empty or past the last frame ({frames} frames)"));
+        return Err(fail(format!("empty or past the last frame ({frames} frames)")));
     }
     Ok(r)
 }
@@ -146,6 +149,8 @@ mod tests {
         assert_eq!(parse_frame_range("7..", 10).unwrap(), 7..10);
         assert_eq!(parse_frame_range("3", 10).unwrap(), 3..4);
         assert!(parse_frame_range("5..20", 10).is_err());
-        assert!(parse_frame_range("a..b", 10).is_err());
+        let e = parse_frame_range("a..b", 10).unwrap_err();
+        assert_eq!((e.kind, e.value.as_str()), ("frame range", "a..b"));
+        assert_eq!(e.to_string(), r#"frame range "a..b": "a" is not a frame number"#);
     }
 }

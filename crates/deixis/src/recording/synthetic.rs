@@ -58,7 +58,7 @@ impl Recording for SyntheticRecording {
         if let Some(img) = self.cache.get(n) {
             return Ok(img);
         }
-        let img = self.renderer.frame(n).map_err(|reason| RecordingError::Other { path: self.source.clone(), reason })?;
+        let img = self.renderer.frame(n).map_err(|e| RecordingError::Other { path: self.source.clone(), reason: e.to_string() })?;
         let img = Arc::new(img);
         self.cache.put(n, img.clone());
         Ok(img)

@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use super::scene::{Cube, HandForm, HandPose, Scene};
 use crate::geometry::Point;
+use crate::params::InvalidParameter;
 
 pub const FORMAT: &str = "deixis-scenario";
 pub const VERSION: u32 = 1;
@@ -101,9 +102,11 @@ impl Default for Camera {
 
 impl Camera {
     /// Every number finite and in its range; the message names the field.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), InvalidParameter> {
         let in_range = |v: f64, lo: f64, hi: f64| v.is_finite() && (lo..=hi).contains(&v);
-        let fail = |field: &str, v: String, range: &str| Err(format!("camera.{field} = {v} is out of range ({range})"));
+        let fail = |field: &str, value: String, range: &str| {
+            Err(InvalidParameter { field: format!("camera.{field}"), value, allowed: range.into() })
+        };
         if self.plate >= super::photo::PLATES {
             return fail("plate", self.plate.to_string(), &format!("0–{}", super::photo::PLATES - 1));
         }
@@ -179,12 +182,12 @@ pub const MAX_COORD_PX: f64 = 100_000.0;
 
 impl Look {
     /// Every number finite and in its range; the message names the field.
-    pub fn validate(&self) -> Result<(), String> {
-        let check = |ok: bool, field: &str, v: String, range: &str| {
+    pub fn validate(&self) -> Result<(), InvalidParameter> {
+        let check = |ok: bool, field: &str, value: String, range: &str| {
             if ok {
                 Ok(())
             } else {
-                Err(format!("look.{field} = {v} is out of range ({range})"))
+                Err(InvalidParameter { field: format!("look.{field}"), value, allowed: range.into() })
             }
         };
         let in_range = |v: f64, lo: f64, hi: f64| v.is_finite() && (lo..=hi).contains(&v);
@@ -198,18 +201,19 @@ impl Look {
 
 impl Scenario {
     /// Checks the version, every number, and that every gesture fits the recording.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ScenarioProblem> {
         if self.format != FORMAT {
-            return Err(format!("\"format\" must be \"{FORMAT}\""));
+            return Err(ScenarioProblem::Format);
         }
         if self.version != VERSION {
-            return Err(format!("scenario version {} is not supported (this deixis reads version {VERSION})", self.version));
+            return Err(ScenarioProblem::Version(self.version));
         }
-        if self.frames == 0 || !(self.fps > 0.0 && self.fps <= 1000.0) {
-            return Err("frames must be positive and fps within (0, 1000]".into());
+        let number = |field: &str, value: String, allowed: String| InvalidParameter { field: field.into(), value, allowed };
+        if self.frames == 0 || self.frames > MAX_FRAMES {
+            return Err(number("frames", self.frames.to_string(), format!("1–{MAX_FRAMES}")).into());
         }
-        if self.frames > MAX_FRAMES {
-            return Err(format!("frames = {} is out of range (1–{MAX_FRAMES})", self.frames));
+        if !(self.fps > 0.0 && self.fps <= 1000.0) {
+            return Err(number("fps", self.fps.to_string(), "(0, 1000]".into()).into());
         }
         self.look.validate()?;
         self.camera.validate()?;
@@ -217,37 +221,35 @@ impl Scenario {
             let b = &c.bbox;
             let inside = |v: f64| v.is_finite() && v.abs() <= MAX_COORD_PX;
             if !([b.x1, b.y1, b.x2, b.y2].into_iter().all(inside) && b.x1 < b.x2 && b.y1 < b.y2) {
-                return Err(format!(
-                    "cubes[{i}].box = {:?} must be finite with x1 < x2 and y1 < y2 (|v| ≤ {MAX_COORD_PX})",
-                    [b.x1, b.y1, b.x2, b.y2]
-                ));
+                let problem = format!("{:?} must be finite with x1 < x2 and y1 < y2 (|v| ≤ {MAX_COORD_PX})", [b.x1, b.y1, b.x2, b.y2]);
+                return Err(ScenarioProblem::at(format!("cubes[{i}].box"), problem));
             }
         }
         for (i, g) in self.gestures.iter().enumerate() {
             let finite = |p: Point| p.x.is_finite() && p.y.is_finite() && p.x.abs() <= MAX_COORD_PX && p.y.abs() <= MAX_COORD_PX;
             if !finite(g.tip) || !finite(g.dir) || g.dir.norm() == 0.0 || g.other_tip.is_some_and(|p| !finite(p)) {
-                return Err(format!("gestures[{i}]: tip, other_tip and dir must be finite (|v| ≤ {MAX_COORD_PX}) and dir non-zero"));
+                let problem = format!("tip, other_tip and dir must be finite (|v| ≤ {MAX_COORD_PX}) and dir non-zero");
+                return Err(ScenarioProblem::at(format!("gestures[{i}]"), problem));
             }
             if g.approach_frames > MAX_FRAMES || g.retract_frames > MAX_FRAMES {
-                return Err(format!("gestures[{i}]: approach_frames and retract_frames must be at most {MAX_FRAMES}"));
+                let problem = format!("approach_frames and retract_frames must be at most {MAX_FRAMES}");
+                return Err(ScenarioProblem::at(format!("gestures[{i}]"), problem));
             }
             if g.hold[0] > g.hold[1] || g.hold[1] >= self.frames {
-                return Err(format!("gesture {i}: hold {:?} is not inside frames 0..{}", g.hold, self.frames));
+                let problem = format!("hold {:?} is not inside frames 0..{}", g.hold, self.frames);
+                return Err(ScenarioProblem::at(format!("gesture {i}"), problem));
             }
             // One hand gestures at a time (the earlier would hide the later),
             // which also bounds the gestures by the frames.
             if let Some(prev) = i.checked_sub(1).map(|k| &self.gestures[k]) {
                 if g.hold[0] <= prev.hold[1] {
-                    return Err(format!(
-                        "gesture {i}: hold {:?} does not start after gesture {}'s hold {:?} ends",
-                        g.hold,
-                        i - 1,
-                        prev.hold
-                    ));
+                    let problem = format!("hold {:?} does not start after gesture {}'s hold {:?} ends", g.hold, i - 1, prev.hold);
+                    return Err(ScenarioProblem::at(format!("gesture {i}"), problem));
                 }
             }
             if g.kind == GestureKind::Point && !g.target.as_ref().is_some_and(|t| self.cubes.iter().any(|c| &c.color == t)) {
-                return Err(format!("gesture {i}: target {:?} is not one of the cubes", g.target));
+                let problem = format!("target {:?} is not one of the cubes", g.target);
+                return Err(ScenarioProblem::at(format!("gesture {i}"), problem));
             }
         }
         Ok(())
@@ -258,7 +260,7 @@ impl Scenario {
         let p = || path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read { path: p(), source })?;
         let s: Scenario = serde_json::from_str(&text).map_err(|e| ScenarioError::Parse { path: p(), reason: e.to_string() })?;
-        s.validate().map_err(|reason| ScenarioError::Invalid { path: p(), reason })?;
+        s.validate().map_err(|problem| ScenarioError::Invalid { path: p(), problem })?;
         Ok(s)
     }
 
@@ -340,8 +342,29 @@ pub enum ScenarioError {
     Read { path: String, source: std::io::Error },
     #[error("{path}: not a scenario: {reason}")]
     Parse { path: String, reason: String },
-    #[error("{path}: {reason}")]
-    Invalid { path: String, reason: String },
+    #[error("{path}: {problem}")]
+    Invalid { path: String, problem: ScenarioProblem },
+}
+
+/// What is wrong inside a scenario: its version, a number out of range
+/// (the field named), or a cube or gesture that does not fit (the place named).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ScenarioProblem {
+    #[error("\"format\" must be \"{FORMAT}\"")]
+    Format,
+    #[error("scenario version {0} is not supported (this deixis reads version {VERSION})")]
+    Version(u32),
+    #[error(transparent)]
+    Number(#[from] InvalidParameter),
+    /// `place` is e.g. `cubes[0].box` or `gesture 2`.
+    #[error("{place}: {problem}")]
+    At { place: String, problem: String },
+}
+
+impl ScenarioProblem {
+    fn at(place: String, problem: String) -> Self {
+        ScenarioProblem::At { place, problem }
+    }
 }
 
 #[cfg(test)]
@@ -408,10 +431,10 @@ mod tests {
     fn bad_scenarios_are_named() {
         let mut s = scenario();
         s.gestures[0].hold = [40, 120];
-        assert!(s.validate().unwrap_err().contains("gesture 0"));
+        assert!(s.validate().unwrap_err().to_string().contains("gesture 0"));
         let mut s = scenario();
         s.gestures[0].target = Some("blue".into());
-        assert!(s.validate().unwrap_err().contains("blue"));
+        assert!(s.validate().unwrap_err().to_string().contains("blue"));
     }
 
     #[test]
@@ -443,7 +466,12 @@ mod tests {
             let mut s = scenario();
             edit(&mut s);
             let e = s.validate().unwrap_err();
-            assert!(e.contains(field), "{field}: {e}");
+            let named = match &e {
+                ScenarioProblem::Number(p) => p.field == field,
+                ScenarioProblem::At { place, .. } => place.starts_with(field),
+                _ => false,
+            };
+            assert!(named, "{field}: {e}");
         }
     }
 }

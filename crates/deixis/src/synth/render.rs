@@ -6,7 +6,7 @@ use std::sync::OnceLock;
 use image::RgbImage;
 
 use super::gesture::{Scenario, Style};
-use super::photo::{compose, PhotoAssets};
+use super::photo::{compose, AssetsError, PhotoAssets};
 use super::scene;
 
 enum Still {
@@ -16,7 +16,7 @@ enum Still {
 
 pub struct Renderer {
     scenario: Scenario,
-    still: OnceLock<Result<Still, String>>,
+    still: OnceLock<Result<Still, AssetsError>>,
 }
 
 impl Renderer {
@@ -28,7 +28,7 @@ impl Renderer {
         &self.scenario
     }
 
-    fn still(&self) -> Result<&Still, String> {
+    fn still(&self) -> Result<&Still, AssetsError> {
         self.still
             .get_or_init(|| match self.scenario.style {
                 Style::Flat => Ok(Still::Flat(scene::render_background(&self.scenario.scene_at(0)))),
@@ -39,7 +39,8 @@ impl Renderer {
     }
 
     /// Frame `n` (any `n`; the scenario's hand timeline decides what it shows).
-    pub fn frame(&self, n: usize) -> Result<RgbImage, String> {
+    /// Fails only when the photographic style's bundled assets do not decode.
+    pub fn frame(&self, n: usize) -> Result<RgbImage, AssetsError> {
         Ok(match self.still()? {
             Still::Flat(bg) => scene::render_over(bg, &self.scenario.scene_at(n)),
             Still::Photo(p) => compose::render(&self.scenario, p, n),

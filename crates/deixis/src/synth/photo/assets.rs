@@ -108,29 +108,49 @@ pub fn bundled_measurements() -> (f64, f64) {
     })
 }
 
+/// Photo assets that do not decode; each names the part (`photo.json`,
+/// `plate2.jpg`, `hands.png`, …).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum AssetsError {
+    #[error("photo.json: {0}")]
+    Meta(String),
+    #[error("photo.json: expected {META_FORMAT} version {META_VERSION}")]
+    Version,
+    #[error("photo.json lists {listed} plates, {given} were given")]
+    PlateCount { listed: usize, given: usize },
+    #[error("{part}: {source}")]
+    Image { part: String, source: crate::imageio::DecodeError },
+    #[error("{part}: {reason}")]
+    Atlas { part: &'static str, reason: String },
+    #[error("photo.json: atlas rect {rect:?} leaves the {width}×{height} atlas")]
+    Rect { rect: [u32; 4], width: u32, height: u32 },
+}
+
 impl PhotoAssets {
     /// The bundled assets, decoded on first use.
-    pub fn bundled() -> Result<&'static PhotoAssets, String> {
-        static ASSETS: OnceLock<Result<PhotoAssets, String>> = OnceLock::new();
+    pub fn bundled() -> Result<&'static PhotoAssets, AssetsError> {
+        static ASSETS: OnceLock<Result<PhotoAssets, AssetsError>> = OnceLock::new();
         ASSETS.get_or_init(|| Self::decode(META_JSON, &PLATE_JPEGS, HANDS_PNG, CUBES_PNG)).as_ref().map_err(Clone::clone)
     }
 
     /// Assets from their encoded parts (the bundled ones, or a builder's output).
-    pub fn decode(meta: &str, plates: &[&[u8]], hands: &[u8], cubes: &[u8]) -> Result<PhotoAssets, String> {
-        let meta: AssetMeta = serde_json::from_str(meta).map_err(|e| format!("photo.json: {e}"))?;
+    pub fn decode(meta: &str, plates: &[&[u8]], hands: &[u8], cubes: &[u8]) -> Result<PhotoAssets, AssetsError> {
+        let meta: AssetMeta = serde_json::from_str(meta).map_err(|e| AssetsError::Meta(e.to_string()))?;
         if meta.format != META_FORMAT || meta.version != META_VERSION {
-            return Err(format!("photo.json: expected {META_FORMAT} version {META_VERSION}"));
+            return Err(AssetsError::Version);
         }
         let plates = plates
             .iter()
             .enumerate()
-            .map(|(i, b)| crate::imageio::decode_rgb(b).map_err(|e| format!("plate{i}.jpg: {e}")))
+            .map(|(i, b)| crate::imageio::decode_rgb(b).map_err(|source| AssetsError::Image { part: format!("plate{i}.jpg"), source }))
             .collect::<Result<Vec<_>, _>>()?;
         if plates.len() != meta.plates.len() {
-            return Err(format!("photo.json lists {} plates, {} were given", meta.plates.len(), plates.len()));
+            return Err(AssetsError::PlateCount { listed: meta.plates.len(), given: plates.len() });
         }
-        let atlas = |b: &[u8], name: &str| {
-            image::load_from_memory_with_format(b, image::ImageFormat::Png).map(|i| i.to_rgba8()).map_err(|e| format!("{name}: {e}"))
+        let atlas = |b: &[u8], part: &'static str| {
+            image::load_from_memory_with_format(b, image::ImageFormat::Png)
+                .map(|i| i.to_rgba8())
+                .map_err(|e| AssetsError::Atlas { part, reason: e.to_string() })
         };
         let (hands_atlas, cubes_atlas) = (atlas(hands, "hands.png")?, atlas(cubes, "cubes.png")?);
         let hands = meta.hands.iter().map(|h| cut(&hands_atlas, &h.rect).map(|s| extend_sleeve(s, h))).collect::<Result<_, _>>()?;
@@ -140,10 +160,10 @@ impl PhotoAssets {
     }
 }
 
-fn cut(atlas: &RgbaImage, r: &AtlasRect) -> Result<Sprite, String> {
+fn cut(atlas: &RgbaImage, r: &AtlasRect) -> Result<Sprite, AssetsError> {
     let [x, y, w, h] = r.atlas;
     if x.checked_add(w).is_none_or(|e| e > atlas.width()) || y.checked_add(h).is_none_or(|e| e > atlas.height()) {
-        return Err(format!("photo.json: atlas rect {:?} leaves the {}×{} atlas", r.atlas, atlas.width(), atlas.height()));
+        return Err(AssetsError::Rect { rect: r.atlas, width: atlas.width(), height: atlas.height() });
     }
     Ok(Sprite { image: image::imageops::crop_imm(atlas, x, y, w, h).to_image(), origin_px: r.origin_px })
 }

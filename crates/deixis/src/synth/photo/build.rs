@@ -38,9 +38,24 @@ pub struct RealCube {
     pub mask: BitMask,
 }
 
+/// Real frames that cannot make assets; each names the frame or mask file.
+#[derive(Debug, thiserror::Error)]
+pub enum BuildError {
+    #[error(transparent)]
+    Image(#[from] crate::imageio::ImageIoError),
+    #[error("{mask}: the mask of {frame}: {source}")]
+    Mask { mask: String, frame: String, source: crate::imageio::ImageIoError },
+    #[error("no real frames were given")]
+    NoFrames,
+    #[error("{frame}: frame and mask must both be {width}×{height}")]
+    Size { frame: String, width: u32, height: u32 },
+    #[error("{frame}: the mask has no skin")]
+    NoSkin { frame: String },
+}
+
 /// The frames `images` with their masks (same file name in `masks_dir`) and
 /// the cubes the default pipeline finds on them, with their raw colour masks.
-pub fn load_real_frames(images: &[PathBuf], masks_dir: &Path) -> Result<Vec<RealFrame>, String> {
+pub fn load_real_frames(images: &[PathBuf], masks_dir: &Path) -> Result<Vec<RealFrame>, BuildError> {
     let analyzer = Analyzer::new(Params::default(), builtin_model());
     let colors = &analyzer.params().objects.colors;
     images
@@ -48,8 +63,12 @@ pub fn load_real_frames(images: &[PathBuf], masks_dir: &Path) -> Result<Vec<Real
         .map(|path| {
             let name = file_name(path);
             let mask_path = masks_dir.join(&name);
-            let image = load_rgb(path).map_err(|e| e.to_string())?;
-            let mask = load_max_channel(&mask_path).map_err(|e| format!("{}: the mask of {name}: {e}", mask_path.display()))?;
+            let image = load_rgb(path)?;
+            let mask = load_max_channel(&mask_path).map_err(|source| BuildError::Mask {
+                mask: mask_path.display().to_string(),
+                frame: name.clone(),
+                source,
+            })?;
             let raw = color_masks(&image, colors);
             let cubes = analyzer
                 .analyze(&image, &[])
@@ -92,12 +111,12 @@ const MATTE_HI: f32 = 45.0;
 const SLEEVE_LUMA: [f32; 2] = [150.0, 185.0];
 
 /// Builds the assets; `source` names where the frames came from.
-pub fn build(frames: &[RealFrame], source: &str) -> Result<Built, String> {
-    let first = frames.first().ok_or("no real frames were given")?;
+pub fn build(frames: &[RealFrame], source: &str) -> Result<Built, BuildError> {
+    let first = frames.first().ok_or(BuildError::NoFrames)?;
     let (w, h) = first.image.dimensions();
     for f in frames {
         if f.image.dimensions() != (w, h) || f.mask.dimensions() != (w, h) {
-            return Err(format!("{}: frame and mask must both be {w}×{h}", f.name));
+            return Err(BuildError::Size { frame: f.name.clone(), width: w, height: h });
         }
     }
     let hands: Vec<HandGeometry> = frames.iter().map(hand_geometry).collect::<Result<_, _>>()?;
@@ -186,9 +205,9 @@ fn row_spans(mask: &GrayImage) -> Vec<Option<(u32, u32)>> {
         .collect()
 }
 
-fn hand_geometry(f: &RealFrame) -> Result<HandGeometry, String> {
+fn hand_geometry(f: &RealFrame) -> Result<HandGeometry, BuildError> {
     let spans = row_spans(&f.mask);
-    let top_y = spans.iter().position(Option::is_some).ok_or_else(|| format!("{}: the mask has no skin", f.name))? as u32;
+    let top_y = spans.iter().position(Option::is_some).ok_or_else(|| BuildError::NoSkin { frame: f.name.clone() })? as u32;
     let bottom_y = spans.iter().rposition(Option::is_some).unwrap_or(top_y as usize) as u32;
     let centre = |y: u32| spans[y as usize].map(|(a, b)| (a + b) as f64 / 2.0);
     let width = |y: u32| spans[y as usize].map_or(0, |(a, b)| b - a + 1);
@@ -527,7 +546,7 @@ mod tests {
         assert!(g.finger_dir.y > 0.99, "{:?}", g.finger_dir);
         assert_eq!(g.arm_slope, 0.0);
         let empty = RealFrame { mask: GrayImage::new(60, 130), ..hand_frame() };
-        assert!(hand_geometry(&empty).unwrap_err().contains("no skin"));
+        assert!(hand_geometry(&empty).unwrap_err().to_string().contains("no skin"));
     }
 
     #[test]
@@ -569,7 +588,7 @@ mod tests {
         let mut f = hand_frame();
         f.mask = GrayImage::new(10, 10);
         let e = build(&[f], "x").err().unwrap();
-        assert!(e.contains("t: frame and mask"), "{e}");
-        assert!(build(&[], "x").err().unwrap().contains("no real frames"));
+        assert!(matches!(&e, BuildError::Size { frame, .. } if frame == "t") && e.to_string().contains("t: frame and mask"), "{e}");
+        assert!(matches!(build(&[], "x"), Err(BuildError::NoFrames)));
     }
 }

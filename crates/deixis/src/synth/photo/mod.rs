@@ -6,5 +6,5 @@ pub mod build;
 pub mod compose;
 pub mod sprite;
 
-pub use assets::{PhotoAssets, PLATES};
+pub use assets::{AssetsError, PhotoAssets, PLATES};
 pub use sprite::Sprite;

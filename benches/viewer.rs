@@ -4,12 +4,12 @@
 //! from `deixis bench viewer`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use deixis::overlay::overlay_for;
 use deixis::params::Params;
 use deixis::pipeline::Analyzer;
 use deixis::synth::scene::{render, Scene};
 use deixis::vision::skin::builtin_model;
 use deixis_viewer::overlays::masks::frame_images;
-use deixis_viewer::overlays::primitives::overlay_for;
 
 fn viewer(c: &mut Criterion) {
     let img = render(&Scene::sample());

@@ -8,10 +8,10 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Duration;
 
+use deixis::overlay::layers::Layer;
 use deixis::recording::{Recording, RecordingError, RecordingInfo};
 use deixis_viewer::command::{DocumentCommand, JobCommand, PathPurpose, SettingsCommand, ViewCommand};
 use deixis_viewer::jobs::open::{Opened, OpenedRecording};
-use deixis_viewer::overlays::layers::Layer;
 use deixis_viewer::state::settings::Settings;
 use deixis_viewer::{DeixisApp, Launch};
 

@@ -7,8 +7,8 @@ mod common;
 use std::time::{Duration, Instant};
 
 use common::app::{snap, view_menu};
+use deixis::overlay::layers::LayerSettings;
 use deixis_viewer::command::{JobCommand, PathPurpose, ViewCommand};
-use deixis_viewer::overlays::layers::LayerSettings;
 use deixis_viewer::state::settings::Settings;
 use deixis_viewer::DeixisApp;
 use egui_kittest::kittest::Queryable;
@@ -16,7 +16,7 @@ use egui_kittest::kittest::Queryable;
 #[test]
 fn a_training_run_shows_its_plots_and_then_its_topology() {
     let dir = common::app::tiny_dataset("deixis-ui-tiny-dataset");
-    let settings = Settings { layers: LayerSettings::only(deixis_viewer::overlays::layers::Layer::GwrTopology), ..Settings::default() };
+    let settings = Settings { layers: LayerSettings::only(deixis::overlay::layers::Layer::GwrTopology), ..Settings::default() };
     let app = DeixisApp::on_path(settings, &dir, 120).unwrap();
     let mut h = common::app::harness_sized(app, [1360.0, 900.0]);
     view_menu(&mut h, "Train a GWR…");

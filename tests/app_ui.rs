@@ -8,7 +8,7 @@ mod common;
 use std::time::Duration;
 
 use common::app::{harness, harness_of, harness_sized, settle, snap};
-use deixis_viewer::overlays::layers::{Layer, LayerSettings};
+use deixis::overlay::layers::{Layer, LayerSettings};
 use deixis_viewer::state::settings::Settings;
 use deixis_viewer::DeixisApp;
 use egui_kittest::kittest::Queryable;
@@ -86,8 +86,8 @@ fn each_layer_alone() {
 /// golden per layer in `tests/golden/overlays/`, renewed with `UPDATE_GOLDEN=1`.
 #[test]
 fn overlay_primitives_of_each_layer_match_their_golden_files() {
-    use deixis_viewer::overlays::primitives::{ground_truth, Primitive};
-    use deixis_viewer::overlays::topology::{topology_overlay, NodeColour, Topology};
+    use deixis::overlay::topology::{topology_overlay, NodeColour, Topology};
+    use deixis::overlay::{ground_truth, Primitive};
     let gwr = sample_gwr(&common::temp_dir("overlay-goldens"));
     let mut app = sample_with(LayerSettings::all_on());
     app.load_gwr(&gwr);
@@ -99,8 +99,8 @@ fn overlay_primitives_of_each_layer_match_their_golden_files() {
     let topology = topology_overlay(&topo, shown.analysis.gwr.as_ref(), NodeColour::Habituation, None);
     let gt = ground_truth(doc.annotation(), shown.frame);
     let all: Vec<_> = [&shown.overlay, &gt, &topology].into_iter().flat_map(|o| o.items.iter()).collect();
-    let xy = |p: &egui::Pos2| format!("{:.2},{:.2}", p.x, p.y);
-    let rgba = |c: &egui::Color32| format!("#{:02x}{:02x}{:02x}{:02x}", c.r(), c.g(), c.b(), c.a());
+    let xy = |p: &deixis::overlay::ImagePos| format!("{:.2},{:.2}", p.x, p.y);
+    let rgba = |c: &deixis::overlay::Rgba| format!("#{:02x}{:02x}{:02x}{:02x}", c.r(), c.g(), c.b(), c.a());
     let mut drawn = 0;
     for layer in Layer::ALL {
         let mut text = String::new();

@@ -7,6 +7,7 @@ mod dataset;
 mod eval;
 mod gwr;
 mod params;
+mod render;
 mod skin;
 mod synth;
 mod synth_assets;
@@ -47,6 +48,8 @@ pub enum Command {
     Synth(synth::SynthArgs),
     /// Run the per-frame pipeline on recordings: image folders, images, videos, scenarios.
     Analyze(analyze::AnalyzeArgs),
+    /// Draw a recording's layers into a video, a PNG or a folder of PNGs (as the viewer draws them).
+    Render(render::RenderArgs),
     /// Time the pipeline and its stages on one frame, or `bench gwr`.
     Bench(bench::BenchArgs),
     /// The parameter schema (defaults, ranges, units, docs), or check a parameter file.
@@ -104,6 +107,7 @@ pub fn main() -> i32 {
         Command::Synth(a) => synth::run(a),
         Command::Eval(a) => eval::run(a),
         Command::Analyze(a) => analyze::run(a),
+        Command::Render(a) => render::run(a),
         Command::Bench(b) => bench::run(b),
         Command::Params(p) => params::run(p),
         Command::View(a) => view::run(a),

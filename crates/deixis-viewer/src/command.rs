@@ -10,11 +10,11 @@ use deixis::gwr::params::GwrParams;
 use deixis::params::Params;
 use egui::{Pos2, Rect};
 
-use crate::overlays::layers::LayerSettings;
-use crate::overlays::topology::NodeColour;
 use crate::state::evaluation_window::{Cell, EvaluationSetup};
 use crate::state::settings::PlayMode;
 use crate::state::view::{BoxDragStart, ViewTransform};
+use deixis::overlay::layers::LayerSettings;
+use deixis::overlay::topology::NodeColour;
 
 /// Files chosen through a dialog or a typed path.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -9,9 +9,9 @@ use std::time::{Duration, Instant};
 use crate::bench::Headless;
 use crate::command::{DocumentCommand, JobCommand, SettingsCommand};
 use crate::jobs::open::open_path;
-use crate::overlays::layers::LayerSettings;
 use crate::state::settings::Settings;
 use crate::DeixisApp;
+use deixis::overlay::layers::LayerSettings;
 use deixis::stats::{median, quantile};
 
 /// What `deixis bench long` reports.

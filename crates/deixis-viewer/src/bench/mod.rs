@@ -13,9 +13,9 @@ use egui::{Context, RawInput, Rect, Vec2};
 
 use crate::command::{DocumentCommand, SettingsCommand};
 use crate::jobs::open::{open_path, sample, Opened};
-use crate::overlays::layers::LayerSettings;
 use crate::state::settings::Settings;
 use crate::DeixisApp;
+use deixis::overlay::layers::LayerSettings;
 use deixis::stats::median;
 
 /// What `deixis bench viewer` reports.

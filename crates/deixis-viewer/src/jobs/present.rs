@@ -8,7 +8,7 @@ use std::time::Instant;
 use image::RgbImage;
 
 use crate::overlays::masks::{frame_images, FrameImages};
-use crate::overlays::primitives::{overlay_for, Overlay};
+use deixis::overlay::{overlay_for, Overlay};
 use deixis::pipeline::{Analyzer, FrameAnalysis};
 use deixis::recording::Recording;
 use deixis::worker::{Analysed, AnalysisWorker, Event, Wake};

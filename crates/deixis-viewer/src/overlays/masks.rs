@@ -4,7 +4,8 @@
 use egui::{Color32, ColorImage};
 use image::RgbImage;
 
-use crate::overlays::primitives::color_for;
+use crate::overlays::color32;
+use deixis::overlay::masks::{for_each_set, mask_layers};
 use deixis::pipeline::FrameAnalysis;
 use deixis::vision::mask::BitMask;
 
@@ -20,9 +21,6 @@ pub struct FrameImages {
     pub objects: ColorImage,
 }
 
-pub const SKIN_RAW: Color32 = Color32::from_rgb(255, 0, 200);
-pub const SKIN_CLEAN: Color32 = Color32::from_rgb(0, 255, 255);
-
 pub fn frame_image(img: &RgbImage) -> ColorImage {
     ColorImage::from_rgb([img.width() as usize, img.height() as usize], img.as_raw())
 }
@@ -36,33 +34,19 @@ pub fn mask_image(mask: &BitMask, color: Color32) -> ColorImage {
 
 fn paint_mask(out: &mut ColorImage, mask: &BitMask, color: Color32) {
     let w = mask.width() as usize;
-    for y in 0..mask.height() {
-        let row = &mut out.pixels[y as usize * w..(y as usize + 1) * w];
-        // Skip empty 64-pixel words: masks are mostly empty.
-        for (wi, &word) in mask.row(y).iter().enumerate() {
-            let mut bits = word;
-            while bits != 0 {
-                let x = wi * 64 + bits.trailing_zeros() as usize;
-                if x < w {
-                    row[x] = color;
-                }
-                bits &= bits - 1;
-            }
-        }
-    }
+    for_each_set(mask, |x, y| out.pixels[y as usize * w + x as usize] = color);
 }
 
+/// The frame and the core's mask layers ([`mask_layers`]) as images.
 pub fn frame_images(img: &RgbImage, fa: &FrameAnalysis, color_names: &[String], same_frame: bool) -> FrameImages {
-    let mut objects = ColorImage::filled([fa.width as usize, fa.height as usize], Color32::TRANSPARENT);
-    for (mask, name) in fa.object_masks.iter().zip(color_names) {
-        paint_mask(&mut objects, mask, color_for(name));
-    }
-    FrameImages {
-        frame: (!same_frame).then(|| frame_image(img)),
-        skin_raw: mask_image(&fa.skin_raw, SKIN_RAW),
-        skin_clean: mask_image(&fa.skin_clean, SKIN_CLEAN),
-        objects,
-    }
+    let [raw, clean, objects] = mask_layers(fa, color_names).map(|layer| {
+        let mut out = ColorImage::filled([fa.width as usize, fa.height as usize], Color32::TRANSPARENT);
+        for (mask, color) in layer.masks {
+            paint_mask(&mut out, mask, color32(color));
+        }
+        out
+    });
+    FrameImages { frame: (!same_frame).then(|| frame_image(img)), skin_raw: raw, skin_clean: clean, objects }
 }
 
 #[cfg(test)]
@@ -75,8 +59,9 @@ mod tests {
         m.set(0, 0, true);
         m.set(65, 1, true);
         m.set(69, 2, true);
-        let img = mask_image(&m, SKIN_RAW);
-        let on: Vec<usize> = img.pixels.iter().enumerate().filter(|(_, c)| **c == SKIN_RAW).map(|(i, _)| i).collect();
+        let skin = color32(deixis::overlay::masks::SKIN_RAW);
+        let img = mask_image(&m, skin);
+        let on: Vec<usize> = img.pixels.iter().enumerate().filter(|(_, c)| **c == skin).map(|(i, _)| i).collect();
         assert_eq!(on, vec![0, 70 + 65, 140 + 69]);
         assert_eq!(img.pixels.iter().filter(|c| **c == Color32::TRANSPARENT).count(), 70 * 3 - 3);
     }

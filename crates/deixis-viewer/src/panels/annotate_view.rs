@@ -68,7 +68,7 @@ pub fn annotate_view_ui(
                 t.screen_from_image(view, Pos2::new(b.x1 as f32, b.y1 as f32)),
                 t.screen_from_image(view, Pos2::new(b.x2 as f32, b.y2 as f32)),
             );
-            painter.rect_stroke(r, 0.0, Stroke::new(1.5, crate::overlays::primitives::color_for(&state.label)), StrokeKind::Middle);
+            painter.rect_stroke(r, 0.0, Stroke::new(1.5, crate::overlays::color_for(&state.label)), StrokeKind::Middle);
             if response.drag_stopped() && b.width() >= 3.0 && b.height() >= 3.0 {
                 out.send(DocumentCommand::Annotate { edit: Edit::AddBox { color: state.label.clone(), bbox: b }, group: None });
                 out.send(ViewCommand::SelectBox(Some(boxes.len())));

@@ -4,7 +4,7 @@
 
 use crate::command::{Commands, DocumentCommand, JobCommand, PathPurpose, ViewCommand};
 use crate::context::ViewerContext;
-use crate::overlays::primitives::color_for;
+use crate::overlays::color_for;
 use deixis::annotation::doc::AmbiguityClass;
 use deixis::annotation::editor::Edit;
 

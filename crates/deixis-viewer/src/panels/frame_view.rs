@@ -6,11 +6,12 @@ use egui::{Color32, Pos2, Rect, Sense, Shape, Stroke, StrokeKind, Vec2};
 
 use crate::command::{Commands, SettingsCommand, ViewCommand};
 use crate::context::ViewerContext;
-use crate::overlays::layers::{Layer, LayerSettings};
-use crate::overlays::primitives::{ground_truth, Overlay, Primitive};
 use crate::overlays::textures::FrameTextures;
-use crate::overlays::topology::{topology_overlay, Topology};
+use crate::overlays::{color32, image_pos, pos2};
 use crate::state::view::ViewTransform;
+use deixis::overlay::layers::{Layer, LayerSettings};
+use deixis::overlay::topology::{topology_overlay, Topology};
+use deixis::overlay::{ground_truth, ImagePos, Overlay, Primitive};
 
 pub fn frame_view_ui(ui: &mut egui::Ui, cx: &ViewerContext) -> Commands {
     let mut out = Commands::default();
@@ -76,7 +77,7 @@ pub fn frame_view_ui(ui: &mut egui::Ui, cx: &ViewerContext) -> Commands {
     }
     let gt = ground_truth(doc.annotation(), shown.frame);
     let (topo, hovered_node) = topology_ui(cx, t, hover_in_image, layers.effective_opacity(Layer::GwrTopology) > 0.0);
-    draw_overlay(&painter, &[&shown.overlay, &gt, &topo], layers, |p| t.screen_from_image(view, p));
+    draw_overlay(&painter, &[&shown.overlay, &gt, &topo], layers, view, |p| t.screen_from_image(view, pos2(p)));
     let v = cx.view;
     if (v.last_view_on_screen, v.hover_in_image, v.hovered_node) != (Some(view), hover_in_image, hovered_node) {
         out.send(ViewCommand::FrameViewShown { rect: view, hover_in_image, hovered_node });
@@ -106,7 +107,7 @@ fn topology_ui(cx: &ViewerContext, t: ViewTransform, hover_in_image: Option<Pos2
         return (Overlay::default(), None);
     }
     let topo = Topology { network, normalization, frame_size };
-    let hovered = hover_in_image.and_then(|p| topo.node_at(p, 6.0 / t.screen_per_image_px));
+    let hovered = hover_in_image.and_then(|p| topo.node_at(image_pos(p), 6.0 / t.screen_per_image_px));
     (topology_overlay(&topo, verdict, cx.view.node_colour, hovered), hovered)
 }
 
@@ -125,42 +126,61 @@ fn draw_textures(painter: &egui::Painter, tex: &FrameTextures, layers: &LayerSet
     }
 }
 
-/// Shapes layer by layer, then every visible label on a dark backing.
-fn draw_overlay(painter: &egui::Painter, overlays: &[&Overlay], layers: &LayerSettings, to_screen: impl Fn(Pos2) -> Pos2) {
-    let mut items: Vec<&(Layer, Primitive)> = overlays.iter().flat_map(|o| o.items.iter()).collect();
-    items.sort_by_key(|(l, _)| *l);
+/// Shapes layer by layer, then every visible label on a dark backing,
+/// placed as the core places them (no overlaps, leaders, a drop order).
+fn draw_overlay(painter: &egui::Painter, overlays: &[&Overlay], layers: &LayerSettings, view: Rect, to_screen: impl Fn(ImagePos) -> Pos2) {
     let mut labels = Vec::new();
-    for (layer, p) in items {
+    for (layer, p) in Overlay::merged(overlays) {
         let a = layers.effective_opacity(*layer);
         if a <= 0.0 {
             continue;
         }
+        let faded = |c: &deixis::overlay::Rgba| color32(c.gamma_multiply(a));
         match p {
             Primitive::Polyline { points_in_image, closed, width_pt, color } => {
                 let pts: Vec<Pos2> = points_in_image.iter().map(|&q| to_screen(q)).collect();
-                let stroke = Stroke::new(*width_pt, color.gamma_multiply(a));
+                let stroke = Stroke::new(*width_pt, faded(color));
                 painter.add(if *closed { Shape::closed_line(pts, stroke) } else { Shape::line(pts, stroke) });
             }
             Primitive::Rect { min_in_image, max_in_image, width_pt, color, fill } => {
                 let r = Rect::from_min_max(to_screen(*min_in_image), to_screen(*max_in_image));
-                painter.rect_filled(r, 0.0, fill.gamma_multiply(a));
-                painter.rect_stroke(r, 0.0, Stroke::new(*width_pt, color.gamma_multiply(a)), StrokeKind::Middle);
+                painter.rect_filled(r, 0.0, faded(fill));
+                painter.rect_stroke(r, 0.0, Stroke::new(*width_pt, faded(color)), StrokeKind::Middle);
             }
             Primitive::Dot { centre_in_image, radius_pt, color } => {
-                painter.circle_filled(to_screen(*centre_in_image), *radius_pt, color.gamma_multiply(a));
+                painter.circle_filled(to_screen(*centre_in_image), *radius_pt, faded(color));
             }
-            Primitive::Label { at_in_image, text, color } => labels.push((to_screen(*at_in_image), text, color.gamma_multiply(a))),
+            Primitive::Label { at_in_image, text, color } => labels.push((*layer, to_screen(*at_in_image), text, faded(color))),
         }
     }
-    if !layers.labels {
-        return;
+    if layers.labels {
+        draw_labels(painter, &labels, view);
     }
+}
+
+fn draw_labels(painter: &egui::Painter, labels: &[(Layer, Pos2, &String, Color32)], view: Rect) {
+    use deixis::overlay::labels::{place_labels, LabelBox, OutRect};
+    const PAD: f32 = 2.0;
     let font = egui::FontId::proportional(12.0);
-    for (at, text, color) in labels {
-        let galley = painter.layout_no_wrap(text.clone(), font.clone(), color);
-        let r = Rect::from_min_size(at, galley.size()).expand(2.0);
+    let galleys: Vec<_> = labels.iter().map(|(_, _, text, color)| painter.layout_no_wrap((*text).clone(), font.clone(), *color)).collect();
+    let boxes: Vec<LabelBox> = labels
+        .iter()
+        .zip(&galleys)
+        .map(|((layer, at, ..), g)| LabelBox {
+            anchor: [at.x - PAD, at.y - PAD],
+            size: [g.size().x + 2.0 * PAD, g.size().y + 2.0 * PAD],
+            layer: *layer,
+        })
+        .collect();
+    let bounds = OutRect { min: [view.min.x, view.min.y], max: [view.max.x, view.max.y] };
+    for placed in place_labels(&boxes, &[], bounds) {
+        let (_, _, _, color) = labels[placed.index];
+        if let Some((from, to)) = placed.leader {
+            painter.line_segment([Pos2::new(from[0] + PAD, from[1] + PAD), Pos2::new(to[0], to[1])], Stroke::new(1.0, color));
+        }
+        let r = Rect::from_min_max(Pos2::new(placed.rect.min[0], placed.rect.min[1]), Pos2::new(placed.rect.max[0], placed.rect.max[1]));
         painter.rect_filled(r, 2.0, Color32::from_black_alpha(170));
-        painter.galley(at, galley, color);
+        painter.galley(r.min + Vec2::splat(PAD), galleys[placed.index].clone(), color);
     }
 }
 

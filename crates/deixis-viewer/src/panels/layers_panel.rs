@@ -2,8 +2,8 @@
 
 use crate::command::{Commands, SettingsCommand, ViewCommand};
 use crate::context::ViewerContext;
-use crate::overlays::layers::{Layer, LayerSettings};
-use crate::overlays::topology::NodeColour;
+use deixis::overlay::layers::{Layer, LayerSettings};
+use deixis::overlay::topology::NodeColour;
 
 /// Edits a copy of the layer settings and the node colouring; sends them
 /// when they changed.

@@ -5,10 +5,10 @@ use egui::{Context, Key, Modifiers};
 
 use crate::command::{Commands, DocumentCommand, JobCommand, PathPurpose, SettingsCommand, ViewCommand};
 use crate::context::ViewerContext;
-use crate::overlays::layers::Layer;
 use deixis::annotation::boxes::{drag_box, Handle};
 use deixis::annotation::editor::Edit;
 use deixis::geometry::{BoxPx, Point};
+use deixis::overlay::layers::Layer;
 
 /// What annotation keys act on, when annotation mode is on.
 pub struct EditTarget {

@@ -7,7 +7,7 @@ use egui::{Color32, Pos2, Rect, Sense, Stroke, Vec2};
 use crate::command::{Commands, DocumentCommand, JobCommand, ViewCommand};
 use crate::context::ViewerContext;
 use crate::jobs::scan::FrameVerdict;
-use crate::overlays::primitives::color_for;
+use crate::overlays::color_for;
 use crate::state::document::Document;
 use crate::state::view::AnnotateState;
 use deixis::annotation::editor::Edit;

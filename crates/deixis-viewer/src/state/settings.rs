@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::overlays::layers::LayerSettings;
 use deixis::fsutil::write_atomic;
+use deixis::overlay::layers::LayerSettings;
 use deixis::params::Params;
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]

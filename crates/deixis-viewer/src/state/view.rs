@@ -80,7 +80,7 @@ pub struct ViewState {
     pub annotate: AnnotateState,
     /// The GWR node under the cursor, and how nodes are coloured.
     pub hovered_node: Option<usize>,
-    pub node_colour: crate::overlays::topology::NodeColour,
+    pub node_colour: deixis::overlay::topology::NodeColour,
     /// The typed-path field, when open: what the path is for, and the text.
     pub path_prompt: Option<(crate::command::PathPurpose, String)>,
     /// The name typed for saving a parameter set.

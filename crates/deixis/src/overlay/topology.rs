@@ -3,13 +3,11 @@
 //! activation for the current frame, the BMU and the union nodes marked,
 //! and the hovered node's label box.
 
-use egui::{Color32, Pos2};
-
-use crate::overlays::layers::Layer;
-use crate::overlays::primitives::{Overlay, Primitive};
-use deixis::gwr::model_file::FeatureNormalization;
-use deixis::gwr::network::Network;
-use deixis::gwr::predict::GwrVerdict;
+use super::layers::Layer;
+use super::primitives::{ImagePos, Overlay, Primitive, Rgba};
+use crate::gwr::model_file::FeatureNormalization;
+use crate::gwr::network::Network;
+use crate::gwr::predict::GwrVerdict;
 
 /// Features 3 and 4 of V = (α, c_x, c_y, ρ_x, ρ_y) are the fingertip.
 const RHO: [usize; 2] = [3, 4];
@@ -30,27 +28,27 @@ pub struct Topology<'a> {
 
 impl Topology<'_> {
     /// Node `i`'s fingertip in image pixels.
-    pub fn node_in_image(&self, i: usize) -> Option<Pos2> {
+    pub fn node_in_image(&self, i: usize) -> Option<ImagePos> {
         let w = self.network.weight(i);
         let (lo, hi) = (&self.normalization.min, &self.normalization.max);
         let at = |d: usize| Some(lo.get(d)? + w.get(d)? * (hi.get(d)? - lo.get(d)?));
-        Some(Pos2::new(at(RHO[0])? as f32, at(RHO[1])? as f32))
+        Some(ImagePos::new(at(RHO[0])? as f32, at(RHO[1])? as f32))
     }
 
     /// The node nearest `p_in_image` within `radius_px`.
-    pub fn node_at(&self, p_in_image: Pos2, radius_px: f32) -> Option<usize> {
+    pub fn node_at(&self, p_in_image: ImagePos, radius_px: f32) -> Option<usize> {
         (0..self.network.len())
-            .filter_map(|i| self.node_in_image(i).map(|q| (i, (q - p_in_image).length())))
+            .filter_map(|i| self.node_in_image(i).map(|q| (i, q.distance(p_in_image))))
             .filter(|(_, d)| *d <= radius_px)
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .map(|(i, _)| i)
     }
 }
 
-fn ramp(t: f64) -> Color32 {
+fn ramp(t: f64) -> Rgba {
     // Dark blue (0) to bright yellow (1).
     let t = t.clamp(0.0, 1.0) as f32;
-    Color32::from_rgb((40.0 + 215.0 * t) as u8, (60.0 + 180.0 * t) as u8, (200.0 - 170.0 * t) as u8)
+    Rgba::rgb((40.0 + 215.0 * t) as u8, (60.0 + 180.0 * t) as u8, (200.0 - 170.0 * t) as u8)
 }
 
 fn activation(w: &[f64], o: &[f64]) -> f64 {
@@ -71,7 +69,7 @@ pub fn topology_overlay(t: &Topology, verdict: Option<&GwrVerdict>, colour: Node
                         points_in_image: vec![a, b],
                         closed: false,
                         width_pt: 1.0,
-                        color: Color32::from_gray(170).gamma_multiply(0.7),
+                        color: Rgba::gray(170).gamma_multiply(0.7),
                     },
                 ));
             }
@@ -87,9 +85,9 @@ pub fn topology_overlay(t: &Topology, verdict: Option<&GwrVerdict>, colour: Node
         };
         let bmu = verdict.is_some_and(|v| v.prediction.bmu == i);
         let (radius_pt, color) = if bmu {
-            (6.0, Color32::from_rgb(120, 255, 140))
+            (6.0, Rgba::rgb(120, 255, 140))
         } else if union.contains(&i) {
-            (4.5, Color32::from_rgb(60, 160, 255))
+            (4.5, Rgba::rgb(60, 160, 255))
         } else {
             (3.0, ramp(value))
         };
@@ -98,14 +96,14 @@ pub fn topology_overlay(t: &Topology, verdict: Option<&GwrVerdict>, colour: Node
     if let Some(i) = hovered.filter(|&i| i < net.len()) {
         let [x1, y1, x2, y2] = net.label(i);
         let (w, h) = (t.frame_size[0] as f32, t.frame_size[1] as f32);
-        let (min_in_image, max_in_image) = (Pos2::new(x1 as f32 * w, y1 as f32 * h), Pos2::new(x2 as f32 * w, y2 as f32 * h));
+        let (min_in_image, max_in_image) = (ImagePos::new(x1 as f32 * w, y1 as f32 * h), ImagePos::new(x2 as f32 * w, y2 as f32 * h));
         items.push((
             Layer::GwrTopology,
-            Primitive::Rect { min_in_image, max_in_image, width_pt: 2.0, color: Color32::WHITE, fill: Color32::from_white_alpha(20) },
+            Primitive::Rect { min_in_image, max_in_image, width_pt: 2.0, color: Rgba::WHITE, fill: Rgba::white_alpha(20) },
         ));
         if let Some(c) = t.node_in_image(i) {
             let text = format!("node {i} · h {:.2}", net.habituation(i));
-            items.push((Layer::GwrTopology, Primitive::Label { at_in_image: c + egui::vec2(8.0, -8.0), text, color: Color32::WHITE }));
+            items.push((Layer::GwrTopology, Primitive::Label { at_in_image: c.offset(8.0, -8.0), text, color: Rgba::WHITE }));
         }
     }
     Overlay { items }
@@ -124,16 +122,16 @@ mod tests {
         net.connect(0, 1, 10, &mut dropped);
         let norm = FeatureNormalization { min: vec![0.0, 0.0, 0.0, 100.0, 200.0], max: vec![1.0, 1.0, 1.0, 300.0, 600.0] };
         let t = Topology { network: &net, normalization: &norm, frame_size: [700, 950] };
-        assert_eq!(t.node_in_image(0), Some(Pos2::new(100.0, 600.0)));
-        assert_eq!(t.node_in_image(1), Some(Pos2::new(300.0, 200.0)));
-        assert_eq!(t.node_at(Pos2::new(298.0, 203.0), 6.0), Some(1));
-        assert_eq!(t.node_at(Pos2::new(200.0, 400.0), 6.0), None);
+        assert_eq!(t.node_in_image(0), Some(ImagePos::new(100.0, 600.0)));
+        assert_eq!(t.node_in_image(1), Some(ImagePos::new(300.0, 200.0)));
+        assert_eq!(t.node_at(ImagePos::new(298.0, 203.0), 6.0), Some(1));
+        assert_eq!(t.node_at(ImagePos::new(200.0, 400.0), 6.0), None);
         let o = topology_overlay(&t, None, NodeColour::Habituation, Some(1));
         let edges = o.items.iter().filter(|(_, p)| matches!(p, Primitive::Polyline { .. })).count();
         let dots = o.items.iter().filter(|(_, p)| matches!(p, Primitive::Dot { .. })).count();
         assert_eq!((edges, dots), (1, 2));
         assert!(
-            o.items.iter().any(|(_, p)| matches!(p, Primitive::Rect { min_in_image, .. } if *min_in_image == Pos2::new(350.0, 475.0))),
+            o.items.iter().any(|(_, p)| matches!(p, Primitive::Rect { min_in_image, .. } if *min_in_image == ImagePos::new(350.0, 475.0))),
             "the hovered node's box"
         );
     }

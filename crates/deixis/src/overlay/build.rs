@@ -1,94 +1,45 @@
-//! Draw primitives from a frame's analysis, in image coordinates, tagged by
-//! layer and in drawing order. Built off the UI thread; the frame view only
-//! maps them to the screen.
+//! The present step: a frame's analysis (and the annotation's ground truth)
+//! as draw primitives in image coordinates. Built off the UI thread; the
+//! viewer maps them to the screen, `deixis render` rasterises them.
 
-use egui::{Color32, Pos2};
+use super::layers::Layer;
+use super::primitives::{color_for, ImagePos, Overlay, Primitive, Rgba};
+use crate::annotation::doc::AnnotationDoc;
+use crate::geometry::{BoxPx, Point};
+use crate::pipeline::FrameAnalysis;
 
-use crate::overlays::layers::Layer;
-use deixis::annotation::doc::AnnotationDoc;
-use deixis::geometry::{BoxPx, Point};
-use deixis::pipeline::FrameAnalysis;
-
-/// Line widths are in screen points so lines stay readable at any zoom.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Primitive {
-    Polyline {
-        points_in_image: Vec<Pos2>,
-        closed: bool,
-        width_pt: f32,
-        color: Color32,
-    },
-    Rect {
-        min_in_image: Pos2,
-        max_in_image: Pos2,
-        width_pt: f32,
-        color: Color32,
-        fill: Color32,
-    },
-    Dot {
-        centre_in_image: Pos2,
-        radius_pt: f32,
-        color: Color32,
-    },
-    /// Drawn after every shape of every layer.
-    Label {
-        at_in_image: Pos2,
-        text: String,
-        color: Color32,
-    },
+fn pos(p: Point) -> ImagePos {
+    ImagePos::from(p)
 }
 
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct Overlay {
-    /// In drawing order: layer by layer as [`Layer::ALL`].
-    pub items: Vec<(Layer, Primitive)>,
+const HAND: Rgba = Rgba::rgb(0, 230, 255);
+const HULL: Rgba = Rgba::rgb(255, 140, 0);
+const CANDIDATE: Rgba = Rgba::rgb(255, 60, 200);
+const DEFECT: Rgba = Rgba::rgb(160, 110, 255);
+const RAY: Rgba = Rgba::WHITE;
+const GWR: Rgba = Rgba::rgb(120, 255, 140);
+const GWR_UNION: Rgba = Rgba::rgb(60, 160, 255);
+const LANDMARK: Rgba = Rgba::rgb(255, 235, 90);
+const LANDMARK_BONE: Rgba = Rgba::rgb(255, 255, 255);
+
+trait Shapes {
+    fn rect(&mut self, layer: Layer, b: &BoxPx, width_pt: f32, color: Rgba, fill: Rgba);
+    fn label(&mut self, layer: Layer, at: Point, text: String, color: Rgba);
+    fn line(&mut self, layer: Layer, points: &[Point], closed: bool, width_pt: f32, color: Rgba);
+    fn finish(self) -> Self;
 }
 
-/// The colour a cube of `name` is drawn in.
-pub fn color_for(name: &str) -> Color32 {
-    match name {
-        "red" => Color32::from_rgb(235, 50, 50),
-        "yellow" => Color32::from_rgb(245, 215, 40),
-        "green" => Color32::from_rgb(50, 200, 80),
-        "blue" => Color32::from_rgb(60, 110, 240),
-        _ => {
-            // Other colours: a stable pick from the name.
-            let h = name.bytes().fold(0u32, |h, b| h.wrapping_mul(31).wrapping_add(b as u32));
-            let palette = [Color32::from_rgb(200, 90, 220), Color32::from_rgb(240, 140, 40), Color32::from_rgb(40, 200, 220)];
-            palette[h as usize % palette.len()]
-        }
-    }
-}
-
-fn pos(p: Point) -> Pos2 {
-    Pos2::new(p.x as f32, p.y as f32)
-}
-
-const HAND: Color32 = Color32::from_rgb(0, 230, 255);
-const HULL: Color32 = Color32::from_rgb(255, 140, 0);
-const CANDIDATE: Color32 = Color32::from_rgb(255, 60, 200);
-const DEFECT: Color32 = Color32::from_rgb(160, 110, 255);
-const RAY: Color32 = Color32::WHITE;
-const GWR: Color32 = Color32::from_rgb(120, 255, 140);
-const GWR_UNION: Color32 = Color32::from_rgb(60, 160, 255);
-const LANDMARK: Color32 = Color32::from_rgb(255, 235, 90);
-const LANDMARK_BONE: Color32 = Color32::from_rgb(255, 255, 255);
-
-impl Overlay {
-    fn push(&mut self, layer: Layer, p: Primitive) {
-        self.items.push((layer, p));
-    }
-
-    fn rect(&mut self, layer: Layer, b: &BoxPx, width_pt: f32, color: Color32, fill: Color32) {
-        let (min_in_image, max_in_image) = (Pos2::new(b.x1 as f32, b.y1 as f32), Pos2::new(b.x2 as f32, b.y2 as f32));
+impl Shapes for Overlay {
+    fn rect(&mut self, layer: Layer, b: &BoxPx, width_pt: f32, color: Rgba, fill: Rgba) {
+        let (min_in_image, max_in_image) = (ImagePos::new(b.x1 as f32, b.y1 as f32), ImagePos::new(b.x2 as f32, b.y2 as f32));
         self.push(layer, Primitive::Rect { min_in_image, max_in_image, width_pt, color, fill });
     }
 
-    fn label(&mut self, layer: Layer, at: Point, text: String, color: Color32) {
+    fn label(&mut self, layer: Layer, at: Point, text: String, color: Rgba) {
         self.push(layer, Primitive::Label { at_in_image: pos(at), text, color });
     }
 
-    fn line(&mut self, layer: Layer, points: &[Point], closed: bool, width_pt: f32, color: Color32) {
+    fn line(&mut self, layer: Layer, points: &[Point], closed: bool, width_pt: f32, color: Rgba) {
         let points_in_image = points.iter().map(|&p| pos(p)).collect();
         self.push(layer, Primitive::Polyline { points_in_image, closed, width_pt, color });
     }
@@ -103,7 +54,7 @@ impl Overlay {
 /// MediaPipe's hands: the skeleton, the 21 points (tips larger), the
 /// rectangle the model read, and handedness with presence.
 fn landmarks(o: &mut Overlay, fa: &FrameAnalysis) {
-    use deixis::vision::landmarks::skeleton::BONES;
+    use crate::vision::landmarks::skeleton::BONES;
     for h in &fa.landmarks {
         let p = h.points();
         for &(a, b) in &BONES {
@@ -115,8 +66,8 @@ fn landmarks(o: &mut Overlay, fa: &FrameAnalysis) {
         }
         o.line(Layer::Landmarks, &h.rect.corners(), true, 1.0, LANDMARK_BONE.gamma_multiply(0.5));
         let side = match h.handedness {
-            deixis::vision::landmarks::Handedness::Left => "left",
-            deixis::vision::landmarks::Handedness::Right => "right",
+            crate::vision::landmarks::Handedness::Left => "left",
+            crate::vision::landmarks::Handedness::Right => "right",
         };
         let how = if h.palm.is_some() { "detected" } else { "tracked" };
         let text = format!("{side} {:.2} · presence {:.2} · {how}", h.handedness_score, h.presence);
@@ -161,15 +112,15 @@ pub fn overlay_for(fa: &FrameAnalysis) -> Overlay {
 fn objects(o: &mut Overlay, fa: &FrameAnalysis) {
     for d in &fa.objects {
         let c = color_for(&d.color);
-        o.rect(Layer::ObjectBoxes, &d.bbox, 1.5, c, Color32::TRANSPARENT);
+        o.rect(Layer::ObjectBoxes, &d.bbox, 1.5, c, Rgba::TRANSPARENT);
         o.label(Layer::ObjectBoxes, Point::new(d.bbox.x1, d.bbox.y2 + 4.0), format!("{} {} px²", d.color, d.area_px), c);
     }
 }
 
-fn fingertips(o: &mut Overlay, h: &deixis::pipeline::HandAnalysis) {
+fn fingertips(o: &mut Overlay, h: &crate::pipeline::HandAnalysis) {
     for (i, cl) in h.clusters.iter().enumerate() {
         let primary = h.primary_cluster == Some(i);
-        let color = if primary { Color32::from_rgb(255, 255, 0) } else { CANDIDATE };
+        let color = if primary { Rgba::rgb(255, 255, 0) } else { CANDIDATE };
         for &m in &cl.members {
             if let Some(t) = h.triangles.get(m) {
                 o.push(Layer::Fingertips, Primitive::Dot { centre_in_image: pos(t.p0), radius_pt: 2.5, color: CANDIDATE });
@@ -183,7 +134,7 @@ fn fingertips(o: &mut Overlay, h: &deixis::pipeline::HandAnalysis) {
     }
     if let Some(f) = &h.features {
         let text = format!("{} α {:.1}°", if h.pointing { "pointing" } else { "not pointing" }, f.alpha_deg);
-        o.label(Layer::Fingertips, h.hand.centroid, text, Color32::WHITE);
+        o.label(Layer::Fingertips, h.hand.centroid, text, Rgba::WHITE);
     }
 }
 
@@ -193,7 +144,7 @@ fn array(o: &mut Overlay, fa: &FrameAnalysis) {
     for hit in &a.hits {
         let Some(d) = fa.objects.iter().find(|d| d.color == hit.color) else { continue };
         let c = color_for(&hit.color);
-        let fill = if hit.kept { c.gamma_multiply(0.25) } else { Color32::TRANSPARENT };
+        let fill = if hit.kept { c.gamma_multiply(0.25) } else { Rgba::TRANSPARENT };
         o.rect(Layer::PointingArray, &d.bbox, if a.target.as_deref() == Some(&hit.color) { 3.0 } else { 1.0 }, c, fill);
         let kept = if hit.kept { "" } else { " (dropped)" };
         o.label(Layer::PointingArray, Point::new(d.bbox.x2 + 4.0, d.bbox.y1), format!("φ {:.2}{kept}", hit.phi), c);
@@ -206,7 +157,7 @@ fn gwr(o: &mut Overlay, fa: &FrameAnalysis) {
     let Some(v) = &fa.gwr else { return };
     let p = &v.prediction;
     o.rect(Layer::Gwr, &p.union_box, 2.0, GWR_UNION, GWR_UNION.gamma_multiply(0.12));
-    o.rect(Layer::Gwr, &p.bmu_box, 2.0, GWR, Color32::TRANSPARENT);
+    o.rect(Layer::Gwr, &p.bmu_box, 2.0, GWR, Rgba::TRANSPARENT);
     let verdict = match (&v.target, v.noise, v.ambiguous) {
         (_, true, _) => "noise".to_string(),
         (Some(t), _, true) => format!("ambiguous → {t}"),
@@ -224,7 +175,7 @@ pub fn ground_truth(doc: &AnnotationDoc, frame: usize) -> Overlay {
     for obj in &doc.objects {
         let c = color_for(&obj.color);
         let bold = target.as_deref() == Some(&obj.color);
-        o.rect(Layer::GroundTruth, &obj.bbox, if bold { 3.0 } else { 1.0 }, c, Color32::TRANSPARENT);
+        o.rect(Layer::GroundTruth, &obj.bbox, if bold { 3.0 } else { 1.0 }, c, Rgba::TRANSPARENT);
         let text = if bold { format!("GT {} (pointed at)", obj.color) } else { format!("GT {}", obj.color) };
         o.label(Layer::GroundTruth, Point::new(obj.bbox.x1, obj.bbox.y1 - 16.0), text, c);
     }
@@ -245,18 +196,18 @@ impl ClampTo for Point {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use deixis::params::Params;
-    use deixis::pipeline::Analyzer;
-    use deixis::recording::synthetic::SyntheticRecording;
-    use deixis::recording::Recording;
-    use deixis::synth::reenact::paper_dataset;
+    use crate::params::Params;
+    use crate::pipeline::Analyzer;
+    use crate::recording::synthetic::SyntheticRecording;
+    use crate::recording::Recording;
+    use crate::synth::reenact::paper_dataset;
 
     #[test]
     fn a_pointing_frame_has_shapes_on_every_analysis_layer_in_order() {
         let r = paper_dataset(1).remove(60);
         let frame = r.annotation.intervals[0].first + 10;
         let img = SyntheticRecording::new(r.scenario, "t").frame(frame).unwrap();
-        let fa = Analyzer::new(Params::default(), deixis::vision::skin::builtin_model()).analyze(&img, &[]);
+        let fa = Analyzer::new(Params::default(), crate::vision::skin::builtin_model()).analyze(&img, &[]);
         let o = overlay_for(&fa);
         for l in [Layer::ObjectBoxes, Layer::HandContour, Layer::Hull, Layer::Triangles, Layer::Fingertips, Layer::PointingArray] {
             assert!(o.items.iter().any(|(x, _)| *x == l), "{l:?} missing");

@@ -4,6 +4,9 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::params::InvalidParameter;
+use crate::values::ValueError;
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Layer {
@@ -67,6 +70,36 @@ impl Layer {
         }
     }
 
+    /// The name in settings files and layer lists (`skin_raw`, `hull`, …).
+    pub fn name(self) -> &'static str {
+        match self {
+            Layer::Frame => "frame",
+            Layer::SkinRaw => "skin_raw",
+            Layer::SkinClean => "skin_clean",
+            Layer::ObjectMasks => "object_masks",
+            Layer::ObjectBoxes => "object_boxes",
+            Layer::HandContour => "hand_contour",
+            Layer::Hull => "hull",
+            Layer::Triangles => "triangles",
+            Layer::Defects => "defects",
+            Layer::Fingertips => "fingertips",
+            Layer::PointingArray => "pointing_array",
+            Layer::Gwr => "gwr",
+            Layer::GwrTopology => "gwr_topology",
+            Layer::GroundTruth => "ground_truth",
+            Layer::SkinLabels => "skin_labels",
+            Layer::Landmarks => "landmarks",
+        }
+    }
+
+    /// The layer of a [`Layer::name`]; `array` is the pointing array.
+    pub fn from_name(name: &str) -> Option<Layer> {
+        if name == "array" {
+            return Some(Layer::PointingArray);
+        }
+        Layer::ALL.into_iter().find(|l| l.name() == name)
+    }
+
     /// The key that solos this layer (the frame has none).
     pub fn solo_key(self) -> Option<&'static str> {
         const KEYS: [&str; 15] = ["1", "2", "3", "4", "5", "6", "7", "8", "9", "0", "G", "N", "T", "L", "M"];
@@ -117,13 +150,50 @@ impl Default for LayerSettings {
 
 impl LayerSettings {
     /// Every opacity is finite and in 0–1; names the first layer that is not.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), InvalidParameter> {
         for (layer, style) in &self.styles {
             if !style.opacity.is_finite() || !(0.0..=1.0).contains(&style.opacity) {
-                return Err(format!("layers: {layer:?} opacity {} is outside 0–1", style.opacity));
+                let field = format!("layers.{}.opacity", layer.name());
+                return Err(InvalidParameter { field, value: style.opacity.to_string(), allowed: "0–1".into() });
             }
         }
         Ok(())
+    }
+
+    /// The layers of a list such as `skin_raw:0.5,hull,array,gwr,labels`:
+    /// only those named are drawn (the frame always), each at its opacity
+    /// (default 1); `labels` turns the labels on. Names are
+    /// [`Layer::name`]s, with `array` for `pointing_array`.
+    pub fn from_spec(spec: &str) -> Result<LayerSettings, ValueError> {
+        let mut s = LayerSettings::default();
+        for (_, st) in &mut s.styles {
+            st.visible = false;
+        }
+        s.style_mut(Layer::Frame).visible = true;
+        s.labels = false;
+        for part in spec.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+            let fail = |problem: String| ValueError::new("layer", part, problem);
+            let (name, opacity) = match part.split_once(':') {
+                Some((n, o)) => {
+                    let o: f32 = o.trim().parse().map_err(|_| fail(format!("opacity {o:?} is not a number")))?;
+                    if !(0.0..=1.0).contains(&o) {
+                        return Err(fail(format!("opacity {o} is outside 0–1")));
+                    }
+                    (n.trim(), o)
+                }
+                None => (part, 1.0),
+            };
+            if name == "labels" {
+                s.labels = true;
+                continue;
+            }
+            let layer = Layer::from_name(name).ok_or_else(|| {
+                let known: Vec<&str> = Layer::ALL.iter().map(|l| l.name()).collect();
+                fail(format!("unknown layer (known: {}, array, labels)", known.join(", ")))
+            })?;
+            *s.style_mut(layer) = LayerStyle { visible: true, opacity };
+        }
+        Ok(s)
     }
 
     /// Every layer visible at full opacity (masks at half).
@@ -206,6 +276,32 @@ mod tests {
         let set: std::collections::BTreeSet<_> = keys.iter().collect();
         assert_eq!(set.len(), keys.len());
         assert_eq!(Layer::Frame.solo_key(), None);
+    }
+
+    #[test]
+    fn names_are_the_serde_names() {
+        for l in Layer::ALL {
+            assert_eq!(serde_json::to_string(&l).unwrap(), format!("\"{}\"", l.name()));
+            assert_eq!(Layer::from_name(l.name()), Some(l));
+        }
+    }
+
+    #[test]
+    fn a_layer_list_names_the_layers_drawn_and_their_opacity() {
+        let s = LayerSettings::from_spec("skin_raw:0.5,hull,array,gwr,labels").unwrap();
+        assert_eq!(s.effective_opacity(Layer::SkinRaw), 0.5);
+        assert_eq!(s.effective_opacity(Layer::Hull), 1.0);
+        assert_eq!(s.effective_opacity(Layer::PointingArray), 1.0);
+        assert_eq!(s.effective_opacity(Layer::Frame), 1.0);
+        assert_eq!(s.effective_opacity(Layer::Triangles), 0.0);
+        assert!(s.labels);
+        let e = LayerSettings::from_spec("hull,hul").unwrap_err();
+        assert!(e.to_string().contains("\"hul\": unknown layer (known: frame, skin_raw"), "{e}");
+        assert!(LayerSettings::from_spec("hull:2").unwrap_err().to_string().contains("outside 0–1"));
+        assert!(LayerSettings::from_spec("hull:x").is_err());
+        let mut bad = LayerSettings::default();
+        bad.style_mut(Layer::Gwr).opacity = f32::NAN;
+        assert_eq!(bad.validate().unwrap_err().field, "layers.gwr.opacity");
     }
 
     #[test]

@@ -126,7 +126,7 @@ mod tests {
         let (d, msg) = Settings::load(&path);
         assert_eq!(d.layers, LayerSettings::default());
         let msg = msg.unwrap();
-        assert!(msg.contains("session.json") && msg.contains("opacity 7 is outside 0–1"), "{msg}");
+        assert!(msg.contains("session.json") && msg.contains(".opacity = 7 is out of range (0–1)"), "{msg}");
         assert_eq!(Settings::load(&dir.join("none.json")), (Settings::default(), None));
         let _ = std::fs::remove_dir_all(dir);
     }

@@ -6,6 +6,7 @@ use clap::Args;
 use serde::Serialize;
 
 use deixis::gwr::model_file::GwrModel;
+use deixis::live::{analyse_live, CaptureOptions, LiveCapture, LiveSpec};
 use deixis::params::Params;
 use deixis::pipeline::{FrameAnalysis, HandAnalysis, SkinStageReport, Tracker};
 use deixis::recording::{self, parse_frame_range, Backend};
@@ -14,8 +15,17 @@ use deixis::vision::landmarks::{HandLandmarks, HandSource};
 #[derive(Args, Debug)]
 pub struct AnalyzeArgs {
     /// Recordings: folders of images (natural order), images, videos, `*.scenario.json`.
-    #[arg(required = true)]
+    #[arg(required_unless_present = "live", conflicts_with = "live")]
     paths: Vec<PathBuf>,
+    /// Analyse a live source as frames arrive: `/dev/videoN`, a stream URL
+    /// (`rtsp://`, `udp://`, `http://`), `lavfi:GRAPH`, or raw ffmpeg input
+    /// arguments starting with `-`. Frames are dropped when analysis falls
+    /// behind; `--frames N` stops after N analysed frames.
+    #[arg(long, value_name = "SPEC", allow_hyphen_values = true)]
+    live: Option<String>,
+    /// With --live: also write the captured stream to this video file.
+    #[arg(long, requires = "live")]
+    record: Option<PathBuf>,
     /// Skin model (deixis JSON, or a folder with the authors' npy files); default: built-in.
     #[arg(long)]
     skin: Option<PathBuf>,
@@ -62,6 +72,17 @@ pub struct FrameRecord {
     pub hand_source: HandSource,
     /// MediaPipe's hands (`landmarks` and `fused`): 21 landmarks each.
     pub landmarks: Vec<HandLandmarks>,
+    /// Live input only: latency and the frames dropped so far.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub live: Option<LiveRecord>,
+}
+
+#[derive(Serialize)]
+pub struct LiveRecord {
+    /// From the frame's arrival to the end of its analysis.
+    pub latency_ms: f64,
+    pub captured: usize,
+    pub dropped: usize,
 }
 
 #[derive(Serialize)]
@@ -140,7 +161,8 @@ impl FrameRecord {
                 candidates: g.candidates.clone(),
             })
         });
-        FrameRecord { source, frame, hand, hands, skin, objects, array, gwr, hand_source: fa.hand_source, landmarks: fa.landmarks.clone() }
+        let landmarks = fa.landmarks.clone();
+        FrameRecord { source, frame, hand, hands, skin, objects, array, gwr, hand_source: fa.hand_source, landmarks, live: None }
     }
 }
 
@@ -155,6 +177,9 @@ pub fn run(a: AnalyzeArgs) -> anyhow::Result<()> {
     let gwr = a.gwr.as_ref().map(|p| GwrModel::load(p).map(std::sync::Arc::new)).transpose()?;
     let analyzer =
         super::prepared_analyzer(load_params(a.params.as_deref())?, super::load_skin_model(a.skin.as_ref())?, a.hand_source)?.with_gwr(gwr);
+    if let Some(spec) = &a.live {
+        return run_live(spec, &a, &analyzer);
+    }
     // Open everything first: a bad path fails before any output.
     let recordings = a.paths.iter().map(|p| recording::open(p)).collect::<Result<Vec<_>, _>>()?;
     // The table's header comes with its first row, so a first frame that
@@ -186,6 +211,63 @@ pub fn run(a: AnalyzeArgs) -> anyhow::Result<()> {
     }
     Ok(())
 }
+
+/// `analyze --live`: rows as frames are analysed, a summary on stderr.
+fn run_live(spec: &str, a: &AnalyzeArgs, analyzer: &deixis::pipeline::Analyzer) -> anyhow::Result<()> {
+    let limit = match &a.frames {
+        Some(n) => Some(n.trim().parse::<usize>().ok().filter(|&n| n > 0).ok_or_else(|| {
+            anyhow::anyhow!("--frames {n:?}: with --live, --frames is the number of frames to analyse (a whole number above 0)")
+        })?),
+        None => None,
+    };
+    let spec = LiveSpec::parse(spec)?;
+    let capture = LiveCapture::start(&spec, CaptureOptions::default())?;
+    if let Some(path) = &a.record {
+        capture.start_recording(path)?;
+    }
+    let info = capture.info().clone();
+    let fps = info.fps.map_or("unknown rate".to_string(), |f| format!("{f} frames/s"));
+    eprintln!("live: {} ({}×{}, {fps})", spec.text, info.width, info.height);
+    let with_gwr = analyzer.gwr().is_some();
+    let mut header_due = !a.json;
+    let mut failed = None;
+    let summary = analyse_live(&capture, analyzer, limit, LIVE_SILENCE, |r| {
+        let mut out = FrameRecord::new(spec.text.clone(), r.frame.index, &r.analysis, with_gwr);
+        out.live = Some(LiveRecord { latency_ms: r.latency_ms, captured: r.counts.captured, dropped: r.counts.dropped });
+        let written = if a.json {
+            serde_json::to_string(&out).map(|line| println!("{line}")).map_err(anyhow::Error::from)
+        } else {
+            if std::mem::take(&mut header_due) {
+                print_header();
+            }
+            print_row(&out);
+            Ok(())
+        };
+        failed = written.err();
+        failed.is_none()
+    });
+    if let Some(e) = failed {
+        return Err(e);
+    }
+    if let Some(done) = capture.stop() {
+        eprintln!("recorded {}", done?.display());
+    }
+    eprintln!(
+        "live: {} frames analysed ({:.1} frames/s), {} captured, {} dropped, latency median {:.1} ms, max {:.1} ms",
+        summary.analysed, summary.analysed_fps, summary.captured, summary.dropped, summary.latency_ms_median, summary.latency_ms_max
+    );
+    match (summary.ended, limit) {
+        (Some(why), Some(n)) if summary.analysed < n => {
+            anyhow::bail!("{}: stopped after {} of {n} frames: {why}", spec.text, summary.analysed)
+        }
+        (Some(why), _) => eprintln!("live: {why}"),
+        _ => {}
+    }
+    Ok(())
+}
+
+/// A live source silent this long is taken as gone.
+const LIVE_SILENCE: std::time::Duration = std::time::Duration::from_secs(10);
 
 fn print_header() {
     println!(

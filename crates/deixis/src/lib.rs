@@ -15,6 +15,7 @@ pub mod geometry;
 pub mod gwr;
 pub mod imageio;
 pub mod jobs;
+pub mod live;
 pub mod npy;
 pub mod overlay;
 pub mod params;

@@ -30,6 +30,10 @@ pub enum BenchWhat {
     Eval(EvalBenchArgs),
     /// The viewer without a window: parameter change → redrawn frame, and playback with every layer on.
     Viewer(ViewerBenchArgs),
+    /// Rendering a recording with every layer to video (analysis + drawing + encoding): frames/s.
+    Render(super::bench_output::RenderBenchArgs),
+    /// A live 30 frames/s source: frames/s analysed, frames dropped, latency.
+    Live(super::bench_output::LiveBenchArgs),
     /// The viewer on a long video: play, scan the whole timeline, seek at random and train a GWR, measuring resident memory and the longest UI pass.
     Long(LongBenchArgs),
 }
@@ -125,7 +129,7 @@ pub struct FrameBenchArgs {
 }
 
 /// One line of JSON, or pretty JSON for people.
-fn print_json(out: &serde_json::Value, one_line: bool) -> anyhow::Result<()> {
+pub fn print_json(out: &serde_json::Value, one_line: bool) -> anyhow::Result<()> {
     if one_line {
         println!("{out}");
     } else {
@@ -144,6 +148,8 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         Some(BenchWhat::Eval(e)) => bench_eval(e),
         Some(BenchWhat::Viewer(v)) => bench_viewer(v),
         Some(BenchWhat::Long(l)) => bench_long(l),
+        Some(BenchWhat::Render(r)) => super::bench_output::bench_render(r),
+        Some(BenchWhat::Live(l)) => super::bench_output::bench_live(l),
         None => bench_frame(a.frame),
     }
 }
@@ -199,7 +205,7 @@ fn bench_gwr(a: GwrBenchArgs) -> anyhow::Result<()> {
 }
 
 /// A fresh temporary folder for generated benchmark inputs.
-fn bench_dir(kind: &str) -> std::io::Result<PathBuf> {
+pub fn bench_dir(kind: &str) -> std::io::Result<PathBuf> {
     let dir = std::env::temp_dir().join(format!("deixis-bench-{kind}-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
     Ok(dir)

@@ -95,32 +95,39 @@ pub fn run(a: RenderArgs) -> anyhow::Result<()> {
     let mut trackers = (Tracker::new(), Tracker::new());
     let mut video: Option<VideoWriter> = None;
     let progress = bar(range.len() as u64);
-    for (n, frame) in rec.frames(range) {
-        let img = frame?;
-        let draw = |an: &Analyzer, t: &mut Tracker| {
-            let fa = if track { t.step(an, &img) } else { an.analyze(&img, &[]) };
-            renderer.render(n, &img, &fa, an)
-        };
-        let mut out = draw(&first, &mut trackers.0);
-        if let Some(s) = &second {
-            out = side_by_side(&out, &left_name, &draw(s, &mut trackers.1), &right_name);
-        }
-        match &output {
-            Output::Png(p) => write_png(&out, p)?,
-            Output::Folder(d) => write_png(&out, &folder_frame_path(d, n))?,
-            Output::Video(p) => {
-                if video.is_none() {
-                    let w = VideoWriter::create(p, out.dimensions(), a.fps.unwrap_or(info.fps))?;
-                    progress.suspend(|| eprintln!("{}: encoding with {}", p.display(), w.codec.name()));
-                    video = Some(w);
-                }
-                if let Some(v) = video.as_mut() {
-                    v.write(&out)?;
+    // Frames are analysed on a thread of their own, ahead of drawing and encoding.
+    let analyse = |img: &image::RgbImage, an: &Analyzer, t: &mut Tracker| if track { t.step(an, img) } else { an.analyze(img, &[]) };
+    let frames = rec.frames(range).map(|(n, f)| (n, f.map_err(anyhow::Error::from)));
+    deixis::render::ahead::with_analysis_ahead(
+        frames,
+        |_, img| {
+            let left = analyse(img, &first, &mut trackers.0);
+            let right = second.as_ref().map(|s| analyse(img, s, &mut trackers.1));
+            (left, right)
+        },
+        |n, img, (left, right)| {
+            let mut out = renderer.render(n, img, &left, &first);
+            if let (Some(s), Some(fa)) = (&second, right) {
+                out = side_by_side(&out, &left_name, &renderer.render(n, img, &fa, s), &right_name);
+            }
+            match &output {
+                Output::Png(p) => write_png(&out, p)?,
+                Output::Folder(d) => write_png(&out, &folder_frame_path(d, n))?,
+                Output::Video(p) => {
+                    if video.is_none() {
+                        let w = VideoWriter::create(p, out.dimensions(), a.fps.unwrap_or(info.fps))?;
+                        progress.suspend(|| eprintln!("{}: encoding with {}", p.display(), w.codec.name()));
+                        video = Some(w);
+                    }
+                    if let Some(v) = video.as_mut() {
+                        v.write(&out)?;
+                    }
                 }
             }
-        }
-        progress.inc(1);
-    }
+            progress.inc(1);
+            Ok(())
+        },
+    )?;
     progress.finish_and_clear();
     if let Some(v) = video {
         let path = v.finish()?;

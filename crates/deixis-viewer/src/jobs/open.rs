@@ -4,12 +4,11 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use deixis::annotation::doc::{sidecar_path, AmbiguityClass, AnnotationDoc};
+use deixis::annotation::doc::{sidecar_path, AnnotationDoc};
 use deixis::dataset::{open_dataset, Entry};
 use deixis::jobs::Job;
 use deixis::recording::synthetic::SyntheticRecording;
 use deixis::recording::{open, Recording};
-use deixis::synth::reenact::paper_dataset;
 
 /// A recording ready to show, with its annotation when it has one.
 pub struct OpenedRecording {
@@ -38,16 +37,7 @@ pub enum Opened {
 /// the recorded light, rendered on the fly (photographic; the default skin
 /// model needs no cast removed).
 pub fn sample() -> OpenedRecording {
-    let mut all = paper_dataset(1);
-    let i = all
-        .iter()
-        .position(|r| {
-            r.annotation.ambiguity_class == AmbiguityClass::A4
-                && r.annotation.objects.len() == 3
-                && (5600.0..=7600.0).contains(&r.scenario.camera.kelvin)
-        })
-        .unwrap_or(0);
-    let r = all.swap_remove(i);
+    let r = deixis::synth::reenact::sample();
     let title = format!("built-in sample ({})", r.annotation.configuration);
     OpenedRecording {
         path: None,
@@ -142,7 +132,7 @@ mod tests {
     fn the_sample_is_an_annotated_three_cube_recording() {
         let s = sample();
         let a = s.annotation.unwrap();
-        assert_eq!((a.ambiguity_class, a.objects.len()), (AmbiguityClass::A4, 3));
+        assert_eq!((a.ambiguity_class, a.objects.len()), (deixis::annotation::doc::AmbiguityClass::A4, 3));
         assert!(s.recording.info().frames > 100);
     }
 

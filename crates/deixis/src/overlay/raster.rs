@@ -40,23 +40,35 @@ pub fn rasterise(scene: &Scene, scale: f32) -> RgbImage {
     let scale = if scale.is_finite() && scale > 0.0 { scale } else { 1.0 };
     let (w, h) = scene.frame.dimensions();
     let (ow, oh) = (((w as f32 * scale).round() as u32).max(1), ((h as f32 * scale).round() as u32).max(1));
-    let Some(mut out) = Pixmap::new(ow, oh) else { return RgbImage::new(ow, oh) };
-    out.fill(tiny_skia::Color::from_rgba8(24, 24, 24, 255));
-    let to_out = Transform::from_scale(ow as f32 / w as f32, oh as f32 / h as f32);
+    // At scale 1 the frame and masks are blended pixel by pixel: tiny-skia's
+    // general pixmap pipeline (gather, filter) costs ten times as much.
+    let one_to_one = (ow, oh) == (w, h);
     let frame_alpha = scene.layers.effective_opacity(Layer::Frame);
-    if frame_alpha > 0.0 {
-        if let Some(p) = frame_pixmap(scene.frame) {
+    let opaque_frame = one_to_one && frame_alpha >= 1.0;
+    let out = if opaque_frame { frame_pixmap(scene.frame) } else { Pixmap::new(ow, oh) };
+    let Some(mut out) = out else { return RgbImage::new(ow, oh) };
+    if !opaque_frame {
+        out.fill(tiny_skia::Color::from_rgba8(24, 24, 24, 255));
+    }
+    let to_out = Transform::from_scale(ow as f32 / w as f32, oh as f32 / h as f32);
+    if frame_alpha > 0.0 && !opaque_frame {
+        if one_to_one {
+            blend_frame(&mut out, scene.frame, frame_alpha);
+        } else if let Some(p) = frame_pixmap(scene.frame) {
             let paint = PixmapPaint { opacity: frame_alpha, quality: tiny_skia::FilterQuality::Bilinear, ..Default::default() };
             out.draw_pixmap(0, 0, p.as_ref(), &paint, to_out, None);
         }
     }
     for m in scene.masks {
         let a = scene.layers.effective_opacity(m.layer);
-        if a > 0.0 {
-            if let Some(p) = mask_pixmap(w, h, m) {
-                let paint = PixmapPaint { opacity: a, quality: tiny_skia::FilterQuality::Nearest, ..Default::default() };
-                out.draw_pixmap(0, 0, p.as_ref(), &paint, to_out, None);
-            }
+        if a <= 0.0 {
+            continue;
+        }
+        if one_to_one {
+            blend_masks(&mut out, m, a);
+        } else if let Some(p) = mask_pixmap(w, h, m) {
+            let paint = PixmapPaint { opacity: a, quality: tiny_skia::FilterQuality::Nearest, ..Default::default() };
+            out.draw_pixmap(0, 0, p.as_ref(), &paint, to_out, None);
         }
     }
     let at = |p: ImagePos| [p.x * ow as f32 / w as f32, p.y * oh as f32 / h as f32];
@@ -79,9 +91,51 @@ pub fn rasterise(scene: &Scene, scale: f32) -> RgbImage {
     to_rgb(&out)
 }
 
+fn rgba_of(frame: &RgbImage) -> Vec<u8> {
+    let mut data = vec![255u8; frame.as_raw().len() / 3 * 4];
+    for (d, s) in data.chunks_exact_mut(4).zip(frame.as_raw().chunks_exact(3)) {
+        d[..3].copy_from_slice(s);
+    }
+    data
+}
+
 fn frame_pixmap(frame: &RgbImage) -> Option<Pixmap> {
-    let data = frame.pixels().flat_map(|p| [p.0[0], p.0[1], p.0[2], 255]).collect();
-    Pixmap::from_vec(data, tiny_skia::IntSize::from_wh(frame.width(), frame.height())?)
+    Pixmap::from_vec(rgba_of(frame), tiny_skia::IntSize::from_wh(frame.width(), frame.height())?)
+}
+
+/// `frame` over the opaque background at `alpha`, one output pixel per pixel.
+fn blend_frame(out: &mut Pixmap, frame: &RgbImage, alpha: f32) {
+    let k = (alpha.clamp(0.0, 1.0) * 255.0).round() as u32;
+    for (d, s) in out.data_mut().chunks_exact_mut(4).zip(frame.as_raw().chunks_exact(3)) {
+        for c in 0..3 {
+            d[c] = ((s[c] as u32 * k + d[c] as u32 * (255 - k) + 127) / 255) as u8;
+        }
+    }
+}
+
+/// The masks of one layer over `out` at opacity `a`; where a layer's masks
+/// overlap the later one shows, as in the viewer's one texture per layer.
+fn blend_masks(out: &mut Pixmap, m: &MaskLayer, a: f32) {
+    let w = out.width();
+    let data = out.data_mut();
+    let mut painted = (m.masks.len() > 1).then(|| vec![0u64; (data.len() / 4).div_ceil(64)]);
+    for (mask, color) in m.masks.iter().rev() {
+        let c = color.gamma_multiply(a);
+        let keep = 255 - c.a() as u32;
+        for_each_set(mask, |x, y| {
+            let i = (y * w + x) as usize;
+            if let Some(p) = painted.as_mut() {
+                if p[i / 64] & (1 << (i % 64)) != 0 {
+                    return;
+                }
+                p[i / 64] |= 1 << (i % 64);
+            }
+            let d = &mut data[i * 4..i * 4 + 4];
+            for (d, s) in d.iter_mut().zip(c.0) {
+                *d = (s as u32 + (*d as u32 * keep + 127) / 255).min(255) as u8;
+            }
+        });
+    }
 }
 
 fn mask_pixmap(w: u32, h: u32, m: &MaskLayer) -> Option<Pixmap> {
@@ -232,7 +286,7 @@ fn draw_text(out: &mut Pixmap, text: &str, at: [f32; 2], size_px: f32, color: Rg
 /// `text` on a dark backing with its top-left at `at` (output pixels), for
 /// names over side-by-side renders.
 pub fn caption(img: &mut RgbImage, text: &str, at: [f32; 2]) {
-    let data = img.pixels().flat_map(|p| [p.0[0], p.0[1], p.0[2], 255]).collect();
+    let data = rgba_of(img);
     let Some(size) = tiny_skia::IntSize::from_wh(img.width(), img.height()) else { return };
     let Some(mut p) = Pixmap::from_vec(data, size) else { return };
     let size_px = 16.0;
@@ -248,7 +302,10 @@ pub fn caption(img: &mut RgbImage, text: &str, at: [f32; 2]) {
 
 fn to_rgb(p: &Pixmap) -> RgbImage {
     // The background is opaque, so premultiplied equals straight colour.
-    let rgb = p.data().chunks_exact(4).flat_map(|c| [c[0], c[1], c[2]]).collect();
+    let mut rgb = vec![0u8; p.data().len() / 4 * 3];
+    for (d, s) in rgb.chunks_exact_mut(3).zip(p.data().chunks_exact(4)) {
+        d.copy_from_slice(&s[..3]);
+    }
     RgbImage::from_raw(p.width(), p.height(), rgb).unwrap_or_else(|| RgbImage::new(p.width(), p.height()))
 }
 
@@ -332,5 +389,30 @@ mod tests {
         off.labels = false;
         let plain = rasterise(&Scene { frame: &big, masks: &[], overlays: &[&o], layers: &off }, 1.0);
         assert!(plain.pixels().all(|p| p.0 == [100, 100, 100]), "the labels toggle");
+    }
+
+    #[test]
+    fn direct_blending_at_scale_one_equals_tiny_skias_pixmap_path() {
+        let mut rng = crate::rng::Rng::new(7);
+        let img = RgbImage::from_fn(67, 41, |_, _| image::Rgb([rng.below(256) as u8, rng.below(256) as u8, rng.below(256) as u8]));
+        let (mut a, mut b) = (BitMask::new(67, 41), BitMask::new(67, 41));
+        for i in 0..900 {
+            a.set(i % 67, (i * 7) % 41, true);
+            b.set((i * 3) % 67, (i * 11) % 41, true);
+        }
+        let layer = MaskLayer { layer: Layer::ObjectMasks, masks: vec![(&a, Rgba::rgb(255, 0, 200)), (&b, Rgba::rgb(0, 200, 90))] };
+        let identity = Transform::identity();
+        for (frame_alpha, mask_alpha) in [(1.0, 0.5), (0.6, 1.0), (0.3, 0.25)] {
+            let mut fast = Pixmap::new(67, 41).unwrap();
+            fast.fill(tiny_skia::Color::from_rgba8(24, 24, 24, 255));
+            let mut slow = fast.clone();
+            blend_frame(&mut fast, &img, frame_alpha);
+            blend_masks(&mut fast, &layer, mask_alpha);
+            let paint = |opacity| PixmapPaint { opacity, quality: tiny_skia::FilterQuality::Nearest, ..Default::default() };
+            slow.draw_pixmap(0, 0, frame_pixmap(&img).unwrap().as_ref(), &paint(frame_alpha), identity, None);
+            slow.draw_pixmap(0, 0, mask_pixmap(67, 41, &layer).unwrap().as_ref(), &paint(mask_alpha), identity, None);
+            let worst = fast.data().iter().zip(slow.data()).map(|(x, y)| x.abs_diff(*y)).max().unwrap();
+            assert!(worst <= 2, "frame {frame_alpha}, masks {mask_alpha}: off by {worst}");
+        }
     }
 }

@@ -2,6 +2,7 @@
 //! PNGs or a video, through the core rasteriser the viewer agrees with.
 //! `deixis render` drives it; the viewer's exports use the same parts.
 
+pub mod ahead;
 pub mod frame;
 pub mod video;
 

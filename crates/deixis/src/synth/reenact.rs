@@ -187,6 +187,21 @@ pub fn paper_dataset(seed: u64) -> Vec<Recorded> {
     paper_layouts().into_iter().enumerate().map(|(i, l)| from_layout(&l, seed.wrapping_add(i as u64 * 7919))).collect()
 }
 
+/// The built-in sample (the viewer's, the benches'): the first re-enacted
+/// a4 configuration with three cubes under the recorded light.
+pub fn sample() -> Recorded {
+    let mut all = paper_dataset(1);
+    let i = all
+        .iter()
+        .position(|r| {
+            r.annotation.ambiguity_class == crate::annotation::doc::AmbiguityClass::A4
+                && r.annotation.objects.len() == 3
+                && (5600.0..=7600.0).contains(&r.scenario.camera.kelvin)
+        })
+        .unwrap_or(0);
+    all.swap_remove(i)
+}
+
 fn from_layout(l: &Layout, seed: u64) -> Recorded {
     let mut rng = Rng::new(seed ^ 0xA5A5);
     let colors: Vec<String> = l.cubes.iter().map(|c| c.0.clone()).collect();

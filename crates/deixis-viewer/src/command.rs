@@ -35,6 +35,11 @@ pub enum PathPurpose {
     ExportEvalMarkdown,
     ExportEvalCsv,
     ExportEvalJson,
+    /// The frame shown with its layers (PNG).
+    ExportFrame,
+    /// The annotated interval under the cursor (else the whole recording)
+    /// with its layers: a video, or an existing folder for PNGs.
+    ExportClip,
 }
 
 impl PathPurpose {
@@ -55,6 +60,8 @@ impl PathPurpose {
             PathPurpose::ExportEvalMarkdown => "Export the evaluation (Markdown)",
             PathPurpose::ExportEvalCsv => "Export the evaluation tables (CSV)",
             PathPurpose::ExportEvalJson => "Export the evaluation (JSON)",
+            PathPurpose::ExportFrame => "Export the frame with its layers (PNG)",
+            PathPurpose::ExportClip => "Export the clip with its layers (.mp4/.mkv/.webm, or a folder for PNGs)",
         }
     }
 
@@ -62,7 +69,12 @@ impl PathPurpose {
     pub fn saves(self) -> bool {
         matches!(
             self,
-            PathPurpose::SaveParams | PathPurpose::SaveAnnotationAs | PathPurpose::ExportAnnotationCsv | PathPurpose::ExportAnnotationJson
+            PathPurpose::SaveParams
+                | PathPurpose::SaveAnnotationAs
+                | PathPurpose::ExportAnnotationCsv
+                | PathPurpose::ExportAnnotationJson
+                | PathPurpose::ExportFrame
+                | PathPurpose::ExportClip
         )
     }
 }
@@ -183,6 +195,7 @@ pub enum JobCommand {
     StopTrainingEarly,
     StartEvaluation,
     CancelEvaluation,
+    CancelExport,
 }
 
 /// What is saved between sessions: parameters, layers, models, play mode.

@@ -32,6 +32,8 @@ pub struct ViewerContext<'a> {
     pub playback: &'a Playback,
     pub training: &'a Training,
     pub evaluation: &'a Evaluation,
+    /// The export running: what it writes, frames written and to write.
+    pub export: Option<(&'a str, (usize, usize))>,
     /// What is being opened in the background, if anything.
     pub opening: Option<&'a str>,
     /// Where named parameter sets are kept.

@@ -67,6 +67,7 @@ pub struct DeixisApp {
     pub gwr: Option<Arc<GwrModel>>,
     opening: Option<Opening>,
     dialog: Option<DialogJob>,
+    pub export: Option<crate::state::export::Export>,
     pub playback: Playback,
     pub textures: Option<FrameTextures>,
     pub chroma_plane: Option<ChromaPlaneTexture>,
@@ -146,6 +147,7 @@ impl DeixisApp {
             gwr: None,
             opening: None,
             dialog: None,
+            export: None,
             playback: Playback::default(),
             textures: None,
             chroma_plane: None,
@@ -289,6 +291,14 @@ impl DeixisApp {
                 DialogAnswer::Cancelled => {}
             }
         }
+        if let Some((message, failed)) = self.export.as_ref().and_then(|e| e.finished()) {
+            self.export = None;
+            if failed {
+                self.messages.error(message);
+            } else {
+                self.messages.info(message);
+            }
+        }
         if let Some(e) = self.training.update() {
             self.messages.error(e);
         }
@@ -413,6 +423,7 @@ impl DeixisApp {
             PathPurpose::ExportEvalMarkdown | PathPurpose::ExportEvalCsv | PathPurpose::ExportEvalJson => {
                 self.export_evaluation(purpose, &path)
             }
+            PathPurpose::ExportFrame | PathPurpose::ExportClip => self.start_export(purpose, path),
             annotation => {
                 if let Err(e) = self.annotation_file(annotation, &path) {
                     self.messages.error(e);
@@ -635,7 +646,46 @@ impl DeixisApp {
                     j.cancel();
                 }
             }
+            JobCommand::CancelExport => {
+                if let Some(e) = &self.export {
+                    e.job.cancel();
+                }
+            }
         }
+    }
+
+    /// Exports the frame shown, or the annotated interval under the cursor
+    /// (else the whole recording), as the layers are set now.
+    fn start_export(&mut self, purpose: PathPurpose, path: PathBuf) {
+        let Some(d) = &self.doc else { return self.messages.error("no recording is open to export") };
+        if self.export.is_some() {
+            return self.messages.error("an export is running: wait for it or cancel it");
+        }
+        let frames = match purpose {
+            PathPurpose::ExportFrame => d.requested..d.requested + 1,
+            _ => d
+                .annotation()
+                .intervals
+                .iter()
+                .find(|i| (i.first..=i.last).contains(&d.requested))
+                .map_or(0..d.info.frames, |i| i.first..(i.last + 1).min(d.info.frames)),
+        };
+        let what = format!("frames {}–{} to {}", frames.start, frames.end - 1, path.display());
+        let renderer = deixis::render::FrameRenderer {
+            layers: self.settings.layers.clone(),
+            scale: 1.0,
+            annotation: Some(d.annotation().clone()),
+            gwr: self.gwr.clone(),
+        };
+        let req = deixis::jobs::export::ExportRequest {
+            recording: d.recording.clone(),
+            frames,
+            analyzer: self.analyzer(),
+            renderer,
+            output: path,
+        };
+        let job = deixis::jobs::export::spawn_export(req, self.wake.clone());
+        self.export = Some(crate::state::export::Export { job, what });
     }
 
     fn start_evaluation(&mut self) {
@@ -862,6 +912,7 @@ impl DeixisApp {
             playback: &self.playback,
             training: &self.training,
             evaluation: &self.evaluation,
+            export: self.export.as_ref().map(|e| (e.what.as_str(), e.progress())),
             opening: self.opening.as_ref().map(|o| o.what.as_str()),
             parameter_sets_dir: self.parameter_sets_dir(),
             show_timings: self.show_timings,

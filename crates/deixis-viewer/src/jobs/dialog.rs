@@ -39,6 +39,8 @@ impl DialogJob {
                 PathPurpose::ImportAnnotationJson | PathPurpose::ExportAnnotationJson | PathPurpose::SaveAnnotationAs => {
                     dialog.add_filter("deixis JSON", &["json"])
                 }
+                PathPurpose::ExportFrame => dialog.add_filter("PNG", &["png"]),
+                PathPurpose::ExportClip => dialog.add_filter("video", &["mp4", "mkv", "webm"]),
                 _ => dialog,
             };
             (cx.send)(if save { dialog.save_file() } else { dialog.pick_file() });

@@ -41,6 +41,14 @@ pub fn menu_bar_ui(ui: &mut egui::Ui, cx: &ViewerContext) -> Commands {
         if let Some(g) = cx.gwr {
             ui.weak(format!("· GWR {} nodes", g.network.len()));
         }
+        if let Some((what, (done, total))) = cx.export {
+            ui.separator();
+            ui.add(egui::ProgressBar::new(done as f32 / total.max(1) as f32).desired_width(120.0).text(format!("{done}/{total}")));
+            ui.weak(format!("exporting {what}"));
+            if ui.button("Cancel export").clicked() {
+                out.send(JobCommand::CancelExport);
+            }
+        }
     });
     if let Some((purpose, typed)) = &cx.view.path_prompt {
         let mut text = typed.clone();
@@ -95,8 +103,21 @@ fn file_menu_ui(ui: &mut egui::Ui, cx: &ViewerContext, out: &mut Commands) {
         item(ui, "Unload the GWR model", SettingsCommand::UnloadGwr.into());
     }
     ui.separator();
+    if cx.doc.is_some() && cx.export.is_none() {
+        item(ui, "Export frame…", JobCommand::ChoosePath(PathPurpose::ExportFrame).into());
+        item(ui, "Export clip…", JobCommand::ChoosePath(PathPurpose::ExportClip).into());
+    }
+    ui.separator();
     ui.menu_button("Type a path instead", |ui| {
-        for p in [PathPurpose::Open, PathPurpose::LoadParams, PathPurpose::SaveParams, PathPurpose::LoadSkin, PathPurpose::LoadGwr] {
+        for p in [
+            PathPurpose::Open,
+            PathPurpose::LoadParams,
+            PathPurpose::SaveParams,
+            PathPurpose::LoadSkin,
+            PathPurpose::LoadGwr,
+            PathPurpose::ExportFrame,
+            PathPurpose::ExportClip,
+        ] {
             item(ui, p.title(), ViewCommand::TypePath(p).into());
         }
     });

@@ -5,6 +5,7 @@
 //! between them.
 
 pub mod evaluation;
+pub mod export;
 pub mod training;
 
 use std::path::Path;

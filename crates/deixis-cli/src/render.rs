@@ -15,7 +15,7 @@ use deixis::overlay::LayerSettings;
 use deixis::pipeline::{Analyzer, Tracker};
 use deixis::recording::{self, parse_frame_range, Backend};
 use deixis::render::frame::side_by_side;
-use deixis::render::{folder_frame_path, write_png, FrameRenderer, Output, RenderError, VideoWriter};
+use deixis::render::{FrameRenderer, Output, RenderError, Sink};
 
 #[derive(Args, Debug)]
 pub struct RenderArgs {
@@ -93,7 +93,7 @@ pub fn run(a: RenderArgs) -> anyhow::Result<()> {
     let (left_name, right_name) = (names(&a.params), names(&a.side_by_side));
     let track = info.backend != Backend::Images;
     let mut trackers = (Tracker::new(), Tracker::new());
-    let mut video: Option<VideoWriter> = None;
+    let mut sink = Sink::new(output, a.fps.unwrap_or(info.fps));
     let progress = bar(range.len() as u64);
     // Frames are analysed on a thread of their own, ahead of drawing and encoding.
     let analyse = |img: &image::RgbImage, an: &Analyzer, t: &mut Tracker| if track { t.step(an, img) } else { an.analyze(img, &[]) };
@@ -110,27 +110,15 @@ pub fn run(a: RenderArgs) -> anyhow::Result<()> {
             if let (Some(s), Some(fa)) = (&second, right) {
                 out = side_by_side(&out, &left_name, &renderer.render(n, img, &fa, s), &right_name);
             }
-            match &output {
-                Output::Png(p) => write_png(&out, p)?,
-                Output::Folder(d) => write_png(&out, &folder_frame_path(d, n))?,
-                Output::Video(p) => {
-                    if video.is_none() {
-                        let w = VideoWriter::create(p, out.dimensions(), a.fps.unwrap_or(info.fps))?;
-                        progress.suspend(|| eprintln!("{}: encoding with {}", p.display(), w.codec.name()));
-                        video = Some(w);
-                    }
-                    if let Some(v) = video.as_mut() {
-                        v.write(&out)?;
-                    }
-                }
+            if let Some(codec) = sink.write(n, &out)? {
+                progress.suspend(|| eprintln!("{}: encoding with {}", a.output.display(), codec.name()));
             }
             progress.inc(1);
             Ok(())
         },
     )?;
     progress.finish_and_clear();
-    if let Some(v) = video {
-        let path = v.finish()?;
+    if let Some(path) = sink.finish()? {
         eprintln!("{}: written", path.display());
     }
     Ok(())

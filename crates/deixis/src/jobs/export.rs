@@ -11,7 +11,7 @@ use super::{Job, Wake};
 use crate::pipeline::{Analyzer, Tracker};
 use crate::recording::{Backend, Recording};
 use crate::render::ahead::with_analysis_ahead;
-use crate::render::{folder_frame_path, write_png, FrameRenderer, Output, RenderError, VideoWriter};
+use crate::render::{FrameRenderer, Output, RenderError, Sink};
 
 /// What to export.
 pub struct ExportRequest {
@@ -73,7 +73,7 @@ pub fn export(req: &ExportRequest, cancelled: &(dyn Fn() -> bool + Sync), progre
     let info = req.recording.info().clone();
     let track = info.backend != Backend::Images;
     let mut tracker = Tracker::new();
-    let mut video: Option<VideoWriter> = None;
+    let mut sink = Sink::new(output, info.fps);
     let mut written = 0;
     let frames = req.recording.frames(req.frames.clone()).map(|(n, f)| (n, f.map_err(|e| Stop::Failed(e.to_string()))));
     let result = with_analysis_ahead(
@@ -83,18 +83,7 @@ pub fn export(req: &ExportRequest, cancelled: &(dyn Fn() -> bool + Sync), progre
             if cancelled() {
                 return Err(Stop::Cancelled);
             }
-            let out = req.renderer.render(n, img, &fa, &req.analyzer);
-            match &output {
-                Output::Png(p) => write_png(&out, p)?,
-                Output::Folder(d) => write_png(&out, &folder_frame_path(d, n))?,
-                Output::Video(p) => {
-                    let w = match video.as_mut() {
-                        Some(w) => w,
-                        None => video.insert(VideoWriter::create(p, out.dimensions(), info.fps)?),
-                    };
-                    w.write(&out)?;
-                }
-            }
+            sink.write(n, &req.renderer.render(n, img, &fa, &req.analyzer))?;
             written += 1;
             progress();
             Ok(())
@@ -102,11 +91,11 @@ pub fn export(req: &ExportRequest, cancelled: &(dyn Fn() -> bool + Sync), progre
     );
     match result {
         // Dropping an unfinished video removes its temporary file.
-        Err(Stop::Cancelled) => ExportEvent::Cancelled { frames_written: if video.is_some() { 0 } else { written } },
+        Err(Stop::Cancelled) => ExportEvent::Cancelled { frames_written: if sink.codec().is_some() { 0 } else { written } },
         Err(Stop::Failed(why)) => ExportEvent::Failed(why),
         Ok(()) => {
-            let codec = video.as_ref().map(|v| v.codec.name());
-            match video.map(VideoWriter::finish).transpose() {
+            let codec = sink.codec().map(|c| c.name());
+            match sink.finish() {
                 Ok(path) => ExportEvent::Done { path: path.unwrap_or_else(|| req.output.clone()), frames: written, codec },
                 Err(e) => ExportEvent::Failed(e.to_string()),
             }
@@ -120,6 +109,7 @@ mod tests {
     use crate::overlay::LayerSettings;
     use crate::params::Params;
     use crate::recording::synthetic::SyntheticRecording;
+    use crate::render::folder_frame_path;
     use std::time::Duration;
 
     fn request(output: PathBuf, frames: Range<usize>) -> ExportRequest {

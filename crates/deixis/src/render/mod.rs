@@ -65,6 +65,49 @@ pub fn write_png(img: &image::RgbImage, path: &Path) -> Result<(), RenderError> 
     crate::fsutil::write_atomic(path, &bytes).map_err(|source| RenderError::Write { path: p(), source })
 }
 
+/// Writes rendered frames to an [`Output`]; a video starts with the first
+/// frame (its size) and is only under its name after [`Sink::finish`].
+pub struct Sink {
+    pub output: Output,
+    fps: f64,
+    video: Option<VideoWriter>,
+}
+
+impl Sink {
+    /// A sink for `output`; `fps` is the video's rate.
+    pub fn new(output: Output, fps: f64) -> Sink {
+        Sink { output, fps, video: None }
+    }
+
+    /// Writes frame `n`; the video's encoder when this frame started it.
+    pub fn write(&mut self, n: usize, img: &image::RgbImage) -> Result<Option<VideoCodec>, RenderError> {
+        match &self.output {
+            Output::Png(p) => write_png(img, p).map(|_| None),
+            Output::Folder(d) => write_png(img, &folder_frame_path(d, n)).map(|_| None),
+            Output::Video(p) => {
+                let started = self.video.is_none();
+                let w = match self.video.as_mut() {
+                    Some(w) => w,
+                    None => self.video.insert(VideoWriter::create(p, img.dimensions(), self.fps)?),
+                };
+                w.write(img)?;
+                Ok(started.then_some(w.codec))
+            }
+        }
+    }
+
+    /// The encoder of a video begun, if any.
+    pub fn codec(&self) -> Option<VideoCodec> {
+        self.video.as_ref().map(|v| v.codec)
+    }
+
+    /// Finishes a video (moving it to its name); the video's path, if any.
+    /// Dropping an unfinished sink removes a video's temporary file.
+    pub fn finish(self) -> Result<Option<PathBuf>, RenderError> {
+        self.video.map(VideoWriter::finish).transpose()
+    }
+}
+
 /// The file of frame `n` in a folder render.
 pub fn folder_frame_path(dir: &Path, n: usize) -> PathBuf {
     dir.join(format!("frame{n:06}.png"))

@@ -5,6 +5,7 @@
 
 pub mod capture;
 pub mod spec;
+pub mod worker;
 
 use std::time::{Duration, Instant};
 

@@ -140,3 +140,16 @@ fn analyze_live_refuses_bad_specs_and_counts() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && err.contains("number of frames to analyse"), "{err}");
 }
+
+#[test]
+fn view_live_says_what_is_wrong_before_a_window_opens() {
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_deixis")).args(args).env_remove("DISPLAY").env_remove("WAYLAND_DISPLAY").output().unwrap()
+    };
+    let out = run(&["view", "--no-session", "--live", "clip.mp4"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("not a live source"), "{err}");
+    let out = run(&["view", "--no-session", "--record", "x.mkv"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("--live"), "{err}");
+}

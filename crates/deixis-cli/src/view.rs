@@ -22,6 +22,15 @@ pub struct ViewArgs {
     /// A GWR model (deixis JSON).
     #[arg(long)]
     pub gwr: Option<PathBuf>,
+    /// A live source instead of a recording: `/dev/video0`, a stream URL
+    /// (`rtsp://…`, `udp://…`), `lavfi:GRAPH` (an ffmpeg test source in real
+    /// time), or raw ffmpeg input arguments starting with `-`.
+    #[arg(long, conflicts_with_all = ["path", "sample"])]
+    pub live: Option<String>,
+    /// Record the live source to this video file from the start; it opens as
+    /// a recording when you stop it.
+    #[arg(long, requires = "live")]
+    pub record: Option<PathBuf>,
     /// Do not read or write the remembered session.
     #[arg(long)]
     pub no_session: bool,
@@ -32,6 +41,10 @@ pub fn run(a: ViewArgs) -> anyhow::Result<()> {
     if let Some(p) = &a.path {
         anyhow::ensure!(p.exists(), "{}: no such file or folder", p.display());
     }
+    if let Some(spec) = &a.live {
+        // A bad spec is said here, before a window opens.
+        deixis::live::LiveSpec::parse(spec)?;
+    }
     let settings_path = if a.no_session { None } else { deixis_viewer::state::settings::session_path() };
     Ok(deixis_viewer::run(deixis_viewer::Launch {
         path: a.path,
@@ -40,6 +53,8 @@ pub fn run(a: ViewArgs) -> anyhow::Result<()> {
         params: a.params,
         skin: a.skin,
         gwr: a.gwr,
+        live: a.live,
+        record: a.record,
     })?)
 }
 

@@ -40,6 +40,11 @@ pub enum PathPurpose {
     /// The annotated interval under the cursor (else the whole recording)
     /// with its layers: a video, or an existing folder for PNGs.
     ExportClip,
+    /// A live source, always typed: `/dev/video0`, a stream URL,
+    /// `lavfi:GRAPH` or raw ffmpeg input arguments.
+    OpenLive,
+    /// Where the live session is recorded (a video file).
+    RecordLive,
 }
 
 impl PathPurpose {
@@ -62,6 +67,8 @@ impl PathPurpose {
             PathPurpose::ExportEvalJson => "Export the evaluation (JSON)",
             PathPurpose::ExportFrame => "Export the frame with its layers (PNG)",
             PathPurpose::ExportClip => "Export the clip with its layers (.mp4/.mkv/.webm, or a folder for PNGs)",
+            PathPurpose::OpenLive => "Open a live source (/dev/video0, rtsp://…, udp://…, lavfi:testsrc2, or ffmpeg input arguments)",
+            PathPurpose::RecordLive => "Record the live session to (.mkv/.mp4/.webm)",
         }
     }
 
@@ -75,6 +82,7 @@ impl PathPurpose {
                 | PathPurpose::ExportAnnotationJson
                 | PathPurpose::ExportFrame
                 | PathPurpose::ExportClip
+                | PathPurpose::RecordLive
         )
     }
 }
@@ -123,6 +131,21 @@ pub enum DocumentCommand {
     Undo,
     Redo,
     SaveAnnotation,
+    /// Of a live session.
+    Live(LiveAction),
+}
+
+/// What the live bar asks of a live session.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LiveAction {
+    /// Freeze the view on the frame shown (capture goes on) or go live again.
+    Pause(bool),
+    /// Asks where to record, then records.
+    Record,
+    /// Stops recording; the recording then opens as a recording.
+    StopRecording,
+    /// Opens the source again after it went away.
+    Reconnect,
 }
 
 /// How the frame is looked at, and which windows and fields are open;

@@ -35,6 +35,11 @@ pub struct Launch {
     pub params: Option<PathBuf>,
     pub skin: Option<PathBuf>,
     pub gwr: Option<PathBuf>,
+    /// A live source to open instead of a recording (`/dev/video0`, a
+    /// stream URL, `lavfi:GRAPH`, raw ffmpeg input arguments).
+    pub live: Option<String>,
+    /// Record the live source to this file from the start.
+    pub record: Option<PathBuf>,
 }
 
 pub struct DatasetState {
@@ -95,6 +100,10 @@ impl DeixisApp {
             app.messages.error(p);
         }
         app.apply_launch_models(&launch);
+        if let Some(spec) = &launch.live {
+            app.open_live_in_background(spec.clone(), launch.record.clone());
+            return app;
+        }
         let restore = app.settings.recording.clone().filter(|p| p.exists());
         match (launch.sample, &launch.path, restore) {
             (false, Some(p), _) => app.open_in_background(p.clone(), 0),
@@ -123,6 +132,14 @@ impl DeixisApp {
     pub fn on_path(settings: Settings, path: &Path, frame: usize) -> Result<Self, String> {
         let mut app = Self::with_settings(settings, None);
         app.opened(open_path(path)?, frame);
+        Ok(app)
+    }
+
+    /// The app on a live source, opened synchronously (tests); nothing
+    /// remembered.
+    pub fn on_live(settings: Settings, spec: &str, record: Option<PathBuf>) -> Result<Self, String> {
+        let mut app = Self::with_settings(settings, None);
+        app.opened(crate::jobs::open::open_live(spec, record)?, 0);
         Ok(app)
     }
 
@@ -187,9 +204,28 @@ impl DeixisApp {
         self.opening = Some(Opening::start(what, frame, move || open_path(&path), self.wake.clone()));
     }
 
+    fn open_live_in_background(&mut self, spec: String, record: Option<PathBuf>) {
+        let what = format!("live: {spec}");
+        let body = move || crate::jobs::open::open_live(&spec, record);
+        self.opening = Some(Opening::start(what, 0, body, self.wake.clone()));
+    }
+
+    /// Shows a live session in place of the open recording.
+    fn show_live(&mut self, live: crate::state::live::OpenedLive) {
+        self.playback.stop();
+        if let Err(e) = self.flush_annotation() {
+            self.messages.error(e);
+        }
+        self.dataset = None;
+        self.view.annotate.on = false;
+        self.view.annotate.selected_box = None;
+        self.doc = Some(Document::live(live, self.analyzer(), self.wake.clone()));
+    }
+
     /// Shows a freshly opened recording or dataset.
     pub fn opened(&mut self, opened: Opened, frame: usize) {
         match opened {
+            Opened::Live(l) => self.show_live(*l),
             Opened::Recording(r) => {
                 self.dataset = None;
                 self.show_recording(*r, frame);
@@ -310,6 +346,10 @@ impl DeixisApp {
             for m in doc.take_messages() {
                 self.messages.error(m);
             }
+            if let Some(p) = doc.open_next.take() {
+                self.messages.info(format!("the live session was recorded to {}: opened here", p.display()));
+                self.open_in_background(p, 0);
+            }
         }
     }
 
@@ -396,6 +436,11 @@ impl DeixisApp {
     }
 
     fn choose_path(&mut self, purpose: PathPurpose) {
+        if purpose == PathPurpose::OpenLive {
+            // A source is not a file: it is always typed.
+            self.view.path_prompt = Some((purpose, String::new()));
+            return;
+        }
         match DialogJob::start(purpose, self.wake.clone()) {
             Some(job) => self.dialog = Some(job),
             None => self.view.path_prompt = Some((purpose, String::new())),
@@ -424,6 +469,11 @@ impl DeixisApp {
                 self.export_evaluation(purpose, &path)
             }
             PathPurpose::ExportFrame | PathPurpose::ExportClip => self.start_export(purpose, path),
+            PathPurpose::OpenLive => self.open_live_in_background(path.to_string_lossy().into_owned(), None),
+            PathPurpose::RecordLive => match &mut self.doc {
+                Some(d) if d.is_live() => d.live_command(deixis::live::worker::LiveCommand::StartRecording(path)),
+                _ => self.messages.error("no live session is open to record"),
+            },
             annotation => {
                 if let Err(e) = self.annotation_file(annotation, &path) {
                     self.messages.error(e);
@@ -497,11 +547,15 @@ impl DeixisApp {
                 let cur = self.doc.as_ref().map_or(0, |d| d.requested) as i64;
                 self.go_to((cur + k).max(0) as usize);
             }
-            DocumentCommand::TogglePlay => {
-                if let Some(d) = &self.doc {
-                    self.playback.toggle(d.requested, d.frames());
+            DocumentCommand::TogglePlay => match &self.doc {
+                Some(d) if d.is_live() => {
+                    let paused = d.live_feed().is_some_and(|l| l.status.paused);
+                    self.apply_live(crate::command::LiveAction::Pause(!paused));
                 }
-            }
+                Some(d) => self.playback.toggle(d.requested, d.frames()),
+                None => {}
+            },
+            DocumentCommand::Live(a) => self.apply_live(a),
             DocumentCommand::Annotate { edit, group } => {
                 let Some(d) = &mut self.doc else { return };
                 if let Err(e) = d.editor.apply_in(edit, group, Instant::now()) {
@@ -522,6 +576,18 @@ impl DeixisApp {
                     self.messages.error(e);
                 }
             }
+        }
+    }
+
+    fn apply_live(&mut self, a: crate::command::LiveAction) {
+        use crate::command::LiveAction;
+        use deixis::live::worker::LiveCommand;
+        let Some(d) = self.doc.as_mut().filter(|d| d.is_live()) else { return };
+        match a {
+            LiveAction::Pause(p) => d.live_command(LiveCommand::Pause(p)),
+            LiveAction::Record => self.choose_path(PathPurpose::RecordLive),
+            LiveAction::StopRecording => d.live_command(LiveCommand::StopRecording),
+            LiveAction::Reconnect => d.live_command(LiveCommand::Reconnect),
         }
     }
 
@@ -569,6 +635,10 @@ impl DeixisApp {
             ViewCommand::StartEyedropper(i) => v.eyedropper = Some(i),
             ViewCommand::SetPickStart(p) => v.pick_start_in_image = p,
             ViewCommand::Dismiss(i) => self.messages.dismiss(i),
+            ViewCommand::ToggleAnnotate if self.doc.as_ref().is_some_and(Document::is_live) => {
+                self.messages
+                    .info("A live session is not annotated: record it (● Record), and the recording opens to annotate when you stop.");
+            }
             ViewCommand::ToggleAnnotate => {
                 v.annotate.on = !v.annotate.on;
                 v.annotate.drag = None;
@@ -660,6 +730,9 @@ impl DeixisApp {
         let Some(d) = &self.doc else { return self.messages.error("no recording is open to export") };
         if self.export.is_some() {
             return self.messages.error("an export is running: wait for it or cancel it");
+        }
+        if d.is_live() && purpose == PathPurpose::ExportClip {
+            return self.messages.error("a live session has no clip to export: record it, and export from the recording");
         }
         let frames = match purpose {
             PathPurpose::ExportFrame => d.requested..d.requested + 1,

@@ -106,7 +106,7 @@ pub fn viewer_bench(path: Option<&Path>, playback_frames: usize, changes: usize)
             let opened = open_path(p)?;
             let start = match &opened {
                 Opened::Recording(r) => r.annotation.as_ref().and_then(|a| a.intervals.first()).map_or(0, |i| i.first + 10),
-                Opened::Dataset { .. } => 0,
+                Opened::Dataset { .. } | Opened::Live(_) => 0,
             };
             let mut app = DeixisApp::on_sample(settings, 0);
             app.opened(opened, start);

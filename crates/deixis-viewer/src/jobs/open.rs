@@ -31,6 +31,17 @@ pub enum Opened {
         entries: Vec<Entry>,
         first: Box<Result<OpenedRecording, String>>,
     },
+    /// A live source (camera, stream, filter graph), running.
+    Live(Box<crate::state::live::OpenedLive>),
+}
+
+/// Starts a live source (ffmpeg's probe can take seconds: run it off the
+/// UI thread).
+pub fn open_live(spec: &str, record: Option<PathBuf>) -> Result<Opened, String> {
+    use deixis::live::{CaptureOptions, LiveCapture, LiveSpec};
+    let spec = LiveSpec::parse(spec).map_err(|e| e.to_string())?;
+    let capture = LiveCapture::start(&spec, CaptureOptions::default()).map_err(|e| e.to_string())?;
+    Ok(Opened::Live(Box::new(crate::state::live::OpenedLive { capture, record })))
 }
 
 /// The built-in sample: a re-enacted a4 configuration (three cubes) under

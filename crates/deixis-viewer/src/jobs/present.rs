@@ -11,7 +11,7 @@ use crate::overlays::masks::{frame_images, FrameImages};
 use deixis::overlay::{overlay_for, Overlay};
 use deixis::pipeline::{Analyzer, FrameAnalysis};
 use deixis::recording::Recording;
-use deixis::worker::{Analysed, AnalysisWorker, Event, Wake};
+use deixis::worker::{Analysed, AnalysisWorker, Event, Present, Wake};
 
 /// One frame ready to draw.
 pub struct Presented {
@@ -33,8 +33,14 @@ pub type Presentation = Event<Box<Presented>>;
 /// The analysis worker of a viewer: each frame comes back as draw data,
 /// made on the worker's thread; `wake` asks the UI to repaint.
 pub fn spawn_presenter(recording: Arc<dyn Recording>, analyzer: Analyzer, wake: Wake) -> AnalysisWorker<Box<Presented>> {
+    AnalysisWorker::spawn_with(recording, analyzer, presenter(), wake)
+}
+
+/// The present step for a worker's thread (it remembers the last image, to
+/// skip converting an unchanged one).
+pub fn presenter() -> Present<Box<Presented>> {
     let mut last_image = None;
-    AnalysisWorker::spawn_with(recording, analyzer, Box::new(move |a, analyzer| present(a, analyzer, &mut last_image)), wake)
+    Box::new(move |a, analyzer| present(a, analyzer, &mut last_image))
 }
 
 /// Turns one analysed frame into draw data; the frame image is converted

@@ -11,6 +11,10 @@ use deixis::annotation::editor::Edit;
 pub fn annotation_panel_ui(ui: &mut egui::Ui, cx: &ViewerContext) -> Commands {
     let mut out = Commands::default();
     let Some(doc) = cx.doc else { return out };
+    if doc.is_live() {
+        ui.label("A live session is not annotated. Record it (● Record… below the frame): when you stop, the recording opens here to annotate, train on and evaluate.");
+        return out;
+    }
     let ed = &doc.editor;
     ui.horizontal(|ui| {
         ui.heading("Annotation");

@@ -83,6 +83,7 @@ fn file_menu_ui(ui: &mut egui::Ui, cx: &ViewerContext, out: &mut Commands) {
     item(ui, "Open… (Ctrl+O)", JobCommand::ChoosePath(PathPurpose::Open).into());
     item(ui, "Open path…", ViewCommand::TypePath(PathPurpose::Open).into());
     item(ui, "Open the built-in sample", DocumentCommand::OpenSample.into());
+    item(ui, "Open live source…", JobCommand::ChoosePath(PathPurpose::OpenLive).into());
     ui.menu_button("Recent", |ui| {
         if cx.settings.recent.is_empty() {
             ui.weak("nothing yet");
@@ -105,7 +106,9 @@ fn file_menu_ui(ui: &mut egui::Ui, cx: &ViewerContext, out: &mut Commands) {
     ui.separator();
     if cx.doc.is_some() && cx.export.is_none() {
         item(ui, "Export frame…", JobCommand::ChoosePath(PathPurpose::ExportFrame).into());
-        item(ui, "Export clip…", JobCommand::ChoosePath(PathPurpose::ExportClip).into());
+        if !cx.doc.is_some_and(|d| d.is_live()) {
+            item(ui, "Export clip…", JobCommand::ChoosePath(PathPurpose::ExportClip).into());
+        }
     }
     ui.separator();
     ui.menu_button("Type a path instead", |ui| {

@@ -7,6 +7,7 @@ pub mod eyedropper;
 pub mod frame_view;
 pub mod inspector_panel;
 pub mod layers_panel;
+pub mod live_bar;
 pub mod menu_bar;
 pub mod messages;
 pub mod params_panel;

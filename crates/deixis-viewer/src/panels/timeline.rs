@@ -21,6 +21,9 @@ pub fn timeline_ui(ui: &mut egui::Ui, cx: &ViewerContext) -> Commands {
         ui.label("Open a recording (File › Open, or drop a file here).");
         return out;
     };
+    if let Some(live) = doc.live_feed() {
+        return crate::panels::live_bar::live_bar_ui(ui, cx, doc, live);
+    }
     ui.horizontal(|ui| {
         let b = |ui: &mut egui::Ui, text: &str, tip: &str| ui.button(text).on_hover_text(tip).clicked();
         if b(ui, "|◀", "First frame (Home)") {

@@ -1,6 +1,7 @@
 //! The open recording: its presenter (analysis and draw data off the UI
 //! thread), the frame asked for and the one on screen, the annotation, and
-//! the timeline scan.
+//! the timeline scan. A live session is a document too: fed by the live
+//! worker instead, with no timeline scan, annotation or skin teaching.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -9,6 +10,7 @@ use std::time::{Duration, Instant};
 use crate::jobs::open::OpenedRecording;
 use crate::jobs::present::{spawn_presenter, Presentation, Presented};
 use crate::jobs::scan::Scan;
+use crate::state::live::{LiveFeed, LiveFrames, OpenedLive};
 use deixis::annotation::doc::{AnnotationDoc, KNOWN_COLORS};
 use deixis::annotation::editor::AnnotationEditor;
 use deixis::gwr::model_file::GwrModel;
@@ -30,7 +32,7 @@ pub struct Document {
     /// The ground truth being viewed and edited (a new, empty document
     /// when the recording had none).
     pub editor: AnnotationEditor,
-    presenter: AnalysisWorker<Box<Presented>>,
+    presenter: Feed,
     /// A mirror of the worker's analyser, for timeline scans.
     analyzer: Analyzer,
     /// The frame asked for.
@@ -48,17 +50,90 @@ pub struct Document {
     base_skin: SkinModel,
     /// Problems for the user, taken by the app.
     messages: Vec<String>,
+    /// A file the app should open in place of this document (a live
+    /// recording the user stopped).
+    pub open_next: Option<PathBuf>,
     wake: Wake,
 }
 
+/// Where the frames come from.
+enum Feed {
+    Recorded(AnalysisWorker<Box<Presented>>),
+    Live(Box<LiveFeed>),
+}
+
+impl Feed {
+    fn send(&self, c: Command) {
+        use deixis::live::worker::LiveCommand;
+        match (self, c) {
+            (Feed::Recorded(w), c) => {
+                w.send(c);
+            }
+            // Live frames come as they arrive: there is nothing to ask for.
+            (Feed::Live(_), Command::Show(_)) => {}
+            (Feed::Live(l), Command::SetParams(p)) => l.send(LiveCommand::SetParams(p)),
+            (Feed::Live(l), Command::SetSkin(m)) => l.send(LiveCommand::SetSkin(m)),
+            (Feed::Live(l), Command::SetGwr(g)) => l.send(LiveCommand::SetGwr(g)),
+        }
+    }
+
+    fn poll(&mut self) -> Vec<Presentation> {
+        match self {
+            Feed::Recorded(w) => w.poll(),
+            Feed::Live(l) => l.poll(),
+        }
+    }
+
+    fn wait(&mut self, timeout: Duration) -> Option<Presentation> {
+        match self {
+            Feed::Recorded(w) => w.wait(timeout),
+            Feed::Live(l) => l.wait(timeout),
+        }
+    }
+}
+
 impl Document {
+    /// A live session: analysed as frames arrive, recorded to `record`
+    /// from the start when given.
+    pub fn live(opened: OpenedLive, analyzer: Analyzer, wake: Wake) -> Self {
+        let OpenedLive { capture, record } = opened;
+        let spec = capture.spec().text.clone();
+        let frames = Arc::new(LiveFrames::new(&spec, capture.info()));
+        let present = crate::jobs::present::presenter();
+        let worker = deixis::live::worker::LiveWorker::spawn(capture, analyzer.clone(), present, wake.clone());
+        if let Some(p) = record {
+            worker.send(deixis::live::worker::LiveCommand::StartRecording(p));
+        }
+        let opened = OpenedRecording {
+            path: None,
+            title: format!("live: {spec}"),
+            recording: frames.clone(),
+            annotation: None,
+            annotation_path: None,
+            annotation_error: None,
+        };
+        let feed = Feed::Live(Box::new(LiveFeed::new(worker, frames)));
+        let mut d = Self::with_feed(opened, analyzer, wake, feed);
+        d.scan_due = None;
+        d
+    }
+
     pub fn new(opened: OpenedRecording, analyzer: Analyzer, wake: Wake, frame: usize) -> Self {
-        let info = opened.recording.info().clone();
         let presenter = spawn_presenter(opened.recording.clone(), analyzer.clone(), wake.clone());
+        let mut d = Self::with_feed(opened, analyzer, wake, Feed::Recorded(presenter));
+        d.request(frame);
+        if !d.use_named_model() {
+            d.reteach();
+        }
+        d
+    }
+
+    fn with_feed(opened: OpenedRecording, analyzer: Analyzer, wake: Wake, presenter: Feed) -> Self {
+        let info = opened.recording.info().clone();
         let editor = editor_for(opened.annotation, opened.annotation_path, &opened.title, &info, analyzer.params());
         let (teach, problem) = crate::jobs::skin_teach::SkinTeach::open(opened.path.as_deref(), opened.recording.as_ref());
         let base_skin = analyzer.skin_model().clone();
-        let mut d = Self {
+        Self {
             path: opened.path,
             title: opened.title,
             recording: opened.recording,
@@ -74,13 +149,43 @@ impl Document {
             teach,
             base_skin,
             messages: problem.into_iter().collect(),
+            open_next: None,
             wake,
-        };
-        d.request(frame);
-        if !d.use_named_model() {
-            d.reteach();
         }
-        d
+    }
+
+    /// The live session, when this document is one.
+    pub fn live_feed(&self) -> Option<&LiveFeed> {
+        match &self.presenter {
+            Feed::Live(l) => Some(l),
+            Feed::Recorded(_) => None,
+        }
+    }
+
+    pub fn is_live(&self) -> bool {
+        self.live_feed().is_some()
+    }
+
+    /// Pause, record, reconnect (nothing on a recording).
+    pub fn live_command(&mut self, c: deixis::live::worker::LiveCommand) {
+        if let Feed::Live(l) = &mut self.presenter {
+            if matches!(c, deixis::live::worker::LiveCommand::StopRecording) {
+                l.open_when_stopped = true;
+            }
+            l.send(c);
+        }
+    }
+
+    /// A live recording that stopped: the file to open now (the user
+    /// stopped it) and what to tell the user.
+    fn take_recorded(&mut self) -> Option<PathBuf> {
+        let Feed::Live(l) = &mut self.presenter else { return None };
+        match l.take_recorded()? {
+            Ok(p) if std::mem::take(&mut l.open_when_stopped) => return Some(p),
+            Ok(p) => self.messages.push(format!("the recording was finished and kept: {}", p.display())),
+            Err(e) => self.messages.push(format!("recording failed: {e}")),
+        }
+        None
     }
 
     /// Uses the skin model the sidecar names (relative to its folder), if
@@ -133,12 +238,20 @@ impl Document {
         })
     }
 
+    /// Frames of the recording (of a live session: those seen so far).
     pub fn frames(&self) -> usize {
+        if self.is_live() {
+            return self.shown.as_ref().map_or(0, |s| s.frame + 1);
+        }
         self.info.frames
     }
 
-    /// Asks for frame `n` (clamped to the recording).
+    /// Asks for frame `n` (clamped to the recording; a live session shows
+    /// the newest frame whatever is asked).
     pub fn request(&mut self, n: usize) {
+        if self.is_live() {
+            return;
+        }
         self.requested = n.min(self.frames().saturating_sub(1));
         self.presenter.send(Command::Show(self.requested));
     }
@@ -152,7 +265,9 @@ impl Document {
         self.presenter.send(c);
         self.generation += 1;
         self.scan = None;
-        self.scan_due = Some(Instant::now() + SCAN_DELAY);
+        if !self.is_live() {
+            self.scan_due = Some(Instant::now() + SCAN_DELAY);
+        }
         self.presenter.send(Command::Show(self.requested));
     }
 
@@ -179,6 +294,9 @@ impl Document {
     pub fn update(&mut self, now: Instant) {
         for p in self.presenter.poll() {
             self.receive(p);
+        }
+        if let Some(p) = self.take_recorded() {
+            self.open_next = Some(p);
         }
         if let Some((taught, again)) = self.teach.poll() {
             self.use_taught(taught.model);
@@ -210,6 +328,9 @@ impl Document {
     }
 
     pub fn restart_scan(&mut self) {
+        if self.is_live() {
+            return;
+        }
         self.scan = None;
         self.scan_due = Some(Instant::now());
     }
@@ -227,6 +348,12 @@ impl Document {
     }
 
     fn take(&mut self, p: Box<Presented>) {
+        if self.is_live() {
+            // The newest frame is what a live view shows.
+            self.requested = p.frame;
+            self.shown = Some(p);
+            return;
+        }
         // Keep the newest useful frame: the requested one of the current
         // generation wins; a stale one is shown only until then.
         let better = match &self.shown {
@@ -263,7 +390,7 @@ impl Document {
                 self.scan_due = Some(now);
             }
             self.update(now);
-            let scanned = self.scan.as_ref().is_some_and(|s| s.done);
+            let scanned = self.is_live() || self.scan.as_ref().is_some_and(|s| s.done);
             if self.is_fresh() && scanned {
                 return true;
             }

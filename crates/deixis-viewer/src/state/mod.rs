@@ -3,6 +3,7 @@
 pub mod document;
 pub mod evaluation_window;
 pub mod export;
+pub mod live;
 pub mod playback;
 pub mod settings;
 pub mod training_window;

@@ -29,6 +29,14 @@ pub enum LiveCommand {
     Reconnect,
 }
 
+/// One frame's result, with when its last byte arrived (`None` for the
+/// frozen frame analysed again), so the receiver can measure capture to
+/// display.
+pub struct LiveOut<T> {
+    pub value: T,
+    pub captured_at: Option<Instant>,
+}
+
 /// What the UI shows of a live session.
 #[derive(Clone, Debug, Default)]
 pub struct LiveStatus {
@@ -49,7 +57,7 @@ pub struct LiveStatus {
 
 pub struct LiveWorker<T> {
     commands: Option<Sender<LiveCommand>>,
-    events: Receiver<Event<T>>,
+    events: Receiver<Event<LiveOut<T>>>,
     status: Arc<Mutex<LiveStatus>>,
     thread: Option<JoinHandle<()>>,
 }
@@ -73,11 +81,11 @@ impl<T: Send + 'static> LiveWorker<T> {
         self.commands.as_ref().is_some_and(|s| s.send(c).is_ok())
     }
 
-    pub fn poll(&self) -> Vec<Event<T>> {
+    pub fn poll(&self) -> Vec<Event<LiveOut<T>>> {
         self.events.try_iter().collect()
     }
 
-    pub fn wait(&self, timeout: Duration) -> Option<Event<T>> {
+    pub fn wait(&self, timeout: Duration) -> Option<Event<LiveOut<T>>> {
         self.events.recv_timeout(timeout).ok()
     }
 
@@ -105,7 +113,7 @@ struct Worker<T> {
     analyzer: Analyzer,
     present: Present<T>,
     wake: Wake,
-    outbox: Sender<Event<T>>,
+    outbox: Sender<Event<LiveOut<T>>>,
     status: Arc<Mutex<LiveStatus>>,
     generation: u64,
     tracker: Tracker,
@@ -133,6 +141,8 @@ impl<T> Worker<T> {
                 (s.paused, s.ended.is_some())
             };
             if paused || ended {
+                // Capture goes on (and drops) while the view is frozen.
+                lock(&self.status).counts = self.capture.counts();
                 if changed && !self.reanalyse_last() {
                     return;
                 }
@@ -165,11 +175,18 @@ impl<T> Worker<T> {
                     s.counts = self.capture.counts();
                     s.latency_ms = f.captured_at.elapsed().as_secs_f64() * 1e3;
                     drop(s);
-                    let e = Event::Ready((self.present)(analysed, &self.analyzer));
-                    self.emit(e)
+                    let value = (self.present)(analysed, &self.analyzer);
+                    self.emit(Event::Ready(LiveOut { value, captured_at: Some(f.captured_at) }))
                 }
                 Next::Ended(why) => {
-                    lock(&self.status).ended = Some(why.clone());
+                    // A recording of a source that is gone is finished and kept.
+                    let recorded = self.capture.stop_recording().map(|r| r.map_err(|e| e.to_string()));
+                    let mut s = lock(&self.status);
+                    s.ended = Some(why.clone());
+                    if recorded.is_some() {
+                        (s.recording, s.recorded) = (None, recorded);
+                    }
+                    drop(s);
                     let frame = self.last.as_ref().map_or(0, |l| l.0);
                     self.emit(Event::Failed { frame, message: format!("{}: {why}", self.capture.spec().text) })
                 }
@@ -211,6 +228,11 @@ impl<T> Worker<T> {
                 return false;
             }
             LiveCommand::Reconnect => {
+                // The old capture's recording ends here, and is kept.
+                if let Some(r) = self.capture.stop_recording() {
+                    let mut s = lock(&self.status);
+                    (s.recording, s.recorded) = (None, Some(r.map_err(|e| e.to_string())));
+                }
                 match LiveCapture::start(self.capture.spec(), self.capture.options().clone()) {
                     Ok(c) => {
                         self.capture = c;
@@ -245,11 +267,11 @@ impl<T> Worker<T> {
         let t = Instant::now();
         let analysis = Arc::new(self.analyzer.analyze(&image, &[]));
         let a = Analysed { frame: index, generation: self.generation, image, analysis, elapsed_ms: t.elapsed().as_secs_f64() * 1e3 };
-        let e = Event::Ready((self.present)(a, &self.analyzer));
-        self.emit(e)
+        let value = (self.present)(a, &self.analyzer);
+        self.emit(Event::Ready(LiveOut { value, captured_at: None }))
     }
 
-    fn emit(&self, e: Event<T>) -> bool {
+    fn emit(&self, e: Event<LiveOut<T>>) -> bool {
         let ok = self.outbox.send(e).is_ok();
         (self.wake)();
         ok
@@ -269,7 +291,7 @@ mod tests {
 
     fn ready(w: &LiveWorker<Analysed>) -> Analysed {
         match w.wait(Duration::from_secs(10)) {
-            Some(Event::Ready(a)) => a,
+            Some(Event::Ready(a)) => a.value,
             Some(Event::Failed { message, .. }) => panic!("{message}"),
             None => panic!("no frame"),
         }
@@ -279,7 +301,10 @@ mod tests {
     fn frames_arrive_pause_freezes_and_a_change_reanalyses_the_frozen_frame() {
         let w = worker("lavfi:testsrc2=size=160x120:rate=30");
         let first = ready(&w).frame;
-        let later = (0..5).map(|_| ready(&w).frame).last().unwrap();
+        let mut later = first;
+        for _ in 0..5 {
+            later = ready(&w).frame;
+        }
         assert!(later > first);
         w.send(LiveCommand::Pause(true));
         std::thread::sleep(Duration::from_millis(100));

@@ -27,6 +27,8 @@ pub enum Backend {
     Video,
     Images,
     Synthetic,
+    /// The frames of a live session kept so far.
+    Live,
 }
 
 /// What a recording holds.

@@ -62,14 +62,16 @@ pub fn state_text(doc: &Document, live: &LiveFeed) -> String {
     format!("{what}{size}{rec}")
 }
 
-/// The figures: frame, rate analysed, latency, drops, analysis time.
+/// The figures: frame, rate analysed, latency, frames dropped before
+/// analysis and analysed but not shown (a display slower than the
+/// analysis), analysis time.
 pub fn timings_text(doc: &Document, live: &LiveFeed) -> String {
     let s = &live.status;
     let frame = doc.shown.as_ref().map_or("no frame yet".to_string(), |p| format!("frame {}", p.frame));
     let latency = live.display_latency_ms.map_or("–".to_string(), |l| format!("{l:.0} ms"));
     let analysis = doc.shown.as_ref().map_or(String::new(), |p| format!(" · analysis {:.1} ms", p.analysis_ms));
     format!(
-        "{frame} · {:.1} frames/s analysed · capture → display {latency} · {} of {} dropped{analysis}",
-        s.analysed_fps, s.counts.dropped, s.counts.captured
+        "{frame} · {:.1} frames/s analysed · capture → display {latency} · {} of {} dropped · {} not shown{analysis}",
+        s.analysed_fps, s.counts.dropped, s.counts.captured, s.superseded
     )
 }

@@ -4,9 +4,10 @@
 //! analysed, dropped, latency, recording). Paused, it keeps the last frame
 //! and re-analyses it when parameters change; capture runs on.
 
+use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::sync::mpsc::{channel, Receiver, RecvTimeoutError, Sender};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -49,15 +50,51 @@ pub struct LiveStatus {
     pub paused: bool,
     /// Why the source ended, while it is gone.
     pub ended: Option<String>,
+    /// Frames analysed but never taken by the receiver, because a newer one
+    /// was ready first (a display slower than the analysis).
+    pub superseded: usize,
     /// The file being recorded.
     pub recording: Option<PathBuf>,
     /// A recording that stopped: its file, or why it failed. Taken by the UI.
     pub recorded: Option<Result<PathBuf, String>>,
 }
 
+/// What the worker hands over: failures in order, and only the newest
+/// frame (a receiver that shows the newest frame has no use for older ones,
+/// and an unbounded queue would lag and grow behind a slow display).
+struct Mailbox<T> {
+    events: Mutex<VecDeque<Event<LiveOut<T>>>>,
+    arrived: Condvar,
+}
+
+impl<T> Mailbox<T> {
+    /// Posts `e`; whether it replaced a frame not yet taken.
+    fn post(&self, e: Event<LiveOut<T>>) -> bool {
+        let mut q = lock(&self.events);
+        let before = q.len();
+        if matches!(e, Event::Ready(_)) {
+            q.retain(|old| !matches!(old, Event::Ready(_)));
+        }
+        let replaced = q.len() < before;
+        q.push_back(e);
+        self.arrived.notify_all();
+        replaced
+    }
+
+    fn take_all(&self) -> Vec<Event<LiveOut<T>>> {
+        lock(&self.events).drain(..).collect()
+    }
+
+    fn wait(&self, timeout: Duration) -> Option<Event<LiveOut<T>>> {
+        let q = lock(&self.events);
+        let (mut q, _) = self.arrived.wait_timeout_while(q, timeout, |q| q.is_empty()).unwrap_or_else(|e| e.into_inner());
+        q.pop_front()
+    }
+}
+
 pub struct LiveWorker<T> {
     commands: Option<Sender<LiveCommand>>,
-    events: Receiver<Event<LiveOut<T>>>,
+    mailbox: Arc<Mailbox<T>>,
     status: Arc<Mutex<LiveStatus>>,
     thread: Option<JoinHandle<()>>,
 }
@@ -69,12 +106,22 @@ fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
 impl<T: Send + 'static> LiveWorker<T> {
     pub fn spawn(capture: LiveCapture, analyzer: Analyzer, present: Present<T>, wake: Wake) -> Self {
         let (commands, inbox) = channel();
-        let (outbox, events) = channel();
+        let mailbox = Arc::new(Mailbox { events: Mutex::default(), arrived: Condvar::new() });
         let status = Arc::new(Mutex::new(LiveStatus { info: Some(capture.info().clone()), ..Default::default() }));
         let s = status.clone();
-        let w = Worker { capture, analyzer, present, wake, outbox, status: s, generation: 0, tracker: Tracker::new(), last: None };
+        let w = Worker {
+            capture,
+            analyzer,
+            present,
+            wake,
+            mailbox: mailbox.clone(),
+            status: s,
+            generation: 0,
+            tracker: Tracker::new(),
+            last: None,
+        };
         let thread = std::thread::Builder::new().name("deixis-live".into()).spawn(move || w.run(inbox)).ok();
-        LiveWorker { commands: Some(commands), events, status, thread }
+        LiveWorker { commands: Some(commands), mailbox, status, thread }
     }
 
     pub fn send(&self, c: LiveCommand) -> bool {
@@ -82,11 +129,11 @@ impl<T: Send + 'static> LiveWorker<T> {
     }
 
     pub fn poll(&self) -> Vec<Event<LiveOut<T>>> {
-        self.events.try_iter().collect()
+        self.mailbox.take_all()
     }
 
     pub fn wait(&self, timeout: Duration) -> Option<Event<LiveOut<T>>> {
-        self.events.recv_timeout(timeout).ok()
+        self.mailbox.wait(timeout)
     }
 
     pub fn status(&self) -> LiveStatus {
@@ -113,7 +160,7 @@ struct Worker<T> {
     analyzer: Analyzer,
     present: Present<T>,
     wake: Wake,
-    outbox: Sender<Event<LiveOut<T>>>,
+    mailbox: Arc<Mailbox<T>>,
     status: Arc<Mutex<LiveStatus>>,
     generation: u64,
     tracker: Tracker,
@@ -143,13 +190,13 @@ impl<T> Worker<T> {
             if paused || ended {
                 // Capture goes on (and drops) while the view is frozen.
                 lock(&self.status).counts = self.capture.counts();
-                if changed && !self.reanalyse_last() {
-                    return;
+                if changed {
+                    self.reanalyse_last();
                 }
                 match inbox.recv_timeout(TICK) {
                     Ok(c) => {
-                        if self.apply(c) && !self.reanalyse_last() {
-                            return;
+                        if self.apply(c) {
+                            self.reanalyse_last();
                         }
                     }
                     Err(RecvTimeoutError::Timeout) => {}
@@ -157,7 +204,8 @@ impl<T> Worker<T> {
                 }
                 continue;
             }
-            let sent = match self.capture.next(TICK) {
+            // The receiver going away shows as the command channel closing.
+            match self.capture.next(TICK) {
                 Next::Frame(f) => {
                     let now = Instant::now();
                     recent.push_back(now);
@@ -176,7 +224,7 @@ impl<T> Worker<T> {
                     s.latency_ms = f.captured_at.elapsed().as_secs_f64() * 1e3;
                     drop(s);
                     let value = (self.present)(analysed, &self.analyzer);
-                    self.emit(Event::Ready(LiveOut { value, captured_at: Some(f.captured_at) }))
+                    self.emit(Event::Ready(LiveOut { value, captured_at: Some(f.captured_at) }));
                 }
                 Next::Ended(why) => {
                     // A recording of a source that is gone is finished and kept.
@@ -188,12 +236,9 @@ impl<T> Worker<T> {
                     }
                     drop(s);
                     let frame = self.last.as_ref().map_or(0, |l| l.0);
-                    self.emit(Event::Failed { frame, message: format!("{}: {why}", self.capture.spec().text) })
+                    self.emit(Event::Failed { frame, message: format!("{}: {why}", self.capture.spec().text) });
                 }
-                Next::Waiting => true,
-            };
-            if !sent {
-                return;
+                Next::Waiting => {}
             }
         }
     }
@@ -260,21 +305,21 @@ impl<T> Worker<T> {
         Analysed { frame: index, generation: self.generation, image, analysis, elapsed_ms: t.elapsed().as_secs_f64() * 1e3 }
     }
 
-    /// The frozen frame analysed with the current parameters; false when
-    /// nobody listens any more.
-    fn reanalyse_last(&mut self) -> bool {
-        let Some((index, image, _)) = self.last.clone() else { return true };
+    /// The frozen frame analysed with the current parameters.
+    fn reanalyse_last(&mut self) {
+        let Some((index, image, _)) = self.last.clone() else { return };
         let t = Instant::now();
         let analysis = Arc::new(self.analyzer.analyze(&image, &[]));
         let a = Analysed { frame: index, generation: self.generation, image, analysis, elapsed_ms: t.elapsed().as_secs_f64() * 1e3 };
         let value = (self.present)(a, &self.analyzer);
-        self.emit(Event::Ready(LiveOut { value, captured_at: None }))
+        self.emit(Event::Ready(LiveOut { value, captured_at: None }));
     }
 
-    fn emit(&self, e: Event<LiveOut<T>>) -> bool {
-        let ok = self.outbox.send(e).is_ok();
+    fn emit(&self, e: Event<LiveOut<T>>) {
+        if self.mailbox.post(e) {
+            lock(&self.status).superseded += 1;
+        }
         (self.wake)();
-        ok
     }
 }
 
@@ -319,6 +364,17 @@ mod tests {
         assert!(ready(&w).frame > frozen.frame, "live again");
         let s = w.status();
         assert!(s.counts.captured > 5 && s.analysed_fps > 0.0, "{s:?}");
+    }
+
+    #[test]
+    fn a_receiver_slower_than_the_analysis_is_handed_the_newest_frame_only() {
+        let w = worker("lavfi:testsrc2=size=64x48:rate=30");
+        std::thread::sleep(Duration::from_millis(700));
+        let events = w.poll();
+        assert_eq!(events.len(), 1, "one frame waits: the newest");
+        let Some(Event::Ready(newest)) = events.first() else { panic!("a frame") };
+        let s = w.status();
+        assert!(newest.value.frame >= 10 && s.superseded >= 10, "frame {} · {s:?}", newest.value.frame);
     }
 
     #[test]

@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 
 use super::mask::BitMask;
 use super::regions::regions;
-use super::skin::{ChromaGains, ChromaHistogram, ChromaTransform, SkinModel, SkinTable};
+use super::skin::{ChromaGains, ChromaHistogram, ChromaTransform, SkinModel, SkinTable, BINS};
 
 /// Statistics are taken on every 2nd pixel of every 2nd row.
 const STEP: u32 = 2;
@@ -96,13 +96,76 @@ fn sample(img: &RgbImage, gains: ChromaGains) -> Samples {
     let row_bytes = img.width() as usize * 3;
     let mut index = Vec::with_capacity(width as usize * height as usize);
     for row in img.as_raw().chunks_exact(row_bytes.max(1)).step_by(STEP as usize) {
-        index.extend(row.chunks_exact(3).step_by(STEP as usize).map(|p| t.index(p[0], p[1], p[2]) as u16));
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            unsafe { sample_row_avx2(&t, row, &mut index) };
+            continue;
+        }
+        sample_row_scalar(&t, row, &mut index);
     }
     Samples { width, height, index }
 }
 
+/// The index of every `STEP`th pixel of one row, appended to `out`.
+fn sample_row_scalar(t: &ChromaTransform, row: &[u8], out: &mut Vec<u16>) {
+    out.extend(row.chunks_exact(3).step_by(STEP as usize).map(|p| t.index(p[0], p[1], p[2]) as u16));
+}
+
+/// [`sample_row_scalar`] 16 pixels per step: every pixel of a block is
+/// transformed and every `STEP`th kept (blocks are 64 wide, so the kept
+/// columns stay the even ones of the row).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn sample_row_avx2(t: &ChromaTransform, row: &[u8], out: &mut Vec<u16>) {
+    use super::simd::{deinterleave_avx2, Planes, BLOCK};
+    const { assert!(BLOCK % STEP as usize == 0, "blocks keep the sampled columns") };
+    let (mut planes, mut idx) = (Planes::default(), [0u16; BLOCK]);
+    for chunk in row.chunks(BLOCK * 3) {
+        let n = deinterleave_avx2(chunk, &mut planes);
+        t.index_block_avx2(&planes, &mut idx);
+        out.extend(idx[..n].iter().step_by(STEP as usize));
+    }
+}
+
+/// Which of the refit's three thresholds each chroma index reaches: bit 0
+/// ratio ≥ Θ (the seed), bit 1 ≥ core·Θ, bit 2 ≥ seed·Θ (faintly skin-like).
+/// One 64 KB lookup per sample instead of three into the 256 KB ratios.
+fn threshold_classes(ratios: &[f32], theta: f64, p: &RefitParams) -> Vec<u8> {
+    let (core, faint) = (theta * p.core_theta_factor, theta * p.seed_theta_factor);
+    ratios
+        .iter()
+        .map(|&r| {
+            let r = r as f64;
+            (r >= theta) as u8 | ((r >= core) as u8) << 1 | ((r >= faint) as u8) << 2
+        })
+        .collect()
+}
+
 impl Samples {
+    /// The masks of samples whose class has bit 0, 1 and 2, packed word by word.
+    fn class_masks(&self, classes: &[u8]) -> [BitMask; 3] {
+        let mut m = std::array::from_fn(|_| BitMask::new(self.width, self.height));
+        let w = self.width as usize;
+        for (y, row) in self.index.chunks_exact(w.max(1)).enumerate() {
+            for (wi, chunk) in row.chunks(64).enumerate() {
+                let mut words = [0u64; 3];
+                for (k, &i) in chunk.iter().enumerate() {
+                    let c = classes[i as usize] as u64;
+                    words[0] |= (c & 1) << k;
+                    words[1] |= ((c >> 1) & 1) << k;
+                    words[2] |= ((c >> 2) & 1) << k;
+                }
+                for (mask, word) in m.iter_mut().zip(words) {
+                    mask.row_mut(y as u32)[wi] = word;
+                }
+            }
+        }
+        m
+    }
+
     /// The mask of samples whose index satisfies `on`, packed word by word.
+    #[cfg(test)]
     fn mask(&self, on: impl Fn(u16) -> bool) -> BitMask {
         let mut m = BitMask::new(self.width, self.height);
         let w = self.width as usize;
@@ -150,8 +213,8 @@ fn large_regions(seed: &BitMask, min_px: u64) -> BitMask {
 pub fn refit_table(img: &RgbImage, model: &SkinModel, gains: ChromaGains, theta: f64, p: &RefitParams) -> (Option<SkinTable>, RefitReport) {
     let ratios = model.ratios();
     let s = sample(img, gains);
-    let at = |k: u16| ratios[k as usize] as f64;
-    let seed = s.mask(|k| at(k) >= theta).open(3, 3);
+    let [seed, sure, faint] = s.class_masks(&threshold_classes(ratios, theta, p));
+    let seed = seed.open(3, 3);
     let area_scale = (STEP * STEP) as u64;
     let large = large_regions(&seed, p.min_region_px / area_scale);
     // Holes in the hand (clipped highlights) are its colours too.
@@ -163,11 +226,10 @@ pub fn refit_table(img: &RgbImage, model: &SkinModel, gains: ChromaGains, theta:
     if p.core_erode_px > 0 {
         core = core.erode(kernel(p.core_erode_px), kernel(p.core_erode_px));
     }
-    let mut sure = s.mask(|k| at(k) >= theta * p.core_theta_factor);
+    let mut sure = sure;
     sure.or_assign(&holes);
     core.and_assign(&sure);
-    let background =
-        s.mask(|k| at(k) >= theta * p.seed_theta_factor).dilate(kernel(p.background_gap_px), kernel(p.background_gap_px)).inverted();
+    let background = faint.dilate(kernel(p.background_gap_px), kernel(p.background_gap_px)).inverted();
     table_from_masks(&s, ratios, &core, &background, theta, p)
 }
 
@@ -210,19 +272,28 @@ fn table_from_masks(
     if report.core_samples * area_scale < p.min_core_px || report.background_samples == 0 {
         return (None, report);
     }
-    let (mut skin, mut non_skin) = (ChromaHistogram::default(), ChromaHistogram::default());
+    // Integer counts (a quarter of the cache of f64 ones), exact as f64 later.
+    let (mut skin_n, mut non_skin_n) = (vec![0u32; BINS * BINS], vec![0u32; BINS * BINS]);
     let w = s.width as usize;
     for (y, row) in s.index.chunks_exact(w.max(1)).enumerate() {
         let (c, b) = (core.row(y as u32), background.row(y as u32));
-        for (x, &k) in row.iter().enumerate() {
-            let bit = 1u64 << (x % 64);
-            if c[x / 64] & bit != 0 {
-                skin.counts[k as usize] += 1.0;
-            } else if b[x / 64] & bit != 0 {
-                non_skin.counts[k as usize] += 1.0;
+        for (wi, chunk) in row.chunks(64).enumerate() {
+            let (cw, bw) = (c[wi], b[wi] & !c[wi]);
+            if cw | bw == 0 {
+                continue;
+            }
+            for (k, &i) in chunk.iter().enumerate() {
+                if cw >> k & 1 != 0 {
+                    skin_n[i as usize] += 1;
+                } else if bw >> k & 1 != 0 {
+                    non_skin_n[i as usize] += 1;
+                }
             }
         }
     }
+    let (mut skin, mut non_skin) = (ChromaHistogram::default(), ChromaHistogram::default());
+    skin.counts.iter_mut().zip(&skin_n).for_each(|(d, &n)| *d = n as f64);
+    non_skin.counts.iter_mut().zip(&non_skin_n).for_each(|(d, &n)| *d = n as f64);
     let frame = frame_ratio(&skin, &non_skin, p.smoothing_bins);
     let (w, bar) = (p.prior_weight, theta.powf(1.0 + p.prior_weight));
     let table = SkinTable::from_fn(|i| frame[i] > 0.0 && frame[i] * (ratios[i] as f64).powf(w) >= bar);
@@ -266,6 +337,49 @@ mod tests {
         let adapted = classify_skin(&img, &table.expect("applied"), ChromaGains::default());
         assert!(!adapted.get(10, 10), "background stays background");
         assert!(adapted.get(100, 100));
+    }
+
+    /// Pseudo-random pixels, `w` wide (ragged blocks and rows).
+    fn noise(w: u32, h: u32, seed: u64) -> RgbImage {
+        let mut x = seed | 1;
+        RgbImage::from_fn(w, h, |_, _| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            image::Rgb([(x >> 8) as u8, (x >> 16) as u8, (x >> 24) as u8])
+        })
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn vector_sampling_equals_scalar_sampling() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let t = ChromaTransform::new(ChromaGains { rgb: [1.1, 0.95, 1.3] });
+        for w in [1, 2, 63, 64, 65, 127, 128, 129, 700] {
+            let img = noise(w, 1, w as u64 * 7919);
+            let (mut a, mut b) = (Vec::new(), Vec::new());
+            sample_row_scalar(&t, img.as_raw(), &mut a);
+            // SAFETY: AVX2 is present, checked above.
+            unsafe { sample_row_avx2(&t, img.as_raw(), &mut b) };
+            assert_eq!(a, b, "width {w}");
+        }
+    }
+
+    #[test]
+    fn one_class_lookup_equals_three_threshold_masks() {
+        let (model, _) = scene();
+        let img = noise(131, 37, 42);
+        let s = sample(&img, ChromaGains::default());
+        let (theta, p) = (0.02, RefitParams::default());
+        let at = |k: u16| model.ratios()[k as usize] as f64;
+        let [seed, sure, faint] = s.class_masks(&threshold_classes(model.ratios(), theta, &p));
+        let want_seed = s.mask(|k| at(k) >= theta);
+        assert!(want_seed.count_ones() > 0, "the test reaches the thresholds");
+        assert_eq!(seed, want_seed);
+        assert_eq!(sure, s.mask(|k| at(k) >= theta * p.core_theta_factor));
+        assert_eq!(faint, s.mask(|k| at(k) >= theta * p.seed_theta_factor));
     }
 
     #[test]

@@ -119,7 +119,7 @@ fn sample_row_scalar(t: &ChromaTransform, row: &[u8], out: &mut Vec<u16>) {
 #[target_feature(enable = "avx2")]
 fn sample_row_avx2(t: &ChromaTransform, row: &[u8], out: &mut Vec<u16>) {
     use super::simd::{deinterleave_avx2, Planes, BLOCK};
-    const { assert!(BLOCK % STEP as usize == 0, "blocks keep the sampled columns") };
+    const { assert!(BLOCK.is_multiple_of(STEP as usize), "blocks keep the sampled columns") };
     let (mut planes, mut idx) = (Planes::default(), [0u16; BLOCK]);
     for chunk in row.chunks(BLOCK * 3) {
         let n = deinterleave_avx2(chunk, &mut planes);

@@ -184,41 +184,49 @@ pub fn window_mask(skin_raw: &BitMask, window: [u32; 4], params: &HandParams) ->
     if params.track_blur_px > 1 {
         blur_separable(&mut plane, w, h, &gaussian_kernel(params.track_blur_px));
     }
-    let threshold = params.track_threshold as f32;
-    for (i, &v) in plane.iter().enumerate() {
-        // The authors blur 8-bit images: compare the rounded value.
-        if v.round() > threshold {
-            out.set(x1 + (i % w) as u32, y1 + (i / w) as u32, true);
+    // The authors blur 8-bit images: the rounded value must exceed the
+    // threshold. The blur of 0s and 255s is ≥ 0, where round(v) > t for a
+    // whole t ⇔ v ≥ t + 0.5 (without a call to `round` per pixel).
+    let at_least = params.track_threshold as f32 + 0.5;
+    for (y, row) in (y1..y2).zip(plane.chunks_exact(w)) {
+        for (x, &v) in (x1..x2).zip(row) {
+            if v >= at_least {
+                out.set(x, y, true);
+            }
         }
     }
     out
 }
 
 /// In-place separable convolution with `kernel` (odd length), edges
-/// replicated (as imageproc's `separable_filter`).
+/// replicated (as imageproc's `separable_filter`). Each output is the sum
+/// over the kernel in kernel order starting from −0 (as `Iterator::sum`),
+/// rows first, then columns; the loops run across pixels so they vectorise,
+/// and the column pass reads whole rows.
 pub fn blur_separable(plane: &mut [f32], w: usize, h: usize, kernel: &[f32]) {
-    let r = kernel.len() / 2;
-    let mut line = vec![0f32; w.max(h) + 2 * r];
-    let mut convolve = |get: &mut dyn FnMut(usize) -> f32, n: usize, put: &mut dyn FnMut(usize, f32)| {
-        for (i, v) in line.iter_mut().enumerate().take(n + 2 * r) {
-            *v = get(i.saturating_sub(r).min(n - 1));
-        }
-        for i in 0..n {
-            put(i, kernel.iter().zip(&line[i..i + kernel.len()]).map(|(k, v)| k * v).sum());
-        }
-    };
     if w == 0 || h == 0 {
         return;
     }
-    let mut row = vec![0f32; w];
-    for y in 0..h {
-        row.copy_from_slice(&plane[y * w..(y + 1) * w]);
-        convolve(&mut |i| row[i], w, &mut |i, v| plane[y * w + i] = v);
+    let r = kernel.len() / 2;
+    let mut line = vec![0f32; w + 2 * r];
+    let mut acc = vec![0f32; w];
+    for row in plane.chunks_exact_mut(w).take(h) {
+        for (i, v) in line.iter_mut().enumerate() {
+            *v = row[i.saturating_sub(r).min(w - 1)];
+        }
+        acc.fill(-0.0);
+        for (k, &kv) in kernel.iter().enumerate() {
+            acc.iter_mut().zip(&line[k..k + w]).for_each(|(a, &v)| *a += kv * v);
+        }
+        row.copy_from_slice(&acc);
     }
-    let mut col = vec![0f32; h];
-    for x in 0..w {
-        (0..h).for_each(|y| col[y] = plane[y * w + x]);
-        convolve(&mut |i| col[i], h, &mut |i, v| plane[i * w + x] = v);
+    let rows = plane[..w * h].to_vec();
+    for (y, out) in plane.chunks_exact_mut(w).take(h).enumerate() {
+        out.fill(-0.0);
+        for (k, &kv) in kernel.iter().enumerate() {
+            let sy = (y + k).saturating_sub(r).min(h - 1);
+            out.iter_mut().zip(&rows[sy * w..(sy + 1) * w]).for_each(|(a, &v)| *a += kv * v);
+        }
     }
 }
 
@@ -234,6 +242,53 @@ pub fn gaussian_kernel(size: u32) -> Vec<f32> {
 
 #[cfg(test)]
 mod tests {
+    /// The blur as it was written first: one column at a time, through
+    /// closures; the vectorised one must equal it bit for bit.
+    fn blur_reference(plane: &mut [f32], w: usize, h: usize, kernel: &[f32]) {
+        let r = kernel.len() / 2;
+        let mut line = vec![0f32; w.max(h) + 2 * r];
+        let mut convolve = |get: &mut dyn FnMut(usize) -> f32, n: usize, put: &mut dyn FnMut(usize, f32)| {
+            for (i, v) in line.iter_mut().enumerate().take(n + 2 * r) {
+                *v = get(i.saturating_sub(r).min(n - 1));
+            }
+            for i in 0..n {
+                put(i, kernel.iter().zip(&line[i..i + kernel.len()]).map(|(k, v)| k * v).sum());
+            }
+        };
+        let mut row = vec![0f32; w];
+        for y in 0..h {
+            row.copy_from_slice(&plane[y * w..(y + 1) * w]);
+            convolve(&mut |i| row[i], w, &mut |i, v| plane[y * w + i] = v);
+        }
+        let mut col = vec![0f32; h];
+        for x in 0..w {
+            (0..h).for_each(|y| col[y] = plane[y * w + x]);
+            convolve(&mut |i| col[i], h, &mut |i, v| plane[i * w + x] = v);
+        }
+    }
+
+    mod blur_props {
+        use super::super::{blur_separable, gaussian_kernel};
+        use proptest::prelude::*;
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(120))]
+            #[test]
+            fn the_vector_blur_equals_the_reference_bit_for_bit(
+                (w, h, bits) in (1usize..40, 1usize..30).prop_flat_map(|(w, h)| (Just(w), Just(h), proptest::collection::vec(any::<bool>(), w * h))),
+                size in prop::sample::select(vec![1u32, 3, 5, 11, 21]),
+                wide in any::<bool>(),
+            ) {
+                let values: Vec<f32> = bits.iter().enumerate().map(|(i, &b)| if wide { (i % 7) as f32 * 36.5 - 20.0 } else if b { 255.0 } else { 0.0 }).collect();
+                let kernel = gaussian_kernel(size);
+                let (mut a, mut b) = (values.clone(), values);
+                blur_separable(&mut a, w, h, &kernel);
+                super::blur_reference(&mut b, w, h, &kernel);
+                prop_assert_eq!(a.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), b.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
+            }
+        }
+    }
+
     #[test]
     fn finger_width_is_the_chord_behind_the_tip() {
         // A 20 px wide finger pointing down from a 90 px wide palm.

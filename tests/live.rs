@@ -141,6 +141,8 @@ fn analyze_live_refuses_bad_specs_and_counts() {
     assert!(!out.status.success() && err.contains("number of frames to analyse"), "{err}");
 }
 
+/// (A build without the viewer says that instead.)
+#[cfg(feature = "app")]
 #[test]
 fn view_live_says_what_is_wrong_before_a_window_opens() {
     let run = |args: &[&str]| {

@@ -55,18 +55,18 @@ fn messages(app: &DeixisApp) -> String {
 fn a_live_source_shows_its_newest_frame_and_pause_freezes_it_for_tuning() {
     let mut h = live("lavfi:testsrc2=size=320x240:rate=30");
     let first = shown_frame(h.state());
-    run_for(&mut h, 600);
-    assert!(shown_frame(h.state()) >= first + 8, "frames arrive: {first} → {}", shown_frame(h.state()));
+    run_until(&mut h, "frames arrive", |a| shown_frame(a) >= first + 8);
     h.get_by_label_contains("live · 320×240 at 30 frames/s");
     assert!(h.query_by_label("|◀").is_none(), "no transport buttons in live mode");
     assert!(h.state().doc.as_ref().is_some_and(|d| d.is_live() && d.scan.is_none()), "no timeline scan");
 
     h.get_by_label("❚❚ Pause").click();
+    run_until(&mut h, "paused", |a| a.doc.as_ref().and_then(|d| d.live_feed()).is_some_and(|l| l.status.paused));
+    // A frame analysed as the pause came in may still arrive.
     run_for(&mut h, 150);
     let (frozen, seen) = (shown_frame(h.state()), captured(h.state()));
-    run_for(&mut h, 500);
+    run_until(&mut h, "capture goes on while paused", |a| captured(a) >= seen + 8);
     assert_eq!(shown_frame(h.state()), frozen, "paused: the view stays");
-    assert!(captured(h.state()) >= seen + 8, "capture goes on while paused");
     h.get_by_label_contains("paused (capture goes on)");
 
     // Tuning while paused analyses the frozen frame again.
@@ -86,8 +86,7 @@ fn a_live_source_shows_its_newest_frame_and_pause_freezes_it_for_tuning() {
     assert_eq!(image::open(&png).map(|i| i.height()).ok(), Some(240), "{}", messages(h.state()));
 
     h.get_by_label("▶ Go live").click();
-    run_for(&mut h, 400);
-    assert!(shown_frame(h.state()) > frozen + 5, "live again");
+    run_until(&mut h, "live again", |a| shown_frame(a) > frozen + 5);
 }
 
 #[test]
@@ -96,7 +95,10 @@ fn a_recorded_session_opens_as_a_recording_when_recording_stops() {
     let mut h = live("lavfi:testsrc2=size=160x120:rate=30");
     let file = dir.join("session.mkv");
     h.state_mut().apply(JobCommand::UsePath(PathPurpose::RecordLive, file.clone()));
-    run_for(&mut h, 1200);
+    let recording = |a: &DeixisApp| a.doc.as_ref().and_then(|d| d.live_feed()).is_some_and(|l| l.status.recording.is_some());
+    run_until(&mut h, "recording", recording);
+    let from = captured(h.state());
+    run_until(&mut h, "30 frames recorded", |a| captured(a) >= from + 30);
     h.get_by_label_contains("● recording to");
     h.get_by_label("■ Stop recording").click();
     run_until(&mut h, "the recording opens", |a| a.doc.as_ref().is_some_and(|d| !d.is_live()));

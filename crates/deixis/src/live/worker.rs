@@ -369,12 +369,17 @@ mod tests {
     #[test]
     fn a_receiver_slower_than_the_analysis_is_handed_the_newest_frame_only() {
         let w = worker("lavfi:testsrc2=size=64x48:rate=30");
-        std::thread::sleep(Duration::from_millis(700));
+        // Nobody takes frames: wait (however loaded the machine) until
+        // several were replaced by newer ones.
+        let end = Instant::now() + Duration::from_secs(30);
+        while w.status().superseded < 5 {
+            assert!(Instant::now() < end, "frames are analysed: {:?}", w.status());
+            std::thread::sleep(Duration::from_millis(20));
+        }
         let events = w.poll();
         assert_eq!(events.len(), 1, "one frame waits: the newest");
         let Some(Event::Ready(newest)) = events.first() else { panic!("a frame") };
-        let s = w.status();
-        assert!(newest.value.frame >= 10 && s.superseded >= 10, "frame {} · {s:?}", newest.value.frame);
+        assert!(newest.value.frame >= 5, "frame {}", newest.value.frame);
     }
 
     #[test]

@@ -88,7 +88,7 @@ struct Shared {
     record_error: Mutex<Option<RenderError>>,
 }
 
-fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+pub(super) fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     // A panicking holder leaves plain data behind; go on with it.
     m.lock().unwrap_or_else(|e| e.into_inner())
 }

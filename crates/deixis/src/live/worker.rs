@@ -1,7 +1,8 @@
 //! The analysis worker of a live source, for the viewer: it analyses each
 //! frame as it arrives (tracking the hand), hands it to the receiver's
-//! present step, and keeps a status the UI reads (frames per second
-//! analysed, dropped, latency, recording). Paused, it keeps the last frame
+//! present step with the frame's arrival time (the receiver measures the
+//! latency up to its display), and keeps a status the UI reads (frames per
+//! second analysed, dropped, recording). Paused, it keeps the last frame
 //! and re-analyses it when parameters change; capture runs on.
 
 use std::collections::VecDeque;
@@ -11,6 +12,7 @@ use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use super::capture::lock;
 use super::{LiveCapture, LiveCounts, LiveInfo, Next};
 use crate::gwr::model_file::GwrModel;
 use crate::params::Params;
@@ -45,8 +47,6 @@ pub struct LiveStatus {
     pub counts: LiveCounts,
     /// Frames analysed per second, over the last second or so.
     pub analysed_fps: f64,
-    /// From the last analysed frame's arrival to the end of its analysis.
-    pub latency_ms: f64,
     pub paused: bool,
     /// Why the source ended, while it is gone.
     pub ended: Option<String>,
@@ -97,10 +97,6 @@ pub struct LiveWorker<T> {
     mailbox: Arc<Mailbox<T>>,
     status: Arc<Mutex<LiveStatus>>,
     thread: Option<JoinHandle<()>>,
-}
-
-fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
-    m.lock().unwrap_or_else(|e| e.into_inner())
 }
 
 impl<T: Send + 'static> LiveWorker<T> {
@@ -164,8 +160,8 @@ struct Worker<T> {
     status: Arc<Mutex<LiveStatus>>,
     generation: u64,
     tracker: Tracker,
-    /// The last frame analysed: its index, image and arrival.
-    last: Option<(usize, Arc<image::RgbImage>, Instant)>,
+    /// The last frame analysed: its index and image.
+    last: Option<(usize, Arc<image::RgbImage>)>,
 }
 
 /// How long the loop waits for a frame before it looks at commands again.
@@ -217,11 +213,10 @@ impl<T> Worker<T> {
                     } else {
                         0.0
                     };
-                    let analysed = self.analyse(f.index, f.image, f.captured_at);
+                    let analysed = self.analyse(f.index, f.image);
                     let mut s = lock(&self.status);
                     s.analysed_fps = fps;
                     s.counts = self.capture.counts();
-                    s.latency_ms = f.captured_at.elapsed().as_secs_f64() * 1e3;
                     drop(s);
                     let value = (self.present)(analysed, &self.analyzer);
                     self.emit(Event::Ready(LiveOut { value, captured_at: Some(f.captured_at) }));
@@ -298,16 +293,16 @@ impl<T> Worker<T> {
         true
     }
 
-    fn analyse(&mut self, index: usize, image: Arc<image::RgbImage>, captured_at: Instant) -> Analysed {
+    fn analyse(&mut self, index: usize, image: Arc<image::RgbImage>) -> Analysed {
         let t = Instant::now();
         let analysis = Arc::new(self.tracker.step(&self.analyzer, &image));
-        self.last = Some((index, image.clone(), captured_at));
+        self.last = Some((index, image.clone()));
         Analysed { frame: index, generation: self.generation, image, analysis, elapsed_ms: t.elapsed().as_secs_f64() * 1e3 }
     }
 
     /// The frozen frame analysed with the current parameters.
     fn reanalyse_last(&mut self) {
-        let Some((index, image, _)) = self.last.clone() else { return };
+        let Some((index, image)) = self.last.clone() else { return };
         let t = Instant::now();
         let analysis = Arc::new(self.analyzer.analyze(&image, &[]));
         let a = Analysed { frame: index, generation: self.generation, image, analysis, elapsed_ms: t.elapsed().as_secs_f64() * 1e3 };

@@ -155,6 +155,33 @@ fn analyze_json_contract_and_degenerate_frames() {
 }
 
 #[test]
+fn bench_all_reports_every_section_with_the_machine() {
+    let o = deixis(&["bench", "all", "--quick", "--json", "--repeats", "3"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["machine"]["cores"].as_u64().unwrap() >= 1, "{v}");
+    assert!(v["grayscale_ms"].as_f64().unwrap() > 0.0, "{v}");
+    for (section, field) in [
+        ("pipeline", "frame_ms"),
+        ("pipeline_one_core", "frame_ms"),
+        ("video", "sequential_fps"),
+        ("gwr", "ms_per_epoch"),
+        ("render", "frames_per_s"),
+        ("live", "analysed_fps"),
+    ] {
+        assert!(v[section][field].as_f64().is_some_and(|x| x > 0.0), "{section}.{field}: {v}");
+    }
+    assert_eq!(v["pipeline_one_core"]["threads"], 1, "{v}");
+    let viewer = &v["viewer"];
+    assert!(viewer["playback_fps"].as_f64().is_some() || viewer["skipped"].is_string(), "{v}");
+    assert!(v["authors"]["over_deixis_one_core_in_yardsticks"][0].as_f64().is_some(), "{v}");
+    // --quick skips the evaluation (minutes), and says so by a null.
+    assert!(v["eval"].is_null() && v["quick"] == true, "{v}");
+    let o = deixis(&["bench", "all", "--repeats", "0"]);
+    assert_clean_error(&o, "--repeats");
+}
+
+#[test]
 fn bench_prints_its_fields() {
     let o = deixis(&["bench", "--json", "--repeats", "3"]);
     assert!(o.status.success(), "{}", stderr(&o));

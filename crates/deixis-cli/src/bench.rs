@@ -36,70 +36,72 @@ pub enum BenchWhat {
     Live(super::bench_output::LiveBenchArgs),
     /// The viewer on a long video: play, scan the whole timeline, seek at random and train a GWR, measuring resident memory and the longest UI pass.
     Long(LongBenchArgs),
+    /// Every figure of the README's speed table in one run, with the machine's core count and the grayscale yardstick of the same run.
+    All(super::bench_all::AllBenchArgs),
 }
 
 #[derive(Args, Debug)]
 pub struct LongBenchArgs {
     /// A video (default: a generated 700×950 MPEG-4 video of --minutes at 10 frames/s, kept in the temporary folder for later runs).
-    video: Option<PathBuf>,
+    pub(crate) video: Option<PathBuf>,
     /// The generated video's length.
     #[arg(long, default_value_t = 120.0)]
-    minutes: f64,
+    pub(crate) minutes: f64,
     /// Frames played in turn.
     #[arg(long, default_value_t = 300)]
-    play: usize,
+    pub(crate) play: usize,
     /// Random seeks.
     #[arg(long, default_value_t = 1000)]
-    seeks: usize,
+    pub(crate) seeks: usize,
     #[arg(long)]
-    json: bool,
+    pub(crate) json: bool,
 }
 
 #[derive(Args, Debug)]
 pub struct ViewerBenchArgs {
     /// A recording or dataset (default: the built-in sample).
-    recording: Option<PathBuf>,
+    pub(crate) recording: Option<PathBuf>,
     /// Frames played.
     #[arg(long, default_value_t = 150)]
-    frames: usize,
+    pub(crate) frames: usize,
     /// Parameter changes timed.
     #[arg(long, default_value_t = 40)]
-    changes: usize,
+    pub(crate) changes: usize,
     #[arg(long)]
-    json: bool,
+    pub(crate) json: bool,
 }
 
 #[derive(Args, Debug)]
 pub struct EvalBenchArgs {
     /// A dataset (default: the default re-enactment, written to a temporary folder).
-    dataset: Option<PathBuf>,
+    pub(crate) dataset: Option<PathBuf>,
     #[arg(long)]
-    json: bool,
+    pub(crate) json: bool,
 }
 
 #[derive(Args, Debug)]
 pub struct VideoBenchArgs {
     /// A video (default: a 700×950 test video with sensor-like noise,
     /// written to a temporary folder).
-    video: Option<PathBuf>,
+    pub(crate) video: Option<PathBuf>,
     /// The generated video's codec.
     #[arg(long, value_enum, default_value = "mpeg4")]
-    codec: BenchCodec,
+    pub(crate) codec: BenchCodec,
     /// The generated video's keyframe interval (the re-enactment's videos use 12).
     #[arg(long, default_value_t = 12)]
-    gop: usize,
+    pub(crate) gop: usize,
     /// The generated video's length.
     #[arg(long, default_value_t = 300)]
-    frames: usize,
+    pub(crate) frames: usize,
     /// Random seeks timed per decoder.
     #[arg(long, default_value_t = 100)]
-    seeks: usize,
+    pub(crate) seeks: usize,
     #[arg(long)]
-    json: bool,
+    pub(crate) json: bool,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug)]
-enum BenchCodec {
+pub(crate) enum BenchCodec {
     Mpeg4,
     H264,
 }
@@ -107,25 +109,25 @@ enum BenchCodec {
 #[derive(Args, Debug)]
 pub struct GwrBenchArgs {
     #[arg(long)]
-    json: bool,
+    pub(crate) json: bool,
 }
 
 #[derive(Args, Debug)]
 pub struct FrameBenchArgs {
     /// A frame to time on (default: a built-in synthetic 700×950 frame).
-    image: Option<PathBuf>,
+    pub(crate) image: Option<PathBuf>,
     /// Skin model (default: built-in).
     #[arg(long)]
-    skin: Option<PathBuf>,
+    pub(crate) skin: Option<PathBuf>,
     /// Timed runs per measurement.
     #[arg(long, default_value_t = 300)]
-    repeats: usize,
+    pub(crate) repeats: usize,
     #[arg(long)]
-    json: bool,
+    pub(crate) json: bool,
     /// Time the landmark front end too: palm detection plus hand model, and
     /// a tracked frame (hand model only, from the last frame's landmarks).
     #[arg(long, value_parser = super::parse_hand_source)]
-    hand_source: Option<deixis::vision::landmarks::HandSource>,
+    pub(crate) hand_source: Option<deixis::vision::landmarks::HandSource>,
 }
 
 /// One line of JSON, or pretty JSON for people.
@@ -142,49 +144,51 @@ pub fn print_json(out: &serde_json::Value, one_line: bool) -> anyhow::Result<()>
 const BLOCK: usize = 100;
 
 pub fn run(a: BenchArgs) -> anyhow::Result<()> {
+    use super::bench_output::{bench_live, bench_render};
     match a.what {
-        Some(BenchWhat::Gwr(g)) => bench_gwr(g),
-        Some(BenchWhat::Video(v)) => bench_video(v),
-        Some(BenchWhat::Eval(e)) => bench_eval(e),
-        Some(BenchWhat::Viewer(v)) => bench_viewer(v),
-        Some(BenchWhat::Long(l)) => bench_long(l),
-        Some(BenchWhat::Render(r)) => super::bench_output::bench_render(r),
-        Some(BenchWhat::Live(l)) => super::bench_output::bench_live(l),
-        None => bench_frame(a.frame),
+        Some(BenchWhat::Gwr(g)) => print_json(&bench_gwr(&g)?, g.json),
+        Some(BenchWhat::Video(v)) => print_json(&bench_video(&v)?, v.json),
+        Some(BenchWhat::Eval(e)) => print_json(&bench_eval(&e)?, e.json),
+        Some(BenchWhat::Viewer(v)) => print_json(&bench_viewer(&v)?, v.json),
+        Some(BenchWhat::Long(l)) => print_json(&bench_long(&l)?, l.json),
+        Some(BenchWhat::Render(r)) => print_json(&bench_render(&r)?, r.json),
+        Some(BenchWhat::Live(l)) => print_json(&bench_live(&l)?, l.json),
+        Some(BenchWhat::All(all)) => super::bench_all::run(&all),
+        None => print_json(&bench_frame(&a.frame)?, a.frame.json),
     }
 }
 
 #[cfg(feature = "app")]
-fn bench_viewer(a: ViewerBenchArgs) -> anyhow::Result<()> {
+pub(crate) fn bench_viewer(a: &ViewerBenchArgs) -> anyhow::Result<serde_json::Value> {
     let r = deixis_viewer::bench::viewer_bench(a.recording.as_deref(), a.frames, a.changes).map_err(anyhow::Error::msg)?;
-    print_json(&serde_json::to_value(&r)?, a.json)
+    Ok(serde_json::to_value(&r)?)
 }
 
 #[cfg(feature = "app")]
-fn bench_long(a: LongBenchArgs) -> anyhow::Result<()> {
+fn bench_long(a: &LongBenchArgs) -> anyhow::Result<serde_json::Value> {
     use deixis_viewer::bench::long_run;
     anyhow::ensure!(a.minutes.is_finite() && a.minutes > 0.0 && a.minutes <= 24.0 * 60.0, "--minutes must be in (0, 1440]");
     let scratch = std::env::temp_dir().join("deixis-bench-long");
     std::fs::create_dir_all(&scratch)?;
-    let video = match a.video {
+    let video = match a.video.clone() {
         Some(v) => v,
         None => long_run::write_long_video(&scratch, (a.minutes * 60.0 * 10.0).round().max(2.0) as usize).map_err(anyhow::Error::msg)?,
     };
     let r = long_run::long_run_bench(&video, a.play, a.seeks, &scratch).map_err(anyhow::Error::msg)?;
-    print_json(&serde_json::to_value(&r)?, a.json)
+    Ok(serde_json::to_value(&r)?)
 }
 
 #[cfg(not(feature = "app"))]
-fn bench_long(_: LongBenchArgs) -> anyhow::Result<()> {
+fn bench_long(_: &LongBenchArgs) -> anyhow::Result<serde_json::Value> {
     anyhow::bail!("this deixis was built without the viewer (cargo feature `app`)")
 }
 
 #[cfg(not(feature = "app"))]
-fn bench_viewer(_: ViewerBenchArgs) -> anyhow::Result<()> {
+pub(crate) fn bench_viewer(_: &ViewerBenchArgs) -> anyhow::Result<serde_json::Value> {
     anyhow::bail!("this deixis was built without the viewer (cargo feature `app`)")
 }
 
-fn bench_gwr(a: GwrBenchArgs) -> anyhow::Result<()> {
+pub(crate) fn bench_gwr(_: &GwrBenchArgs) -> anyhow::Result<serde_json::Value> {
     use deixis::gwr::{
         params::GwrParams,
         synthetic::bench_set,
@@ -194,14 +198,13 @@ fn bench_gwr(a: GwrBenchArgs) -> anyhow::Result<()> {
     let p = GwrParams { insertion_threshold: 0.9, epochs: 10, ..Default::default() };
     let t = train(&data, &p, &mut |_, _| Control::Continue, None).map_err(anyhow::Error::msg)?;
     let ms_per_epoch = t.history.iter().map(|h| h.elapsed_ms).sum::<f64>() / t.history.len().max(1) as f64;
-    let out = json!({
+    Ok(json!({
         "samples": data.len(),
         "epochs": t.history.len(),
         "ms_per_epoch": ms_per_epoch,
         "nodes": t.network.len(),
         "edges": t.network.edge_count(),
-    });
-    print_json(&out, a.json)
+    }))
 }
 
 /// A fresh temporary folder for generated benchmark inputs.
@@ -211,10 +214,10 @@ pub fn bench_dir(kind: &str) -> std::io::Result<PathBuf> {
     Ok(dir)
 }
 
-fn bench_video(a: VideoBenchArgs) -> anyhow::Result<()> {
+pub(crate) fn bench_video(a: &VideoBenchArgs) -> anyhow::Result<serde_json::Value> {
     use deixis::recording::video::{Decoder, TestCodec, TestVideo};
     anyhow::ensure!(a.seeks >= 1 && a.frames >= 2 && a.gop >= 1, "--seeks, --frames (≥ 2) and --gop must be positive");
-    let (path, generated) = match a.video {
+    let (path, generated) = match a.video.clone() {
         Some(p) => (p, None),
         None => {
             let codec = match a.codec {
@@ -236,7 +239,7 @@ fn bench_video(a: VideoBenchArgs) -> anyhow::Result<()> {
     out["decoder"] = json!(default);
     out["decoders"] = serde_json::Value::Object(per_decoder);
     out["generated"] = generated.unwrap_or(serde_json::Value::Null);
-    print_json(&out, a.json)
+    Ok(out)
 }
 
 /// Sequential decoding, then `seeks` random frames on a fresh handle (so
@@ -270,10 +273,10 @@ fn time_decoder(path: &std::path::Path, decoder: deixis::recording::video::Decod
     }))
 }
 
-fn bench_eval(a: EvalBenchArgs) -> anyhow::Result<()> {
+pub(crate) fn bench_eval(a: &EvalBenchArgs) -> anyhow::Result<serde_json::Value> {
     use deixis::eval::{extract, gwr_cv::GridConfig, Method};
     use std::sync::atomic::AtomicUsize;
-    let dir = match a.dataset {
+    let dir = match a.dataset.clone() {
         Some(d) => d,
         None => {
             let d = bench_dir("eval")?;
@@ -296,11 +299,12 @@ fn bench_eval(a: EvalBenchArgs) -> anyhow::Result<()> {
     deixis::eval::evaluate(&recs, deixis::dataset::summarize(&entries), &analyzer, Method::Gwr, &GridConfig::default(), &|| ())
         .map_err(anyhow::Error::msg)?;
     let grid_s = t.elapsed().as_secs_f64();
-    let out = json!({ "extract_fps": frames as f64 / extract_s, "frames": frames, "extract_s": extract_s, "grid_s": grid_s, "trainings": 9, "cells": 27 });
-    print_json(&out, a.json)
+    Ok(
+        json!({ "extract_fps": frames as f64 / extract_s, "frames": frames, "extract_s": extract_s, "grid_s": grid_s, "trainings": 9, "cells": 27 }),
+    )
 }
 
-fn bench_frame(a: FrameBenchArgs) -> anyhow::Result<()> {
+pub(crate) fn bench_frame(a: &FrameBenchArgs) -> anyhow::Result<serde_json::Value> {
     anyhow::ensure!(a.repeats >= 1, "--repeats must be at least 1");
     let img = match &a.image {
         Some(p) => load_rgb(p)?,
@@ -331,7 +335,7 @@ fn bench_frame(a: FrameBenchArgs) -> anyhow::Result<()> {
     }
     let stage = |f: fn(&deixis::pipeline::StageTimes) -> f64| median(stages.iter().map(f).collect());
     let (frame_ms, grayscale_ms) = (median(total), median(gray));
-    let out = json!({
+    Ok(json!({
         "frame_ms": frame_ms,
         "stages": {
             "skin_ms": stage(|s| s.skin_ms),
@@ -349,8 +353,7 @@ fn bench_frame(a: FrameBenchArgs) -> anyhow::Result<()> {
         "threads": rayon::current_num_threads(),
         "hand_source": analyzer.params().hand.source,
         "landmarks": landmarks,
-    });
-    print_json(&out, a.json)
+    }))
 }
 
 /// The landmark front end's cost on `img`: a frame that needs the palm

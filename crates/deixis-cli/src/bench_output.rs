@@ -20,12 +20,12 @@ use deixis::stats::median;
 #[derive(Args, Debug)]
 pub struct RenderBenchArgs {
     /// A recording (default: the built-in sample, a re-enacted a4 configuration).
-    recording: Option<PathBuf>,
+    pub(crate) recording: Option<PathBuf>,
     /// Frames rendered.
     #[arg(long, default_value_t = 150)]
-    frames: usize,
+    pub(crate) frames: usize,
     #[arg(long)]
-    json: bool,
+    pub(crate) json: bool,
 }
 
 #[derive(Args, Debug)]
@@ -33,12 +33,12 @@ pub struct LiveBenchArgs {
     /// A live source (default: the built-in sample as a 700×950 MPEG-4
     /// video, streamed in real time at 30 frames/s by an ffmpeg child).
     #[arg(long, allow_hyphen_values = true)]
-    live: Option<String>,
+    pub(crate) live: Option<String>,
     /// Frames analysed.
     #[arg(long, default_value_t = 300)]
-    frames: usize,
+    pub(crate) frames: usize,
     #[arg(long)]
-    json: bool,
+    pub(crate) json: bool,
 }
 
 fn sample_recording() -> Arc<dyn Recording> {
@@ -54,7 +54,7 @@ fn open(path: Option<&Path>) -> anyhow::Result<Arc<dyn Recording>> {
 
 /// Frames of the recording decoded first, so the timed loop is analysis,
 /// drawing every layer and encoding (H.264 or MPEG-4 through ffmpeg).
-pub fn bench_render(a: RenderBenchArgs) -> anyhow::Result<()> {
+pub fn bench_render(a: &RenderBenchArgs) -> anyhow::Result<serde_json::Value> {
     anyhow::ensure!(a.frames >= 2, "--frames must be at least 2");
     let rec = open(a.recording.as_deref())?;
     let n = a.frames.min(rec.info().frames);
@@ -98,7 +98,7 @@ pub fn bench_render(a: RenderBenchArgs) -> anyhow::Result<()> {
         let _ = std::fs::remove_file(p);
     }
     let (w, h) = (rec.info().width, rec.info().height);
-    let out = json!({
+    Ok(json!({
         "frames_per_s": n as f64 / secs,
         "frames": n,
         "size": [w, h],
@@ -107,8 +107,7 @@ pub fn bench_render(a: RenderBenchArgs) -> anyhow::Result<()> {
         "split_ms_median": { "analysis": median(analysis_ms), "draw": median(draw_ms), "encode_wait": median(encode_ms) },
         "video_bytes": size,
         "cores": std::thread::available_parallelism().map_or(1, |n| n.get()),
-    });
-    super::bench::print_json(&out, a.json)
+    }))
 }
 
 /// Writes the sample as a 700×950 MPEG-4 video once per run.
@@ -125,7 +124,7 @@ fn sample_video(dir: &Path) -> anyhow::Result<PathBuf> {
 
 /// A live source analysed for `--frames` frames: frames/s analysed, frames
 /// dropped, and the latency from a frame's arrival to its analysis.
-pub fn bench_live(a: LiveBenchArgs) -> anyhow::Result<()> {
+pub fn bench_live(a: &LiveBenchArgs) -> anyhow::Result<serde_json::Value> {
     anyhow::ensure!(a.frames >= 2, "--frames must be at least 2");
     let spec = match &a.live {
         Some(s) => LiveSpec::parse(s)?,
@@ -139,7 +138,7 @@ pub fn bench_live(a: LiveBenchArgs) -> anyhow::Result<()> {
     let summary = analyse_live(&capture, &analyzer, Some(a.frames), Duration::from_secs(10), |_| true);
     let info = capture.info().clone();
     drop(capture);
-    let out = json!({
+    Ok(json!({
         "analysed_fps": summary.analysed_fps,
         "dropped": summary.dropped,
         "captured": summary.captured,
@@ -151,6 +150,5 @@ pub fn bench_live(a: LiveBenchArgs) -> anyhow::Result<()> {
         "source_fps": info.fps,
         "ended": summary.ended,
         "cores": std::thread::available_parallelism().map_or(1, |n| n.get()),
-    });
-    super::bench::print_json(&out, a.json)
+    }))
 }

@@ -3,6 +3,7 @@
 mod analyze;
 mod annotations;
 mod bench;
+mod bench_all;
 mod bench_output;
 mod dataset;
 mod eval;

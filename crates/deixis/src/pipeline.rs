@@ -83,6 +83,13 @@ pub struct StageTimes {
     pub landmarks_ms: f64,
 }
 
+impl StageTimes {
+    /// Every stage together: the pipeline's time on the frame.
+    pub fn total_ms(&self) -> f64 {
+        self.skin_ms + self.hand_ms + self.objects_ms + self.intention_ms + self.array_ms + self.features_ms + self.landmarks_ms
+    }
+}
+
 /// What the skin stage did on a frame: the correction and the model used.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SkinStageReport {

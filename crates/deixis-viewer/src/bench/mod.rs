@@ -28,15 +28,55 @@ pub struct ViewerBench {
     /// draws its result on the current frame.
     pub param_change_ms_median: f64,
     pub param_change_ms_max: f64,
+    /// Where a parameter change's time goes (medians of each part).
+    pub param_change_split_ms_median: ChangeSplit,
     /// Playback with every layer on, every frame in turn, UI included.
     pub playback_fps: f64,
     pub playback_frames: usize,
+    /// Where a played frame's time goes (medians of each part).
+    pub playback_split_ms_median: ChangeSplit,
     /// One UI pass (all panels, all layers) with nothing new to show.
     pub ui_pass_ms_median: f64,
     /// Median time from releasing a skin-label stroke (Skin mode) to the end
     /// of the UI pass that draws the frame analysed with the taught model.
     pub stroke_to_redrawn_ms_median: f64,
     pub stroke_to_redrawn_ms_max: f64,
+}
+
+/// A parameter change from command to redrawn frame, in parts that add up
+/// to the whole: the worker fetching the frame (a synthetic recording
+/// renders it), the pipeline, the present step (overlay primitives, mask
+/// images), the UI pass that uploads the textures and draws, and the rest
+/// (the command reaching the worker, the result waking the UI).
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct ChangeSplit {
+    pub frame_fetch: f64,
+    pub pipeline: f64,
+    pub present: f64,
+    pub ui_pass_drawing_it: f64,
+    pub queue_and_wake_up: f64,
+}
+
+impl ChangeSplit {
+    /// The parts of one change that took `total_ms`, from what was shown.
+    fn of(total_ms: f64, shown: &crate::jobs::present::Presented, last_pass_ms: f64) -> Self {
+        let pipeline = shown.analysis.times.total_ms();
+        let frame_fetch = (shown.analysis_ms - pipeline).max(0.0);
+        let known = shown.analysis_ms + shown.present_ms + last_pass_ms;
+        Self { frame_fetch, pipeline, present: shown.present_ms, ui_pass_drawing_it: last_pass_ms, queue_and_wake_up: (total_ms - known).max(0.0) }
+    }
+
+    /// The median of each part.
+    fn medians(all: &[ChangeSplit]) -> Self {
+        let m = |f: fn(&ChangeSplit) -> f64| median(all.iter().map(f).collect());
+        Self {
+            frame_fetch: m(|s| s.frame_fetch),
+            pipeline: m(|s| s.pipeline),
+            present: m(|s| s.present),
+            ui_pass_drawing_it: m(|s| s.ui_pass_drawing_it),
+            queue_and_wake_up: m(|s| s.queue_and_wake_up),
+        }
+    }
 }
 
 pub(super) struct Headless {
@@ -128,16 +168,26 @@ pub fn viewer_bench(path: Option<&Path>, playback_frames: usize, changes: usize)
         ui_ms.push(t.elapsed().as_secs_f64() * 1e3);
     }
     // Θ nudged back and forth: a re-run of the whole frame each time.
-    let mut change_ms = Vec::new();
+    let (mut change_ms, mut splits) = (Vec::new(), Vec::new());
     for k in 0..changes {
         let mut params = app.settings.params.clone();
         params.skin.theta = if k % 2 == 0 { 5.5 } else { 5.0 };
         let t = Instant::now();
         app.apply(SettingsCommand::SetParams(Box::new(params)));
-        if !h.until_fresh(&mut app, timeout) {
+        let mut last_pass_ms = 0.0;
+        let timed = |h: &Headless, app: &mut DeixisApp| {
+            let t = Instant::now();
+            h.pass(app);
+            last_pass_ms = t.elapsed().as_secs_f64() * 1e3;
+        };
+        if !h.until_fresh_with(&mut app, timeout, timed) {
             return Err("a parameter change was not drawn in time".into());
         }
-        change_ms.push(t.elapsed().as_secs_f64() * 1e3);
+        let total = t.elapsed().as_secs_f64() * 1e3;
+        change_ms.push(total);
+        if let Some(shown) = app.doc.as_ref().and_then(|d| d.shown.as_ref()) {
+            splits.push(ChangeSplit::of(total, shown, last_pass_ms));
+        }
     }
     // Skin mode: a not-skin stroke in a corner, then erased, alternately;
     // each is taught and the frame analysed again.
@@ -162,10 +212,21 @@ pub fn viewer_bench(path: Option<&Path>, playback_frames: usize, changes: usize)
     // Playback, every frame in turn, from the start frame.
     let n = playback_frames.min(frames.saturating_sub(start + 1)).max(1);
     let t = Instant::now();
+    let mut play_splits = Vec::new();
     for f in start + 1..=start + n {
+        let t = Instant::now();
         app.apply(DocumentCommand::GoTo(f));
-        if !h.until_fresh(&mut app, timeout) {
+        let mut last_pass_ms = 0.0;
+        let timed = |h: &Headless, app: &mut DeixisApp| {
+            let t = Instant::now();
+            h.pass(app);
+            last_pass_ms = t.elapsed().as_secs_f64() * 1e3;
+        };
+        if !h.until_fresh_with(&mut app, timeout, timed) {
             return Err(format!("frame {f} was not drawn in time"));
+        }
+        if let Some(shown) = app.doc.as_ref().and_then(|d| d.shown.as_ref()) {
+            play_splits.push(ChangeSplit::of(t.elapsed().as_secs_f64() * 1e3, shown, last_pass_ms));
         }
     }
     let playback_fps = n as f64 / t.elapsed().as_secs_f64();
@@ -175,8 +236,10 @@ pub fn viewer_bench(path: Option<&Path>, playback_frames: usize, changes: usize)
         height,
         param_change_ms_median: median(change_ms.clone()),
         param_change_ms_max: change_ms.iter().copied().fold(0.0, f64::max),
+        param_change_split_ms_median: ChangeSplit::medians(&splits),
         playback_fps,
         playback_frames: n,
+        playback_split_ms_median: ChangeSplit::medians(&play_splits),
         ui_pass_ms_median: median(ui_ms),
         stroke_to_redrawn_ms_median: median(stroke_ms.clone()),
         stroke_to_redrawn_ms_max: stroke_ms.iter().copied().fold(0.0, f64::max),

@@ -1,13 +1,16 @@
 //! Analysis off the UI thread: a worker that owns a recording and an
 //! analyser, answers "show frame N" with the frame and its analysis, keeps a
-//! bounded cache of results, and decodes the next frames while idle. The
-//! viewer sends commands and draws whatever results arrive; it never waits.
+//! bounded cache of results, and decodes the next frames while idle. While
+//! frames are asked for in turn (playback), it analyses and presents the
+//! next one as soon as it has sent one, so the receiver draws a frame while
+//! the next is made. The viewer sends commands and draws whatever results
+//! arrive; it never waits.
 //!
 //! Results carry the parameter generation they were computed with, so a
 //! result for parameters that changed since is recognisable as stale.
 
 use std::collections::VecDeque;
-use std::sync::mpsc::{channel, Receiver, RecvTimeoutError, Sender};
+use std::sync::mpsc::{channel, Receiver, RecvTimeoutError, Sender, TryRecvError};
 use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -125,11 +128,19 @@ struct Worker<T> {
     wake: Wake,
 }
 
+/// The next frame of a playback, presented before it was asked for.
+struct Ahead<T> {
+    frame: usize,
+    generation: u64,
+    event: Event<T>,
+}
+
 impl<T> Worker<T> {
     fn run(mut self, inbox: Receiver<Command>) {
         let mut prefetch_from: Option<usize> = None;
+        let (mut last_shown, mut ahead, mut pending): (Option<usize>, Option<Ahead<T>>, Option<Command>) = (None, None, None);
         loop {
-            let first = match inbox.recv_timeout(Duration::from_millis(20)) {
+            let first = match pending.take().map_or_else(|| inbox.recv_timeout(Duration::from_millis(20)), Ok) {
                 Ok(c) => c,
                 Err(RecvTimeoutError::Timeout) => {
                     prefetch_from = prefetch_from.and_then(|n| self.prefetch_one(n));
@@ -151,17 +162,34 @@ impl<T> Worker<T> {
                     Command::SetGwr(g) => self.changed(|a| *a = a.clone().with_gwr(g)),
                 }
             }
-            if let Some(n) = show {
-                let event = match self.analyse(n) {
-                    Event::Ready(a) => Event::Ready((self.present)(a, &self.analyzer)),
-                    Event::Failed { frame, message } => Event::Failed { frame, message },
-                };
-                prefetch_from = matches!(event, Event::Ready(_)).then_some(n + 1);
-                if self.outbox.send(event).is_err() {
-                    return;
-                }
-                (self.wake)();
+            let Some(n) = show else { continue };
+            let event = match ahead.take() {
+                Some(a) if a.frame == n && a.generation == self.generation => a.event,
+                _ => self.presented(n),
+            };
+            prefetch_from = matches!(event, Event::Ready(_)).then_some(n + 1);
+            if self.outbox.send(event).is_err() {
+                return;
             }
+            (self.wake)();
+            // Frames asked in turn: make the next one now, unless a command waits.
+            let playing = last_shown.is_some_and(|l| l + 1 == n) && n + 1 < self.recording.info().frames;
+            last_shown = Some(n);
+            if playing {
+                match inbox.try_recv() {
+                    Ok(c) => pending = Some(c),
+                    Err(TryRecvError::Empty) => ahead = Some(Ahead { frame: n + 1, generation: self.generation, event: self.presented(n + 1) }),
+                    Err(TryRecvError::Disconnected) => return,
+                }
+            }
+        }
+    }
+
+    /// Frame `n` analysed and presented.
+    fn presented(&mut self, n: usize) -> Event<T> {
+        match self.analyse(n) {
+            Event::Ready(a) => Event::Ready((self.present)(a, &self.analyzer)),
+            Event::Failed { frame, message } => Event::Failed { frame, message },
         }
     }
 
@@ -276,5 +304,41 @@ mod tests {
         w.send(Command::Show(4));
         let again = ready(&w);
         assert!(Arc::ptr_eq(&again.analysis, &last.analysis), "served from the result cache");
+    }
+
+    #[test]
+    fn frames_asked_in_turn_are_made_ahead_and_others_are_not() {
+        use std::sync::Mutex;
+        let r = paper_dataset(1).remove(20);
+        let rec: Arc<dyn Recording> = Arc::new(SyntheticRecording::new(r.scenario, "test"));
+        let presented = Arc::new(Mutex::new(Vec::new()));
+        let log = presented.clone();
+        let present: Present<Analysed> = Box::new(move |a, _| {
+            log.lock().expect("log").push(a.frame);
+            a
+        });
+        let w = AnalysisWorker::spawn_with(rec, Analyzer::new(Params::default(), crate::vision::skin::builtin_model()), present, Arc::new(|| {}));
+        let answer = |n: usize| {
+            w.send(Command::Show(n));
+            match w.wait(Duration::from_secs(30)) {
+                Some(Event::Ready(a)) => a,
+                _ => panic!("no answer for {n}"),
+            }
+        };
+        answer(3);
+        answer(4);
+        // 3 then 4: frame 5 is presented without being asked for.
+        let end = Instant::now() + Duration::from_secs(30);
+        while !presented.lock().expect("log").contains(&5) {
+            assert!(Instant::now() < end, "frame 5 was not made ahead");
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        assert_eq!(answer(5).frame, 5);
+        // Asked for a frame out of turn: nothing is made ahead of it.
+        answer(12);
+        answer(20);
+        let log = presented.lock().expect("log").clone();
+        assert_eq!(log.iter().filter(|&&n| n == 5).count(), 1, "frame 5 presented once: {log:?}");
+        assert!(!log.contains(&13), "no frame made ahead after a jump: {log:?}");
     }
 }

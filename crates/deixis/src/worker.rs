@@ -87,7 +87,7 @@ impl<T: Send + 'static> AnalysisWorker<T> {
         let _ = analyzer.ensure_hand_models();
         let (commands, inbox) = channel();
         let (outbox, events) = channel();
-        let worker = Worker { recording, analyzer, generation: 0, results: VecDeque::new(), outbox, present, wake };
+        let worker = Worker { recording, analyzer, generation: 0, results: VecDeque::new(), outbox, present, wake, last_objects: None };
         let thread = std::thread::Builder::new().name("deixis-analysis".into()).spawn(move || worker.run(inbox)).ok();
         Self { commands: Some(commands), events, thread }
     }
@@ -126,6 +126,9 @@ struct Worker<T> {
     outbox: Sender<Event<T>>,
     present: Present<T>,
     wake: Wake,
+    /// The last frame analysed and its objects stage: a parameter change
+    /// that leaves the objects' parameters alone reuses it on that frame.
+    last_objects: Option<(usize, Arc<crate::pipeline::ObjectCandidates>)>,
 }
 
 /// The next frame of a playback, presented before it was asked for.
@@ -178,7 +181,9 @@ impl<T> Worker<T> {
             if playing {
                 match inbox.try_recv() {
                     Ok(c) => pending = Some(c),
-                    Err(TryRecvError::Empty) => ahead = Some(Ahead { frame: n + 1, generation: self.generation, event: self.presented(n + 1) }),
+                    Err(TryRecvError::Empty) => {
+                        ahead = Some(Ahead { frame: n + 1, generation: self.generation, event: self.presented(n + 1) })
+                    }
                     Err(TryRecvError::Disconnected) => return,
                 }
             }
@@ -220,9 +225,11 @@ impl<T> Worker<T> {
             previous_skin: previous.as_ref().and_then(|a| a.adapted_skin.as_deref()),
             previous_landmarks: previous.as_ref().map_or(&[], |a| a.landmarks.as_slice()),
             frame_index: n,
+            same_frame_objects: self.last_objects.as_ref().filter(|(f, _)| *f == n).map(|(_, o)| o),
             ..Default::default()
         };
         let analysis = Arc::new(self.analyzer.analyze_in(&image, &ctx));
+        self.last_objects = analysis.object_candidates.clone().map(|o| (n, o));
         let r = Analysed { frame: n, generation: self.generation, image, analysis, elapsed_ms: t.elapsed().as_secs_f64() * 1e3 };
         self.results.push_front(r.clone());
         self.results.truncate(RESULT_CACHE);
@@ -276,6 +283,36 @@ mod tests {
         let b = ready(&w);
         assert_eq!(b.generation, 1);
         assert!(b.analysis.hand.is_none());
+        // Θ is not an object parameter: the frame's objects stage was reused.
+        let (before, after) = (a.analysis.object_candidates.as_ref(), b.analysis.object_candidates.as_ref());
+        assert!(before.zip(after).is_some_and(|(x, y)| Arc::ptr_eq(x, y)), "objects stage reused");
+    }
+
+    /// The analysis with a reused objects stage equals a fresh one: after a
+    /// Θ change it is reused, after an HSV range change it is made anew.
+    #[test]
+    fn a_reused_objects_stage_gives_the_fresh_analysis() {
+        use crate::pipeline::StageTimes;
+        let r = paper_dataset(1).remove(20);
+        let frame = r.annotation.intervals[0].first + 5;
+        let rec = SyntheticRecording::new(r.scenario, "test");
+        let img = rec.frame(frame).expect("frame");
+        let model = crate::vision::skin::builtin_model();
+        let first = Analyzer::new(Params::default(), model.clone()).analyze_in(&img, &FrameContext::default());
+        let earlier = first.object_candidates.clone().expect("objects stage");
+        assert!(!first.objects.is_empty(), "the frame shows cubes");
+        let mut theta = Params::default();
+        theta.skin.theta = 7.0;
+        let mut hsv = Params::default();
+        hsv.objects.colors[0].ranges[0].s[0] += 20;
+        for (params, reused) in [(theta, true), (hsv, false)] {
+            let a = Analyzer::new(params, model.clone());
+            let mut again = a.analyze_in(&img, &FrameContext { same_frame_objects: Some(&earlier), ..Default::default() });
+            let mut fresh = a.analyze_in(&img, &FrameContext::default());
+            assert_eq!(Arc::ptr_eq(again.object_candidates.as_ref().expect("objects"), &earlier), reused);
+            (again.times, fresh.times) = (StageTimes::default(), StageTimes::default());
+            assert!(again == fresh, "reused {reused}: the analysis differs from a fresh one");
+        }
     }
 
     #[test]
@@ -317,7 +354,12 @@ mod tests {
             log.lock().expect("log").push(a.frame);
             a
         });
-        let w = AnalysisWorker::spawn_with(rec, Analyzer::new(Params::default(), crate::vision::skin::builtin_model()), present, Arc::new(|| {}));
+        let w = AnalysisWorker::spawn_with(
+            rec,
+            Analyzer::new(Params::default(), crate::vision::skin::builtin_model()),
+            present,
+            Arc::new(|| {}),
+        );
         let answer = |n: usize| {
             w.send(Command::Show(n));
             match w.wait(Duration::from_secs(30)) {

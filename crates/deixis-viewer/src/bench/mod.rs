@@ -63,7 +63,13 @@ impl ChangeSplit {
         let pipeline = shown.analysis.times.total_ms();
         let frame_fetch = (shown.analysis_ms - pipeline).max(0.0);
         let known = shown.analysis_ms + shown.present_ms + last_pass_ms;
-        Self { frame_fetch, pipeline, present: shown.present_ms, ui_pass_drawing_it: last_pass_ms, queue_and_wake_up: (total_ms - known).max(0.0) }
+        Self {
+            frame_fetch,
+            pipeline,
+            present: shown.present_ms,
+            ui_pass_drawing_it: last_pass_ms,
+            queue_and_wake_up: (total_ms - known).max(0.0),
+        }
     }
 
     /// The median of each part.

@@ -119,7 +119,7 @@ impl CubeShape {
 }
 
 /// A region that may be a cube of colour `color` (an index into the colours).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct CubeCandidate {
     pub color: usize,
     pub region: Region,

@@ -47,7 +47,9 @@ pub struct ViewerBench {
 /// to the whole: the worker fetching the frame (a synthetic recording
 /// renders it), the pipeline, the present step (overlay primitives, mask
 /// images), the UI pass that uploads the textures and draws, and the rest
-/// (the command reaching the worker, the result waking the UI).
+/// (the command reaching the worker, the result waking the UI). In playback
+/// the worker makes the next frame while one is drawn, so there the parts
+/// overlap and the rest is what was left to wait for (often nothing).
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct ChangeSplit {
     pub frame_fetch: f64,

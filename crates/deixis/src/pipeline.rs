@@ -113,17 +113,16 @@ pub struct AdaptedSkin {
     pub report: SkinStageReport,
 }
 
-/// The objects stage's result on a frame before the skin stage picks from
-/// it, with what it was made from. It depends on the frame, the object
-/// parameters and the light gains only, so a change of any other parameter
-/// (Θ, the hand's) analysing the same frame again reuses it.
+/// The objects stage's cube candidates on a frame, before the skin stage
+/// picks from them, with what they were made from. They (and the frame's
+/// `object_masks`) depend on the frame, the object parameters and the light
+/// gains only, so a change of any other parameter (Θ, the hand's) analysing
+/// the same frame again reuses them.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ObjectCandidates {
     pub params: crate::params::ObjectParams,
     pub gains: ChromaGains,
     pub size_px: (u32, u32),
-    /// Cleaned mask per object colour, in the order of the parameters.
-    pub masks: Vec<BitMask>,
     pub candidates: Vec<CubeCandidate>,
 }
 
@@ -156,7 +155,7 @@ pub struct FrameAnalysis {
     pub hands: Vec<HandAnalysis>,
     /// Cleaned mask per object colour, in the order of the parameters.
     pub object_masks: Vec<BitMask>,
-    /// The objects stage before the skin stage, for analysing this frame again.
+    /// The objects stage's candidates, for analysing this frame again.
     #[serde(skip)]
     pub object_candidates: Option<Arc<ObjectCandidates>>,
     pub objects: Vec<DetectedObject>,
@@ -191,10 +190,10 @@ pub struct FrameContext<'a> {
     pub previous_landmarks: &'a [HandLandmarks],
     /// The frame's index in its recording (paces the palm re-detection).
     pub frame_index: usize,
-    /// The objects stage of this very frame from an earlier analysis (the
-    /// parameters changed): used when its object parameters and gains are
+    /// An earlier analysis of this very frame (the parameters changed since):
+    /// its objects stage is used when its object parameters and gains are
     /// the ones in force, else made anew.
-    pub same_frame_objects: Option<&'a Arc<ObjectCandidates>>,
+    pub same_frame: Option<&'a FrameAnalysis>,
 }
 
 /// A cube-shaped skin region in this many consecutive frames at the same
@@ -381,17 +380,17 @@ impl Analyzer {
         (gains, table, SkinStageReport { normalization, adaptation: sp.adaptation, refit, theta: sp.theta, age_frames: 0 })
     }
 
-    /// The objects stage: `earlier` when it was made from the same
-    /// parameters and gains (the caller vouches it is of this frame), else anew.
-    fn object_candidates(&self, img: &RgbImage, gains: ChromaGains, earlier: Option<&Arc<ObjectCandidates>>) -> Arc<ObjectCandidates> {
+    /// The objects stage (cleaned colour masks and cube candidates): that of
+    /// `earlier` when made from the same parameters and gains (the caller
+    /// vouches it is of this frame), else anew.
+    fn objects_stage(&self, img: &RgbImage, gains: ChromaGains, earlier: Option<&FrameAnalysis>) -> (Vec<BitMask>, Arc<ObjectCandidates>) {
         let params = &self.params.objects;
-        match earlier {
-            Some(e) if e.params == *params && e.gains == gains && e.size_px == img.dimensions() => Arc::clone(e),
-            _ => {
-                let (masks, candidates) = self.candidates(img, gains);
-                Arc::new(ObjectCandidates { params: params.clone(), gains, size_px: img.dimensions(), masks, candidates })
-            }
+        let reusable = |o: &&Arc<ObjectCandidates>| o.params == *params && o.gains == gains && o.size_px == img.dimensions();
+        if let Some((fa, o)) = earlier.and_then(|fa| fa.object_candidates.as_ref().filter(reusable).map(|o| (fa, o))) {
+            return (fa.object_masks.clone(), Arc::clone(o));
         }
+        let (masks, candidates) = self.candidates(img, gains);
+        (masks, Arc::new(ObjectCandidates { params: params.clone(), gains, size_px: img.dimensions(), candidates }))
     }
 
     /// Cube candidates of every colour, with the cleaned colour masks.
@@ -452,8 +451,8 @@ impl Analyzer {
         let (chroma_gains, skin_stage) = (adapted_skin.gains, adapted_skin.report.clone());
         times.skin_ms = ms_since(t);
         let t = Instant::now();
-        let object_candidates = self.object_candidates(img, chroma_gains, ctx.same_frame_objects);
-        let (object_masks, cands) = (object_candidates.masks.clone(), object_candidates.candidates.clone());
+        let (object_masks, object_candidates) = self.objects_stage(img, chroma_gains, ctx.same_frame);
+        let cands = object_candidates.candidates.clone();
         times.objects_ms = ms_since(t);
 
         // In a recording, skin is classified in the search windows around
@@ -625,7 +624,7 @@ impl Tracker {
             previous_skin: self.skin.as_deref(),
             previous_landmarks: &self.landmarks,
             frame_index: self.frame_index,
-            same_frame_objects: None,
+            same_frame: None,
         };
         let mut fa = analyzer.analyze_vision_in(img, &ctx);
         self.landmarks = fa.landmarks.clone();

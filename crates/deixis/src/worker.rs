@@ -87,7 +87,7 @@ impl<T: Send + 'static> AnalysisWorker<T> {
         let _ = analyzer.ensure_hand_models();
         let (commands, inbox) = channel();
         let (outbox, events) = channel();
-        let worker = Worker { recording, analyzer, generation: 0, results: VecDeque::new(), outbox, present, wake, last_objects: None };
+        let worker = Worker { recording, analyzer, generation: 0, results: VecDeque::new(), outbox, present, wake, last_analysed: None };
         let thread = std::thread::Builder::new().name("deixis-analysis".into()).spawn(move || worker.run(inbox)).ok();
         Self { commands: Some(commands), events, thread }
     }
@@ -126,9 +126,9 @@ struct Worker<T> {
     outbox: Sender<Event<T>>,
     present: Present<T>,
     wake: Wake,
-    /// The last frame analysed and its objects stage: a parameter change
-    /// that leaves the objects' parameters alone reuses it on that frame.
-    last_objects: Option<(usize, Arc<crate::pipeline::ObjectCandidates>)>,
+    /// The last frame analysed: a parameter change that leaves the objects'
+    /// parameters alone reuses its objects stage on that frame.
+    last_analysed: Option<(usize, Arc<FrameAnalysis>)>,
 }
 
 /// The next frame of a playback, presented before it was asked for.
@@ -225,11 +225,11 @@ impl<T> Worker<T> {
             previous_skin: previous.as_ref().and_then(|a| a.adapted_skin.as_deref()),
             previous_landmarks: previous.as_ref().map_or(&[], |a| a.landmarks.as_slice()),
             frame_index: n,
-            same_frame_objects: self.last_objects.as_ref().filter(|(f, _)| *f == n).map(|(_, o)| o),
+            same_frame: self.last_analysed.as_ref().filter(|(f, _)| *f == n).map(|(_, a)| a.as_ref()),
             ..Default::default()
         };
         let analysis = Arc::new(self.analyzer.analyze_in(&image, &ctx));
-        self.last_objects = analysis.object_candidates.clone().map(|o| (n, o));
+        self.last_analysed = Some((n, analysis.clone()));
         let r = Analysed { frame: n, generation: self.generation, image, analysis, elapsed_ms: t.elapsed().as_secs_f64() * 1e3 };
         self.results.push_front(r.clone());
         self.results.truncate(RESULT_CACHE);
@@ -300,6 +300,7 @@ mod tests {
         let model = crate::vision::skin::builtin_model();
         let first = Analyzer::new(Params::default(), model.clone()).analyze_in(&img, &FrameContext::default());
         let earlier = first.object_candidates.clone().expect("objects stage");
+        let earlier_frame = first.clone();
         assert!(!first.objects.is_empty(), "the frame shows cubes");
         let mut theta = Params::default();
         theta.skin.theta = 7.0;
@@ -307,7 +308,7 @@ mod tests {
         hsv.objects.colors[0].ranges[0].s[0] += 20;
         for (params, reused) in [(theta, true), (hsv, false)] {
             let a = Analyzer::new(params, model.clone());
-            let mut again = a.analyze_in(&img, &FrameContext { same_frame_objects: Some(&earlier), ..Default::default() });
+            let mut again = a.analyze_in(&img, &FrameContext { same_frame: Some(&earlier_frame), ..Default::default() });
             let mut fresh = a.analyze_in(&img, &FrameContext::default());
             assert_eq!(Arc::ptr_eq(again.object_candidates.as_ref().expect("objects"), &earlier), reused);
             (again.times, fresh.times) = (StageTimes::default(), StageTimes::default());

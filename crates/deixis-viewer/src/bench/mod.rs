@@ -123,6 +123,23 @@ impl Headless {
         self.until_fresh_with(app, timeout, |h, app| h.pass(app))
     }
 
+    /// [`Self::until_fresh`] after a command sent at `sent`: the time until
+    /// the frame was drawn and where it went, or `None` when it was not in time.
+    fn timed_until_fresh(&self, app: &mut DeixisApp, timeout: Duration, sent: Instant) -> Option<(f64, Option<ChangeSplit>)> {
+        let mut last_pass_ms = 0.0;
+        let timed = |h: &Self, app: &mut DeixisApp| {
+            let t = Instant::now();
+            h.pass(app);
+            last_pass_ms = t.elapsed().as_secs_f64() * 1e3;
+        };
+        if !self.until_fresh_with(app, timeout, timed) {
+            return None;
+        }
+        let total = sent.elapsed().as_secs_f64() * 1e3;
+        let split = app.doc.as_ref().and_then(|d| d.shown.as_ref()).map(|shown| ChangeSplit::of(total, shown, last_pass_ms));
+        Some((total, split))
+    }
+
     /// As [`Self::until_fresh`], each pass made by `pass` (which may time it).
     pub(super) fn until_fresh_with(&self, app: &mut DeixisApp, timeout: Duration, mut pass: impl FnMut(&Self, &mut DeixisApp)) -> bool {
         let end = Instant::now() + timeout;
@@ -182,20 +199,9 @@ pub fn viewer_bench(path: Option<&Path>, playback_frames: usize, changes: usize)
         params.skin.theta = if k % 2 == 0 { 5.5 } else { 5.0 };
         let t = Instant::now();
         app.apply(SettingsCommand::SetParams(Box::new(params)));
-        let mut last_pass_ms = 0.0;
-        let timed = |h: &Headless, app: &mut DeixisApp| {
-            let t = Instant::now();
-            h.pass(app);
-            last_pass_ms = t.elapsed().as_secs_f64() * 1e3;
-        };
-        if !h.until_fresh_with(&mut app, timeout, timed) {
-            return Err("a parameter change was not drawn in time".into());
-        }
-        let total = t.elapsed().as_secs_f64() * 1e3;
+        let (total, split) = h.timed_until_fresh(&mut app, timeout, t).ok_or("a parameter change was not drawn in time")?;
         change_ms.push(total);
-        if let Some(shown) = app.doc.as_ref().and_then(|d| d.shown.as_ref()) {
-            splits.push(ChangeSplit::of(total, shown, last_pass_ms));
-        }
+        splits.extend(split);
     }
     // Skin mode: a not-skin stroke in a corner, then erased, alternately;
     // each is taught and the frame analysed again.
@@ -224,18 +230,8 @@ pub fn viewer_bench(path: Option<&Path>, playback_frames: usize, changes: usize)
     for f in start + 1..=start + n {
         let t = Instant::now();
         app.apply(DocumentCommand::GoTo(f));
-        let mut last_pass_ms = 0.0;
-        let timed = |h: &Headless, app: &mut DeixisApp| {
-            let t = Instant::now();
-            h.pass(app);
-            last_pass_ms = t.elapsed().as_secs_f64() * 1e3;
-        };
-        if !h.until_fresh_with(&mut app, timeout, timed) {
-            return Err(format!("frame {f} was not drawn in time"));
-        }
-        if let Some(shown) = app.doc.as_ref().and_then(|d| d.shown.as_ref()) {
-            play_splits.push(ChangeSplit::of(t.elapsed().as_secs_f64() * 1e3, shown, last_pass_ms));
-        }
+        let (_, split) = h.timed_until_fresh(&mut app, timeout, t).ok_or_else(|| format!("frame {f} was not drawn in time"))?;
+        play_splits.extend(split);
     }
     let playback_fps = n as f64 / t.elapsed().as_secs_f64();
     Ok(ViewerBench {

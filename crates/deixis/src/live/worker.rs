@@ -160,10 +160,9 @@ struct Worker<T> {
     status: Arc<Mutex<LiveStatus>>,
     generation: u64,
     tracker: Tracker,
-    /// The last frame analysed: its index and image.
-    /// The frame shown last, and its objects stage (a parameter change that
-    /// leaves the objects alone reuses it on the frozen frame).
-    last: Option<(usize, Arc<image::RgbImage>, Option<Arc<crate::pipeline::ObjectCandidates>>)>,
+    /// The last frame analysed: its index, image and analysis (a parameter
+    /// change that leaves the objects alone reuses its objects stage).
+    last: Option<(usize, Arc<image::RgbImage>, Arc<crate::pipeline::FrameAnalysis>)>,
 }
 
 /// How long the loop waits for a frame before it looks at commands again.
@@ -298,17 +297,17 @@ impl<T> Worker<T> {
     fn analyse(&mut self, index: usize, image: Arc<image::RgbImage>) -> Analysed {
         let t = Instant::now();
         let analysis = Arc::new(self.tracker.step(&self.analyzer, &image));
-        self.last = Some((index, image.clone(), analysis.object_candidates.clone()));
+        self.last = Some((index, image.clone(), analysis.clone()));
         Analysed { frame: index, generation: self.generation, image, analysis, elapsed_ms: t.elapsed().as_secs_f64() * 1e3 }
     }
 
     /// The frozen frame analysed with the current parameters.
     fn reanalyse_last(&mut self) {
-        let Some((index, image, objects)) = self.last.clone() else { return };
+        let Some((index, image, earlier)) = self.last.clone() else { return };
         let t = Instant::now();
-        let ctx = crate::pipeline::FrameContext { same_frame_objects: objects.as_ref(), ..Default::default() };
+        let ctx = crate::pipeline::FrameContext { same_frame: Some(&earlier), ..Default::default() };
         let analysis = Arc::new(self.analyzer.analyze_in(&image, &ctx));
-        self.last = Some((index, image.clone(), analysis.object_candidates.clone()));
+        self.last = Some((index, image.clone(), analysis.clone()));
         let a = Analysed { frame: index, generation: self.generation, image, analysis, elapsed_ms: t.elapsed().as_secs_f64() * 1e3 };
         let value = (self.present)(a, &self.analyzer);
         self.emit(Event::Ready(LiveOut { value, captured_at: None }));

@@ -60,6 +60,8 @@ fn stages(c: &mut Criterion) {
         c.bench_function("pipeline/analyze_real_frame1", |b| b.iter(|| analyzer.analyze(black_box(&real), &[])));
         c.bench_function("skin/classify_real_frame1", |b| b.iter(|| classify_skin(black_box(&real), &table, gains)));
         c.bench_function("objects/color_masks_real_frame1", |b| b.iter(|| color_masks(black_box(&real), &colors)));
+        let real_gains = model.gains_for(&real);
+        c.bench_function("skin/refit_table_real_frame1", |b| b.iter(|| refit_table(black_box(&real), &model, real_gains, 5.0, &refit)));
     }
 }
 

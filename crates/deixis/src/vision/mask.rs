@@ -218,8 +218,9 @@ impl BitMask {
         Some((first, last))
     }
 
-    /// Rectangle erosion or dilation. Only the band of rows that can change
-    /// is visited: masks of cubes and hands are mostly empty rows.
+    /// Rectangle erosion or dilation: a horizontal pass over the occupied
+    /// rows (masks of cubes and hands are mostly empty rows), then a
+    /// vertical one over whole rows by doubling windows.
     fn morph(&self, kw: u32, kh: u32, erode: bool) -> BitMask {
         if kw == 0 || kh == 0 || self.words.is_empty() {
             return self.clone();
@@ -228,41 +229,23 @@ impl BitMask {
         let Some((first, last)) = self.occupied_rows() else {
             return out;
         };
-        let (ay, below) = (kh / 2, kh - 1 - kh / 2);
-        // Erosion keeps pixels only where the input row is occupied;
-        // dilation spreads `ay` rows down and `below` rows up.
-        let (out_first, out_last) = if erode { (first, last) } else { (first.saturating_sub(below), (last + ay).min(self.height - 1)) };
-        let wpr = self.words_per_row;
-        let mut horizontal = vec![0u64; (last - first + 1) as usize * wpr];
+        let (wpr, height, kh) = (self.words_per_row, self.height as usize, kh as usize);
+        let above = kh / 2;
+        // Row `above + y` holds row y after the horizontal pass (0 outside
+        // the occupied band); the rows beyond the image are neutral.
+        let neutral = if erode { u64::MAX } else { 0 };
+        let mut rows = vec![0u64; (height + kh - 1) * wpr];
+        rows[..above * wpr].fill(neutral);
+        rows[(above + height) * wpr..].fill(neutral);
         let mut padded = vec![0u64; wpr + 2];
-        for (y, dst) in (first..=last).zip(horizontal.chunks_exact_mut(wpr)) {
-            self.morph_row(y, kw, erode, &mut padded, dst);
+        for y in first..=last {
+            let at = (above + y as usize) * wpr;
+            self.morph_row(y, kw, erode, &mut padded, &mut rows[at..at + wpr]);
         }
-        let band_row = |sy: i64| -> Option<&[u64]> {
-            if sy < first as i64 || sy > last as i64 {
-                return None;
-            }
-            let i = (sy - first as i64) as usize * wpr;
-            Some(&horizontal[i..i + wpr])
-        };
-        for y in out_first..=out_last {
-            let dst = out.row_mut(y);
-            dst.fill(if erode { u64::MAX } else { 0 });
-            for k in 0..kh as i64 {
-                let sy = y as i64 + k - ay as i64;
-                let outside = sy < 0 || sy >= self.height as i64;
-                match (band_row(sy), erode) {
-                    (Some(src), true) => dst.iter_mut().zip(src).for_each(|(d, s)| *d &= s),
-                    (Some(src), false) => dst.iter_mut().zip(src).for_each(|(d, s)| *d |= s),
-                    // Outside the image rows are neutral; an empty row erodes.
-                    (None, true) if !outside => dst.fill(0),
-                    (None, _) => {}
-                }
-            }
-            if let Some(l) = dst.last_mut() {
-                *l &= self.last_word_mask();
-            }
-        }
+        let vertical = if erode { sliding_rows(rows, wpr, kh, |a, b| a & b) } else { sliding_rows(rows, wpr, kh, |a, b| a | b) };
+        out.words.copy_from_slice(&vertical[..height * wpr]);
+        let last_word = self.last_word_mask();
+        out.words.chunks_exact_mut(wpr).for_each(|r| r[wpr - 1] &= last_word);
         out
     }
 
@@ -287,14 +270,47 @@ impl BitMask {
                 continue;
             }
             let mut acc = fill;
-            for k in 0..kw as i32 {
-                let v = shifted_word(padded, i + 1, k - anchor);
-                acc = if erode { acc & v } else { acc | v };
+            if kw <= 64 {
+                // Pixels 64i−32 … 64i+95: every tap of the word's pixels
+                // (anchor ≤ 32, kw − anchor ≤ 32). Bit j of `run` becomes
+                // the op of bits j … j+kw−1, by doubling windows.
+                let op = |a: u128, b: u128| if erode { a & b } else { a | b };
+                let mut run = (padded[i] >> 32) as u128 | (padded[i + 1] as u128) << 32 | (padded[i + 2] as u128) << 96;
+                let mut span = 1;
+                while 2 * span <= kw {
+                    run = op(run, run >> span);
+                    span *= 2;
+                }
+                if kw > span {
+                    run = op(run, run >> (kw - span));
+                }
+                acc = (run >> (32 - anchor)) as u64;
+            } else {
+                for k in 0..kw as i32 {
+                    let v = shifted_word(padded, i + 1, k - anchor);
+                    acc = if erode { acc & v } else { acc | v };
+                }
             }
             *d = acc;
         }
         dst[n - 1] &= self.last_word_mask();
     }
+}
+
+/// Row y of the result is `op` of rows y … y+len−1 of `rows` (rows of
+/// `wpr` words): windows of 1, 2, 4 … rows by doubling, then two
+/// overlapping ones, each pass one flat loop over the words.
+fn sliding_rows(rows: Vec<u64>, wpr: usize, len: usize, op: impl Fn(u64, u64) -> u64 + Copy) -> Vec<u64> {
+    let combine = |v: &[u64], rows_apart: usize| -> Vec<u64> { v.iter().zip(&v[rows_apart * wpr..]).map(|(&a, &b)| op(a, b)).collect() };
+    let (mut cur, mut span) = (rows, 1);
+    while 2 * span <= len {
+        cur = combine(&cur, span);
+        span *= 2;
+    }
+    if len == span {
+        return cur;
+    }
+    combine(&cur, len - span)
 }
 
 /// Word `i` of `row` read as if every pixel moved by `dx`: bit k holds pixel
@@ -424,7 +440,7 @@ mod tests {
         proptest! {
             #![proptest_config(ProptestConfig::with_cases(300))]
             #[test]
-            fn erosion_and_dilation_equal_imageproc(m in arbitrary_mask(), kw in 1u32..12, kh in 1u32..12) {
+            fn erosion_and_dilation_equal_imageproc(m in arbitrary_mask(), kw in 1u32..70, kh in 1u32..45) {
                 prop_assert_eq!(m.erode(kw, kh).to_gray(), theirs(&m, kw, kh, true).to_gray(), "erode {}×{}", kw, kh);
                 prop_assert_eq!(m.dilate(kw, kh).to_gray(), theirs(&m, kw, kh, false).to_gray(), "dilate {}×{}", kw, kh);
             }

@@ -93,9 +93,7 @@ impl ChromaHistogram {
             cb_span = cb_span.start.max(a)..cb_span.end.min(c + 1);
             cr_span = cr_span.start.max(b)..cr_span.end.min(d + 1);
         }
-        let kernel: Vec<f64> = (-radius..=radius).map(|i| (-(i * i) as f64 / (2.0 * sigma_bins * sigma_bins)).exp()).collect();
-        let norm: f64 = kernel.iter().sum();
-        let kernel: Vec<f64> = kernel.iter().map(|k| k / norm).collect();
+        let kernel = gaussian_kernel(sigma_bins);
         // Blur along Cb (rows of the support, widened along Cb), then along Cr.
         let blur_at = |src: &[f64], cb: usize, cr: usize, along_cb: bool| {
             let mut acc = 0.0;
@@ -123,6 +121,18 @@ impl ChromaHistogram {
         }
         ChromaHistogram { counts: out }
     }
+}
+
+/// The normalised Gaussian of σ `sigma_bins` sampled out to ⌈3σ⌉ bins each
+/// side (the identity `[1.0]` for σ ≤ 0).
+pub(crate) fn gaussian_kernel(sigma_bins: f64) -> Vec<f64> {
+    if sigma_bins <= 0.0 {
+        return vec![1.0];
+    }
+    let radius = (3.0 * sigma_bins).ceil() as i64;
+    let kernel: Vec<f64> = (-radius..=radius).map(|i| (-(i * i) as f64 / (2.0 * sigma_bins * sigma_bins)).exp()).collect();
+    let norm: f64 = kernel.iter().sum();
+    kernel.iter().map(|k| k / norm).collect()
 }
 
 /// How a frame's chroma is normalised before lookup.

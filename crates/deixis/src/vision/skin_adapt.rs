@@ -20,7 +20,9 @@ use serde::{Deserialize, Serialize};
 
 use super::mask::BitMask;
 use super::regions::regions;
-use super::skin::{ChromaGains, ChromaHistogram, ChromaTransform, SkinModel, SkinTable, BINS};
+use super::skin::{ChromaGains, ChromaTransform, SkinModel, SkinTable, BINS};
+
+mod frame_model;
 
 /// Statistics are taken on every 2nd pixel of every 2nd row.
 const STEP: u32 = 2;
@@ -130,16 +132,71 @@ fn sample_row_avx2(t: &ChromaTransform, row: &[u8], out: &mut Vec<u16>) {
 
 /// Which of the refit's three thresholds each chroma index reaches: bit 0
 /// ratio ≥ Θ (the seed), bit 1 ≥ core·Θ, bit 2 ≥ seed·Θ (faintly skin-like).
-/// One 64 KB lookup per sample instead of three into the 256 KB ratios.
+/// One 64 KB lookup per sample instead of three into the 256 KB ratios; 3
+/// zero bytes of padding let a vector gather read 4 bytes at any index.
 fn threshold_classes(ratios: &[f32], theta: f64, p: &RefitParams) -> Vec<u8> {
     let (core, faint) = (theta * p.core_theta_factor, theta * p.seed_theta_factor);
-    ratios
+    let mut classes: Vec<u8> = ratios
         .iter()
         .map(|&r| {
             let r = r as f64;
             (r >= theta) as u8 | ((r >= core) as u8) << 1 | ((r >= faint) as u8) << 2
         })
-        .collect()
+        .collect();
+    classes.extend([0; CLASS_PADDING]);
+    classes
+}
+
+const CLASS_PADDING: usize = 3;
+
+/// The three class bits of up to 64 samples, as three words.
+fn class_words_scalar(chunk: &[u16], classes: &[u8]) -> [u64; 3] {
+    let mut words = [0u64; 3];
+    for (k, &i) in chunk.iter().enumerate() {
+        let c = classes[i as usize] as u64;
+        words[0] |= (c & 1) << k;
+        words[1] |= ((c >> 1) & 1) << k;
+        words[2] |= ((c >> 2) & 1) << k;
+    }
+    words
+}
+
+/// [`class_words_scalar`] with 8 samples per gather.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn class_words_avx2(chunk: &[u16], classes: &[u8]) -> [u64; 3] {
+    use std::arch::x86_64::*;
+    assert!(classes.len() >= BINS * BINS + CLASS_PADDING, "class table without its gather padding");
+    let mut words = [0u64; 3];
+    let full = chunk.len() / 8 * 8;
+    for (q, eight) in chunk[..full].chunks_exact(8).enumerate() {
+        // SAFETY: a 16-byte load of 8 u16; the indices are < 65536 and the
+        // table has 3 bytes of padding past them, so each 4-byte gather
+        // stays inside it.
+        let [a, b, c] = unsafe {
+            let i = _mm256_cvtepu16_epi32(_mm_loadu_si128(eight.as_ptr().cast()));
+            let g = _mm256_i32gather_epi32::<1>(classes.as_ptr().cast(), i);
+            let bit = |s: i32| _mm256_movemask_ps(_mm256_castsi256_ps(_mm256_sllv_epi32(g, _mm256_set1_epi32(31 - s)))) as u32 as u64;
+            [bit(0), bit(1), bit(2)]
+        };
+        words[0] |= a << (8 * q);
+        words[1] |= b << (8 * q);
+        words[2] |= c << (8 * q);
+    }
+    if full < chunk.len() {
+        let tail = class_words_scalar(&chunk[full..], classes);
+        words.iter_mut().zip(tail).for_each(|(w, t)| *w |= t << full);
+    }
+    words
+}
+
+fn class_words(chunk: &[u16], classes: &[u8]) -> [u64; 3] {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { class_words_avx2(chunk, classes) };
+    }
+    class_words_scalar(chunk, classes)
 }
 
 impl Samples {
@@ -149,14 +206,7 @@ impl Samples {
         let w = self.width as usize;
         for (y, row) in self.index.chunks_exact(w.max(1)).enumerate() {
             for (wi, chunk) in row.chunks(64).enumerate() {
-                let mut words = [0u64; 3];
-                for (k, &i) in chunk.iter().enumerate() {
-                    let c = classes[i as usize] as u64;
-                    words[0] |= (c & 1) << k;
-                    words[1] |= ((c >> 1) & 1) << k;
-                    words[2] |= ((c >> 2) & 1) << k;
-                }
-                for (mask, word) in m.iter_mut().zip(words) {
+                for (mask, word) in m.iter_mut().zip(class_words(chunk, classes)) {
                     mask.row_mut(y as u32)[wi] = word;
                 }
             }
@@ -176,19 +226,6 @@ impl Samples {
         }
         m
     }
-}
-
-/// The frame's likelihood ratio as [`likelihood_ratio`] computes it, but
-/// with the non-skin counts smoothed only where the skin counts reach (the
-/// ratio is 0 elsewhere anyway) and the raw totals (the blur keeps mass).
-fn frame_ratio(skin: &ChromaHistogram, non_skin: &ChromaHistogram, sigma: f64) -> Vec<f64> {
-    use super::skin::{BINS, NON_SKIN_PSEUDO_COUNT};
-    let s = skin.smoothed(sigma);
-    let Some(bounds) = s.support() else { return vec![0.0; BINS * BINS] };
-    let n = non_skin.smoothed_within(sigma, Some(bounds));
-    let ts = skin.total().max(1.0);
-    let tn = non_skin.total() + NON_SKIN_PSEUDO_COUNT * (BINS * BINS) as f64;
-    s.counts.iter().zip(&n.counts).map(|(&sc, &nc)| if sc > 0.0 { (sc / ts) / ((nc + NON_SKIN_PSEUDO_COUNT) / tn) } else { 0.0 }).collect()
 }
 
 /// Odd kernel side at half resolution for a full-resolution radius.
@@ -275,28 +312,21 @@ fn table_from_masks(
     // Integer counts (a quarter of the cache of f64 ones), exact as f64 later.
     let (mut skin_n, mut non_skin_n) = (vec![0u32; BINS * BINS], vec![0u32; BINS * BINS]);
     let w = s.width as usize;
+    // Set bits one by one (most words are all background or all neither).
+    let count = |counts: &mut [u32], chunk: &[u16], mut bits: u64| {
+        while bits != 0 {
+            counts[chunk[bits.trailing_zeros() as usize] as usize] += 1;
+            bits &= bits - 1;
+        }
+    };
     for (y, row) in s.index.chunks_exact(w.max(1)).enumerate() {
         let (c, b) = (core.row(y as u32), background.row(y as u32));
         for (wi, chunk) in row.chunks(64).enumerate() {
-            let (cw, bw) = (c[wi], b[wi] & !c[wi]);
-            if cw | bw == 0 {
-                continue;
-            }
-            for (k, &i) in chunk.iter().enumerate() {
-                if cw >> k & 1 != 0 {
-                    skin_n[i as usize] += 1;
-                } else if bw >> k & 1 != 0 {
-                    non_skin_n[i as usize] += 1;
-                }
-            }
+            count(&mut skin_n, chunk, c[wi]);
+            count(&mut non_skin_n, chunk, b[wi] & !c[wi]);
         }
     }
-    let (mut skin, mut non_skin) = (ChromaHistogram::default(), ChromaHistogram::default());
-    skin.counts.iter_mut().zip(&skin_n).for_each(|(d, &n)| *d = n as f64);
-    non_skin.counts.iter_mut().zip(&non_skin_n).for_each(|(d, &n)| *d = n as f64);
-    let frame = frame_ratio(&skin, &non_skin, p.smoothing_bins);
-    let (w, bar) = (p.prior_weight, theta.powf(1.0 + p.prior_weight));
-    let table = SkinTable::from_fn(|i| frame[i] > 0.0 && frame[i] * (ratios[i] as f64).powf(w) >= bar);
+    let table = frame_model::frame_table(&skin_n, &non_skin_n, ratios, p.smoothing_bins, p.prior_weight, theta);
     report.applied = true;
     (Some(table), report)
 }
@@ -304,7 +334,7 @@ fn table_from_masks(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::vision::skin::{classify_skin, ChromaNormalization};
+    use crate::vision::skin::{classify_skin, ChromaHistogram, ChromaNormalization};
 
     /// A model that knows skin only as one colour, and a frame whose "hand"
     /// is a lighter shade of it beside a non-skin background.
@@ -380,6 +410,23 @@ mod tests {
         assert_eq!(seed, want_seed);
         assert_eq!(sure, s.mask(|k| at(k) >= theta * p.core_theta_factor));
         assert_eq!(faint, s.mask(|k| at(k) >= theta * p.seed_theta_factor));
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn vector_class_words_equal_scalar_ones() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let mut rng = crate::rng::Rng::new(3);
+        let ratios: Vec<f32> = (0..BINS * BINS).map(|_| rng.below(400) as f32 / 10.0).collect();
+        let classes = threshold_classes(&ratios, 5.0, &RefitParams::default());
+        // Chunks of every length up to a word, with indices up to the last bin.
+        for len in 0..=64 {
+            let chunk: Vec<u16> = (0..len).map(|k| if k % 7 == 0 { u16::MAX } else { rng.below(BINS * BINS) as u16 }).collect();
+            // SAFETY: AVX2 is present, checked above.
+            assert_eq!(unsafe { class_words_avx2(&chunk, &classes) }, class_words_scalar(&chunk, &classes), "{len} samples");
+        }
     }
 
     #[test]

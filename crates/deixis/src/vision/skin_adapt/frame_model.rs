@@ -1,0 +1,208 @@
+//! The refit's frame decision, worked out on the bins near the frame's skin.
+//!
+//! A frame's skin colours fill a few hundred of the 65 536 (Cb, Cr) bins,
+//! and the smoothed skin count, hence the frame ratio, is 0 farther than the
+//! smoothing radius from them. So both histograms are blurred, and the table
+//! decided, inside that window only. Each blurred bin is the same sum in the
+//! same order as [`ChromaHistogram::smoothed`](super::super::skin::ChromaHistogram::smoothed)
+//! takes over the whole histogram (the terms it skips are zeros), so the
+//! table is bit for bit the one of the whole-histogram computation.
+
+use super::super::skin::{gaussian_kernel, SkinTable, BINS, NON_SKIN_PSEUDO_COUNT};
+
+/// Bins `cb0..cb1` × `cr0..cr1`, stored row by row (Cr rows of Cb bins).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Window {
+    cb0: usize,
+    cb1: usize,
+    cr0: usize,
+    cr1: usize,
+}
+
+impl Window {
+    fn width(&self) -> usize {
+        self.cb1 - self.cb0
+    }
+
+    fn contains(&self, cb: usize, cr: usize) -> bool {
+        (self.cb0..self.cb1).contains(&cb) && (self.cr0..self.cr1).contains(&cr)
+    }
+}
+
+/// The inclusive bounds `[cb1, cr1, cb2, cr2]` of the non-zero counts.
+fn support(counts: &[u32]) -> Option<[usize; 4]> {
+    let rows: Vec<usize> = (0..BINS).filter(|&cr| counts[cr * BINS..(cr + 1) * BINS].iter().any(|&c| c != 0)).collect();
+    let (&cr1, &cr2) = (rows.first()?, rows.last()?);
+    let (mut cb1, mut cb2) = (BINS, 0);
+    for &cr in &rows {
+        let row = &counts[cr * BINS..(cr + 1) * BINS];
+        cb1 = cb1.min(row.iter().position(|&c| c != 0).unwrap_or(BINS));
+        cb2 = cb2.max(row.iter().rposition(|&c| c != 0).unwrap_or(0));
+    }
+    Some([cb1, cr1, cb2, cr2])
+}
+
+/// `counts` (a 256×256 histogram) blurred by `kernel` at every bin of
+/// `win`: along Cb, then along Cr, bins beyond the histogram counting 0.
+/// Each bin's sum runs in kernel order (the loops run across bins so they
+/// vectorise).
+fn blur_in(counts: &[u32], kernel: &[f64], win: Window) -> Vec<f64> {
+    let (r, w, h) = (kernel.len() / 2, win.width(), win.cr1 - win.cr0);
+    let inside = |j: i64| (0..BINS as i64).contains(&j);
+    // The counts the blur reads: r more bins on every side of the window.
+    let pw = w + 2 * r;
+    let mut padded = vec![0.0; pw * (h + 2 * r)];
+    for (ri, row) in padded.chunks_exact_mut(pw).enumerate() {
+        let cr = win.cr0 as i64 + ri as i64 - r as i64;
+        if inside(cr) {
+            for (ci, v) in row.iter_mut().enumerate() {
+                let cb = win.cb0 as i64 + ci as i64 - r as i64;
+                if inside(cb) {
+                    *v = counts[cr as usize * BINS + cb as usize] as f64;
+                }
+            }
+        }
+    }
+    let mut along_cb = vec![0.0; w * (h + 2 * r)];
+    for (src, dst) in padded.chunks_exact(pw).zip(along_cb.chunks_exact_mut(w)) {
+        for (k, &wt) in kernel.iter().enumerate() {
+            dst.iter_mut().zip(&src[k..k + w]).for_each(|(d, &x)| *d += wt * x);
+        }
+    }
+    let mut out = vec![0.0; w * h];
+    for (ri, dst) in out.chunks_exact_mut(w).enumerate() {
+        for (k, &wt) in kernel.iter().enumerate() {
+            dst.iter_mut().zip(&along_cb[(ri + k) * w..(ri + k + 1) * w]).for_each(|(d, &x)| *d += wt * x);
+        }
+    }
+    out
+}
+
+/// The frame-adapted table from the frame's skin and non-skin counts: a bin
+/// is skin where `frame_ratio · base_ratio^w ≥ Θ^(1+w)`, the frame ratio
+/// being `P(bin | skin) / P(bin | ¬skin)` of the counts smoothed by σ
+/// (`sigma_bins`), the non-skin ones with a pseudo-count per bin, over the
+/// raw totals (the blur keeps mass), and 0 where the smoothed skin count is.
+pub(super) fn frame_table(skin_n: &[u32], non_skin_n: &[u32], ratios: &[f32], sigma_bins: f64, prior_weight: f64, theta: f64) -> SkinTable {
+    let Some([cb1, cr1, cb2, cr2]) = support(skin_n) else {
+        return SkinTable::from_fn(|_| false);
+    };
+    let kernel = gaussian_kernel(sigma_bins);
+    let r = kernel.len() / 2;
+    let win = Window { cb0: cb1.saturating_sub(r), cb1: (cb2 + r + 1).min(BINS), cr0: cr1.saturating_sub(r), cr1: (cr2 + r + 1).min(BINS) };
+    let (s, n) = (blur_in(skin_n, &kernel, win), blur_in(non_skin_n, &kernel, win));
+    let total = |c: &[u32]| c.iter().map(|&x| x as u64).sum::<u64>() as f64;
+    let ts = total(skin_n).max(1.0);
+    let tn = total(non_skin_n) + NON_SKIN_PSEUDO_COUNT * (BINS * BINS) as f64;
+    let bar = theta.powf(1.0 + prior_weight);
+    let skin: Vec<bool> = s
+        .iter()
+        .zip(&n)
+        .enumerate()
+        .map(|(k, (&sc, &nc))| {
+            let i = (win.cr0 + k / win.width()) * BINS + win.cb0 + k % win.width();
+            let frame = if sc > 0.0 { (sc / ts) / ((nc + NON_SKIN_PSEUDO_COUNT) / tn) } else { 0.0 };
+            frame > 0.0 && decide(frame, ratios[i] as f64, prior_weight, bar)
+        })
+        .collect();
+    SkinTable::from_fn(|i| {
+        let (cb, cr) = (i % BINS, i / BINS);
+        win.contains(cb, cr) && skin[(cr - win.cr0) * win.width() + cb - win.cb0]
+    })
+}
+
+/// `frame · base^w ≥ bar`, with the power taken only where it can change
+/// the answer: for w ≥ 0 a base ratio ≥ 1 cannot lower the product, one ≤ 1
+/// cannot raise it (`powf` of 1 is exactly 1 and rounding keeps the side).
+#[inline]
+fn decide(frame: f64, base: f64, w: f64, bar: f64) -> bool {
+    match (w >= 0.0, frame >= bar) {
+        (true, true) if base >= 1.0 => true,
+        (true, false) if base <= 1.0 => false,
+        _ => frame * base.powf(w) >= bar,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::vision::skin::ChromaHistogram;
+
+    /// The table as computed before the window: both histograms smoothed
+    /// whole, the ratio and decision taken at every bin.
+    fn whole_histogram_table(skin_n: &[u32], non_skin_n: &[u32], ratios: &[f32], sigma: f64, w: f64, theta: f64) -> SkinTable {
+        let hist = |c: &[u32]| ChromaHistogram { counts: c.iter().map(|&x| x as f64).collect() };
+        let (skin, non_skin) = (hist(skin_n), hist(non_skin_n));
+        let (s, n) = (skin.smoothed(sigma), non_skin.smoothed(sigma));
+        let ts = skin.total().max(1.0);
+        let tn = non_skin.total() + NON_SKIN_PSEUDO_COUNT * (BINS * BINS) as f64;
+        let bar = theta.powf(1.0 + w);
+        SkinTable::from_fn(|i| {
+            let frame = if s.counts[i] > 0.0 { (s.counts[i] / ts) / ((n.counts[i] + NON_SKIN_PSEUDO_COUNT) / tn) } else { 0.0 };
+            frame > 0.0 && frame * (ratios[i] as f64).powf(w) >= bar
+        })
+    }
+
+    fn counts(seed: u64, n: usize, around: (usize, usize), spread: usize) -> Vec<u32> {
+        let mut rng = crate::rng::Rng::new(seed);
+        let mut c = vec![0u32; BINS * BINS];
+        for _ in 0..n {
+            let cb = (around.0 + rng.below(2 * spread + 1)).saturating_sub(spread).min(BINS - 1);
+            let cr = (around.1 + rng.below(2 * spread + 1)).saturating_sub(spread).min(BINS - 1);
+            c[cr * BINS + cb] += 1 + rng.below(5) as u32;
+        }
+        c
+    }
+
+    #[test]
+    fn the_window_gives_the_whole_histograms_table() {
+        let mut rng = crate::rng::Rng::new(7);
+        let ratios: Vec<f32> = (0..BINS * BINS).map(|_| rng.below(1000) as f32 / 50.0).collect();
+        // Skin in the middle, at the histogram's edges and corners (the
+        // window clipped), non-skin spread wide or overlapping it.
+        let cases = [
+            ((120, 150), 8, (100, 100), 90),
+            ((2, 3), 5, (128, 128), 127),
+            ((253, 250), 6, (250, 250), 10),
+            ((128, 128), 0, (128, 128), 1),
+        ];
+        for (seed, (skin_at, skin_spread, bg_at, bg_spread)) in cases.into_iter().enumerate() {
+            let skin = counts(seed as u64, 300, skin_at, skin_spread);
+            let non_skin = counts(100 + seed as u64, 4000, bg_at, bg_spread);
+            for (sigma, w, theta) in [(2.0, 0.5, 1.0), (1.0, 0.0, 3.0), (0.0, 0.5, 0.5), (3.5, 1.0, 8.0)] {
+                let want = whole_histogram_table(&skin, &non_skin, &ratios, sigma, w, theta);
+                assert_eq!(frame_table(&skin, &non_skin, &ratios, sigma, w, theta), want, "case {seed}, σ {sigma}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_shortcuts_decide_as_the_power_does() {
+        let values = [0.0, 1e-9, 0.3, 0.999_999, 1.0, 1.000_001, 2.5, 40.0, 1e9];
+        for frame in values {
+            for base in values {
+                for w in [0.0, 0.5, 1.0, 3.0] {
+                    for bar in [1e-9, 0.5, 1.0, 2.0, 100.0] {
+                        assert_eq!(decide(frame, base, w, bar), frame * base.powf(w) >= bar, "{frame} {base} {w} {bar}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn no_skin_counts_mark_nothing() {
+        let none = vec![0u32; BINS * BINS];
+        let ratios = vec![100.0f32; BINS * BINS];
+        assert_eq!(frame_table(&none, &none, &ratios, 2.0, 0.5, 1.0), SkinTable::from_fn(|_| false));
+    }
+
+    #[test]
+    fn support_bounds_every_count() {
+        let mut c = vec![0u32; BINS * BINS];
+        assert_eq!(support(&c), None);
+        c[10 * BINS + 200] = 1;
+        c[40 * BINS + 7] = 3;
+        assert_eq!(support(&c), Some([7, 10, 200, 40]));
+    }
+}

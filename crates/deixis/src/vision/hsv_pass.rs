@@ -113,7 +113,23 @@ fn row_avx2(px: &[u8], ranges: &[Bounds], n_colors: usize, wpr: usize, out: &mut
     row_body(px, ranges, n_colors, wpr, out, |c, p| deinterleave_avx2(c, p), |f| pack_flags_avx2(f))
 }
 
+/// [`row_avx2`] compiled for AVX-512: the per-pixel arithmetic runs on
+/// 16 lanes of 32 bits.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw,avx512vl,avx2")]
+fn row_avx512(px: &[u8], ranges: &[Bounds], n_colors: usize, wpr: usize, out: &mut [u64]) {
+    row_body(px, ranges, n_colors, wpr, out, |c, p| deinterleave_avx2(c, p), |f| pack_flags_avx2(f))
+}
+
 fn row(px: &[u8], ranges: &[Bounds], n_colors: usize, wpr: usize, out: &mut [u64]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f")
+        && std::arch::is_x86_feature_detected!("avx512bw")
+        && std::arch::is_x86_feature_detected!("avx512vl")
+    {
+        // SAFETY: the CPU supports AVX-512 F, BW and VL, checked just above.
+        return unsafe { row_avx512(px, ranges, n_colors, wpr, out) };
+    }
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2, checked just above.
@@ -217,20 +233,26 @@ mod tests {
                 }
             }
 
-            /// The AVX2 row equals the scalar row word for word.
+            /// The AVX2 and AVX-512 rows equal the scalar row word for word.
             #[cfg(target_arch = "x86_64")]
             #[test]
-            fn avx2_row_equals_scalar_row(img in arbitrary_image()) {
+            fn vector_rows_equal_scalar_row(img in arbitrary_image()) {
+                let avx512 = std::arch::is_x86_feature_detected!("avx512bw") && std::arch::is_x86_feature_detected!("avx512vl");
                 if std::arch::is_x86_feature_detected!("avx2") {
                     let colors = default_colors();
                     let ranges = bounds(&colors);
                     let (k, wpr) = (colors.len(), (img.width() as usize).div_ceil(64));
                     for px in img.as_raw().chunks_exact(img.width() as usize * 3) {
-                        let (mut a, mut b) = (vec![0u64; k * wpr], vec![0u64; k * wpr]);
+                        let (mut a, mut b, mut c) = (vec![0u64; k * wpr], vec![0u64; k * wpr], vec![0u64; k * wpr]);
                         row_body(px, &ranges, k, wpr, &mut a, deinterleave_scalar, pack_flags_scalar);
                         // SAFETY: AVX2 is present, checked above.
                         unsafe { row_avx2(px, &ranges, k, wpr, &mut b) };
-                        prop_assert_eq!(a, b);
+                        prop_assert_eq!(&a, &b);
+                        if avx512 {
+                            // SAFETY: AVX-512 F, BW and VL are present, checked above.
+                            unsafe { row_avx512(px, &ranges, k, wpr, &mut c) };
+                            prop_assert_eq!(&a, &c);
+                        }
                     }
                 }
             }

@@ -326,10 +326,7 @@ impl SkinModel {
     /// The decision table for threshold Θ (65 536 comparisons, ~20 µs).
     pub fn table(&self, theta: f64) -> SkinTable {
         let theta = theta as f32;
-        // Three bytes of padding: vector gathers read four bytes at an index.
-        let mut bits: Vec<u8> = self.ratio.iter().map(|&r| if r >= theta { 0xFF } else { 0 }).collect();
-        bits.extend([0; TABLE_PADDING]);
-        SkinTable { bits }
+        SkinTable::from_fn(|i| self.ratio[i] >= theta)
     }
 
     /// The colour correction this model applies to `img`.
@@ -361,16 +358,26 @@ pub fn likelihood_ratio(skin: &ChromaHistogram, non_skin: &ChromaHistogram, sigm
 pub struct SkinTable {
     /// 256×256 bytes, then [`TABLE_PADDING`] zero bytes.
     bits: Vec<u8>,
+    /// The inclusive bounds `[cb1, cr1, cb2, cr2]` of the skin bins (`None`:
+    /// no bin is skin). A frame's own skin fills a small window of the
+    /// chroma plane, so most pixels are ruled out before any lookup.
+    window: Option<[u8; 4]>,
 }
 
 const TABLE_PADDING: usize = 3;
 
 impl SkinTable {
-    /// A table that marks bin `cr · 256 + cb` as skin where `skin(bin)`.
+    /// A table that marks bin `cr · 256 + cb` as skin where `skin(bin)`;
+    /// three bytes of padding follow, as vector gathers read four bytes.
     pub fn from_fn(skin: impl Fn(usize) -> bool) -> SkinTable {
         let mut bits: Vec<u8> = (0..BINS * BINS).map(|i| if skin(i) { 0xFF } else { 0 }).collect();
+        let mut window: Option<[u8; 4]> = None;
+        for (i, _) in bits.iter().enumerate().filter(|(_, &b)| b != 0) {
+            let (cb, cr) = ((i % BINS) as u8, (i / BINS) as u8);
+            window = Some(window.map_or([cb, cr, cb, cr], |[a, b, c, d]| [a.min(cb), b.min(cr), c.max(cb), d.max(cr)]));
+        }
         bits.extend([0; TABLE_PADDING]);
-        SkinTable { bits }
+        SkinTable { bits, window }
     }
 
     pub fn is_skin(&self, cb: u8, cr: u8) -> bool {
@@ -397,7 +404,7 @@ pub fn classify_skin_mut(img: &RgbImage, table: &SkinTable, gains: ChromaGains, 
         .par_chunks_exact_mut(words_per_row)
         .zip(img.as_raw().par_chunks_exact(width * 3))
         .with_min_len(32)
-        .for_each(|(row_bits, px)| classify_row(&table.bits, px, &transform, row_bits));
+        .for_each(|(row_bits, px)| classify_row(table, px, &transform, row_bits));
 }
 
 /// [`classify_skin`] inside `[x1, y1, x2, y2)` only (whole 64-pixel blocks
@@ -422,7 +429,7 @@ pub fn classify_skin_region(img: &RgbImage, table: &SkinTable, gains: ChromaGain
         .with_min_len(16)
         .for_each(|(row_bits, px)| {
             let bytes = &px[b1 * BLOCK * 3..(b2 * BLOCK * 3).min(px.len())];
-            classify_row(&table.bits, bytes, &transform, &mut row_bits[b1..b2]);
+            classify_row(table, bytes, &transform, &mut row_bits[b1..b2]);
         });
     mask
 }
@@ -453,38 +460,58 @@ fn index_block_scalar(t: &ChromaTransform, p: &Planes, idx: &mut [u16; BLOCK]) {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn classify_row_avx2(px: &[u8], padded: &[u8], t: &ChromaTransform, out: &mut [u64]) {
+fn classify_row_avx2(px: &[u8], table: &SkinTable, t: &ChromaTransform, out: &mut [u64]) {
     use std::arch::x86_64::*;
+    let padded = &table.bits;
     // The gathers below rely on this; checked in release too (once per row).
     assert!(padded.len() >= BINS * BINS + TABLE_PADDING, "skin table without its gather padding");
+    let Some([cb1, cr1, cb2, cr2]) = table.window else {
+        out.fill(0);
+        return;
+    };
+    // A lane is in the window where (x − lo) ≤ span, unsigned.
+    let (cb_lo, cb_span) = (_mm256_set1_epi16(cb1 as i16), _mm256_set1_epi16((cb2 - cb1) as i16));
+    let (cr_lo, cr_span) = (_mm256_set1_epi16(cr1 as i16), _mm256_set1_epi16((cr2 - cr1) as i16));
+    let within = |x: __m256i, lo: __m256i, span: __m256i| {
+        let d = _mm256_sub_epi16(x, lo);
+        _mm256_cmpeq_epi16(_mm256_min_epu16(d, span), d)
+    };
     let mut idx = [0u16; BLOCK];
     let mut planes = Planes::default();
     for (wi, chunk) in px.chunks(BLOCK * 3).enumerate() {
         let n = deinterleave_avx2(chunk, &mut planes);
         t.index_block_avx2(&planes, &mut idx);
         let mut word = 0u64;
-        for q in 0..BLOCK / 8 {
-            // SAFETY: indices are < 65536 and the table has 3 bytes of padding
-            // past them, so every 4-byte gather stays inside it.
-            let m = unsafe {
-                let i = _mm256_cvtepu16_epi32(_mm_loadu_si128(idx.as_ptr().add(8 * q).cast()));
-                let g = _mm256_i32gather_epi32::<1>(padded.as_ptr().cast(), i);
-                let on = _mm256_cmpgt_epi32(_mm256_and_si256(g, _mm256_set1_epi32(0xFF)), _mm256_setzero_si256());
-                _mm256_movemask_ps(_mm256_castsi256_ps(on)) as u32 as u64
-            };
-            word |= m << (8 * q);
+        for q in 0..BLOCK / 16 {
+            // SAFETY: a 32-byte load of 16 u16 inside the 64-element array.
+            let v = unsafe { _mm256_loadu_si256(idx.as_ptr().add(16 * q).cast()) };
+            let (cb, cr) = (_mm256_and_si256(v, _mm256_set1_epi16(0xFF)), _mm256_srli_epi16::<8>(v));
+            if _mm256_movemask_epi8(_mm256_and_si256(within(cb, cb_lo, cb_span), within(cr, cr_lo, cr_span))) == 0 {
+                continue;
+            }
+            for h in 0..2 {
+                // SAFETY: indices are < 65536 and the table has 3 bytes of
+                // padding past them, so every 4-byte gather stays inside it.
+                let m = unsafe {
+                    let i = _mm256_cvtepu16_epi32(_mm_loadu_si128(idx.as_ptr().add(16 * q + 8 * h).cast()));
+                    let g = _mm256_i32gather_epi32::<1>(padded.as_ptr().cast(), i);
+                    let on = _mm256_cmpgt_epi32(_mm256_and_si256(g, _mm256_set1_epi32(0xFF)), _mm256_setzero_si256());
+                    _mm256_movemask_ps(_mm256_castsi256_ps(on)) as u32 as u64
+                };
+                word |= m << (16 * q + 8 * h);
+            }
         }
         out[wi] = if n < BLOCK { word & ((1u64 << n) - 1) } else { word };
     }
 }
 
-fn classify_row(padded: &[u8], px: &[u8], t: &ChromaTransform, out: &mut [u64]) {
+fn classify_row(table: &SkinTable, px: &[u8], t: &ChromaTransform, out: &mut [u64]) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { classify_row_avx2(px, padded, t, out) };
+        return unsafe { classify_row_avx2(px, table, t, out) };
     }
-    let bits: &[u8; BINS * BINS] = padded[..BINS * BINS].try_into().unwrap_or_else(|_| unreachable!("tables are 256×256"));
+    let bits: &[u8; BINS * BINS] = table.bits[..BINS * BINS].try_into().unwrap_or_else(|_| unreachable!("tables are 256×256"));
     classify_row_scalar(px, bits, t, out)
 }
 
@@ -678,9 +705,45 @@ mod tests {
             let bits: &[u8; BINS * BINS] = table.bits[..BINS * BINS].try_into().unwrap();
             classify_row_scalar(&px, bits, &t, &mut a);
             // SAFETY: AVX2 is present, checked above.
-            unsafe { classify_row_avx2(&px, &table.bits, &t, &mut b) };
+            unsafe { classify_row_avx2(&px, &table, &t, &mut b) };
             assert_eq!(a, b);
             assert!(a.iter().any(|&w| w != 0));
+        }
+    }
+
+    #[test]
+    fn the_window_pretest_keeps_every_skin_pixel() {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            let t = ChromaTransform::new(ChromaGains::default());
+            let (cb0, cr0) = t.chroma(SKIN_RGB[0], SKIN_RGB[1], SKIN_RGB[2]);
+            // A window of a few bins, a table with no bin, one with every bin.
+            let narrow = SkinTable::from_fn(|i| (i % BINS).abs_diff(cb0 as usize) <= 2 && (i / BINS).abs_diff(cr0 as usize) <= 1);
+            let (none, all) = (SkinTable::from_fn(|_| false), SkinTable::from_fn(|_| true));
+            assert_eq!(none.window, None);
+            assert_eq!(all.window, Some([0, 0, 255, 255]));
+            let mut x = 9u32;
+            let px: Vec<u8> = (0..200 * 3)
+                .map(|i| {
+                    x = x.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                    if (i / 3) % 37 == 5 || (i / 3) % 64 == 63 {
+                        SKIN_RGB[i % 3].wrapping_add((x >> 30) as u8)
+                    } else {
+                        (x >> 24) as u8
+                    }
+                })
+                .collect();
+            for table in [&narrow, &none, &all] {
+                let (mut a, mut b) = (vec![0u64; 4], vec![0u64; 4]);
+                let bits: &[u8; BINS * BINS] = table.bits[..BINS * BINS].try_into().unwrap();
+                classify_row_scalar(&px, bits, &t, &mut a);
+                // SAFETY: AVX2 is present, checked above.
+                unsafe { classify_row_avx2(&px, table, &t, &mut b) };
+                assert_eq!(a, b);
+            }
+            let (mut a, bits) = (vec![0u64; 4], narrow.bits[..BINS * BINS].try_into().unwrap());
+            classify_row_scalar(&px, bits, &t, &mut a);
+            assert!(a.iter().any(|&w| w != 0), "the narrow window holds some pixels");
         }
     }
 
@@ -707,7 +770,7 @@ mod tests {
                     let bits: &[u8; BINS * BINS] = table.bits[..BINS * BINS].try_into().unwrap();
                     classify_row_scalar(&px, bits, &t, &mut a);
                     // SAFETY: AVX2 is present, checked above.
-                    unsafe { classify_row_avx2(&px, &table.bits, &t, &mut b) };
+                    unsafe { classify_row_avx2(&px, &table, &t, &mut b) };
                     prop_assert_eq!(a, b);
                 }
             }

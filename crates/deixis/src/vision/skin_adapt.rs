@@ -312,8 +312,10 @@ fn table_from_masks(
     // Integer counts (a quarter of the cache of f64 ones), exact as f64 later.
     let (mut skin_n, mut non_skin_n) = (vec![0u32; BINS * BINS], vec![0u32; BINS * BINS]);
     let w = s.width as usize;
-    // Set bits one by one (most words are all background or all neither).
-    let count = |counts: &mut [u32], chunk: &[u16], mut bits: u64| {
+    // Set bits one by one (most words are all background or all neither);
+    // bits past a row's last sample are ignored.
+    let count = |counts: &mut [u32], chunk: &[u16], bits: u64| {
+        let mut bits = if chunk.len() < 64 { bits & ((1u64 << chunk.len()) - 1) } else { bits };
         while bits != 0 {
             counts[chunk[bits.trailing_zeros() as usize] as usize] += 1;
             bits &= bits - 1;

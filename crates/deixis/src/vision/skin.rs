@@ -59,15 +59,7 @@ impl ChromaHistogram {
     /// The inclusive bin bounds `[cb1, cr1, cb2, cr2]` of the non-zero
     /// counts, `None` when every count is zero.
     pub fn support(&self) -> Option<[usize; 4]> {
-        let mut b: Option<[usize; 4]> = None;
-        for (i, _) in self.counts.iter().enumerate().filter(|(_, &c)| c != 0.0) {
-            let (cb, cr) = (i % BINS, i / BINS);
-            b = Some(match b {
-                None => [cb, cr, cb, cr],
-                Some([a, c, d, e]) => [a.min(cb), c.min(cr), d.max(cb), e.max(cr)],
-            });
-        }
-        b
+        bin_bounds(|i| self.counts[i] != 0.0)
     }
 
     /// Separable Gaussian blur with σ in bins; σ ≤ 0 returns a copy. Only
@@ -121,6 +113,15 @@ impl ChromaHistogram {
         }
         ChromaHistogram { counts: out }
     }
+}
+
+/// The inclusive bounds `[cb1, cr1, cb2, cr2]` of the bins `cr · 256 + cb`
+/// where `set(bin)`, `None` when there is none.
+pub(crate) fn bin_bounds(set: impl Fn(usize) -> bool) -> Option<[usize; 4]> {
+    (0..BINS * BINS).filter(|&i| set(i)).fold(None, |b, i| {
+        let (cb, cr) = (i % BINS, i / BINS);
+        Some(b.map_or([cb, cr, cb, cr], |[a, c, d, e]: [usize; 4]| [a.min(cb), c.min(cr), d.max(cb), e.max(cr)]))
+    })
 }
 
 /// The normalised Gaussian of σ `sigma_bins` sampled out to ⌈3σ⌉ bins each
@@ -371,11 +372,7 @@ impl SkinTable {
     /// three bytes of padding follow, as vector gathers read four bytes.
     pub fn from_fn(skin: impl Fn(usize) -> bool) -> SkinTable {
         let mut bits: Vec<u8> = (0..BINS * BINS).map(|i| if skin(i) { 0xFF } else { 0 }).collect();
-        let mut window: Option<[u8; 4]> = None;
-        for (i, _) in bits.iter().enumerate().filter(|(_, &b)| b != 0) {
-            let (cb, cr) = ((i % BINS) as u8, (i / BINS) as u8);
-            window = Some(window.map_or([cb, cr, cb, cr], |[a, b, c, d]| [a.min(cb), b.min(cr), c.max(cb), d.max(cr)]));
-        }
+        let window = bin_bounds(|i| bits[i] != 0).map(|b| b.map(|v| v as u8));
         bits.extend([0; TABLE_PADDING]);
         SkinTable { bits, window }
     }

@@ -8,7 +8,7 @@
 //! takes over the whole histogram (the terms it skips are zeros), so the
 //! table is bit for bit the one of the whole-histogram computation.
 
-use super::super::skin::{gaussian_kernel, SkinTable, BINS, NON_SKIN_PSEUDO_COUNT};
+use super::super::skin::{bin_bounds, gaussian_kernel, SkinTable, BINS, NON_SKIN_PSEUDO_COUNT};
 
 /// Bins `cb0..cb1` × `cr0..cr1`, stored row by row (Cr rows of Cb bins).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -31,15 +31,7 @@ impl Window {
 
 /// The inclusive bounds `[cb1, cr1, cb2, cr2]` of the non-zero counts.
 fn support(counts: &[u32]) -> Option<[usize; 4]> {
-    let rows: Vec<usize> = (0..BINS).filter(|&cr| counts[cr * BINS..(cr + 1) * BINS].iter().any(|&c| c != 0)).collect();
-    let (&cr1, &cr2) = (rows.first()?, rows.last()?);
-    let (mut cb1, mut cb2) = (BINS, 0);
-    for &cr in &rows {
-        let row = &counts[cr * BINS..(cr + 1) * BINS];
-        cb1 = cb1.min(row.iter().position(|&c| c != 0).unwrap_or(BINS));
-        cb2 = cb2.max(row.iter().rposition(|&c| c != 0).unwrap_or(0));
-    }
-    Some([cb1, cr1, cb2, cr2])
+    bin_bounds(|i| counts[i] != 0)
 }
 
 /// `counts` (a 256×256 histogram) blurred by `kernel` at every bin of

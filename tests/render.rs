@@ -159,3 +159,35 @@ fn each_layer_renders_as_its_golden_image() {
         common::check_golden(&format!("render/{}.png", layer.name()), &image::DynamicImage::ImageRgb8(img));
     }
 }
+
+/// The colours of a video written by the renderer's writer come back from
+/// ffmpeg's decoder as they went in (the YUV conversion done here and the
+/// BT.601 tags agree), at an odd size padded to an even one.
+#[test]
+fn video_colours_come_back_from_ffmpegs_decoder() {
+    let dir = common::temp_dir("render-colours");
+    let mp4 = dir.join("colours.mp4");
+    let colours = [[200u8, 40, 30], [30, 180, 60], [40, 60, 210], [128, 128, 128]];
+    let (w, h) = (65u32, 47u32);
+    let img = image::RgbImage::from_fn(w, h, |x, y| image::Rgb(colours[(x * 2 / w + 2 * (y * 2 / h)) as usize]));
+    let mut writer = deixis::render::VideoWriter::create(&mp4, (w, h), 10.0).unwrap();
+    for _ in 0..3 {
+        writer.write(&img).unwrap();
+    }
+    writer.finish().unwrap();
+    let out = Command::new("ffmpeg")
+        .args(["-hide_banner", "-loglevel", "error", "-i"])
+        .arg(&mp4)
+        .args(["-frames:v", "1", "-f", "rawvideo", "-pix_fmt", "rgb24", "-"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(out.stdout.len(), 66 * 48 * 3, "padded to 66×48");
+    for (i, want) in colours.iter().enumerate() {
+        let (x, y) = (16 + 32 * (i % 2), 12 + 24 * (i / 2));
+        let at = (y * 66 + x) * 3;
+        let got = &out.stdout[at..at + 3];
+        let off = got.iter().zip(want).map(|(a, b)| a.abs_diff(*b)).max().unwrap();
+        assert!(off <= 6, "quadrant {i}: {got:?} for {want:?}");
+    }
+}

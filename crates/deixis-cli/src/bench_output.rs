@@ -56,6 +56,7 @@ fn open(path: Option<&Path>) -> anyhow::Result<Arc<dyn Recording>> {
 /// drawing every layer and encoding (H.264 or MPEG-4 through ffmpeg).
 pub fn bench_render(a: &RenderBenchArgs) -> anyhow::Result<serde_json::Value> {
     anyhow::ensure!(a.frames >= 2, "--frames must be at least 2");
+    deixis::render::video::warm_up();
     let rec = open(a.recording.as_deref())?;
     let n = a.frames.min(rec.info().frames);
     let images = rec.frames(0..n).map(|(_, f)| f).collect::<Result<Vec<_>, _>>()?;

@@ -64,6 +64,10 @@ pub fn run(a: RenderArgs) -> anyhow::Result<()> {
         anyhow::ensure!(f.is_finite() && f > 0.0 && f <= 1000.0, "--fps {f} is out of range (0–1000]");
     }
     let output = Output::for_path(&a.output)?;
+    if matches!(output, Output::Video(_)) {
+        // ffmpeg's encoders are asked meanwhile (0.2 s), before the first frame needs them.
+        deixis::render::video::warm_up();
+    }
     let layers = match &a.layers {
         Some(spec) => LayerSettings::from_spec(spec)?,
         None => LayerSettings::default(),

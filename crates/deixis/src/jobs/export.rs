@@ -70,6 +70,9 @@ pub fn export(req: &ExportRequest, cancelled: &(dyn Fn() -> bool + Sync), progre
             return ExportEvent::Failed(RenderError::OnePng { path: p.display().to_string(), frames: req.frames.len() }.to_string());
         }
     }
+    if matches!(output, Output::Video(_)) {
+        crate::render::video::warm_up();
+    }
     let info = req.recording.info().clone();
     let track = info.backend != Backend::Images;
     let mut tracker = Tracker::new();

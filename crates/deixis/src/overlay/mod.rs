@@ -4,11 +4,13 @@
 //! placement and a rasteriser that draws it all onto the frame.
 
 pub mod build;
+pub mod composite;
 pub mod labels;
 pub mod layers;
 pub mod masks;
 pub mod primitives;
 pub mod raster;
+pub mod stroke;
 pub mod topology;
 
 pub use build::{ground_truth, overlay_for};

@@ -6,9 +6,10 @@ use ab_glyph::{Font, FontRef, PxScale, ScaleFont};
 use image::RgbImage;
 use tiny_skia::{FillRule, Paint, PathBuilder, Pixmap, PixmapPaint, Stroke, Transform};
 
-use super::labels::{place_labels, LabelBox, OutRect};
+use super::composite;
+use super::labels::{place_labels, LabelBox, OutRect, Placed};
 use super::layers::{Layer, LayerSettings};
-use super::masks::{for_each_set, MaskLayer};
+use super::masks::MaskLayer;
 use super::primitives::{ImagePos, Overlay, Primitive, Rgba};
 
 static FONT_TTF: &[u8] = include_bytes!("../../../../assets/fonts/DejaVuSans.ttf");
@@ -40,38 +41,9 @@ pub fn rasterise(scene: &Scene, scale: f32) -> RgbImage {
     let scale = if scale.is_finite() && scale > 0.0 { scale } else { 1.0 };
     let (w, h) = scene.frame.dimensions();
     let (ow, oh) = (((w as f32 * scale).round() as u32).max(1), ((h as f32 * scale).round() as u32).max(1));
-    // At scale 1 the frame and masks are blended pixel by pixel: tiny-skia's
-    // general pixmap pipeline (gather, filter) costs ten times as much.
-    let one_to_one = (ow, oh) == (w, h);
-    let frame_alpha = scene.layers.effective_opacity(Layer::Frame);
-    let opaque_frame = one_to_one && frame_alpha >= 1.0;
-    let out = if opaque_frame { frame_pixmap(scene.frame) } else { Pixmap::new(ow, oh) };
-    let Some(mut out) = out else { return RgbImage::new(ow, oh) };
-    if !opaque_frame {
-        out.fill(tiny_skia::Color::from_rgba8(24, 24, 24, 255));
-    }
-    let to_out = Transform::from_scale(ow as f32 / w as f32, oh as f32 / h as f32);
-    if frame_alpha > 0.0 && !opaque_frame {
-        if one_to_one {
-            blend_frame(&mut out, scene.frame, frame_alpha);
-        } else if let Some(p) = frame_pixmap(scene.frame) {
-            let paint = PixmapPaint { opacity: frame_alpha, quality: tiny_skia::FilterQuality::Bilinear, ..Default::default() };
-            out.draw_pixmap(0, 0, p.as_ref(), &paint, to_out, None);
-        }
-    }
-    for m in scene.masks {
-        let a = scene.layers.effective_opacity(m.layer);
-        if a <= 0.0 {
-            continue;
-        }
-        if one_to_one {
-            blend_masks(&mut out, m, a);
-        } else if let Some(p) = mask_pixmap(w, h, m) {
-            let paint = PixmapPaint { opacity: a, quality: tiny_skia::FilterQuality::Nearest, ..Default::default() };
-            out.draw_pixmap(0, 0, p.as_ref(), &paint, to_out, None);
-        }
-    }
+    let mut out = if (ow, oh) == (w, h) { base_one_to_one(scene) } else { base_scaled(scene, ow, oh) };
     let at = |p: ImagePos| [p.x * ow as f32 / w as f32, p.y * oh as f32 / h as f32];
+    let mut shapes = Vec::new();
     let mut labels = Vec::new();
     for (layer, p) in Overlay::merged(scene.overlays) {
         let a = scene.layers.effective_opacity(*layer);
@@ -82,72 +54,125 @@ pub fn rasterise(scene: &Scene, scale: f32) -> RgbImage {
             Primitive::Label { at_in_image, text, color } => {
                 labels.push((*layer, at(*at_in_image), text.as_str(), color.gamma_multiply(a)))
             }
-            _ => draw_shape(&mut out, p, a, scale, &at),
+            _ => shapes.push((p, a)),
         }
     }
-    if scene.layers.labels {
-        draw_labels(&mut out, &labels, scale);
-    }
-    to_rgb(&out)
+    let placed = if scene.layers.labels { place(&labels, scale, [ow, oh]) } else { Vec::new() };
+    draw_over(&mut out, &shapes, &placed, scale, &at);
+    out
 }
 
-fn rgba_of(frame: &RgbImage) -> Vec<u8> {
-    let mut data = vec![255u8; frame.as_raw().len() / 3 * 4];
-    for (d, s) in data.chunks_exact_mut(4).zip(frame.as_raw().chunks_exact(3)) {
-        d[..3].copy_from_slice(s);
-    }
-    data
-}
-
-fn frame_pixmap(frame: &RgbImage) -> Option<Pixmap> {
-    Pixmap::from_vec(rgba_of(frame), tiny_skia::IntSize::from_wh(frame.width(), frame.height())?)
-}
-
-/// `frame` over the opaque background at `alpha`, one output pixel per pixel.
-fn blend_frame(out: &mut Pixmap, frame: &RgbImage, alpha: f32) {
-    let k = (alpha.clamp(0.0, 1.0) * 255.0).round() as u32;
-    for (d, s) in out.data_mut().chunks_exact_mut(4).zip(frame.as_raw().chunks_exact(3)) {
-        for c in 0..3 {
-            d[c] = ((s[c] as u32 * k + d[c] as u32 * (255 - k) + 127) / 255) as u8;
+/// The frame and masks at scale 1, blended pixel by pixel into RGB:
+/// tiny-skia's general pixmap pipeline (gather, filter) costs ten times as
+/// much.
+fn base_one_to_one(scene: &Scene) -> RgbImage {
+    let mut out = composite::faded_frame(scene.frame, scene.layers.effective_opacity(Layer::Frame));
+    for m in scene.masks {
+        let a = scene.layers.effective_opacity(m.layer);
+        if a > 0.0 {
+            composite::blend_masks(&mut out, m, a);
         }
     }
+    out
 }
 
-/// The masks of one layer over `out` at opacity `a`; where a layer's masks
-/// overlap the later one shows, as in the viewer's one texture per layer.
-fn blend_masks(out: &mut Pixmap, m: &MaskLayer, a: f32) {
-    let w = out.width();
-    let data = out.data_mut();
-    let mut painted = (m.masks.len() > 1).then(|| vec![0u64; (data.len() / 4).div_ceil(64)]);
-    for (mask, color) in m.masks.iter().rev() {
-        let c = color.gamma_multiply(a);
-        let keep = 255 - c.a() as u32;
-        for_each_set(mask, |x, y| {
-            let i = (y * w + x) as usize;
-            if let Some(p) = painted.as_mut() {
-                if p[i / 64] & (1 << (i % 64)) != 0 {
-                    return;
-                }
-                p[i / 64] |= 1 << (i % 64);
-            }
-            let d = &mut data[i * 4..i * 4 + 4];
-            for (d, s) in d.iter_mut().zip(c.0) {
-                *d = (s as u32 + (*d as u32 * keep + 127) / 255).min(255) as u8;
-            }
-        });
+/// The frame and masks resampled to `ow`×`oh` by tiny-skia.
+fn base_scaled(scene: &Scene, ow: u32, oh: u32) -> RgbImage {
+    let Some(mut out) = Pixmap::new(ow, oh) else { return RgbImage::new(ow, oh) };
+    let [r, g, b] = composite::BACKGROUND;
+    out.fill(tiny_skia::Color::from_rgba8(r, g, b, 255));
+    let (w, h) = scene.frame.dimensions();
+    let to_out = Transform::from_scale(ow as f32 / w as f32, oh as f32 / h as f32);
+    let frame_alpha = scene.layers.effective_opacity(Layer::Frame);
+    if let Some(p) = (frame_alpha > 0.0).then(|| composite::frame_pixmap(scene.frame)).flatten() {
+        let paint = PixmapPaint { opacity: frame_alpha, quality: tiny_skia::FilterQuality::Bilinear, ..Default::default() };
+        out.draw_pixmap(0, 0, p.as_ref(), &paint, to_out, None);
     }
+    for m in scene.masks {
+        let a = scene.layers.effective_opacity(m.layer);
+        if let Some(p) = (a > 0.0).then(|| composite::mask_pixmap(w, h, m)).flatten() {
+            let paint = PixmapPaint { opacity: a, quality: tiny_skia::FilterQuality::Nearest, ..Default::default() };
+            out.draw_pixmap(0, 0, p.as_ref(), &paint, to_out, None);
+        }
+    }
+    composite::to_rgb(&out)
 }
 
-fn mask_pixmap(w: u32, h: u32, m: &MaskLayer) -> Option<Pixmap> {
-    let mut p = Pixmap::new(w, h)?;
-    let data = p.data_mut();
-    for (mask, color) in &m.masks {
-        for_each_set(mask, |x, y| {
-            let i = (y * w + x) as usize * 4;
-            data[i..i + 4].copy_from_slice(&color.0);
-        });
+/// Shapes and placed labels drawn by tiny-skia on a transparent pixmap the
+/// size of their bounds, then laid over `out`: the frame need not pass
+/// through tiny-skia's RGBA at all.
+fn draw_over(out: &mut RgbImage, shapes: &[(&Primitive, f32)], placed: &[PlacedLabel], scale: f32, at: &impl Fn(ImagePos) -> [f32; 2]) {
+    let mut bounds = Bounds::EMPTY;
+    for (p, _) in shapes {
+        bounds.add_shape(p, scale, at);
     }
-    Some(p)
+    for l in placed {
+        bounds.add_label(l);
+    }
+    let Some((origin, size)) = bounds.pixels(out.dimensions()) else { return };
+    let Some(mut layer) = Pixmap::new(size[0], size[1]) else { return };
+    let shift = [origin[0] as f32, origin[1] as f32];
+    let local = |p: ImagePos| {
+        let [x, y] = at(p);
+        [x - shift[0], y - shift[1]]
+    };
+    for (p, a) in shapes {
+        draw_shape(&mut layer, p, *a, scale, &local);
+    }
+    draw_labels(&mut layer, placed, scale, shift);
+    composite::over(out, &layer, origin);
+}
+
+/// The output-pixel bounds of what is drawn, with room for strokes' joins
+/// and anti-aliasing.
+struct Bounds {
+    min: [f32; 2],
+    max: [f32; 2],
+}
+
+impl Bounds {
+    const EMPTY: Bounds = Bounds { min: [f32::INFINITY; 2], max: [f32::NEG_INFINITY; 2] };
+
+    fn add(&mut self, p: [f32; 2], reach: f32) {
+        self.min = [self.min[0].min(p[0] - reach), self.min[1].min(p[1] - reach)];
+        self.max = [self.max[0].max(p[0] + reach), self.max[1].max(p[1] + reach)];
+    }
+
+    fn add_shape(&mut self, p: &Primitive, scale: f32, at: &impl Fn(ImagePos) -> [f32; 2]) {
+        // A miter join reaches up to 4 half-widths (tiny-skia's limit) from
+        // its corner; 2 px more for anti-aliasing.
+        let stroke = |width_pt: f32| 2.0 * width_pt * scale + 2.0;
+        match p {
+            Primitive::Polyline { points_in_image, width_pt, .. } => {
+                points_in_image.iter().for_each(|q| self.add(at(*q), stroke(*width_pt)));
+            }
+            Primitive::Rect { min_in_image, max_in_image, width_pt, .. } => {
+                self.add(at(*min_in_image), stroke(*width_pt));
+                self.add(at(*max_in_image), stroke(*width_pt));
+            }
+            Primitive::Dot { centre_in_image, radius_pt, .. } => self.add(at(*centre_in_image), radius_pt * scale + 2.0),
+            Primitive::Label { .. } => {}
+        }
+    }
+
+    fn add_label(&mut self, l: &PlacedLabel) {
+        self.add(l.placed.rect.min, 2.0);
+        self.add(l.placed.rect.max, 2.0);
+        if let Some((from, to)) = l.placed.leader {
+            self.add(from, l.pad + 2.0);
+            self.add(to, 2.0);
+        }
+    }
+
+    /// The top-left and size in whole pixels, clipped to `size`; none when
+    /// nothing is inside.
+    fn pixels(&self, size: (u32, u32)) -> Option<([u32; 2], [u32; 2])> {
+        let lim = [size.0 as f32, size.1 as f32];
+        let lo = [0, 1].map(|i| self.min[i].floor().clamp(0.0, lim[i]));
+        let hi = [0, 1].map(|i| self.max[i].ceil().clamp(0.0, lim[i]));
+        let ok = (0..2).all(|i| hi[i] > lo[i]);
+        ok.then(|| ([lo[0] as u32, lo[1] as u32], [(hi[0] - lo[0]) as u32, (hi[1] - lo[1]) as u32]))
+    }
 }
 
 /// A premultiplied colour as tiny-skia's paint (which takes straight alpha).
@@ -165,7 +190,7 @@ fn draw_shape(out: &mut Pixmap, p: &Primitive, a: f32, scale: f32, at: &impl Fn(
     let id = Transform::identity();
     match p {
         Primitive::Polyline { points_in_image, closed, width_pt, color } => {
-            let (Some(paint), Some(first)) = (paint_of(color.gamma_multiply(a)), points_in_image.first()) else { return };
+            let Some(first) = points_in_image.first() else { return };
             let mut pb = PathBuilder::new();
             let [x, y] = at(*first);
             pb.move_to(x, y);
@@ -177,7 +202,7 @@ fn draw_shape(out: &mut Pixmap, p: &Primitive, a: f32, scale: f32, at: &impl Fn(
                 pb.close();
             }
             if let Some(path) = pb.finish() {
-                out.stroke_path(&path, &paint, &Stroke { width: width_pt * scale, ..Default::default() }, id, None);
+                stroke(out, &path, width_pt * scale, color.gamma_multiply(a));
             }
         }
         Primitive::Rect { min_in_image, max_in_image, width_pt, color, fill } => {
@@ -186,10 +211,7 @@ fn draw_shape(out: &mut Pixmap, p: &Primitive, a: f32, scale: f32, at: &impl Fn(
             if let Some(paint) = paint_of(fill.gamma_multiply(a)) {
                 out.fill_rect(r, &paint, id, None);
             }
-            if let Some(paint) = paint_of(color.gamma_multiply(a)) {
-                let path = PathBuilder::from_rect(r);
-                out.stroke_path(&path, &paint, &Stroke { width: width_pt * scale, ..Default::default() }, id, None);
-            }
+            stroke_rect(out, r, width_pt * scale, color.gamma_multiply(a));
         }
         Primitive::Dot { centre_in_image, radius_pt, color } => {
             let [x, y] = at(*centre_in_image);
@@ -199,6 +221,27 @@ fn draw_shape(out: &mut Pixmap, p: &Primitive, a: f32, scale: f32, at: &impl Fn(
         }
         Primitive::Label { .. } => {}
     }
+}
+
+/// `path` stroked `width_px` wide in the premultiplied `color`: wide strokes
+/// by exact-area coverage ([`super::stroke`]), hairlines (up to 1 px) and
+/// outlines far outside the output by tiny-skia.
+fn stroke(out: &mut Pixmap, path: &tiny_skia::Path, width_px: f32, color: Rgba) {
+    let Some(paint) = paint_of(color) else { return };
+    let st = Stroke { width: width_px, ..Default::default() };
+    if width_px > 1.0 && super::stroke::stroke_by_coverage(out, path, &st, color) {
+        return;
+    }
+    out.stroke_path(path, &paint, &st, Transform::identity(), None);
+}
+
+/// The border of `r`, `width_px` wide and centred on it, by exact area
+/// ([`super::stroke::stroke_rect`]), as tiny-skia's mitred stroke of it.
+fn stroke_rect(out: &mut Pixmap, r: tiny_skia::Rect, width_px: f32, color: Rgba) {
+    if width_px <= 1.0 {
+        return stroke(out, &PathBuilder::from_rect(r), width_px, color);
+    }
+    super::stroke::stroke_rect(out, [r.left(), r.top(), r.right(), r.bottom()], width_px, color);
 }
 
 /// The width and height of `text` at `size_px`, and its glyphs' advance.
@@ -218,7 +261,17 @@ pub fn text_size(text: &str, size_px: f32) -> [f32; 2] {
     [width, f.height()]
 }
 
-fn draw_labels(out: &mut Pixmap, labels: &[(Layer, [f32; 2], &str, Rgba)], scale: f32) {
+/// A label with its place, text and colour, in output pixels.
+struct PlacedLabel<'a> {
+    placed: Placed,
+    text: &'a str,
+    color: Rgba,
+    /// How far the backing reaches around the text.
+    pad: f32,
+}
+
+/// The labels placed in an output of `size` so they do not overlap.
+fn place<'a>(labels: &[(Layer, [f32; 2], &'a str, Rgba)], scale: f32, size: [u32; 2]) -> Vec<PlacedLabel<'a>> {
     let size_px = LABEL_SIZE_PT * scale;
     let pad = BACKING_PT * scale;
     let boxes: Vec<LabelBox> = labels
@@ -228,11 +281,24 @@ fn draw_labels(out: &mut Pixmap, labels: &[(Layer, [f32; 2], &str, Rgba)], scale
             LabelBox { anchor: [anchor[0] - pad, anchor[1] - pad], size: [w + 2.0 * pad, h + 2.0 * pad], layer: *layer }
         })
         .collect();
-    let bounds = OutRect { min: [0.0, 0.0], max: [out.width() as f32, out.height() as f32] };
-    let id = Transform::identity();
-    for placed in place_labels(&boxes, &[], bounds) {
-        let (_, _, text, color) = labels[placed.index];
-        if let (Some((from, to)), Some(paint)) = (placed.leader, paint_of(color)) {
+    let bounds = OutRect { min: [0.0, 0.0], max: [size[0] as f32, size[1] as f32] };
+    place_labels(&boxes, &[], bounds)
+        .into_iter()
+        .map(|placed| {
+            let (_, _, text, color) = labels[placed.index];
+            PlacedLabel { placed, text, color, pad }
+        })
+        .collect()
+}
+
+/// The placed labels (leader, backing, text) on `out`, whose top-left is at
+/// `shift` in output pixels.
+fn draw_labels(out: &mut Pixmap, labels: &[PlacedLabel], scale: f32, shift: [f32; 2]) {
+    let size_px = LABEL_SIZE_PT * scale;
+    let id = Transform::from_translate(-shift[0], -shift[1]);
+    for l in labels {
+        let pad = l.pad;
+        if let (Some((from, to)), Some(paint)) = (l.placed.leader, paint_of(l.color)) {
             let mut pb = PathBuilder::new();
             pb.move_to(from[0] + pad, from[1] + pad);
             pb.line_to(to[0], to[1]);
@@ -240,13 +306,13 @@ fn draw_labels(out: &mut Pixmap, labels: &[(Layer, [f32; 2], &str, Rgba)], scale
                 out.stroke_path(&path, &paint, &Stroke { width: scale, ..Default::default() }, id, None);
             }
         }
-        let r = placed.rect;
+        let r = l.placed.rect;
         if let (Some(rect), Some(paint)) =
             (tiny_skia::Rect::from_ltrb(r.min[0], r.min[1], r.max[0], r.max[1]), paint_of(Rgba::black_alpha(170)))
         {
             out.fill_rect(rect, &paint, id, None);
         }
-        draw_text(out, text, [r.min[0] + pad, r.min[1] + pad], size_px, color);
+        draw_text(out, l.text, [r.min[0] + pad - shift[0], r.min[1] + pad - shift[1]], size_px, l.color);
     }
 }
 
@@ -277,7 +343,7 @@ fn draw_text(out: &mut Pixmap, text: &str, at: [f32; 2], size_px: f32, color: Rg
             let k = coverage.clamp(0.0, 1.0);
             let inv = 1.0 - color.a() as f32 / 255.0 * k;
             for ch in 0..4 {
-                data[i + ch] = (color.0[ch] as f32 * k + data[i + ch] as f32 * inv).round().min(255.0) as u8;
+                data[i + ch] = (color.0[ch] as f32 * k + data[i + ch] as f32 * inv + 0.5).min(255.0) as u8;
             }
         });
     }
@@ -286,27 +352,18 @@ fn draw_text(out: &mut Pixmap, text: &str, at: [f32; 2], size_px: f32, color: Rg
 /// `text` on a dark backing with its top-left at `at` (output pixels), for
 /// names over side-by-side renders.
 pub fn caption(img: &mut RgbImage, text: &str, at: [f32; 2]) {
-    let data = rgba_of(img);
-    let Some(size) = tiny_skia::IntSize::from_wh(img.width(), img.height()) else { return };
-    let Some(mut p) = Pixmap::from_vec(data, size) else { return };
     let size_px = 16.0;
     let [w, h] = text_size(text, size_px);
+    let (x0, y0) = ((at[0] - 4.0).floor().max(0.0), (at[1] - 3.0).floor().max(0.0));
+    let Some(mut layer) = Pixmap::new((w + 10.0).ceil() as u32, (h + 8.0).ceil() as u32) else { return };
+    let shift = Transform::from_translate(-x0, -y0);
     if let (Some(r), Some(paint)) =
         (tiny_skia::Rect::from_xywh(at[0] - 4.0, at[1] - 3.0, w + 8.0, h + 6.0), paint_of(Rgba::black_alpha(190)))
     {
-        p.fill_rect(r, &paint, Transform::identity(), None);
+        layer.fill_rect(r, &paint, shift, None);
     }
-    draw_text(&mut p, text, at, size_px, Rgba::WHITE);
-    *img = to_rgb(&p);
-}
-
-fn to_rgb(p: &Pixmap) -> RgbImage {
-    // The background is opaque, so premultiplied equals straight colour.
-    let mut rgb = vec![0u8; p.data().len() / 4 * 3];
-    for (d, s) in rgb.chunks_exact_mut(3).zip(p.data().chunks_exact(4)) {
-        d.copy_from_slice(&s[..3]);
-    }
-    RgbImage::from_raw(p.width(), p.height(), rgb).unwrap_or_else(|| RgbImage::new(p.width(), p.height()))
+    draw_text(&mut layer, text, [at[0] - x0, at[1] - y0], size_px, Rgba::WHITE);
+    composite::over(img, &layer, [x0 as u32, y0 as u32]);
 }
 
 #[cfg(test)]
@@ -389,30 +446,5 @@ mod tests {
         off.labels = false;
         let plain = rasterise(&Scene { frame: &big, masks: &[], overlays: &[&o], layers: &off }, 1.0);
         assert!(plain.pixels().all(|p| p.0 == [100, 100, 100]), "the labels toggle");
-    }
-
-    #[test]
-    fn direct_blending_at_scale_one_equals_tiny_skias_pixmap_path() {
-        let mut rng = crate::rng::Rng::new(7);
-        let img = RgbImage::from_fn(67, 41, |_, _| image::Rgb([rng.below(256) as u8, rng.below(256) as u8, rng.below(256) as u8]));
-        let (mut a, mut b) = (BitMask::new(67, 41), BitMask::new(67, 41));
-        for i in 0..900 {
-            a.set(i % 67, (i * 7) % 41, true);
-            b.set((i * 3) % 67, (i * 11) % 41, true);
-        }
-        let layer = MaskLayer { layer: Layer::ObjectMasks, masks: vec![(&a, Rgba::rgb(255, 0, 200)), (&b, Rgba::rgb(0, 200, 90))] };
-        let identity = Transform::identity();
-        for (frame_alpha, mask_alpha) in [(1.0, 0.5), (0.6, 1.0), (0.3, 0.25)] {
-            let mut fast = Pixmap::new(67, 41).unwrap();
-            fast.fill(tiny_skia::Color::from_rgba8(24, 24, 24, 255));
-            let mut slow = fast.clone();
-            blend_frame(&mut fast, &img, frame_alpha);
-            blend_masks(&mut fast, &layer, mask_alpha);
-            let paint = |opacity| PixmapPaint { opacity, quality: tiny_skia::FilterQuality::Nearest, ..Default::default() };
-            slow.draw_pixmap(0, 0, frame_pixmap(&img).unwrap().as_ref(), &paint(frame_alpha), identity, None);
-            slow.draw_pixmap(0, 0, mask_pixmap(67, 41, &layer).unwrap().as_ref(), &paint(mask_alpha), identity, None);
-            let worst = fast.data().iter().zip(slow.data()).map(|(x, y)| x.abs_diff(*y)).max().unwrap();
-            assert!(worst <= 2, "frame {frame_alpha}, masks {mask_alpha}: off by {worst}");
-        }
     }
 }

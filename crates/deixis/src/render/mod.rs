@@ -5,6 +5,7 @@
 pub mod ahead;
 pub mod frame;
 pub mod video;
+pub mod yuv;
 
 use std::path::{Path, PathBuf};
 

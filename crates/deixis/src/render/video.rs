@@ -1,11 +1,15 @@
-//! Video out through the system ffmpeg: raw RGB frames on its stdin, H.264
-//! where this ffmpeg has libx264, else MPEG-4. The file is written under a
+//! Video out through the system ffmpeg: frames converted here to YUV 4:2:0
+//! (BT.601, tagged so players decode it so) on its stdin, H.264 where this
+//! ffmpeg has libx264, else MPEG-4. The file is written under a
 //! temporary name and renamed when ffmpeg has finished, so a render that is
 //! interrupted or fails leaves nothing under the final name.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::mpsc::{channel, sync_channel, Receiver, SyncSender};
+use std::sync::OnceLock;
+use std::thread::JoinHandle;
 
 use image::RgbImage;
 
@@ -30,17 +34,35 @@ impl VideoCodec {
 
     fn args(self) -> &'static [&'static str] {
         match self {
-            VideoCodec::H264 => &["-c:v", "libx264", "-preset", "veryfast", "-crf", "18", "-pix_fmt", "yuv420p"],
+            // ultrafast: 10 ms of CPU a 700×950 frame here against 18 ms
+            // for veryfast, at about four times the bytes (≈1.7 Mbit/s).
+            VideoCodec::H264 => &["-c:v", "libx264", "-preset", "ultrafast", "-crf", "18", "-pix_fmt", "yuv420p"],
             VideoCodec::Mpeg4 => &["-c:v", "mpeg4", "-q:v", "3", "-pix_fmt", "yuv420p"],
             VideoCodec::Vp9 => &["-c:v", "libvpx-vp9", "-b:v", "0", "-crf", "32", "-deadline", "realtime", "-pix_fmt", "yuv420p"],
         }
     }
 }
 
-/// The encoders this ffmpeg has (`ffmpeg -encoders`).
+/// The encoders this ffmpeg has (`ffmpeg -encoders`), asked once a process:
+/// starting ffmpeg costs about 0.2 s here.
 fn encoders() -> Result<String, RenderError> {
-    let out = Command::new("ffmpeg").args(["-hide_banner", "-encoders"]).stderr(Stdio::null()).output().map_err(no_ffmpeg)?;
-    Ok(String::from_utf8_lossy(&out.stdout).into_owned())
+    static LIST: OnceLock<Result<String, String>> = OnceLock::new();
+    let list = LIST.get_or_init(|| {
+        let out = Command::new("ffmpeg").args(["-hide_banner", "-encoders"]).stderr(Stdio::null()).output();
+        out.map(|o| String::from_utf8_lossy(&o.stdout).into_owned()).map_err(|e| e.kind().to_string())
+    });
+    list.clone().map_err(|kind| match kind.as_str() {
+        k if k == std::io::ErrorKind::NotFound.to_string() => RenderError::NoFfmpeg,
+        _ => RenderError::Ffmpeg { path: "ffmpeg".into(), reason: kind },
+    })
+}
+
+/// Asks ffmpeg for its encoders on a background thread, so a render that
+/// calls this first does not wait for it when its first frame is drawn.
+pub fn warm_up() {
+    std::thread::spawn(|| {
+        let _ = encoders();
+    });
 }
 
 fn no_ffmpeg(e: std::io::Error) -> RenderError {
@@ -69,10 +91,48 @@ pub fn codec_for(path: &Path) -> Result<VideoCodec, RenderError> {
     })
 }
 
+/// Frames queued for ffmpeg at most (about 1 MB each at 700×950): the
+/// caller goes on drawing while ffmpeg starts (0.2 s) or stalls.
+const QUEUED_FRAMES: usize = 16;
+
+/// The thread that pipes queued frames into ffmpeg's stdin; its buffers
+/// come back for reuse.
+struct Feed {
+    frames: Option<SyncSender<Vec<u8>>>,
+    spare: Receiver<Vec<u8>>,
+    thread: Option<JoinHandle<std::io::Result<()>>>,
+}
+
+impl Feed {
+    fn start(mut stdin: ChildStdin) -> Feed {
+        let (tx, rx) = sync_channel::<Vec<u8>>(QUEUED_FRAMES);
+        let (spare_tx, spare) = channel();
+        let thread = std::thread::spawn(move || {
+            for buf in rx {
+                stdin.write_all(&buf)?;
+                let _ = spare_tx.send(buf);
+            }
+            Ok(())
+        });
+        Feed { frames: Some(tx), spare, thread: Some(thread) }
+    }
+
+    /// Ends the stream (ffmpeg sees its input close once the queue is
+    /// written) and gives the feed's error, if it had one.
+    fn close(&mut self) -> std::io::Result<()> {
+        drop(self.frames.take());
+        match self.thread.take().map(JoinHandle::join) {
+            Some(Ok(r)) => r,
+            Some(Err(_)) => Err(std::io::Error::other("the thread feeding ffmpeg panicked")),
+            None => Ok(()),
+        }
+    }
+}
+
 /// An ffmpeg child encoding frames of one size into a temporary file.
 pub struct VideoWriter {
     child: Option<Child>,
-    stdin: Option<ChildStdin>,
+    feed: Feed,
     tmp: PathBuf,
     path: PathBuf,
     size: (u32, u32),
@@ -85,23 +145,30 @@ impl VideoWriter {
         let codec = codec_for(path)?;
         let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         let tmp = path.with_file_name(format!(".{name}.partial-{}.{}", std::process::id(), extension(path)));
-        // H.264 and yuv420p need even sizes: pad by one pixel when odd.
-        let pad = "pad=ceil(iw/2)*2:ceil(ih/2)*2";
+        // H.264 and 4:2:0 need even sizes: an odd last column or row is
+        // repeated (`yuv::even_size`).
+        let (pw, ph) = super::yuv::even_size(size);
         let mut child = Command::new("ffmpeg")
-            .args(["-hide_banner", "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24"])
-            .args(["-s", &format!("{}x{}", size.0, size.1), "-r", &format!("{fps}"), "-i", "-", "-vf", pad])
+            .args(["-hide_banner", "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "yuv420p"])
+            .args(["-s", &format!("{pw}x{ph}"), "-r", &format!("{fps}"), "-i", "-"])
             .args(codec.args())
+            .args(["-colorspace", "smpte170m", "-color_primaries", "smpte170m", "-color_trc", "smpte170m", "-color_range", "tv"])
             .arg(&tmp)
             .stdin(Stdio::piped())
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
             .spawn()
             .map_err(no_ffmpeg)?;
-        let stdin = child.stdin.take();
-        Ok(VideoWriter { child: Some(child), stdin, tmp, path: path.to_path_buf(), size, codec })
+        let Some(stdin) = child.stdin.take() else {
+            let _ = child.kill();
+            return Err(RenderError::Ffmpeg { path: path.display().to_string(), reason: "no pipe to ffmpeg".into() });
+        };
+        Ok(VideoWriter { child: Some(child), feed: Feed::start(stdin), tmp, path: path.to_path_buf(), size, codec })
     }
 
     fn failed(&mut self, reason: String) -> RenderError {
+        // Input closed first, or ffmpeg would wait for more frames forever.
+        let _ = self.feed.close();
         let stderr =
             self.child.take().and_then(|c| c.wait_with_output().ok()).map(|o| String::from_utf8_lossy(&o.stderr).trim().to_string());
         let _ = std::fs::remove_file(&self.tmp);
@@ -117,13 +184,24 @@ impl VideoWriter {
             let (w, h) = self.size;
             return Err(self.failed(format!("frame of {}×{} in a {w}×{h} video", frame.width(), frame.height())));
         }
-        let r = self.stdin.as_mut().map_or(Ok(()), |s| s.write_all(frame.as_raw()));
-        r.map_err(|e| self.failed(format!("the encoder stopped: {e}")))
+        let mut buf = self.feed.spare.try_recv().unwrap_or_default();
+        super::yuv::rgb_to_yuv420(frame, &mut buf);
+        let sent = self.feed.frames.as_ref().is_some_and(|tx| tx.send(buf).is_ok());
+        if sent {
+            return Ok(());
+        }
+        let why = match self.feed.close() {
+            Err(e) => e.to_string(),
+            Ok(()) => "its input is closed".into(),
+        };
+        Err(self.failed(format!("the encoder stopped: {why}")))
     }
 
     /// Closes the stream, waits for ffmpeg and moves the file to its name.
     pub fn finish(mut self) -> Result<PathBuf, RenderError> {
-        drop(self.stdin.take());
+        if let Err(e) = self.feed.close() {
+            return Err(self.failed(format!("the encoder stopped: {e}")));
+        }
         let Some(child) = self.child.take() else { return Err(self.failed("the encoder is gone".into())) };
         let out =
             child.wait_with_output().map_err(|e| RenderError::Ffmpeg { path: self.path.display().to_string(), reason: e.to_string() })?;
@@ -140,9 +218,10 @@ impl VideoWriter {
 impl Drop for VideoWriter {
     /// An unfinished video is abandoned: ffmpeg is stopped, its file removed.
     fn drop(&mut self) {
-        drop(self.stdin.take());
         if let Some(mut c) = self.child.take() {
+            // Killed first, so the feed's pending write fails and it ends.
             let _ = c.kill();
+            let _ = self.feed.close();
             let _ = c.wait();
             let _ = std::fs::remove_file(&self.tmp);
         }

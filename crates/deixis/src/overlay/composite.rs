@@ -56,9 +56,7 @@ pub fn blend_masks(out: &mut RgbImage, m: &MaskLayer, a: f32) {
                     let x = wi * 64 + bits.trailing_zeros() as usize;
                     bits &= bits - 1;
                     let Some(d) = row.get_mut(x * 3..x * 3 + 3) else { break };
-                    for (d, s) in d.iter_mut().zip(c) {
-                        *d = (s + (*d as u32 * keep + 127) / 255).min(255) as u8;
-                    }
+                    over_opaque(d, *c, *keep);
                 }
             }
         }
@@ -84,10 +82,7 @@ pub fn over(out: &mut RgbImage, layer: &Pixmap, origin: [u32; 2]) {
                 continue;
             }
             for (d, s) in dg.chunks_exact_mut(3).zip(sg.chunks_exact(4)) {
-                let keep = 255 - s[3] as u32;
-                for c in 0..3 {
-                    d[c] = (s[c] as u32 + (d[c] as u32 * keep + 127) / 255).min(255) as u8;
-                }
+                over_opaque(d, [s[0] as u32, s[1] as u32, s[2] as u32], 255 - s[3] as u32);
             }
         }
     }
@@ -97,6 +92,26 @@ pub fn over(out: &mut RgbImage, layer: &Pixmap, origin: [u32; 2]) {
 #[inline(always)]
 fn is_clear(bytes: &[u8]) -> bool {
     bytes.iter().fold(0u8, |acc, &b| acc | b) == 0
+}
+
+/// The premultiplied `src` at coverage `k` (0..=1) over the premultiplied
+/// pixel `dst` (RGBA), as the strokes' and the glyphs' coverage gives it.
+#[inline(always)]
+pub fn over_at_coverage(dst: &mut [u8], src: [u8; 4], k: f32) {
+    let inv = 1.0 - src[3] as f32 / 255.0 * k;
+    for (d, s) in dst.iter_mut().zip(src) {
+        // +0.5 then truncation: `round` is a libm call on baseline x86-64.
+        *d = (s as f32 * k + *d as f32 * inv + 0.5).min(255.0) as u8;
+    }
+}
+
+/// The premultiplied colour `src` over the opaque RGB pixel `dst`, which
+/// keeps `keep`/255 of itself (255 less the source's alpha).
+#[inline(always)]
+fn over_opaque(dst: &mut [u8], src: [u32; 3], keep: u32) {
+    for (d, s) in dst.iter_mut().zip(src) {
+        *d = (s + (*d as u32 * keep + 127) / 255).min(255) as u8;
+    }
 }
 
 /// `frame` as an opaque premultiplied pixmap.

@@ -211,7 +211,7 @@ fn draw_shape(out: &mut Pixmap, p: &Primitive, a: f32, scale: f32, at: &impl Fn(
             if let Some(paint) = paint_of(fill.gamma_multiply(a)) {
                 out.fill_rect(r, &paint, id, None);
             }
-            stroke_rect(out, r, width_pt * scale, color.gamma_multiply(a));
+            stroke_box(out, r, width_pt * scale, color.gamma_multiply(a));
         }
         Primitive::Dot { centre_in_image, radius_pt, color } => {
             let [x, y] = at(*centre_in_image);
@@ -237,7 +237,7 @@ fn stroke(out: &mut Pixmap, path: &tiny_skia::Path, width_px: f32, color: Rgba) 
 
 /// The border of `r`, `width_px` wide and centred on it, by exact area
 /// ([`super::stroke::stroke_rect`]), as tiny-skia's mitred stroke of it.
-fn stroke_rect(out: &mut Pixmap, r: tiny_skia::Rect, width_px: f32, color: Rgba) {
+fn stroke_box(out: &mut Pixmap, r: tiny_skia::Rect, width_px: f32, color: Rgba) {
     if width_px <= 1.0 {
         return stroke(out, &PathBuilder::from_rect(r), width_px, color);
     }
@@ -340,11 +340,7 @@ fn draw_text(out: &mut Pixmap, text: &str, at: [f32; 2], size_px: f32, color: Rg
                 return;
             }
             let i = (py * w + px) as usize * 4;
-            let k = coverage.clamp(0.0, 1.0);
-            let inv = 1.0 - color.a() as f32 / 255.0 * k;
-            for ch in 0..4 {
-                data[i + ch] = (color.0[ch] as f32 * k + data[i + ch] as f32 * inv + 0.5).min(255.0) as u8;
-            }
+            composite::over_at_coverage(&mut data[i..i + 4], color.0, coverage.clamp(0.0, 1.0));
         });
     }
 }

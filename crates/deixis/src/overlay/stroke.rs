@@ -11,6 +11,7 @@
 use ab_glyph_rasterizer::{point, Rasterizer};
 use tiny_skia::{Path, PathSegment, Pixmap, Stroke};
 
+use super::composite::over_at_coverage;
 use super::primitives::Rgba;
 
 /// Outlines whose bounds exceed the pixmap by more than this on a side are
@@ -77,7 +78,6 @@ pub fn stroke_rect(out: &mut Pixmap, [l, t, r, b]: [f32; 4], width_px: f32, colo
     let span = |lo: f32, hi: f32, lim: i64| (clamp(lo.floor(), lim), clamp(hi.ceil(), lim));
     let overlap = |p: i64, lo: f32, hi: f32| (((p + 1) as f32).min(hi) - (p as f32).max(lo)).max(0.0);
     let ((x0, x1), (y0, y1)) = (span(outer[0], outer[2], w), span(outer[1], outer[3], ht));
-    let alpha = color.a() as f32 / 255.0;
     let data = out.data_mut();
     for y in y0..y1 {
         let (oy, iy) = (overlap(y, outer[1], outer[3]), overlap(y, inner[1], inner[3]));
@@ -90,10 +90,7 @@ pub fn stroke_rect(out: &mut Pixmap, [l, t, r, b]: [f32; 4], width_px: f32, colo
                 continue;
             }
             let at = (y * w + x) as usize * 4;
-            let inv = 1.0 - alpha * k;
-            for (d, s) in data[at..at + 4].iter_mut().zip(color.0) {
-                *d = (s as f32 * k + *d as f32 * inv + 0.5).min(255.0) as u8;
-            }
+            over_at_coverage(&mut data[at..at + 4], color.0, k);
         }
     }
 }
@@ -102,7 +99,6 @@ pub fn stroke_rect(out: &mut Pixmap, [l, t, r, b]: [f32; 4], width_px: f32, colo
 fn blend_coverage(out: &mut Pixmap, r: &Rasterizer, origin: [i64; 2], bw: usize, color: Rgba) {
     let (w, h) = (out.width() as i64, out.height() as i64);
     let data = out.data_mut();
-    let alpha = color.a() as f32 / 255.0;
     // Positions counted along (a division per pixel cost more than the fill).
     let (mut x, mut y) = (origin[0], origin[1]);
     let x_end = origin[0] + bw as i64;
@@ -117,11 +113,7 @@ fn blend_coverage(out: &mut Pixmap, r: &Rasterizer, origin: [i64; 2], bw: usize,
             return;
         }
         let at = (py * w + px) as usize * 4;
-        let inv = 1.0 - alpha * k;
-        for (d, s) in data[at..at + 4].iter_mut().zip(color.0) {
-            // +0.5 then truncation: `round` is a libm call on baseline x86-64.
-            *d = (s as f32 * k + *d as f32 * inv + 0.5).min(255.0) as u8;
-        }
+        over_at_coverage(&mut data[at..at + 4], color.0, k);
     });
 }
 

@@ -47,8 +47,7 @@ fn the_tables_appear_and_a_cell_lists_frames_to_jump_to() {
     let doc = h.state().doc.as_ref().unwrap();
     assert_eq!(doc.requested, target.frame);
     assert!(doc.path.as_ref().unwrap().to_string_lossy().contains(&h.state().evaluation.result.as_ref().unwrap().1[target.recording].name));
-    let out = std::env::temp_dir().join(format!("deixis-ui-eval-out-{}", std::process::id()));
-    std::fs::create_dir_all(&out).unwrap();
+    let out = common::temp_dir("ui-eval-out");
     for (p, f) in
         [(PathPurpose::ExportEvalMarkdown, "r.md"), (PathPurpose::ExportEvalCsv, "r.csv"), (PathPurpose::ExportEvalJson, "r.json")]
     {

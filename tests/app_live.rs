@@ -80,7 +80,8 @@ fn a_live_source_shows_its_newest_frame_and_pause_freezes_it_for_tuning() {
     // Annotating is for recordings; exporting the frame shown works.
     h.state_mut().apply(ViewCommand::ToggleAnnotate);
     assert!(!h.state().view.annotate.on && messages(h.state()).contains("record it"), "{}", messages(h.state()));
-    let png = common::temp_dir("app-live-export").join("live.png");
+    let dir = common::temp_dir("app-live-export");
+    let png = dir.join("live.png");
     h.state_mut().apply(JobCommand::UsePath(PathPurpose::ExportFrame, png.clone()));
     run_until(&mut h, "the frame exported", |a| a.export.is_none());
     assert_eq!(image::open(&png).map(|i| i.height()).ok(), Some(240), "{}", messages(h.state()));

@@ -65,7 +65,7 @@ fn the_last_session_comes_back() {
 #[test]
 fn named_parameter_sets_save_and_load() {
     let dir = common::temp_dir("param-sets");
-    let mut app = DeixisApp::on_sample(Settings { parameter_sets_dir: Some(dir.clone()), ..Settings::default() }, 0);
+    let mut app = DeixisApp::on_sample(Settings { parameter_sets_dir: Some(dir.to_path_buf()), ..Settings::default() }, 0);
     app.settings.params.intention.max_angle_deg = 33.0;
     app.apply(SettingsCommand::SaveParameterSet("sharp tips".into()));
     assert!(dir.join("sharp tips.json").exists(), "{}", errors(&app));

@@ -50,9 +50,7 @@ fn a_training_run_shows_its_plots_and_then_its_topology() {
     h.run_steps(2);
     common::app::snap_frame_view(&mut h, "topology_over_frame");
     // Export both layouts.
-    let out = std::env::temp_dir().join(format!("deixis-ui-export-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
-    std::fs::create_dir_all(&out).unwrap();
+    let out = common::temp_dir("ui-gwr-export");
     h.state_mut().apply(JobCommand::UsePath(PathPurpose::ExportGwrJson, out.join("model.json")));
     h.state_mut().apply(JobCommand::UsePath(PathPurpose::ExportGwrNpy, out.join("npy")));
     let back = deixis::gwr::model_file::GwrModel::load(&out.join("model.json")).unwrap();

@@ -67,7 +67,8 @@ fn whole_window_on_the_synthetic_frame_with_every_layer() {
 
 #[test]
 fn each_layer_alone() {
-    let gwr = sample_gwr(&common::temp_dir("layers"));
+    let dir = common::temp_dir("layers");
+    let gwr = sample_gwr(&dir);
     for layer in Layer::ALL {
         let mut app = sample_with(LayerSettings::only(layer));
         app.load_gwr(&gwr);
@@ -88,7 +89,8 @@ fn each_layer_alone() {
 fn overlay_primitives_of_each_layer_match_their_golden_files() {
     use deixis::overlay::topology::{topology_overlay, NodeColour, Topology};
     use deixis::overlay::{ground_truth, Primitive};
-    let gwr = sample_gwr(&common::temp_dir("overlay-goldens"));
+    let dir = common::temp_dir("overlay-goldens");
+    let gwr = sample_gwr(&dir);
     let mut app = sample_with(LayerSettings::all_on());
     app.load_gwr(&gwr);
     assert!(app.settle(Duration::from_secs(120)));

@@ -207,16 +207,33 @@ pub(crate) fn bench_gwr(_: &GwrBenchArgs) -> anyhow::Result<serde_json::Value> {
     }))
 }
 
-/// A fresh temporary folder for generated benchmark inputs.
-pub fn bench_dir(kind: &str) -> std::io::Result<PathBuf> {
+/// A fresh temporary folder for generated benchmark inputs, removed with
+/// its contents when the guard drops (each run used to leave one behind).
+pub fn bench_dir(kind: &str) -> std::io::Result<BenchDir> {
     let dir = std::env::temp_dir().join(format!("deixis-bench-{kind}-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
-    Ok(dir)
+    Ok(BenchDir(dir))
+}
+
+/// See [`bench_dir`].
+pub struct BenchDir(PathBuf);
+
+impl BenchDir {
+    pub fn path(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl Drop for BenchDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
 }
 
 pub(crate) fn bench_video(a: &VideoBenchArgs) -> anyhow::Result<serde_json::Value> {
     use deixis::recording::video::{Decoder, TestCodec, TestVideo};
     anyhow::ensure!(a.seeks >= 1 && a.frames >= 2 && a.gop >= 1, "--seeks, --frames (≥ 2) and --gop must be positive");
+    let scratch = bench_dir("video")?;
     let (path, generated) = match a.video.clone() {
         Some(p) => (p, None),
         None => {
@@ -225,7 +242,7 @@ pub(crate) fn bench_video(a: &VideoBenchArgs) -> anyhow::Result<serde_json::Valu
                 BenchCodec::H264 => TestCodec::H264,
             };
             let spec = TestVideo { frames: a.frames, fps: 30, gop: a.gop, codec, noise: 8 };
-            let p = bench_dir("video")?.join(if codec == TestCodec::H264 { "bench.mp4" } else { "bench.avi" });
+            let p = scratch.path().join(if codec == TestCodec::H264 { "bench.mp4" } else { "bench.avi" });
             spec.write(&p)?;
             (p, Some(json!({ "codec": codec, "gop": a.gop, "frames": a.frames, "noise": 8 })))
         }
@@ -276,10 +293,11 @@ fn time_decoder(path: &std::path::Path, decoder: deixis::recording::video::Decod
 pub(crate) fn bench_eval(a: &EvalBenchArgs) -> anyhow::Result<serde_json::Value> {
     use deixis::eval::{extract, gwr_cv::GridConfig, Method};
     use std::sync::atomic::AtomicUsize;
+    let scratch = bench_dir("eval")?;
     let dir = match a.dataset.clone() {
         Some(d) => d,
         None => {
-            let d = bench_dir("eval")?;
+            let d = scratch.path().to_path_buf();
             for r in deixis::synth::reenact::paper_dataset(1).into_iter().chain(deixis::synth::reenact::edge_cases(1)) {
                 let p = d.join(format!("{}.scenario.json", r.scenario.name));
                 deixis::fsutil::write_atomic(&p, r.scenario.to_json_pretty().as_bytes())?;
@@ -396,4 +414,16 @@ fn bench_landmarks(analyzer: &Analyzer, img: &image::RgbImage, repeats: usize) -
         "palm_model": models.sources().0,
         "hand_model": models.sources().1,
     }))
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_bench_folder_is_removed_with_what_it_holds() {
+        let dir = super::bench_dir("unit-guard").unwrap();
+        std::fs::write(dir.path().join("input.avi"), b"x").unwrap();
+        let path = dir.path().to_path_buf();
+        drop(dir);
+        assert!(!path.exists());
+    }
 }

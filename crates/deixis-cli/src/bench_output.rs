@@ -62,7 +62,8 @@ pub fn bench_render(a: &RenderBenchArgs) -> anyhow::Result<serde_json::Value> {
     let images = rec.frames(0..n).map(|(_, f)| f).collect::<Result<Vec<_>, _>>()?;
     let analyzer = Analyzer::new(Params::default(), deixis::vision::skin::builtin_model());
     let renderer = FrameRenderer { layers: LayerSettings::all_on(), scale: 1.0, annotation: None, gwr: None };
-    let out = super::bench::bench_dir("render")?.join("render.mp4");
+    let scratch = super::bench::bench_dir("render")?;
+    let out = scratch.path().join("render.mp4");
     let mut writer: Option<VideoWriter> = None;
     let mut tracker = Tracker::new();
     let (mut analysis_ms, mut draw_ms, mut encode_ms) = (Vec::new(), Vec::new(), Vec::new());
@@ -127,10 +128,11 @@ fn sample_video(dir: &Path) -> anyhow::Result<PathBuf> {
 /// dropped, and the latency from a frame's arrival to its analysis.
 pub fn bench_live(a: &LiveBenchArgs) -> anyhow::Result<serde_json::Value> {
     anyhow::ensure!(a.frames >= 2, "--frames must be at least 2");
+    let scratch = super::bench::bench_dir("live")?;
     let spec = match &a.live {
         Some(s) => LiveSpec::parse(s)?,
         None => {
-            let video = sample_video(&super::bench::bench_dir("live")?)?;
+            let video = sample_video(scratch.path())?;
             LiveSpec::parse(&format!("-re -stream_loop -1 -i '{}'", video.display()))?
         }
     };

@@ -28,8 +28,7 @@ mod tests {
 
     #[test]
     fn replaces_and_keeps_old_file_on_failure() {
-        let dir = std::env::temp_dir().join(format!("deixis-fsutil-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let dir = crate::test_dir::TempDir::new("fsutil");
         let f = dir.join("a.json");
         write_atomic(&f, b"one").unwrap();
         write_atomic(&f, b"two").unwrap();

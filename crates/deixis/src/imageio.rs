@@ -163,8 +163,7 @@ mod tests {
 
     #[test]
     fn truncated_and_missing_files_are_errors() {
-        let dir = std::env::temp_dir().join(format!("deixis-imageio-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let dir = crate::test_dir::TempDir::new("imageio-truncated");
         let good = dir.join("a.png");
         RgbImage::from_pixel(64, 64, image::Rgb([10, 200, 30])).save(&good).unwrap();
         let bytes = std::fs::read(&good).unwrap();
@@ -211,13 +210,12 @@ mod tests {
 
     #[test]
     fn errors_name_the_file() {
-        let dir = std::env::temp_dir().join(format!("deixis-imageio-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        // Its own folder: tests run in parallel, and each removes its own.
+        let dir = crate::test_dir::TempDir::new("imageio-names");
         let p = dir.join("frame3.jpg");
         let jpeg = encoded(image::ImageFormat::Jpeg);
         std::fs::write(&p, &jpeg[..jpeg.len() / 3]).unwrap();
         let e = load_rgb(&p).unwrap_err().to_string();
         assert!(e.contains("frame3.jpg") && e.contains("ends early"), "{e}");
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -25,6 +25,8 @@ pub mod render;
 pub mod rng;
 pub mod stats;
 pub mod synth;
+#[cfg(test)]
+mod test_dir;
 pub mod values;
 pub mod versioned;
 pub mod vision;

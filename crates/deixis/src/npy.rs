@@ -86,8 +86,7 @@ mod tests {
 
     #[test]
     fn round_trip_and_shape_check() {
-        let dir = std::env::temp_dir().join(format!("deixis-npy-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let dir = crate::test_dir::TempDir::new("npy");
         let f = dir.join("a.npy");
         write_f64(&f, &[2, 3], &[1.0, 2.0, 3.0, 4.0, 5.0, 6.5]).unwrap();
         let a = read_f64(&f, &[Some(2), None]).unwrap();

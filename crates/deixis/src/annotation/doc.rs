@@ -276,8 +276,7 @@ mod tests {
 
     #[test]
     fn save_is_atomic_and_refuses_invalid_documents() {
-        let dir = std::env::temp_dir().join(format!("deixis-ann-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let dir = crate::test_dir::TempDir::new("ann");
         let path = dir.join("a.deixis.json");
         doc().save(&path).unwrap();
         assert_eq!(AnnotationDoc::load(&path).unwrap(), doc());

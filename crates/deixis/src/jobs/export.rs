@@ -126,11 +126,8 @@ mod tests {
         }
     }
 
-    fn temp(name: &str) -> PathBuf {
-        let d = std::env::temp_dir().join(format!("deixis-export-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).unwrap();
-        d
+    fn temp(name: &str) -> crate::test_dir::TempDir {
+        crate::test_dir::TempDir::new(&format!("export-{name}"))
     }
 
     #[test]
@@ -139,7 +136,7 @@ mod tests {
         let job = spawn_export(request(dir.join("one.png"), 40..41), Arc::new(|| {}));
         assert!(matches!(job.wait(Duration::from_secs(60)), Some(ExportEvent::Done { frames: 1, .. })));
         assert_eq!(image::open(dir.join("one.png")).unwrap().width(), 350, "at scale 0.5");
-        let job = spawn_export(request(dir.clone(), 40..44), Arc::new(|| {}));
+        let job = spawn_export(request(dir.to_path_buf(), 40..44), Arc::new(|| {}));
         assert!(matches!(job.wait(Duration::from_secs(60)), Some(ExportEvent::Done { frames: 4, .. })));
         assert_eq!(job.progress(), (4, 4));
         assert!(folder_frame_path(&dir, 43).exists());

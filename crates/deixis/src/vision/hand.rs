@@ -177,9 +177,22 @@ pub fn window_mask(skin_raw: &BitMask, window: [u32; 4], params: &HandParams) ->
         return out;
     }
     let (w, h) = ((x2 - x1) as usize, (y2 - y1) as usize);
-    let mut plane: Vec<f32> = Vec::with_capacity(w * h);
-    for y in y1..y2 {
-        plane.extend((x1..x2).map(|x| if skin_raw.get(x, y) { 255.0 } else { 0.0 }));
+    // A window reaching past the mask reads zeros there (and writes nothing).
+    let (mw, mh) = (skin_raw.width(), skin_raw.height());
+    let (xa, xb) = (x1.min(mw) as usize, x2.min(mw) as usize);
+    let mut plane = vec![0f32; w * h];
+    for (y, row) in (y1..y2.min(mh)).zip(plane.chunks_exact_mut(w)) {
+        let words = skin_raw.row(y);
+        // Word by word, so the inner loop is a plain shift per pixel.
+        let mut x = xa;
+        while x < xb {
+            let end = ((x / 64 + 1) * 64).min(xb);
+            let word = words[x / 64];
+            for (j, v) in (x % 64..).zip(&mut row[x - x1 as usize..end - x1 as usize]) {
+                *v = (word >> j & 1) as f32 * 255.0;
+            }
+            x = end;
+        }
     }
     if params.track_blur_px > 1 {
         blur_separable(&mut plane, w, h, &gaussian_kernel(params.track_blur_px));
@@ -188,11 +201,14 @@ pub fn window_mask(skin_raw: &BitMask, window: [u32; 4], params: &HandParams) ->
     // threshold. The blur of 0s and 255s is ≥ 0, where round(v) > t for a
     // whole t ⇔ v ≥ t + 0.5 (without a call to `round` per pixel).
     let at_least = params.track_threshold as f32 + 0.5;
-    for (y, row) in (y1..y2).zip(plane.chunks_exact(w)) {
-        for (x, &v) in (x1..x2).zip(row) {
-            if v >= at_least {
-                out.set(x, y, true);
-            }
+    for (y, row) in (y1..y2.min(mh)).zip(plane.chunks_exact(w)) {
+        let words = out.row_mut(y);
+        let mut x = xa;
+        while x < xb {
+            let end = ((x / 64 + 1) * 64).min(xb);
+            let bits = (x % 64..).zip(&row[x - x1 as usize..end - x1 as usize]).fold(0u64, |b, (j, &v)| b | ((v >= at_least) as u64) << j);
+            words[x / 64] |= bits;
+            x = end;
         }
     }
     out
@@ -204,6 +220,35 @@ pub fn window_mask(skin_raw: &BitMask, window: [u32; 4], params: &HandParams) ->
 /// rows first, then columns; the loops run across pixels so they vectorise,
 /// and the column pass reads whole rows.
 pub fn blur_separable(plane: &mut [f32], w: usize, h: usize, kernel: &[f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the CPU supports AVX-512 F, checked just above.
+        return unsafe { blur_avx512(plane, w, h, kernel) };
+    }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { blur_avx2(plane, w, h, kernel) };
+    }
+    blur_body(plane, w, h, kernel)
+}
+
+/// [`blur_body`] on 16 lanes. Separate multiplies and adds, as on every
+/// path: Rust never fuses them, so the sums are the same bit for bit.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn blur_avx512(plane: &mut [f32], w: usize, h: usize, kernel: &[f32]) {
+    blur_body(plane, w, h, kernel)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn blur_avx2(plane: &mut [f32], w: usize, h: usize, kernel: &[f32]) {
+    blur_body(plane, w, h, kernel)
+}
+
+#[inline(always)]
+fn blur_body(plane: &mut [f32], w: usize, h: usize, kernel: &[f32]) {
     if w == 0 || h == 0 {
         return;
     }
@@ -211,9 +256,10 @@ pub fn blur_separable(plane: &mut [f32], w: usize, h: usize, kernel: &[f32]) {
     let mut line = vec![0f32; w + 2 * r];
     let mut acc = vec![0f32; w];
     for row in plane.chunks_exact_mut(w).take(h) {
-        for (i, v) in line.iter_mut().enumerate() {
-            *v = row[i.saturating_sub(r).min(w - 1)];
-        }
+        // The row with its edge pixels replicated r times on each side.
+        line[..r].fill(row[0]);
+        line[r..r + w].copy_from_slice(row);
+        line[r + w..].fill(row[w - 1]);
         acc.fill(-0.0);
         for (k, &kv) in kernel.iter().enumerate() {
             acc.iter_mut().zip(&line[k..k + w]).for_each(|(a, &v)| *a += kv * v);
@@ -268,8 +314,42 @@ mod tests {
     }
 
     mod blur_props {
-        use super::super::{blur_separable, gaussian_kernel};
+        use super::super::{blur_separable, gaussian_kernel, window_mask, HandParams};
+        use crate::vision::mask::BitMask;
         use proptest::prelude::*;
+
+        /// The window mask as first written: pixel by pixel through
+        /// `get` and `set`, which read zeros and write nothing off the mask.
+        fn window_reference(m: &BitMask, [x1, y1, x2, y2]: [u32; 4], p: &HandParams) -> BitMask {
+            let mut out = BitMask::new(m.width(), m.height());
+            if x1 >= x2 || y1 >= y2 {
+                return out;
+            }
+            let (w, h) = ((x2 - x1) as usize, (y2 - y1) as usize);
+            let mut plane: Vec<f32> =
+                (y1..y2).flat_map(|y| (x1..x2).map(move |x| (y, x))).map(|(y, x)| if m.get(x, y) { 255.0 } else { 0.0 }).collect();
+            blur_separable(&mut plane, w, h, &gaussian_kernel(p.track_blur_px));
+            for (i, v) in plane.iter().enumerate() {
+                out.set(x1 + (i % w) as u32, y1 + (i / w) as u32, v.round() > p.track_threshold as f32);
+            }
+            out
+        }
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(60))]
+            #[test]
+            fn the_window_mask_equals_the_pixel_by_pixel_one(
+                (w, h, bits) in (1u32..150, 1u32..40).prop_flat_map(|(w, h)| (Just(w), Just(h), proptest::collection::vec(any::<bool>(), (w * h) as usize))),
+                window in (0u32..170, 0u32..50, 0u32..170, 0u32..50),
+                threshold in 0u8..255,
+            ) {
+                let mut m = BitMask::new(w, h);
+                bits.iter().enumerate().for_each(|(i, &b)| m.set(i as u32 % w, i as u32 / w, b));
+                let p = HandParams { track_threshold: threshold as _, ..HandParams::default() };
+                let window = [window.0, window.1, window.0 + window.2, window.1 + window.3];
+                prop_assert_eq!(window_mask(&m, window, &p), window_reference(&m, window, &p));
+            }
+        }
 
         proptest! {
             #![proptest_config(ProptestConfig::with_cases(120))]

@@ -10,7 +10,7 @@
 use image::{RgbImage, RgbaImage};
 
 use super::assets::{HandMeta, PhotoAssets};
-use super::sprite::{blit_over, blurred_alpha, shade_under, transformed, Sprite};
+use super::sprite::{alpha_spans, blit_over, blurred_alpha, shade_under, transformed, Sprite};
 use crate::geometry::Point;
 use crate::synth::gesture::{GestureKind, Scenario};
 use crate::synth::light::{apply_luts, luts, LightCondition};
@@ -28,7 +28,10 @@ struct GestureSprites {
     hold_tip: Point,
     /// Fist, finger half out, finger out (open hands: the same sprite thrice).
     stages: [Sprite; 3],
+    /// The stages' and the shadow's [`alpha_spans`].
+    stage_spans: [Vec<[usize; 2]>; 3],
     shadow: Sprite,
+    shadow_spans: Vec<[usize; 2]>,
     /// The second hand: the same at its own hold tip.
     other: Option<Box<GestureSprites>>,
 }
@@ -81,7 +84,7 @@ pub fn prepare(s: &Scenario, assets: &'static PhotoAssets) -> Prepared {
             let src = &assets.cubes[i];
             let pivot = m.bbox.center().minus(Point::new(src.origin_px[0] as f64, src.origin_px[1] as f64));
             let placed = transformed(&src.image, pivot, cube.bbox.center(), 0.0, scale);
-            blit_over(&mut background, &placed, [0, 0], 1.0, 256);
+            blit_over(&mut background, &placed, &alpha_spans(&placed), [0, 0], 1.0, 256);
         }
     }
     apply_luts(&mut background, &luts);
@@ -146,7 +149,8 @@ fn gesture_sprites(
         light_rgba(&mut st.image, luts);
     }
     let shadow = blurred_alpha(&stages[2], 7);
-    GestureSprites { hold_tip: tip, stages, shadow, other: None }
+    let (stage_spans, shadow_spans) = (stages.each_ref().map(alpha_spans), alpha_spans(&shadow));
+    GestureSprites { hold_tip: tip, stages, stage_spans, shadow, shadow_spans, other: None }
 }
 
 /// `s` flipped left to right about the frame's vertical centre line.
@@ -258,13 +262,14 @@ fn draw_hand(
     let t = progress as f32;
     let at = offset_of(tip);
     let shadow_shift = [at[0] + (SHADOW_OFFSET_PX[0] * (2.0 - progress)) as i32, at[1] + SHADOW_OFFSET_PX[1] as i32];
-    shade_under(img, &g.shadow, shadow_shift, SHADOW_STRENGTH * t * t, p.table);
+    shade_under(img, &g.shadow, &g.shadow_spans, shadow_shift, SHADOW_STRENGTH * t * t, p.table);
     let motion = tip.minus(before);
     // Exposure of about a frame: the hand smears over its last move.
     let steps = if s.camera.motion_blur { (motion.norm() / 3.0).ceil().clamp(1.0, 6.0) as usize } else { 1 };
     for k in 0..steps {
         let f = if steps == 1 { 0.0 } else { 1.0 - k as f64 / (steps - 1) as f64 };
-        blit_over(img, &g.stages[stage], offset_of(tip.minus(motion.scale(f))), 1.0 / (k + 1) as f32, gain as u16);
+        let at = offset_of(tip.minus(motion.scale(f)));
+        blit_over(img, &g.stages[stage], &g.stage_spans[stage], at, 1.0 / (k + 1) as f32, gain as u16);
     }
 }
 

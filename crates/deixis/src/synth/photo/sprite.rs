@@ -56,6 +56,10 @@ pub fn transformed(src: &RgbaImage, pivot_src: Point, pivot_frame: Point, angle_
         // Inverse rotation and scale back into the source.
         let d = Point::new(x1 + ox as f64 + 0.5 - pivot_frame.x, y1 + oy as f64 + 0.5 - pivot_frame.y);
         let q = Point::new(pivot_src.x + k * (c * d.x + s * d.y), pivot_src.y + k * (-s * d.x + c * d.y));
+        // All four taps off the source (the turned box's corners): transparent.
+        if q.x < -0.5 || q.y < -0.5 || q.x > w + 0.5 || q.y > h + 0.5 {
+            continue;
+        }
         let [r, g, b, a] = sample(src, q.x, q.y);
         if a > 0.0 {
             // Colours are at most 255·a, so the +0.5 truncation rounds within u8.
@@ -76,18 +80,46 @@ fn overlap(frame: (u32, u32), s: &Sprite, offset: [i32; 2]) -> Option<([usize; 2
     (x1 < x2 && y1 < y2).then(|| ([x1 as usize, x2 as usize], [y1 as usize, y2 as usize], [(x1 - ox) as usize, (y1 - oy) as usize]))
 }
 
+/// The columns `[first, end)` of each row of `s` where its alpha is not
+/// zero (`[0, 0]` for an empty row): a turned sprite carries wide
+/// transparent corners, which blits then skip without looking at them.
+pub fn alpha_spans(s: &Sprite) -> Vec<[usize; 2]> {
+    let w = s.image.width() as usize;
+    s.image
+        .as_raw()
+        .chunks_exact(4 * w.max(1))
+        .map(|row| {
+            let opaque = |px: &[u8]| px[3] != 0;
+            match row.chunks_exact(4).position(opaque) {
+                Some(first) => [first, w - row.chunks_exact(4).rev().position(opaque).unwrap_or(0)],
+                None => [0, 0],
+            }
+        })
+        .collect()
+}
+
+/// The frame columns of row `row` of the overlap whose sprite pixels may
+/// be opaque: `xs` clipped to the row's span (`start_x` is the sprite
+/// column at `xs[0]`).
+fn row_columns(xs: [usize; 2], start_x: usize, span: [usize; 2]) -> [usize; 2] {
+    let lo = xs[0] + span[0].saturating_sub(start_x);
+    let hi = (xs[0] + span[1].saturating_sub(start_x)).min(xs[1]);
+    [lo.min(hi), hi]
+}
+
 /// Lays `s` over `frame`, moved by `offset`, at `opacity` (0–1), its
-/// colours times `gain` / 256.
-pub fn blit_over(frame: &mut RgbImage, s: &Sprite, offset: [i32; 2], opacity: f32, gain: u16) {
+/// colours times `gain` / 256; `spans` are its [`alpha_spans`].
+pub fn blit_over(frame: &mut RgbImage, s: &Sprite, spans: &[[usize; 2]], offset: [i32; 2], opacity: f32, gain: u16) {
     let Some((xs, ys, start)) = overlap(frame.dimensions(), s, offset) else { return };
     let fw = frame.width() as usize;
     let sw = s.image.width() as usize;
     let k = (opacity.clamp(0.0, 1.0) * 256.0) as u32;
     let (dst, src) = (frame.as_mut(), s.image.as_raw());
     for (row, y) in (ys[0]..ys[1]).enumerate() {
-        let d = &mut dst[3 * (y * fw + xs[0])..3 * (y * fw + xs[1])];
-        let si = 4 * ((start[1] + row) * sw + start[0]);
-        let sr = &src[si..si + 4 * (xs[1] - xs[0])];
+        let [x1, x2] = row_columns(xs, start[0], spans[start[1] + row]);
+        let d = &mut dst[3 * (y * fw + x1)..3 * (y * fw + x2)];
+        let si = 4 * ((start[1] + row) * sw + start[0] + x1 - xs[0]);
+        let sr = &src[si..si + 4 * (x2 - x1)];
         for (dp, sp) in d.chunks_exact_mut(3).zip(sr.chunks_exact(4)) {
             let a = (sp[3] as u32 * k) >> 8;
             if a == 0 {
@@ -102,8 +134,9 @@ pub fn blit_over(frame: &mut RgbImage, s: &Sprite, offset: [i32; 2], opacity: f3
 }
 
 /// Darkens `frame` under the alpha of `s` moved by `offset`, by up to
-/// `strength` (0–1), where `receives` says a pixel can take a shadow.
-pub fn shade_under(frame: &mut RgbImage, s: &Sprite, offset: [i32; 2], strength: f32, receives: &[bool]) {
+/// `strength` (0–1), where `receives` says a pixel can take a shadow;
+/// `spans` are the sprite's [`alpha_spans`].
+pub fn shade_under(frame: &mut RgbImage, s: &Sprite, spans: &[[usize; 2]], offset: [i32; 2], strength: f32, receives: &[bool]) {
     let Some((xs, ys, start)) = overlap(frame.dimensions(), s, offset) else { return };
     let fw = frame.width() as usize;
     let sw = s.image.width() as usize;
@@ -111,7 +144,8 @@ pub fn shade_under(frame: &mut RgbImage, s: &Sprite, offset: [i32; 2], strength:
     let src = s.image.as_raw();
     let dst = frame.as_mut();
     for (row, y) in (ys[0]..ys[1]).enumerate() {
-        for x in xs[0]..xs[1] {
+        let [x1, x2] = row_columns(xs, start[0], spans[start[1] + row]);
+        for x in x1..x2 {
             if !receives[y * fw + x] {
                 continue;
             }
@@ -190,11 +224,11 @@ mod tests {
     fn blit_blends_by_alpha_and_clips_at_the_border() {
         let mut frame = RgbImage::from_pixel(4, 4, image::Rgb([0, 0, 0]));
         let s = Sprite { image: square(3, 128), origin_px: [2, 2] };
-        blit_over(&mut frame, &s, [0, 0], 1.0, 256);
+        blit_over(&mut frame, &s, &alpha_spans(&s), [0, 0], 1.0, 256);
         assert_eq!(frame.get_pixel(3, 3).0, [100, 50, 25]);
         assert_eq!(frame.get_pixel(1, 1).0, [0, 0, 0]);
         let mut f2 = RgbImage::from_pixel(4, 4, image::Rgb([0, 0, 0]));
-        blit_over(&mut f2, &s, [-10, 0], 1.0, 256);
+        blit_over(&mut f2, &s, &alpha_spans(&s), [-10, 0], 1.0, 256);
         assert_eq!(f2, RgbImage::from_pixel(4, 4, image::Rgb([0, 0, 0])));
     }
 
@@ -202,7 +236,7 @@ mod tests {
     fn shadow_darkens_only_receiving_pixels() {
         let mut frame = RgbImage::from_pixel(2, 1, image::Rgb([200, 200, 200]));
         let s = Sprite { image: square(2, 255), origin_px: [0, 0] };
-        shade_under(&mut frame, &s, [0, 0], 0.5, &[true, false]);
+        shade_under(&mut frame, &s, &alpha_spans(&s), [0, 0], 0.5, &[true, false]);
         assert_eq!(frame.get_pixel(0, 0).0, [100, 100, 100]);
         assert_eq!(frame.get_pixel(1, 0).0, [200, 200, 200]);
     }
@@ -216,5 +250,40 @@ mod tests {
         let total: u32 = b.image.pixels().map(|p| p.0[3] as u32).sum();
         assert_eq!(total, 225);
         assert_eq!(b.image.get_pixel(3, 3).0[3], 25);
+    }
+
+    mod span_props {
+        use super::super::*;
+        use proptest::prelude::*;
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(80))]
+            /// Blits that skip each row's transparent margin equal blits
+            /// over whole rows, at any offset, clipped at the frame.
+            #[test]
+            fn blits_over_the_spans_equal_blits_over_whole_rows(
+                (w, h, alpha) in (1u32..24, 1u32..20).prop_flat_map(|(w, h)| (Just(w), Just(h), proptest::collection::vec(prop_oneof![Just(0u8), any::<u8>()], (w * h) as usize))),
+                offset in (-30i32..30, -25i32..25),
+                origin in (-5i32..5, -5i32..5),
+                opacity in 0.0f32..1.0,
+            ) {
+                let image = RgbaImage::from_fn(w, h, |x, y| {
+                    let a = alpha[(y * w + x) as usize];
+                    image::Rgba([(x * 37) as u8, (y * 53) as u8, 90, a])
+                });
+                let s = Sprite { image, origin_px: [origin.0, origin.1] };
+                let whole = vec![[0, w as usize]; h as usize];
+                let frame = RgbImage::from_fn(20, 16, |x, y| image::Rgb([(x * 11) as u8, (y * 13) as u8, 200]));
+                let receives: Vec<bool> = (0..20 * 16).map(|i| i % 3 != 0).collect();
+                let offset = [offset.0, offset.1];
+                let (mut a, mut b) = (frame.clone(), frame);
+                blit_over(&mut a, &s, &alpha_spans(&s), offset, opacity, 300);
+                blit_over(&mut b, &s, &whole, offset, opacity, 300);
+                prop_assert_eq!(&a, &b);
+                shade_under(&mut a, &s, &alpha_spans(&s), offset, opacity, &receives);
+                shade_under(&mut b, &s, &whole, offset, opacity, &receives);
+                prop_assert_eq!(a, b);
+            }
+        }
     }
 }

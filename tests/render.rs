@@ -191,3 +191,57 @@ fn video_colours_come_back_from_ffmpegs_decoder() {
         assert!(off <= 6, "quadrant {i}: {got:?} for {want:?}");
     }
 }
+
+/// `--side-by-side`: the default parameters on the left and the file's on
+/// the right, each under its name; the left half is the plain render.
+#[test]
+fn side_by_side_renders_both_parameter_sets_under_their_names() {
+    let dir = common::temp_dir("render-side");
+    let strict = dir.join("strict.json");
+    // A far stricter Θ: the right half's raw skin mask all but vanishes.
+    std::fs::write(&strict, r#"{"skin":{"theta":100000}}"#).unwrap();
+    let (pair, single) = (dir.join("pair.png"), dir.join("single.png"));
+    let n = pointing_frame().to_string();
+    let common_args = |out: &std::path::Path| {
+        vec![
+            "render".to_string(),
+            scenario().display().to_string(),
+            "-o".into(),
+            out.display().to_string(),
+            "--frames".into(),
+            n.clone(),
+            "--layers".into(),
+            "skin_raw".into(),
+        ]
+    };
+    let mut args = common_args(&pair);
+    args.extend(["--side-by-side".to_string(), strict.display().to_string()]);
+    let o = deixis(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = deixis(&common_args(&single).iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (pair, single) = (image::open(&pair).unwrap().to_rgb8(), image::open(&single).unwrap().to_rgb8());
+    let (w, h) = single.dimensions();
+    assert_eq!(pair.dimensions(), (2 * w + 8, h), "two frames and a gap of 8 px");
+    // Below the names, the left half is the plain render, and the right one
+    // shows less skin.
+    let below_names = 40;
+    let differing = |x0: u32, y0: u32, y1: u32| {
+        (y0..y1).flat_map(|y| (0..w).map(move |x| (x, y))).filter(|&(x, y)| pair.get_pixel(x0 + x, y) != single.get_pixel(x, y)).count()
+    };
+    assert_eq!(differing(0, below_names, h), 0, "the left half is the default render");
+    assert!(differing(w + 8, below_names, h) > 500, "the stricter Θ marks less skin");
+    // The names are drawn over the top-left corner of each half.
+    assert!(differing(0, 0, below_names) > 30, "the left name");
+    let o = deixis(&[
+        "render",
+        scenario().to_str().unwrap(),
+        "-o",
+        dir.join("x.png").to_str().unwrap(),
+        "--frames",
+        &n,
+        "--side-by-side",
+        dir.join("none.json").to_str().unwrap(),
+    ]);
+    assert!(!o.status.success() && stderr(&o).contains("none.json"), "{}", stderr(&o));
+}

@@ -38,6 +38,12 @@ fn sample(img: &RgbaImage, x: f64, y: f64) -> [f32; 4] {
 /// `src` rotated by `angle_rad` and scaled by `scale` about `pivot_src`
 /// (sprite pixels), with the pivot landing on `pivot_frame`.
 pub fn transformed(src: &RgbaImage, pivot_src: Point, pivot_frame: Point, angle_rad: f64, scale: f64) -> Sprite {
+    transformed_skipping(src, pivot_src, pivot_frame, angle_rad, scale, true)
+}
+
+/// [`transformed`]; with `skip`, output pixels whose four source taps are
+/// all transparent are left so without sampling (the same result, tested).
+fn transformed_skipping(src: &RgbaImage, pivot_src: Point, pivot_frame: Point, angle_rad: f64, scale: f64, skip: bool) -> Sprite {
     let (c, s) = (angle_rad.cos() * scale, angle_rad.sin() * scale);
     let to_frame = |p: Point| {
         let d = p.minus(pivot_src);
@@ -51,6 +57,9 @@ pub fn transformed(src: &RgbaImage, pivot_src: Point, pivot_frame: Point, angle_
     let y2 = corners.iter().map(|p| p.y).fold(f64::MIN, f64::max).ceil();
     let (ow, oh) = ((x2 - x1).max(1.0) as u32, (y2 - y1).max(1.0) as u32);
     let k = 1.0 / (scale * scale);
+    let spans = image_alpha_spans(src);
+    // Whether source row `y` has an opaque pixel in columns `x`, `x + 1`.
+    let row_opaque = |y: i64, x: i64| y >= 0 && spans.get(y as usize).is_some_and(|&[a, b]| x + 1 >= a as i64 && x < b as i64);
     let mut out = RgbaImage::new(ow, oh);
     for (ox, oy, px) in out.enumerate_pixels_mut() {
         // Inverse rotation and scale back into the source.
@@ -58,6 +67,11 @@ pub fn transformed(src: &RgbaImage, pivot_src: Point, pivot_frame: Point, angle_
         let q = Point::new(pivot_src.x + k * (c * d.x + s * d.y), pivot_src.y + k * (-s * d.x + c * d.y));
         // All four taps off the source (the turned box's corners): transparent.
         if q.x < -0.5 || q.y < -0.5 || q.x > w + 0.5 || q.y > h + 0.5 {
+            continue;
+        }
+        // All four taps transparent (most of a hand sprite's box): so is the sample.
+        let (x0, y0) = ((q.x - 0.5).floor() as i64, (q.y - 0.5).floor() as i64);
+        if skip && !row_opaque(y0, x0) && !row_opaque(y0 + 1, x0) {
             continue;
         }
         let [r, g, b, a] = sample(src, q.x, q.y);
@@ -84,8 +98,12 @@ fn overlap(frame: (u32, u32), s: &Sprite, offset: [i32; 2]) -> Option<([usize; 2
 /// zero (`[0, 0]` for an empty row): a turned sprite carries wide
 /// transparent corners, which blits then skip without looking at them.
 pub fn alpha_spans(s: &Sprite) -> Vec<[usize; 2]> {
-    let w = s.image.width() as usize;
-    s.image
+    image_alpha_spans(&s.image)
+}
+
+fn image_alpha_spans(image: &RgbaImage) -> Vec<[usize; 2]> {
+    let w = image.width() as usize;
+    image
         .as_raw()
         .chunks_exact(4 * w.max(1))
         .map(|row| {
@@ -255,6 +273,25 @@ mod tests {
     mod span_props {
         use super::super::*;
         use proptest::prelude::*;
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(80))]
+            /// Skipping samples whose taps are all transparent changes no pixel.
+            #[test]
+            fn skipping_transparent_taps_changes_no_pixel(
+                (w, h, alpha) in (1u32..24, 1u32..20).prop_flat_map(|(w, h)| (Just(w), Just(h), proptest::collection::vec(prop_oneof![3 => Just(0u8), 1 => any::<u8>()], (w * h) as usize))),
+                angle in -3.2f64..3.2,
+                scale in 0.4f64..2.5,
+                pivot in (-3.0f64..27.0, -3.0f64..23.0),
+            ) {
+                let src = RgbaImage::from_fn(w, h, |x, y| image::Rgba([(x * 37) as u8, (y * 53) as u8, 90, alpha[(y * w + x) as usize]]));
+                let (p, at) = (Point::new(pivot.0, pivot.1), Point::new(40.0, 30.0));
+                prop_assert_eq!(
+                    transformed_skipping(&src, p, at, angle, scale, true),
+                    transformed_skipping(&src, p, at, angle, scale, false)
+                );
+            }
+        }
 
         proptest! {
             #![proptest_config(ProptestConfig::with_cases(80))]

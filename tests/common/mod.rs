@@ -26,48 +26,13 @@ pub fn nico_dir() -> Option<PathBuf> {
 }
 
 /// A temporary folder unique to this test, removed when the guard drops
-/// (kept when the test panics, so a failure can be looked at, or when
-/// `DEIXIS_KEEP_TEST_DIRS` is set). Some tests write hundreds of MB; left
-/// behind, a few runs filled the disk.
+/// (see [`deixis::fsutil::ScratchDir`]: kept when the test panics or under
+/// `DEIXIS_KEEP_TEST_DIRS`).
 pub fn temp_dir(name: &str) -> TempDir {
-    let d = std::env::temp_dir().join(format!("deixis-test-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap_or_else(|e| panic!("create {}: {e}", d.display()));
-    TempDir(d)
+    TempDir::new(&format!("test-{name}")).unwrap_or_else(|e| panic!("create a scratch folder for {name}: {e}"))
 }
 
-/// See [`temp_dir`]; derefs to the folder's path.
-#[derive(Debug)]
-pub struct TempDir(PathBuf);
-
-impl std::ops::Deref for TempDir {
-    type Target = std::path::Path;
-    fn deref(&self) -> &std::path::Path {
-        &self.0
-    }
-}
-
-impl AsRef<std::path::Path> for TempDir {
-    fn as_ref(&self) -> &std::path::Path {
-        &self.0
-    }
-}
-
-impl AsRef<std::ffi::OsStr> for TempDir {
-    fn as_ref(&self) -> &std::ffi::OsStr {
-        self.0.as_os_str()
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        if std::thread::panicking() || std::env::var_os("DEIXIS_KEEP_TEST_DIRS").is_some() {
-            eprintln!("kept {}", self.0.display());
-        } else {
-            let _ = std::fs::remove_dir_all(&self.0);
-        }
-    }
-}
+pub use deixis::fsutil::ScratchDir as TempDir;
 
 /// Compares `img` with `tests/golden/NAME` pixel for pixel (written first
 /// under `UPDATE_GOLDEN=1`).

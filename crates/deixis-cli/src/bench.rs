@@ -208,26 +208,9 @@ pub(crate) fn bench_gwr(_: &GwrBenchArgs) -> anyhow::Result<serde_json::Value> {
 }
 
 /// A fresh temporary folder for generated benchmark inputs, removed with
-/// its contents when the guard drops (each run used to leave one behind).
-pub fn bench_dir(kind: &str) -> std::io::Result<BenchDir> {
-    let dir = std::env::temp_dir().join(format!("deixis-bench-{kind}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir)?;
-    Ok(BenchDir(dir))
-}
-
-/// See [`bench_dir`].
-pub struct BenchDir(PathBuf);
-
-impl BenchDir {
-    pub fn path(&self) -> &std::path::Path {
-        &self.0
-    }
-}
-
-impl Drop for BenchDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
+/// its contents when the guard drops.
+pub fn bench_dir(kind: &str) -> std::io::Result<deixis::fsutil::ScratchDir> {
+    deixis::fsutil::ScratchDir::new(&format!("bench-{kind}"))
 }
 
 pub(crate) fn bench_video(a: &VideoBenchArgs) -> anyhow::Result<serde_json::Value> {

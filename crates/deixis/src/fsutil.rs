@@ -1,7 +1,8 @@
-//! File writes that never leave a half-written file behind.
+//! File writes that never leave a half-written file behind, and scratch
+//! folders that go when they are no longer needed.
 
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Writes `bytes` to a temporary file beside `path`, syncs it and renames it
 /// over `path`. On any error the previous file at `path` is untouched and the
@@ -22,13 +23,74 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     result
 }
 
+/// A scratch folder, `deixis-NAME-PID` under the system's temporary
+/// folder, emptied when made and removed with its contents when the guard
+/// drops, except while a panic unwinds (so a failed test's files can be
+/// looked at) or when `DEIXIS_KEEP_TEST_DIRS` is set; a kept folder is
+/// named on stderr. Tests and benches used to leave theirs behind (7.8 GB
+/// of them once filled the disk).
+#[derive(Debug)]
+pub struct ScratchDir(PathBuf);
+
+impl ScratchDir {
+    pub fn new(name: &str) -> std::io::Result<ScratchDir> {
+        let d = std::env::temp_dir().join(format!("deixis-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d)?;
+        Ok(ScratchDir(d))
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl std::ops::Deref for ScratchDir {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for ScratchDir {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<std::ffi::OsStr> for ScratchDir {
+    fn as_ref(&self) -> &std::ffi::OsStr {
+        self.0.as_os_str()
+    }
+}
+
+impl Drop for ScratchDir {
+    fn drop(&mut self) {
+        if std::thread::panicking() || std::env::var_os("DEIXIS_KEEP_TEST_DIRS").is_some() {
+            eprintln!("kept {}", self.0.display());
+        } else {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
+    fn a_scratch_folder_goes_with_its_guard() {
+        let dir = ScratchDir::new("unit-guard").unwrap();
+        std::fs::write(dir.join("a.txt"), b"x").unwrap();
+        let path = dir.to_path_buf();
+        assert!(path.join("a.txt").is_file());
+        drop(dir);
+        assert!(!path.exists());
+    }
+
+    #[test]
     fn replaces_and_keeps_old_file_on_failure() {
-        let dir = crate::test_dir::TempDir::new("fsutil");
+        let dir = ScratchDir::new("unit-fsutil").unwrap();
         let f = dir.join("a.json");
         write_atomic(&f, b"one").unwrap();
         write_atomic(&f, b"two").unwrap();

@@ -163,7 +163,7 @@ mod tests {
 
     #[test]
     fn truncated_and_missing_files_are_errors() {
-        let dir = crate::test_dir::TempDir::new("imageio-truncated");
+        let dir = crate::fsutil::ScratchDir::new("unit-imageio-truncated").unwrap();
         let good = dir.join("a.png");
         RgbImage::from_pixel(64, 64, image::Rgb([10, 200, 30])).save(&good).unwrap();
         let bytes = std::fs::read(&good).unwrap();
@@ -211,7 +211,7 @@ mod tests {
     #[test]
     fn errors_name_the_file() {
         // Its own folder: tests run in parallel, and each removes its own.
-        let dir = crate::test_dir::TempDir::new("imageio-names");
+        let dir = crate::fsutil::ScratchDir::new("unit-imageio-names").unwrap();
         let p = dir.join("frame3.jpg");
         let jpeg = encoded(image::ImageFormat::Jpeg);
         std::fs::write(&p, &jpeg[..jpeg.len() / 3]).unwrap();

@@ -25,8 +25,6 @@ pub mod render;
 pub mod rng;
 pub mod stats;
 pub mod synth;
-#[cfg(test)]
-mod test_dir;
 pub mod values;
 pub mod versioned;
 pub mod vision;

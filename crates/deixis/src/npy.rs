@@ -86,7 +86,7 @@ mod tests {
 
     #[test]
     fn round_trip_and_shape_check() {
-        let dir = crate::test_dir::TempDir::new("npy");
+        let dir = crate::fsutil::ScratchDir::new("unit-npy").unwrap();
         let f = dir.join("a.npy");
         write_f64(&f, &[2, 3], &[1.0, 2.0, 3.0, 4.0, 5.0, 6.5]).unwrap();
         let a = read_f64(&f, &[Some(2), None]).unwrap();

@@ -276,7 +276,7 @@ mod tests {
 
     #[test]
     fn save_is_atomic_and_refuses_invalid_documents() {
-        let dir = crate::test_dir::TempDir::new("ann");
+        let dir = crate::fsutil::ScratchDir::new("unit-ann").unwrap();
         let path = dir.join("a.deixis.json");
         doc().save(&path).unwrap();
         assert_eq!(AnnotationDoc::load(&path).unwrap(), doc());

@@ -126,8 +126,8 @@ mod tests {
         }
     }
 
-    fn temp(name: &str) -> crate::test_dir::TempDir {
-        crate::test_dir::TempDir::new(&format!("export-{name}"))
+    fn temp(name: &str) -> crate::fsutil::ScratchDir {
+        crate::fsutil::ScratchDir::new(&format!("unit-export-{name}")).unwrap()
     }
 
     #[test]

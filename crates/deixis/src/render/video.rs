@@ -46,15 +46,12 @@ impl VideoCodec {
 /// The encoders this ffmpeg has (`ffmpeg -encoders`), asked once a process:
 /// starting ffmpeg costs about 0.2 s here.
 fn encoders() -> Result<String, RenderError> {
-    static LIST: OnceLock<Result<String, String>> = OnceLock::new();
+    static LIST: OnceLock<Result<String, std::io::ErrorKind>> = OnceLock::new();
     let list = LIST.get_or_init(|| {
         let out = Command::new("ffmpeg").args(["-hide_banner", "-encoders"]).stderr(Stdio::null()).output();
-        out.map(|o| String::from_utf8_lossy(&o.stdout).into_owned()).map_err(|e| e.kind().to_string())
+        out.map(|o| String::from_utf8_lossy(&o.stdout).into_owned()).map_err(|e| e.kind())
     });
-    list.clone().map_err(|kind| match kind.as_str() {
-        k if k == std::io::ErrorKind::NotFound.to_string() => RenderError::NoFfmpeg,
-        _ => RenderError::Ffmpeg { path: "ffmpeg".into(), reason: kind },
-    })
+    list.clone().map_err(|kind| no_ffmpeg(kind.into()))
 }
 
 /// Asks ffmpeg for its encoders on a background thread, so a render that

@@ -184,14 +184,11 @@ pub fn window_mask(skin_raw: &BitMask, window: [u32; 4], params: &HandParams) ->
     for (y, row) in (y1..y2.min(mh)).zip(plane.chunks_exact_mut(w)) {
         let words = skin_raw.row(y);
         // Word by word, so the inner loop is a plain shift per pixel.
-        let mut x = xa;
-        while x < xb {
-            let end = ((x / 64 + 1) * 64).min(xb);
-            let word = words[x / 64];
-            for (j, v) in (x % 64..).zip(&mut row[x - x1 as usize..end - x1 as usize]) {
+        for (wi, bits) in word_pieces(xa, xb) {
+            let word = words[wi];
+            for (j, v) in bits.clone().zip(&mut row[wi * 64 + bits.start - x1 as usize..wi * 64 + bits.end - x1 as usize]) {
                 *v = (word >> j & 1) as f32 * 255.0;
             }
-            x = end;
         }
     }
     if params.track_blur_px > 1 {
@@ -203,15 +200,19 @@ pub fn window_mask(skin_raw: &BitMask, window: [u32; 4], params: &HandParams) ->
     let at_least = params.track_threshold as f32 + 0.5;
     for (y, row) in (y1..y2.min(mh)).zip(plane.chunks_exact(w)) {
         let words = out.row_mut(y);
-        let mut x = xa;
-        while x < xb {
-            let end = ((x / 64 + 1) * 64).min(xb);
-            let bits = (x % 64..).zip(&row[x - x1 as usize..end - x1 as usize]).fold(0u64, |b, (j, &v)| b | ((v >= at_least) as u64) << j);
-            words[x / 64] |= bits;
-            x = end;
+        for (wi, bits) in word_pieces(xa, xb) {
+            let values = &row[wi * 64 + bits.start - x1 as usize..wi * 64 + bits.end - x1 as usize];
+            words[wi] |= bits.zip(values).fold(0u64, |b, (j, &v)| b | ((v >= at_least) as u64) << j);
         }
     }
     out
+}
+
+/// Columns `xa..xb` cut at 64-bit word boundaries: each word's index and
+/// the bit positions within it.
+fn word_pieces(xa: usize, xb: usize) -> impl Iterator<Item = (usize, std::ops::Range<usize>)> {
+    let words = if xa < xb { xa / 64..(xb - 1) / 64 + 1 } else { 0..0 };
+    words.map(move |wi| (wi, xa.max(wi * 64) - wi * 64..xb.min(wi * 64 + 64) - wi * 64))
 }
 
 /// In-place separable convolution with `kernel` (odd length), edges

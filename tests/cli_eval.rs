@@ -60,6 +60,14 @@ fn eval_writes_json_markdown_and_plots_and_caches_features() {
     for (p, t) in stamps {
         assert_eq!(std::fs::metadata(&p).unwrap().modified().unwrap(), t, "{} was rewritten", p.display());
     }
+    // The authors' training loop, named in the report and recorded in the JSON.
+    let args = ["eval", &s(&data), "--method", "gwr", "--epochs", "3", "--insertion-thresholds", "0.9", "--gwr-rule", "authors-code"];
+    let o = deixis(&[&args[..], &["--json", &s(&json), "--markdown", &s(&md)]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(v["grid"]["base"]["rule"], "authors_code");
+    assert!(v["gwr"][0]["nodes"]["mean"].as_f64().unwrap() >= 2.0);
+    assert!(std::fs::read_to_string(&md).unwrap().contains("Training loop: the authors' code as it runs"));
 }
 
 #[test]
@@ -74,6 +82,9 @@ fn eval_errors_are_clear() {
     assert!(deixis(&["synth", "-o", &s(&data), "--only", "amb1_o2_r1_m"]).status.success());
     let o = deixis(&["eval", &s(&data), "--method", "magic"]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("unknown method \"magic\""));
+    let o = deixis(&["eval", &s(&data), "--gwr-rule", "magic"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("unknown training rule \"magic\": use one of paper, authors-code") && !err.contains("panicked"), "{err}");
     let o = deixis(&["eval", &s(&data), "--method", "gwr", "--epochs", "2"]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1));

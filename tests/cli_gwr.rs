@@ -53,6 +53,12 @@ fn train_predict_info_export_import() {
     let o = deixis(&["gwr", "info", &s(&model), "--json"]);
     let info: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(info["history"].as_array().unwrap().len(), 5);
+    // The authors' loop trains the same file to a model that says so.
+    let authors = dir.join("authors.json");
+    let o = deixis(&["gwr", "train", &s(&feats), "-o", &s(&authors), "--epochs", "5", "--rule", "authors-code"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&authors).unwrap();
+    assert!(text.contains("\"rule\": \"authors_code\"") || text.contains("\"rule\":\"authors_code\""), "{text:.300}");
     assert!(info["nodes"].as_u64().unwrap() >= 2);
     let npy = dir.join("npy");
     assert!(deixis(&["gwr", "export-npy", &s(&model), "-o", &s(&npy)]).status.success());

@@ -8,6 +8,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use deixis::eval::gwr_cv::GridConfig;
 use deixis::eval::{extract, markdown, Method};
+use deixis::gwr::params::{GwrParams, TrainingRule};
 use deixis::pipeline::Analyzer;
 
 #[derive(Args, Debug)]
@@ -25,6 +26,10 @@ pub struct EvalArgs {
     epochs: Vec<usize>,
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// The GWR's training loop: `paper` (Marsland et al.) or `authors-code`
+    /// (the authors' code as it runs, for reproducing Table 4).
+    #[arg(long, default_value = "paper")]
+    gwr_rule: TrainingRule,
     /// Skin model (default: built-in).
     #[arg(long)]
     skin: Option<PathBuf>,
@@ -85,6 +90,7 @@ pub fn grid_from(a: &EvalArgs) -> anyhow::Result<GridConfig> {
         insertion_thresholds: a.insertion_thresholds.clone(),
         epochs: a.epochs.clone(),
         seed: a.seed,
+        base: GwrParams { rule: a.gwr_rule, ..Default::default() },
         ..Default::default()
     })
 }

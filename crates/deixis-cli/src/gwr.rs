@@ -9,7 +9,7 @@ use serde_json::json;
 use deixis::gwr::features_file::read_features;
 use deixis::gwr::model_file::GwrModel;
 use deixis::gwr::npy_io::{export_npy, import_npy, parse_frame_size, parse_ranges};
-use deixis::gwr::params::{GwrParams, PredictParams};
+use deixis::gwr::params::{GwrParams, PredictParams, TrainingRule};
 use deixis::gwr::train::{train, Control};
 
 #[derive(Subcommand, Debug)]
@@ -38,6 +38,10 @@ pub struct TrainArgs {
     epochs: usize,
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// The training loop: `paper` (Marsland et al.) or `authors-code` (the
+    /// authors' code as it runs, its matrix-resize bug included).
+    #[arg(long, default_value = "paper")]
+    rule: TrainingRule,
     /// Frame size that label boxes are normalised by, when the file names none.
     #[arg(long, default_value = "700x950")]
     frame_size: String,
@@ -104,7 +108,7 @@ fn train_cmd(a: TrainArgs) -> anyhow::Result<()> {
     };
     let normalization = set.normalization();
     let data = set.to_train_data(&normalization, frame_size).map_err(anyhow::Error::msg)?;
-    let params = GwrParams { insertion_threshold: a.insertion_threshold, epochs: a.epochs, seed: a.seed, ..Default::default() };
+    let params = GwrParams { insertion_threshold: a.insertion_threshold, epochs: a.epochs, seed: a.seed, rule: a.rule, ..Default::default() };
     params.validate().map_err(anyhow::Error::msg)?;
     let bar = ProgressBar::new(a.epochs as u64);
     bar.set_style(ProgressStyle::with_template("{bar:30} epoch {pos}/{len} {msg}").unwrap_or_else(|_| ProgressStyle::default_bar()));

@@ -6,7 +6,7 @@ use egui_plot::{Legend, Line, Plot};
 
 use crate::command::{Commands, JobCommand, PathPurpose, SettingsCommand, ViewCommand};
 use crate::context::ViewerContext;
-use deixis::gwr::params::GwrParams;
+use deixis::gwr::params::{GwrParams, TrainingRule};
 
 pub fn training_panel_ui(ctx: &egui::Context, cx: &ViewerContext) -> Commands {
     let mut out = Commands::default();
@@ -103,6 +103,13 @@ fn params_ui(ui: &mut egui::Ui, p: &mut GwrParams, running: bool) {
                 ui.end_row();
             }
             ui.add(egui::DragValue::new(&mut p.seed).prefix("seed "));
+            ui.end_row();
+            ui.horizontal(|ui| {
+                ui.label("loop");
+                ui.radio_value(&mut p.rule, TrainingRule::Paper, "paper").on_hover_text("Marsland et al. 2002, as the paper states it");
+                ui.radio_value(&mut p.rule, TrainingRule::AuthorsCode, "authors' code")
+                    .on_hover_text("the authors' code as it runs, its matrix-resize bug included: reproduces Table 4's network sizes");
+            });
             ui.end_row();
         });
     });

@@ -5,14 +5,19 @@ use std::fmt::Write;
 use super::array::CLASSES;
 use super::metrics::{MeanStd, Scores};
 use super::EvalReport;
+use crate::gwr::params::TrainingRule;
 
 fn pct(v: Option<f64>) -> String {
     v.map_or("–".into(), |v| format!("{v:.2}"))
 }
 
 fn ms(v: &MeanStd) -> String {
+    ms_to(v, 2)
+}
+
+fn ms_to(v: &MeanStd, decimals: usize) -> String {
     match (v.mean, v.std) {
-        (Some(m), Some(s)) => format!("{m:.2} ± {s:.2}"),
+        (Some(m), Some(s)) => format!("{m:.decimals$} ± {s:.decimals$}"),
         _ => "–".into(),
     }
 }
@@ -61,13 +66,17 @@ pub fn to_markdown(r: &EvalReport) -> String {
         );
     }
     if let Some(cells) = &r.gwr {
+        let rule = match r.grid.as_ref().map(|g| g.base.rule) {
+            Some(TrainingRule::AuthorsCode) => "the authors' code as it runs (`--gwr-rule authors-code`, its matrix-resize bug included)",
+            _ => "the paper's (Marsland et al. 2002)",
+        };
         let _ = writeln!(
             md,
-            "## GWR network size (Table 4), mean ± std over folds\n\n| a_T | epochs | nodes | edges | error |\n|---|---|---|---|---|"
+            "## GWR network size (Table 4), mean ± std over folds\n\nTraining loop: {rule}.\n\n| a_T | epochs | nodes | edges | error |\n|---|---|---|---|---|"
         );
         for c in cells {
-            let _ =
-                writeln!(md, "| {:.2} | {} | {} | {} | {} |", c.insertion_threshold, c.epochs, ms(&c.nodes), ms(&c.edges), ms(&c.error));
+            let (a_t, e) = (c.insertion_threshold, c.epochs);
+            let _ = writeln!(md, "| {a_t:.2} | {e} | {} | {} | {} |", ms(&c.nodes), ms(&c.edges), ms_to(&c.error, 4));
         }
         let _ = writeln!(
             md,

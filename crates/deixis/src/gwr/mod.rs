@@ -3,6 +3,7 @@
 //! object pointed at, and prediction finds the box, the union area of the
 //! best nodes, ambiguity and noise.
 
+pub mod authors_code;
 pub mod features_file;
 pub mod model_file;
 pub mod network;

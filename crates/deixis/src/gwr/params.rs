@@ -28,6 +28,40 @@ pub struct GwrParams {
     pub epochs: usize,
     /// Seeds the choice of the two starting samples.
     pub seed: u64,
+    /// Whose training loop runs: the paper's, or the authors' code's.
+    pub rule: TrainingRule,
+}
+
+/// Which training loop runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum TrainingRule {
+    /// Marsland et al. as the paper states it (`gwr::train`).
+    #[default]
+    Paper,
+    /// The authors' code as it runs, its matrix-resizing bug included
+    /// (`gwr::authors_code`), for reproducing Table 4.
+    AuthorsCode,
+}
+
+impl TrainingRule {
+    pub const ALL: [TrainingRule; 2] = [TrainingRule::Paper, TrainingRule::AuthorsCode];
+
+    /// The name used on the command line and in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            TrainingRule::Paper => "paper",
+            TrainingRule::AuthorsCode => "authors-code",
+        }
+    }
+}
+
+impl std::str::FromStr for TrainingRule {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let names = || TrainingRule::ALL.map(TrainingRule::name).join(", ");
+        TrainingRule::ALL.into_iter().find(|r| r.name() == s).ok_or_else(|| format!("unknown training rule {s:?}: use one of {}", names()))
+    }
 }
 
 impl Default for GwrParams {
@@ -47,6 +81,7 @@ impl Default for GwrParams {
             max_neighbours: 6,
             epochs: 30,
             seed: 0,
+            rule: TrainingRule::Paper,
         }
     }
 }

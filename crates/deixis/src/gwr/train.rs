@@ -7,7 +7,7 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use super::network::{LabelBox, Network};
-use super::params::GwrParams;
+use super::params::{GwrParams, TrainingRule};
 use crate::rng::Rng;
 
 /// Training samples: `dim` features each (normalised), with label boxes.
@@ -97,13 +97,17 @@ struct Scratch {
 }
 
 /// Trains a network. `on_epoch` sees each epoch's statistics and may stop
-/// training; `cancel` is polled every 256 samples.
+/// training; `cancel` is polled every 256 samples. `p.rule` picks the
+/// paper's loop or the authors' code's (`super::authors_code`).
 pub fn train(
     data: &TrainData,
     p: &GwrParams,
     on_epoch: &mut dyn FnMut(&EpochStats, &Network) -> Control,
     cancel: Option<&AtomicBool>,
 ) -> Result<Trained, TrainError> {
+    if p.rule == TrainingRule::AuthorsCode {
+        return super::authors_code::train_dense(data, p, on_epoch, cancel).map(|(_, trained)| trained);
+    }
     data.validate()?;
     p.validate()?;
     let mut net = Network::new(data.dim);

@@ -171,6 +171,12 @@ fn realism_reports_json_for_a_small_sample() {
     assert_eq!(v["colour"]["rendered_frames"], 6);
     assert!(v["colour"]["ratio"].as_f64().unwrap() < 2.5, "{v}");
     assert_eq!(v["features"]["real_frames"], 12, "the reference GWR next to the frames was found");
+    // In the space the authors' model was trained in, the real frames sit
+    // about as far from its nodes as the nodes from each other.
+    let real = v["features"]["real_nearest_prototype_training_space"][0].as_f64().unwrap();
+    let spacing_p90 = v["features"]["prototype_spacing"][1].as_f64().unwrap();
+    assert!(real < spacing_p90, "real frames' median {real} against the nodes' spacing (p90) {spacing_p90}");
+    assert!(real < v["features"]["real_nearest_prototype"][0].as_f64().unwrap(), "{v}");
 }
 
 #[test]

@@ -2,7 +2,7 @@
 
 mod common;
 
-use deixis::gwr::npy_io::{export_npy, import_npy, AUTHORS_FEATURE_RANGES};
+use deixis::gwr::npy_io::{export_npy, import_npy, AUTHORS_FEATURE_RANGES, AUTHORS_TRAINING_RANGES};
 use deixis::gwr::params::{PredictParams, UnionRule};
 use serde_json::Value;
 
@@ -40,6 +40,31 @@ fn imported_model_reproduces_the_authors_predictions() {
         }
     }
     assert!(checked_boxes >= 60, "{checked_boxes} boxes checked");
+}
+
+/// The demo model's weights live in α / 180°, x / 700, y / 950: there the
+/// real frames' features (the authors' own, `reference_outputs.json`) sit
+/// at node spacing from a node, and the BMU's box lies under the fingertip.
+#[test]
+fn the_demo_model_was_trained_in_the_fixed_space() {
+    let Some(dir) = common::nico_dir() else { return };
+    let (model, _) = import_npy(&dir.join("reference-gwr"), &AUTHORS_TRAINING_RANGES, [700, 950]).unwrap();
+    let outputs: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("reference_outputs.json")).unwrap()).unwrap();
+    let (mut near, mut under) = (0, 0);
+    for k in 0..12 {
+        let o: Vec<f64> = serde_json::from_value(outputs["frames"][format!("frame{k}")]["gwr_observation"].clone()).unwrap();
+        let fixed = model.normalization.apply(&o).unwrap();
+        let p = model.predict_normalized(&fixed, &Default::default()).unwrap();
+        let minmax: Vec<f64> = o.iter().zip(AUTHORS_FEATURE_RANGES).map(|(v, (lo, hi))| (v - lo) / (hi - lo)).collect();
+        let far = model.network.ranked(&minmax, 1)[0].1;
+        let d = (-p.activation.ln()).max(0.0);
+        eprintln!("frame{k}: {d:.3} from a node in the fixed space, {far:.3} under the live code's min–max");
+        near += (d < 0.045) as usize;
+        let tip_x = o[3];
+        under += (p.bmu_box.x1 < tip_x && tip_x < p.bmu_box.x2) as usize;
+    }
+    assert!(near >= 11, "{near} of 12 frames within 0.045 of a node");
+    assert!(under >= 11, "{under} of 12 BMU boxes under the fingertip");
 }
 
 #[test]

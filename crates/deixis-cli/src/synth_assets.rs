@@ -12,7 +12,7 @@ use deixis::imageio::{list_images, load_rgb};
 use deixis::pipeline::Analyzer;
 use deixis::rng::Rng;
 use deixis::synth::photo::build::{build, load_real_frames};
-use deixis::synth::realism::{colour_realism, crcb_histogram, summary, ColourRealism};
+use deixis::synth::realism::{self, colour_realism, crcb_histogram, summary, ColourRealism};
 use deixis::synth::reenact::Recorded;
 use deixis::synth::render::Renderer;
 
@@ -77,14 +77,19 @@ pub fn build_assets(real: &Path, out: &Path) -> anyhow::Result<()> {
 struct FeatureRealism {
     /// Rendered pointing frames whose hand gave features.
     frames: usize,
-    /// Distance (normalised feature space) to the nearest prototype of the
-    /// authors' model: median, 90th percentile, mean.
+    /// Distance to the nearest prototype of the authors' model, features
+    /// normalised by the min–max their live code uses: median, 90th
+    /// percentile, mean.
     nearest_prototype: [f64; 3],
     /// The prototypes' own nearest-neighbour spacing: median, 90th percentile, mean.
     prototype_spacing: [f64; 3],
     /// The same distance for the real frames (all point), as the yardstick.
     real_frames: usize,
     real_nearest_prototype: [f64; 3],
+    /// Both distances in the space the model was trained in (α / 180°,
+    /// x / 700, y / 950; `gwr::npy_io::AUTHORS_TRAINING_RANGES`).
+    nearest_prototype_training_space: [f64; 3],
+    real_nearest_prototype_training_space: [f64; 3],
 }
 
 #[derive(Serialize)]
@@ -94,7 +99,7 @@ struct RealismReport {
 }
 
 /// Node weights (normalised features) and the per-feature min–max.
-type Prototypes = (Vec<[f64; 5]>, Vec<(f64, f64)>);
+type Prototypes = (Vec<[f64; 5]>, [(f64, f64); 5]);
 
 /// The authors' GWR prototypes and their min–max, from a `reference-gwr`
 /// folder next to the real frames (up to three levels up).
@@ -105,11 +110,8 @@ fn reference_prototypes(real: &Path) -> Option<Prototypes> {
     let v: serde_json::Value = serde_json::from_str(&text).ok()?;
     let mm: Vec<(f64, f64)> =
         v["normalization"]["min_max"].as_array()?.iter().filter_map(|r| Some((r[0].as_f64()?, r[1].as_f64()?))).collect();
-    (mm.len() == 5).then(|| (w.data.chunks_exact(5).map(|c| [c[0], c[1], c[2], c[3], c[4]]).collect(), mm))
-}
-
-fn dist5(a: &[f64; 5], b: &[f64; 5]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>().sqrt()
+    let mm: [(f64, f64); 5] = mm.try_into().ok()?;
+    Some((w.data.chunks_exact(5).map(|c| [c[0], c[1], c[2], c[3], c[4]]).collect(), mm))
 }
 
 /// Seeded (recording, frame) picks: `n` anywhere, or `n` inside pointing holds.
@@ -151,25 +153,22 @@ pub fn realism(real: &Path, recs: &[Recorded], sample: usize, seed: u64, json: b
     let features = match reference_prototypes(real) {
         Some((protos, mm)) => {
             let analyzer = Analyzer::new(deixis::params::Params::default(), deixis::vision::skin::builtin_model());
-            let norm = |v: [f64; 5]| -> [f64; 5] { std::array::from_fn(|k| (v[k] - mm[k].0) / (mm[k].1 - mm[k].0)) };
-            let nearest_of = |img: &image::RgbImage| {
-                let o = norm(analyzer.analyze(img, &[]).hand?.features?.vector());
-                Some(protos.iter().map(|q| dist5(&o, q)).fold(f64::MAX, f64::min))
+            let features_of = |img: &image::RgbImage| Some(analyzer.analyze(img, &[]).hand?.features?.vector());
+            let rendered: Vec<[f64; 5]> = picks(recs, sample, seed, true).into_par_iter().filter_map(|p| features_of(&render(p).ok()?)).collect();
+            let real: Vec<[f64; 5]> = real_frames.par_iter().filter_map(features_of).collect();
+            let distances = |vs: &[[f64; 5]], ranges: &[(f64, f64); 5]| {
+                let normalised: Vec<[f64; 5]> = vs.iter().map(|&v| realism::normalised(v, ranges)).collect();
+                summary(&mut realism::nearest_prototype(&normalised, &protos))
             };
-            let mut nearest: Vec<f64> =
-                picks(recs, sample, seed, true).into_par_iter().filter_map(|p| nearest_of(&render(p).ok()?)).collect();
-            let mut real_nearest: Vec<f64> = real_frames.par_iter().filter_map(nearest_of).collect();
-            let mut spacing: Vec<f64> = protos
-                .iter()
-                .enumerate()
-                .map(|(i, a)| protos.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, b)| dist5(a, b)).fold(f64::MAX, f64::min))
-                .collect();
+            let fixed = &deixis::gwr::npy_io::AUTHORS_TRAINING_RANGES;
             Some(FeatureRealism {
-                frames: nearest.len(),
-                nearest_prototype: summary(&mut nearest),
-                prototype_spacing: summary(&mut spacing),
-                real_frames: real_nearest.len(),
-                real_nearest_prototype: summary(&mut real_nearest),
+                frames: rendered.len(),
+                nearest_prototype: distances(&rendered, &mm),
+                prototype_spacing: summary(&mut realism::prototype_spacing(&protos)),
+                real_frames: real.len(),
+                real_nearest_prototype: distances(&real, &mm),
+                nearest_prototype_training_space: distances(&rendered, fixed),
+                real_nearest_prototype_training_space: distances(&real, fixed),
             })
         }
         None => {
@@ -199,6 +198,13 @@ pub fn realism(real: &Path, recs: &[Recorded], sample: usize, seed: u64, json: b
             f.real_nearest_prototype[1],
             f.prototype_spacing[0],
             f.prototype_spacing[1]
+        );
+        println!(
+            "features in the model's training space (α/180°, x/700, y/950): median {:.3}, p90 {:.3}; real frames median {:.3}, p90 {:.3}",
+            f.nearest_prototype_training_space[0],
+            f.nearest_prototype_training_space[1],
+            f.real_nearest_prototype_training_space[0],
+            f.real_nearest_prototype_training_space[1]
         );
     }
     Ok(())

@@ -11,8 +11,17 @@ use super::train::EpochStats;
 use crate::npy::{read_f64, write_f64, NpyError};
 use crate::values::ValueError;
 
-/// The feature ranges of the authors' demo model (its `predictions.json`).
+/// The feature ranges the authors' live code normalises an observation by
+/// before asking their demo model (`normalize_live_observation`, and the
+/// model's `predictions.json`).
 pub const AUTHORS_FEATURE_RANGES: [(f64, f64); 5] = [(74.20, 114.01), (86.0, 543.0), (216.0, 375.0), (59.0, 610.0), (384.0, 619.0)];
+
+/// The space the demo model's weights were trained in: α / 180°, x / 700,
+/// y / 950 (their `normalize_with_fixed_min_max` for a 700×950 frame). In it
+/// the 12 real frames lie 0.014–0.039 from the nearest node (frame1, the
+/// one their code gets wrong, 0.18), as close as the nodes lie to each
+/// other; under [`AUTHORS_FEATURE_RANGES`] they lie 0.17–1.08 away.
+pub const AUTHORS_TRAINING_RANGES: [(f64, f64); 5] = [(0.0, 180.0), (0.0, 700.0), (0.0, 950.0), (0.0, 700.0), (0.0, 950.0)];
 
 #[derive(Debug, thiserror::Error)]
 pub enum NpyModelError {

@@ -72,6 +72,34 @@ pub fn colour_realism(rendered: &[Vec<f64>], real: &[Vec<f64>]) -> Option<Colour
     })
 }
 
+/// Raw hand features (α, c_x, c_y, ρ_x, ρ_y) mapped by per-feature ranges
+/// `(lo, hi)` to lo → 0, hi → 1.
+pub fn normalised(v: [f64; 5], ranges: &[(f64, f64); 5]) -> [f64; 5] {
+    std::array::from_fn(|k| (v[k] - ranges[k].0) / (ranges[k].1 - ranges[k].0))
+}
+
+fn dist5(a: &[f64; 5], b: &[f64; 5]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>().sqrt()
+}
+
+/// Each vector's distance to its nearest prototype (none without prototypes).
+pub fn nearest_prototype(vectors: &[[f64; 5]], prototypes: &[[f64; 5]]) -> Vec<f64> {
+    if prototypes.is_empty() {
+        return Vec::new();
+    }
+    vectors.iter().map(|v| prototypes.iter().map(|q| dist5(v, q)).fold(f64::MAX, f64::min)).collect()
+}
+
+/// Each prototype's distance to its nearest other prototype.
+pub fn prototype_spacing(prototypes: &[[f64; 5]]) -> Vec<f64> {
+    (0..prototypes.len())
+        .filter_map(|i| {
+            let others = prototypes.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, q)| dist5(&prototypes[i], q));
+            others.reduce(f64::min)
+        })
+        .collect()
+}
+
 /// Median, 90th percentile and mean of `v` (sorted in place).
 pub fn summary(v: &mut [f64]) -> [f64; 3] {
     if v.is_empty() {
@@ -94,6 +122,16 @@ mod tests {
         assert!((g.iter().sum::<f64>() - 1.0).abs() < 1e-12);
         assert!(bhattacharyya(&g, &g) < 1e-6);
         assert!((bhattacharyya(&g, &r) - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn feature_distances_are_taken_in_the_given_space() {
+        let ranges = [(0.0, 180.0), (0.0, 700.0), (0.0, 950.0), (0.0, 700.0), (0.0, 950.0)];
+        assert_eq!(normalised([90.0, 350.0, 475.0, 0.0, 950.0], &ranges), [0.5, 0.5, 0.5, 0.0, 1.0]);
+        let protos = [[0.0; 5], [0.0, 0.0, 0.0, 0.3, 0.4]];
+        assert_eq!(nearest_prototype(&[[0.0, 0.0, 0.0, 0.3, 0.5]], &protos), vec![0.09999999999999998]);
+        assert_eq!(prototype_spacing(&protos), vec![0.5, 0.5]);
+        assert!(nearest_prototype(&[[0.0; 5]], &[]).is_empty() && prototype_spacing(&protos[..1]).is_empty());
     }
 
     #[test]

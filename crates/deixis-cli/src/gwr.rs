@@ -108,7 +108,8 @@ fn train_cmd(a: TrainArgs) -> anyhow::Result<()> {
     };
     let normalization = set.normalization();
     let data = set.to_train_data(&normalization, frame_size).map_err(anyhow::Error::msg)?;
-    let params = GwrParams { insertion_threshold: a.insertion_threshold, epochs: a.epochs, seed: a.seed, rule: a.rule, ..Default::default() };
+    let params =
+        GwrParams { insertion_threshold: a.insertion_threshold, epochs: a.epochs, seed: a.seed, rule: a.rule, ..Default::default() };
     params.validate().map_err(anyhow::Error::msg)?;
     let bar = ProgressBar::new(a.epochs as u64);
     bar.set_style(ProgressStyle::with_template("{bar:30} epoch {pos}/{len} {msg}").unwrap_or_else(|_| ProgressStyle::default_bar()));

@@ -154,7 +154,8 @@ pub fn realism(real: &Path, recs: &[Recorded], sample: usize, seed: u64, json: b
         Some((protos, mm)) => {
             let analyzer = Analyzer::new(deixis::params::Params::default(), deixis::vision::skin::builtin_model());
             let features_of = |img: &image::RgbImage| Some(analyzer.analyze(img, &[]).hand?.features?.vector());
-            let rendered: Vec<[f64; 5]> = picks(recs, sample, seed, true).into_par_iter().filter_map(|p| features_of(&render(p).ok()?)).collect();
+            let rendered: Vec<[f64; 5]> =
+                picks(recs, sample, seed, true).into_par_iter().filter_map(|p| features_of(&render(p).ok()?)).collect();
             let real: Vec<[f64; 5]> = real_frames.par_iter().filter_map(features_of).collect();
             let distances = |vs: &[[f64; 5]], ranges: &[(f64, f64); 5]| {
                 let normalised: Vec<[f64; 5]> = vs.iter().map(|&v| realism::normalised(v, ranges)).collect();

@@ -262,7 +262,8 @@ pub fn train_dense(
 ) -> Result<(DenseGwr, Trained), TrainError> {
     data.validate()?;
     p.validate()?;
-    let mut g = DenseGwr { dim: data.dim, weights: Vec::new(), labels: Vec::new(), habituation: Vec::new(), edges: Vec::new(), ages: Vec::new() };
+    let mut g =
+        DenseGwr { dim: data.dim, weights: Vec::new(), labels: Vec::new(), habituation: Vec::new(), edges: Vec::new(), ages: Vec::new() };
     for i in 0..2 {
         g.push_node(data.x(i), data.labels[i]);
     }

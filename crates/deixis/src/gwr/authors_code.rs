@@ -20,12 +20,12 @@
 //! `train::train`'s size: the scrambling is what makes Table 4's networks
 //! large (see the README's evaluation section).
 
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Instant;
+use std::borrow::Cow;
+use std::sync::atomic::AtomicBool;
 
 use super::network::{LabelBox, Network};
 use super::params::GwrParams;
-use super::train::{Control, EpochStats, TrainData, TrainError, Trained};
+use super::train::{drive, Control, EpochStats, Learner, TrainData, TrainError, Trained};
 
 /// The authors' network state: n nodes, row-major n×n edges and ages.
 #[derive(Clone, Debug, PartialEq)]
@@ -251,6 +251,32 @@ fn remove_isolated(g: &mut DenseGwr) -> usize {
     removed
 }
 
+/// The authors' loop over [`DenseGwr`], with the sample count that caps
+/// the nodes (their `maxNodes`).
+struct Authors<'a> {
+    g: DenseGwr,
+    p: &'a GwrParams,
+    max_nodes: usize,
+}
+
+impl Learner for Authors<'_> {
+    fn step(&mut self, o: &[f64], label: &LabelBox) -> (f64, bool, usize) {
+        let (d, inserted) = step(&mut self.g, o, label, self.p, self.max_nodes);
+        (d, inserted, 0)
+    }
+    fn end_epoch(&mut self) -> usize {
+        remove_old_edges(&mut self.g, self.p.max_age);
+        remove_isolated(&mut self.g)
+    }
+    fn network(&self) -> Cow<'_, Network> {
+        Cow::Owned(self.g.to_network())
+    }
+    /// Their code fails on the next sample with fewer than two nodes.
+    fn starved(&self) -> bool {
+        self.g.len() < 2
+    }
+}
+
 /// Trains as the authors' code does; the first two samples seed the network
 /// (their `initMethod = 1`), so `p.seed` is not used. Returns the dense
 /// state beside the usual result.
@@ -268,42 +294,10 @@ pub fn train_dense(
         g.push_node(data.x(i), data.labels[i]);
     }
     g.edges = vec![1; 4];
-    let mut history = Vec::with_capacity(p.epochs);
-    let cancelled = || cancel.is_some_and(|c| c.load(Ordering::Relaxed));
-    for epoch in 0..p.epochs {
-        let t = Instant::now();
-        let (mut dist_sum, mut insertions) = (0.0, 0);
-        for i in 0..data.len() {
-            if i % 256 == 0 && cancelled() {
-                let trained = Trained { network: g.to_network(), history, stopped_early: true };
-                return Ok((g, trained));
-            }
-            let (d, inserted) = step(&mut g, data.x(i), &data.labels[i], p, data.len());
-            dist_sum += d;
-            insertions += inserted as usize;
-        }
-        remove_old_edges(&mut g, p.max_age);
-        let removed_nodes = remove_isolated(&mut g);
-        let network = g.to_network();
-        // Their code fails on the next sample with fewer than two nodes; stop instead.
-        let starved = g.len() < 2;
-        let stats = EpochStats {
-            epoch: epoch + 1,
-            nodes: g.len(),
-            edges: g.edge_count(),
-            mean_distance: dist_sum / data.len() as f64,
-            insertions,
-            removed_nodes,
-            elapsed_ms: t.elapsed().as_secs_f64() * 1e3,
-        };
-        let control = on_epoch(&stats, &network);
-        history.push(stats);
-        if (control == Control::Stop || starved) && epoch + 1 < p.epochs {
-            return Ok((g, Trained { network, history, stopped_early: true }));
-        }
-    }
-    let trained = Trained { network: g.to_network(), history, stopped_early: false };
-    Ok((g, trained))
+    let mut learner = Authors { g, p, max_nodes: data.len() };
+    let (history, stopped_early) = drive(&mut learner, data, p, on_epoch, cancel);
+    let network = learner.g.to_network();
+    Ok((learner.g, Trained { network, history, stopped_early }))
 }
 
 #[cfg(test)]

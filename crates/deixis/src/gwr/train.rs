@@ -90,10 +90,82 @@ pub struct Trained {
     pub stopped_early: bool,
 }
 
-/// Reusable scratch of one training step.
-#[derive(Default)]
-struct Scratch {
+/// A training loop's state: what it does per sample and after each
+/// epoch. [`drive`] runs the epochs for either loop.
+pub(super) trait Learner {
+    /// One sample: the BMU distance, whether a node was inserted, and how
+    /// many nodes were removed.
+    fn step(&mut self, o: &[f64], label: &LabelBox) -> (f64, bool, usize);
+    /// After each epoch's samples; returns the nodes removed.
+    fn end_epoch(&mut self) -> usize {
+        0
+    }
+    /// The network as [`Network`] (borrowed where it is one already).
+    fn network(&self) -> std::borrow::Cow<'_, Network>;
+    /// Training cannot go on (the authors' loop with fewer than two nodes).
+    fn starved(&self) -> bool {
+        false
+    }
+}
+
+/// Runs `p.epochs` epochs of `learner` over `data`: per-epoch statistics
+/// to `on_epoch` (which may stop), `cancel` polled every 256 samples.
+/// Returns the history and whether training ended early.
+pub(super) fn drive(
+    learner: &mut impl Learner,
+    data: &TrainData,
+    p: &GwrParams,
+    on_epoch: &mut dyn FnMut(&EpochStats, &Network) -> Control,
+    cancel: Option<&AtomicBool>,
+) -> (Vec<EpochStats>, bool) {
+    let mut history = Vec::with_capacity(p.epochs);
+    let cancelled = || cancel.is_some_and(|c| c.load(Ordering::Relaxed));
+    for epoch in 0..p.epochs {
+        let t = Instant::now();
+        let (mut dist_sum, mut insertions, mut removed) = (0.0, 0, 0);
+        for i in 0..data.len() {
+            if i % 256 == 0 && cancelled() {
+                return (history, true);
+            }
+            let (d, inserted, r) = learner.step(data.x(i), &data.labels[i]);
+            dist_sum += d;
+            insertions += inserted as usize;
+            removed += r;
+        }
+        removed += learner.end_epoch();
+        let net = learner.network();
+        let stats = EpochStats {
+            epoch: epoch + 1,
+            nodes: net.len(),
+            edges: net.edge_count(),
+            mean_distance: dist_sum / data.len() as f64,
+            insertions,
+            removed_nodes: removed,
+            elapsed_ms: t.elapsed().as_secs_f64() * 1e3,
+        };
+        let control = on_epoch(&stats, &net);
+        history.push(stats);
+        if (control == Control::Stop || learner.starved()) && epoch + 1 < p.epochs {
+            return (history, true);
+        }
+    }
+    (history, false)
+}
+
+/// The paper's loop: the network and a reusable scratch.
+struct Paper<'a> {
+    net: Network,
+    p: &'a GwrParams,
     touched: Vec<usize>,
+}
+
+impl Learner for Paper<'_> {
+    fn step(&mut self, o: &[f64], label: &LabelBox) -> (f64, bool, usize) {
+        step(&mut self.net, o, *label, self.p, &mut self.touched)
+    }
+    fn network(&self) -> std::borrow::Cow<'_, Network> {
+        std::borrow::Cow::Borrowed(&self.net)
+    }
 }
 
 /// Trains a network. `on_epoch` sees each epoch's statistics and may stop
@@ -117,37 +189,9 @@ pub fn train(
     for i in [first, second] {
         net.add_node(data.x(i), data.labels[i], p.h0);
     }
-    let mut history = Vec::with_capacity(p.epochs);
-    let mut scratch = Scratch::default();
-    let cancelled = || cancel.is_some_and(|c| c.load(Ordering::Relaxed));
-    for epoch in 0..p.epochs {
-        let t = Instant::now();
-        let (mut dist_sum, mut insertions, mut removed) = (0.0, 0, 0);
-        for i in 0..data.len() {
-            if i % 256 == 0 && cancelled() {
-                return Ok(Trained { network: net, history, stopped_early: true });
-            }
-            let (d, inserted, r) = step(&mut net, data.x(i), data.labels[i], p, &mut scratch);
-            dist_sum += d;
-            insertions += inserted as usize;
-            removed += r;
-        }
-        let stats = EpochStats {
-            epoch: epoch + 1,
-            nodes: net.len(),
-            edges: net.edge_count(),
-            mean_distance: dist_sum / data.len() as f64,
-            insertions,
-            removed_nodes: removed,
-            elapsed_ms: t.elapsed().as_secs_f64() * 1e3,
-        };
-        let control = on_epoch(&stats, &net);
-        history.push(stats);
-        if control == Control::Stop && epoch + 1 < p.epochs {
-            return Ok(Trained { network: net, history, stopped_early: true });
-        }
-    }
-    Ok(Trained { network: net, history, stopped_early: false })
+    let mut learner = Paper { net, p, touched: Vec::new() };
+    let (history, stopped_early) = drive(&mut learner, data, p, on_epoch, cancel);
+    Ok(Trained { network: learner.net, history, stopped_early })
 }
 
 /// h ← h + τ·(α·(h0 − h) − S), the authors' discrete habituation, kept ≥ 0.
@@ -171,7 +215,7 @@ fn pull_label(label: &mut LabelBox, target: &LabelBox, rate: f64) {
 
 /// One sample: returns the BMU distance, whether a node was inserted, and
 /// how many nodes were removed.
-fn step(net: &mut Network, o: &[f64], label: LabelBox, p: &GwrParams, s: &mut Scratch) -> (f64, bool, usize) {
+fn step(net: &mut Network, o: &[f64], label: LabelBox, p: &GwrParams, touched: &mut Vec<usize>) -> (f64, bool, usize) {
     let Some(((b, db2), (sb, _))) = net.nearest_two(o) else {
         return (0.0, false, 0);
     };
@@ -184,10 +228,10 @@ fn step(net: &mut Network, o: &[f64], label: LabelBox, p: &GwrParams, s: &mut Sc
         // Mean centre and mean size: the mean of the two boxes' corners.
         let l: LabelBox = std::array::from_fn(|k| (lb[k] + label[k]) / 2.0);
         let r = net.add_node(&w, l, p.h0);
-        net.connect(r, b, p.max_neighbours, &mut s.touched);
-        net.connect(r, sb, p.max_neighbours, &mut s.touched);
+        net.connect(r, b, p.max_neighbours, touched);
+        net.connect(r, sb, p.max_neighbours, touched);
         net.disconnect(b, sb);
-        s.touched.push(sb);
+        touched.push(sb);
     } else {
         adapt(net, b, o, &label, p.eps_b, net.habituation(b));
         let neighbours: Vec<usize> = net.links(b).iter().map(|l| l.node as usize).collect();
@@ -197,10 +241,10 @@ fn step(net: &mut Network, o: &[f64], label: LabelBox, p: &GwrParams, s: &mut Sc
         }
         *net.habituation_mut(b) = habituate(net.habituation(b), p.tau_b, p.alpha_b, p);
         net.age_edges(b);
-        net.connect(b, sb, p.max_neighbours, &mut s.touched);
+        net.connect(b, sb, p.max_neighbours, touched);
     }
-    net.prune_old_edges(b, p.max_age, &mut s.touched);
-    let removed = net.remove_isolated(&mut s.touched);
+    net.prune_old_edges(b, p.max_age, touched);
+    let removed = net.remove_isolated(touched);
     (dist, inserted, removed)
 }
 

@@ -221,6 +221,29 @@ fn an_unreadable_image_frame_is_marked_and_the_others_go_on() {
     assert_eq!(app.doc.as_ref().unwrap().shown.as_ref().unwrap().frame, 3);
 }
 
+/// The scan waits while the viewer waits for its frame, but not for a
+/// frame that cannot be read: opened on one, the timeline still fills.
+#[test]
+fn an_unreadable_frame_on_screen_does_not_hold_the_scan() {
+    let dir = common::temp_dir("unreadable-first");
+    let frame = deixis::synth::scene::render(&deixis::synth::scene::Scene::sample());
+    for k in 0..4 {
+        frame.save(dir.join(format!("f{k}.jpg"))).unwrap();
+    }
+    let bytes = std::fs::read(dir.join("f1.jpg")).unwrap();
+    std::fs::write(dir.join("f1.jpg"), &bytes[..bytes.len() / 3]).unwrap();
+    let mut app = DeixisApp::on_path(Settings::default(), &dir, 1).unwrap();
+    let deadline = std::time::Instant::now() + WAIT;
+    while !app.doc.as_ref().unwrap().scan.as_ref().is_some_and(|s| s.done) && std::time::Instant::now() < deadline {
+        app.settle(Duration::from_millis(50));
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let scan = app.doc.as_ref().unwrap().scan.as_ref().expect("a scan started");
+    assert!(scan.done, "the scan finishes while the unreadable frame is on screen");
+    assert_eq!(scan.unreadable, [1]);
+    assert!(scan.verdicts[3].is_some());
+}
+
 #[test]
 fn the_timeline_scan_stops_on_request_and_scans_again() {
     let dir = common::temp_dir("scan-cancel");

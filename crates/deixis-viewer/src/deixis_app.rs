@@ -342,6 +342,7 @@ impl DeixisApp {
             self.messages.error(e);
         }
         if let Some(doc) = &mut self.doc {
+            doc.playing = self.playback.playing;
             doc.update(now);
             for m in doc.take_messages() {
                 self.messages.error(m);

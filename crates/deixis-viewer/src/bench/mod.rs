@@ -7,6 +7,7 @@
 pub mod long_run;
 
 use std::path::Path;
+use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
 use egui::{Context, RawInput, Rect, Vec2};
@@ -89,13 +90,36 @@ impl ChangeSplit {
 
 pub(super) struct Headless {
     ctx: Context,
+    /// Set when something asked for an immediate repaint (the worker's
+    /// wake-up), as eframe's event loop is woken.
+    repaint: Arc<(Mutex<bool>, Condvar)>,
 }
 
 impl Headless {
     pub(super) fn new() -> Self {
         let ctx = Context::default();
         crate::install_fonts(&ctx);
-        Self { ctx }
+        let repaint: Arc<(Mutex<bool>, Condvar)> = Arc::default();
+        let woken = repaint.clone();
+        ctx.set_request_repaint_callback(move |info| {
+            if info.delay.is_zero() {
+                let (flag, cv) = &*woken;
+                if let Ok(mut f) = flag.lock() {
+                    *f = true;
+                    cv.notify_all();
+                }
+            }
+        });
+        Self { ctx, repaint }
+    }
+
+    /// Waits until an immediate repaint is asked for, at most `max`.
+    fn wait_for_repaint(&self, max: Duration) {
+        let (flag, cv) = &*self.repaint;
+        let Ok(guard) = flag.lock() else { return };
+        if let Ok((mut woken, _)) = cv.wait_timeout_while(guard, max, |woken| !*woken) {
+            *woken = false;
+        }
     }
 
     /// One UI pass and its tessellation, as eframe does per frame.
@@ -152,7 +176,9 @@ impl Headless {
             if Instant::now() > end {
                 return false;
             }
-            std::thread::sleep(Duration::from_micros(500));
+            // As eframe: the next pass when the worker wakes the UI (or
+            // after a while, for results that came without a wake-up).
+            self.wait_for_repaint(Duration::from_millis(2));
         }
     }
 }

@@ -1,9 +1,13 @@
 //! The timeline scan: every frame of the recording analysed in order (with
 //! tracking, as playback would) on a background thread, keeping only what
-//! the timeline bands show. Restarted when parameters change.
+//! the timeline bands show. Restarted when parameters change. It yields to
+//! the frame on screen: while the viewer waits for a frame or plays, the
+//! scan waits between frames, so on two cores it does not halve playback
+//! or delay a parameter change.
 
-use std::sync::atomic::Ordering;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
+use std::time::Duration;
 
 use deixis::jobs::Job;
 use deixis::pipeline::{Analyzer, Tracker};
@@ -38,7 +42,12 @@ pub struct Scan {
     images: bool,
     /// `None` when no thread could be made (`error` says so).
     job: Option<Job<ScanMsg>>,
+    /// Set while the viewer waits for a frame or plays: the scan waits.
+    paused: Arc<AtomicBool>,
 }
+
+/// How often a paused scan looks whether it may go on.
+const PAUSE_POLL: Duration = Duration::from_millis(1);
 
 impl Scan {
     pub fn start(recording: Arc<dyn Recording>, analyzer: Analyzer, generation: u64, wake: deixis::worker::Wake) -> Self {
@@ -46,6 +55,8 @@ impl Scan {
         // In an image folder each frame is its own file: one that cannot be
         // read is marked and the scan goes on. A video that fails has ended.
         let images = recording.info().backend == deixis::recording::Backend::Images;
+        let paused = Arc::new(AtomicBool::new(false));
+        let wait_while_paused = paused.clone();
         let spawned = Job::try_spawn("deixis-scan", frames, wake, move |cx| {
             let mut analyzer = analyzer;
             // A failure shows on every frame (`landmark_error`).
@@ -62,6 +73,9 @@ impl Scan {
             let mut seen = 0;
             for (n, img) in recording.frames(0..frames) {
                 seen = n + 1;
+                while wait_while_paused.load(Ordering::Relaxed) && !cx.cancel.load(Ordering::Relaxed) {
+                    std::thread::sleep(PAUSE_POLL);
+                }
                 if cx.cancel.load(Ordering::Relaxed) {
                     return;
                 }
@@ -100,7 +114,13 @@ impl Scan {
             cancelled: false,
             images,
             job,
+            paused,
         }
+    }
+
+    /// Holds the scan between frames (`true`) or lets it go on.
+    pub fn set_paused(&self, paused: bool) {
+        self.paused.store(paused, Ordering::Relaxed);
     }
 
     /// Takes in what arrived; true when something did.
@@ -178,6 +198,32 @@ mod tests {
         let mid = scan.verdicts[(iv.first + iv.last) / 2].clone().unwrap();
         assert_eq!(mid.array_target.as_deref(), Some(iv.object.as_str()));
         assert!(scan.verdicts[0].as_ref().unwrap().array_target.is_none());
+    }
+
+    #[test]
+    fn a_paused_scan_waits_between_frames_and_goes_on_when_let() {
+        let r = paper_dataset(1).remove(60);
+        let rec: Arc<dyn Recording> = Arc::new(SyntheticRecording::new(r.scenario, "t"));
+        let frames = rec.info().frames;
+        let mut scan = Scan::start(rec, Analyzer::new(Params::default(), deixis::vision::skin::builtin_model()), 0, Arc::new(|| {}));
+        scan.set_paused(true);
+        std::thread::sleep(Duration::from_millis(300));
+        scan.update();
+        let held = scan.scanned();
+        assert!(held <= 1, "{held} frames scanned while paused");
+        scan.set_paused(false);
+        let t = Instant::now();
+        while !scan.done && t.elapsed() < Duration::from_secs(120) {
+            scan.update();
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        assert_eq!(scan.scanned(), frames, "the scan went on when let");
+        // A paused scan can still be cancelled.
+        let rec: Arc<dyn Recording> = Arc::new(SyntheticRecording::new(paper_dataset(1).remove(60).scenario, "t"));
+        let mut scan = Scan::start(rec, Analyzer::new(Params::default(), deixis::vision::skin::builtin_model()), 0, Arc::new(|| {}));
+        scan.set_paused(true);
+        scan.cancel();
+        assert!(scan.done && scan.cancelled);
     }
 
     #[test]

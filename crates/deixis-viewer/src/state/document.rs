@@ -53,6 +53,10 @@ pub struct Document {
     /// A file the app should open in place of this document (a live
     /// recording the user stopped).
     pub open_next: Option<PathBuf>,
+    /// The viewer plays the recording (set by the app): the scan waits.
+    pub playing: bool,
+    /// The last frame and generation whose analysis failed.
+    failed: Option<(usize, u64)>,
     wake: Wake,
 }
 
@@ -150,6 +154,8 @@ impl Document {
             base_skin,
             messages: problem.into_iter().collect(),
             open_next: None,
+            playing: false,
+            failed: None,
             wake,
         }
     }
@@ -253,7 +259,15 @@ impl Document {
             return;
         }
         self.requested = n.min(self.frames().saturating_sub(1));
+        if let Some(scan) = &self.scan {
+            scan.set_paused(true);
+        }
         self.presenter.send(Command::Show(self.requested));
+    }
+
+    /// The requested frame is still being made (neither shown fresh nor failed).
+    fn awaiting(&self) -> bool {
+        !self.is_fresh() && self.failed != Some((self.requested, self.generation))
     }
 
     /// The requested frame, with the current parameters, is on screen.
@@ -311,7 +325,10 @@ impl Document {
             self.scan_due = None;
             self.scan = Some(Scan::start(self.recording.clone(), self.analyzer.clone(), self.generation, self.wake.clone()));
         }
+        let foreground = self.playing || self.awaiting();
         if let Some(scan) = &mut self.scan {
+            // The frame on screen first: the scan waits while one is awaited.
+            scan.set_paused(foreground);
             let was_error = scan.error.is_some();
             scan.update();
             if let (false, Some(e)) = (was_error, &scan.error) {
@@ -343,7 +360,13 @@ impl Document {
     fn receive(&mut self, p: Presentation) {
         match p {
             Presentation::Ready(p) => self.take(p),
-            Presentation::Failed { frame, message } => self.messages.push(format!("frame {frame}: {message}")),
+            Presentation::Failed { frame, message } => {
+                // Nothing more will come for it: the scan need not wait.
+                if frame == self.requested {
+                    self.failed = Some((frame, self.generation));
+                }
+                self.messages.push(format!("frame {frame}: {message}"));
+            }
         }
     }
 

@@ -191,15 +191,22 @@ fn annotations_export_and_import_as_csv_and_json() {
 
 /// In an image folder, a truncated frame is an error naming its file when
 /// shown, a mark on the timeline, and the scan goes on to the other frames.
-#[test]
-fn an_unreadable_image_frame_is_marked_and_the_others_go_on() {
-    let dir = common::temp_dir("unreadable-frame");
+/// Four frames of the sample scene as JPEGs, frame `broken` cut to a third.
+fn folder_with_a_truncated_frame(name: &str, broken: usize) -> common::TempDir {
+    let dir = common::temp_dir(name);
     let frame = deixis::synth::scene::render(&deixis::synth::scene::Scene::sample());
     for k in 0..4 {
         frame.save(dir.join(format!("f{k}.jpg"))).unwrap();
     }
-    let bytes = std::fs::read(dir.join("f2.jpg")).unwrap();
-    std::fs::write(dir.join("f2.jpg"), &bytes[..bytes.len() / 3]).unwrap();
+    let path = dir.join(format!("f{broken}.jpg"));
+    let bytes = std::fs::read(&path).unwrap();
+    std::fs::write(&path, &bytes[..bytes.len() / 3]).unwrap();
+    dir
+}
+
+#[test]
+fn an_unreadable_image_frame_is_marked_and_the_others_go_on() {
+    let dir = folder_with_a_truncated_frame("unreadable-frame", 2);
     let mut app = DeixisApp::on_path(Settings::default(), &dir, 0).unwrap();
     app.settle(WAIT);
     let deadline = std::time::Instant::now() + WAIT;
@@ -225,13 +232,7 @@ fn an_unreadable_image_frame_is_marked_and_the_others_go_on() {
 /// frame that cannot be read: opened on one, the timeline still fills.
 #[test]
 fn an_unreadable_frame_on_screen_does_not_hold_the_scan() {
-    let dir = common::temp_dir("unreadable-first");
-    let frame = deixis::synth::scene::render(&deixis::synth::scene::Scene::sample());
-    for k in 0..4 {
-        frame.save(dir.join(format!("f{k}.jpg"))).unwrap();
-    }
-    let bytes = std::fs::read(dir.join("f1.jpg")).unwrap();
-    std::fs::write(dir.join("f1.jpg"), &bytes[..bytes.len() / 3]).unwrap();
+    let dir = folder_with_a_truncated_frame("unreadable-first", 1);
     let mut app = DeixisApp::on_path(Settings::default(), &dir, 1).unwrap();
     let deadline = std::time::Instant::now() + WAIT;
     while !app.doc.as_ref().unwrap().scan.as_ref().is_some_and(|s| s.done) && std::time::Instant::now() < deadline {

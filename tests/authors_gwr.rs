@@ -79,4 +79,9 @@ fn bad_input_is_refused_as_by_the_paper_loop() {
     let err = train(&d, &params(), &mut |_, _| Control::Continue, None).unwrap_err();
     assert_eq!(err.to_string(), "sample 1 has a NaN or infinite value");
     assert!("authors".parse::<TrainingRule>().unwrap_err().contains("paper, authors-code"));
+    // More samples than its dense matrices can take is refused up front.
+    let n = deixis::gwr::authors_code::MAX_SAMPLES + 1;
+    let big = TrainData { dim: 1, xs: (0..n).map(|i| i as f64).collect(), labels: vec![[0.0; 4]; n] };
+    let err = train(&big, &params(), &mut |_, _| Control::Continue, None).unwrap_err();
+    assert!(err.to_string().contains("at most 20000 samples, got 20001"), "{err}");
 }

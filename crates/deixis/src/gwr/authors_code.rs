@@ -251,6 +251,10 @@ fn remove_isolated(g: &mut DenseGwr) -> usize {
     removed
 }
 
+/// The most samples the authors' loop takes: it may grow a node per sample,
+/// and 20 000 nodes hold 2 GB of edge and age matrices.
+pub const MAX_SAMPLES: usize = 20_000;
+
 /// The authors' loop over [`DenseGwr`], with the sample count that caps
 /// the nodes (their `maxNodes`).
 struct Authors<'a> {
@@ -288,6 +292,9 @@ pub fn train_dense(
 ) -> Result<(DenseGwr, Trained), TrainError> {
     data.validate()?;
     p.validate()?;
+    if data.len() > MAX_SAMPLES {
+        return Err(TrainError::TooManyForAuthorsLoop { samples: data.len(), max: MAX_SAMPLES });
+    }
     let mut g =
         DenseGwr { dim: data.dim, weights: Vec::new(), labels: Vec::new(), habituation: Vec::new(), edges: Vec::new(), ages: Vec::new() };
     for i in 0..2 {

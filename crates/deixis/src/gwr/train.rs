@@ -57,6 +57,11 @@ pub enum TrainError {
     TooFewSamples(usize),
     #[error("sample {sample} has a NaN or infinite value")]
     NotFinite { sample: usize },
+    #[error(
+        "the authors' training loop keeps dense n×n edge and age matrices and may grow a node per sample: \
+         at most {max} samples, got {samples} (train with the paper's loop)"
+    )]
+    TooManyForAuthorsLoop { samples: usize, max: usize },
     #[error(transparent)]
     Parameter(#[from] crate::params::InvalidParameter),
 }

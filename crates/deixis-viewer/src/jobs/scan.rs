@@ -180,6 +180,19 @@ mod tests {
     use deixis::synth::reenact::paper_dataset;
     use std::time::{Duration, Instant};
 
+    fn scan_of(rec: Arc<dyn Recording>) -> Scan {
+        Scan::start(rec, Analyzer::new(Params::default(), deixis::vision::skin::builtin_model()), 0, Arc::new(|| {}))
+    }
+
+    /// Takes in results until the scan is done (at most two minutes).
+    fn until_done(scan: &mut Scan) {
+        let t = Instant::now();
+        while !scan.done && t.elapsed() < Duration::from_secs(120) {
+            scan.update();
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+
     #[test]
     fn scans_every_frame_and_marks_targets_inside_the_annotated_intervals() {
         let r = paper_dataset(1).remove(60);
@@ -187,12 +200,8 @@ mod tests {
         let iv = r.annotation.intervals[0].clone();
         scenario.frames = iv.last + 20;
         let rec: Arc<dyn Recording> = Arc::new(SyntheticRecording::new(scenario, "t"));
-        let mut scan = Scan::start(rec, Analyzer::new(Params::default(), deixis::vision::skin::builtin_model()), 0, Arc::new(|| {}));
-        let t = Instant::now();
-        while !scan.done && t.elapsed() < Duration::from_secs(120) {
-            scan.update();
-            std::thread::sleep(Duration::from_millis(10));
-        }
+        let mut scan = scan_of(rec);
+        until_done(&mut scan);
         assert!(scan.done && scan.error.is_none(), "{:?}", scan.error);
         assert_eq!(scan.scanned(), iv.last + 20);
         let mid = scan.verdicts[(iv.first + iv.last) / 2].clone().unwrap();
@@ -205,22 +214,18 @@ mod tests {
         let r = paper_dataset(1).remove(60);
         let rec: Arc<dyn Recording> = Arc::new(SyntheticRecording::new(r.scenario, "t"));
         let frames = rec.info().frames;
-        let mut scan = Scan::start(rec, Analyzer::new(Params::default(), deixis::vision::skin::builtin_model()), 0, Arc::new(|| {}));
+        let mut scan = scan_of(rec);
         scan.set_paused(true);
         std::thread::sleep(Duration::from_millis(300));
         scan.update();
         let held = scan.scanned();
         assert!(held <= 1, "{held} frames scanned while paused");
         scan.set_paused(false);
-        let t = Instant::now();
-        while !scan.done && t.elapsed() < Duration::from_secs(120) {
-            scan.update();
-            std::thread::sleep(Duration::from_millis(10));
-        }
+        until_done(&mut scan);
         assert_eq!(scan.scanned(), frames, "the scan went on when let");
         // A paused scan can still be cancelled.
         let rec: Arc<dyn Recording> = Arc::new(SyntheticRecording::new(paper_dataset(1).remove(60).scenario, "t"));
-        let mut scan = Scan::start(rec, Analyzer::new(Params::default(), deixis::vision::skin::builtin_model()), 0, Arc::new(|| {}));
+        let mut scan = scan_of(rec);
         scan.set_paused(true);
         scan.cancel();
         assert!(scan.done && scan.cancelled);
@@ -231,7 +236,7 @@ mod tests {
         let r = paper_dataset(1).remove(60);
         let rec: Arc<dyn Recording> = Arc::new(SyntheticRecording::new(r.scenario, "t"));
         let frames = rec.info().frames;
-        let mut scan = Scan::start(rec, Analyzer::new(Params::default(), deixis::vision::skin::builtin_model()), 0, Arc::new(|| {}));
+        let mut scan = scan_of(rec);
         let t = Instant::now();
         while scan.scanned() < 5 && t.elapsed() < Duration::from_secs(60) {
             scan.update();

@@ -85,12 +85,6 @@ impl DenseGwr {
         net
     }
 
-    /// Undirected edges between different nodes.
-    pub fn edge_count(&self) -> usize {
-        let n = self.len();
-        (0..n).map(|i| (i + 1..n).filter(|&j| self.edge(i, j) || self.edge(j, i)).count()).sum()
-    }
-
     /// Appends a node the way the authors' code does: the vectors grow
     /// properly, the matrices by `ndarray.resize` (flat buffer kept, zeros
     /// appended, rows re-read at the new length).
@@ -107,16 +101,17 @@ impl DenseGwr {
     /// `np.delete` of row and column k in both matrices, and of node k.
     fn remove_node(&mut self, k: usize) {
         let n = self.len();
-        let keep = |m: &[u32]| -> Vec<u32> {
-            (0..n).filter(|&i| i != k).flat_map(|i| (0..n).filter(|&j| j != k).map(move |j| m[i * n + j])).collect()
-        };
-        let edges: Vec<u32> = self.edges.iter().map(|&e| e as u32).collect();
-        self.edges = keep(&edges).into_iter().map(|e| e as u8).collect();
-        self.ages = keep(&self.ages);
+        self.edges = without_row_and_column(&self.edges, n, k);
+        self.ages = without_row_and_column(&self.ages, n, k);
         self.weights.drain(k * self.dim..(k + 1) * self.dim);
         self.labels.remove(k);
         self.habituation.remove(k);
     }
+}
+
+/// An n×n row-major matrix without row and column `k`.
+fn without_row_and_column<T: Copy>(m: &[T], n: usize, k: usize) -> Vec<T> {
+    (0..n).filter(|&i| i != k).flat_map(|i| (0..n).filter(|&j| j != k).map(move |j| m[i * n + j])).collect()
 }
 
 /// A box's centre, width and height as the authors compute them.
@@ -385,6 +380,6 @@ mod tests {
         *g.age_mut(1, 2) = 7;
         let net = g.to_network();
         assert_eq!(net.edges(), vec![(0, 1, 0), (1, 2, 7)]);
-        assert_eq!(g.edge_count(), 2);
+        assert_eq!(net.edge_count(), 2);
     }
 }

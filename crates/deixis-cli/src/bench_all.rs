@@ -138,6 +138,7 @@ fn machine() -> Value {
         "os": std::env::consts::OS,
         "arch": std::env::consts::ARCH,
         "load_1min_at_start": load,
+        "transparent_huge_pages_off": crate::memory::small_pages_only(),
     })
 }
 

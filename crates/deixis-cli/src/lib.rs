@@ -8,6 +8,7 @@ mod bench_output;
 mod dataset;
 mod eval;
 mod gwr;
+pub mod memory;
 mod params;
 mod render;
 mod skin;

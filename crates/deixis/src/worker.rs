@@ -126,9 +126,17 @@ struct Worker<T> {
     outbox: Sender<Event<T>>,
     present: Present<T>,
     wake: Wake,
-    /// The last frame analysed: a parameter change that leaves the objects'
-    /// parameters alone reuses its objects stage on that frame.
-    last_analysed: Option<(usize, Arc<FrameAnalysis>)>,
+    /// The last frame analysed, its image and analysis: a parameter change
+    /// analyses that image again (the recording's cache, shared with the
+    /// timeline scan, may have let it go) and, when the objects' parameters
+    /// stayed, reuses its objects stage.
+    last_analysed: Option<LastAnalysed>,
+}
+
+struct LastAnalysed {
+    frame: usize,
+    image: Arc<RgbImage>,
+    analysis: Arc<FrameAnalysis>,
 }
 
 /// The next frame of a playback, presented before it was asked for.
@@ -214,7 +222,8 @@ impl<T> Worker<T> {
             return Event::Ready(r.clone());
         }
         let t = Instant::now();
-        let image = match self.recording.frame(n) {
+        let same = self.last_analysed.as_ref().filter(|l| l.frame == n);
+        let image = match same.map_or_else(|| self.recording.frame(n), |l| Ok(l.image.clone())) {
             Ok(img) => img,
             Err(e) => return Event::Failed { frame: n, message: e.to_string() },
         };
@@ -225,11 +234,11 @@ impl<T> Worker<T> {
             previous_skin: previous.as_ref().and_then(|a| a.adapted_skin.as_deref()),
             previous_landmarks: previous.as_ref().map_or(&[], |a| a.landmarks.as_slice()),
             frame_index: n,
-            same_frame: self.last_analysed.as_ref().filter(|(f, _)| *f == n).map(|(_, a)| a.as_ref()),
+            same_frame: same.map(|l| l.analysis.as_ref()),
             ..Default::default()
         };
         let analysis = Arc::new(self.analyzer.analyze_in(&image, &ctx));
-        self.last_analysed = Some((n, analysis.clone()));
+        self.last_analysed = Some(LastAnalysed { frame: n, image: image.clone(), analysis: analysis.clone() });
         let r = Analysed { frame: n, generation: self.generation, image, analysis, elapsed_ms: t.elapsed().as_secs_f64() * 1e3 };
         self.results.push_front(r.clone());
         self.results.truncate(RESULT_CACHE);
@@ -286,6 +295,45 @@ mod tests {
         // Θ is not an object parameter: the frame's objects stage was reused.
         let (before, after) = (a.analysis.object_candidates.as_ref(), b.analysis.object_candidates.as_ref());
         assert!(before.zip(after).is_some_and(|(x, y)| Arc::ptr_eq(x, y)), "objects stage reused");
+    }
+
+    /// A recording that logs the frames read and caches nothing.
+    struct Counted {
+        inner: SyntheticRecording,
+        reads: Arc<std::sync::Mutex<Vec<usize>>>,
+    }
+
+    impl Recording for Counted {
+        fn info(&self) -> &crate::recording::RecordingInfo {
+            self.inner.info()
+        }
+        fn source(&self) -> String {
+            self.inner.source()
+        }
+        fn frame(&self, n: usize) -> crate::recording::FrameResult {
+            self.reads.lock().expect("log").push(n);
+            self.inner.frame(n).map(|img| Arc::new((*img).clone()))
+        }
+    }
+
+    #[test]
+    fn a_parameter_change_analyses_the_image_it_has_again() {
+        let r = paper_dataset(1).remove(20);
+        let reads = Arc::new(std::sync::Mutex::new(Vec::new()));
+        let rec: Arc<dyn Recording> = Arc::new(Counted { inner: SyntheticRecording::new(r.scenario, "test"), reads: reads.clone() });
+        let w = AnalysisWorker::spawn(rec, Analyzer::new(Params::default(), crate::vision::skin::builtin_model()));
+        w.send(Command::Show(7));
+        let a = ready(&w);
+        let mut p = Params::default();
+        p.skin.theta = 6.0;
+        w.send(Command::SetParams(Box::new(p)));
+        w.send(Command::Show(7));
+        let b = ready(&w);
+        assert_eq!(b.generation, 1);
+        assert!(Arc::ptr_eq(&a.image, &b.image), "the same image analysed again");
+        // Prefetching may read the next frames meanwhile, never frame 7 again.
+        let log = reads.lock().expect("log").clone();
+        assert_eq!(log.iter().filter(|&&n| n == 7).count(), 1, "{log:?}");
     }
 
     /// The analysis with a reused objects stage equals a fresh one: after a

@@ -31,6 +31,8 @@ pub struct ViewerBench {
     pub param_change_ms_max: f64,
     /// Where a parameter change's time goes (medians of each part).
     pub param_change_split_ms_median: ChangeSplit,
+    /// The parts of the slowest parameter change.
+    pub param_change_split_ms_slowest: ChangeSplit,
     /// Playback with every layer on, every frame in turn, UI included.
     pub playback_fps: f64,
     pub playback_frames: usize,
@@ -183,6 +185,12 @@ impl Headless {
     }
 }
 
+/// The split of the change that took longest.
+fn slowest(change_ms: &[f64], splits: &[ChangeSplit]) -> ChangeSplit {
+    let i = (0..change_ms.len()).max_by(|&a, &b| change_ms[a].total_cmp(&change_ms[b]));
+    i.and_then(|i| splits.get(i)).cloned().unwrap_or_default()
+}
+
 /// Runs the benchmark on `path` (default: the built-in sample) from frame
 /// `start` (default: the first annotated pointing frame + 10).
 pub fn viewer_bench(path: Option<&Path>, playback_frames: usize, changes: usize) -> Result<ViewerBench, String> {
@@ -227,7 +235,7 @@ pub fn viewer_bench(path: Option<&Path>, playback_frames: usize, changes: usize)
         app.apply(SettingsCommand::SetParams(Box::new(params)));
         let (total, split) = h.timed_until_fresh(&mut app, timeout, t).ok_or("a parameter change was not drawn in time")?;
         change_ms.push(total);
-        splits.extend(split);
+        splits.push(split.unwrap_or_default());
     }
     // Skin mode: a not-skin stroke in a corner, then erased, alternately;
     // each is taught and the frame analysed again.
@@ -267,6 +275,7 @@ pub fn viewer_bench(path: Option<&Path>, playback_frames: usize, changes: usize)
         param_change_ms_median: median(change_ms.clone()),
         param_change_ms_max: change_ms.iter().copied().fold(0.0, f64::max),
         param_change_split_ms_median: ChangeSplit::medians(&splits),
+        param_change_split_ms_slowest: slowest(&change_ms, &splits),
         playback_fps,
         playback_frames: n,
         playback_split_ms_median: ChangeSplit::medians(&play_splits),

@@ -9,7 +9,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
-use deixis::jobs::Job;
+use deixis::jobs::background::at_low_priority;
+use deixis::jobs::{Job, JobContext};
 use deixis::pipeline::{Analyzer, Tracker};
 use deixis::recording::Recording;
 
@@ -58,48 +59,7 @@ impl Scan {
         let paused = Arc::new(AtomicBool::new(false));
         let wait_while_paused = paused.clone();
         let spawned = Job::try_spawn("deixis-scan", frames, wake, move |cx| {
-            let mut analyzer = analyzer;
-            // A failure shows on every frame (`landmark_error`).
-            let _ = analyzer.ensure_hand_models();
-            // The paper's skin source beside a landmark one, for the disagreement band.
-            let mut skin_only = analyzer.params().hand.source.uses_landmarks().then(|| {
-                let mut p = analyzer.params().clone();
-                p.hand.source = deixis::vision::landmarks::HandSource::Skin;
-                let mut a = analyzer.clone();
-                a.set_params(p);
-                (a, Tracker::new())
-            });
-            let mut tracker = Tracker::new();
-            let mut seen = 0;
-            for (n, img) in recording.frames(0..frames) {
-                seen = n + 1;
-                while wait_while_paused.load(Ordering::Relaxed) && !cx.cancel.load(Ordering::Relaxed) {
-                    std::thread::sleep(PAUSE_POLL);
-                }
-                if cx.cancel.load(Ordering::Relaxed) {
-                    return;
-                }
-                let v = img.map_err(|e| e.to_string()).map(|img| {
-                    let fa = tracker.step(&analyzer, &img);
-                    let pointing = fa.hand.as_ref().is_some_and(|h| h.pointing);
-                    let array_target = fa.array.and_then(|a| a.target);
-                    let sources_disagree = skin_only.as_mut().map(|(a, t)| {
-                        let other = t.step(a, &img);
-                        other.hand.as_ref().is_some_and(|h| h.pointing) != pointing || other.array.and_then(|a| a.target) != array_target
-                    });
-                    FrameVerdict { pointing, array_target, gwr_target: fa.gwr.and_then(|g| g.target), sources_disagree }
-                });
-                let failed = v.is_err() && !images;
-                cx.frames_done.store(seen, Ordering::Relaxed);
-                if !(cx.send_quiet)(ScanMsg::Frame(n, v)) || failed {
-                    (cx.wake)();
-                    return;
-                }
-                if n % 16 == 15 {
-                    (cx.wake)();
-                }
-            }
-            (cx.send)(ScanMsg::End(seen));
+            at_low_priority("deixis-scan-work", || scan_frames(recording.as_ref(), analyzer, images, &wait_while_paused, &cx))
         });
         let (job, error) = match spawned {
             Ok(job) => (Some(job), None),
@@ -170,6 +130,53 @@ impl Scan {
     pub fn scanned(&self) -> usize {
         self.verdicts.iter().filter(|v| v.is_some()).count()
     }
+}
+
+/// The scan's body: every frame analysed in turn and reported, waiting
+/// while `paused` and ending when cancelled.
+fn scan_frames(recording: &dyn Recording, mut analyzer: Analyzer, images: bool, paused: &AtomicBool, cx: &JobContext<ScanMsg>) {
+    let frames = recording.info().frames;
+    // A failure shows on every frame (`landmark_error`).
+    let _ = analyzer.ensure_hand_models();
+    // The paper's skin source beside a landmark one, for the disagreement band.
+    let mut skin_only = analyzer.params().hand.source.uses_landmarks().then(|| {
+        let mut p = analyzer.params().clone();
+        p.hand.source = deixis::vision::landmarks::HandSource::Skin;
+        let mut a = analyzer.clone();
+        a.set_params(p);
+        (a, Tracker::new())
+    });
+    let mut tracker = Tracker::new();
+    let mut seen = 0;
+    for (n, img) in recording.frames(0..frames) {
+        seen = n + 1;
+        while paused.load(Ordering::Relaxed) && !cx.cancel.load(Ordering::Relaxed) {
+            std::thread::sleep(PAUSE_POLL);
+        }
+        if cx.cancel.load(Ordering::Relaxed) {
+            return;
+        }
+        let v = img.map_err(|e| e.to_string()).map(|img| {
+            let fa = tracker.step(&analyzer, &img);
+            let pointing = fa.hand.as_ref().is_some_and(|h| h.pointing);
+            let array_target = fa.array.and_then(|a| a.target);
+            let sources_disagree = skin_only.as_mut().map(|(a, t)| {
+                let other = t.step(a, &img);
+                other.hand.as_ref().is_some_and(|h| h.pointing) != pointing || other.array.and_then(|a| a.target) != array_target
+            });
+            FrameVerdict { pointing, array_target, gwr_target: fa.gwr.and_then(|g| g.target), sources_disagree }
+        });
+        let failed = v.is_err() && !images;
+        cx.frames_done.store(seen, Ordering::Relaxed);
+        if !(cx.send_quiet)(ScanMsg::Frame(n, v)) || failed {
+            (cx.wake)();
+            return;
+        }
+        if n % 16 == 15 {
+            (cx.wake)();
+        }
+    }
+    (cx.send)(ScanMsg::End(seen));
 }
 
 #[cfg(test)]

@@ -15,36 +15,71 @@ pub struct FrameImages {
     /// `None` when the frame is the one presented just before (only the
     /// parameters changed): its texture stays.
     pub frame: Option<ColorImage>,
-    pub skin_raw: ColorImage,
-    pub skin_clean: ColorImage,
-    /// All object colours in one image, each in its cube's colour.
-    pub objects: ColorImage,
+    pub skin_raw: MaskPatch,
+    pub skin_clean: MaskPatch,
+    /// All object colours in one patch, each in its cube's colour.
+    pub objects: MaskPatch,
+}
+
+/// A mask layer painted over the box its set pixels span; everything
+/// outside is transparent. Masks cover a small part of the frame, so this
+/// is what is made, uploaded and sent to the GPU per frame instead of a
+/// full-frame image (three of 2.7 MB at 700×950).
+#[derive(Clone)]
+pub struct MaskPatch {
+    /// The frame's size in pixels.
+    pub frame_size: [usize; 2],
+    /// `[x1, y1, x2, y2)` in image pixels; `None` when nothing is set.
+    pub box_px: Option<[usize; 4]>,
+    /// The box's pixels (empty without a box).
+    pub image: ColorImage,
+}
+
+impl MaskPatch {
+    /// `masks` painted in their colours, the later over the earlier.
+    pub fn of(frame_size: [usize; 2], masks: &[(&BitMask, Color32)]) -> Self {
+        let box_px = masks.iter().filter_map(|(m, _)| m.bounding_box()).map(|b| b.map(|v| v as usize)).reduce(union);
+        let Some(b) = box_px else {
+            return Self { frame_size, box_px: None, image: ColorImage::filled([0, 0], Color32::TRANSPARENT) };
+        };
+        let w = b[2] - b[0];
+        let mut image = ColorImage::filled([w, b[3] - b[1]], Color32::TRANSPARENT);
+        for (mask, color) in masks {
+            for_each_set(mask, |x, y| image.pixels[(y as usize - b[1]) * w + x as usize - b[0]] = *color);
+        }
+        Self { frame_size, box_px, image }
+    }
+
+    /// The whole frame as one image (tests, and a texture made anew).
+    pub fn to_full_image(&self) -> ColorImage {
+        let [fw, fh] = self.frame_size;
+        let mut out = ColorImage::filled([fw, fh], Color32::TRANSPARENT);
+        if let Some(b) = self.box_px {
+            let w = b[2] - b[0];
+            for (row, src) in self.image.pixels.chunks_exact(w).enumerate() {
+                let start = (b[1] + row) * fw + b[0];
+                out.pixels[start..start + w].copy_from_slice(src);
+            }
+        }
+        out
+    }
+}
+
+/// The smallest box holding both.
+pub fn union(a: [usize; 4], b: [usize; 4]) -> [usize; 4] {
+    [a[0].min(b[0]), a[1].min(b[1]), a[2].max(b[2]), a[3].max(b[3])]
 }
 
 pub fn frame_image(img: &RgbImage) -> ColorImage {
     ColorImage::from_rgb([img.width() as usize, img.height() as usize], img.as_raw())
 }
 
-/// `mask` painted in `color` (opaque where set, transparent elsewhere).
-pub fn mask_image(mask: &BitMask, color: Color32) -> ColorImage {
-    let mut out = ColorImage::filled([mask.width() as usize, mask.height() as usize], Color32::TRANSPARENT);
-    paint_mask(&mut out, mask, color);
-    out
-}
-
-fn paint_mask(out: &mut ColorImage, mask: &BitMask, color: Color32) {
-    let w = mask.width() as usize;
-    for_each_set(mask, |x, y| out.pixels[y as usize * w + x as usize] = color);
-}
-
 /// The frame and the core's mask layers ([`mask_layers`]) as images.
 pub fn frame_images(img: &RgbImage, fa: &FrameAnalysis, color_names: &[String], same_frame: bool) -> FrameImages {
+    let size = [fa.width as usize, fa.height as usize];
     let [raw, clean, objects] = mask_layers(fa, color_names).map(|layer| {
-        let mut out = ColorImage::filled([fa.width as usize, fa.height as usize], Color32::TRANSPARENT);
-        for (mask, color) in layer.masks {
-            paint_mask(&mut out, mask, color32(color));
-        }
-        out
+        let masks: Vec<(&BitMask, Color32)> = layer.masks.iter().map(|(m, c)| (*m, color32(*c))).collect();
+        MaskPatch::of(size, &masks)
     });
     FrameImages { frame: (!same_frame).then(|| frame_image(img)), skin_raw: raw, skin_clean: clean, objects }
 }
@@ -60,7 +95,9 @@ mod tests {
         m.set(65, 1, true);
         m.set(69, 2, true);
         let skin = color32(deixis::overlay::masks::SKIN_RAW);
-        let img = mask_image(&m, skin);
+        let patch = MaskPatch::of([70, 3], &[(&m, skin)]);
+        assert_eq!(patch.box_px, Some([0, 0, 70, 3]));
+        let img = patch.to_full_image();
         let on: Vec<usize> = img.pixels.iter().enumerate().filter(|(_, c)| **c == skin).map(|(i, _)| i).collect();
         assert_eq!(on, vec![0, 70 + 65, 140 + 69]);
         assert_eq!(img.pixels.iter().filter(|c| **c == Color32::TRANSPARENT).count(), 70 * 3 - 3);

@@ -9,7 +9,7 @@ use image::RgbImage;
 
 use crate::deixis_app::PaintedPoints;
 use crate::jobs::present::Presented;
-use crate::overlays::masks::frame_image;
+use crate::overlays::masks::{frame_image, MaskPatch};
 use crate::panels::pixel::chroma_plane_image;
 use crate::state::document::Document;
 use deixis::vision::skin::SkinModel;
@@ -18,9 +18,46 @@ pub struct FrameTextures {
     /// The image the frame texture shows.
     frame_of: Arc<RgbImage>,
     pub frame: TextureHandle,
-    pub skin_raw: TextureHandle,
-    pub skin_clean: TextureHandle,
-    pub objects: TextureHandle,
+    pub skin_raw: MaskTexture,
+    pub skin_clean: MaskTexture,
+    pub objects: MaskTexture,
+}
+
+/// A full-frame mask texture updated in place over what changed: the box
+/// of the new patch, and the box it showed before where that reaches out.
+pub struct MaskTexture {
+    pub handle: TextureHandle,
+    size: [usize; 2],
+    /// Where the texture may hold set pixels.
+    shown_px: Option<[usize; 4]>,
+}
+
+impl MaskTexture {
+    fn new(ctx: &Context, name: &str, patch: MaskPatch) -> Self {
+        let handle = ctx.load_texture(name, patch.to_full_image(), options());
+        Self { handle, size: patch.frame_size, shown_px: patch.box_px }
+    }
+
+    /// Shows `patch`: the old box is cleared where the new one does not
+    /// cover it, then the new box is written.
+    fn show(&mut self, patch: MaskPatch) {
+        if patch.frame_size != self.size {
+            self.handle.set(patch.to_full_image(), options());
+            (self.size, self.shown_px) = (patch.frame_size, patch.box_px);
+            return;
+        }
+        let covers = |new: Option<[usize; 4]>, old: [usize; 4]| {
+            new.is_some_and(|n| n[0] <= old[0] && n[1] <= old[1] && n[2] >= old[2] && n[3] >= old[3])
+        };
+        if let Some(old) = self.shown_px.filter(|&old| !covers(patch.box_px, old)) {
+            let clear = ColorImage::filled([old[2] - old[0], old[3] - old[1]], Color32::TRANSPARENT);
+            self.handle.set_partial([old[0], old[1]], clear, options());
+        }
+        if let Some(b) = patch.box_px {
+            self.handle.set_partial([b[0], b[1]], patch.image, options());
+        }
+        self.shown_px = patch.box_px;
+    }
 }
 
 fn options() -> TextureOptions {
@@ -46,18 +83,17 @@ impl FrameTextures {
                     t.frame.set(f, options());
                     t.frame_of = shown.image.clone();
                 }
-                t.skin_raw.set(images.skin_raw, options());
-                t.skin_clean.set(images.skin_clean, options());
-                t.objects.set(images.objects, options());
+                t.skin_raw.show(images.skin_raw);
+                t.skin_clean.show(images.skin_clean);
+                t.objects.show(images.objects);
             }
             None => {
-                let load = |name: &str, img: ColorImage| ctx.load_texture(name, img, options());
                 *slot = Some(Self {
                     frame_of: shown.image.clone(),
-                    frame: load("frame", frame.unwrap_or_else(|| frame_image(&shown.image))),
-                    skin_raw: load("skin_raw", images.skin_raw),
-                    skin_clean: load("skin_clean", images.skin_clean),
-                    objects: load("objects", images.objects),
+                    frame: ctx.load_texture("frame", frame.unwrap_or_else(|| frame_image(&shown.image)), options()),
+                    skin_raw: MaskTexture::new(ctx, "skin_raw", images.skin_raw),
+                    skin_clean: MaskTexture::new(ctx, "skin_clean", images.skin_clean),
+                    objects: MaskTexture::new(ctx, "objects", images.objects),
                 });
             }
         }
@@ -135,4 +171,70 @@ fn painted_chroma(mask: &image::GrayImage, image: &image::RgbImage, gains: deixi
             (cb, cr, v >= MASK_SKIN_MIN)
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use deixis::vision::mask::BitMask;
+
+    /// The texture as the GPU holds it: every delta of `handle` applied in
+    /// order. Returns the pixels sent.
+    fn apply_deltas(ctx: &Context, handle: &TextureHandle, gpu: &mut ColorImage) -> usize {
+        let delta = ctx.tex_manager().write().take_delta();
+        let mut sent = 0;
+        for d in delta.set.get(&handle.id()).into_iter().flatten() {
+            let egui::ImageData::Color(img) = &d.image;
+            sent += img.pixels.len();
+            let Some([x0, y0]) = d.pos else {
+                *gpu = (**img).clone();
+                continue;
+            };
+            let w = gpu.width();
+            for (y, row) in img.pixels.chunks_exact(img.width()).enumerate() {
+                gpu.pixels[(y0 + y) * w + x0..][..row.len()].copy_from_slice(row);
+            }
+        }
+        sent
+    }
+
+    fn patch_with(size: [usize; 2], boxes: &[[u32; 4]]) -> MaskPatch {
+        let mut m = BitMask::new(size[0] as u32, size[1] as u32);
+        for b in boxes {
+            (b[1]..b[3]).for_each(|y| m.set_span(y, b[0], b[2]));
+        }
+        MaskPatch::of(size, &[(&m, Color32::RED)])
+    }
+
+    #[test]
+    fn partial_updates_leave_the_texture_equal_to_the_last_mask() {
+        let ctx = Context::default();
+        let size = [90, 40];
+        let steps: [&[[u32; 4]]; 6] = [
+            &[[10, 5, 30, 20]],
+            &[[12, 6, 28, 18]],                // inside the last box: no clearing needed
+            &[[50, 10, 80, 35], [0, 0, 3, 3]], // elsewhere, and a speck far away
+            &[],                               // nothing set: the old box is cleared
+            &[[0, 0, 90, 40]],
+            &[[40, 30, 41, 31]],
+        ];
+        let mut tex = MaskTexture::new(&ctx, "t", patch_with(size, steps[0]));
+        let mut gpu = ColorImage::filled(size, Color32::BLACK);
+        apply_deltas(&ctx, &tex.handle, &mut gpu);
+        for boxes in &steps[1..] {
+            let patch = patch_with(size, boxes);
+            let want = patch.to_full_image();
+            tex.show(patch);
+            let sent = apply_deltas(&ctx, &tex.handle, &mut gpu);
+            assert!(gpu.pixels == want.pixels, "after {boxes:?}");
+            if boxes.len() == 1 && boxes[0][2] < 41 {
+                assert!(sent < 90 * 40 / 2, "only the boxes are sent: {sent} pixels after {boxes:?}");
+            }
+        }
+        // A frame of another size: the texture is made anew.
+        tex.show(patch_with([20, 10], &[[1, 1, 4, 4]]));
+        apply_deltas(&ctx, &tex.handle, &mut gpu);
+        assert_eq!(gpu.size, [20, 10]);
+        assert_eq!(gpu.pixels, patch_with([20, 10], &[[1, 1, 4, 4]]).to_full_image().pixels);
+    }
 }

@@ -115,9 +115,9 @@ fn draw_textures(painter: &egui::Painter, tex: &FrameTextures, layers: &LayerSet
     let uv = Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0));
     for (layer, handle) in [
         (Layer::Frame, &tex.frame),
-        (Layer::SkinRaw, &tex.skin_raw),
-        (Layer::SkinClean, &tex.skin_clean),
-        (Layer::ObjectMasks, &tex.objects),
+        (Layer::SkinRaw, &tex.skin_raw.handle),
+        (Layer::SkinClean, &tex.skin_clean.handle),
+        (Layer::ObjectMasks, &tex.objects.handle),
     ] {
         let a = layers.effective_opacity(layer);
         if a > 0.0 {

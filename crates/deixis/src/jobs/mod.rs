@@ -4,6 +4,7 @@
 //! progress, and feature extraction in chunks with a cancellation check
 //! between them.
 
+pub mod background;
 pub mod evaluation;
 pub mod export;
 pub mod training;
@@ -35,11 +36,11 @@ pub struct Job<E> {
 /// What a job's body gets: ways to report, the cancel flag, frame progress.
 pub struct JobContext<'a, E> {
     /// Reports an event and wakes the UI.
-    pub send: &'a dyn Fn(E),
+    pub send: &'a (dyn Fn(E) + Sync),
     /// Reports an event without waking the UI (a job that reports every
     /// frame wakes it in batches); `false` once nobody listens.
-    pub send_quiet: &'a dyn Fn(E) -> bool,
-    pub wake: &'a dyn Fn(),
+    pub send_quiet: &'a (dyn Fn(E) -> bool + Sync),
+    pub wake: &'a (dyn Fn() + Sync),
     pub cancel: &'a AtomicBool,
     pub frames_done: &'a AtomicUsize,
 }

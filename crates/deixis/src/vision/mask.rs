@@ -209,6 +209,22 @@ impl BitMask {
         m
     }
 
+    /// `[x1, y1, x2, y2)` of the set pixels, `None` when there are none.
+    pub fn bounding_box(&self) -> Option<[u32; 4]> {
+        let (first, last) = self.occupied_rows()?;
+        let (mut lo, mut hi) = (u32::MAX, 0);
+        for y in first..=last {
+            let row = self.row(y);
+            if let Some(i) = row.iter().position(|&w| w != 0) {
+                lo = lo.min(i as u32 * 64 + row[i].trailing_zeros());
+            }
+            if let Some(i) = row.iter().rposition(|&w| w != 0) {
+                hi = hi.max(i as u32 * 64 + 64 - row[i].leading_zeros());
+            }
+        }
+        Some([lo, first, hi, last + 1])
+    }
+
     /// First and last row holding any set pixel.
     fn occupied_rows(&self) -> Option<(u32, u32)> {
         let wpr = self.words_per_row.max(1);
@@ -375,6 +391,17 @@ mod tests {
         let on: Vec<u32> = (0..130).filter(|&x| d.get(x, 1)).collect();
         assert_eq!(on, vec![62, 63, 64, 65, 66]);
         assert_eq!(d.erode(5, 1).count_ones(), 1);
+    }
+
+    #[test]
+    fn the_bounding_box_spans_the_set_pixels() {
+        let mut m = BitMask::new(130, 9);
+        assert_eq!(m.bounding_box(), None);
+        m.set(70, 2, true);
+        assert_eq!(m.bounding_box(), Some([70, 2, 71, 3]));
+        m.set(3, 6, true);
+        m.set(129, 4, true);
+        assert_eq!(m.bounding_box(), Some([3, 2, 130, 7]));
     }
 
     #[test]

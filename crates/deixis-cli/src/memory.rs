@@ -1,0 +1,46 @@
+//! How the `deixis` process takes memory from the kernel.
+
+/// Turns transparent huge pages off for this process (Linux; elsewhere a
+/// no-op). mimalloc asks for them on its arenas; with the kernel's usual
+/// `defrag=madvise` a fault on such a region may compact memory first, and
+/// on this project's 2-core machines that stalled single parameter changes
+/// for 30–100 ms and held playback at ~120 frames/s (`deixis bench viewer`:
+/// with small pages, at most 5–9 ms and 180–220 frames/s). The pipeline's
+/// own speed did not change. Returns whether the kernel took it.
+pub fn use_small_pages() -> bool {
+    #[cfg(target_os = "linux")]
+    {
+        // SAFETY: PR_SET_THP_DISABLE takes one integer argument (1) and
+        // three unused zeros, touches no memory of ours and only sets a flag
+        // of the process's address space, which later page faults read.
+        unsafe { libc::prctl(libc::PR_SET_THP_DISABLE, 1, 0, 0, 0) == 0 }
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        false
+    }
+}
+
+/// Whether transparent huge pages are off for this process.
+pub fn small_pages_only() -> bool {
+    #[cfg(target_os = "linux")]
+    {
+        // SAFETY: PR_GET_THP_DISABLE takes no argument beyond four zeros
+        // and only reads the process's flag.
+        unsafe { libc::prctl(libc::PR_GET_THP_DISABLE, 0, 0, 0, 0) == 1 }
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        false
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn the_process_keeps_to_small_pages() {
+        assert!(super::use_small_pages());
+        assert!(super::small_pages_only());
+    }
+}

@@ -168,3 +168,27 @@ fn white_patch_normalisation_withstands_a_yellow_cast() {
     eprintln!("yellow cast: IoU {with:.4} with white patch, {without:.4} with raw chroma (the paper)");
     assert!(with >= 0.85 && with > without + 0.1, "with {with}, without {without}");
 }
+
+/// The objects stage's colour masks (vector pass with its block screen)
+/// equal OpenCV's HSV conversion tested pixel by pixel, on every real frame,
+/// as recorded and under every light condition of the re-enactment.
+#[test]
+fn colour_masks_equal_the_per_pixel_test_on_every_real_frame() {
+    use deixis::vision::color::rgb_to_hsv;
+    use deixis::vision::objects::{color_masks, default_colors};
+    let Some(items) = items() else { return };
+    let colors = default_colors();
+    for item in &items {
+        for light in standard_conditions() {
+            let img = deixis::synth::light::apply(&item.image, &light);
+            let masks = color_masks(&img, &colors);
+            for (px, py, p) in img.enumerate_pixels() {
+                let hsv = rgb_to_hsv(p.0[0], p.0[1], p.0[2]);
+                for (c, color) in colors.iter().enumerate() {
+                    let want = color.ranges.iter().any(|r| r.contains(hsv.h, hsv.s, hsv.v));
+                    assert_eq!(masks[c].get(px, py), want, "{} {} {} at ({px}, {py})", item.name, light.name, color.name);
+                }
+            }
+        }
+    }
+}

@@ -5,6 +5,7 @@ use image::RgbImage;
 use rayon::prelude::*;
 
 use super::color::HSV_SHIFT;
+use super::hsv_screen::Screen;
 use super::mask::BitMask;
 use super::objects::{HsvRange, ObjectColor};
 #[cfg(target_arch = "x86_64")]
@@ -75,9 +76,12 @@ fn hsv_block(p: &Planes, hsv: &mut [[u8; BLOCK]; 3]) {
     }
 }
 
+/// One row's masks into `out` (zeroed): blocks the screen clears are skipped.
 #[inline(always)]
+#[expect(clippy::too_many_arguments, reason = "the row kernels pass their SIMD helpers in")]
 fn row_body(
     px: &[u8],
+    screen: &Screen,
     ranges: &[Bounds],
     n_colors: usize,
     wpr: usize,
@@ -90,6 +94,9 @@ fn row_body(
     let mut planes = Planes::default();
     for (wi, chunk) in px.chunks(BLOCK * 3).enumerate() {
         let n = split(chunk, &mut planes);
+        if !screen.may_hold(&planes, n, &pack) {
+            continue;
+        }
         hsv_block(&planes, &mut hsv);
         for c in 0..n_colors {
             flags.fill(0);
@@ -109,33 +116,33 @@ fn row_body(
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn row_avx2(px: &[u8], ranges: &[Bounds], n_colors: usize, wpr: usize, out: &mut [u64]) {
-    row_body(px, ranges, n_colors, wpr, out, |c, p| deinterleave_avx2(c, p), |f| pack_flags_avx2(f))
+fn row_avx2(px: &[u8], screen: &Screen, ranges: &[Bounds], n_colors: usize, wpr: usize, out: &mut [u64]) {
+    row_body(px, screen, ranges, n_colors, wpr, out, |c, p| deinterleave_avx2(c, p), |f| pack_flags_avx2(f))
 }
 
 /// [`row_avx2`] compiled for AVX-512: the per-pixel arithmetic runs on
 /// 16 lanes of 32 bits.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx2")]
-fn row_avx512(px: &[u8], ranges: &[Bounds], n_colors: usize, wpr: usize, out: &mut [u64]) {
-    row_body(px, ranges, n_colors, wpr, out, |c, p| deinterleave_avx2(c, p), |f| pack_flags_avx2(f))
+fn row_avx512(px: &[u8], screen: &Screen, ranges: &[Bounds], n_colors: usize, wpr: usize, out: &mut [u64]) {
+    row_body(px, screen, ranges, n_colors, wpr, out, |c, p| deinterleave_avx2(c, p), |f| pack_flags_avx2(f))
 }
 
-fn row(px: &[u8], ranges: &[Bounds], n_colors: usize, wpr: usize, out: &mut [u64]) {
+fn row(px: &[u8], screen: &Screen, ranges: &[Bounds], n_colors: usize, wpr: usize, out: &mut [u64]) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx512f")
         && std::arch::is_x86_feature_detected!("avx512bw")
         && std::arch::is_x86_feature_detected!("avx512vl")
     {
         // SAFETY: the CPU supports AVX-512 F, BW and VL, checked just above.
-        return unsafe { row_avx512(px, ranges, n_colors, wpr, out) };
+        return unsafe { row_avx512(px, screen, ranges, n_colors, wpr, out) };
     }
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { row_avx2(px, ranges, n_colors, wpr, out) };
+        return unsafe { row_avx2(px, screen, ranges, n_colors, wpr, out) };
     }
-    row_body(px, ranges, n_colors, wpr, out, deinterleave_scalar, pack_flags_scalar)
+    row_body(px, screen, ranges, n_colors, wpr, out, deinterleave_scalar, pack_flags_scalar)
 }
 
 /// The raw in-range mask of every colour (a pixel is in a colour when any of
@@ -148,13 +155,14 @@ pub fn color_masks(img: &RgbImage, colors: &[ObjectColor]) -> Vec<BitMask> {
     }
     let (wpr, k) = (masks[0].words_per_row(), colors.len());
     let ranges = bounds(colors);
+    let screen = Screen::new(colors);
     // Rows of k·wpr words: colour c of row y at [c·wpr, (c+1)·wpr).
     let mut words = vec![0u64; h as usize * k * wpr];
     words
         .par_chunks_exact_mut(k * wpr)
         .zip(img.as_raw().par_chunks_exact(w as usize * 3))
         .with_min_len(16)
-        .for_each(|(out, px)| row(px, &ranges, k, wpr, out));
+        .for_each(|(out, px)| row(px, &screen, &ranges, k, wpr, out));
     for (y, row) in words.chunks_exact(k * wpr).enumerate() {
         for (c, m) in masks.iter_mut().enumerate() {
             m.row_mut(y as u32).copy_from_slice(&row[c * wpr..(c + 1) * wpr]);
@@ -241,16 +249,17 @@ mod tests {
                 if std::arch::is_x86_feature_detected!("avx2") {
                     let colors = default_colors();
                     let ranges = bounds(&colors);
+                    let screen = Screen::new(&colors);
                     let (k, wpr) = (colors.len(), (img.width() as usize).div_ceil(64));
                     for px in img.as_raw().chunks_exact(img.width() as usize * 3) {
                         let (mut a, mut b, mut c) = (vec![0u64; k * wpr], vec![0u64; k * wpr], vec![0u64; k * wpr]);
-                        row_body(px, &ranges, k, wpr, &mut a, deinterleave_scalar, pack_flags_scalar);
+                        row_body(px, &screen, &ranges, k, wpr, &mut a, deinterleave_scalar, pack_flags_scalar);
                         // SAFETY: AVX2 is present, checked above.
-                        unsafe { row_avx2(px, &ranges, k, wpr, &mut b) };
+                        unsafe { row_avx2(px, &screen, &ranges, k, wpr, &mut b) };
                         prop_assert_eq!(&a, &b);
                         if avx512 {
                             // SAFETY: AVX-512 F, BW and VL are present, checked above.
-                            unsafe { row_avx512(px, &ranges, k, wpr, &mut c) };
+                            unsafe { row_avx512(px, &screen, &ranges, k, wpr, &mut c) };
                             prop_assert_eq!(&a, &c);
                         }
                     }

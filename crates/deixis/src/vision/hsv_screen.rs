@@ -1,0 +1,212 @@
+//! A cheap test that a block of pixels holds no pixel of any object colour,
+//! so the HSV pass can skip it. It never rejects a pixel that is in a range
+//! (it is a superset test): the masks stay exactly those of the full pass.
+//!
+//! Per pixel it needs no division. Hue is `base + 30·num/diff` rounded
+//! (OpenCV's sextants: base 0, 60, 120 where V is R, G, B), so "hue in
+//! [a, b]" becomes `30·num ≥ (a − base)·diff` and `30·num ≤ (b − base)·diff`;
+//! S ≥ s₀ becomes `255·diff ≥ (s₀ − 1)·V`. The one-unit slack covers
+//! OpenCV's rounded division tables (their error stays under 0.81 in H and
+//! 0.56 in S). Everything fits 16-bit lanes.
+
+use super::objects::{HsvRange, ObjectColor};
+use super::simd::{Planes, BLOCK};
+
+/// Hue intervals kept per sextant; more are merged into their hull.
+const SLOTS: usize = 2;
+/// An interval no pixel with diff > 0 meets.
+const EMPTY: (i16, i16) = (31, -31);
+
+/// The screen of a set of colours.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Screen {
+    /// Per sextant (V is R, G, B), up to [`SLOTS`] intervals of `30·num/diff`.
+    hue: [[(i16, i16); SLOTS]; 3],
+    /// `255·diff ≥ s_lo·V` and `255·diff ≤ s_hi·V`.
+    s_lo: u16,
+    s_hi: u16,
+    v: [u8; 2],
+}
+
+/// The intervals of `x − base` (x = 30·num/diff) where a pixel of sextant
+/// `sextant` may have a hue in `r.h`.
+fn sextant_intervals(r: &HsvRange, sextant: usize) -> Vec<(i32, i32)> {
+    let (lo, hi) = (r.h[0] as i32, r.h[1] as i32);
+    let base = 60 * sextant as i32;
+    // OpenCV's hue of the sextant before wrapping, with one unit of slack.
+    let (h_min, h_max) = (base - 31, base + 31);
+    let mut hues = Vec::new();
+    let mut add = |a: i32, b: i32| {
+        let (a, b) = (a.max(h_min), b.min(h_max));
+        if a <= b {
+            hues.push((a - 1 - base, b + 1 - base));
+        }
+    };
+    add(lo, hi);
+    if sextant == 0 {
+        // Negative hues of the red sextant are stored as h + 180.
+        add(lo - 180, hi - 180);
+    }
+    hues.into_iter().map(|(a, b)| (a.clamp(-31, 31), b.clamp(-31, 31))).collect()
+}
+
+/// Sorted, overlapping ones merged, then the closest merged until `SLOTS` remain.
+fn merged(mut v: Vec<(i32, i32)>) -> [(i16, i16); SLOTS] {
+    v.sort_unstable();
+    let mut out: Vec<(i32, i32)> = Vec::new();
+    for (a, b) in v {
+        match out.last_mut() {
+            Some(last) if a <= last.1 + 1 => last.1 = last.1.max(b),
+            _ => out.push((a, b)),
+        }
+    }
+    while out.len() > SLOTS {
+        let i = (0..out.len() - 1).min_by_key(|&i| out[i + 1].0 - out[i].1).unwrap_or(0);
+        out[i].1 = out[i].1.max(out[i + 1].1);
+        out.remove(i + 1);
+    }
+    let mut slots = [EMPTY; SLOTS];
+    for (slot, (a, b)) in slots.iter_mut().zip(out) {
+        *slot = (a as i16, b as i16);
+    }
+    slots
+}
+
+impl Screen {
+    pub fn new(colors: &[ObjectColor]) -> Self {
+        let ranges: Vec<&HsvRange> = colors.iter().flat_map(|c| &c.ranges).collect();
+        let hue = [0, 1, 2].map(|s| merged(ranges.iter().flat_map(|r| sextant_intervals(r, s)).collect()));
+        let s_lo = ranges.iter().map(|r| r.s[0]).min().unwrap_or(0).saturating_sub(1) as u16;
+        let s_hi = ranges.iter().map(|r| r.s[1]).max().unwrap_or(255) as u16 + 1;
+        let v = [ranges.iter().map(|r| r.v[0]).min().unwrap_or(0), ranges.iter().map(|r| r.v[1]).max().unwrap_or(255)];
+        Self { hue, s_lo, s_hi, v }
+    }
+
+    /// False when none of the first `n` pixels of `p` can be in a range;
+    /// `pack` turns 64 flag bytes into a word. Written lane by lane with
+    /// masks instead of branches, and into an array (an early exit would
+    /// keep it scalar), so that it compiles to 16-bit vector arithmetic.
+    #[inline(always)]
+    #[expect(clippy::needless_range_loop, reason = "indexing four arrays by lane keeps the loop vectorisable")]
+    pub fn may_hold(&self, p: &Planes, n: usize, pack: impl Fn(&[u8; BLOCK]) -> u64) -> bool {
+        let mut flags = [0u8; BLOCK];
+        for k in 0..BLOCK {
+            flags[k] = self.lane(p.r[k] as i16, p.g[k] as i16, p.b[k] as i16) as u8;
+        }
+        flags[n..].fill(0);
+        pack(&flags) != 0
+    }
+
+    /// Whether one pixel may be in a range.
+    pub fn pixel(&self, r: u8, g: u8, b: u8) -> bool {
+        self.lane(r as i16, g as i16, b as i16) != 0
+    }
+
+    /// −1 (all ones) when the pixel may be in a range, else 0.
+    #[inline(always)]
+    fn lane(&self, r: i16, g: i16, b: i16) -> i16 {
+        let v = r.max(g).max(b);
+        let diff = v - r.min(g).min(b);
+        // All-ones masks of the sextant, with OpenCV's priority R, G, B.
+        let is_r = -((v == r) as i16);
+        let is_g = !is_r & -((v == g) as i16);
+        let is_b = !is_r & !is_g;
+        let t = 30 * ((is_r & (g - b)) | (is_g & (b - r)) | (is_b & (r - g)));
+        let mut hue = 0i16;
+        for k in 0..SLOTS {
+            let [(lr, hr), (lg, hg), (lb, hb)] = [self.hue[0][k], self.hue[1][k], self.hue[2][k]];
+            let lo = (is_r & lr) | (is_g & lg) | (is_b & lb);
+            let hi = (is_r & hr) | (is_g & hg) | (is_b & hb);
+            hue |= -(((t >= lo * diff) & (t <= hi * diff)) as i16);
+        }
+        // 255·diff and s·V reach 65 280: compared as unsigned 16-bit.
+        let (d255, v16) = ((diff as u16).wrapping_mul(255), v as u16);
+        let s = (d255 >= self.s_lo.wrapping_mul(v16)) & (d255 <= self.s_hi.wrapping_mul(v16));
+        let in_v = (v >= self.v[0] as i16) & (v <= self.v[1] as i16);
+        hue & -((s & in_v) as i16)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::vision::color::rgb_to_hsv;
+    use crate::vision::objects::{default_colors, Morph};
+    use proptest::prelude::*;
+
+    fn in_any(colors: &[ObjectColor], r: u8, g: u8, b: u8) -> bool {
+        let hsv = rgb_to_hsv(r, g, b);
+        colors.iter().flat_map(|c| &c.ranges).any(|x| x.contains(hsv.h, hsv.s, hsv.v))
+    }
+
+    #[test]
+    fn passes_every_pixel_of_the_default_colours_and_rejects_most_others() {
+        let colors = default_colors();
+        let screen = Screen::new(&colors);
+        let (mut kept, mut rejected) = (0u64, 0u64);
+        for r in (0..=255u8).step_by(3) {
+            for g in 0..=255u8 {
+                for b in (0..=255u8).step_by(2) {
+                    let pass = screen.pixel(r, g, b);
+                    assert!(pass || !in_any(&colors, r, g, b), "({r}, {g}, {b}) is in a range but was screened out");
+                    if !in_any(&colors, r, g, b) {
+                        if pass {
+                            kept += 1
+                        } else {
+                            rejected += 1
+                        }
+                    }
+                }
+            }
+        }
+        assert!(rejected > 2 * kept, "{rejected} rejected, {kept} kept needlessly");
+        // The blue table, the white wall and the dark clothes of the authors' frames.
+        assert!(!screen.pixel(60, 90, 200) && !screen.pixel(215, 220, 225) && !screen.pixel(25, 24, 30));
+    }
+
+    /// Every pixel of the RGB cube, for ranges at the sextants' edges, at
+    /// the wrap of red, and at the ends of S and V.
+    #[test]
+    fn never_rejects_a_pixel_in_edge_ranges() {
+        type Hsv = ([u8; 2], [u8; 2], [u8; 2]);
+        let sets: [&[Hsv]; 8] = [
+            &[([0, 0], [0, 255], [0, 255])],
+            &[([180, 180], [1, 255], [0, 255])],
+            &[([29, 31], [200, 255], [0, 255]), ([89, 91], [0, 40], [0, 255])],
+            &[([149, 151], [0, 255], [250, 255])],
+            &[([0, 180], [255, 255], [0, 255])],
+            &[([10, 160], [0, 0], [0, 255])],
+            &[([59, 61], [100, 120], [0, 5]), ([119, 121], [1, 2], [0, 255])],
+            &[([170, 5], [50, 255], [10, 255]), ([30, 30], [128, 128], [128, 128])],
+        ];
+        for set in sets {
+            let ranges = set.iter().map(|&(h, s, v)| HsvRange::new(h, s, v)).collect();
+            let colors = vec![ObjectColor { name: "x".into(), ranges, erode: Morph::NONE, dilate: Morph::NONE }];
+            let screen = Screen::new(&colors);
+            for rgb in 0..1u32 << 24 {
+                let [r, g, b, _] = rgb.to_le_bytes();
+                assert!(screen.pixel(r, g, b) || !in_any(&colors, r, g, b), "{set:?}: ({r}, {g}, {b}) screened out");
+            }
+        }
+    }
+
+    fn arbitrary_range() -> impl Strategy<Value = HsvRange> {
+        let pair = |max: u8| (0..=max, 0..=max).prop_map(|(a, b)| [a.min(b), a.max(b)]);
+        (pair(180), pair(255), pair(255)).prop_map(|(h, s, v)| HsvRange::new(h, s, v))
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        /// Whatever the ranges, no pixel in one is screened out (every 7th
+        /// pixel of the cube, offset by the case).
+        #[test]
+        fn never_rejects_a_pixel_in_a_range(ranges in proptest::collection::vec(arbitrary_range(), 1..5), offset in 0u32..7) {
+            let colors = vec![ObjectColor { name: "x".into(), ranges, erode: Morph::NONE, dilate: Morph::NONE }];
+            let screen = Screen::new(&colors);
+            for rgb in (offset..1u32 << 24).step_by(7) {
+                let [r, g, b, _] = rgb.to_le_bytes();
+                prop_assert!(screen.pixel(r, g, b) || !in_any(&colors, r, g, b), "({}, {}, {}) screened out", r, g, b);
+            }
+        }
+    }
+}

@@ -79,6 +79,18 @@ fn all(a: &AllBenchArgs) -> anyhow::Result<Value> {
         Some(d) => viewer_on("viewer, the frame's folder", Some(d))?,
         None => Value::Null,
     };
+    // The built-in sample as a video, with its annotation: the viewer decodes
+    // it as it would a recording from disk.
+    let scratch = bench::bench_dir("viewer-video")?;
+    let viewer_video = match cfg!(feature = "app") {
+        true => {
+            let sample = deixis::synth::reenact::sample();
+            let path = crate::synth::write_video(&sample, scratch.path())?;
+            sample.annotation.save(&deixis::annotation::doc::sidecar_path(&path))?;
+            viewer_on("viewer, the sample as an MPEG-4 video", Some(path))?
+        }
+        false => viewer_on("viewer, the sample as an MPEG-4 video", None)?,
+    };
     let video_args = VideoBenchArgs {
         video: None,
         codec: BenchCodec::Mpeg4,
@@ -118,6 +130,7 @@ fn all(a: &AllBenchArgs) -> anyhow::Result<Value> {
         "pipeline_one_core": pipeline_one_core,
         "viewer": viewer,
         "viewer_folder": viewer_folder,
+        "viewer_video": viewer_video,
         "video": video,
         "gwr": gwr,
         "eval": eval,
@@ -168,7 +181,7 @@ pub fn table(r: &Value) -> String {
     let f = |v: &Value| v.as_f64().map_or("–".to_string(), |x| format!("{x:.2}"));
     let g = r["grayscale_ms"].as_f64().unwrap_or(f64::NAN);
     let x = |v: &Value| v.as_f64().map_or("–".to_string(), |ms| format!("{:.2}×", ms / g));
-    let (p1, p, v, vf) = (&r["pipeline_one_core"], &r["pipeline"], &r["viewer"], &r["viewer_folder"]);
+    let (p1, p, v, vf, vv) = (&r["pipeline_one_core"], &r["pipeline"], &r["viewer"], &r["viewer_folder"], &r["viewer_video"]);
     let m = &r["machine"];
     let mut rows = vec![
         ("per-frame pipeline, one core", format!("{} ms", f(&p1["frame_ms"])), x(&p1["frame_ms"])),
@@ -204,6 +217,9 @@ pub fn table(r: &Value) -> String {
         ("video sequential decoding", format!("{} frames/s", f(&r["video"]["sequential_fps"])), String::new()),
         ("GWR training, per epoch", format!("{} ms", f(&r["gwr"]["ms_per_epoch"])), String::new()),
     ];
+    if !vv.is_null() {
+        rows.insert(9, ("playback, every layer, sample as video", format!("{} frames/s", f(&vv["playback_fps"])), String::new()));
+    }
     if !vf.is_null() {
         rows.insert(9, ("playback, every layer, frame's folder", format!("{} frames/s", f(&vf["playback_fps"])), String::new()));
     }

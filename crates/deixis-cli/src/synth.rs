@@ -145,7 +145,8 @@ fn write_recording(r: &Recorded, dir: &Path, format: Format) -> anyhow::Result<P
     }
 }
 
-fn write_video(r: &Recorded, dir: &Path) -> anyhow::Result<PathBuf> {
+/// `r` as an MPEG-4 video in `dir`, encoded by the ffmpeg executable.
+pub(crate) fn write_video(r: &Recorded, dir: &Path) -> anyhow::Result<PathBuf> {
     let (tmp, path) = (dir.join(format!(".{}.partial.avi", r.scenario.name)), dir.join(format!("{}.avi", r.scenario.name)));
     let size = format!("{}x{}", deixis::synth::scene::FRAME_WIDTH, deixis::synth::scene::FRAME_HEIGHT);
     let mut child = Command::new("ffmpeg")

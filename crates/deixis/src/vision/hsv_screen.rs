@@ -5,7 +5,9 @@
 //! Per pixel it needs no division. Hue is `base + 30·num/diff` rounded
 //! (OpenCV's sextants: base 0, 60, 120 where V is R, G, B), so "hue in
 //! [a, b]" becomes `30·num ≥ (a − base)·diff` and `30·num ≤ (b − base)·diff`;
-//! S ≥ s₀ becomes `255·diff ≥ (s₀ − 1)·V`. The one-unit slack covers
+//! S ≥ s₀ becomes `255·diff ≥ (s₀ − 1)·V`. The ranges' hue intervals are
+//! merged per sextant into two slots, each with the lowest S bound of what
+//! it holds. The one-unit slack covers
 //! OpenCV's rounded division tables (their error stays under 0.81 in H and
 //! 0.56 in S). Everything fits 16-bit lanes.
 
@@ -15,22 +17,30 @@ use super::simd::{Planes, BLOCK};
 /// Hue intervals kept per sextant; more are merged into their hull.
 const SLOTS: usize = 2;
 /// An interval no pixel with diff > 0 meets.
-const EMPTY: (i16, i16) = (31, -31);
+const EMPTY: Slot = Slot { lo: 31, hi: -31, s_lo: 0 };
+
+/// Pixels of one sextant with `lo ≤ 30·num/diff ≤ hi` and S ≥ `s_lo` + 1
+/// (`s_lo` the least of the ranges merged into it, less one).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Slot {
+    lo: i16,
+    hi: i16,
+    s_lo: i16,
+}
 
 /// The screen of a set of colours.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Screen {
     /// Per sextant (V is R, G, B), up to [`SLOTS`] intervals of `30·num/diff`.
-    hue: [[(i16, i16); SLOTS]; 3],
-    /// `255·diff ≥ s_lo·V` and `255·diff ≤ s_hi·V`.
-    s_lo: u16,
+    hue: [[Slot; SLOTS]; 3],
+    /// `255·diff ≤ s_hi·V`.
     s_hi: u16,
     v: [u8; 2],
 }
 
 /// The intervals of `x − base` (x = 30·num/diff) where a pixel of sextant
 /// `sextant` may have a hue in `r.h`.
-fn sextant_intervals(r: &HsvRange, sextant: usize) -> Vec<(i32, i32)> {
+fn sextant_intervals(r: &HsvRange, sextant: usize) -> Vec<(i32, i32, i32)> {
     let (lo, hi) = (r.h[0] as i32, r.h[1] as i32);
     let base = 60 * sextant as i32;
     // OpenCV's hue of the sextant before wrapping, with one unit of slack.
@@ -47,27 +57,29 @@ fn sextant_intervals(r: &HsvRange, sextant: usize) -> Vec<(i32, i32)> {
         // Negative hues of the red sextant are stored as h + 180.
         add(lo - 180, hi - 180);
     }
-    hues.into_iter().map(|(a, b)| (a.clamp(-31, 31), b.clamp(-31, 31))).collect()
+    let s_lo = r.s[0].saturating_sub(1) as i32;
+    hues.into_iter().map(|(a, b)| (a.clamp(-31, 31), b.clamp(-31, 31), s_lo)).collect()
 }
 
-/// Sorted, overlapping ones merged, then the closest merged until `SLOTS` remain.
-fn merged(mut v: Vec<(i32, i32)>) -> [(i16, i16); SLOTS] {
+/// Sorted, overlapping ones merged, then the closest merged until `SLOTS`
+/// remain; a merged slot keeps the lower S bound.
+fn merged(mut v: Vec<(i32, i32, i32)>) -> [Slot; SLOTS] {
     v.sort_unstable();
-    let mut out: Vec<(i32, i32)> = Vec::new();
-    for (a, b) in v {
+    let mut out: Vec<(i32, i32, i32)> = Vec::new();
+    for (a, b, s) in v {
         match out.last_mut() {
-            Some(last) if a <= last.1 + 1 => last.1 = last.1.max(b),
-            _ => out.push((a, b)),
+            Some(last) if a <= last.1 + 1 => (last.1, last.2) = (last.1.max(b), last.2.min(s)),
+            _ => out.push((a, b, s)),
         }
     }
     while out.len() > SLOTS {
         let i = (0..out.len() - 1).min_by_key(|&i| out[i + 1].0 - out[i].1).unwrap_or(0);
-        out[i].1 = out[i].1.max(out[i + 1].1);
+        (out[i].1, out[i].2) = (out[i].1.max(out[i + 1].1), out[i].2.min(out[i + 1].2));
         out.remove(i + 1);
     }
     let mut slots = [EMPTY; SLOTS];
-    for (slot, (a, b)) in slots.iter_mut().zip(out) {
-        *slot = (a as i16, b as i16);
+    for (slot, (lo, hi, s_lo)) in slots.iter_mut().zip(out) {
+        *slot = Slot { lo: lo as i16, hi: hi as i16, s_lo: s_lo as i16 };
     }
     slots
 }
@@ -76,10 +88,9 @@ impl Screen {
     pub fn new(colors: &[ObjectColor]) -> Self {
         let ranges: Vec<&HsvRange> = colors.iter().flat_map(|c| &c.ranges).collect();
         let hue = [0, 1, 2].map(|s| merged(ranges.iter().flat_map(|r| sextant_intervals(r, s)).collect()));
-        let s_lo = ranges.iter().map(|r| r.s[0]).min().unwrap_or(0).saturating_sub(1) as u16;
         let s_hi = ranges.iter().map(|r| r.s[1]).max().unwrap_or(255) as u16 + 1;
         let v = [ranges.iter().map(|r| r.v[0]).min().unwrap_or(0), ranges.iter().map(|r| r.v[1]).max().unwrap_or(255)];
-        Self { hue, s_lo, s_hi, v }
+        Self { hue, s_hi, v }
     }
 
     /// False when none of the first `n` pixels of `p` can be in a range;
@@ -112,16 +123,17 @@ impl Screen {
         let is_g = !is_r & -((v == g) as i16);
         let is_b = !is_r & !is_g;
         let t = 30 * ((is_r & (g - b)) | (is_g & (b - r)) | (is_b & (r - g)));
-        let mut hue = 0i16;
-        for k in 0..SLOTS {
-            let [(lr, hr), (lg, hg), (lb, hb)] = [self.hue[0][k], self.hue[1][k], self.hue[2][k]];
-            let lo = (is_r & lr) | (is_g & lg) | (is_b & lb);
-            let hi = (is_r & hr) | (is_g & hg) | (is_b & hb);
-            hue |= -(((t >= lo * diff) & (t <= hi * diff)) as i16);
-        }
         // 255·diff and s·V reach 65 280: compared as unsigned 16-bit.
         let (d255, v16) = ((diff as u16).wrapping_mul(255), v as u16);
-        let s = (d255 >= self.s_lo.wrapping_mul(v16)) & (d255 <= self.s_hi.wrapping_mul(v16));
+        let mut hue = 0i16;
+        for k in 0..SLOTS {
+            let [a, b, c] = [self.hue[0][k], self.hue[1][k], self.hue[2][k]];
+            let lo = (is_r & a.lo) | (is_g & b.lo) | (is_b & c.lo);
+            let hi = (is_r & a.hi) | (is_g & b.hi) | (is_b & c.hi);
+            let s_lo = ((is_r & a.s_lo) | (is_g & b.s_lo) | (is_b & c.s_lo)) as u16;
+            hue |= -(((t >= lo * diff) & (t <= hi * diff) & (d255 >= s_lo.wrapping_mul(v16))) as i16);
+        }
+        let s = d255 <= self.s_hi.wrapping_mul(v16);
         let in_v = (v >= self.v[0] as i16) & (v <= self.v[1] as i16);
         hue & -((s & in_v) as i16)
     }
@@ -160,8 +172,11 @@ mod tests {
             }
         }
         assert!(rejected > 2 * kept, "{rejected} rejected, {kept} kept needlessly");
-        // The blue table, the white wall and the dark clothes of the authors' frames.
+        // The blue table, the white wall and the dark clothes of the authors'
+        // frames, and the wall under the re-enactment's warm light (yellow's
+        // hue, below yellow's S: each slot keeps its own S bound).
         assert!(!screen.pixel(60, 90, 200) && !screen.pixel(215, 220, 225) && !screen.pixel(25, 24, 30));
+        assert!(!screen.pixel(223, 187, 131) && !screen.pixel(209, 175, 126));
     }
 
     /// Every pixel of the RGB cube, for ranges at the sextants' edges, at

@@ -192,3 +192,33 @@ fn colour_masks_equal_the_per_pixel_test_on_every_real_frame() {
         }
     }
 }
+
+/// The block screen lets few blocks through to the HSV arithmetic on the
+/// real frames (most of a frame is table, wall and clothes), and every
+/// block holding a pixel of a colour.
+#[test]
+fn the_hsv_screen_passes_few_blocks_of_a_real_frame() {
+    use deixis::vision::hsv_screen::Screen;
+    use deixis::vision::objects::{color_masks, default_colors};
+    use deixis::vision::simd::{deinterleave_scalar, pack_flags_scalar, Planes, BLOCK};
+    let Some(items) = items() else { return };
+    let colors = default_colors();
+    let screen = Screen::new(&colors);
+    for item in &items {
+        let masks = color_masks(&item.image, &colors);
+        let (mut passed, mut blocks) = (0, 0);
+        let mut planes = Planes::default();
+        for (y, row) in item.image.as_raw().chunks_exact(item.image.width() as usize * 3).enumerate() {
+            for (wi, chunk) in row.chunks(BLOCK * 3).enumerate() {
+                let n = deinterleave_scalar(chunk, &mut planes);
+                let pass = screen.may_hold(&planes, n, pack_flags_scalar);
+                let held = masks.iter().any(|m| m.row(y as u32)[wi] != 0);
+                assert!(pass || !held, "{}: block {wi} of row {y} holds a colour but was screened out", item.name);
+                (passed, blocks) = (passed + pass as usize, blocks + 1);
+            }
+        }
+        let share = passed as f64 / blocks as f64;
+        eprintln!("{}: {:.1} % of blocks pass the screen", item.name, 100.0 * share);
+        assert!(share < 0.3, "{}: {:.1} % of blocks pass", item.name, 100.0 * share);
+    }
+}

@@ -1,9 +1,10 @@
-//! Work that only fills idle cores: on a thread the kernel schedules last.
+//! Work that fills idle cores: on a thread the kernel gives way to others.
 
-/// Runs `f` on a thread of its own at the lowest scheduling priority, and its parallel loops on that thread too, so that on two
-/// cores it takes no time from the frame on screen: the timeline scan's
-/// frame in flight when a parameter changes no longer halves that change's
-/// pipeline and present step. When no thread can be made, `f` runs here.
+/// Runs `f` on a thread of its own at the lowest normal priority, its
+/// parallel loops on that thread too, so that on two cores it takes little
+/// from the frame on screen: the timeline scan's frame in flight when a
+/// parameter changes no longer shares the cores evenly with that change.
+/// When no thread can be made, `f` runs here.
 pub fn at_low_priority<R: Send>(name: &str, f: impl FnOnce() -> R + Send) -> R {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).thread_name({
         let name = name.to_string();
@@ -15,19 +16,11 @@ pub fn at_low_priority<R: Send>(name: &str, f: impl FnOnce() -> R + Send) -> R {
     }
 }
 
-/// Lowers the calling thread's priority as far as it goes: Linux's idle
-/// class (it runs only when a core would otherwise idle, and any other
-/// thread that wakes takes the core at once), else nice 19.
+/// Lowers the calling thread's priority to nice 19, the least a normal
+/// thread has: it gets about 1.5 % of a core that another thread wants.
+/// (Linux's idle class would be stricter, but a scan competing with a
+/// training job or a busy desktop would then hardly move at all.)
 fn lower_this_thread() {
-    #[cfg(target_os = "linux")]
-    {
-        let param = libc::sched_param { sched_priority: 0 };
-        // SAFETY: `param` is a valid sched_param that outlives the call; pid
-        // 0 is the calling thread, and SCHED_IDLE takes priority 0.
-        if unsafe { libc::sched_setscheduler(0, libc::SCHED_IDLE, &param) } == 0 {
-            return;
-        }
-    }
     #[cfg(unix)]
     // SAFETY: setpriority only reads its three integer arguments; on Linux
     // PRIO_PROCESS with id 0 sets the nice value of the calling thread.
@@ -48,7 +41,7 @@ mod tests {
         });
         assert!(names.iter().all(|n| n.as_deref() == Some("deixis-test-low")), "{names:?}");
         #[cfg(target_os = "linux")]
-        // SAFETY: sched_getscheduler only reads its integer argument (0: this thread).
-        assert_eq!(at_low_priority("deixis-test-low", || unsafe { libc::sched_getscheduler(0) }), libc::SCHED_IDLE);
+        // SAFETY: getpriority only reads its two integer arguments.
+        assert_eq!(at_low_priority("deixis-test-low", || unsafe { libc::getpriority(libc::PRIO_PROCESS, 0) }), 19);
     }
 }

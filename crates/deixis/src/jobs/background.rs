@@ -19,9 +19,11 @@ pub fn at_low_priority<R: Send>(name: &str, f: impl FnOnce() -> R + Send) -> R {
 /// Lowers the calling thread's priority to nice 19, the least a normal
 /// thread has: it gets about 1.5 % of a core that another thread wants.
 /// (Linux's idle class would be stricter, but a scan competing with a
-/// training job or a busy desktop would then hardly move at all.)
+/// training job or a busy desktop would then hardly move at all.) Only on
+/// Linux, where the nice value is a thread's: elsewhere `setpriority`
+/// would lower the whole process, the viewer with it.
 fn lower_this_thread() {
-    #[cfg(unix)]
+    #[cfg(target_os = "linux")]
     // SAFETY: setpriority only reads its three integer arguments; on Linux
     // PRIO_PROCESS with id 0 sets the nice value of the calling thread.
     unsafe {

@@ -81,9 +81,9 @@ fn all(a: &AllBenchArgs) -> anyhow::Result<Value> {
     };
     // The built-in sample as a video, with its annotation: the viewer decodes
     // it as it would a recording from disk.
-    let scratch = bench::bench_dir("viewer-video")?;
     let viewer_video = match cfg!(feature = "app") {
         true => {
+            let scratch = bench::bench_dir("viewer-video")?;
             let sample = deixis::synth::reenact::sample();
             let path = crate::synth::write_video(&sample, scratch.path())?;
             sample.annotation.save(&deixis::annotation::doc::sidecar_path(&path))?;

@@ -191,6 +191,11 @@ mod tests {
         Scan::start(rec, Analyzer::new(Params::default(), deixis::vision::skin::builtin_model()), 0, Arc::new(|| {}))
     }
 
+    /// Recording 60 of the re-enactment, as it is.
+    fn recording() -> Arc<dyn Recording> {
+        Arc::new(SyntheticRecording::new(paper_dataset(1).remove(60).scenario, "t"))
+    }
+
     /// Takes in results until the scan is done (at most two minutes).
     fn until_done(scan: &mut Scan) {
         let t = Instant::now();
@@ -218,8 +223,7 @@ mod tests {
 
     #[test]
     fn a_paused_scan_waits_between_frames_and_goes_on_when_let() {
-        let r = paper_dataset(1).remove(60);
-        let rec: Arc<dyn Recording> = Arc::new(SyntheticRecording::new(r.scenario, "t"));
+        let rec = recording();
         let frames = rec.info().frames;
         let mut scan = scan_of(rec);
         scan.set_paused(true);
@@ -231,8 +235,7 @@ mod tests {
         until_done(&mut scan);
         assert_eq!(scan.scanned(), frames, "the scan went on when let");
         // A paused scan can still be cancelled.
-        let rec: Arc<dyn Recording> = Arc::new(SyntheticRecording::new(paper_dataset(1).remove(60).scenario, "t"));
-        let mut scan = scan_of(rec);
+        let mut scan = scan_of(recording());
         scan.set_paused(true);
         scan.cancel();
         assert!(scan.done && scan.cancelled);
@@ -240,8 +243,7 @@ mod tests {
 
     #[test]
     fn a_cancelled_scan_stops_and_keeps_what_it_has() {
-        let r = paper_dataset(1).remove(60);
-        let rec: Arc<dyn Recording> = Arc::new(SyntheticRecording::new(r.scenario, "t"));
+        let rec = recording();
         let frames = rec.info().frames;
         let mut scan = scan_of(rec);
         let t = Instant::now();

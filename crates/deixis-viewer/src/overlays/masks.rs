@@ -66,7 +66,7 @@ impl MaskPatch {
 }
 
 /// The smallest box holding both.
-pub fn union(a: [usize; 4], b: [usize; 4]) -> [usize; 4] {
+fn union(a: [usize; 4], b: [usize; 4]) -> [usize; 4] {
     [a[0].min(b[0]), a[1].min(b[1]), a[2].max(b[2]), a[3].max(b[3])]
 }
 

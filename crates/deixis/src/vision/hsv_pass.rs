@@ -21,6 +21,21 @@ struct Bounds {
     span: [u8; 3],
 }
 
+/// What every row of one pass reads: the colours' ranges and screen, and
+/// the output layout (`n_colors` rows of `wpr` words per image row).
+struct Pass {
+    ranges: Vec<Bounds>,
+    screen: Screen,
+    n_colors: usize,
+    wpr: usize,
+}
+
+impl Pass {
+    fn new(colors: &[ObjectColor], wpr: usize) -> Self {
+        Self { ranges: bounds(colors), screen: Screen::new(colors), n_colors: colors.len(), wpr }
+    }
+}
+
 fn bounds(colors: &[ObjectColor]) -> Vec<Bounds> {
     let b = |color: usize, r: &HsvRange| Bounds {
         color,
@@ -78,29 +93,19 @@ fn hsv_block(p: &Planes, hsv: &mut [[u8; BLOCK]; 3]) {
 
 /// One row's masks into `out` (zeroed): blocks the screen clears are skipped.
 #[inline(always)]
-#[expect(clippy::too_many_arguments, reason = "the row kernels pass their SIMD helpers in")]
-fn row_body(
-    px: &[u8],
-    screen: &Screen,
-    ranges: &[Bounds],
-    n_colors: usize,
-    wpr: usize,
-    out: &mut [u64],
-    split: impl Fn(&[u8], &mut Planes) -> usize,
-    pack: impl Fn(&[u8; BLOCK]) -> u64,
-) {
+fn row_body(pass: &Pass, px: &[u8], out: &mut [u64], split: impl Fn(&[u8], &mut Planes) -> usize, pack: impl Fn(&[u8; BLOCK]) -> u64) {
     let mut hsv = [[0u8; BLOCK]; 3];
     let mut flags = [0u8; BLOCK];
     let mut planes = Planes::default();
     for (wi, chunk) in px.chunks(BLOCK * 3).enumerate() {
         let n = split(chunk, &mut planes);
-        if !screen.may_hold(&planes, n, &pack) {
+        if !pass.screen.may_hold(&planes, n, &pack) {
             continue;
         }
         hsv_block(&planes, &mut hsv);
-        for c in 0..n_colors {
+        for c in 0..pass.n_colors {
             flags.fill(0);
-            for r in ranges.iter().filter(|r| r.color == c) {
+            for r in pass.ranges.iter().filter(|r| r.color == c) {
                 for k in 0..BLOCK {
                     let inside = (hsv[0][k].wrapping_sub(r.lo[0]) <= r.span[0])
                         & (hsv[1][k].wrapping_sub(r.lo[1]) <= r.span[1])
@@ -109,40 +114,40 @@ fn row_body(
                 }
             }
             flags[n..].fill(0);
-            out[c * wpr + wi] = pack(&flags);
+            out[c * pass.wpr + wi] = pack(&flags);
         }
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn row_avx2(px: &[u8], screen: &Screen, ranges: &[Bounds], n_colors: usize, wpr: usize, out: &mut [u64]) {
-    row_body(px, screen, ranges, n_colors, wpr, out, |c, p| deinterleave_avx2(c, p), |f| pack_flags_avx2(f))
+fn row_avx2(pass: &Pass, px: &[u8], out: &mut [u64]) {
+    row_body(pass, px, out, |c, p| deinterleave_avx2(c, p), |f| pack_flags_avx2(f))
 }
 
 /// [`row_avx2`] compiled for AVX-512: the per-pixel arithmetic runs on
 /// 16 lanes of 32 bits.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx2")]
-fn row_avx512(px: &[u8], screen: &Screen, ranges: &[Bounds], n_colors: usize, wpr: usize, out: &mut [u64]) {
-    row_body(px, screen, ranges, n_colors, wpr, out, |c, p| deinterleave_avx2(c, p), |f| pack_flags_avx2(f))
+fn row_avx512(pass: &Pass, px: &[u8], out: &mut [u64]) {
+    row_body(pass, px, out, |c, p| deinterleave_avx2(c, p), |f| pack_flags_avx2(f))
 }
 
-fn row(px: &[u8], screen: &Screen, ranges: &[Bounds], n_colors: usize, wpr: usize, out: &mut [u64]) {
+fn row(pass: &Pass, px: &[u8], out: &mut [u64]) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx512f")
         && std::arch::is_x86_feature_detected!("avx512bw")
         && std::arch::is_x86_feature_detected!("avx512vl")
     {
         // SAFETY: the CPU supports AVX-512 F, BW and VL, checked just above.
-        return unsafe { row_avx512(px, screen, ranges, n_colors, wpr, out) };
+        return unsafe { row_avx512(pass, px, out) };
     }
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { row_avx2(px, screen, ranges, n_colors, wpr, out) };
+        return unsafe { row_avx2(pass, px, out) };
     }
-    row_body(px, screen, ranges, n_colors, wpr, out, deinterleave_scalar, pack_flags_scalar)
+    row_body(pass, px, out, deinterleave_scalar, pack_flags_scalar)
 }
 
 /// The raw in-range mask of every colour (a pixel is in a colour when any of
@@ -154,15 +159,14 @@ pub fn color_masks(img: &RgbImage, colors: &[ObjectColor]) -> Vec<BitMask> {
         return masks;
     }
     let (wpr, k) = (masks[0].words_per_row(), colors.len());
-    let ranges = bounds(colors);
-    let screen = Screen::new(colors);
+    let pass = Pass::new(colors, wpr);
     // Rows of k·wpr words: colour c of row y at [c·wpr, (c+1)·wpr).
     let mut words = vec![0u64; h as usize * k * wpr];
     words
         .par_chunks_exact_mut(k * wpr)
         .zip(img.as_raw().par_chunks_exact(w as usize * 3))
         .with_min_len(16)
-        .for_each(|(out, px)| row(px, &screen, &ranges, k, wpr, out));
+        .for_each(|(out, px)| row(&pass, px, out));
     for (y, row) in words.chunks_exact(k * wpr).enumerate() {
         for (c, m) in masks.iter_mut().enumerate() {
             m.row_mut(y as u32).copy_from_slice(&row[c * wpr..(c + 1) * wpr]);
@@ -248,18 +252,17 @@ mod tests {
                 let avx512 = std::arch::is_x86_feature_detected!("avx512bw") && std::arch::is_x86_feature_detected!("avx512vl");
                 if std::arch::is_x86_feature_detected!("avx2") {
                     let colors = default_colors();
-                    let ranges = bounds(&colors);
-                    let screen = Screen::new(&colors);
                     let (k, wpr) = (colors.len(), (img.width() as usize).div_ceil(64));
+                    let pass = Pass::new(&colors, wpr);
                     for px in img.as_raw().chunks_exact(img.width() as usize * 3) {
                         let (mut a, mut b, mut c) = (vec![0u64; k * wpr], vec![0u64; k * wpr], vec![0u64; k * wpr]);
-                        row_body(px, &screen, &ranges, k, wpr, &mut a, deinterleave_scalar, pack_flags_scalar);
+                        row_body(&pass, px, &mut a, deinterleave_scalar, pack_flags_scalar);
                         // SAFETY: AVX2 is present, checked above.
-                        unsafe { row_avx2(px, &screen, &ranges, k, wpr, &mut b) };
+                        unsafe { row_avx2(&pass, px, &mut b) };
                         prop_assert_eq!(&a, &b);
                         if avx512 {
                             // SAFETY: AVX-512 F, BW and VL are present, checked above.
-                            unsafe { row_avx512(px, &screen, &ranges, k, wpr, &mut c) };
+                            unsafe { row_avx512(&pass, px, &mut c) };
                             prop_assert_eq!(&a, &c);
                         }
                     }

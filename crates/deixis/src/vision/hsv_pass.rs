@@ -93,13 +93,20 @@ fn hsv_block(p: &Planes, hsv: &mut [[u8; BLOCK]; 3]) {
 
 /// One row's masks into `out` (zeroed): blocks the screen clears are skipped.
 #[inline(always)]
-fn row_body(pass: &Pass, px: &[u8], out: &mut [u64], split: impl Fn(&[u8], &mut Planes) -> usize, pack: impl Fn(&[u8; BLOCK]) -> u64) {
+fn row_body(
+    pass: &Pass,
+    px: &[u8],
+    out: &mut [u64],
+    split: impl Fn(&[u8], &mut Planes) -> usize,
+    screen: impl Fn(&Screen, &Planes, usize) -> bool,
+    pack: impl Fn(&[u8; BLOCK]) -> u64,
+) {
     let mut hsv = [[0u8; BLOCK]; 3];
     let mut flags = [0u8; BLOCK];
     let mut planes = Planes::default();
     for (wi, chunk) in px.chunks(BLOCK * 3).enumerate() {
         let n = split(chunk, &mut planes);
-        if !pass.screen.may_hold(&planes, n, &pack) {
+        if !screen(&pass.screen, &planes, n) {
             continue;
         }
         hsv_block(&planes, &mut hsv);
@@ -122,15 +129,15 @@ fn row_body(pass: &Pass, px: &[u8], out: &mut [u64], split: impl Fn(&[u8], &mut 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn row_avx2(pass: &Pass, px: &[u8], out: &mut [u64]) {
-    row_body(pass, px, out, |c, p| deinterleave_avx2(c, p), |f| pack_flags_avx2(f))
+    row_body(pass, px, out, |c, p| deinterleave_avx2(c, p), |s, p, n| s.may_hold(p, n, |f| pack_flags_avx2(f)), |f| pack_flags_avx2(f))
 }
 
 /// [`row_avx2`] compiled for AVX-512: the per-pixel arithmetic runs on
-/// 16 lanes of 32 bits.
+/// 16 lanes of 32 bits, the screen on 32 of 16 bits with compare masks.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx2")]
 fn row_avx512(pass: &Pass, px: &[u8], out: &mut [u64]) {
-    row_body(pass, px, out, |c, p| deinterleave_avx2(c, p), |f| pack_flags_avx2(f))
+    row_body(pass, px, out, |c, p| deinterleave_avx2(c, p), |s, p, n| s.may_hold_avx512(p, n), |f| pack_flags_avx2(f))
 }
 
 fn row(pass: &Pass, px: &[u8], out: &mut [u64]) {
@@ -147,7 +154,7 @@ fn row(pass: &Pass, px: &[u8], out: &mut [u64]) {
         // SAFETY: the CPU supports AVX2, checked just above.
         return unsafe { row_avx2(pass, px, out) };
     }
-    row_body(pass, px, out, deinterleave_scalar, pack_flags_scalar)
+    row_body(pass, px, out, deinterleave_scalar, |s, p, n| s.may_hold(p, n, pack_flags_scalar), pack_flags_scalar)
 }
 
 /// The raw in-range mask of every colour (a pixel is in a colour when any of
@@ -256,7 +263,7 @@ mod tests {
                     let pass = Pass::new(&colors, wpr);
                     for px in img.as_raw().chunks_exact(img.width() as usize * 3) {
                         let (mut a, mut b, mut c) = (vec![0u64; k * wpr], vec![0u64; k * wpr], vec![0u64; k * wpr]);
-                        row_body(&pass, px, &mut a, deinterleave_scalar, pack_flags_scalar);
+                        row_body(&pass, px, &mut a, deinterleave_scalar, |s, p, n| s.may_hold(p, n, pack_flags_scalar), pack_flags_scalar);
                         // SAFETY: AVX2 is present, checked above.
                         unsafe { row_avx2(&pass, px, &mut b) };
                         prop_assert_eq!(&a, &b);

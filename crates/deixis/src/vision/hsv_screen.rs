@@ -108,6 +108,60 @@ impl Screen {
         pack(&flags) != 0
     }
 
+    /// [`Self::may_hold`] in AVX-512 registers: 32 pixels per 16-bit
+    /// vector, the lane tests as compare masks (no flag bytes to pack).
+    ///
+    /// # Safety
+    /// The CPU must support AVX-512 F and BW.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512bw")]
+    pub fn may_hold_avx512(&self, p: &Planes, n: usize) -> bool {
+        let lanes = |half: usize| {
+            // SAFETY: 32-byte loads at offsets 0 and 32 of 64-byte planes.
+            let load = |plane: &[u8; BLOCK]| unsafe { std::arch::x86_64::_mm256_loadu_si256(plane.as_ptr().add(32 * half).cast()) };
+            self.lanes_avx512(load(&p.r), load(&p.g), load(&p.b))
+        };
+        let valid = if n >= BLOCK { u64::MAX } else { (1u64 << n) - 1 };
+        (lanes(0) as u64 | (lanes(1) as u64) << 32) & valid != 0
+    }
+
+    /// [`Self::lane`] for 32 pixels: bit k set when pixel k may be in a range.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512bw")]
+    fn lanes_avx512(&self, r: std::arch::x86_64::__m256i, g: std::arch::x86_64::__m256i, b: std::arch::x86_64::__m256i) -> u32 {
+        use std::arch::x86_64::*;
+        let (r, g, b) = (_mm512_cvtepu8_epi16(r), _mm512_cvtepu8_epi16(g), _mm512_cvtepu8_epi16(b));
+        let v = _mm512_max_epi16(_mm512_max_epi16(r, g), b);
+        let diff = _mm512_sub_epi16(v, _mm512_min_epi16(_mm512_min_epi16(r, g), b));
+        let is_r = _mm512_cmpeq_epi16_mask(v, r);
+        let is_g = !is_r & _mm512_cmpeq_epi16_mask(v, g);
+        // Per lane the value of its sextant: B's, overwritten where G, then R.
+        let pick = |at_b: i16, at_g: i16, at_r: i16| {
+            let x = _mm512_mask_mov_epi16(_mm512_set1_epi16(at_b), is_g, _mm512_set1_epi16(at_g));
+            _mm512_mask_mov_epi16(x, is_r, _mm512_set1_epi16(at_r))
+        };
+        let num = _mm512_mask_mov_epi16(
+            _mm512_mask_mov_epi16(_mm512_sub_epi16(r, g), is_g, _mm512_sub_epi16(b, r)),
+            is_r,
+            _mm512_sub_epi16(g, b),
+        );
+        let t = _mm512_mullo_epi16(num, _mm512_set1_epi16(30));
+        let d255 = _mm512_mullo_epi16(diff, _mm512_set1_epi16(255));
+        let mut hue = 0u32;
+        for k in 0..SLOTS {
+            let [a, gs, bs] = [self.hue[0][k], self.hue[1][k], self.hue[2][k]];
+            let lo = _mm512_mullo_epi16(pick(bs.lo, gs.lo, a.lo), diff);
+            let hi = _mm512_mullo_epi16(pick(bs.hi, gs.hi, a.hi), diff);
+            let s_lo = _mm512_mullo_epi16(pick(bs.s_lo, gs.s_lo, a.s_lo), v);
+            let m = _mm512_mask_cmple_epi16_mask(_mm512_cmpge_epi16_mask(t, lo), t, hi);
+            hue |= _mm512_mask_cmpge_epu16_mask(m, d255, s_lo);
+        }
+        let s_hi = _mm512_mullo_epi16(_mm512_set1_epi16(self.s_hi as i16), v);
+        let in_s = _mm512_mask_cmple_epu16_mask(hue, d255, s_hi);
+        let in_v = _mm512_mask_cmpge_epi16_mask(in_s, v, _mm512_set1_epi16(self.v[0] as i16));
+        _mm512_mask_cmple_epi16_mask(in_v, v, _mm512_set1_epi16(self.v[1] as i16))
+    }
+
     /// Whether one pixel may be in a range.
     pub fn pixel(&self, r: u8, g: u8, b: u8) -> bool {
         self.lane(r as i16, g as i16, b as i16) != 0
@@ -203,6 +257,47 @@ mod tests {
                 assert!(screen.pixel(r, g, b) || !in_any(&colors, r, g, b), "{set:?}: ({r}, {g}, {b}) screened out");
             }
         }
+    }
+
+    /// The AVX-512 lanes decide every pixel of the RGB cube as the scalar
+    /// lane does, for the default colours and the edge ranges above.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn vector_lanes_equal_the_scalar_lane_on_the_whole_cube() {
+        use std::arch::x86_64::_mm256_loadu_si256;
+        if !(std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512bw")) {
+            return;
+        }
+        let edge = [
+            HsvRange::new([0, 0], [0, 255], [0, 255]),
+            HsvRange::new([170, 5], [50, 255], [10, 255]),
+            HsvRange::new([89, 91], [0, 40], [250, 255]),
+        ];
+        let edge = vec![ObjectColor { name: "x".into(), ranges: edge.to_vec(), erode: Morph::NONE, dilate: Morph::NONE }];
+        for colors in [default_colors(), edge] {
+            let screen = Screen::new(&colors);
+            let mut p = Planes::default();
+            for first in (0..1u32 << 24).step_by(32) {
+                for k in 0..32 {
+                    [p.r[k], p.g[k], p.b[k], _] = (first + k as u32).to_le_bytes();
+                }
+                // SAFETY: AVX-512 F and BW are present (checked above); 32-byte loads of 64-byte planes.
+                let bits = unsafe {
+                    screen.lanes_avx512(
+                        _mm256_loadu_si256(p.r.as_ptr().cast()),
+                        _mm256_loadu_si256(p.g.as_ptr().cast()),
+                        _mm256_loadu_si256(p.b.as_ptr().cast()),
+                    )
+                };
+                let want = (0..32).fold(0u32, |w, k| w | (screen.pixel(p.r[k], p.g[k], p.b[k]) as u32) << k);
+                assert_eq!(bits, want, "pixels from {first:06x}");
+            }
+        }
+        // The block test: the lanes of both halves, past `n` ignored (black is in no default colour).
+        let (screen, mut q) = (Screen::new(&default_colors()), Planes::default());
+        (q.r[40], q.g[40], q.b[40]) = (255, 0, 0);
+        // SAFETY: AVX-512 F and BW are present, checked above.
+        assert!(unsafe { screen.may_hold_avx512(&q, 41) } && !unsafe { screen.may_hold_avx512(&q, 40) });
     }
 
     fn arbitrary_range() -> impl Strategy<Value = HsvRange> {

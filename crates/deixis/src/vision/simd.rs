@@ -59,20 +59,28 @@ pub fn deinterleave_avx2(px: &[u8], p: &mut Planes) -> usize {
         m([Z, Z, Z, Z, Z, 1, 4, 7, 10, 13, Z, Z, Z, Z, Z, Z]),
         m([Z, Z, Z, Z, Z, Z, Z, Z, Z, Z, 0, 3, 6, 9, 12, 15]),
     );
-    for q in 0..4 {
-        // SAFETY: px holds 192 bytes, so bytes 48q..48q+48 are in bounds;
-        // stores go to 16-byte slices of the 64-byte planes.
+    // Two 16-pixel quarters per 32-byte store: the colour passes read the
+    // planes back 32 bytes at a time, and a load wider than the store it
+    // reads from cannot be forwarded (it would wait for the store to retire).
+    for half in 0..2 {
+        // SAFETY: px holds 192 bytes, so bytes 96h..96h+96 are in bounds;
+        // stores go to 32-byte slices of the 64-byte planes.
         unsafe {
-            let src = px.as_ptr().add(48 * q);
-            let a = _mm_loadu_si128(src.cast());
-            let b = _mm_loadu_si128(src.add(16).cast());
-            let c = _mm_loadu_si128(src.add(32).cast());
-            let split = |x: __m128i, y: __m128i, z: __m128i| {
-                _mm_or_si128(_mm_or_si128(_mm_shuffle_epi8(a, x), _mm_shuffle_epi8(b, y)), _mm_shuffle_epi8(c, z))
+            let quarter = |q: usize| {
+                let src = px.as_ptr().add(48 * q);
+                let a = _mm_loadu_si128(src.cast());
+                let b = _mm_loadu_si128(src.add(16).cast());
+                let c = _mm_loadu_si128(src.add(32).cast());
+                let split = |x: __m128i, y: __m128i, z: __m128i| {
+                    _mm_or_si128(_mm_or_si128(_mm_shuffle_epi8(a, x), _mm_shuffle_epi8(b, y)), _mm_shuffle_epi8(c, z))
+                };
+                [split(ra, rb, rc), split(ga, gb, gc), split(ba, bb, bc)]
             };
-            _mm_storeu_si128(p.r.as_mut_ptr().add(16 * q).cast(), split(ra, rb, rc));
-            _mm_storeu_si128(p.g.as_mut_ptr().add(16 * q).cast(), split(ga, gb, gc));
-            _mm_storeu_si128(p.b.as_mut_ptr().add(16 * q).cast(), split(ba, bb, bc));
+            let (lo, hi) = (quarter(2 * half), quarter(2 * half + 1));
+            let join = |i: usize| _mm256_inserti128_si256::<1>(_mm256_castsi128_si256(lo[i]), hi[i]);
+            _mm256_storeu_si256(p.r.as_mut_ptr().add(32 * half).cast(), join(0));
+            _mm256_storeu_si256(p.g.as_mut_ptr().add(32 * half).cast(), join(1));
+            _mm256_storeu_si256(p.b.as_mut_ptr().add(32 * half).cast(), join(2));
         }
     }
     BLOCK

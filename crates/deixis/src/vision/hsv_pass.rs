@@ -9,7 +9,7 @@ use super::hsv_screen::Screen;
 use super::mask::BitMask;
 use super::objects::{HsvRange, ObjectColor};
 #[cfg(target_arch = "x86_64")]
-use super::simd::{deinterleave_avx2, pack_flags_avx2};
+use super::simd::{deinterleave_avx2, deinterleave_avx512_vbmi, pack_flags_avx2, store_planes_avx512};
 use super::simd::{deinterleave_scalar, pack_flags_scalar, Planes, BLOCK};
 
 /// One range as lower bound and span per channel (x in range ⇔
@@ -91,24 +91,24 @@ fn hsv_block(p: &Planes, hsv: &mut [[u8; BLOCK]; 3]) {
     }
 }
 
-/// One row's masks into `out` (zeroed): blocks the screen clears are skipped.
+/// One row's masks into `out` (zeroed): `screened` splits a block into
+/// `planes` and returns its pixel count, or `None` when the screen clears
+/// it (the planes then need not be written); such blocks are skipped.
 #[inline(always)]
 fn row_body(
     pass: &Pass,
     px: &[u8],
     out: &mut [u64],
-    split: impl Fn(&[u8], &mut Planes) -> usize,
-    screen: impl Fn(&Screen, &Planes, usize) -> bool,
+    screened: impl Fn(&[u8], &mut Planes) -> Option<usize>,
     pack: impl Fn(&[u8; BLOCK]) -> u64,
 ) {
     let mut hsv = [[0u8; BLOCK]; 3];
     let mut flags = [0u8; BLOCK];
     let mut planes = Planes::default();
     for (wi, chunk) in px.chunks(BLOCK * 3).enumerate() {
-        let n = split(chunk, &mut planes);
-        if !screen(&pass.screen, &planes, n) {
+        let Some(n) = screened(chunk, &mut planes) else {
             continue;
-        }
+        };
         hsv_block(&planes, &mut hsv);
         for c in 0..pass.n_colors {
             flags.fill(0);
@@ -129,7 +129,11 @@ fn row_body(
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn row_avx2(pass: &Pass, px: &[u8], out: &mut [u64]) {
-    row_body(pass, px, out, |c, p| deinterleave_avx2(c, p), |s, p, n| s.may_hold(p, n, |f| pack_flags_avx2(f)), |f| pack_flags_avx2(f))
+    let screened = |c: &[u8], p: &mut Planes| {
+        let n = deinterleave_avx2(c, p);
+        pass.screen.may_hold(p, n, |f| pack_flags_avx2(f)).then_some(n)
+    };
+    row_body(pass, px, out, screened, |f| pack_flags_avx2(f))
 }
 
 /// [`row_avx2`] compiled for AVX-512: the per-pixel arithmetic runs on
@@ -137,10 +141,38 @@ fn row_avx2(pass: &Pass, px: &[u8], out: &mut [u64]) {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx2")]
 fn row_avx512(pass: &Pass, px: &[u8], out: &mut [u64]) {
-    row_body(pass, px, out, |c, p| deinterleave_avx2(c, p), |s, p, n| s.may_hold_avx512(p, n), |f| pack_flags_avx2(f))
+    let screened = |c: &[u8], p: &mut Planes| {
+        let n = deinterleave_avx2(c, p);
+        pass.screen.may_hold_avx512(p, n).then_some(n)
+    };
+    row_body(pass, px, out, screened, |f| pack_flags_avx2(f))
+}
+
+/// [`row_avx512`] with full blocks split by byte permutes and screened in
+/// registers; the planes are stored only for blocks the screen passes.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi,avx2")]
+fn row_avx512_vbmi(pass: &Pass, px: &[u8], out: &mut [u64]) {
+    let screened = |c: &[u8], p: &mut Planes| {
+        let Ok(block) = <&[u8; BLOCK * 3]>::try_from(c) else {
+            let n = deinterleave_scalar(c, p);
+            return pass.screen.may_hold_avx512(p, n).then_some(n);
+        };
+        let rgb = deinterleave_avx512_vbmi(block);
+        pass.screen.block_may_hold_avx512(rgb).then(|| {
+            store_planes_avx512(rgb, p);
+            BLOCK
+        })
+    };
+    row_body(pass, px, out, screened, |f| pack_flags_avx2(f))
 }
 
 fn row(pass: &Pass, px: &[u8], out: &mut [u64]) {
+    #[cfg(target_arch = "x86_64")]
+    if super::simd::has_avx512_vbmi() {
+        // SAFETY: the CPU supports AVX-512 F, BW, VL and VBMI, checked just above.
+        return unsafe { row_avx512_vbmi(pass, px, out) };
+    }
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx512f")
         && std::arch::is_x86_feature_detected!("avx512bw")
@@ -154,7 +186,15 @@ fn row(pass: &Pass, px: &[u8], out: &mut [u64]) {
         // SAFETY: the CPU supports AVX2, checked just above.
         return unsafe { row_avx2(pass, px, out) };
     }
-    row_body(pass, px, out, deinterleave_scalar, |s, p, n| s.may_hold(p, n, pack_flags_scalar), pack_flags_scalar)
+    row_body(pass, px, out, scalar_screened(pass), pack_flags_scalar)
+}
+
+/// The portable split and screen.
+fn scalar_screened(pass: &Pass) -> impl Fn(&[u8], &mut Planes) -> Option<usize> + '_ {
+    |c, p| {
+        let n = deinterleave_scalar(c, p);
+        pass.screen.may_hold(p, n, pack_flags_scalar).then_some(n)
+    }
 }
 
 /// The raw in-range mask of every colour (a pixel is in a colour when any of
@@ -263,7 +303,7 @@ mod tests {
                     let pass = Pass::new(&colors, wpr);
                     for px in img.as_raw().chunks_exact(img.width() as usize * 3) {
                         let (mut a, mut b, mut c) = (vec![0u64; k * wpr], vec![0u64; k * wpr], vec![0u64; k * wpr]);
-                        row_body(&pass, px, &mut a, deinterleave_scalar, |s, p, n| s.may_hold(p, n, pack_flags_scalar), pack_flags_scalar);
+                        row_body(&pass, px, &mut a, scalar_screened(&pass), pack_flags_scalar);
                         // SAFETY: AVX2 is present, checked above.
                         unsafe { row_avx2(&pass, px, &mut b) };
                         prop_assert_eq!(&a, &b);
@@ -271,6 +311,12 @@ mod tests {
                             // SAFETY: AVX-512 F, BW and VL are present, checked above.
                             unsafe { row_avx512(&pass, px, &mut c) };
                             prop_assert_eq!(&a, &c);
+                        }
+                        if crate::vision::simd::has_avx512_vbmi() {
+                            let mut d = vec![0u64; k * wpr];
+                            // SAFETY: AVX-512 F, BW, VL and VBMI are present, checked above.
+                            unsafe { row_avx512_vbmi(&pass, px, &mut d) };
+                            prop_assert_eq!(&a, &d);
                         }
                     }
                 }

@@ -125,6 +125,17 @@ impl Screen {
         (lanes(0) as u64 | (lanes(1) as u64) << 32) & valid != 0
     }
 
+    /// [`Self::may_hold_avx512`] of a full block already in registers.
+    ///
+    /// # Safety
+    /// The CPU must support AVX-512 F and BW.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512bw")]
+    pub fn block_may_hold_avx512(&self, [r, g, b]: [std::arch::x86_64::__m512i; 3]) -> bool {
+        use std::arch::x86_64::{_mm512_castsi512_si256 as low, _mm512_extracti64x4_epi64 as high};
+        self.lanes_avx512(low(r), low(g), low(b)) | self.lanes_avx512(high::<1>(r), high::<1>(g), high::<1>(b)) != 0
+    }
+
     /// [`Self::lane`] for 32 pixels: bit k set when pixel k may be in a range.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f,avx512bw")]

@@ -236,7 +236,8 @@ impl BitMask {
 
     /// Rectangle erosion or dilation: a horizontal pass over the occupied
     /// rows (masks of cubes and hands are mostly empty rows), then a
-    /// vertical one over whole rows by doubling windows.
+    /// vertical one by doubling windows over the rows the occupied band can
+    /// reach (every other row of the result is empty).
     fn morph(&self, kw: u32, kh: u32, erode: bool) -> BitMask {
         if kw == 0 || kh == 0 || self.words.is_empty() {
             return self.clone();
@@ -245,23 +246,28 @@ impl BitMask {
         let Some((first, last)) = self.occupied_rows() else {
             return out;
         };
-        let (wpr, height, kh) = (self.words_per_row, self.height as usize, kh as usize);
+        let (wpr, height, kh) = (self.words_per_row, self.height as i64, kh as i64);
         let above = kh / 2;
-        // Row `above + y` holds row y after the horizontal pass (0 outside
-        // the occupied band); the rows beyond the image are neutral.
+        // Result rows y0..=y1, from source rows y0 − above … y1 + kh − 1 − above.
+        let (y0, y1) = ((first as i64 - (kh - 1 - above)).max(0), (last as i64 + above).min(height - 1));
+        let src0 = y0 - above;
         let neutral = if erode { u64::MAX } else { 0 };
-        let mut rows = vec![0u64; (height + kh - 1) * wpr];
-        rows[..above * wpr].fill(neutral);
-        rows[(above + height) * wpr..].fill(neutral);
+        let mut rows = vec![0u64; (y1 - y0 + kh) as usize * wpr];
         let mut padded = vec![0u64; wpr + 2];
-        for y in first..=last {
-            let at = (above + y as usize) * wpr;
-            self.morph_row(y, kw, erode, &mut padded, &mut rows[at..at + wpr]);
+        for (j, dst) in rows.chunks_exact_mut(wpr).enumerate() {
+            let y = src0 + j as i64;
+            if !(0..height).contains(&y) {
+                dst.fill(neutral); // beyond the image: neutral
+            } else if (first as i64..=last as i64).contains(&y) {
+                self.morph_row(y as u32, kw, erode, &mut padded, dst);
+            }
         }
-        let vertical = if erode { sliding_rows(rows, wpr, kh, |a, b| a & b) } else { sliding_rows(rows, wpr, kh, |a, b| a | b) };
-        out.words.copy_from_slice(&vertical[..height * wpr]);
+        let vertical =
+            if erode { sliding_rows(rows, wpr, kh as usize, |a, b| a & b) } else { sliding_rows(rows, wpr, kh as usize, |a, b| a | b) };
+        let band = &mut out.words[y0 as usize * wpr..(y1 as usize + 1) * wpr];
+        band.copy_from_slice(&vertical[..band.len()]);
         let last_word = self.last_word_mask();
-        out.words.chunks_exact_mut(wpr).for_each(|r| r[wpr - 1] &= last_word);
+        band.chunks_exact_mut(wpr).for_each(|r| r[wpr - 1] &= last_word);
         out
     }
 
@@ -454,6 +460,18 @@ mod tests {
             })
         }
 
+        /// [`arbitrary_mask`] with set pixels in one band of rows only (the
+        /// morphology's vertical pass covers just the rows the band reaches).
+        fn banded_mask() -> impl Strategy<Value = BitMask> {
+            (arbitrary_mask(), any::<u32>(), any::<u32>()).prop_map(|(mut m, a, b)| {
+                let (a, b) = (a % m.height(), b % m.height());
+                for y in (0..m.height()).filter(|&y| y < a.min(b) || y > a.max(b)) {
+                    m.row_mut(y).fill(0);
+                }
+                m
+            })
+        }
+
         /// imageproc's morphology with OpenCV's rectangle: `kw × kh`
         /// anchored at `(kw/2, kh/2)`.
         fn theirs(m: &BitMask, kw: u32, kh: u32, erode: bool) -> BitMask {
@@ -468,6 +486,12 @@ mod tests {
             #![proptest_config(ProptestConfig::with_cases(300))]
             #[test]
             fn erosion_and_dilation_equal_imageproc(m in arbitrary_mask(), kw in 1u32..70, kh in 1u32..45) {
+                prop_assert_eq!(m.erode(kw, kh).to_gray(), theirs(&m, kw, kh, true).to_gray(), "erode {}×{}", kw, kh);
+                prop_assert_eq!(m.dilate(kw, kh).to_gray(), theirs(&m, kw, kh, false).to_gray(), "dilate {}×{}", kw, kh);
+            }
+
+            #[test]
+            fn banded_erosion_and_dilation_equal_imageproc(m in banded_mask(), kw in 1u32..12, kh in 1u32..45) {
                 prop_assert_eq!(m.erode(kw, kh).to_gray(), theirs(&m, kw, kh, true).to_gray(), "erode {}×{}", kw, kh);
                 prop_assert_eq!(m.dilate(kw, kh).to_gray(), theirs(&m, kw, kh, false).to_gray(), "dilate {}×{}", kw, kh);
             }

@@ -86,6 +86,76 @@ pub fn deinterleave_avx2(px: &[u8], p: &mut Planes) -> usize {
     BLOCK
 }
 
+/// Whether the CPU has AVX-512 F, BW, VL and VBMI (byte permutes).
+#[cfg(target_arch = "x86_64")]
+pub fn has_avx512_vbmi() -> bool {
+    use std::arch::is_x86_feature_detected as has;
+    has!("avx512f") && has!("avx512bw") && has!("avx512vl") && has!("avx512vbmi")
+}
+
+/// One full block split into R, G and B registers: each plane is two byte
+/// permutes of the three 64-byte loads (bytes 0..128, then 128..192).
+///
+/// # Safety
+/// The CPU must support AVX-512 F, BW and VBMI.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
+pub fn deinterleave_avx512_vbmi(px: &[u8; BLOCK * 3]) -> [std::arch::x86_64::__m512i; 3] {
+    use std::arch::x86_64::*;
+    // SAFETY: three 64-byte loads of a 192-byte array.
+    let [a, b, c] = [0, 1, 2].map(|k| unsafe { _mm512_loadu_si512(px.as_ptr().add(64 * k).cast()) });
+    // SAFETY: 64-byte loads of the 64-byte index arrays.
+    let index = |i: &[u8; BLOCK]| unsafe { _mm512_loadu_si512(i.as_ptr().cast()) };
+    std::array::from_fn(|ch| {
+        let Permute { low, high, from_c } = &PERMUTES[ch];
+        _mm512_mask_permutexvar_epi8(_mm512_permutex2var_epi8(a, index(low), b), *from_c, index(high), c)
+    })
+}
+
+/// Where lane k of a plane comes from: byte 3k + channel of the block, in
+/// a‖b (`low`, 7 bits) while below 128, else in c (`high`, lanes `from_c`).
+#[cfg(target_arch = "x86_64")]
+struct Permute {
+    low: [u8; BLOCK],
+    high: [u8; BLOCK],
+    from_c: u64,
+}
+
+#[cfg(target_arch = "x86_64")]
+const PERMUTES: [Permute; 3] = [permute(0), permute(1), permute(2)];
+
+#[cfg(target_arch = "x86_64")]
+const fn permute(channel: usize) -> Permute {
+    let mut p = Permute { low: [0; BLOCK], high: [0; BLOCK], from_c: 0 };
+    let mut k = 0;
+    while k < BLOCK {
+        let at = 3 * k + channel;
+        p.low[k] = (at & 127) as u8;
+        p.high[k] = (at & 63) as u8;
+        if at >= 128 {
+            p.from_c |= 1 << k;
+        }
+        k += 1;
+    }
+    p
+}
+
+/// Stores registers of [`deinterleave_avx512_vbmi`] into planes.
+///
+/// # Safety
+/// The CPU must support AVX-512 F.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+pub fn store_planes_avx512(rgb: [std::arch::x86_64::__m512i; 3], p: &mut Planes) {
+    use std::arch::x86_64::_mm512_storeu_si512;
+    // SAFETY: 64-byte stores into 64-byte arrays.
+    unsafe {
+        _mm512_storeu_si512(p.r.as_mut_ptr().cast(), rgb[0]);
+        _mm512_storeu_si512(p.g.as_mut_ptr().cast(), rgb[1]);
+        _mm512_storeu_si512(p.b.as_mut_ptr().cast(), rgb[2]);
+    }
+}
+
 /// Packs 64 flag bytes (0 or 0xFF) into a word, bit k = byte k.
 #[inline(always)]
 pub fn pack_flags_scalar(flags: &[u8; BLOCK]) -> u64 {
@@ -135,5 +205,12 @@ mod tests {
             assert_eq!(unsafe { pack_flags_avx2(&flags) }, want);
         }
         assert_eq!(b.r[9], px[27]);
+        #[cfg(target_arch = "x86_64")]
+        if has_avx512_vbmi() {
+            let mut c = Planes::default();
+            // SAFETY: AVX-512 F, BW and VBMI are present, checked above.
+            unsafe { store_planes_avx512(deinterleave_avx512_vbmi(px[..BLOCK * 3].try_into().expect("one block")), &mut c) };
+            assert_eq!((a.r, a.g, a.b), (c.r, c.g, c.b));
+        }
     }
 }

@@ -114,6 +114,7 @@ impl Screen {
     /// # Safety
     /// The CPU must support AVX-512 F and BW.
     #[cfg(target_arch = "x86_64")]
+    #[inline]
     #[target_feature(enable = "avx512f,avx512bw")]
     pub fn may_hold_avx512(&self, p: &Planes, n: usize) -> bool {
         let lanes = |half: usize| {
@@ -130,6 +131,7 @@ impl Screen {
     /// # Safety
     /// The CPU must support AVX-512 F and BW.
     #[cfg(target_arch = "x86_64")]
+    #[inline]
     #[target_feature(enable = "avx512f,avx512bw")]
     pub fn block_may_hold_avx512(&self, [r, g, b]: [std::arch::x86_64::__m512i; 3]) -> bool {
         use std::arch::x86_64::{_mm512_castsi512_si256 as low, _mm512_extracti64x4_epi64 as high};
@@ -138,6 +140,7 @@ impl Screen {
 
     /// [`Self::lane`] for 32 pixels: bit k set when pixel k may be in a range.
     #[cfg(target_arch = "x86_64")]
+    #[inline]
     #[target_feature(enable = "avx512f,avx512bw")]
     fn lanes_avx512(&self, r: std::arch::x86_64::__m256i, g: std::arch::x86_64::__m256i, b: std::arch::x86_64::__m256i) -> u32 {
         use std::arch::x86_64::*;

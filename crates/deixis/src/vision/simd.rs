@@ -99,6 +99,7 @@ pub fn has_avx512_vbmi() -> bool {
 /// # Safety
 /// The CPU must support AVX-512 F, BW and VBMI.
 #[cfg(target_arch = "x86_64")]
+#[inline]
 #[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
 pub fn deinterleave_avx512_vbmi(px: &[u8; BLOCK * 3]) -> [std::arch::x86_64::__m512i; 3] {
     use std::arch::x86_64::*;
@@ -145,6 +146,7 @@ const fn permute(channel: usize) -> Permute {
 /// # Safety
 /// The CPU must support AVX-512 F.
 #[cfg(target_arch = "x86_64")]
+#[inline]
 #[target_feature(enable = "avx512f")]
 pub fn store_planes_avx512(rgb: [std::arch::x86_64::__m512i; 3], p: &mut Planes) {
     use std::arch::x86_64::_mm512_storeu_si512;

@@ -288,6 +288,65 @@ impl ChromaTransform {
     }
 }
 
+#[cfg(target_arch = "x86_64")]
+impl ChromaTransform {
+    /// The Cb and Cr levels of 32 pixels (bytes widened to 16 bits), as
+    /// [`Self::index_block_avx2`] computes them.
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512bw")]
+    pub(crate) fn chroma_avx512(&self, [r, g, b]: [std::arch::x86_64::__m256i; 3]) -> [std::arch::x86_64::__m512i; 2] {
+        use std::arch::x86_64::*;
+        let load = |v: __m256i| _mm512_slli_epi16::<7>(_mm512_cvtepu8_epi16(v));
+        let (r, g, b) = (load(r), load(g), load(b));
+        let channel = |c: &[i16; 3]| {
+            let k = |i: usize| _mm512_set1_epi16(c[i]);
+            let sum = _mm512_add_epi16(
+                _mm512_add_epi16(_mm512_mulhrs_epi16(r, k(0)), _mm512_mulhrs_epi16(g, k(1))),
+                _mm512_mulhrs_epi16(b, k(2)),
+            );
+            let level = _mm512_add_epi16(_mm512_srai_epi16::<7>(_mm512_add_epi16(sum, _mm512_set1_epi16(64))), _mm512_set1_epi16(128));
+            _mm512_min_epi16(_mm512_max_epi16(level, _mm512_setzero_si512()), _mm512_set1_epi16(255))
+        };
+        [channel(&self.cb), channel(&self.cr)]
+    }
+
+    /// One full block's skin word: bit k set where pixel k's bin is skin in
+    /// `bits` (a padded byte table), bins outside `window` (`[cb1, cr1, cb2, cr2]`,
+    /// inclusive) being non-skin without a lookup.
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512bw")]
+    fn lookup_block_avx512(&self, rgb: [std::arch::x86_64::__m512i; 3], bits: &[u8], window: [u8; 4]) -> u64 {
+        use std::arch::x86_64::*;
+        let [cb1, cr1, cb2, cr2] = window.map(|v| v as i16);
+        let within =
+            |x: __m512i, lo: i16, hi: i16| _mm512_cmple_epu16_mask(_mm512_sub_epi16(x, _mm512_set1_epi16(lo)), _mm512_set1_epi16(hi - lo));
+        let mut word = 0u64;
+        for half in 0..2 {
+            let pick = |v: __m512i| if half == 0 { _mm512_castsi512_si256(v) } else { _mm512_extracti64x4_epi64::<1>(v) };
+            let [cb, cr] = self.chroma_avx512(rgb.map(pick));
+            let inside = within(cb, cb1, cb2) & within(cr, cr1, cr2);
+            if inside == 0 {
+                continue;
+            }
+            let index = _mm512_or_si512(_mm512_slli_epi16::<8>(cr), cb);
+            for q in 0..2 {
+                let lanes = (inside >> (16 * q)) as u16;
+                if lanes == 0 {
+                    continue;
+                }
+                let i = _mm512_cvtepu16_epi32(if q == 0 { _mm512_castsi512_si256(index) } else { _mm512_extracti64x4_epi64::<1>(index) });
+                // SAFETY: indices are < 65536 and the table has 3 bytes of
+                // padding past them (asserted by the caller), so every
+                // 4-byte gather stays inside it; masked-off lanes load nothing.
+                let g = unsafe { _mm512_mask_i32gather_epi32::<1>(_mm512_setzero_si512(), lanes, i, bits.as_ptr().cast()) };
+                let on = _mm512_mask_test_epi32_mask(lanes, g, _mm512_set1_epi32(0xFF));
+                word |= (on as u64) << (32 * half + 16 * q);
+            }
+        }
+        word
+    }
+}
+
 /// A trained skin model: the two histograms and how to read them.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SkinModel {
@@ -502,7 +561,35 @@ fn classify_row_avx2(px: &[u8], table: &SkinTable, t: &ChromaTransform, out: &mu
     }
 }
 
+/// [`classify_row_avx2`] with full blocks split by byte permutes into
+/// registers and transformed 32 pixels per vector; only lanes inside the
+/// table's window are gathered (masked gathers), and nothing is stored
+/// but the words.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi,avx2")]
+fn classify_row_avx512_vbmi(px: &[u8], table: &SkinTable, t: &ChromaTransform, out: &mut [u64]) {
+    use super::simd::deinterleave_avx512_vbmi;
+    assert!(table.bits.len() >= BINS * BINS + TABLE_PADDING, "skin table without its gather padding");
+    let Some(window) = table.window else {
+        out.fill(0);
+        return;
+    };
+    let full = px.len() / (BLOCK * 3);
+    for (word, block) in out.iter_mut().zip(px.chunks_exact(BLOCK * 3)) {
+        let rgb = deinterleave_avx512_vbmi(block.try_into().unwrap_or_else(|_| unreachable!("chunks of one block")));
+        *word = t.lookup_block_avx512(rgb, &table.bits, window);
+    }
+    if full * BLOCK * 3 < px.len() {
+        classify_row_avx2(&px[full * BLOCK * 3..], table, t, &mut out[full..]);
+    }
+}
+
 fn classify_row(table: &SkinTable, px: &[u8], t: &ChromaTransform, out: &mut [u64]) {
+    #[cfg(target_arch = "x86_64")]
+    if super::simd::has_avx512_vbmi() {
+        // SAFETY: the CPU supports AVX-512 F, BW, VL and VBMI, checked just above.
+        return unsafe { classify_row_avx512_vbmi(px, table, t, out) };
+    }
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2, checked just above.
@@ -681,6 +768,14 @@ mod tests {
         }
     }
 
+    /// The AVX-512 row's words, when the CPU can run it.
+    #[cfg(target_arch = "x86_64")]
+    fn avx512_row(px: &[u8], table: &SkinTable, t: &ChromaTransform) -> Option<Vec<u64>> {
+        let mut out = vec![0u64; (px.len() / 3).div_ceil(BLOCK)];
+        // SAFETY: AVX-512 F, BW, VL and VBMI are present, checked first.
+        crate::vision::simd::has_avx512_vbmi().then(|| unsafe { classify_row_avx512_vbmi(px, table, t, &mut out) }).map(|_| out)
+    }
+
     #[test]
     fn gathered_rows_equal_scalar_rows() {
         #[cfg(target_arch = "x86_64")]
@@ -705,6 +800,7 @@ mod tests {
             unsafe { classify_row_avx2(&px, &table, &t, &mut b) };
             assert_eq!(a, b);
             assert!(a.iter().any(|&w| w != 0));
+            assert_eq!(avx512_row(&px, &table, &t).unwrap_or(a.clone()), a);
         }
     }
 
@@ -737,6 +833,7 @@ mod tests {
                 // SAFETY: AVX2 is present, checked above.
                 unsafe { classify_row_avx2(&px, table, &t, &mut b) };
                 assert_eq!(a, b);
+                assert_eq!(avx512_row(&px, table, &t).unwrap_or(a.clone()), a);
             }
             let (mut a, bits) = (vec![0u64; 4], narrow.bits[..BINS * BINS].try_into().unwrap());
             classify_row_scalar(&px, bits, &t, &mut a);
@@ -745,7 +842,7 @@ mod tests {
     }
 
     /// Rows of any length (word boundaries, ragged tails), any pixels, any
-    /// white-balance gains and threshold: the AVX2 row equals the scalar one.
+    /// white-balance gains and threshold: the AVX2 and AVX-512 rows equal the scalar one.
     #[cfg(target_arch = "x86_64")]
     mod simd_props {
         use super::*;
@@ -768,7 +865,8 @@ mod tests {
                     classify_row_scalar(&px, bits, &t, &mut a);
                     // SAFETY: AVX2 is present, checked above.
                     unsafe { classify_row_avx2(&px, &table, &t, &mut b) };
-                    prop_assert_eq!(a, b);
+                    prop_assert_eq!(&a, &b);
+                    prop_assert_eq!(avx512_row(&px, &table, &t).unwrap_or(a.clone()), a);
                 }
             }
         }

@@ -99,6 +99,12 @@ fn sample(img: &RgbImage, gains: ChromaGains) -> Samples {
     let mut index = Vec::with_capacity(width as usize * height as usize);
     for row in img.as_raw().chunks_exact(row_bytes.max(1)).step_by(STEP as usize) {
         #[cfg(target_arch = "x86_64")]
+        if super::simd::has_avx512_vbmi() {
+            // SAFETY: the CPU supports AVX-512 F, BW, VL and VBMI, checked just above.
+            unsafe { sample_row_avx512_vbmi(&t, row, &mut index) };
+            continue;
+        }
+        #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2, checked just above.
             unsafe { sample_row_avx2(&t, row, &mut index) };
@@ -127,6 +133,33 @@ fn sample_row_avx2(t: &ChromaTransform, row: &[u8], out: &mut Vec<u16>) {
         let n = deinterleave_avx2(chunk, &mut planes);
         t.index_block_avx2(&planes, &mut idx);
         out.extend(idx[..n].iter().step_by(STEP as usize));
+    }
+}
+
+/// [`sample_row_avx2`] with full blocks split into registers by byte
+/// permutes, 32 pixels transformed per vector and the even ones kept by
+/// narrowing 32-bit lanes (index pairs) to their low halves.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi,avx2")]
+fn sample_row_avx512_vbmi(t: &ChromaTransform, row: &[u8], out: &mut Vec<u16>) {
+    use super::simd::{deinterleave_avx512_vbmi, BLOCK};
+    use std::arch::x86_64::*;
+    const { assert!(STEP == 2, "the narrowing keeps every 2nd pixel") };
+    let full = row.len() / (BLOCK * 3);
+    let mut even = [0u16; 16];
+    for block in row.chunks_exact(BLOCK * 3) {
+        let rgb = deinterleave_avx512_vbmi(block.try_into().unwrap_or_else(|_| unreachable!("chunks of one block")));
+        for half in 0..2 {
+            let pick = |v: __m512i| if half == 0 { _mm512_castsi512_si256(v) } else { _mm512_extracti64x4_epi64::<1>(v) };
+            let [cb, cr] = t.chroma_avx512(rgb.map(pick));
+            let index = _mm512_or_si512(_mm512_slli_epi16::<8>(cr), cb);
+            // SAFETY: a 32-byte store into a 16-element u16 array.
+            unsafe { _mm256_storeu_si256(even.as_mut_ptr().cast(), _mm512_cvtepi32_epi16(index)) };
+            out.extend_from_slice(&even);
+        }
+    }
+    if full * BLOCK * 3 < row.len() {
+        sample_row_avx2(t, &row[full * BLOCK * 3..], out);
     }
 }
 
@@ -396,6 +429,12 @@ mod tests {
             // SAFETY: AVX2 is present, checked above.
             unsafe { sample_row_avx2(&t, img.as_raw(), &mut b) };
             assert_eq!(a, b, "width {w}");
+            if crate::vision::simd::has_avx512_vbmi() {
+                let mut c = Vec::new();
+                // SAFETY: AVX-512 F, BW, VL and VBMI are present, checked just above.
+                unsafe { sample_row_avx512_vbmi(&t, img.as_raw(), &mut c) };
+                assert_eq!(a, c, "width {w}");
+            }
         }
     }
 

@@ -173,3 +173,40 @@ fn image_and_video_formats_open_as_the_same_recording() {
         "no partial output left"
     );
 }
+
+/// The objects stage of a recording re-checks only the 64-pixel blocks that
+/// changed since the last frame: on every frame of a re-enactment recording,
+/// rendered (sensor noise: few blocks repeat) and as MPEG-4 video (most
+/// blocks repeat byte for byte), it finds what the whole-frame pass finds.
+#[test]
+fn the_objects_recheck_equals_the_whole_frame_pass_on_recordings() {
+    use deixis::pipeline::Tracker;
+    let dir = common::temp_dir("objects-recheck");
+    for format in ["scenario", "video"] {
+        let o = deixis(&["synth", "-o", &s(&dir), "--format", format, "--only", "amb2_o3_r1_li1", "--no-edge-cases"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let analyzer = Analyzer::new(Default::default(), deixis::vision::skin::builtin_model());
+    for name in ["amb2_o3_r1_li1.scenario.json", "amb2_o3_r1_li1.avi"] {
+        let rec = deixis::recording::open(&dir.join(name)).unwrap();
+        let (mut rechecking, mut whole) = (Tracker::new(), Tracker::without_object_memory());
+        let (mut changed, mut blocks) = (0, 0);
+        for (n, img) in rec.frames(0..rec.info().frames.min(60)) {
+            let img = img.unwrap();
+            let (a, b) = (rechecking.step(&analyzer, &img), whole.step(&analyzer, &img));
+            assert_eq!((&a.object_masks, &a.objects), (&b.object_masks, &b.objects), "{name} frame {n}");
+            assert_eq!((&a.skin, &a.hands, &a.array), (&b.skin, &b.hands, &b.array), "{name} frame {n}");
+            assert!(!a.objects.is_empty(), "{name} frame {n}: the cubes are found");
+            let r = rechecking.last_recheck().unwrap();
+            if n > 0 {
+                (changed, blocks) = (changed + r.blocks_changed, blocks + r.blocks);
+            }
+            assert!(whole.last_recheck().is_none());
+        }
+        let share = changed as f64 / blocks as f64;
+        eprintln!("{name}: {:.1} % of the blocks re-checked after the first frame", 100.0 * share);
+        if name.ends_with(".avi") {
+            assert!(share < 0.5, "{name}: the video repeats most blocks ({share:.2} re-checked)");
+        }
+    }
+}

@@ -18,7 +18,6 @@ use crate::vision::fingertip::{cluster_candidates, hull_triangles, is_extremity,
 use crate::vision::hand::{
     clean_skin, fill_holes, find_hands, finger_width_px, search_window, window_mask, Hand, FINGER_WIDTH_BEHIND_TIP_PX,
 };
-use crate::vision::hsv_recheck::{color_masks_rechecked, HsvMemory, Recheck};
 use crate::vision::hull::{convex_hull_indices, convexity_defects, Defect};
 use crate::vision::landmarks::model::HandModels;
 use crate::vision::landmarks::{HandLandmarks, HandSource, LandmarkTimes, ModelError};
@@ -125,18 +124,6 @@ pub struct ObjectCandidates {
     pub gains: ChromaGains,
     pub size_px: (u32, u32),
     pub candidates: Vec<CubeCandidate>,
-}
-
-/// What a recording's objects stage keeps from its last frame: the HSV
-/// pass's memory (see [`crate::vision::hsv_recheck`]) and the cleaned masks
-/// and candidates, which stand while no mask word changes.
-#[derive(Clone, Debug, Default)]
-pub struct ObjectsMemory {
-    hsv: HsvMemory,
-    last: Option<(Vec<BitMask>, Arc<ObjectCandidates>)>,
-    /// What the re-check did on the last frame (`None` before the first, or
-    /// when the frame's earlier analysis was reused instead).
-    pub last_recheck: Option<Recheck>,
 }
 
 /// Everything the pipeline found on one frame.
@@ -330,14 +317,6 @@ impl Analyzer {
         fa
     }
 
-    /// [`Self::analyze_in`] with a recording's memory of its objects stage
-    /// (see [`Self::analyze_vision_remembering`]).
-    pub fn analyze_remembering(&self, img: &RgbImage, ctx: &FrameContext, objects: Option<&mut ObjectsMemory>) -> FrameAnalysis {
-        let mut fa = self.analyze_vision_remembering(img, ctx, objects);
-        self.attach_gwr(&mut fa);
-        fa
-    }
-
     /// The skin correction for `img`: the previous frame's while hands are
     /// tracked and it is younger than `skin.refit_every_frames`, else fitted anew.
     fn adapted_skin(&self, img: &RgbImage, ctx: &FrameContext, hulls: &[Vec<Point>]) -> AdaptedSkin {
@@ -403,37 +382,15 @@ impl Analyzer {
 
     /// The objects stage (cleaned colour masks and cube candidates): that of
     /// `earlier` when made from the same parameters and gains (the caller
-    /// vouches it is of this frame), else anew; with `memory` (a recording's),
-    /// only the blocks that changed since its last frame.
-    fn objects_stage(
-        &self,
-        img: &RgbImage,
-        gains: ChromaGains,
-        earlier: Option<&FrameAnalysis>,
-        memory: Option<&mut ObjectsMemory>,
-    ) -> (Vec<BitMask>, Arc<ObjectCandidates>) {
+    /// vouches it is of this frame), else anew.
+    fn objects_stage(&self, img: &RgbImage, gains: ChromaGains, earlier: Option<&FrameAnalysis>) -> (Vec<BitMask>, Arc<ObjectCandidates>) {
         let params = &self.params.objects;
         let reusable = |o: &&Arc<ObjectCandidates>| o.params == *params && o.gains == gains && o.size_px == img.dimensions();
         if let Some((fa, o)) = earlier.and_then(|fa| fa.object_candidates.as_ref().filter(reusable).map(|o| (fa, o))) {
             return (fa.object_masks.clone(), Arc::clone(o));
         }
-        let made = |masks: Vec<BitMask>, candidates| {
-            (masks, Arc::new(ObjectCandidates { params: params.clone(), gains, size_px: img.dimensions(), candidates }))
-        };
-        let Some(m) = memory else {
-            let (masks, candidates) = self.candidates(img, gains);
-            return made(masks, candidates);
-        };
-        let light = if params.correct_light { gains } else { ChromaGains::default() };
-        let (raw, recheck) = color_masks_rechecked(img, &params.colors, light, &mut m.hsv);
-        m.last_recheck = Some(recheck);
-        if let Some((masks, o)) = m.last.as_ref().filter(|(_, o)| !recheck.masks_changed && reusable(&o)) {
-            return (masks.clone(), Arc::clone(o));
-        }
-        let (masks, candidates) = self.clean_and_find(raw);
-        let stage = made(masks, candidates);
-        m.last = Some(stage.clone());
-        stage
+        let (masks, candidates) = self.candidates(img, gains);
+        (masks, Arc::new(ObjectCandidates { params: params.clone(), gains, size_px: img.dimensions(), candidates }))
     }
 
     /// Cube candidates of every colour, with the cleaned colour masks.
@@ -444,12 +401,6 @@ impl Analyzer {
         } else {
             color_masks(img, &o.colors)
         };
-        self.clean_and_find(raw)
-    }
-
-    /// The raw colour masks cleaned, and the cube candidates in them.
-    fn clean_and_find(&self, raw: Vec<BitMask>) -> (Vec<BitMask>, Vec<CubeCandidate>) {
-        let o = &self.params.objects;
         let masks: Vec<BitMask> = o.colors.iter().zip(&raw).map(|(c, m)| clean_color_mask(m, c, None)).collect();
         let cands = masks.iter().enumerate().flat_map(|(i, m)| cube_candidates(m, i, o.min_contour_points, &o.shape)).collect();
         (masks, cands)
@@ -484,12 +435,6 @@ impl Analyzer {
 
     /// [`Self::analyze_vision`] with what a recording knows from earlier frames.
     pub fn analyze_vision_in(&self, img: &RgbImage, ctx: &FrameContext) -> FrameAnalysis {
-        self.analyze_vision_remembering(img, ctx, None)
-    }
-
-    /// [`Self::analyze_vision_in`]; with `objects` (the recording's memory
-    /// of its last frame) the objects stage re-checks only changed blocks.
-    pub fn analyze_vision_remembering(&self, img: &RgbImage, ctx: &FrameContext, objects: Option<&mut ObjectsMemory>) -> FrameAnalysis {
         let last_hand_boxes = ctx.last_hand_boxes;
         let p = &self.params;
         let (width, height) = img.dimensions();
@@ -506,7 +451,7 @@ impl Analyzer {
         let (chroma_gains, skin_stage) = (adapted_skin.gains, adapted_skin.report.clone());
         times.skin_ms = ms_since(t);
         let t = Instant::now();
-        let (object_masks, object_candidates) = self.objects_stage(img, chroma_gains, ctx.same_frame, objects);
+        let (object_masks, object_candidates) = self.objects_stage(img, chroma_gains, ctx.same_frame);
         let cands = object_candidates.candidates.clone();
         times.objects_ms = ms_since(t);
 
@@ -663,25 +608,11 @@ pub struct Tracker {
     recent_alpha_deg: VecDeque<f64>,
     landmarks: Vec<HandLandmarks>,
     frame_index: usize,
-    objects: ObjectsMemory,
-    /// The objects stage runs whole on every frame (for comparisons).
-    no_object_memory: bool,
 }
 
 impl Tracker {
     pub fn new() -> Self {
         Self::default()
-    }
-
-    /// A tracker whose objects stage runs on every whole frame instead of
-    /// re-checking the blocks that changed (the results are the same).
-    pub fn without_object_memory() -> Self {
-        Self { no_object_memory: true, ..Self::default() }
-    }
-
-    /// What the objects stage's re-check did on the last frame.
-    pub fn last_recheck(&self) -> Option<Recheck> {
-        self.objects.last_recheck
     }
 
     /// Analyses the next frame of a recording.
@@ -695,8 +626,7 @@ impl Tracker {
             frame_index: self.frame_index,
             same_frame: None,
         };
-        let objects = (!self.no_object_memory).then_some(&mut self.objects);
-        let mut fa = analyzer.analyze_vision_remembering(img, &ctx, objects);
+        let mut fa = analyzer.analyze_vision_in(img, &ctx);
         self.landmarks = fa.landmarks.clone();
         self.frame_index += 1;
         self.skin = fa.adapted_skin.clone();

@@ -23,7 +23,7 @@ struct Bounds {
 
 /// What every row of one pass reads: the colours' ranges and screen, and
 /// the output layout (`n_colors` rows of `wpr` words per image row).
-pub(super) struct Pass {
+struct Pass {
     ranges: Vec<Bounds>,
     screen: Screen,
     n_colors: usize,
@@ -31,7 +31,7 @@ pub(super) struct Pass {
 }
 
 impl Pass {
-    pub(super) fn new(colors: &[ObjectColor], wpr: usize) -> Self {
+    fn new(colors: &[ObjectColor], wpr: usize) -> Self {
         Self { ranges: bounds(colors), screen: Screen::new(colors), n_colors: colors.len(), wpr }
     }
 }
@@ -167,9 +167,7 @@ fn row_avx512_vbmi(pass: &Pass, px: &[u8], out: &mut [u64]) {
     row_body(pass, px, out, screened, |f| pack_flags_avx2(f))
 }
 
-/// The masks of one row (or of one block, with a pass of one word per row)
-/// into `out` (zeroed), `pass.n_colors` rows of `pass.wpr` words.
-pub(super) fn row(pass: &Pass, px: &[u8], out: &mut [u64]) {
+fn row(pass: &Pass, px: &[u8], out: &mut [u64]) {
     #[cfg(target_arch = "x86_64")]
     if super::simd::has_avx512_vbmi() {
         // SAFETY: the CPU supports AVX-512 F, BW, VL and VBMI, checked just above.
@@ -203,28 +201,19 @@ fn scalar_screened(pass: &Pass) -> impl Fn(&[u8], &mut Planes) -> Option<usize> 
 /// its ranges holds its H, S and V, bounds included).
 pub fn color_masks(img: &RgbImage, colors: &[ObjectColor]) -> Vec<BitMask> {
     let (w, h) = (img.width(), img.height());
+    let mut masks: Vec<BitMask> = colors.iter().map(|_| BitMask::new(w, h)).collect();
     if w == 0 || h == 0 || colors.is_empty() {
-        return colors.iter().map(|_| BitMask::new(w, h)).collect();
+        return masks;
     }
-    let (wpr, k) = ((w as usize).div_ceil(BLOCK), colors.len());
+    let (wpr, k) = (masks[0].words_per_row(), colors.len());
     let pass = Pass::new(colors, wpr);
+    // Rows of k·wpr words: colour c of row y at [c·wpr, (c+1)·wpr).
     let mut words = vec![0u64; h as usize * k * wpr];
     words
         .par_chunks_exact_mut(k * wpr)
         .zip(img.as_raw().par_chunks_exact(w as usize * 3))
         .with_min_len(16)
         .for_each(|(out, px)| row(&pass, px, out));
-    split_words(&words, k, w, h)
-}
-
-/// Masks in the layout of the pass (rows of `k·wpr` words, colour c of row
-/// y at `[c·wpr, (c+1)·wpr)`), split into one mask per colour.
-pub(super) fn split_words(words: &[u64], k: usize, w: u32, h: u32) -> Vec<BitMask> {
-    let mut masks: Vec<BitMask> = (0..k).map(|_| BitMask::new(w, h)).collect();
-    let wpr = masks.first().map_or(0, |m| m.words_per_row());
-    if wpr == 0 {
-        return masks;
-    }
     for (y, row) in words.chunks_exact(k * wpr).enumerate() {
         for (c, m) in masks.iter_mut().enumerate() {
             m.row_mut(y as u32).copy_from_slice(&row[c * wpr..(c + 1) * wpr]);

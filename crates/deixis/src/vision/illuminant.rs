@@ -111,7 +111,8 @@ pub fn grey_edge_exposure_gains(img: &RgbImage, reference_luma: f64) -> ChromaGa
 /// `img` with `gains` applied per channel (saturating), for stages that
 /// threshold colours themselves (the HSV cube ranges).
 pub fn corrected(img: &RgbImage, gains: ChromaGains) -> RgbImage {
-    let lut = correction_lut(gains);
+    let lut: [Vec<u8>; 3] =
+        std::array::from_fn(|k| (0..=255u32).map(|v| (v as f32 * gains.rgb[k]).round().clamp(0.0, 255.0) as u8).collect());
     let mut out = img.clone();
     for px in out.chunks_exact_mut(3) {
         px[0] = lut[0][px[0] as usize];
@@ -119,11 +120,6 @@ pub fn corrected(img: &RgbImage, gains: ChromaGains) -> RgbImage {
         px[2] = lut[2][px[2] as usize];
     }
     out
-}
-
-/// What [`corrected`] maps each level of R, G and B to.
-pub fn correction_lut(gains: ChromaGains) -> [[u8; 256]; 3] {
-    std::array::from_fn(|k| std::array::from_fn(|v| (v as f32 * gains.rgb[k]).round().clamp(0.0, 255.0) as u8))
 }
 
 #[cfg(test)]

@@ -7,7 +7,6 @@ pub mod features;
 pub mod fingertip;
 pub mod hand;
 pub mod hsv_pass;
-pub mod hsv_recheck;
 pub mod hsv_screen;
 pub mod hull;
 pub mod illuminant;

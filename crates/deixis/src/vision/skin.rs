@@ -436,6 +436,20 @@ impl SkinTable {
         SkinTable { bits, window }
     }
 
+    /// [`Self::from_fn`] of a table whose skin bins all lie in the window of
+    /// `w` Cb bins from `cb0` and the Cr rows from `cr0` that `skin` holds
+    /// row by row, made without visiting the bins outside it.
+    pub(crate) fn from_window(cb0: usize, cr0: usize, w: usize, skin: &[bool]) -> SkinTable {
+        let mut bits = vec![0u8; BINS * BINS + TABLE_PADDING];
+        let mut window: Option<[usize; 4]> = None;
+        for (k, _) in skin.iter().enumerate().filter(|(_, &on)| on) {
+            let (cb, cr) = (cb0 + k % w, cr0 + k / w);
+            bits[cr * BINS + cb] = 0xFF;
+            window = Some(window.map_or([cb, cr, cb, cr], |[a, c, d, e]| [a.min(cb), c.min(cr), d.max(cb), e.max(cr)]));
+        }
+        SkinTable { bits, window: window.map(|b| b.map(|v| v as u8)) }
+    }
+
     pub fn is_skin(&self, cb: u8, cr: u8) -> bool {
         self.bits[cr as usize * BINS + cb as usize] != 0
     }

@@ -345,25 +345,74 @@ fn table_from_masks(
     // Integer counts (a quarter of the cache of f64 ones), exact as f64 later.
     let (mut skin_n, mut non_skin_n) = (vec![0u32; BINS * BINS], vec![0u32; BINS * BINS]);
     let w = s.width as usize;
-    // Set bits one by one (most words are all background or all neither);
-    // bits past a row's last sample are ignored.
-    let count = |counts: &mut [u32], chunk: &[u16], bits: u64| {
-        let mut bits = if chunk.len() < 64 { bits & ((1u64 << chunk.len()) - 1) } else { bits };
-        while bits != 0 {
-            counts[chunk[bits.trailing_zeros() as usize] as usize] += 1;
-            bits &= bits - 1;
-        }
-    };
-    for (y, row) in s.index.chunks_exact(w.max(1)).enumerate() {
-        let (c, b) = (core.row(y as u32), background.row(y as u32));
-        for (wi, chunk) in row.chunks(64).enumerate() {
-            count(&mut skin_n, chunk, c[wi]);
-            count(&mut non_skin_n, chunk, b[wi] & !c[wi]);
+    let rows = || s.index.chunks_exact(w.max(1)).enumerate();
+    // Bits past a row's last sample are ignored.
+    let valid = |chunk: &[u16], bits: u64| if chunk.len() < 64 { bits & ((1u64 << chunk.len()) - 1) } else { bits };
+    let (mut skin_total, mut support) = (0u64, None::<[usize; 4]>);
+    for (y, row) in rows() {
+        for (chunk, &bits) in row.chunks(64).zip(core.row(y as u32)) {
+            let mut bits = valid(chunk, bits);
+            skin_total += bits.count_ones() as u64;
+            while bits != 0 {
+                let i = chunk[bits.trailing_zeros() as usize] as usize;
+                skin_n[i] += 1;
+                let (cb, cr) = (i % BINS, i / BINS);
+                support = Some(support.map_or([cb, cr, cb, cr], |[a, b, c, d]| [a.min(cb), b.min(cr), c.max(cb), d.max(cr)]));
+                bits &= bits - 1;
+            }
         }
     }
-    let table = frame_model::frame_table(&skin_n, &non_skin_n, ratios, p.smoothing_bins, p.prior_weight, theta);
+    // The frame table reads the non-skin counts only up to two blur radii
+    // from the skin's bins: the rest count towards the total alone.
+    let reach = 2 * (super::skin::gaussian_kernel(p.smoothing_bins).len() / 2);
+    let near = support
+        .map(|[a, b, c, d]| [a.saturating_sub(reach), b.saturating_sub(reach), (c + reach).min(BINS - 1), (d + reach).min(BINS - 1)]);
+    let mut non_skin_total = 0u64;
+    for (y, row) in rows() {
+        let (c, b) = (core.row(y as u32), background.row(y as u32));
+        for (wi, chunk) in row.chunks(64).enumerate() {
+            let bits = valid(chunk, b[wi] & !c[wi]);
+            non_skin_total += bits.count_ones() as u64;
+            let Some(near) = near.filter(|_| bits != 0) else { continue };
+            let mut bits = bits & within(chunk, near);
+            while bits != 0 {
+                non_skin_n[chunk[bits.trailing_zeros() as usize] as usize] += 1;
+                bits &= bits - 1;
+            }
+        }
+    }
+    let counts = frame_model::Counts { skin: &skin_n, non_skin: &non_skin_n, skin_total, non_skin_total, skin_support: support };
+    let table = frame_model::frame_table_counted(&counts, ratios, p.smoothing_bins, p.prior_weight, theta);
     report.applied = true;
     (Some(table), report)
+}
+
+/// Bit k set where sample k's bin lies in `[cb1, cr1, cb2, cr2]` (inclusive).
+fn within(chunk: &[u16], [cb1, cr1, cb2, cr2]: [usize; 4]) -> u64 {
+    #[cfg(target_arch = "x86_64")]
+    if chunk.len() == 64 && std::arch::is_x86_feature_detected!("avx512bw") {
+        // SAFETY: the CPU supports AVX-512 F and BW (BW implies F), checked just above.
+        return unsafe { within_avx512(chunk.try_into().unwrap_or_else(|_| unreachable!("64 samples")), [cb1, cr1, cb2, cr2]) };
+    }
+    let inside = |i: u16| (cb1..=cb2).contains(&(i as usize % BINS)) && (cr1..=cr2).contains(&(i as usize / BINS));
+    chunk.iter().enumerate().fold(0u64, |m, (k, &i)| m | (inside(i) as u64) << k)
+}
+
+/// [`within`] of 64 samples with 16-bit compares.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw")]
+fn within_avx512(chunk: &[u16; 64], window: [usize; 4]) -> u64 {
+    use std::arch::x86_64::*;
+    let [cb1, cr1, cb2, cr2] = window.map(|v| v as i16);
+    let half = |h: usize| {
+        // SAFETY: a 64-byte load of 32 of the 64 samples.
+        let v = unsafe { _mm512_loadu_si512(chunk.as_ptr().add(32 * h).cast()) };
+        let (cb, cr) = (_mm512_and_si512(v, _mm512_set1_epi16(0xFF)), _mm512_srli_epi16::<8>(v));
+        let span =
+            |x: __m512i, lo: i16, hi: i16| _mm512_cmple_epu16_mask(_mm512_sub_epi16(x, _mm512_set1_epi16(lo)), _mm512_set1_epi16(hi - lo));
+        (span(cb, cb1, cb2) & span(cr, cr1, cr2)) as u64
+    };
+    half(0) | half(1) << 32
 }
 
 #[cfg(test)]
@@ -467,6 +516,71 @@ mod tests {
             let chunk: Vec<u16> = (0..len).map(|k| if k % 7 == 0 { u16::MAX } else { rng.below(BINS * BINS) as u16 }).collect();
             // SAFETY: AVX2 is present, checked above.
             assert_eq!(unsafe { class_words_avx2(&chunk, &classes) }, class_words_scalar(&chunk, &classes), "{len} samples");
+        }
+    }
+
+    /// The frame table from counting only the non-skin samples near the skin
+    /// bins equals the one from counting every sample into whole histograms.
+    #[test]
+    fn counting_near_the_skin_gives_the_whole_counts_table() {
+        let mut rng = crate::rng::Rng::new(5);
+        let ratios: Vec<f32> = (0..BINS * BINS).map(|_| rng.below(1000) as f32 / 50.0).collect();
+        for (case, &(skin_at, sigma)) in
+            [((120usize, 150usize), 2.0), ((1, 2), 3.0), ((254, 253), 1.0), ((128, 128), 0.0)].iter().enumerate()
+        {
+            let (width, height) = (131u32, 23u32);
+            let index: Vec<u16> = (0..width * height)
+                .map(|k| {
+                    let (cb, cr) = if k % 3 == 0 {
+                        ((skin_at.0 + rng.below(9)).saturating_sub(4).min(255), (skin_at.1 + rng.below(9)).saturating_sub(4).min(255))
+                    } else {
+                        (rng.below(BINS), rng.below(BINS))
+                    };
+                    (cr * BINS + cb) as u16
+                })
+                .collect();
+            let s = Samples { width, height, index };
+            let (mut core, mut background) = (BitMask::new(width, height), BitMask::new(width, height));
+            for k in 0..width * height {
+                let (x, y) = (k % width, k / width);
+                core.set(x, y, k % 3 == 0 && rng.below(4) > 0);
+                background.set(x, y, rng.below(3) > 0);
+            }
+            let p = RefitParams { smoothing_bins: sigma, min_core_px: 0, ..RefitParams::default() };
+            let (table, _) = table_from_masks(&s, &ratios, &core, &background, 2.0, &p);
+            let (mut skin_n, mut non_skin_n) = (vec![0u32; BINS * BINS], vec![0u32; BINS * BINS]);
+            for (k, &i) in s.index.iter().enumerate() {
+                let (x, y) = (k as u32 % width, k as u32 / width);
+                if core.get(x, y) {
+                    skin_n[i as usize] += 1;
+                } else if background.get(x, y) {
+                    non_skin_n[i as usize] += 1;
+                }
+            }
+            let want = frame_model::frame_table(&skin_n, &non_skin_n, &ratios, sigma, p.prior_weight, 2.0);
+            assert_ne!(want, SkinTable::from_fn(|_| false), "case {case} marks some skin");
+            assert_eq!(table.expect("enough core"), want, "case {case}");
+        }
+    }
+
+    /// The window test of 64 samples, vector and scalar, on windows at the
+    /// chroma plane's edges and corners.
+    #[test]
+    fn the_window_test_takes_every_sample_in_it() {
+        let mut rng = crate::rng::Rng::new(11);
+        for window in [[0, 0, 255, 255], [10, 20, 30, 40], [0, 250, 5, 255], [255, 0, 255, 0], [100, 100, 100, 100]] {
+            for _ in 0..50 {
+                let chunk: Vec<u16> = (0..64)
+                    .map(|k| if k % 5 == 0 { (window[3] * BINS + window[2]) as u16 } else { rng.below(BINS * BINS) as u16 })
+                    .collect();
+                let [cb1, cr1, cb2, cr2] = window;
+                let want = chunk.iter().enumerate().fold(0u64, |m, (k, &i)| {
+                    let (cb, cr) = (i as usize % BINS, i as usize / BINS);
+                    m | ((cb1 <= cb && cb <= cb2 && cr1 <= cr && cr <= cr2) as u64) << k
+                });
+                assert_eq!(within(&chunk, window), want, "{window:?}");
+                assert_eq!(within(&chunk[..63], window), want & (u64::MAX >> 1), "{window:?}, scalar");
+            }
         }
     }
 

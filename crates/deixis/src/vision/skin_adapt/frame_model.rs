@@ -8,7 +8,7 @@
 //! takes over the whole histogram (the terms it skips are zeros), so the
 //! table is bit for bit the one of the whole-histogram computation.
 
-use super::super::skin::{bin_bounds, gaussian_kernel, SkinTable, BINS, NON_SKIN_PSEUDO_COUNT};
+use super::super::skin::{gaussian_kernel, SkinTable, BINS, NON_SKIN_PSEUDO_COUNT};
 
 /// Bins `cb0..cb1` × `cr0..cr1`, stored row by row (Cr rows of Cb bins).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -23,15 +23,12 @@ impl Window {
     fn width(&self) -> usize {
         self.cb1 - self.cb0
     }
-
-    fn contains(&self, cb: usize, cr: usize) -> bool {
-        (self.cb0..self.cb1).contains(&cb) && (self.cr0..self.cr1).contains(&cr)
-    }
 }
 
 /// The inclusive bounds `[cb1, cr1, cb2, cr2]` of the non-zero counts.
+#[cfg(test)]
 fn support(counts: &[u32]) -> Option<[usize; 4]> {
-    bin_bounds(|i| counts[i] != 0)
+    super::super::skin::bin_bounds(|i| counts[i] != 0)
 }
 
 /// `counts` (a 256×256 histogram) blurred by `kernel` at every bin of
@@ -70,22 +67,47 @@ fn blur_in(counts: &[u32], kernel: &[f64], win: Window) -> Vec<f64> {
     out
 }
 
+/// [`frame_table_counted`] of whole histograms (the tests' reference).
+#[cfg(test)]
+pub(super) fn frame_table(skin_n: &[u32], non_skin_n: &[u32], ratios: &[f32], sigma_bins: f64, prior_weight: f64, theta: f64) -> SkinTable {
+    let total = |c: &[u32]| c.iter().map(|&x| x as u64).sum::<u64>();
+    let counts = Counts {
+        skin: skin_n,
+        non_skin: non_skin_n,
+        skin_total: total(skin_n),
+        non_skin_total: total(non_skin_n),
+        skin_support: support(skin_n),
+    };
+    frame_table_counted(&counts, ratios, sigma_bins, prior_weight, theta)
+}
+
+/// The two histograms with what their counting learnt on the way.
+pub(super) struct Counts<'a> {
+    pub skin: &'a [u32],
+    pub non_skin: &'a [u32],
+    pub skin_total: u64,
+    pub non_skin_total: u64,
+    /// [`support`] of `skin`.
+    pub skin_support: Option<[usize; 4]>,
+}
+
 /// The frame-adapted table from the frame's skin and non-skin counts: a bin
 /// is skin where `frame_ratio · base_ratio^w ≥ Θ^(1+w)`, the frame ratio
 /// being `P(bin | skin) / P(bin | ¬skin)` of the counts smoothed by σ
 /// (`sigma_bins`), the non-skin ones with a pseudo-count per bin, over the
 /// raw totals (the blur keeps mass), and 0 where the smoothed skin count is.
-pub(super) fn frame_table(skin_n: &[u32], non_skin_n: &[u32], ratios: &[f32], sigma_bins: f64, prior_weight: f64, theta: f64) -> SkinTable {
-    let Some([cb1, cr1, cb2, cr2]) = support(skin_n) else {
+/// The non-skin counts are read only within two blur radii of the skin's
+/// support; the totals are the counting's.
+pub(super) fn frame_table_counted(c: &Counts, ratios: &[f32], sigma_bins: f64, prior_weight: f64, theta: f64) -> SkinTable {
+    let Some([cb1, cr1, cb2, cr2]) = c.skin_support else {
         return SkinTable::from_fn(|_| false);
     };
     let kernel = gaussian_kernel(sigma_bins);
     let r = kernel.len() / 2;
     let win = Window { cb0: cb1.saturating_sub(r), cb1: (cb2 + r + 1).min(BINS), cr0: cr1.saturating_sub(r), cr1: (cr2 + r + 1).min(BINS) };
-    let (s, n) = (blur_in(skin_n, &kernel, win), blur_in(non_skin_n, &kernel, win));
-    let total = |c: &[u32]| c.iter().map(|&x| x as u64).sum::<u64>() as f64;
-    let ts = total(skin_n).max(1.0);
-    let tn = total(non_skin_n) + NON_SKIN_PSEUDO_COUNT * (BINS * BINS) as f64;
+    let (s, n) = (blur_in(c.skin, &kernel, win), blur_in(c.non_skin, &kernel, win));
+    let ts = (c.skin_total as f64).max(1.0);
+    let tn = c.non_skin_total as f64 + NON_SKIN_PSEUDO_COUNT * (BINS * BINS) as f64;
     let bar = theta.powf(1.0 + prior_weight);
     let skin: Vec<bool> = s
         .iter()
@@ -97,10 +119,7 @@ pub(super) fn frame_table(skin_n: &[u32], non_skin_n: &[u32], ratios: &[f32], si
             frame > 0.0 && decide(frame, ratios[i] as f64, prior_weight, bar)
         })
         .collect();
-    SkinTable::from_fn(|i| {
-        let (cb, cr) = (i % BINS, i / BINS);
-        win.contains(cb, cr) && skin[(cr - win.cr0) * win.width() + cb - win.cb0]
-    })
+    SkinTable::from_window(win.cb0, win.cr0, win.width(), &skin)
 }
 
 /// `frame · base^w ≥ bar`, with the power taken only where it can change

@@ -28,7 +28,7 @@ use crate::vision::objects::{
 use crate::vision::pointing_array::{pointing_array, PointingArray};
 use crate::vision::regions::regions;
 use crate::vision::skin::{classify_skin, classify_skin_region, ChromaGains, ChromaNormalization, SkinModel, SkinTable};
-use crate::vision::skin_adapt::{refit_table, refit_table_seeded, RefitReport, SkinAdaptation};
+use crate::vision::skin_adapt::{refit_table_seeded, refit_table_with, RefitClasses, RefitReport, SkinAdaptation};
 
 mod landmark_hands;
 pub use landmark_hands::{fused_hand, landmark_hand, outline as landmark_outline, skin_near, FUSED_HULL_MARGIN_PX, FUSED_TIP_MAX_PX};
@@ -227,6 +227,8 @@ pub struct Analyzer {
     params: Params,
     skin: SkinModel,
     table: SkinTable,
+    /// The refit's chroma classes for Θ (cached with `table`).
+    refit_classes: Arc<RefitClasses>,
     gwr: Option<Arc<GwrModel>>,
     hand_models: Option<Arc<HandModels>>,
     /// Why the landmark models last failed to load.
@@ -240,7 +242,8 @@ fn ms_since(t: Instant) -> f64 {
 impl Analyzer {
     pub fn new(params: Params, skin: SkinModel) -> Self {
         let table = skin.table(params.skin.theta);
-        Self { params, skin, table, gwr: None, hand_models: None, hand_models_error: None }
+        let refit_classes = Arc::new(RefitClasses::new(&skin, params.skin.theta, &params.skin.refit));
+        Self { params, skin, table, refit_classes, gwr: None, hand_models: None, hand_models_error: None }
     }
 
     /// Loads the landmark models the parameters name (the built-in ones by
@@ -291,6 +294,9 @@ impl Analyzer {
         if params.skin.theta != self.params.skin.theta {
             self.table = self.skin.table(params.skin.theta);
         }
+        if !self.refit_classes.fits(params.skin.theta, &params.skin.refit) {
+            self.refit_classes = Arc::new(RefitClasses::new(&self.skin, params.skin.theta, &params.skin.refit));
+        }
         let (a, b) = (&params.landmarks, &self.params.landmarks);
         if a.palm_model != b.palm_model || a.hand_model != b.hand_model {
             self.hand_models = None;
@@ -301,6 +307,7 @@ impl Analyzer {
 
     pub fn set_skin_model(&mut self, skin: SkinModel) {
         self.table = skin.table(self.params.skin.theta);
+        self.refit_classes = Arc::new(RefitClasses::new(&skin, self.params.skin.theta, &self.params.skin.refit));
         self.skin = skin;
     }
 
@@ -373,7 +380,7 @@ impl Analyzer {
                 (t, Some(r))
             }
             SkinAdaptation::Refit => {
-                let (t, r) = refit_table(img, &self.skin, gains, sp.theta, &sp.refit);
+                let (t, r) = refit_table_with(img, &self.skin, &self.refit_classes, gains, sp.theta, &sp.refit);
                 (t, Some(r))
             }
         };

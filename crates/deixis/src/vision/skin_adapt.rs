@@ -278,12 +278,49 @@ fn large_regions(seed: &BitMask, min_px: u64) -> BitMask {
     out
 }
 
+/// The refit's class of every chroma bin (see [`threshold_classes`]) for a
+/// model, Θ and parameters: a 64 KB table that analysers make once per
+/// change of these instead of once per frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RefitClasses {
+    theta: f64,
+    factors: [f64; 2],
+    classes: Vec<u8>,
+}
+
+impl RefitClasses {
+    pub fn new(model: &SkinModel, theta: f64, p: &RefitParams) -> Self {
+        Self { theta, factors: [p.core_theta_factor, p.seed_theta_factor], classes: threshold_classes(model.ratios(), theta, p) }
+    }
+
+    /// Whether these are the classes of Θ and `p` (for the model they were made from).
+    pub fn fits(&self, theta: f64, p: &RefitParams) -> bool {
+        self.theta == theta && self.factors == [p.core_theta_factor, p.seed_theta_factor]
+    }
+}
+
 /// The frame-adapted decision table, or `None` (and why, in the report)
 /// when the frame has too little confident skin to learn from.
 pub fn refit_table(img: &RgbImage, model: &SkinModel, gains: ChromaGains, theta: f64, p: &RefitParams) -> (Option<SkinTable>, RefitReport) {
+    refit_table_with(img, model, &RefitClasses::new(model, theta, p), gains, theta, p)
+}
+
+/// [`refit_table`] with the model's classes already made (made anew when
+/// they are not those of Θ and `p`).
+pub fn refit_table_with(
+    img: &RgbImage,
+    model: &SkinModel,
+    classes: &RefitClasses,
+    gains: ChromaGains,
+    theta: f64,
+    p: &RefitParams,
+) -> (Option<SkinTable>, RefitReport) {
+    if !classes.fits(theta, p) {
+        return refit_table(img, model, gains, theta, p);
+    }
     let ratios = model.ratios();
     let s = sample(img, gains);
-    let [seed, sure, faint] = s.class_masks(&threshold_classes(ratios, theta, p));
+    let [seed, sure, faint] = s.class_masks(&classes.classes);
     let seed = seed.open(3, 3);
     let area_scale = (STEP * STEP) as u64;
     let large = large_regions(&seed, p.min_region_px / area_scale);
@@ -451,6 +488,24 @@ mod tests {
         let adapted = classify_skin(&img, &table.expect("applied"), ChromaGains::default());
         assert!(!adapted.get(10, 10), "background stays background");
         assert!(adapted.get(100, 100));
+    }
+
+    /// Classes made once give the table made per call; classes of another
+    /// Θ or factor are not used.
+    #[test]
+    fn cached_classes_give_the_per_call_table() {
+        let (model, img) = scene();
+        let p = RefitParams::default();
+        let classes = RefitClasses::new(&model, 5.0, &p);
+        let want = refit_table(&img, &model, ChromaGains::default(), 5.0, &p);
+        assert!(want.1.applied);
+        assert_eq!(refit_table_with(&img, &model, &classes, ChromaGains::default(), 5.0, &p), want);
+        let other = RefitParams { core_theta_factor: 2.0, ..p.clone() };
+        assert!(!classes.fits(5.0, &other) && !classes.fits(4.0, &p) && classes.fits(5.0, &p));
+        assert_eq!(
+            refit_table_with(&img, &model, &classes, ChromaGains::default(), 5.0, &other),
+            refit_table(&img, &model, ChromaGains::default(), 5.0, &other)
+        );
     }
 
     /// Pseudo-random pixels, `w` wide (ragged blocks and rows).

@@ -10,7 +10,7 @@ use super::mask::BitMask;
 use super::objects::{HsvRange, ObjectColor};
 #[cfg(target_arch = "x86_64")]
 use super::simd::{deinterleave_avx2, deinterleave_avx512_vbmi, pack_flags_avx2, store_planes_avx512};
-use super::simd::{deinterleave_scalar, pack_flags_scalar, Planes, BLOCK};
+use super::simd::{deinterleave_scalar, pack_flags_scalar, padded_block, Planes, BLOCK};
 
 /// One range as lower bound and span per channel (x in range ⇔
 /// x − lo ≤ span in wrapping u8 arithmetic), with its colour.
@@ -148,20 +148,26 @@ fn row_avx512(pass: &Pass, px: &[u8], out: &mut [u64]) {
     row_body(pass, px, out, screened, |f| pack_flags_avx2(f))
 }
 
-/// [`row_avx512`] with full blocks split by byte permutes and screened in
-/// registers; the planes are stored only for blocks the screen passes.
+/// [`row_avx512`] with blocks split by byte permutes and screened in
+/// registers (a row's last, partial block padded); the planes are stored
+/// only for blocks the screen passes.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi,avx2")]
 fn row_avx512_vbmi(pass: &Pass, px: &[u8], out: &mut [u64]) {
     let screened = |c: &[u8], p: &mut Planes| {
-        let Ok(block) = <&[u8; BLOCK * 3]>::try_from(c) else {
-            let n = deinterleave_scalar(c, p);
-            return pass.screen.may_hold_avx512(p, n).then_some(n);
+        let n = c.len() / 3;
+        let padded;
+        let block = match <&[u8; BLOCK * 3]>::try_from(c) {
+            Ok(block) => block,
+            Err(_) => {
+                padded = padded_block(c);
+                &padded
+            }
         };
         let rgb = deinterleave_avx512_vbmi(block);
-        pass.screen.block_may_hold_avx512(rgb).then(|| {
+        pass.screen.block_may_hold_avx512(rgb, n).then(|| {
             store_planes_avx512(rgb, p);
-            BLOCK
+            n
         })
     };
     row_body(pass, px, out, screened, |f| pack_flags_avx2(f))

@@ -122,20 +122,22 @@ impl Screen {
             let load = |plane: &[u8; BLOCK]| unsafe { std::arch::x86_64::_mm256_loadu_si256(plane.as_ptr().add(32 * half).cast()) };
             self.lanes_avx512(load(&p.r), load(&p.g), load(&p.b))
         };
-        let valid = if n >= BLOCK { u64::MAX } else { (1u64 << n) - 1 };
-        (lanes(0) as u64 | (lanes(1) as u64) << 32) & valid != 0
+        (lanes(0) as u64 | (lanes(1) as u64) << 32) & super::simd::valid_bits(n) != 0
     }
 
-    /// [`Self::may_hold_avx512`] of a full block already in registers.
+    /// [`Self::may_hold_avx512`] of a block already in registers (its
+    /// first `n` pixels).
     ///
     /// # Safety
     /// The CPU must support AVX-512 F and BW.
     #[cfg(target_arch = "x86_64")]
     #[inline]
     #[target_feature(enable = "avx512f,avx512bw")]
-    pub fn block_may_hold_avx512(&self, [r, g, b]: [std::arch::x86_64::__m512i; 3]) -> bool {
+    pub fn block_may_hold_avx512(&self, [r, g, b]: [std::arch::x86_64::__m512i; 3], n: usize) -> bool {
         use std::arch::x86_64::{_mm512_castsi512_si256 as low, _mm512_extracti64x4_epi64 as high};
-        self.lanes_avx512(low(r), low(g), low(b)) | self.lanes_avx512(high::<1>(r), high::<1>(g), high::<1>(b)) != 0
+        let lanes =
+            self.lanes_avx512(low(r), low(g), low(b)) as u64 | (self.lanes_avx512(high::<1>(r), high::<1>(g), high::<1>(b)) as u64) << 32;
+        lanes & super::simd::valid_bits(n) != 0
     }
 
     /// [`Self::lane`] for 32 pixels: bit k set when pixel k may be in a range.

@@ -141,6 +141,27 @@ const fn permute(channel: usize) -> Permute {
     p
 }
 
+/// A row's last, partial block (`px.len() < 192`) padded with black, so
+/// that it runs through the full-block code; its pixels past
+/// `px.len() / 3` are then ignored.
+#[inline]
+pub fn padded_block(px: &[u8]) -> [u8; BLOCK * 3] {
+    let mut block = [0u8; BLOCK * 3];
+    let n = px.len().min(BLOCK * 3);
+    block[..n].copy_from_slice(&px[..n]);
+    block
+}
+
+/// The bits of a block's first `n` pixels.
+#[inline]
+pub fn valid_bits(n: usize) -> u64 {
+    if n >= BLOCK {
+        u64::MAX
+    } else {
+        (1u64 << n) - 1
+    }
+}
+
 /// Stores registers of [`deinterleave_avx512_vbmi`] into planes.
 ///
 /// # Safety

@@ -575,26 +575,26 @@ fn classify_row_avx2(px: &[u8], table: &SkinTable, t: &ChromaTransform, out: &mu
     }
 }
 
-/// [`classify_row_avx2`] with full blocks split by byte permutes into
+/// [`classify_row_avx2`] with blocks (a row's last one padded) split by byte permutes into
 /// registers and transformed 32 pixels per vector; only lanes inside the
 /// table's window are gathered (masked gathers), and nothing is stored
 /// but the words.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi,avx2")]
 fn classify_row_avx512_vbmi(px: &[u8], table: &SkinTable, t: &ChromaTransform, out: &mut [u64]) {
-    use super::simd::deinterleave_avx512_vbmi;
+    use super::simd::{deinterleave_avx512_vbmi, padded_block, valid_bits};
     assert!(table.bits.len() >= BINS * BINS + TABLE_PADDING, "skin table without its gather padding");
     let Some(window) = table.window else {
         out.fill(0);
         return;
     };
-    let full = px.len() / (BLOCK * 3);
-    for (word, block) in out.iter_mut().zip(px.chunks_exact(BLOCK * 3)) {
-        let rgb = deinterleave_avx512_vbmi(block.try_into().unwrap_or_else(|_| unreachable!("chunks of one block")));
-        *word = t.lookup_block_avx512(rgb, &table.bits, window);
-    }
-    if full * BLOCK * 3 < px.len() {
-        classify_row_avx2(&px[full * BLOCK * 3..], table, t, &mut out[full..]);
+    for (word, chunk) in out.iter_mut().zip(px.chunks(BLOCK * 3)) {
+        let n = chunk.len() / 3;
+        let bits = match <&[u8; BLOCK * 3]>::try_from(chunk) {
+            Ok(block) => t.lookup_block_avx512(deinterleave_avx512_vbmi(block), &table.bits, window),
+            Err(_) => t.lookup_block_avx512(deinterleave_avx512_vbmi(&padded_block(chunk)), &table.bits, window),
+        };
+        *word = bits & valid_bits(n);
     }
 }
 

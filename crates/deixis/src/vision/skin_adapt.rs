@@ -136,30 +136,35 @@ fn sample_row_avx2(t: &ChromaTransform, row: &[u8], out: &mut Vec<u16>) {
     }
 }
 
-/// [`sample_row_avx2`] with full blocks split into registers by byte
+/// [`sample_row_avx2`] with blocks (a row's last one padded) split into registers by byte
 /// permutes, 32 pixels transformed per vector and the even ones kept by
 /// narrowing 32-bit lanes (index pairs) to their low halves.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi,avx2")]
 fn sample_row_avx512_vbmi(t: &ChromaTransform, row: &[u8], out: &mut Vec<u16>) {
-    use super::simd::{deinterleave_avx512_vbmi, BLOCK};
+    use super::simd::{deinterleave_avx512_vbmi, padded_block, BLOCK};
     use std::arch::x86_64::*;
     const { assert!(STEP == 2, "the narrowing keeps every 2nd pixel") };
-    let full = row.len() / (BLOCK * 3);
-    let mut even = [0u16; 16];
-    for block in row.chunks_exact(BLOCK * 3) {
-        let rgb = deinterleave_avx512_vbmi(block.try_into().unwrap_or_else(|_| unreachable!("chunks of one block")));
+    let mut even = [0u16; 32];
+    for chunk in row.chunks(BLOCK * 3) {
+        let padded;
+        let block = match <&[u8; BLOCK * 3]>::try_from(chunk) {
+            Ok(block) => block,
+            Err(_) => {
+                padded = padded_block(chunk);
+                &padded
+            }
+        };
+        let rgb = deinterleave_avx512_vbmi(block);
         for half in 0..2 {
             let pick = |v: __m512i| if half == 0 { _mm512_castsi512_si256(v) } else { _mm512_extracti64x4_epi64::<1>(v) };
             let [cb, cr] = t.chroma_avx512(rgb.map(pick));
             let index = _mm512_or_si512(_mm512_slli_epi16::<8>(cr), cb);
-            // SAFETY: a 32-byte store into a 16-element u16 array.
-            unsafe { _mm256_storeu_si256(even.as_mut_ptr().cast(), _mm512_cvtepi32_epi16(index)) };
-            out.extend_from_slice(&even);
+            // SAFETY: a 32-byte store into 16 of the 32 u16 of the array.
+            unsafe { _mm256_storeu_si256(even.as_mut_ptr().add(16 * half).cast(), _mm512_cvtepi32_epi16(index)) };
         }
-    }
-    if full * BLOCK * 3 < row.len() {
-        sample_row_avx2(t, &row[full * BLOCK * 3..], out);
+        // The even pixels among the block's first n.
+        out.extend_from_slice(&even[..(chunk.len() / 3).div_ceil(STEP as usize)]);
     }
 }
 

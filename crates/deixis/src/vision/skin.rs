@@ -317,6 +317,7 @@ impl ChromaTransform {
     #[target_feature(enable = "avx512f,avx512bw")]
     fn lookup_block_avx512(&self, rgb: [std::arch::x86_64::__m512i; 3], bits: &[u8], window: [u8; 4]) -> u64 {
         use std::arch::x86_64::*;
+        assert!(bits.len() >= BINS * BINS + TABLE_PADDING, "skin table without its gather padding");
         let [cb1, cr1, cb2, cr2] = window.map(|v| v as i16);
         let within =
             |x: __m512i, lo: i16, hi: i16| _mm512_cmple_epu16_mask(_mm512_sub_epi16(x, _mm512_set1_epi16(lo)), _mm512_set1_epi16(hi - lo));
@@ -336,8 +337,8 @@ impl ChromaTransform {
                 }
                 let i = _mm512_cvtepu16_epi32(if q == 0 { _mm512_castsi512_si256(index) } else { _mm512_extracti64x4_epi64::<1>(index) });
                 // SAFETY: indices are < 65536 and the table has 3 bytes of
-                // padding past them (asserted by the caller), so every
-                // 4-byte gather stays inside it; masked-off lanes load nothing.
+                // padding past them (asserted above), so every 4-byte
+                // gather stays inside it; masked-off lanes load nothing.
                 let g = unsafe { _mm512_mask_i32gather_epi32::<1>(_mm512_setzero_si512(), lanes, i, bits.as_ptr().cast()) };
                 let on = _mm512_mask_test_epi32_mask(lanes, g, _mm512_set1_epi32(0xFF));
                 word |= (on as u64) << (32 * half + 16 * q);
@@ -583,7 +584,6 @@ fn classify_row_avx2(px: &[u8], table: &SkinTable, t: &ChromaTransform, out: &mu
 #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi,avx2")]
 fn classify_row_avx512_vbmi(px: &[u8], table: &SkinTable, t: &ChromaTransform, out: &mut [u64]) {
     use super::simd::{deinterleave_avx512_vbmi, padded_block, valid_bits};
-    assert!(table.bits.len() >= BINS * BINS + TABLE_PADDING, "skin table without its gather padding");
     let Some(window) = table.window else {
         out.fill(0);
         return;

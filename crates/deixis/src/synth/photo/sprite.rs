@@ -137,18 +137,97 @@ pub fn blit_over(frame: &mut RgbImage, s: &Sprite, spans: &[[usize; 2]], offset:
         let [x1, x2] = row_columns(xs, start[0], spans[start[1] + row]);
         let d = &mut dst[3 * (y * fw + x1)..3 * (y * fw + x2)];
         let si = 4 * ((start[1] + row) * sw + start[0] + x1 - xs[0]);
-        let sr = &src[si..si + 4 * (x2 - x1)];
-        for (dp, sp) in d.chunks_exact_mut(3).zip(sr.chunks_exact(4)) {
-            let a = (sp[3] as u32 * k) >> 8;
-            if a == 0 {
-                continue;
-            }
-            for c in 0..3 {
-                let v = ((sp[c] as u32 * gain as u32) >> 8).min(255);
-                dp[c] = ((dp[c] as u32 * (255 - a) + v * a + 127) / 255) as u8;
-            }
+        blend_row(d, &src[si..si + 4 * (x2 - x1)], k, gain);
+    }
+}
+
+/// RGB pixels `d` under RGBA pixels `s` (as many), alpha times `k` / 256,
+/// colours times `gain` / 256: `(d·(255 − a) + v·a + 127) / 255` per channel.
+fn blend_row(d: &mut [u8], s: &[u8], k: u32, gain: u16) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::vision::simd::has_avx512_vbmi() {
+        // SAFETY: the CPU supports AVX-512 F, BW, VL and VBMI, checked just above.
+        return unsafe { blend_row_avx512_vbmi(d, s, k, gain) };
+    }
+    blend_row_scalar(d, s, k, gain)
+}
+
+fn blend_row_scalar(d: &mut [u8], s: &[u8], k: u32, gain: u16) {
+    for (dp, sp) in d.chunks_exact_mut(3).zip(s.chunks_exact(4)) {
+        let a = (sp[3] as u32 * k) >> 8;
+        if a == 0 {
+            continue;
+        }
+        for c in 0..3 {
+            let v = ((sp[c] as u32 * gain as u32) >> 8).min(255);
+            dp[c] = ((dp[c] as u32 * (255 - a) + v * a + 127) / 255) as u8;
         }
     }
+}
+
+/// Byte j of the 4-byte layout from byte 3(j/4) + j%4 of the RGB pixels
+/// (alpha slots: any), and back; the alpha byte to every byte of its pixel
+/// (within 16-byte lanes).
+const BLEND_SPREAD: [u8; 64] = blend_table(0);
+const BLEND_GATHER: [u8; 64] = blend_table(1);
+const BLEND_ALPHA: [u8; 64] = blend_table(2);
+
+const fn blend_table(which: u8) -> [u8; 64] {
+    let mut t = [0u8; 64];
+    let mut j = 0;
+    while j < 64 {
+        t[j] = match which {
+            0 => 3 * (j / 4) + if j % 4 < 3 { j % 4 } else { 2 },
+            1 if j < 48 => 4 * (j / 3) + j % 3,
+            1 => 0,
+            _ => j % 16 / 4 * 4 + 3,
+        } as u8;
+        j += 1;
+    }
+    t
+}
+
+/// [`blend_row_scalar`] 16 pixels at a time in 16-bit lanes: the RGB
+/// pixels spread to the sprite's 4-byte layout by a byte permute, blended
+/// there (a pixel of alpha 0 keeps its value, as the scalar skip does) and
+/// gathered back; x / 255 as `(x + 1 + (x >> 8)) >> 8`, exact below 65 536.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi")]
+fn blend_row_avx512_vbmi(d: &mut [u8], s: &[u8], k: u32, gain: u16) {
+    use std::arch::x86_64::*;
+    const RGB: u64 = (1 << 48) - 1;
+    let n = (d.len() / 3).min(s.len() / 4);
+    let full = n / 16;
+    // SAFETY: 64-byte loads of 64-byte arrays.
+    let [spread, gather, alpha] = [&BLEND_SPREAD, &BLEND_GATHER, &BLEND_ALPHA].map(|a| unsafe { _mm512_loadu_si512(a.as_ptr().cast()) });
+    let (kv, gv) = (_mm512_set1_epi16(k as i16), _mm512_set1_epi16(gain as i16));
+    let (c255, c127, one) = (_mm512_set1_epi16(255), _mm512_set1_epi16(127), _mm512_set1_epi16(1));
+    for i in 0..full {
+        // SAFETY: pixels 16i..16i+16 are inside both rows (i < n / 16): 64
+        // bytes of `s` and the first 48 of 64 bytes of `d` (the others are
+        // masked off, read as zero and not written).
+        unsafe {
+            let (sp, dp) = (s.as_ptr().add(64 * i), d.as_mut_ptr().add(48 * i));
+            let src = _mm512_loadu_si512(sp.cast());
+            let dst = _mm512_permutexvar_epi8(spread, _mm512_maskz_loadu_epi8(RGB, dp.cast()));
+            let a8 = _mm512_shuffle_epi8(src, alpha);
+            let half = |v: __m512i, h: usize| {
+                _mm512_cvtepu8_epi16(if h == 0 { _mm512_castsi512_si256(v) } else { _mm512_extracti64x4_epi64::<1>(v) })
+            };
+            let blend = |h: usize| {
+                let a = _mm512_srli_epi16::<8>(_mm512_mullo_epi16(half(a8, h), kv));
+                let v = _mm512_min_epu16(_mm512_mulhi_epu16(_mm512_slli_epi16::<8>(half(src, h)), gv), c255);
+                let x = _mm512_add_epi16(
+                    _mm512_add_epi16(_mm512_mullo_epi16(half(dst, h), _mm512_sub_epi16(c255, a)), _mm512_mullo_epi16(v, a)),
+                    c127,
+                );
+                _mm512_cvtepi16_epi8(_mm512_srli_epi16::<8>(_mm512_add_epi16(_mm512_add_epi16(x, one), _mm512_srli_epi16::<8>(x))))
+            };
+            let out = _mm512_inserti64x4::<1>(_mm512_castsi256_si512(blend(0)), blend(1));
+            _mm512_mask_storeu_epi8(dp.cast(), RGB, _mm512_permutexvar_epi8(gather, out));
+        }
+    }
+    blend_row_scalar(&mut d[48 * full..], &s[64 * full..], k, gain);
 }
 
 /// Darkens `frame` under the alpha of `s` moved by `offset`, by up to
@@ -209,6 +288,33 @@ pub fn blurred_alpha(s: &Sprite, radius_px: u32) -> Sprite {
         }
     }
     Sprite { image: out, origin_px: [s.origin_px[0] - r as i32, s.origin_px[1] - r as i32] }
+}
+
+#[cfg(test)]
+mod blend_tests {
+    use super::*;
+
+    /// The vector blend equals the scalar one byte for byte: rows of every
+    /// length up to 70 pixels, any pixels, opacities 0 to 1, gains to 383.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn vector_blend_equals_scalar_blend() {
+        if !crate::vision::simd::has_avx512_vbmi() {
+            return;
+        }
+        let mut rng = crate::rng::Rng::new(17);
+        for n in 0..70 {
+            for (k, gain) in [(256, 256), (0, 300), (1, 129), (128, 383), (255, 256), (256, 383)] {
+                let d: Vec<u8> = (0..3 * n).map(|_| rng.below(256) as u8).collect();
+                let s: Vec<u8> = (0..4 * n).map(|i| if i % 4 == 3 && i % 3 == 0 { 0 } else { rng.below(256) as u8 }).collect();
+                let (mut a, mut b) = (d.clone(), d.clone());
+                blend_row_scalar(&mut a, &s, k, gain);
+                // SAFETY: AVX-512 F, BW, VL and VBMI are present, checked above.
+                unsafe { blend_row_avx512_vbmi(&mut b, &s, k, gain) };
+                assert_eq!(a, b, "{n} pixels, k {k}, gain {gain}");
+            }
+        }
+    }
 }
 
 #[cfg(test)]

@@ -185,10 +185,7 @@ pub fn window_mask(skin_raw: &BitMask, window: [u32; 4], params: &HandParams) ->
         let words = skin_raw.row(y);
         // Word by word, so the inner loop is a plain shift per pixel.
         for (wi, bits) in word_pieces(xa, xb) {
-            let word = words[wi];
-            for (j, v) in bits.clone().zip(&mut row[wi * 64 + bits.start - x1 as usize..wi * 64 + bits.end - x1 as usize]) {
-                *v = (word >> j & 1) as f32 * 255.0;
-            }
+            unpack_bits(words[wi] >> bits.start, &mut row[wi * 64 + bits.start - x1 as usize..wi * 64 + bits.end - x1 as usize]);
         }
     }
     if params.track_blur_px > 1 {
@@ -202,10 +199,57 @@ pub fn window_mask(skin_raw: &BitMask, window: [u32; 4], params: &HandParams) ->
         let words = out.row_mut(y);
         for (wi, bits) in word_pieces(xa, xb) {
             let values = &row[wi * 64 + bits.start - x1 as usize..wi * 64 + bits.end - x1 as usize];
-            words[wi] |= bits.zip(values).fold(0u64, |b, (j, &v)| b | ((v >= at_least) as u64) << j);
+            words[wi] |= pack_at_least(values, at_least) << bits.start;
         }
     }
     out
+}
+
+/// `out[i]` = 255 where bit i of `bits` is set, else 0 (`out` ≤ 64 long).
+fn unpack_bits(bits: u64, out: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the CPU supports AVX-512 F, checked just above.
+        return unsafe { unpack_bits_avx512(bits, out) };
+    }
+    out.iter_mut().enumerate().for_each(|(i, v)| *v = (bits >> i & 1) as f32 * 255.0);
+}
+
+/// Bit i set where `values[i] ≥ at_least` (`values` ≤ 64 long).
+fn pack_at_least(values: &[f32], at_least: f32) -> u64 {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the CPU supports AVX-512 F, checked just above.
+        return unsafe { pack_at_least_avx512(values, at_least) };
+    }
+    values.iter().enumerate().fold(0u64, |b, (i, &v)| b | ((v >= at_least) as u64) << i)
+}
+
+/// [`unpack_bits`] 16 pixels per masked move.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn unpack_bits_avx512(bits: u64, out: &mut [f32]) {
+    use std::arch::x86_64::*;
+    for (q, chunk) in out.chunks_mut(16).enumerate() {
+        let v = _mm512_maskz_mov_ps((bits >> (16 * q)) as u16, _mm512_set1_ps(255.0));
+        // SAFETY: a store of chunk.len() ≤ 16 floats (the others masked off) into the chunk.
+        unsafe { _mm512_mask_storeu_ps(chunk.as_mut_ptr(), ((1u32 << chunk.len()) - 1) as u16, v) };
+    }
+}
+
+/// [`pack_at_least`] 16 values per compare (NaN is not ≥, as in the scalar test).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn pack_at_least_avx512(values: &[f32], at_least: f32) -> u64 {
+    use std::arch::x86_64::*;
+    let mut word = 0u64;
+    for (q, chunk) in values.chunks(16).enumerate() {
+        // SAFETY: a load of chunk.len() ≤ 16 floats (the others masked off, read as 0) from the chunk.
+        let v = unsafe { _mm512_maskz_loadu_ps(((1u32 << chunk.len()) - 1) as u16, chunk.as_ptr()) };
+        let on = _mm512_mask_cmp_ps_mask::<_CMP_GE_OQ>(((1u32 << chunk.len()) - 1) as u16, v, _mm512_set1_ps(at_least));
+        word |= (on as u64) << (16 * q);
+    }
+    word
 }
 
 /// Columns `xa..xb` cut at 64-bit word boundaries: each word's index and

@@ -141,7 +141,7 @@ pub fn blit_over(frame: &mut RgbImage, s: &Sprite, spans: &[[usize; 2]], offset:
     }
 }
 
-/// RGB pixels `d` under RGBA pixels `s` (as many), alpha times `k` / 256,
+/// RGB pixels `d` under RGBA pixels `s` (as many), alpha times `k` / 256 (k ≤ 256),
 /// colours times `gain` / 256: `(d·(255 − a) + v·a + 127) / 255` per channel.
 fn blend_row(d: &mut [u8], s: &[u8], k: u32, gain: u16) {
     #[cfg(target_arch = "x86_64")]

@@ -10,7 +10,7 @@ use super::mask::BitMask;
 use super::objects::{HsvRange, ObjectColor};
 #[cfg(target_arch = "x86_64")]
 use super::simd::{deinterleave_avx2, deinterleave_avx512_vbmi, pack_flags_avx2, store_planes_avx512};
-use super::simd::{deinterleave_scalar, pack_flags_scalar, padded_block, Planes, BLOCK};
+use super::simd::{deinterleave_scalar, full_block, pack_flags_scalar, Planes, BLOCK};
 
 /// One range as lower bound and span per channel (x in range ⇔
 /// x − lo ≤ span in wrapping u8 arithmetic), with its colour.
@@ -99,7 +99,7 @@ fn row_body(
     pass: &Pass,
     px: &[u8],
     out: &mut [u64],
-    screened: impl Fn(&[u8], &mut Planes) -> Option<usize>,
+    mut screened: impl FnMut(&[u8], &mut Planes) -> Option<usize>,
     pack: impl Fn(&[u8; BLOCK]) -> u64,
 ) {
     let mut hsv = [[0u8; BLOCK]; 3];
@@ -154,17 +154,10 @@ fn row_avx512(pass: &Pass, px: &[u8], out: &mut [u64]) {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi,avx2")]
 fn row_avx512_vbmi(pass: &Pass, px: &[u8], out: &mut [u64]) {
+    let mut spare = [0; BLOCK * 3];
     let screened = |c: &[u8], p: &mut Planes| {
         let n = c.len() / 3;
-        let padded;
-        let block = match <&[u8; BLOCK * 3]>::try_from(c) {
-            Ok(block) => block,
-            Err(_) => {
-                padded = padded_block(c);
-                &padded
-            }
-        };
-        let rgb = deinterleave_avx512_vbmi(block);
+        let rgb = deinterleave_avx512_vbmi(full_block(c, &mut spare));
         pass.screen.block_may_hold_avx512(rgb, n).then(|| {
             store_planes_avx512(rgb, p);
             n

@@ -152,6 +152,19 @@ pub fn padded_block(px: &[u8]) -> [u8; BLOCK * 3] {
     block
 }
 
+/// `px` as a full block: itself when it is one, else padded into `spare`
+/// (see [`padded_block`]).
+#[inline]
+pub fn full_block<'a>(px: &'a [u8], spare: &'a mut [u8; BLOCK * 3]) -> &'a [u8; BLOCK * 3] {
+    match px.try_into() {
+        Ok(block) => block,
+        Err(_) => {
+            *spare = padded_block(px);
+            spare
+        }
+    }
+}
+
 /// The bits of a block's first `n` pixels.
 #[inline]
 pub fn valid_bits(n: usize) -> u64 {

@@ -142,20 +142,12 @@ fn sample_row_avx2(t: &ChromaTransform, row: &[u8], out: &mut Vec<u16>) {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi,avx2")]
 fn sample_row_avx512_vbmi(t: &ChromaTransform, row: &[u8], out: &mut Vec<u16>) {
-    use super::simd::{deinterleave_avx512_vbmi, padded_block, BLOCK};
+    use super::simd::{deinterleave_avx512_vbmi, full_block, BLOCK};
     use std::arch::x86_64::*;
     const { assert!(STEP == 2, "the narrowing keeps every 2nd pixel") };
-    let mut even = [0u16; 32];
+    let (mut even, mut spare) = ([0u16; 32], [0; BLOCK * 3]);
     for chunk in row.chunks(BLOCK * 3) {
-        let padded;
-        let block = match <&[u8; BLOCK * 3]>::try_from(chunk) {
-            Ok(block) => block,
-            Err(_) => {
-                padded = padded_block(chunk);
-                &padded
-            }
-        };
-        let rgb = deinterleave_avx512_vbmi(block);
+        let rgb = deinterleave_avx512_vbmi(full_block(chunk, &mut spare));
         for half in 0..2 {
             let pick = |v: __m512i| if half == 0 { _mm512_castsi512_si256(v) } else { _mm512_extracti64x4_epi64::<1>(v) };
             let [cb, cr] = t.chroma_avx512(rgb.map(pick));

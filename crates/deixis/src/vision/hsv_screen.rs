@@ -117,12 +117,7 @@ impl Screen {
     #[inline]
     #[target_feature(enable = "avx512f,avx512bw")]
     pub fn may_hold_avx512(&self, p: &Planes, n: usize) -> bool {
-        let lanes = |half: usize| {
-            // SAFETY: 32-byte loads at offsets 0 and 32 of 64-byte planes.
-            let load = |plane: &[u8; BLOCK]| unsafe { std::arch::x86_64::_mm256_loadu_si256(plane.as_ptr().add(32 * half).cast()) };
-            self.lanes_avx512(load(&p.r), load(&p.g), load(&p.b))
-        };
-        (lanes(0) as u64 | (lanes(1) as u64) << 32) & super::simd::valid_bits(n) != 0
+        self.block_may_hold_avx512(super::simd::load_planes_avx512(p), n)
     }
 
     /// [`Self::may_hold_avx512`] of a block already in registers (its

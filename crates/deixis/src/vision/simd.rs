@@ -175,6 +175,31 @@ pub fn valid_bits(n: usize) -> u64 {
     }
 }
 
+/// The lower and upper 32 bytes of a register (each half of a block's
+/// 64 bytes, for arithmetic on 16-bit lanes).
+///
+/// # Safety
+/// The CPU must support AVX-512 F.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx512f")]
+pub fn halves_avx512(v: std::arch::x86_64::__m512i) -> [std::arch::x86_64::__m256i; 2] {
+    use std::arch::x86_64::{_mm512_castsi512_si256, _mm512_extracti64x4_epi64};
+    [_mm512_castsi512_si256(v), _mm512_extracti64x4_epi64::<1>(v)]
+}
+
+/// Planes loaded into registers, as [`deinterleave_avx512_vbmi`] gives them.
+///
+/// # Safety
+/// The CPU must support AVX-512 F.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx512f")]
+pub fn load_planes_avx512(p: &Planes) -> [std::arch::x86_64::__m512i; 3] {
+    // SAFETY: 64-byte loads of 64-byte arrays.
+    [&p.r, &p.g, &p.b].map(|plane| unsafe { std::arch::x86_64::_mm512_loadu_si512(plane.as_ptr().cast()) })
+}
+
 /// Stores registers of [`deinterleave_avx512_vbmi`] into planes.
 ///
 /// # Safety

@@ -323,8 +323,7 @@ impl ChromaTransform {
             |x: __m512i, lo: i16, hi: i16| _mm512_cmple_epu16_mask(_mm512_sub_epi16(x, _mm512_set1_epi16(lo)), _mm512_set1_epi16(hi - lo));
         let mut word = 0u64;
         for half in 0..2 {
-            let pick = |v: __m512i| if half == 0 { _mm512_castsi512_si256(v) } else { _mm512_extracti64x4_epi64::<1>(v) };
-            let [cb, cr] = self.chroma_avx512(rgb.map(pick));
+            let [cb, cr] = self.chroma_avx512(rgb.map(|v| super::simd::halves_avx512(v)[half]));
             let inside = within(cb, cb1, cb2) & within(cr, cr1, cr2);
             if inside == 0 {
                 continue;
@@ -335,7 +334,7 @@ impl ChromaTransform {
                 if lanes == 0 {
                     continue;
                 }
-                let i = _mm512_cvtepu16_epi32(if q == 0 { _mm512_castsi512_si256(index) } else { _mm512_extracti64x4_epi64::<1>(index) });
+                let i = _mm512_cvtepu16_epi32(super::simd::halves_avx512(index)[q]);
                 // SAFETY: indices are < 65536 and the table has 3 bytes of
                 // padding past them (asserted above), so every 4-byte
                 // gather stays inside it; masked-off lanes load nothing.
@@ -572,7 +571,7 @@ fn classify_row_avx2(px: &[u8], table: &SkinTable, t: &ChromaTransform, out: &mu
                 word |= m << (16 * q + 8 * h);
             }
         }
-        out[wi] = if n < BLOCK { word & ((1u64 << n) - 1) } else { word };
+        out[wi] = word & super::simd::valid_bits(n);
     }
 }
 

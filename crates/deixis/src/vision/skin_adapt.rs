@@ -142,15 +142,14 @@ fn sample_row_avx2(t: &ChromaTransform, row: &[u8], out: &mut Vec<u16>) {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi,avx2")]
 fn sample_row_avx512_vbmi(t: &ChromaTransform, row: &[u8], out: &mut Vec<u16>) {
-    use super::simd::{deinterleave_avx512_vbmi, full_block, BLOCK};
+    use super::simd::{deinterleave_avx512_vbmi, full_block, halves_avx512, BLOCK};
     use std::arch::x86_64::*;
     const { assert!(STEP == 2, "the narrowing keeps every 2nd pixel") };
     let (mut even, mut spare) = ([0u16; 32], [0; BLOCK * 3]);
     for chunk in row.chunks(BLOCK * 3) {
         let rgb = deinterleave_avx512_vbmi(full_block(chunk, &mut spare));
         for half in 0..2 {
-            let pick = |v: __m512i| if half == 0 { _mm512_castsi512_si256(v) } else { _mm512_extracti64x4_epi64::<1>(v) };
-            let [cb, cr] = t.chroma_avx512(rgb.map(pick));
+            let [cb, cr] = t.chroma_avx512(rgb.map(|v| halves_avx512(v)[half]));
             let index = _mm512_or_si512(_mm512_slli_epi16::<8>(cr), cb);
             // SAFETY: a 32-byte store into 16 of the 32 u16 of the array.
             unsafe { _mm256_storeu_si256(even.as_mut_ptr().add(16 * half).cast(), _mm512_cvtepi32_epi16(index)) };
@@ -381,7 +380,7 @@ fn table_from_masks(
     let w = s.width as usize;
     let rows = || s.index.chunks_exact(w.max(1)).enumerate();
     // Bits past a row's last sample are ignored.
-    let valid = |chunk: &[u16], bits: u64| if chunk.len() < 64 { bits & ((1u64 << chunk.len()) - 1) } else { bits };
+    let valid = |chunk: &[u16], bits: u64| bits & super::simd::valid_bits(chunk.len());
     let (mut skin_total, mut support) = (0u64, None::<[usize; 4]>);
     for (y, row) in rows() {
         for (chunk, &bits) in row.chunks(64).zip(core.row(y as u32)) {

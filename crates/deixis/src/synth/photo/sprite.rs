@@ -211,9 +211,7 @@ fn blend_row_avx512_vbmi(d: &mut [u8], s: &[u8], k: u32, gain: u16) {
             let src = _mm512_loadu_si512(sp.cast());
             let dst = _mm512_permutexvar_epi8(spread, _mm512_maskz_loadu_epi8(RGB, dp.cast()));
             let a8 = _mm512_shuffle_epi8(src, alpha);
-            let half = |v: __m512i, h: usize| {
-                _mm512_cvtepu8_epi16(if h == 0 { _mm512_castsi512_si256(v) } else { _mm512_extracti64x4_epi64::<1>(v) })
-            };
+            let half = |v: __m512i, h: usize| _mm512_cvtepu8_epi16(crate::vision::simd::halves_avx512(v)[h]);
             let blend = |h: usize| {
                 let a = _mm512_srli_epi16::<8>(_mm512_mullo_epi16(half(a8, h), kv));
                 let v = _mm512_min_epu16(_mm512_mulhi_epu16(_mm512_slli_epi16::<8>(half(src, h)), gv), c255);

@@ -10,7 +10,7 @@ use super::mask::BitMask;
 use super::objects::{HsvRange, ObjectColor};
 #[cfg(target_arch = "x86_64")]
 use super::simd::{deinterleave_avx2, deinterleave_avx512_vbmi, pack_flags_avx2, store_planes_avx512};
-use super::simd::{deinterleave_scalar, full_block, pack_flags_scalar, Planes, BLOCK};
+use super::simd::{deinterleave_scalar, full_block, pack_flags_scalar, valid_bits, Planes, BLOCK};
 
 /// One range as lower bound and span per channel (x in range ⇔
 /// x − lo ≤ span in wrapping u8 arithmetic), with its colour.
@@ -91,19 +91,52 @@ fn hsv_block(p: &Planes, hsv: &mut [[u8; BLOCK]; 3]) {
     }
 }
 
+/// The bits of a block's pixels whose H, S and V lie in one range: byte
+/// flags packed by `pack` (the compiler vectorises the flag loop).
+#[inline(always)]
+fn range_bits_packed(hsv: &[[u8; BLOCK]; 3], r: &Bounds, pack: impl Fn(&[u8; BLOCK]) -> u64) -> u64 {
+    let mut flags = [0u8; BLOCK];
+    for (k, f) in flags.iter_mut().enumerate() {
+        let inside = (hsv[0][k].wrapping_sub(r.lo[0]) <= r.span[0])
+            & (hsv[1][k].wrapping_sub(r.lo[1]) <= r.span[1])
+            & (hsv[2][k].wrapping_sub(r.lo[2]) <= r.span[2]);
+        *f = 0u8.wrapping_sub(inside as u8);
+    }
+    pack(&flags)
+}
+
+/// [`range_bits_packed`] as three byte compares into one mask register
+/// (no flag bytes in memory: a masked store read back as a whole cannot be
+/// store-forwarded, which had stalled every block the screen passed).
+///
+/// # Safety
+/// The CPU must support AVX-512 F and BW.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx512f,avx512bw")]
+fn range_bits_avx512(hsv: &[[u8; BLOCK]; 3], r: &Bounds) -> u64 {
+    use std::arch::x86_64::*;
+    (0..3).fold(u64::MAX, |k, ch| {
+        // SAFETY: a 64-byte load of a 64-byte array.
+        let x = unsafe { _mm512_loadu_si512(hsv[ch].as_ptr().cast()) };
+        let d = _mm512_sub_epi8(x, _mm512_set1_epi8(r.lo[ch] as i8));
+        _mm512_mask_cmple_epu8_mask(k, d, _mm512_set1_epi8(r.span[ch] as i8))
+    })
+}
+
 /// One row's masks into `out` (zeroed): `screened` splits a block into
 /// `planes` and returns its pixel count, or `None` when the screen clears
 /// it (the planes then need not be written); such blocks are skipped.
+/// `in_range` gives the bits of a block's pixels inside one range.
 #[inline(always)]
 fn row_body(
     pass: &Pass,
     px: &[u8],
     out: &mut [u64],
     mut screened: impl FnMut(&[u8], &mut Planes) -> Option<usize>,
-    pack: impl Fn(&[u8; BLOCK]) -> u64,
+    in_range: impl Fn(&[[u8; BLOCK]; 3], &Bounds) -> u64,
 ) {
     let mut hsv = [[0u8; BLOCK]; 3];
-    let mut flags = [0u8; BLOCK];
     let mut planes = Planes::default();
     for (wi, chunk) in px.chunks(BLOCK * 3).enumerate() {
         let Some(n) = screened(chunk, &mut planes) else {
@@ -111,17 +144,8 @@ fn row_body(
         };
         hsv_block(&planes, &mut hsv);
         for c in 0..pass.n_colors {
-            flags.fill(0);
-            for r in pass.ranges.iter().filter(|r| r.color == c) {
-                for k in 0..BLOCK {
-                    let inside = (hsv[0][k].wrapping_sub(r.lo[0]) <= r.span[0])
-                        & (hsv[1][k].wrapping_sub(r.lo[1]) <= r.span[1])
-                        & (hsv[2][k].wrapping_sub(r.lo[2]) <= r.span[2]);
-                    flags[k] |= 0u8.wrapping_sub(inside as u8);
-                }
-            }
-            flags[n..].fill(0);
-            out[c * pass.wpr + wi] = pack(&flags);
+            let bits = pass.ranges.iter().filter(|r| r.color == c).fold(0, |w, r| w | in_range(&hsv, r));
+            out[c * pass.wpr + wi] = bits & valid_bits(n);
         }
     }
 }
@@ -133,7 +157,7 @@ fn row_avx2(pass: &Pass, px: &[u8], out: &mut [u64]) {
         let n = deinterleave_avx2(c, p);
         pass.screen.may_hold(p, n, |f| pack_flags_avx2(f)).then_some(n)
     };
-    row_body(pass, px, out, screened, |f| pack_flags_avx2(f))
+    row_body(pass, px, out, screened, |hsv, r| range_bits_packed(hsv, r, |f| pack_flags_avx2(f)))
 }
 
 /// [`row_avx2`] compiled for AVX-512: the per-pixel arithmetic runs on
@@ -145,7 +169,7 @@ fn row_avx512(pass: &Pass, px: &[u8], out: &mut [u64]) {
         let n = deinterleave_avx2(c, p);
         pass.screen.may_hold_avx512(p, n).then_some(n)
     };
-    row_body(pass, px, out, screened, |f| pack_flags_avx2(f))
+    row_body(pass, px, out, screened, |hsv, r| range_bits_avx512(hsv, r))
 }
 
 /// [`row_avx512`] with blocks split by byte permutes and screened in
@@ -163,7 +187,7 @@ fn row_avx512_vbmi(pass: &Pass, px: &[u8], out: &mut [u64]) {
             n
         })
     };
-    row_body(pass, px, out, screened, |f| pack_flags_avx2(f))
+    row_body(pass, px, out, screened, |hsv, r| range_bits_avx512(hsv, r))
 }
 
 fn row(pass: &Pass, px: &[u8], out: &mut [u64]) {
@@ -185,7 +209,12 @@ fn row(pass: &Pass, px: &[u8], out: &mut [u64]) {
         // SAFETY: the CPU supports AVX2, checked just above.
         return unsafe { row_avx2(pass, px, out) };
     }
-    row_body(pass, px, out, scalar_screened(pass), pack_flags_scalar)
+    row_body(pass, px, out, scalar_screened(pass), scalar_in_range)
+}
+
+/// The portable range test.
+fn scalar_in_range(hsv: &[[u8; BLOCK]; 3], r: &Bounds) -> u64 {
+    range_bits_packed(hsv, r, pack_flags_scalar)
 }
 
 /// The portable split and screen.
@@ -302,7 +331,7 @@ mod tests {
                     let pass = Pass::new(&colors, wpr);
                     for px in img.as_raw().chunks_exact(img.width() as usize * 3) {
                         let (mut a, mut b, mut c) = (vec![0u64; k * wpr], vec![0u64; k * wpr], vec![0u64; k * wpr]);
-                        row_body(&pass, px, &mut a, scalar_screened(&pass), pack_flags_scalar);
+                        row_body(&pass, px, &mut a, scalar_screened(&pass), scalar_in_range);
                         // SAFETY: AVX2 is present, checked above.
                         unsafe { row_avx2(&pass, px, &mut b) };
                         prop_assert_eq!(&a, &b);

@@ -200,8 +200,18 @@ impl BitMask {
         self.erode(kw, kh).dilate(kw, kh)
     }
 
-    /// Repeated dilation or erosion, as OpenCV's `iterations`.
+    /// Repeated dilation or erosion, as OpenCV's `iterations`. With odd
+    /// sides, n passes are one pass by the rectangle n·(k − 1) + 1: centred
+    /// boxes add up, and a pixel a pass would set beyond the image (then
+    /// dropped) is no loss, as the image pixel nearest it lies within both
+    /// boxes of the chain too (pixels beyond the image are neutral).
     pub fn iterate(&self, kw: u32, kh: u32, erode: bool, times: u32) -> BitMask {
+        let composed = |k: u32| times.checked_mul(k.saturating_sub(1)).map(|s| s + 1).filter(|&c| c <= 64);
+        if times > 1 && kw % 2 == 1 && kh % 2 == 1 {
+            if let (Some(cw), Some(ch)) = (composed(kw), composed(kh)) {
+                return self.morph(cw, ch, erode);
+            }
+        }
         let mut m = self.clone();
         for _ in 0..times {
             m = m.morph(kw, kh, erode);
@@ -488,6 +498,16 @@ mod tests {
             fn erosion_and_dilation_equal_imageproc(m in arbitrary_mask(), kw in 1u32..70, kh in 1u32..45) {
                 prop_assert_eq!(m.erode(kw, kh).to_gray(), theirs(&m, kw, kh, true).to_gray(), "erode {}×{}", kw, kh);
                 prop_assert_eq!(m.dilate(kw, kh).to_gray(), theirs(&m, kw, kh, false).to_gray(), "dilate {}×{}", kw, kh);
+            }
+
+            /// One pass by the composed rectangle equals the passes one by one.
+            #[test]
+            fn iterations_equal_passes_one_by_one(m in arbitrary_mask(), kw in 1u32..8, kh in 1u32..8, times in 0u32..6, erode in any::<bool>()) {
+                let mut want = m.clone();
+                for _ in 0..times {
+                    want = want.morph(kw, kh, erode);
+                }
+                prop_assert_eq!(m.iterate(kw, kh, erode, times).to_gray(), want.to_gray(), "{}×{} ×{} erode {}", kw, kh, times, erode);
             }
 
             #[test]

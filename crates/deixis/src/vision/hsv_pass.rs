@@ -21,18 +21,16 @@ struct Bounds {
     span: [u8; 3],
 }
 
-/// What every row of one pass reads: the colours' ranges and screen, and
-/// the output layout (`n_colors` rows of `wpr` words per image row).
+/// What every row of one pass reads: the colours' ranges and screen.
 struct Pass {
     ranges: Vec<Bounds>,
     screen: Screen,
     n_colors: usize,
-    wpr: usize,
 }
 
 impl Pass {
-    fn new(colors: &[ObjectColor], wpr: usize) -> Self {
-        Self { ranges: bounds(colors), screen: Screen::new(colors), n_colors: colors.len(), wpr }
+    fn new(colors: &[ObjectColor]) -> Self {
+        Self { ranges: bounds(colors), screen: Screen::new(colors), n_colors: colors.len() }
     }
 }
 
@@ -124,7 +122,7 @@ fn range_bits_avx512(hsv: &[[u8; BLOCK]; 3], r: &Bounds) -> u64 {
     })
 }
 
-/// One row's masks into `out` (zeroed): `screened` splits a block into
+/// One row's masks into `out` (a zeroed row per colour): `screened` splits a block into
 /// `planes` and returns its pixel count, or `None` when the screen clears
 /// it (the planes then need not be written); such blocks are skipped.
 /// `in_range` gives the bits of a block's pixels inside one range.
@@ -132,7 +130,7 @@ fn range_bits_avx512(hsv: &[[u8; BLOCK]; 3], r: &Bounds) -> u64 {
 fn row_body(
     pass: &Pass,
     px: &[u8],
-    out: &mut [u64],
+    out: &mut [&mut [u64]],
     mut screened: impl FnMut(&[u8], &mut Planes) -> Option<usize>,
     in_range: impl Fn(&[[u8; BLOCK]; 3], &Bounds) -> u64,
 ) {
@@ -145,14 +143,14 @@ fn row_body(
         hsv_block(&planes, &mut hsv);
         for c in 0..pass.n_colors {
             let bits = pass.ranges.iter().filter(|r| r.color == c).fold(0, |w, r| w | in_range(&hsv, r));
-            out[c * pass.wpr + wi] = bits & valid_bits(n);
+            out[c][wi] = bits & valid_bits(n);
         }
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn row_avx2(pass: &Pass, px: &[u8], out: &mut [u64]) {
+fn row_avx2(pass: &Pass, px: &[u8], out: &mut [&mut [u64]]) {
     let screened = |c: &[u8], p: &mut Planes| {
         let n = deinterleave_avx2(c, p);
         pass.screen.may_hold(p, n, |f| pack_flags_avx2(f)).then_some(n)
@@ -164,7 +162,7 @@ fn row_avx2(pass: &Pass, px: &[u8], out: &mut [u64]) {
 /// 16 lanes of 32 bits, the screen on 32 of 16 bits with compare masks.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx2")]
-fn row_avx512(pass: &Pass, px: &[u8], out: &mut [u64]) {
+fn row_avx512(pass: &Pass, px: &[u8], out: &mut [&mut [u64]]) {
     let screened = |c: &[u8], p: &mut Planes| {
         let n = deinterleave_avx2(c, p);
         pass.screen.may_hold_avx512(p, n).then_some(n)
@@ -177,7 +175,7 @@ fn row_avx512(pass: &Pass, px: &[u8], out: &mut [u64]) {
 /// only for blocks the screen passes.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi,avx2")]
-fn row_avx512_vbmi(pass: &Pass, px: &[u8], out: &mut [u64]) {
+fn row_avx512_vbmi(pass: &Pass, px: &[u8], out: &mut [&mut [u64]]) {
     let mut spare = [0; BLOCK * 3];
     let screened = |c: &[u8], p: &mut Planes| {
         let n = c.len() / 3;
@@ -190,7 +188,7 @@ fn row_avx512_vbmi(pass: &Pass, px: &[u8], out: &mut [u64]) {
     row_body(pass, px, out, screened, |hsv, r| range_bits_avx512(hsv, r))
 }
 
-fn row(pass: &Pass, px: &[u8], out: &mut [u64]) {
+fn row(pass: &Pass, px: &[u8], out: &mut [&mut [u64]]) {
     #[cfg(target_arch = "x86_64")]
     if super::simd::has_avx512_vbmi() {
         // SAFETY: the CPU supports AVX-512 F, BW, VL and VBMI, checked just above.
@@ -234,19 +232,17 @@ pub fn color_masks(img: &RgbImage, colors: &[ObjectColor]) -> Vec<BitMask> {
         return masks;
     }
     let (wpr, k) = (masks[0].words_per_row(), colors.len());
-    let pass = Pass::new(colors, wpr);
-    // Rows of k·wpr words: colour c of row y at [c·wpr, (c+1)·wpr).
-    let mut words = vec![0u64; h as usize * k * wpr];
-    words
-        .par_chunks_exact_mut(k * wpr)
+    let pass = Pass::new(colors);
+    // The masks' rows in place, image row by image row: colour c of row y at y·k + c.
+    let mut by_mask: Vec<_> = masks.iter_mut().map(|m| m.words_mut().chunks_exact_mut(wpr)).collect();
+    let mut rows: Vec<&mut [u64]> = Vec::with_capacity(h as usize * k);
+    for _ in 0..h {
+        rows.extend(by_mask.iter_mut().filter_map(|m| m.next()));
+    }
+    rows.par_chunks_exact_mut(k)
         .zip(img.as_raw().par_chunks_exact(w as usize * 3))
         .with_min_len(16)
         .for_each(|(out, px)| row(&pass, px, out));
-    for (y, row) in words.chunks_exact(k * wpr).enumerate() {
-        for (c, m) in masks.iter_mut().enumerate() {
-            m.row_mut(y as u32).copy_from_slice(&row[c * wpr..(c + 1) * wpr]);
-        }
-    }
     masks
 }
 
@@ -295,6 +291,10 @@ mod tests {
         use super::*;
         use proptest::prelude::*;
 
+        fn rows(v: &mut [Vec<u64>]) -> Vec<&mut [u64]> {
+            v.iter_mut().map(|r| r.as_mut_slice()).collect()
+        }
+
         /// An image of any size up to 150×6 (words crossed, ragged tails)
         /// with any pixels.
         fn arbitrary_image() -> impl Strategy<Value = RgbImage> {
@@ -328,22 +328,23 @@ mod tests {
                 if std::arch::is_x86_feature_detected!("avx2") {
                     let colors = default_colors();
                     let (k, wpr) = (colors.len(), (img.width() as usize).div_ceil(64));
-                    let pass = Pass::new(&colors, wpr);
+                    let pass = Pass::new(&colors);
+                    let fresh = || vec![vec![0u64; wpr]; k];
                     for px in img.as_raw().chunks_exact(img.width() as usize * 3) {
-                        let (mut a, mut b, mut c) = (vec![0u64; k * wpr], vec![0u64; k * wpr], vec![0u64; k * wpr]);
-                        row_body(&pass, px, &mut a, scalar_screened(&pass), scalar_in_range);
+                        let (mut a, mut b, mut c) = (fresh(), fresh(), fresh());
+                        row_body(&pass, px, &mut rows(&mut a), scalar_screened(&pass), scalar_in_range);
                         // SAFETY: AVX2 is present, checked above.
-                        unsafe { row_avx2(&pass, px, &mut b) };
+                        unsafe { row_avx2(&pass, px, &mut rows(&mut b)) };
                         prop_assert_eq!(&a, &b);
                         if avx512 {
                             // SAFETY: AVX-512 F, BW and VL are present, checked above.
-                            unsafe { row_avx512(&pass, px, &mut c) };
+                            unsafe { row_avx512(&pass, px, &mut rows(&mut c)) };
                             prop_assert_eq!(&a, &c);
                         }
                         if crate::vision::simd::has_avx512_vbmi() {
-                            let mut d = vec![0u64; k * wpr];
+                            let mut d = fresh();
                             // SAFETY: AVX-512 F, BW, VL and VBMI are present, checked above.
-                            unsafe { row_avx512_vbmi(&pass, px, &mut d) };
+                            unsafe { row_avx512_vbmi(&pass, px, &mut rows(&mut d)) };
                             prop_assert_eq!(&a, &d);
                         }
                     }

@@ -25,12 +25,11 @@ struct Bounds {
 struct Pass {
     ranges: Vec<Bounds>,
     screen: Screen,
-    n_colors: usize,
 }
 
 impl Pass {
     fn new(colors: &[ObjectColor]) -> Self {
-        Self { ranges: bounds(colors), screen: Screen::new(colors), n_colors: colors.len() }
+        Self { ranges: bounds(colors), screen: Screen::new(colors) }
     }
 }
 
@@ -141,9 +140,9 @@ fn row_body(
             continue;
         };
         hsv_block(&planes, &mut hsv);
-        for c in 0..pass.n_colors {
+        for (c, words) in out.iter_mut().enumerate() {
             let bits = pass.ranges.iter().filter(|r| r.color == c).fold(0, |w, r| w | in_range(&hsv, r));
-            out[c][wi] = bits & valid_bits(n);
+            words[wi] = bits & valid_bits(n);
         }
     }
 }

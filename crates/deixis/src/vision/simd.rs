@@ -113,6 +113,26 @@ pub fn deinterleave_avx512_vbmi(px: &[u8; BLOCK * 3]) -> [std::arch::x86_64::__m
     })
 }
 
+/// The even pixels 0, 2 … 62 of one full block split into R, G and B
+/// (32 bytes each), by the permutes of [`deinterleave_avx512_vbmi`].
+///
+/// # Safety
+/// The CPU must support AVX-512 F, BW and VBMI.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
+pub fn deinterleave_even_avx512_vbmi(px: &[u8; BLOCK * 3]) -> [std::arch::x86_64::__m256i; 3] {
+    use std::arch::x86_64::*;
+    // SAFETY: three 64-byte loads of a 192-byte array.
+    let [a, b, c] = [0, 1, 2].map(|k| unsafe { _mm512_loadu_si512(px.as_ptr().add(64 * k).cast()) });
+    // SAFETY: 64-byte loads of the 64-byte index arrays.
+    let index = |i: &[u8; BLOCK]| unsafe { _mm512_loadu_si512(i.as_ptr().cast()) };
+    std::array::from_fn(|ch| {
+        let Permute { low, high, from_c } = &EVEN_PERMUTES[ch];
+        _mm512_castsi512_si256(_mm512_mask_permutexvar_epi8(_mm512_permutex2var_epi8(a, index(low), b), *from_c, index(high), c))
+    })
+}
+
 /// Where lane k of a plane comes from: byte 3k + channel of the block, in
 /// a‖b (`low`, 7 bits) while below 128, else in c (`high`, lanes `from_c`).
 #[cfg(target_arch = "x86_64")]
@@ -123,14 +143,17 @@ struct Permute {
 }
 
 #[cfg(target_arch = "x86_64")]
-const PERMUTES: [Permute; 3] = [permute(0), permute(1), permute(2)];
-
+const PERMUTES: [Permute; 3] = [permute(0, 1), permute(1, 1), permute(2, 1)];
 #[cfg(target_arch = "x86_64")]
-const fn permute(channel: usize) -> Permute {
+const EVEN_PERMUTES: [Permute; 3] = [permute(0, 2), permute(1, 2), permute(2, 2)];
+
+/// Lane k takes pixel `stride·k` (lanes past the block take byte 0).
+#[cfg(target_arch = "x86_64")]
+const fn permute(channel: usize, stride: usize) -> Permute {
     let mut p = Permute { low: [0; BLOCK], high: [0; BLOCK], from_c: 0 };
     let mut k = 0;
-    while k < BLOCK {
-        let at = 3 * k + channel;
+    while k * stride < BLOCK {
+        let at = 3 * stride * k + channel;
         p.low[k] = (at & 127) as u8;
         p.high[k] = (at & 63) as u8;
         if at >= 128 {
@@ -272,6 +295,16 @@ mod tests {
             // SAFETY: AVX-512 F, BW and VBMI are present, checked above.
             unsafe { store_planes_avx512(deinterleave_avx512_vbmi(px[..BLOCK * 3].try_into().expect("one block")), &mut c) };
             assert_eq!((a.r, a.g, a.b), (c.r, c.g, c.b));
+            let mut even = [[0u8; 32]; 3];
+            // SAFETY: AVX-512 F, BW and VBMI are present, checked above; 32-byte stores into 32-byte arrays.
+            unsafe {
+                let rgb = deinterleave_even_avx512_vbmi(px[..BLOCK * 3].try_into().expect("one block"));
+                (0..3).for_each(|ch| std::arch::x86_64::_mm256_storeu_si256(even[ch].as_mut_ptr().cast(), rgb[ch]));
+            }
+            let planes = [a.r, a.g, a.b];
+            for ch in 0..3 {
+                assert_eq!(even[ch].to_vec(), planes[ch].iter().step_by(2).copied().collect::<Vec<u8>>(), "channel {ch}");
+            }
         }
     }
 }

@@ -96,28 +96,31 @@ fn sample(img: &RgbImage, gains: ChromaGains) -> Samples {
     let t = ChromaTransform::new(gains);
     let (width, height) = (img.width().div_ceil(STEP), img.height().div_ceil(STEP));
     let row_bytes = img.width() as usize * 3;
-    let mut index = Vec::with_capacity(width as usize * height as usize);
-    for row in img.as_raw().chunks_exact(row_bytes.max(1)).step_by(STEP as usize) {
+    let mut index = vec![0u16; width as usize * height as usize];
+    let rows = img.as_raw().chunks_exact(row_bytes.max(1)).step_by(STEP as usize);
+    for (row, out) in rows.zip(index.chunks_exact_mut(width.max(1) as usize)) {
         #[cfg(target_arch = "x86_64")]
         if super::simd::has_avx512_vbmi() {
             // SAFETY: the CPU supports AVX-512 F, BW, VL and VBMI, checked just above.
-            unsafe { sample_row_avx512_vbmi(&t, row, &mut index) };
+            unsafe { sample_row_avx512_vbmi(&t, row, out) };
             continue;
         }
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2, checked just above.
-            unsafe { sample_row_avx2(&t, row, &mut index) };
+            unsafe { sample_row_avx2(&t, row, out) };
             continue;
         }
-        sample_row_scalar(&t, row, &mut index);
+        sample_row_scalar(&t, row, out);
     }
     Samples { width, height, index }
 }
 
-/// The index of every `STEP`th pixel of one row, appended to `out`.
-fn sample_row_scalar(t: &ChromaTransform, row: &[u8], out: &mut Vec<u16>) {
-    out.extend(row.chunks_exact(3).step_by(STEP as usize).map(|p| t.index(p[0], p[1], p[2]) as u16));
+/// The index of every `STEP`th pixel of one row into `out` (one per sample).
+fn sample_row_scalar(t: &ChromaTransform, row: &[u8], out: &mut [u16]) {
+    for (o, p) in out.iter_mut().zip(row.chunks_exact(3).step_by(STEP as usize)) {
+        *o = t.index(p[0], p[1], p[2]) as u16;
+    }
 }
 
 /// [`sample_row_scalar`] 16 pixels per step: every pixel of a block is
@@ -125,37 +128,39 @@ fn sample_row_scalar(t: &ChromaTransform, row: &[u8], out: &mut Vec<u16>) {
 /// columns stay the even ones of the row).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn sample_row_avx2(t: &ChromaTransform, row: &[u8], out: &mut Vec<u16>) {
+fn sample_row_avx2(t: &ChromaTransform, row: &[u8], out: &mut [u16]) {
     use super::simd::{deinterleave_avx2, Planes, BLOCK};
     const { assert!(BLOCK.is_multiple_of(STEP as usize), "blocks keep the sampled columns") };
     let (mut planes, mut idx) = (Planes::default(), [0u16; BLOCK]);
-    for chunk in row.chunks(BLOCK * 3) {
-        let n = deinterleave_avx2(chunk, &mut planes);
+    for (chunk, dst) in row.chunks(BLOCK * 3).zip(out.chunks_mut(BLOCK / STEP as usize)) {
+        deinterleave_avx2(chunk, &mut planes);
         t.index_block_avx2(&planes, &mut idx);
-        out.extend(idx[..n].iter().step_by(STEP as usize));
+        dst.iter_mut().zip(idx.iter().step_by(STEP as usize)).for_each(|(d, &i)| *d = i);
     }
 }
 
-/// [`sample_row_avx2`] with blocks (a row's last one padded) split into registers by byte
-/// permutes, 32 pixels transformed per vector and the even ones kept by
-/// narrowing 32-bit lanes (index pairs) to their low halves.
+/// [`sample_row_avx2`] with the even pixels of a block (a row's last one
+/// padded) split into registers by byte permutes and transformed 32 at a
+/// time, their indices stored straight into `out` (through a buffer for a
+/// row's last, short block).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi,avx2")]
-fn sample_row_avx512_vbmi(t: &ChromaTransform, row: &[u8], out: &mut Vec<u16>) {
-    use super::simd::{deinterleave_avx512_vbmi, full_block, halves_avx512, BLOCK};
+fn sample_row_avx512_vbmi(t: &ChromaTransform, row: &[u8], out: &mut [u16]) {
+    use super::simd::{deinterleave_even_avx512_vbmi, full_block, BLOCK};
     use std::arch::x86_64::*;
-    const { assert!(STEP == 2, "the narrowing keeps every 2nd pixel") };
-    let (mut even, mut spare) = ([0u16; 32], [0; BLOCK * 3]);
-    for chunk in row.chunks(BLOCK * 3) {
-        let rgb = deinterleave_avx512_vbmi(full_block(chunk, &mut spare));
-        for half in 0..2 {
-            let [cb, cr] = t.chroma_avx512(rgb.map(|v| halves_avx512(v)[half]));
-            let index = _mm512_or_si512(_mm512_slli_epi16::<8>(cr), cb);
-            // SAFETY: a 32-byte store into 16 of the 32 u16 of the array.
-            unsafe { _mm256_storeu_si256(even.as_mut_ptr().add(16 * half).cast(), _mm512_cvtepi32_epi16(index)) };
+    const { assert!(STEP == 2, "the split keeps every 2nd pixel") };
+    let (mut even, mut spare) = ([0u16; BLOCK / 2], [0; BLOCK * 3]);
+    for (chunk, dst) in row.chunks(BLOCK * 3).zip(out.chunks_mut(BLOCK / 2)) {
+        let [cb, cr] = t.chroma_avx512(deinterleave_even_avx512_vbmi(full_block(chunk, &mut spare)));
+        let index = _mm512_or_si512(_mm512_slli_epi16::<8>(cr), cb);
+        if dst.len() == BLOCK / 2 {
+            // SAFETY: a 64-byte store of 32 u16 into `dst`, which holds 32.
+            unsafe { _mm512_storeu_si512(dst.as_mut_ptr().cast(), index) };
+        } else {
+            // SAFETY: a 64-byte store into the 32 u16 of the buffer.
+            unsafe { _mm512_storeu_si512(even.as_mut_ptr().cast(), index) };
+            dst.copy_from_slice(&even[..dst.len()]);
         }
-        // The even pixels among the block's first n.
-        out.extend_from_slice(&even[..(chunk.len() / 3).div_ceil(STEP as usize)]);
     }
 }
 
@@ -219,7 +224,38 @@ fn class_words_avx2(chunk: &[u16], classes: &[u8]) -> [u64; 3] {
     words
 }
 
+/// [`class_words_scalar`] with 16 samples per gather, each class bit
+/// tested straight into a mask register (a short chunk's missing lanes masked off).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw,avx512vl")]
+fn class_words_avx512(chunk: &[u16], classes: &[u8]) -> [u64; 3] {
+    use std::arch::x86_64::*;
+    assert!(classes.len() >= BINS * BINS + CLASS_PADDING, "class table without its gather padding");
+    assert!(chunk.len() <= 64, "a word holds 64 samples");
+    let mut words = [0u64; 3];
+    for q in 0..chunk.len().div_ceil(16) {
+        let lanes = super::simd::valid_bits(chunk.len() - 16 * q) as u16;
+        // SAFETY: the masked load reads only the chunk's samples 16q … 16q+15
+        // that exist; the indices are < 65536 and the table has 3 bytes of
+        // padding past them (asserted above), so each 4-byte gather stays
+        // inside it, and masked-off lanes load nothing.
+        let g = unsafe {
+            let i = _mm512_cvtepu16_epi32(_mm256_maskz_loadu_epi16(lanes, chunk.as_ptr().add(16 * q).cast()));
+            _mm512_mask_i32gather_epi32::<1>(_mm512_setzero_si512(), lanes, i, classes.as_ptr().cast())
+        };
+        for (bit, w) in words.iter_mut().enumerate() {
+            *w |= (_mm512_mask_test_epi32_mask(lanes, g, _mm512_set1_epi32(1 << bit)) as u64) << (16 * q);
+        }
+    }
+    words
+}
+
 fn class_words(chunk: &[u16], classes: &[u8]) -> [u64; 3] {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512bw") && std::arch::is_x86_feature_detected!("avx512vl") {
+        // SAFETY: the CPU supports AVX-512 F, BW and VL (BW implies F), checked just above.
+        return unsafe { class_words_avx512(chunk, classes) };
+    }
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2, checked just above.
@@ -524,13 +560,17 @@ mod tests {
         let t = ChromaTransform::new(ChromaGains { rgb: [1.1, 0.95, 1.3] });
         for w in [1, 2, 63, 64, 65, 127, 128, 129, 700] {
             let img = noise(w, 1, w as u64 * 7919);
-            let (mut a, mut b) = (Vec::new(), Vec::new());
+            // Every sample written, none past the row's end.
+            let fresh = || vec![0xABCDu16; (w as usize).div_ceil(STEP as usize)];
+            let (mut a, mut b) = (fresh(), fresh());
             sample_row_scalar(&t, img.as_raw(), &mut a);
+            let want: Vec<u16> = img.pixels().step_by(STEP as usize).map(|p| t.index(p.0[0], p.0[1], p.0[2]) as u16).collect();
+            assert_eq!(a, want, "width {w}");
             // SAFETY: AVX2 is present, checked above.
             unsafe { sample_row_avx2(&t, img.as_raw(), &mut b) };
             assert_eq!(a, b, "width {w}");
             if crate::vision::simd::has_avx512_vbmi() {
-                let mut c = Vec::new();
+                let mut c = fresh();
                 // SAFETY: AVX-512 F, BW, VL and VBMI are present, checked just above.
                 unsafe { sample_row_avx512_vbmi(&t, img.as_raw(), &mut c) };
                 assert_eq!(a, c, "width {w}");
@@ -567,6 +607,10 @@ mod tests {
             let chunk: Vec<u16> = (0..len).map(|k| if k % 7 == 0 { u16::MAX } else { rng.below(BINS * BINS) as u16 }).collect();
             // SAFETY: AVX2 is present, checked above.
             assert_eq!(unsafe { class_words_avx2(&chunk, &classes) }, class_words_scalar(&chunk, &classes), "{len} samples");
+            if std::arch::is_x86_feature_detected!("avx512bw") && std::arch::is_x86_feature_detected!("avx512vl") {
+                // SAFETY: AVX-512 F, BW and VL are present, checked just above.
+                assert_eq!(unsafe { class_words_avx512(&chunk, &classes) }, class_words_scalar(&chunk, &classes), "{len} samples");
+            }
         }
     }
 

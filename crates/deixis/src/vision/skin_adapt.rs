@@ -21,6 +21,7 @@ use serde::{Deserialize, Serialize};
 use super::mask::BitMask;
 use super::regions::regions;
 use super::skin::{ChromaGains, ChromaTransform, SkinModel, SkinTable, BINS};
+use frame_model::WindowCounts;
 
 mod frame_model;
 
@@ -411,31 +412,34 @@ fn table_from_masks(
     if report.core_samples * area_scale < p.min_core_px || report.background_samples == 0 {
         return (None, report);
     }
-    // Integer counts (a quarter of the cache of f64 ones), exact as f64 later.
-    let (mut skin_n, mut non_skin_n) = (vec![0u32; BINS * BINS], vec![0u32; BINS * BINS]);
     let w = s.width as usize;
     let rows = || s.index.chunks_exact(w.max(1)).enumerate();
     // Bits past a row's last sample are ignored.
     let valid = |chunk: &[u16], bits: u64| bits & super::simd::valid_bits(chunk.len());
-    let (mut skin_total, mut support) = (0u64, None::<[usize; 4]>);
+    let mut skin_samples = Vec::with_capacity(report.core_samples as usize);
     for (y, row) in rows() {
         for (chunk, &bits) in row.chunks(64).zip(core.row(y as u32)) {
             let mut bits = valid(chunk, bits);
-            skin_total += bits.count_ones() as u64;
             while bits != 0 {
-                let i = chunk[bits.trailing_zeros() as usize] as usize;
-                skin_n[i] += 1;
-                let (cb, cr) = (i % BINS, i / BINS);
-                support = Some(support.map_or([cb, cr, cb, cr], |[a, b, c, d]| [a.min(cb), b.min(cr), c.max(cb), d.max(cr)]));
+                skin_samples.push(chunk[bits.trailing_zeros() as usize]);
                 bits &= bits - 1;
             }
         }
     }
-    // The frame table reads the non-skin counts only up to two blur radii
-    // from the skin's bins: the rest count towards the total alone.
+    let skin_total = skin_samples.len() as u64;
+    let bounds = |of: fn(u16) -> usize| skin_samples.iter().map(|&i| of(i)).fold([usize::MAX, 0], |[lo, hi], v| [lo.min(v), hi.max(v)]);
+    let ([cb1, cb2], [cr1, cr2]) = (bounds(|i| i as usize % BINS), bounds(|i| i as usize / BINS));
+    let support = (skin_total > 0).then_some([cb1, cr1, cb2, cr2]);
+    // Integer counts (a quarter of the cache of f64 ones), exact as f64
+    // later, over the bins the frame table reads: the skin's support, and
+    // two blur radii around it for non-skin (the rest counts towards the
+    // total alone).
+    let mut skin_n = WindowCounts::new(support.unwrap_or([0; 4]));
+    skin_samples.iter().for_each(|&i| skin_n.add(i as usize));
     let reach = 2 * (super::skin::gaussian_kernel(p.smoothing_bins).len() / 2);
     let near = support
         .map(|[a, b, c, d]| [a.saturating_sub(reach), b.saturating_sub(reach), (c + reach).min(BINS - 1), (d + reach).min(BINS - 1)]);
+    let mut non_skin_n = WindowCounts::new(near.unwrap_or([0; 4]));
     let mut non_skin_total = 0u64;
     for (y, row) in rows() {
         let (c, b) = (core.row(y as u32), background.row(y as u32));
@@ -445,7 +449,7 @@ fn table_from_masks(
             let Some(near) = near.filter(|_| bits != 0) else { continue };
             let mut bits = bits & within(chunk, near);
             while bits != 0 {
-                non_skin_n[chunk[bits.trailing_zeros() as usize] as usize] += 1;
+                non_skin_n.add(chunk[bits.trailing_zeros() as usize] as usize);
                 bits &= bits - 1;
             }
         }

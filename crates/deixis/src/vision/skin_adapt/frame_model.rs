@@ -31,26 +31,89 @@ fn support(counts: &[u32]) -> Option<[usize; 4]> {
     super::super::skin::bin_bounds(|i| counts[i] != 0)
 }
 
-/// `counts` (a 256×256 histogram) blurred by `kernel` at every bin of
-/// `win`: along Cb, then along Cr, bins beyond the histogram counting 0.
-/// Each bin's sum runs in kernel order (the loops run across bins so they
-/// vectorise).
-fn blur_in(counts: &[u32], kernel: &[f64], win: Window) -> Vec<f64> {
+/// Counts of the bins `[cb1, cr1, cb2, cr2]` (inclusive), 0 elsewhere: a
+/// frame's histograms are counted only where the table will read them, so
+/// no 256×256 array is zeroed per frame.
+#[derive(Clone, Debug, PartialEq)]
+pub(in crate::vision) struct WindowCounts {
+    cb0: usize,
+    cr0: usize,
+    width: usize,
+    counts: Vec<u32>,
+}
+
+impl WindowCounts {
+    pub fn new([cb1, cr1, cb2, cr2]: [usize; 4]) -> Self {
+        let (width, height) = (cb2 + 1 - cb1, cr2 + 1 - cr1);
+        Self { cb0: cb1, cr0: cr1, width, counts: vec![0; width * height] }
+    }
+
+    /// Counts over every bin.
+    #[cfg(test)]
+    pub fn whole(counts: &[u32]) -> Self {
+        Self { cb0: 0, cr0: 0, width: BINS, counts: counts.to_vec() }
+    }
+
+    /// One more sample in bin `i` (= cr·256 + cb), which must lie in the window.
+    #[inline]
+    pub fn add(&mut self, i: usize) {
+        let (cb, cr) = (i % BINS, i / BINS);
+        self.counts[(cr - self.cr0) * self.width + cb - self.cb0] += 1;
+    }
+
+    /// Row `cr`'s counts of bins `cb0..cb0 + out.len()` (which may reach
+    /// past either side of the histogram) into `out`, as f64.
+    fn read_row(&self, cr: i64, cb0: i64, out: &mut [f64]) {
+        out.fill(0.0);
+        let height = self.counts.len() / self.width.max(1);
+        let Some(row) = usize::try_from(cr - self.cr0 as i64).ok().filter(|&r| r < height) else { return };
+        let src = &self.counts[row * self.width..(row + 1) * self.width];
+        let (lo, hi) = ((self.cb0 as i64).max(cb0), ((self.cb0 + self.width) as i64).min(cb0 + out.len() as i64));
+        for cb in lo..hi {
+            out[(cb - cb0) as usize] = src[(cb - self.cb0 as i64) as usize] as f64;
+        }
+    }
+}
+
+/// `counts` blurred by `kernel` at every bin of `win`: along Cb, then
+/// along Cr, bins beyond the histogram counting 0. Each bin's sum runs in
+/// kernel order (the loops run across bins so they vectorise; compiled for
+/// AVX-512 or AVX2 where the CPU has them, still without fused
+/// multiply-adds, so the sums are the same bit for bit).
+fn blur_in(counts: &WindowCounts, kernel: &[f64], win: Window) -> Vec<f64> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the CPU supports AVX-512 F, checked just above.
+        return unsafe { blur_in_avx512(counts, kernel, win) };
+    }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { blur_in_avx2(counts, kernel, win) };
+    }
+    blur_body(counts, kernel, win)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn blur_in_avx512(counts: &WindowCounts, kernel: &[f64], win: Window) -> Vec<f64> {
+    blur_body(counts, kernel, win)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn blur_in_avx2(counts: &WindowCounts, kernel: &[f64], win: Window) -> Vec<f64> {
+    blur_body(counts, kernel, win)
+}
+
+#[inline(always)]
+fn blur_body(counts: &WindowCounts, kernel: &[f64], win: Window) -> Vec<f64> {
     let (r, w, h) = (kernel.len() / 2, win.width(), win.cr1 - win.cr0);
-    let inside = |j: i64| (0..BINS as i64).contains(&j);
     // The counts the blur reads: r more bins on every side of the window.
     let pw = w + 2 * r;
     let mut padded = vec![0.0; pw * (h + 2 * r)];
     for (ri, row) in padded.chunks_exact_mut(pw).enumerate() {
-        let cr = win.cr0 as i64 + ri as i64 - r as i64;
-        if inside(cr) {
-            for (ci, v) in row.iter_mut().enumerate() {
-                let cb = win.cb0 as i64 + ci as i64 - r as i64;
-                if inside(cb) {
-                    *v = counts[cr as usize * BINS + cb as usize] as f64;
-                }
-            }
-        }
+        counts.read_row(win.cr0 as i64 + ri as i64 - r as i64, win.cb0 as i64 - r as i64, row);
     }
     let mut along_cb = vec![0.0; w * (h + 2 * r)];
     for (src, dst) in padded.chunks_exact(pw).zip(along_cb.chunks_exact_mut(w)) {
@@ -72,8 +135,8 @@ fn blur_in(counts: &[u32], kernel: &[f64], win: Window) -> Vec<f64> {
 pub(super) fn frame_table(skin_n: &[u32], non_skin_n: &[u32], ratios: &[f32], sigma_bins: f64, prior_weight: f64, theta: f64) -> SkinTable {
     let total = |c: &[u32]| c.iter().map(|&x| x as u64).sum::<u64>();
     let counts = Counts {
-        skin: skin_n,
-        non_skin: non_skin_n,
+        skin: &WindowCounts::whole(skin_n),
+        non_skin: &WindowCounts::whole(non_skin_n),
         skin_total: total(skin_n),
         non_skin_total: total(non_skin_n),
         skin_support: support(skin_n),
@@ -83,8 +146,10 @@ pub(super) fn frame_table(skin_n: &[u32], non_skin_n: &[u32], ratios: &[f32], si
 
 /// The two histograms with what their counting learnt on the way.
 pub(super) struct Counts<'a> {
-    pub skin: &'a [u32],
-    pub non_skin: &'a [u32],
+    /// Over the skin's support at least.
+    pub skin: &'a WindowCounts,
+    /// Over two blur radii around the skin's support at least.
+    pub non_skin: &'a WindowCounts,
     pub skin_total: u64,
     pub non_skin_total: u64,
     /// [`support`] of `skin`.

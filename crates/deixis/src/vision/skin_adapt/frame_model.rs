@@ -78,25 +78,16 @@ impl WindowCounts {
 /// `counts` blurred by `kernel` at every bin of `win`: along Cb, then
 /// along Cr, bins beyond the histogram counting 0. Each bin's sum runs in
 /// kernel order (the loops run across bins so they vectorise; compiled for
-/// AVX-512 or AVX2 where the CPU has them, still without fused
-/// multiply-adds, so the sums are the same bit for bit).
+/// AVX2 where the CPU has it, still without fused multiply-adds, so the
+/// sums are the same bit for bit). Not for AVX-512: its 512-bit floating
+/// point lowers the core's clock for a while, and the stages after the
+/// refit ran 0.05 ms slower for it, more than the blur gained.
 fn blur_in(counts: &WindowCounts, kernel: &[f64], win: Window) -> Vec<f64> {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx512f") {
-        // SAFETY: the CPU supports AVX-512 F, checked just above.
-        return unsafe { blur_in_avx512(counts, kernel, win) };
-    }
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2, checked just above.
         return unsafe { blur_in_avx2(counts, kernel, win) };
     }
-    blur_body(counts, kernel, win)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-fn blur_in_avx512(counts: &WindowCounts, kernel: &[f64], win: Window) -> Vec<f64> {
     blur_body(counts, kernel, win)
 }
 

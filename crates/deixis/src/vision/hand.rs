@@ -109,12 +109,17 @@ pub fn find_hands(cleaned: &BitMask, params: &HandParams) -> Vec<Hand> {
 
 /// Fills the holes of every region (background enclosed by skin): clipped
 /// highlights and nails inside a hand are skin.
+///
+/// Holes lie inside the box of the set pixels (a pixel outside it reaches
+/// the border along its row or column), and background touching the box's
+/// edge reaches the border the same way: so the box alone is searched.
 pub fn fill_holes(mask: &mut BitMask) {
-    let (w, h) = (mask.width(), mask.height());
-    for hole in regions(&mask.inverted()) {
-        let touches_border = hole.min_x == 0 || hole.min_y == 0 || hole.max_x + 1 == w || hole.max_y + 1 == h;
-        if !touches_border {
-            hole.runs.iter().for_each(|r| mask.set_span(r.y, r.x1, r.x2));
+    let Some([x1, y1, x2, y2]) = mask.bounding_box() else { return };
+    let (w, h) = (x2 - x1, y2 - y1);
+    for hole in regions(&mask.cropped(x1, y1, x2, y2).inverted()) {
+        let touches_edge = hole.min_x == 0 || hole.min_y == 0 || hole.max_x + 1 == w || hole.max_y + 1 == h;
+        if !touches_edge {
+            hole.runs.iter().for_each(|r| mask.set_span(r.y + y1, r.x1 + x1, r.x2 + x1));
         }
     }
 }
@@ -393,6 +398,44 @@ mod tests {
                 let p = HandParams { track_threshold: threshold as _, ..HandParams::default() };
                 let window = [window.0, window.1, window.0 + window.2, window.1 + window.3];
                 prop_assert_eq!(window_mask(&m, window, &p), window_reference(&m, window, &p));
+            }
+        }
+
+        /// Holes as first found: background regions of the whole frame
+        /// that do not touch its border.
+        fn holes_filled_over_the_whole_frame(m: &BitMask) -> BitMask {
+            let (w, h) = (m.width(), m.height());
+            let mut out = m.clone();
+            for hole in crate::vision::regions::regions(&m.inverted()) {
+                if !(hole.min_x == 0 || hole.min_y == 0 || hole.max_x + 1 == w || hole.max_y + 1 == h) {
+                    hole.runs.iter().for_each(|r| out.set_span(r.y, r.x1, r.x2));
+                }
+            }
+            out
+        }
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(300))]
+            /// Searching the set pixels' box fills what the whole frame does:
+            /// rings, blobs and noise placed anywhere, borders included.
+            #[test]
+            fn filling_within_the_box_equals_filling_the_whole_frame(
+                (w, h) in (1u32..140, 1u32..40),
+                shapes in proptest::collection::vec((0u32..140, 0u32..40, 1u32..30, 1u32..20, any::<bool>()), 0..6),
+                noise in proptest::collection::vec((0u32..140, 0u32..40), 0..40),
+            ) {
+                let mut m = BitMask::new(w, h);
+                for &(x, y, sw, sh, ring) in &shapes {
+                    (y..y + sh).for_each(|yy| m.set_span(yy, x, x + sw));
+                    if ring && sw > 2 && sh > 2 {
+                        m.clear_rect(x + 1, y + 1, x + sw - 1, y + sh - 1);
+                        m.set_span(y + sh / 2, x + sw / 2, x + sw / 2 + 1);
+                    }
+                }
+                noise.iter().filter(|&&(x, y)| x < w && y < h).for_each(|&(x, y)| m.set(x, y, !m.get(x, y)));
+                let mut filled = m.clone();
+                super::super::fill_holes(&mut filled);
+                prop_assert_eq!(filled, holes_filled_over_the_whole_frame(&m));
             }
         }
 

@@ -64,20 +64,29 @@ impl BitMask {
         }
     }
 
-    /// Sets pixels `x1..x2` of row `y` (clamped to the mask).
-    pub fn set_span(&mut self, y: u32, x1: u32, x2: u32) {
+    /// The words of row `y` that pixels `x1..x2` (clamped to the mask)
+    /// touch, as (index into the mask's words, bits of the span in it).
+    fn span_words(&self, y: u32, x1: u32, x2: u32) -> impl Iterator<Item = (usize, u64)> + use<> {
         let x2 = x2.min(self.width);
-        if y >= self.height || x1 >= x2 {
-            return;
-        }
-        let row = self.row_mut(y);
-        let (first, last) = (x1 as usize / 64, (x2 as usize - 1) / 64);
-        for (wi, word) in row.iter_mut().enumerate().take(last + 1).skip(first) {
+        let (first, last) = if y >= self.height || x1 >= x2 { (1, 0) } else { (x1 as usize / 64, (x2 as usize - 1) / 64) };
+        let row0 = y as usize * self.words_per_row;
+        (first..=last).map(move |wi| {
             let lo = if wi == first { x1 as usize % 64 } else { 0 };
             let hi = if wi == last { (x2 as usize - 1) % 64 + 1 } else { 64 };
-            let bits = if hi - lo == 64 { u64::MAX } else { ((1u64 << (hi - lo)) - 1) << lo };
-            *word |= bits;
+            (row0 + wi, if hi - lo == 64 { u64::MAX } else { ((1u64 << (hi - lo)) - 1) << lo })
+        })
+    }
+
+    /// Sets pixels `x1..x2` of row `y` (clamped to the mask).
+    pub fn set_span(&mut self, y: u32, x1: u32, x2: u32) {
+        for (i, bits) in self.span_words(y, x1, x2) {
+            self.words[i] |= bits;
         }
+    }
+
+    /// How many of pixels `x1..x2` of row `y` (clamped to the mask) are set.
+    pub fn count_span(&self, y: u32, x1: u32, x2: u32) -> u64 {
+        self.span_words(y, x1, x2).map(|(i, bits)| (self.words[i] & bits).count_ones() as u64).sum()
     }
 
     /// Sets every pixel whose centre lies inside the convex polygon `poly`
@@ -217,6 +226,25 @@ impl BitMask {
             m = m.morph(kw, kh, erode);
         }
         m
+    }
+
+    /// Pixels `[x1, x2) × [y1, y2)` (within the mask) as a mask of their own.
+    pub fn cropped(&self, x1: u32, y1: u32, x2: u32, y2: u32) -> BitMask {
+        let (x2, y2) = (x2.min(self.width), y2.min(self.height));
+        let mut out = BitMask::new(x2.saturating_sub(x1), y2.saturating_sub(y1));
+        let (q, r) = (x1 as usize / 64, x1 % 64);
+        let last = out.last_word_mask();
+        for (dst, y) in out.words.chunks_exact_mut(out.words_per_row.max(1)).zip(y1..y2) {
+            let src = self.row(y);
+            let word = |i: usize| src.get(i).copied().unwrap_or(0);
+            for (k, d) in dst.iter_mut().enumerate() {
+                *d = if r == 0 { word(q + k) } else { (word(q + k) >> r) | (word(q + k + 1) << (64 - r)) };
+            }
+            if let Some(d) = dst.last_mut() {
+                *d &= last;
+            }
+        }
+        out
     }
 
     /// `[x1, y1, x2, y2)` of the set pixels, `None` when there are none.
@@ -418,6 +446,32 @@ mod tests {
         m.set(3, 6, true);
         m.set(129, 4, true);
         assert_eq!(m.bounding_box(), Some([3, 2, 130, 7]));
+    }
+
+    #[test]
+    fn count_span_counts_the_set_pixels_of_a_span() {
+        let mut m = BitMask::new(200, 3);
+        [0u32, 5, 63, 64, 65, 127, 128, 199].iter().for_each(|&x| m.set(x, 1, true));
+        for (x1, x2) in [(0, 200), (0, 1), (5, 64), (63, 129), (66, 127), (128, 300), (150, 100), (199, 200)] {
+            let want = (x1..x2.min(200)).filter(|&x| m.get(x, 1)).count() as u64;
+            assert_eq!(m.count_span(1, x1, x2), want, "{x1}..{x2}");
+        }
+        assert_eq!(m.count_span(0, 0, 200) + m.count_span(7, 0, 200), 0);
+    }
+
+    #[test]
+    fn a_crop_holds_the_pixels_of_its_rectangle() {
+        let mut m = BitMask::new(200, 4);
+        let on = |x: u32, y: u32| (x * 7 + y * 3).is_multiple_of(5);
+        (0..4).for_each(|y| (0..200).for_each(|x| m.set(x, y, on(x, y))));
+        for (x1, y1, x2, y2) in [(0, 0, 200, 4), (1, 1, 3, 3), (63, 0, 130, 4), (64, 2, 200, 3), (70, 0, 250, 9), (150, 3, 100, 2)] {
+            let c = m.cropped(x1, y1, x2, y2);
+            assert_eq!((c.width(), c.height()), (x2.min(200).saturating_sub(x1), y2.min(4).saturating_sub(y1)));
+            for (x, y) in (0..c.height()).flat_map(|y| (0..c.width()).map(move |x| (x, y))) {
+                assert_eq!(c.get(x, y), on(x + x1, y + y1), "({x}, {y}) of the crop at ({x1}, {y1})");
+            }
+            assert_eq!(c.count_ones(), (0..c.height()).map(|y| c.count_span(y, 0, c.width())).sum::<u64>());
+        }
     }
 
     #[test]

@@ -147,7 +147,7 @@ pub fn cube_candidates(cleaned: &BitMask, color: usize, min_contour_points: usiz
 
 /// Pixels of `region` that are set in `mask`.
 pub fn region_overlap(region: &Region, mask: &BitMask) -> u64 {
-    region.runs.iter().map(|r| (r.x1..r.x2).filter(|&x| mask.get(x, r.y)).count() as u64).sum()
+    region.runs.iter().map(|r| mask.count_span(r.y, r.x1, r.x2)).sum()
 }
 
 fn inside(r: &Region, b: [u32; 4]) -> u64 {

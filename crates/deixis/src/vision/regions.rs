@@ -40,6 +40,18 @@ impl Region {
 /// The runs of one mask row, left to right.
 pub fn row_runs(mask: &BitMask, y: u32, out: &mut Vec<Run>) {
     let row = mask.row(y);
+    // Most rows of a cube's or hand's mask are empty, most of an inverted
+    // one's full: both decided by one pass of word compares.
+    if row.iter().fold(0, |a, &w| a | w) == 0 {
+        return;
+    }
+    let tail = mask.width() % 64;
+    let full_last = if tail == 0 { u64::MAX } else { (1u64 << tail) - 1 };
+    let full = row.split_last().is_some_and(|(&last, rest)| last == full_last && rest.iter().all(|&w| w == u64::MAX));
+    if full {
+        out.push(Run { y, x1: 0, x2: mask.width() });
+        return;
+    }
     let mut start: Option<u32> = None;
     for (wi, &word) in row.iter().enumerate() {
         let base = wi as u32 * 64;
@@ -184,6 +196,45 @@ mod tests {
         let mut runs = Vec::new();
         row_runs(&m, 0, &mut runs);
         assert_eq!(runs, vec![Run { y: 0, x1: 60, x2: 140 }, Run { y: 0, x1: 199, x2: 200 }]);
+    }
+
+    mod props {
+        use super::*;
+        use proptest::prelude::*;
+
+        /// The runs of a row read pixel by pixel.
+        fn runs_by_pixel(m: &BitMask, y: u32) -> Vec<Run> {
+            let mut out = Vec::new();
+            let mut x = 0;
+            while x < m.width() {
+                if m.get(x, y) {
+                    let x1 = x;
+                    while x < m.width() && m.get(x, y) {
+                        x += 1;
+                    }
+                    out.push(Run { y, x1, x2: x });
+                }
+                x += 1;
+            }
+            out
+        }
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(300))]
+            /// Empty, full and mixed rows of any width (whole and ragged last words).
+            #[test]
+            fn row_runs_equal_the_runs_read_pixel_by_pixel(w in 1u32..200, kind in 0u8..4, seed in any::<u64>()) {
+                let mut rng = crate::rng::Rng::new(seed);
+                let mut m = BitMask::new(w, 1);
+                for x in 0..w {
+                    let on = match kind { 0 => false, 1 => true, 2 => rng.below(2) == 0, _ => rng.below(20) != 0 };
+                    m.set(x, 0, on);
+                }
+                let mut runs = Vec::new();
+                row_runs(&m, 0, &mut runs);
+                prop_assert_eq!(runs, runs_by_pixel(&m, 0));
+            }
+        }
     }
 
     #[test]

@@ -10,7 +10,7 @@ use super::mask::BitMask;
 use super::objects::{HsvRange, ObjectColor};
 #[cfg(target_arch = "x86_64")]
 use super::simd::{deinterleave_avx2, deinterleave_avx512_vbmi, pack_flags_avx2, store_planes_avx512};
-use super::simd::{deinterleave_scalar, full_block, pack_flags_scalar, valid_bits, Planes, BLOCK};
+use super::simd::{deinterleave_scalar, pack_flags_scalar, valid_bits, Planes, BLOCK};
 
 /// One range as lower bound and span per channel (x in range ⇔
 /// x − lo ≤ span in wrapping u8 arithmetic), with its colour.
@@ -175,10 +175,9 @@ fn row_avx512(pass: &Pass, px: &[u8], out: &mut [&mut [u64]]) {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi,avx2")]
 fn row_avx512_vbmi(pass: &Pass, px: &[u8], out: &mut [&mut [u64]]) {
-    let mut spare = [0; BLOCK * 3];
     let screened = |c: &[u8], p: &mut Planes| {
         let n = c.len() / 3;
-        let rgb = deinterleave_avx512_vbmi(full_block(c, &mut spare));
+        let rgb = deinterleave_avx512_vbmi(c);
         pass.screen.block_may_hold_avx512(rgb, n).then(|| {
             store_planes_avx512(rgb, p);
             n

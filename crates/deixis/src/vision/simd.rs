@@ -93,43 +93,61 @@ pub fn has_avx512_vbmi() -> bool {
     has!("avx512f") && has!("avx512bw") && has!("avx512vl") && has!("avx512vbmi")
 }
 
-/// One full block split into R, G and B registers: each plane is two byte
-/// permutes of the three 64-byte loads (bytes 0..128, then 128..192).
+/// A block's bytes (up to 192: a row's last block may be short) in three
+/// registers, bytes past the slice zero (black pixels), by masked loads.
 ///
 /// # Safety
-/// The CPU must support AVX-512 F, BW and VBMI.
+/// The CPU must support AVX-512 F and BW.
 #[cfg(target_arch = "x86_64")]
 #[inline]
-#[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
-pub fn deinterleave_avx512_vbmi(px: &[u8; BLOCK * 3]) -> [std::arch::x86_64::__m512i; 3] {
-    use std::arch::x86_64::*;
-    // SAFETY: three 64-byte loads of a 192-byte array.
-    let [a, b, c] = [0, 1, 2].map(|k| unsafe { _mm512_loadu_si512(px.as_ptr().add(64 * k).cast()) });
-    // SAFETY: 64-byte loads of the 64-byte index arrays.
-    let index = |i: &[u8; BLOCK]| unsafe { _mm512_loadu_si512(i.as_ptr().cast()) };
-    std::array::from_fn(|ch| {
-        let Permute { low, high, from_c } = &PERMUTES[ch];
-        _mm512_mask_permutexvar_epi8(_mm512_permutex2var_epi8(a, index(low), b), *from_c, index(high), c)
+#[target_feature(enable = "avx512f,avx512bw")]
+fn load_block_avx512(px: &[u8]) -> [std::arch::x86_64::__m512i; 3] {
+    use std::arch::x86_64::_mm512_maskz_loadu_epi8;
+    assert!(px.len() <= BLOCK * 3, "a block holds 64 pixels");
+    [0, 1, 2].map(|k| {
+        let present = valid_bits(px.len().saturating_sub(64 * k));
+        // SAFETY: the masked load reads only the bytes its mask selects,
+        // the slice's bytes 64k … 64k+63 that exist; the pointer is only
+        // formed (wrapping) past the slice, never read there.
+        unsafe { _mm512_maskz_loadu_epi8(present, px.as_ptr().wrapping_add(64 * k).cast()) }
     })
 }
 
-/// The even pixels 0, 2 … 62 of one full block split into R, G and B
-/// (32 bytes each), by the permutes of [`deinterleave_avx512_vbmi`].
+/// One block (a row's last, short one padded with black) split into R, G
+/// and B registers: each plane is two byte permutes of the three 64-byte
+/// loads (bytes 0..128, then 128..192).
 ///
 /// # Safety
 /// The CPU must support AVX-512 F, BW and VBMI.
 #[cfg(target_arch = "x86_64")]
 #[inline]
 #[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
-pub fn deinterleave_even_avx512_vbmi(px: &[u8; BLOCK * 3]) -> [std::arch::x86_64::__m256i; 3] {
+pub fn deinterleave_avx512_vbmi(px: &[u8]) -> [std::arch::x86_64::__m512i; 3] {
+    split_avx512_vbmi(load_block_avx512(px), &PERMUTES)
+}
+
+/// The even pixels 0, 2 … 62 of one block (short ones padded as in
+/// [`deinterleave_avx512_vbmi`]) split into R, G and B (32 bytes each).
+///
+/// # Safety
+/// The CPU must support AVX-512 F, BW and VBMI.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
+pub fn deinterleave_even_avx512_vbmi(px: &[u8]) -> [std::arch::x86_64::__m256i; 3] {
+    split_avx512_vbmi(load_block_avx512(px), &EVEN_PERMUTES).map(|v| std::arch::x86_64::_mm512_castsi512_si256(v))
+}
+
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
+fn split_avx512_vbmi([a, b, c]: [std::arch::x86_64::__m512i; 3], permutes: &[Permute; 3]) -> [std::arch::x86_64::__m512i; 3] {
     use std::arch::x86_64::*;
-    // SAFETY: three 64-byte loads of a 192-byte array.
-    let [a, b, c] = [0, 1, 2].map(|k| unsafe { _mm512_loadu_si512(px.as_ptr().add(64 * k).cast()) });
     // SAFETY: 64-byte loads of the 64-byte index arrays.
     let index = |i: &[u8; BLOCK]| unsafe { _mm512_loadu_si512(i.as_ptr().cast()) };
     std::array::from_fn(|ch| {
-        let Permute { low, high, from_c } = &EVEN_PERMUTES[ch];
-        _mm512_castsi512_si256(_mm512_mask_permutexvar_epi8(_mm512_permutex2var_epi8(a, index(low), b), *from_c, index(high), c))
+        let Permute { low, high, from_c } = &permutes[ch];
+        _mm512_mask_permutexvar_epi8(_mm512_permutex2var_epi8(a, index(low), b), *from_c, index(high), c)
     })
 }
 
@@ -162,30 +180,6 @@ const fn permute(channel: usize, stride: usize) -> Permute {
         k += 1;
     }
     p
-}
-
-/// A row's last, partial block (`px.len() < 192`) padded with black, so
-/// that it runs through the full-block code; its pixels past
-/// `px.len() / 3` are then ignored.
-#[inline]
-pub fn padded_block(px: &[u8]) -> [u8; BLOCK * 3] {
-    let mut block = [0u8; BLOCK * 3];
-    let n = px.len().min(BLOCK * 3);
-    block[..n].copy_from_slice(&px[..n]);
-    block
-}
-
-/// `px` as a full block: itself when it is one, else padded into `spare`
-/// (see [`padded_block`]).
-#[inline]
-pub fn full_block<'a>(px: &'a [u8], spare: &'a mut [u8; BLOCK * 3]) -> &'a [u8; BLOCK * 3] {
-    match px.try_into() {
-        Ok(block) => block,
-        Err(_) => {
-            *spare = padded_block(px);
-            spare
-        }
-    }
 }
 
 /// The bits of a block's first `n` pixels.
@@ -293,14 +287,19 @@ mod tests {
         if has_avx512_vbmi() {
             let mut c = Planes::default();
             // SAFETY: AVX-512 F, BW and VBMI are present, checked above.
-            unsafe { store_planes_avx512(deinterleave_avx512_vbmi(px[..BLOCK * 3].try_into().expect("one block")), &mut c) };
+            unsafe { store_planes_avx512(deinterleave_avx512_vbmi(&px[..BLOCK * 3]), &mut c) };
             assert_eq!((a.r, a.g, a.b), (c.r, c.g, c.b));
             let mut even = [[0u8; 32]; 3];
             // SAFETY: AVX-512 F, BW and VBMI are present, checked above; 32-byte stores into 32-byte arrays.
             unsafe {
-                let rgb = deinterleave_even_avx512_vbmi(px[..BLOCK * 3].try_into().expect("one block"));
+                let rgb = deinterleave_even_avx512_vbmi(&px[..BLOCK * 3]);
                 (0..3).for_each(|ch| std::arch::x86_64::_mm256_storeu_si256(even[ch].as_mut_ptr().cast(), rgb[ch]));
             }
+            // A short block: its pixels, then black.
+            let mut d = Planes::default();
+            // SAFETY: AVX-512 F, BW and VBMI are present, checked above.
+            unsafe { store_planes_avx512(deinterleave_avx512_vbmi(&px[..30]), &mut d) };
+            assert!((0..BLOCK).all(|k| (d.r[k], d.g[k], d.b[k]) == if k < 10 { (a.r[k], a.g[k], a.b[k]) } else { (0, 0, 0) }));
             let planes = [a.r, a.g, a.b];
             for ch in 0..3 {
                 assert_eq!(even[ch].to_vec(), planes[ch].iter().step_by(2).copied().collect::<Vec<u8>>(), "channel {ch}");

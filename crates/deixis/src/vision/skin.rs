@@ -582,15 +582,14 @@ fn classify_row_avx2(px: &[u8], table: &SkinTable, t: &ChromaTransform, out: &mu
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi,avx2")]
 fn classify_row_avx512_vbmi(px: &[u8], table: &SkinTable, t: &ChromaTransform, out: &mut [u64]) {
-    use super::simd::{deinterleave_avx512_vbmi, full_block, valid_bits};
+    use super::simd::{deinterleave_avx512_vbmi, valid_bits};
     let Some(window) = table.window else {
         out.fill(0);
         return;
     };
-    let mut spare = [0; BLOCK * 3];
     for (word, chunk) in out.iter_mut().zip(px.chunks(BLOCK * 3)) {
         let n = chunk.len() / 3;
-        let bits = t.lookup_block_avx512(deinterleave_avx512_vbmi(full_block(chunk, &mut spare)), &table.bits, window);
+        let bits = t.lookup_block_avx512(deinterleave_avx512_vbmi(chunk), &table.bits, window);
         *word = bits & valid_bits(n);
     }
 }

@@ -147,12 +147,12 @@ fn sample_row_avx2(t: &ChromaTransform, row: &[u8], out: &mut [u16]) {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi,avx2")]
 fn sample_row_avx512_vbmi(t: &ChromaTransform, row: &[u8], out: &mut [u16]) {
-    use super::simd::{deinterleave_even_avx512_vbmi, full_block, BLOCK};
+    use super::simd::{deinterleave_even_avx512_vbmi, BLOCK};
     use std::arch::x86_64::*;
     const { assert!(STEP == 2, "the split keeps every 2nd pixel") };
-    let (mut even, mut spare) = ([0u16; BLOCK / 2], [0; BLOCK * 3]);
+    let mut even = [0u16; BLOCK / 2];
     for (chunk, dst) in row.chunks(BLOCK * 3).zip(out.chunks_mut(BLOCK / 2)) {
-        let [cb, cr] = t.chroma_avx512(deinterleave_even_avx512_vbmi(full_block(chunk, &mut spare)));
+        let [cb, cr] = t.chroma_avx512(deinterleave_even_avx512_vbmi(chunk));
         let index = _mm512_or_si512(_mm512_slli_epi16::<8>(cr), cb);
         if dst.len() == BLOCK / 2 {
             // SAFETY: a 64-byte store of 32 u16 into `dst`, which holds 32.

@@ -291,14 +291,28 @@ fn lit_background(p: &Prepared, gain: i16, n: usize) -> RgbImage {
     let bytes = p.background.as_raw().len();
     let start = 3 * ((n.wrapping_mul(0x9E37_79B9) >> 7) % ((p.noise.len() - bytes) / 3 + 1));
     let noise = &p.noise[start..start + bytes];
-    // v + v·(gain − 256)/256 + z in 16 bits: |v·δ| ≤ 255·127 fits.
-    let delta = gain - 256;
-    let out: Vec<u8> = p
-        .background
-        .as_raw()
-        .iter()
-        .zip(noise)
-        .map(|(&v, &z)| (v as i16 + ((v as i16 * delta) >> 8) + z as i16).clamp(0, 255) as u8)
-        .collect();
+    let out = lit(p.background.as_raw(), noise, gain - 256);
     RgbImage::from_raw(w, h, out).unwrap_or_else(|| unreachable!("the buffer has the background's size"))
+}
+
+/// `v + v·δ/256 + z` per byte, in 16 bits (|v·δ| ≤ 255·127 fits); for
+/// AVX2 where the CPU has it (integer arithmetic: the same bytes).
+fn lit(background: &[u8], noise: &[i8], delta: i16) -> Vec<u8> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { lit_avx2(background, noise, delta) };
+    }
+    lit_body(background, noise, delta)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn lit_avx2(background: &[u8], noise: &[i8], delta: i16) -> Vec<u8> {
+    lit_body(background, noise, delta)
+}
+
+#[inline(always)]
+fn lit_body(background: &[u8], noise: &[i8], delta: i16) -> Vec<u8> {
+    background.iter().zip(noise).map(|(&v, &z)| (v as i16 + ((v as i16 * delta) >> 8) + z as i16).clamp(0, 255) as u8).collect()
 }

@@ -14,6 +14,7 @@ pub struct Sprite {
 }
 
 /// Premultiplied bilinear sample; outside the image is transparent.
+#[inline(always)]
 fn sample(img: &RgbaImage, x: f64, y: f64) -> [f32; 4] {
     let (x0, y0) = ((x - 0.5).floor(), (y - 0.5).floor());
     let (fx, fy) = ((x - 0.5 - x0) as f32, (y - 0.5 - y0) as f32);
@@ -43,7 +44,25 @@ pub fn transformed(src: &RgbaImage, pivot_src: Point, pivot_frame: Point, angle_
 
 /// [`transformed`]; with `skip`, output pixels whose four source taps are
 /// all transparent are left so without sampling (the same result, tested).
+/// Compiled for AVX2 where the CPU has it (one instruction per `floor`;
+/// no fused multiply-adds, so every value is the same).
 fn transformed_skipping(src: &RgbaImage, pivot_src: Point, pivot_frame: Point, angle_rad: f64, scale: f64, skip: bool) -> Sprite {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (and so SSE4.1), checked just above.
+        return unsafe { transformed_avx2(src, pivot_src, pivot_frame, angle_rad, scale, skip) };
+    }
+    transformed_body(src, pivot_src, pivot_frame, angle_rad, scale, skip)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,sse4.1")]
+fn transformed_avx2(src: &RgbaImage, pivot_src: Point, pivot_frame: Point, angle_rad: f64, scale: f64, skip: bool) -> Sprite {
+    transformed_body(src, pivot_src, pivot_frame, angle_rad, scale, skip)
+}
+
+#[inline(always)]
+fn transformed_body(src: &RgbaImage, pivot_src: Point, pivot_frame: Point, angle_rad: f64, scale: f64, skip: bool) -> Sprite {
     let (c, s) = (angle_rad.cos() * scale, angle_rad.sin() * scale);
     let to_frame = |p: Point| {
         let d = p.minus(pivot_src);

@@ -271,11 +271,6 @@ fn word_pieces(xa: usize, xb: usize) -> impl Iterator<Item = (usize, std::ops::R
 /// and the column pass reads whole rows.
 pub fn blur_separable(plane: &mut [f32], w: usize, h: usize, kernel: &[f32]) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx512f") {
-        // SAFETY: the CPU supports AVX-512 F, checked just above.
-        return unsafe { blur_avx512(plane, w, h, kernel) };
-    }
-    #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2, checked just above.
         return unsafe { blur_avx2(plane, w, h, kernel) };
@@ -283,14 +278,11 @@ pub fn blur_separable(plane: &mut [f32], w: usize, h: usize, kernel: &[f32]) {
     blur_body(plane, w, h, kernel)
 }
 
-/// [`blur_body`] on 16 lanes. Separate multiplies and adds, as on every
-/// path: Rust never fuses them, so the sums are the same bit for bit.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-fn blur_avx512(plane: &mut [f32], w: usize, h: usize, kernel: &[f32]) {
-    blur_body(plane, w, h, kernel)
-}
-
+/// [`blur_body`] on 8 lanes. Separate multiplies and adds, as on every
+/// path: Rust never fuses them, so the sums are the same bit for bit. Not
+/// on 16: 512-bit floating point lowers the clock for what follows (the
+/// refit's blur showed it; here extraction ran 837 against 857 frames/s
+/// over seven interleaved pairs with it).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn blur_avx2(plane: &mut [f32], w: usize, h: usize, kernel: &[f32]) {

@@ -423,15 +423,14 @@ impl Analyzer {
             fill_holes(&mut skin);
         }
         let mut squares = Vec::new();
-        let mut still = BitMask::new(skin.width(), skin.height());
         for r in regions(&skin).into_iter().filter(|r| self.params.objects.shape.fits(r)) {
             let b = [r.min_x, r.min_y, r.max_x + 1, r.max_y + 1];
             if ctx.static_squares.iter().any(|s| box_iou(s, &b) >= STATIC_SQUARE_IOU) {
-                r.runs.iter().for_each(|run| still.set_span(run.y, run.x1, run.x2));
+                // The regions are disjoint: clearing one leaves the others as found.
+                r.runs.iter().for_each(|run| skin.clear_span(run.y, run.x1, run.x2));
             }
             squares.push(b);
         }
-        skin.and_not_assign(&still);
         SkinStep { skin, kept, squares }
     }
 

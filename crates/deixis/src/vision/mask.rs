@@ -84,6 +84,13 @@ impl BitMask {
         }
     }
 
+    /// Clears pixels `x1..x2` of row `y` (clamped to the mask).
+    pub fn clear_span(&mut self, y: u32, x1: u32, x2: u32) {
+        for (i, bits) in self.span_words(y, x1, x2) {
+            self.words[i] &= !bits;
+        }
+    }
+
     /// How many of pixels `x1..x2` of row `y` (clamped to the mask) are set.
     pub fn count_span(&self, y: u32, x1: u32, x2: u32) -> u64 {
         self.span_words(y, x1, x2).map(|(i, bits)| (self.words[i] & bits).count_ones() as u64).sum()
@@ -136,12 +143,7 @@ impl BitMask {
         if x1 >= x2 || y1 >= y2 {
             return;
         }
-        for y in y1..y2 {
-            let row = self.row_mut(y);
-            for x in x1..x2 {
-                row[x as usize / 64] &= !(1u64 << (x % 64));
-            }
-        }
+        (y1..y2).for_each(|y| self.clear_span(y, x1, x2));
     }
 
     /// Pixel-wise OR with a mask of the same size.
@@ -446,6 +448,17 @@ mod tests {
         m.set(3, 6, true);
         m.set(129, 4, true);
         assert_eq!(m.bounding_box(), Some([3, 2, 130, 7]));
+    }
+
+    #[test]
+    fn clear_span_clears_only_its_span() {
+        let mut m = BitMask::new(200, 2);
+        (0..2).for_each(|y| m.set_span(y, 0, 200));
+        m.clear_span(1, 60, 130);
+        m.clear_rect(190, 0, 400, 1);
+        for (x, y) in (0..2).flat_map(|y| (0..200).map(move |x| (x, y))) {
+            assert_eq!(m.get(x, y), !((y == 1 && (60..130).contains(&x)) || (y == 0 && x >= 190)), "({x}, {y})");
+        }
     }
 
     #[test]

@@ -164,7 +164,8 @@ fn inside(r: &Region, b: [u32; 4]) -> u64 {
 /// Returns the candidates that stay cubes; `skin` loses what they cover.
 pub fn separate_cubes_from_skin(candidates: Vec<CubeCandidate>, skin: &mut BitMask, shape: &CubeShape) -> Vec<CubeCandidate> {
     let skin_regions = regions(skin);
-    let mut clear = BitMask::new(skin.width(), skin.height());
+    // Cleared once every candidate has read the skin it covers.
+    let mut clear: Vec<&Region> = Vec::new();
     let mut kept = Vec::new();
     for c in candidates {
         let b = c.box_px();
@@ -174,12 +175,10 @@ pub fn separate_cubes_from_skin(candidates: Vec<CubeCandidate>, skin: &mut BitMa
         if skin_share > shape.max_skin_share && outside > c.region.area {
             continue;
         }
-        for r in touching.iter().filter(|r| skin_share > shape.max_skin_share || inside(r, b) * 10 >= r.area * 9) {
-            r.runs.iter().for_each(|run| clear.set_span(run.y, run.x1, run.x2));
-        }
+        clear.extend(touching.iter().filter(|r| skin_share > shape.max_skin_share || inside(r, b) * 10 >= r.area * 9));
         kept.push(c);
     }
-    skin.and_not_assign(&clear);
+    clear.iter().flat_map(|r| &r.runs).for_each(|run| skin.clear_span(run.y, run.x1, run.x2));
     kept
 }
 

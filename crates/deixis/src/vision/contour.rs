@@ -16,6 +16,18 @@ fn step_index(d: (i32, i32)) -> usize {
 /// `imageproc::contours::find_contours`, but walking only the border instead
 /// of scanning the region's bounding box.
 pub fn outer_contour(region: &Region) -> Vec<Point> {
+    traced(region, usize::MAX)
+}
+
+/// Whether [`outer_contour`] of `region` has more than `n` points; the
+/// tracing stops as soon as it does (a cube's border is hundreds of
+/// points, the noise test asks for more than ten).
+pub fn contour_longer_than(region: &Region, n: usize) -> bool {
+    traced(region, n.saturating_add(1)).len() > n
+}
+
+/// [`outer_contour`], ended after `limit` points.
+fn traced(region: &Region, limit: usize) -> Vec<Point> {
     let (crop, (ox, oy)) = region.to_cropped_mask(1);
     let on = |x: i32, y: i32| x >= 0 && y >= 0 && crop.get(x as u32, y as u32);
     let Some(first) = region.runs.first() else {
@@ -29,7 +41,7 @@ pub fn outer_contour(region: &Region) -> Vec<Point> {
     };
     let (mut prev, mut cur) = (pos1, start);
     let mut out = Vec::new();
-    loop {
+    while out.len() < limit {
         out.push(to_image(cur));
         // Counter-clockwise from just before the direction back to `prev`.
         let back = step_index((prev.0 - cur.0, prev.1 - cur.1));
@@ -246,6 +258,14 @@ mod tests {
                         .map(|p| Point::new((p.x + ox as i32 - 1) as f64, (p.y + oy as i32 - 1) as f64))
                         .collect();
                     prop_assert_eq!(outer_contour(&region), theirs);
+                }
+            }
+
+            /// The early-ending test answers as the whole contour's length does.
+            #[test]
+            fn the_length_test_agrees_with_the_whole_contour(m in arbitrary_mask(), n in 0usize..200) {
+                for region in regions(&m) {
+                    prop_assert_eq!(contour_longer_than(&region, n), outer_contour(&region).len() > n);
                 }
             }
         }

@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::contour::outer_contour;
+use super::contour::contour_longer_than;
 use super::mask::BitMask;
 use super::regions::{largest_region, regions, Region};
 use crate::geometry::BoxPx;
@@ -138,7 +138,7 @@ impl CubeCandidate {
 pub fn cube_candidates(cleaned: &BitMask, color: usize, min_contour_points: usize, shape: &CubeShape) -> Vec<CubeCandidate> {
     let mut found: Vec<CubeCandidate> = regions(cleaned)
         .into_iter()
-        .filter(|r| shape.fits(r) && outer_contour(r).len() > min_contour_points)
+        .filter(|r| shape.fits(r) && contour_longer_than(r, min_contour_points))
         .map(|region| CubeCandidate { color, region })
         .collect();
     found.sort_by_key(|c| std::cmp::Reverse(c.region.area));
@@ -219,7 +219,7 @@ pub fn clean_color_mask(raw: &BitMask, color: &ObjectColor, hand_box: Option<[u3
 /// contour has more than `min_contour_points` points.
 pub fn detect_object(cleaned: &BitMask, color: &ObjectColor, min_contour_points: usize) -> Option<DetectedObject> {
     let region = largest_region(cleaned)?;
-    if outer_contour(&region).len() <= min_contour_points {
+    if !contour_longer_than(&region, min_contour_points) {
         return None;
     }
     let bbox = BoxPx::new(region.min_x as f64, region.min_y as f64, (region.max_x + 1) as f64, (region.max_y + 1) as f64);

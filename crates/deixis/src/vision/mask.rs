@@ -223,8 +223,11 @@ impl BitMask {
                 return self.morph(cw, ch, erode);
             }
         }
-        let mut m = self.clone();
-        for _ in 0..times {
+        if times == 0 {
+            return self.clone();
+        }
+        let mut m = self.morph(kw, kh, erode);
+        for _ in 1..times {
             m = m.morph(kw, kh, erode);
         }
         m

@@ -202,17 +202,22 @@ pub fn pick_objects(candidates: &[CubeCandidate], colors: &[ObjectColor], hands:
 
 /// A colour's mask with the hand box blanked and its morphology applied.
 pub fn clean_color_mask(raw: &BitMask, color: &ObjectColor, hand_box: Option<[u32; 4]>) -> BitMask {
-    let mut m = raw.clone();
-    if let Some([x, y, w, h]) = hand_box {
-        m.clear_rect(x, y, x + w, y + h);
+    use std::borrow::Cow;
+    // A copy only when the hand box must be blanked; each morphology step makes its own.
+    let mut m = match hand_box {
+        Some([x, y, w, h]) => {
+            let mut m = raw.clone();
+            m.clear_rect(x, y, x + w, y + h);
+            Cow::Owned(m)
+        }
+        None => Cow::Borrowed(raw),
+    };
+    for (step, erode) in [(&color.erode, true), (&color.dilate, false)] {
+        if step.iterations > 0 && step.kernel_px > 0 {
+            m = Cow::Owned(m.iterate(step.kernel_px, step.kernel_px, erode, step.iterations));
+        }
     }
-    if color.erode.iterations > 0 && color.erode.kernel_px > 0 {
-        m = m.iterate(color.erode.kernel_px, color.erode.kernel_px, true, color.erode.iterations);
-    }
-    if color.dilate.iterations > 0 && color.dilate.kernel_px > 0 {
-        m = m.iterate(color.dilate.kernel_px, color.dilate.kernel_px, false, color.dilate.iterations);
-    }
-    m
+    m.into_owned()
 }
 
 /// The object of one colour: the largest region of its cleaned mask whose

@@ -264,29 +264,16 @@ fn word_pieces(xa: usize, xb: usize) -> impl Iterator<Item = (usize, std::ops::R
     words.map(move |wi| (wi, xa.max(wi * 64) - wi * 64..xb.min(wi * 64 + 64) - wi * 64))
 }
 
-/// In-place separable convolution with `kernel` (odd length), edges
-/// replicated (as imageproc's `separable_filter`). Each output is the sum
-/// over the kernel in kernel order starting from −0 (as `Iterator::sum`),
-/// rows first, then columns; the loops run across pixels so they vectorise,
-/// and the column pass reads whole rows.
-pub fn blur_separable(plane: &mut [f32], w: usize, h: usize, kernel: &[f32]) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { blur_avx2(plane, w, h, kernel) };
-    }
-    blur_body(plane, w, h, kernel)
-}
-
-/// [`blur_body`] on 8 lanes. Separate multiplies and adds, as on every
-/// path: Rust never fuses them, so the sums are the same bit for bit. Not
-/// on 16: 512-bit floating point lowers the clock for what follows (the
-/// refit's blur showed it; here extraction ran 837 against 857 frames/s
-/// over seven interleaved pairs with it).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn blur_avx2(plane: &mut [f32], w: usize, h: usize, kernel: &[f32]) {
-    blur_body(plane, w, h, kernel)
+super::simd::avx2_build! {
+    /// In-place separable convolution with `kernel` (odd length), edges
+    /// replicated (as imageproc's `separable_filter`). Each output is the sum
+    /// over the kernel in kernel order starting from −0 (as `Iterator::sum`),
+    /// rows first, then columns; the loops run across pixels so they vectorise,
+    /// and the column pass reads whole rows. Built for AVX2: separate
+    /// multiplies and adds, as on every path (Rust never fuses them), so the
+    /// sums are the same bit for bit. Not on AVX-512: extraction ran 837
+    /// against 857 frames/s over seven interleaved pairs with it.
+    pub fn blur_separable(plane: &mut [f32], w: usize, h: usize, kernel: &[f32]) = blur_body, features = "avx2"
 }
 
 #[inline(always)]

@@ -86,6 +86,34 @@ pub fn deinterleave_avx2(px: &[u8], p: &mut Planes) -> usize {
     BLOCK
 }
 
+/// `fn $name(args) -> ret` that runs `$body` (an `#[inline(always)]`
+/// function of the same arguments) compiled for `features` where the CPU
+/// has AVX2, else as built: for loops the compiler vectorises. No fused
+/// multiply-add is enabled, so floating-point results do not change. (Not
+/// AVX-512 for floating point: its 512-bit lanes lower the core's clock for
+/// what follows.)
+macro_rules! avx2_build {
+    ($(#[$m:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? = $body:ident, features = $features:literal) => {
+        $(#[$m])*
+        $vis fn $name($($arg: $ty),*) $(-> $ret)? {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = $features)]
+                fn built($($arg: $ty),*) $(-> $ret)? {
+                    $body($($arg),*)
+                }
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU supports AVX2, checked just above, and
+                    // so the older features `features` may also name.
+                    return unsafe { built($($arg),*) };
+                }
+            }
+            $body($($arg),*)
+        }
+    };
+}
+pub(crate) use avx2_build;
+
 /// Whether the CPU has AVX-512 F, BW, VL and VBMI (byte permutes).
 #[cfg(target_arch = "x86_64")]
 pub fn has_avx512_vbmi() -> bool {

@@ -295,21 +295,10 @@ fn lit_background(p: &Prepared, gain: i16, n: usize) -> RgbImage {
     RgbImage::from_raw(w, h, out).unwrap_or_else(|| unreachable!("the buffer has the background's size"))
 }
 
-/// `v + v·δ/256 + z` per byte, in 16 bits (|v·δ| ≤ 255·127 fits); for
-/// AVX2 where the CPU has it (integer arithmetic: the same bytes).
-fn lit(background: &[u8], noise: &[i8], delta: i16) -> Vec<u8> {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { lit_avx2(background, noise, delta) };
-    }
-    lit_body(background, noise, delta)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn lit_avx2(background: &[u8], noise: &[i8], delta: i16) -> Vec<u8> {
-    lit_body(background, noise, delta)
+crate::vision::simd::avx2_build! {
+    /// `v + v·δ/256 + z` per byte, in 16 bits (|v·δ| ≤ 255·127 fits); built
+    /// for AVX2 (integer arithmetic: the same bytes).
+    fn lit(background: &[u8], noise: &[i8], delta: i16) -> Vec<u8> = lit_body, features = "avx2"
 }
 
 #[inline(always)]

@@ -42,23 +42,11 @@ pub fn transformed(src: &RgbaImage, pivot_src: Point, pivot_frame: Point, angle_
     transformed_skipping(src, pivot_src, pivot_frame, angle_rad, scale, true)
 }
 
-/// [`transformed`]; with `skip`, output pixels whose four source taps are
-/// all transparent are left so without sampling (the same result, tested).
-/// Compiled for AVX2 where the CPU has it (one instruction per `floor`;
-/// no fused multiply-adds, so every value is the same).
-fn transformed_skipping(src: &RgbaImage, pivot_src: Point, pivot_frame: Point, angle_rad: f64, scale: f64, skip: bool) -> Sprite {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2 (and so SSE4.1), checked just above.
-        return unsafe { transformed_avx2(src, pivot_src, pivot_frame, angle_rad, scale, skip) };
-    }
-    transformed_body(src, pivot_src, pivot_frame, angle_rad, scale, skip)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,sse4.1")]
-fn transformed_avx2(src: &RgbaImage, pivot_src: Point, pivot_frame: Point, angle_rad: f64, scale: f64, skip: bool) -> Sprite {
-    transformed_body(src, pivot_src, pivot_frame, angle_rad, scale, skip)
+crate::vision::simd::avx2_build! {
+    /// [`transformed`]; with `skip`, output pixels whose four source taps are
+    /// all transparent are left so without sampling (the same result, tested).
+    /// Built for AVX2 with SSE4.1 (one instruction per `floor`; every value the same).
+    fn transformed_skipping(src: &RgbaImage, pivot_src: Point, pivot_frame: Point, angle_rad: f64, scale: f64, skip: bool) -> Sprite = transformed_body, features = "avx2,sse4.1"
 }
 
 #[inline(always)]

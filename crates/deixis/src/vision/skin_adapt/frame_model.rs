@@ -75,26 +75,13 @@ impl WindowCounts {
     }
 }
 
-/// `counts` blurred by `kernel` at every bin of `win`: along Cb, then
-/// along Cr, bins beyond the histogram counting 0. Each bin's sum runs in
-/// kernel order (the loops run across bins so they vectorise; compiled for
-/// AVX2 where the CPU has it, still without fused multiply-adds, so the
-/// sums are the same bit for bit). Not for AVX-512: its 512-bit floating
-/// point lowers the core's clock for a while, and the stages after the
-/// refit ran 0.05 ms slower for it, more than the blur gained.
-fn blur_in(counts: &WindowCounts, kernel: &[f64], win: Window) -> Vec<f64> {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { blur_in_avx2(counts, kernel, win) };
-    }
-    blur_body(counts, kernel, win)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn blur_in_avx2(counts: &WindowCounts, kernel: &[f64], win: Window) -> Vec<f64> {
-    blur_body(counts, kernel, win)
+crate::vision::simd::avx2_build! {
+    /// `counts` blurred by `kernel` at every bin of `win`: along Cb, then
+    /// along Cr, bins beyond the histogram counting 0. Each bin's sum runs in
+    /// kernel order (the loops run across bins so they vectorise; built for
+    /// AVX2, the sums are the same bit for bit). Not for AVX-512: the stages
+    /// after the refit ran 0.05 ms slower for it, more than the blur gained.
+    fn blur_in(counts: &WindowCounts, kernel: &[f64], win: Window) -> Vec<f64> = blur_body, features = "avx2"
 }
 
 #[inline(always)]

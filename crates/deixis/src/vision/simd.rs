@@ -121,6 +121,12 @@ pub fn has_avx512_vbmi() -> bool {
     has!("avx512f") && has!("avx512bw") && has!("avx512vl") && has!("avx512vbmi")
 }
 
+/// Whether the CPU has [`has_avx512_vbmi`]'s features and VNNI (byte dot products).
+#[cfg(target_arch = "x86_64")]
+pub fn has_avx512_vbmi_vnni() -> bool {
+    has_avx512_vbmi() && std::arch::is_x86_feature_detected!("avx512vnni")
+}
+
 /// A block's bytes (up to 192: a row's last block may be short) in three
 /// registers, bytes past the slice zero (black pixels), by masked loads.
 ///
@@ -129,7 +135,7 @@ pub fn has_avx512_vbmi() -> bool {
 #[cfg(target_arch = "x86_64")]
 #[inline]
 #[target_feature(enable = "avx512f,avx512bw")]
-fn load_block_avx512(px: &[u8]) -> [std::arch::x86_64::__m512i; 3] {
+pub fn load_block_avx512(px: &[u8]) -> [std::arch::x86_64::__m512i; 3] {
     use std::arch::x86_64::_mm512_maskz_loadu_epi8;
     assert!(px.len() <= BLOCK * 3, "a block holds 64 pixels");
     [0, 1, 2].map(|k| {
@@ -151,7 +157,7 @@ fn load_block_avx512(px: &[u8]) -> [std::arch::x86_64::__m512i; 3] {
 #[inline]
 #[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
 pub fn deinterleave_avx512_vbmi(px: &[u8]) -> [std::arch::x86_64::__m512i; 3] {
-    split_avx512_vbmi(load_block_avx512(px), &PERMUTES)
+    split_block_avx512_vbmi(load_block_avx512(px))
 }
 
 /// The even pixels 0, 2 … 62 of one block (short ones padded as in
@@ -165,6 +171,61 @@ pub fn deinterleave_avx512_vbmi(px: &[u8]) -> [std::arch::x86_64::__m512i; 3] {
 pub fn deinterleave_even_avx512_vbmi(px: &[u8]) -> [std::arch::x86_64::__m256i; 3] {
     split_avx512_vbmi(load_block_avx512(px), &EVEN_PERMUTES).map(|v| std::arch::x86_64::_mm512_castsi512_si256(v))
 }
+
+/// A block loaded by [`load_block_avx512`] split into R, G and B, as
+/// [`deinterleave_avx512_vbmi`] splits it.
+///
+/// # Safety
+/// The CPU must support AVX-512 F, BW and VBMI.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
+pub fn split_block_avx512_vbmi(block: [std::arch::x86_64::__m512i; 3]) -> [std::arch::x86_64::__m512i; 3] {
+    split_avx512_vbmi(block, &PERMUTES)
+}
+
+/// A block loaded by [`load_block_avx512`] as four registers of 16 pixels,
+/// each pixel a dword of bytes R, G, B, 0 (for `vpdpbusd` dot products).
+///
+/// # Safety
+/// The CPU must support AVX-512 F, BW and VBMI.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
+pub fn pixel_dwords_avx512_vbmi([a, b, c]: [std::arch::x86_64::__m512i; 3]) -> [std::arch::x86_64::__m512i; 4] {
+    use std::arch::x86_64::*;
+    // SAFETY: 64-byte loads of the 64-byte index arrays.
+    let index = |g: usize| unsafe { _mm512_loadu_si512(DWORD_PERMUTES[g].as_ptr().cast()) };
+    const RGB_BYTES: u64 = 0x7777_7777_7777_7777;
+    [
+        _mm512_maskz_permutexvar_epi8(RGB_BYTES, index(0), a),
+        _mm512_maskz_permutex2var_epi8(RGB_BYTES, a, index(1), b),
+        _mm512_maskz_permutex2var_epi8(RGB_BYTES, b, index(2), c),
+        _mm512_maskz_permutexvar_epi8(RGB_BYTES, index(3), c),
+    ]
+}
+
+/// Group g's byte 4j + ch is the block's byte 48g + 3j + ch, counted from
+/// the first of the (one or two) registers it is permuted from: a, a‖b, b‖c, c.
+#[cfg(target_arch = "x86_64")]
+const DWORD_PERMUTES: [[u8; BLOCK]; 4] = {
+    let mut p = [[0u8; BLOCK]; 4];
+    let base = [0, 0, 64, 128];
+    let mut g = 0;
+    while g < 4 {
+        let mut j = 0;
+        while j < 16 {
+            let mut ch = 0;
+            while ch < 3 {
+                p[g][4 * j + ch] = (48 * g + 3 * j + ch - base[g]) as u8;
+                ch += 1;
+            }
+            j += 1;
+        }
+        g += 1;
+    }
+    p
+};
 
 #[cfg(target_arch = "x86_64")]
 #[inline]

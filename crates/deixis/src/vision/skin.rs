@@ -24,6 +24,9 @@ use super::mask::BitMask;
 #[cfg(target_arch = "x86_64")]
 use super::simd::deinterleave_avx2;
 use super::simd::{deinterleave_scalar, pack_flags_scalar, Planes, BLOCK};
+use cr_screen::CrScreen;
+
+mod cr_screen;
 
 pub const BINS: usize = 256;
 /// Pseudo-count added to every non-skin bin (see the module docs).
@@ -312,10 +315,11 @@ impl ChromaTransform {
 
     /// One full block's skin word: bit k set where pixel k's bin is skin in
     /// `bits` (a padded byte table), bins outside `window` (`[cb1, cr1, cb2, cr2]`,
-    /// inclusive) being non-skin without a lookup.
+    /// inclusive) being non-skin without a lookup, and halves of the block
+    /// without a bit in `may` (a superset of the skin) not transformed.
     #[inline]
     #[target_feature(enable = "avx512f,avx512bw")]
-    fn lookup_block_avx512(&self, rgb: [std::arch::x86_64::__m512i; 3], bits: &[u8], window: [u8; 4]) -> u64 {
+    fn lookup_block_avx512(&self, rgb: [std::arch::x86_64::__m512i; 3], bits: &[u8], window: [u8; 4], may: u64) -> u64 {
         use std::arch::x86_64::*;
         assert!(bits.len() >= BINS * BINS + TABLE_PADDING, "skin table without its gather padding");
         let [cb1, cr1, cb2, cr2] = window.map(|v| v as i16);
@@ -323,6 +327,9 @@ impl ChromaTransform {
             |x: __m512i, lo: i16, hi: i16| _mm512_cmple_epu16_mask(_mm512_sub_epi16(x, _mm512_set1_epi16(lo)), _mm512_set1_epi16(hi - lo));
         let mut word = 0u64;
         for half in 0..2 {
+            if (may >> (32 * half)) as u32 == 0 {
+                continue;
+            }
             let [cb, cr] = self.chroma_avx512(rgb.map(|v| super::simd::halves_avx512(v)[half]));
             let inside = within(cb, cb1, cb2) & within(cr, cr1, cr2);
             if inside == 0 {
@@ -465,6 +472,7 @@ pub fn classify_skin(img: &RgbImage, table: &SkinTable, gains: ChromaGains) -> B
 /// [`classify_skin`] into an existing mask of the same size (no allocation).
 pub fn classify_skin_mut(img: &RgbImage, table: &SkinTable, gains: ChromaGains, mask: &mut BitMask) {
     let transform = ChromaTransform::new(gains);
+    let screen = cr_screen(table, &transform);
     let width = img.width() as usize;
     let words_per_row = mask.words_per_row();
     if width == 0 || img.height() == 0 {
@@ -474,7 +482,7 @@ pub fn classify_skin_mut(img: &RgbImage, table: &SkinTable, gains: ChromaGains, 
         .par_chunks_exact_mut(words_per_row)
         .zip(img.as_raw().par_chunks_exact(width * 3))
         .with_min_len(32)
-        .for_each(|(row_bits, px)| classify_row(table, px, &transform, row_bits));
+        .for_each(|(row_bits, px)| classify_row(table, px, &transform, screen.as_ref(), row_bits));
 }
 
 /// [`classify_skin`] inside `[x1, y1, x2, y2)` only (whole 64-pixel blocks
@@ -488,6 +496,7 @@ pub fn classify_skin_region(img: &RgbImage, table: &SkinTable, gains: ChromaGain
         return mask;
     }
     let transform = ChromaTransform::new(gains);
+    let screen = cr_screen(table, &transform);
     let (w, wpr) = (img.width() as usize, mask.words_per_row());
     let (b1, b2) = (x1 as usize / BLOCK, (x2 as usize).div_ceil(BLOCK));
     let rows = y1 as usize..y2 as usize;
@@ -499,7 +508,7 @@ pub fn classify_skin_region(img: &RgbImage, table: &SkinTable, gains: ChromaGain
         .with_min_len(16)
         .for_each(|(row_bits, px)| {
             let bytes = &px[b1 * BLOCK * 3..(b2 * BLOCK * 3).min(px.len())];
-            classify_row(table, bytes, &transform, &mut row_bits[b1..b2]);
+            classify_row(table, bytes, &transform, screen.as_ref(), &mut row_bits[b1..b2]);
         });
     mask
 }
@@ -589,12 +598,45 @@ fn classify_row_avx512_vbmi(px: &[u8], table: &SkinTable, t: &ChromaTransform, o
     };
     for (word, chunk) in out.iter_mut().zip(px.chunks(BLOCK * 3)) {
         let n = chunk.len() / 3;
-        let bits = t.lookup_block_avx512(deinterleave_avx512_vbmi(chunk), &table.bits, window);
+        let bits = t.lookup_block_avx512(deinterleave_avx512_vbmi(chunk), &table.bits, window, u64::MAX);
         *word = bits & valid_bits(n);
     }
 }
 
-fn classify_row(table: &SkinTable, px: &[u8], t: &ChromaTransform, out: &mut [u64]) {
+/// [`classify_row_avx512_vbmi`] with the Cr screen ahead of it: blocks
+/// with no pixel that may reach the table's Cr rows are non-skin without
+/// the transform.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi,avx512vnni,avx2")]
+fn classify_row_avx512_vnni(px: &[u8], table: &SkinTable, t: &ChromaTransform, screen: &CrScreen, out: &mut [u64]) {
+    use super::simd::{load_block_avx512, split_block_avx512_vbmi, valid_bits};
+    let Some(window) = table.window else {
+        out.fill(0);
+        return;
+    };
+    for (word, chunk) in out.iter_mut().zip(px.chunks(BLOCK * 3)) {
+        let block = load_block_avx512(chunk);
+        let may = screen.block_avx512(block);
+        *word = if may == 0 {
+            0
+        } else {
+            t.lookup_block_avx512(split_block_avx512_vbmi(block), &table.bits, window, may) & valid_bits(chunk.len() / 3)
+        };
+    }
+}
+
+/// The Cr screen of a table's window for a transform (`None`: no window,
+/// or a transform the screen cannot bound).
+fn cr_screen(table: &SkinTable, t: &ChromaTransform) -> Option<CrScreen> {
+    table.window.and_then(|[_, cr1, _, cr2]| CrScreen::new(t, [cr1, cr2]))
+}
+
+fn classify_row(table: &SkinTable, px: &[u8], t: &ChromaTransform, screen: Option<&CrScreen>, out: &mut [u64]) {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(screen) = screen.filter(|_| super::simd::has_avx512_vbmi_vnni()) {
+        // SAFETY: the CPU supports AVX-512 F, BW, VL, VBMI and VNNI, checked just above.
+        return unsafe { classify_row_avx512_vnni(px, table, t, screen, out) };
+    }
     #[cfg(target_arch = "x86_64")]
     if super::simd::has_avx512_vbmi() {
         // SAFETY: the CPU supports AVX-512 F, BW, VL and VBMI, checked just above.
@@ -778,12 +820,21 @@ mod tests {
         }
     }
 
-    /// The AVX-512 row's words, when the CPU can run it.
+    /// The AVX-512 row's words, when the CPU can run it; the row with the
+    /// Cr screen ahead (on CPUs with VNNI) must give the same words.
     #[cfg(target_arch = "x86_64")]
     fn avx512_row(px: &[u8], table: &SkinTable, t: &ChromaTransform) -> Option<Vec<u64>> {
         let mut out = vec![0u64; (px.len() / 3).div_ceil(BLOCK)];
         // SAFETY: AVX-512 F, BW, VL and VBMI are present, checked first.
-        crate::vision::simd::has_avx512_vbmi().then(|| unsafe { classify_row_avx512_vbmi(px, table, t, &mut out) }).map(|_| out)
+        let out =
+            crate::vision::simd::has_avx512_vbmi().then(|| unsafe { classify_row_avx512_vbmi(px, table, t, &mut out) }).map(|_| out)?;
+        if let Some(screen) = cr_screen(table, t).filter(|_| crate::vision::simd::has_avx512_vbmi_vnni()) {
+            let mut screened = vec![!0u64; out.len()];
+            // SAFETY: AVX-512 F, BW, VL, VBMI and VNNI are present, checked first.
+            unsafe { classify_row_avx512_vnni(px, table, t, &screen, &mut screened) };
+            assert_eq!(screened, out, "the Cr-screened row differs");
+        }
+        Some(out)
     }
 
     #[test]

@@ -5,7 +5,7 @@ use deixis::params::Params;
 use deixis::pipeline::Analyzer;
 use deixis::synth::scene::{render, Scene};
 use deixis::vision::illuminant::grey_edge_exposure_gains;
-use deixis::vision::objects::{color_masks, default_colors};
+use deixis::vision::objects::{clean_color_mask, color_masks, default_colors};
 use deixis::vision::skin::{builtin_model, classify_skin, white_patch_gains, ChromaGains};
 use deixis::vision::skin_adapt::refit_table;
 use deixis::vision::skin_train::{adapt_skin_model, MaskedImage};
@@ -60,6 +60,9 @@ fn stages(c: &mut Criterion) {
         c.bench_function("pipeline/analyze_real_frame1", |b| b.iter(|| analyzer.analyze(black_box(&real), &[])));
         c.bench_function("skin/classify_real_frame1", |b| b.iter(|| classify_skin(black_box(&real), &table, gains)));
         c.bench_function("objects/color_masks_real_frame1", |b| b.iter(|| color_masks(black_box(&real), &colors)));
+        // Colour-mask cleaning: red is eroded 3×3 and dilated 17×17 (its four 5×5 passes).
+        let raw = color_masks(&real, &colors);
+        c.bench_function("objects/clean_red_mask_real_frame1", |b| b.iter(|| clean_color_mask(black_box(&raw[0]), &colors[0], None)));
         let real_gains = model.gains_for(&real);
         c.bench_function("skin/refit_table_real_frame1", |b| b.iter(|| refit_table(black_box(&real), &model, real_gains, 5.0, &refit)));
     }

@@ -167,10 +167,9 @@ impl BitMask {
     /// The complement inside the image (bits past the width stay zero).
     pub fn inverted(&self) -> BitMask {
         let mut m = self.clone();
-        let (wpr, last) = (self.words_per_row, self.last_word_mask());
-        for (i, w) in m.words.iter_mut().enumerate() {
-            *w = !*w & if i % wpr == wpr - 1 { last } else { u64::MAX };
-        }
+        let (wpr, last) = (self.words_per_row.max(1), self.last_word_mask());
+        m.words.iter_mut().for_each(|w| *w = !*w);
+        m.words.chunks_exact_mut(wpr).for_each(|r| r[wpr - 1] &= last);
         m
     }
 
@@ -294,30 +293,46 @@ impl BitMask {
         // Result rows y0..=y1, from source rows y0 − above … y1 + kh − 1 − above.
         let (y0, y1) = ((first as i64 - (kh - 1 - above)).max(0), (last as i64 + above).min(height - 1));
         let src0 = y0 - above;
-        let neutral = if erode { u64::MAX } else { 0 };
+        let (from, to) = (first as usize * wpr, (last as usize + 1) * wpr);
+        let last_word = self.last_word_mask();
+        if kh == 1 {
+            // Result rows are the occupied ones: straight into the result.
+            horizontal_pass(&self.words[from..to], wpr, kw, erode, last_word, &mut out.words[from..to]);
+            return out;
+        }
         let mut rows = vec![0u64; (y1 - y0 + kh) as usize * wpr];
-        let mut padded = vec![0u64; wpr + 2];
-        for (j, dst) in rows.chunks_exact_mut(wpr).enumerate() {
-            let y = src0 + j as i64;
-            if !(0..height).contains(&y) {
-                dst.fill(neutral); // beyond the image: neutral
-            } else if (first as i64..=last as i64).contains(&y) {
-                self.morph_row(y as u32, kw, erode, &mut padded, dst);
+        if erode {
+            for (j, dst) in rows.chunks_exact_mut(wpr).enumerate() {
+                if !(0..height).contains(&(src0 + j as i64)) {
+                    dst.fill(u64::MAX); // beyond the image: neutral
+                }
             }
         }
-        let vertical =
-            if erode { sliding_rows(rows, wpr, kh as usize, |a, b| a & b) } else { sliding_rows(rows, wpr, kh as usize, |a, b| a | b) };
+        // The occupied rows, one flat run of words in both.
+        let at = (first as i64 - src0) as usize * wpr;
+        let dst = &mut rows[at..at + (to - from)];
+        if kw <= 64 {
+            horizontal_pass(&self.words[from..to], wpr, kw, erode, last_word, dst);
+        } else {
+            let mut padded = vec![0u64; wpr + 2];
+            for (y, d) in (first..=last).zip(dst.chunks_exact_mut(wpr)) {
+                self.wide_row(y, kw, erode, &mut padded, d);
+            }
+        }
         let band = &mut out.words[y0 as usize * wpr..(y1 as usize + 1) * wpr];
-        band.copy_from_slice(&vertical[..band.len()]);
-        let last_word = self.last_word_mask();
+        if erode {
+            sliding_rows(rows, wpr, kh as usize, |a, b| a & b, band);
+        } else {
+            sliding_rows(rows, wpr, kh as usize, |a, b| a | b, band);
+        }
         band.chunks_exact_mut(wpr).for_each(|r| r[wpr - 1] &= last_word);
         out
     }
 
-    /// Horizontal pass of one row: each pixel becomes the AND (erode) or OR
-    /// (dilate) of pixels `x - kw/2 .. x - kw/2 + kw`. `padded` is scratch
-    /// of `words_per_row + 2` words.
-    fn morph_row(&self, y: u32, kw: u32, erode: bool, padded: &mut [u64], dst: &mut [u64]) {
+    /// Horizontal pass of one row for kernels wider than a word: each pixel
+    /// becomes the AND (erode) or OR (dilate) of pixels `x - kw/2 .. x - kw/2 + kw`,
+    /// tap by tap. `padded` is scratch of `words_per_row + 2` words.
+    fn wide_row(&self, y: u32, kw: u32, erode: bool, padded: &mut [u64], dst: &mut [u64]) {
         let n = self.words_per_row;
         let fill = if erode { u64::MAX } else { 0 };
         padded[0] = fill;
@@ -328,33 +343,10 @@ impl BitMask {
         }
         let anchor = (kw / 2) as i32;
         for (i, d) in dst.iter_mut().enumerate() {
-            // Kernels are narrower than a word: only neighbouring words matter.
-            let quiet = if erode { padded[i + 1] == 0 } else { padded[i] | padded[i + 1] | padded[i + 2] == 0 };
-            if quiet && kw <= 64 {
-                *d = 0;
-                continue;
-            }
             let mut acc = fill;
-            if kw <= 64 {
-                // Pixels 64i−32 … 64i+95: every tap of the word's pixels
-                // (anchor ≤ 32, kw − anchor ≤ 32). Bit j of `run` becomes
-                // the op of bits j … j+kw−1, by doubling windows.
-                let op = |a: u128, b: u128| if erode { a & b } else { a | b };
-                let mut run = (padded[i] >> 32) as u128 | (padded[i + 1] as u128) << 32 | (padded[i + 2] as u128) << 96;
-                let mut span = 1;
-                while 2 * span <= kw {
-                    run = op(run, run >> span);
-                    span *= 2;
-                }
-                if kw > span {
-                    run = op(run, run >> (kw - span));
-                }
-                acc = (run >> (32 - anchor)) as u64;
-            } else {
-                for k in 0..kw as i32 {
-                    let v = shifted_word(padded, i + 1, k - anchor);
-                    acc = if erode { acc & v } else { acc | v };
-                }
+            for k in 0..kw as i32 {
+                let v = shifted_word(padded, i + 1, k - anchor);
+                acc = if erode { acc & v } else { acc | v };
             }
             *d = acc;
         }
@@ -362,20 +354,139 @@ impl BitMask {
     }
 }
 
-/// Row y of the result is `op` of rows y … y+len−1 of `rows` (rows of
-/// `wpr` words): windows of 1, 2, 4 … rows by doubling, then two
-/// overlapping ones, each pass one flat loop over the words.
-fn sliding_rows(rows: Vec<u64>, wpr: usize, len: usize, op: impl Fn(u64, u64) -> u64 + Copy) -> Vec<u64> {
-    let combine = |v: &[u64], rows_apart: usize| -> Vec<u64> { v.iter().zip(&v[rows_apart * wpr..]).map(|(&a, &b)| op(a, b)).collect() };
-    let (mut cur, mut span) = (rows, 1);
+crate::vision::simd::avx2_build! {
+    /// The horizontal pass of rows of `wpr` words (`src`, bits past the width
+    /// `last` of each row's last word zero) into `dst`, for kernels of at most
+    /// 64: each pixel becomes the AND (erode) or OR (dilate) of pixels
+    /// `x - kw/2 .. x - kw/2 + kw`, pixels beyond a row neutral. That is the op
+    /// of the window from x up to its right end and the one from its left end
+    /// up to x, each made by doubling windows. The rows are worked as one flat
+    /// run of words (so the loops vectorise; a mask row is a dozen words), the
+    /// words at row ends mended after each shift.
+    /// Built for AVX2 where the CPU has it (four words per operation).
+    fn horizontal_pass(src: &[u64], wpr: usize, kw: u32, erode: bool, last: u64, dst: &mut [u64]) = horizontal_pass_body, features = "avx2"
+}
+
+#[inline(always)]
+fn horizontal_pass_body(src: &[u64], wpr: usize, kw: u32, erode: bool, last: u64, dst: &mut [u64]) {
+    if erode {
+        horizontal_pass_op::<true>(src, wpr, kw, last, dst)
+    } else {
+        horizontal_pass_op::<false>(src, wpr, kw, last, dst)
+    }
+}
+
+/// AND (`ERODE`) or OR: a constant, so the word loops have no branch.
+#[inline(always)]
+fn morph_op<const ERODE: bool>(a: u64, b: u64) -> u64 {
+    if ERODE {
+        a & b
+    } else {
+        a | b
+    }
+}
+
+/// Bit j of `out` is op(bit j, bit j + s) of `cur` (`UP`), else
+/// op(bit j, bit j − s), for rows of `wpr` words and 1 ≤ s < 64.
+#[inline(always)]
+fn shifted_op<const ERODE: bool, const UP: bool>(cur: &[u64], out: &mut [u64], wpr: usize, s: u32) {
+    let neutral = if ERODE { u64::MAX } else { 0 };
+    let n = cur.len();
+    if UP {
+        for i in 0..n - 1 {
+            out[i] = morph_op::<ERODE>(cur[i], (cur[i] >> s) | (cur[i + 1] << (64 - s)));
+        }
+        // A row's last word reads the neutral pixels past it, not the next row.
+        for (o, c) in out.chunks_exact_mut(wpr).zip(cur.chunks_exact(wpr)) {
+            o[wpr - 1] = morph_op::<ERODE>(c[wpr - 1], (c[wpr - 1] >> s) | (neutral << (64 - s)));
+        }
+    } else {
+        for i in 1..n {
+            out[i] = morph_op::<ERODE>(cur[i], (cur[i] << s) | (cur[i - 1] >> (64 - s)));
+        }
+        // A row's first word reads the neutral pixels before it.
+        for (o, c) in out.chunks_exact_mut(wpr).zip(cur.chunks_exact(wpr)) {
+            o[0] = morph_op::<ERODE>(c[0], (c[0] << s) | (neutral >> (64 - s)));
+        }
+    }
+}
+
+/// Windows of `len` pixels of `src` from each bit up (`UP`) or down, by
+/// doubling, into `out`; `scratch` becomes a buffer of the same length
+/// when more than one pass is needed.
+#[inline(always)]
+fn windows_op<const ERODE: bool, const UP: bool>(src: &[u64], wpr: usize, len: u32, out: &mut [u64], scratch: &mut Vec<u64>) {
+    let mut spans = Vec::with_capacity(8);
+    let mut span = 1;
     while 2 * span <= len {
-        cur = combine(&cur, span);
+        spans.push(span);
+        span *= 2;
+    }
+    if len > span {
+        spans.push(len - span);
+    }
+    if spans.is_empty() {
+        out.copy_from_slice(src);
+        return;
+    }
+    if spans.len() > 1 {
+        scratch.resize(src.len(), 0);
+    }
+    // Alternate so that the last pass writes `out`.
+    let scratch = &mut scratch[..];
+    let (mut a, mut b) = if spans.len() % 2 == 1 { (out, scratch) } else { (scratch, out) };
+    shifted_op::<ERODE, UP>(src, a, wpr, spans[0]);
+    for &s in &spans[1..] {
+        shifted_op::<ERODE, UP>(a, b, wpr, s);
+        std::mem::swap(&mut a, &mut b);
+    }
+}
+
+#[inline(always)]
+fn horizontal_pass_op<const ERODE: bool>(src: &[u64], wpr: usize, kw: u32, last: u64, dst: &mut [u64]) {
+    debug_assert!((1..=64).contains(&kw) && src.len() == dst.len() && src.len().is_multiple_of(wpr));
+    if kw == 1 {
+        dst.copy_from_slice(src);
+        return;
+    }
+    // Erosion reads the bits past the width as set (neutral).
+    let src: std::borrow::Cow<[u64]> = if ERODE {
+        let mut v = src.to_vec();
+        v.chunks_exact_mut(wpr).for_each(|r| r[wpr - 1] |= !last);
+        v.into()
+    } else {
+        src.into()
+    };
+    let anchor = kw / 2;
+    let (mut up, mut scratch) = (vec![0u64; src.len()], Vec::new());
+    windows_op::<ERODE, true>(&src, wpr, kw - anchor, &mut up, &mut scratch);
+    windows_op::<ERODE, false>(&src, wpr, anchor + 1, dst, &mut scratch);
+    dst.iter_mut().zip(&up).for_each(|(d, &u)| *d = morph_op::<ERODE>(*d, u));
+    dst.chunks_exact_mut(wpr).for_each(|r| r[wpr - 1] &= last);
+}
+
+/// Row y of `out` is `op` of rows y … y+len−1 of `rows` (rows of `wpr`
+/// words; `out` has at most `rows` − len + 1 rows): windows of 1, 2, 4 …
+/// rows by doubling, then two overlapping ones into `out`, each pass one
+/// flat loop over the words.
+fn sliding_rows(mut rows: Vec<u64>, wpr: usize, len: usize, op: impl Fn(u64, u64) -> u64 + Copy, out: &mut [u64]) {
+    let combine = |v: &[u64], rows_apart: usize, into: &mut [u64]| {
+        into.iter_mut().zip(v.iter().zip(&v[rows_apart * wpr..])).for_each(|(d, (&a, &b))| *d = op(a, b));
+    };
+    let (mut next, mut span) = (vec![0u64; rows.len()], 1);
+    // A window of `span` rows leaves `rows − span + 1` valid rows.
+    let mut valid = rows.len();
+    while 2 * span <= len {
+        valid -= span * wpr;
+        combine(&rows, span, &mut next[..valid]);
+        std::mem::swap(&mut rows, &mut next);
         span *= 2;
     }
     if len == span {
-        return cur;
+        out.copy_from_slice(&rows[..out.len()]);
+    } else {
+        combine(&rows[..valid], len - span, out);
     }
-    combine(&cur, len - span)
 }
 
 /// Word `i` of `row` read as if every pixel moved by `dx`: bit k holds pixel
@@ -408,6 +519,22 @@ mod tests {
 
     fn to_rows(m: &BitMask) -> Vec<String> {
         (0..m.height()).map(|y| (0..m.width()).map(|x| if m.get(x, y) { '#' } else { '.' }).collect()).collect()
+    }
+
+    #[test]
+    fn inverting_flips_every_pixel_and_no_bit_past_the_width() {
+        for width in [1u32, 63, 64, 65, 130] {
+            let mut m = BitMask::new(width, 3);
+            m.set(0, 0, true);
+            m.set(width - 1, 2, true);
+            let inv = m.inverted();
+            for y in 0..3 {
+                for x in 0..width {
+                    assert_eq!(inv.get(x, y), !m.get(x, y), "width {width}, ({x}, {y})");
+                }
+            }
+            assert_eq!(inv.count_ones(), 3 * width as u64 - 2, "width {width}: a bit past the width is set");
+        }
     }
 
     #[test]

@@ -178,7 +178,7 @@ fn row_avx512_vbmi(pass: &Pass, px: &[u8], out: &mut [&mut [u64]]) {
     let screened = |c: &[u8], p: &mut Planes| {
         let n = c.len() / 3;
         let rgb = deinterleave_avx512_vbmi(c);
-        pass.screen.block_may_hold_avx512(rgb, n).then(|| {
+        (pass.screen.block_lanes_avx512_vbmi(rgb, n) != 0).then(|| {
             store_planes_avx512(rgb, p);
             n
         })

@@ -404,7 +404,7 @@ impl Analyzer {
     fn candidates(&self, img: &RgbImage, gains: ChromaGains) -> (Vec<BitMask>, Vec<CubeCandidate>) {
         let o = &self.params.objects;
         let raw = if o.correct_light && gains != ChromaGains::default() {
-            color_masks(&crate::vision::illuminant::corrected(img, gains), &o.colors)
+            crate::vision::hsv_pass::color_masks_corrected(img, &o.colors, gains)
         } else {
             color_masks(img, &o.colors)
         };

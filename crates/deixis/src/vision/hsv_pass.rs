@@ -21,15 +21,19 @@ struct Bounds {
     span: [u8; 3],
 }
 
-/// What every row of one pass reads: the colours' ranges and screen.
+/// What every row of one pass reads: the colours' ranges and screen, and
+/// the per-channel correction applied to each pixel first (AVX-512 VBMI
+/// rows only; the others are given a corrected frame).
 struct Pass {
+    colors: usize,
     ranges: Vec<Bounds>,
     screen: Screen,
+    luts: Option<[[u8; 256]; 3]>,
 }
 
 impl Pass {
     fn new(colors: &[ObjectColor]) -> Self {
-        Self { ranges: bounds(colors), screen: Screen::new(colors) }
+        Self { colors: colors.len(), ranges: bounds(colors), screen: Screen::new(colors), luts: None }
     }
 }
 
@@ -177,7 +181,10 @@ fn row_avx512(pass: &Pass, px: &[u8], out: &mut [&mut [u64]]) {
 fn row_avx512_vbmi(pass: &Pass, px: &[u8], out: &mut [&mut [u64]]) {
     let screened = |c: &[u8], p: &mut Planes| {
         let n = c.len() / 3;
-        let rgb = deinterleave_avx512_vbmi(c);
+        let mut rgb = deinterleave_avx512_vbmi(c);
+        if let Some(luts) = &pass.luts {
+            rgb = [0, 1, 2].map(|k| super::simd::lookup_bytes_avx512_vbmi(rgb[k], &luts[k]));
+        }
         (pass.screen.block_lanes_avx512_vbmi(rgb, n) != 0).then(|| {
             store_planes_avx512(rgb, p);
             n
@@ -224,13 +231,28 @@ fn scalar_screened(pass: &Pass) -> impl Fn(&[u8], &mut Planes) -> Option<usize> 
 /// The raw in-range mask of every colour (a pixel is in a colour when any of
 /// its ranges holds its H, S and V, bounds included).
 pub fn color_masks(img: &RgbImage, colors: &[ObjectColor]) -> Vec<BitMask> {
+    masks_of_pass(img, Pass::new(colors))
+}
+
+/// [`color_masks`] of `illuminant::corrected(img, gains)`: on CPUs with
+/// AVX-512 VBMI each block is corrected in registers by byte permutes (no
+/// corrected frame is made, which cost more than the pass itself).
+pub fn color_masks_corrected(img: &RgbImage, colors: &[ObjectColor], gains: super::skin::ChromaGains) -> Vec<BitMask> {
+    #[cfg(target_arch = "x86_64")]
+    if super::simd::has_avx512_vbmi() {
+        let luts = Some(super::illuminant::correction_luts(gains));
+        return masks_of_pass(img, Pass { luts, ..Pass::new(colors) });
+    }
+    color_masks(&super::illuminant::corrected(img, gains), colors)
+}
+
+fn masks_of_pass(img: &RgbImage, pass: Pass) -> Vec<BitMask> {
     let (w, h) = (img.width(), img.height());
-    let mut masks: Vec<BitMask> = colors.iter().map(|_| BitMask::new(w, h)).collect();
-    if w == 0 || h == 0 || colors.is_empty() {
+    let mut masks: Vec<BitMask> = (0..pass.colors).map(|_| BitMask::new(w, h)).collect();
+    if w == 0 || h == 0 || pass.colors == 0 {
         return masks;
     }
-    let (wpr, k) = (masks[0].words_per_row(), colors.len());
-    let pass = Pass::new(colors);
+    let (wpr, k) = (masks[0].words_per_row(), pass.colors);
     // The masks' rows in place, image row by image row: colour c of row y at y·k + c.
     let mut by_mask: Vec<_> = masks.iter_mut().map(|m| m.words_mut().chunks_exact_mut(wpr)).collect();
     let mut rows: Vec<&mut [u64]> = Vec::with_capacity(h as usize * k);
@@ -316,6 +338,14 @@ mod tests {
                         prop_assert_eq!(masks[c].get(px, py), want);
                     }
                 }
+            }
+
+            /// Correcting in registers gives the masks of the corrected frame.
+            #[test]
+            fn corrected_in_registers_equals_the_corrected_frame(img in arbitrary_image(), gains in [0.25f32..1.95, 0.25f32..1.95, 0.25f32..1.95]) {
+                let (colors, gains) = (default_colors(), crate::vision::skin::ChromaGains { rgb: gains });
+                let want = color_masks(&crate::vision::illuminant::corrected(&img, gains), &colors);
+                prop_assert_eq!(color_masks_corrected(&img, &colors, gains), want);
             }
 
             /// The AVX2 and AVX-512 rows equal the scalar row word for word.

@@ -158,13 +158,7 @@ impl Screen {
         use std::arch::x86_64::*;
         let v = _mm512_max_epu8(_mm512_max_epu8(r, g), b);
         let diff = _mm512_sub_epi8(v, _mm512_min_epu8(_mm512_min_epu8(r, g), b));
-        // SAFETY: 64-byte loads inside the 256-byte table.
-        let table = |k: usize| unsafe { _mm512_loadu_si512(self.diff_floor.as_ptr().add(64 * k).cast()) };
-        let floor = _mm512_mask_blend_epi8(
-            _mm512_movepi8_mask(v),
-            _mm512_permutex2var_epi8(table(0), v, table(1)),
-            _mm512_permutex2var_epi8(table(2), v, table(3)),
-        );
+        let floor = super::simd::lookup_bytes_avx512_vbmi(v, &self.diff_floor);
         let in_v =
             _mm512_cmpge_epu8_mask(v, _mm512_set1_epi8(self.v[0] as i8)) & _mm512_cmple_epu8_mask(v, _mm512_set1_epi8(self.v[1] as i8));
         let candidates = _mm512_mask_cmpge_epu8_mask(in_v, diff, floor) & super::simd::valid_bits(n);

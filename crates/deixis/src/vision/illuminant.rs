@@ -33,9 +33,15 @@ pub const EXPOSURE_QUANTILE: f64 = 0.9;
 /// The exposure gain is kept inside this range.
 const EXPOSURE_RANGE: (f64, f64) = (0.5, 2.0);
 
-/// Grey-edge channel gains of `img` (normalised to a mean of 1), or unit
-/// gains when the frame has no unclipped edges.
-pub fn grey_edge_gains(img: &RgbImage) -> ChromaGains {
+crate::vision::simd::avx2_build! {
+    /// Grey-edge channel gains of `img` (normalised to a mean of 1), or unit
+    /// gains when the frame has no unclipped edges. (Built for AVX2 where
+    /// the CPU has it; the sums run in the same order either way.)
+    pub fn grey_edge_gains(img: &RgbImage) -> ChromaGains = grey_edge_gains_body, features = "avx2"
+}
+
+#[inline(always)]
+fn grey_edge_gains_body(img: &RgbImage) -> ChromaGains {
     let (w, h) = (img.width() as usize, img.height() as usize);
     let raw = img.as_raw();
     let stride = w * 3;
@@ -71,8 +77,15 @@ pub fn median_luma(img: &RgbImage, gains: ChromaGains) -> f64 {
     luma_quantile(img, gains, EXPOSURE_QUANTILE)
 }
 
-/// The luma quantile `q` (0–1) of `img` with `gains` applied.
-pub fn luma_quantile(img: &RgbImage, gains: ChromaGains, q: f64) -> f64 {
+crate::vision::simd::avx2_build! {
+    /// The luma quantile `q` (0–1) of `img` with `gains` applied. (Built
+    /// for AVX2 where the CPU has it: rounding is then one instruction, not
+    /// a call; the same values.)
+    pub fn luma_quantile(img: &RgbImage, gains: ChromaGains, q: f64) -> f64 = luma_quantile_body, features = "avx2"
+}
+
+#[inline(always)]
+fn luma_quantile_body(img: &RgbImage, gains: ChromaGains, q: f64) -> f64 {
     let [gr, gg, gb] = gains.rgb.map(f64::from);
     let mut hist = [0u32; 256];
     let w = img.width() as usize;
@@ -108,11 +121,15 @@ pub fn grey_edge_exposure_gains(img: &RgbImage, reference_luma: f64) -> ChromaGa
     ChromaGains { rgb: rgb.map(|g| g.clamp(lo, hi) as f32) }
 }
 
-/// `img` with `gains` applied per channel (saturating), for stages that
-/// threshold colours themselves (the HSV cube ranges).
-pub fn corrected(img: &RgbImage, gains: ChromaGains) -> RgbImage {
-    let lut: [Vec<u8>; 3] =
-        std::array::from_fn(|k| (0..=255u32).map(|v| (v as f32 * gains.rgb[k]).round().clamp(0.0, 255.0) as u8).collect());
+crate::vision::simd::avx2_build! {
+    /// `img` with `gains` applied per channel (saturating), for stages that
+    /// threshold colours themselves (the HSV cube ranges).
+    pub fn corrected(img: &RgbImage, gains: ChromaGains) -> RgbImage = corrected_body, features = "avx2"
+}
+
+#[inline(always)]
+fn corrected_body(img: &RgbImage, gains: ChromaGains) -> RgbImage {
+    let lut = correction_luts(gains);
     let mut out = img.clone();
     for px in out.chunks_exact_mut(3) {
         px[0] = lut[0][px[0] as usize];
@@ -120,6 +137,11 @@ pub fn corrected(img: &RgbImage, gains: ChromaGains) -> RgbImage {
         px[2] = lut[2][px[2] as usize];
     }
     out
+}
+
+/// Per channel, every level times its gain, rounded and saturated.
+pub(crate) fn correction_luts(gains: ChromaGains) -> [[u8; 256]; 3] {
+    std::array::from_fn(|k| std::array::from_fn(|v| (v as f32 * gains.rgb[k]).round().clamp(0.0, 255.0) as u8))
 }
 
 #[cfg(test)]

@@ -121,6 +121,25 @@ pub fn has_avx512_vbmi() -> bool {
     has!("avx512f") && has!("avx512bw") && has!("avx512vl") && has!("avx512vbmi")
 }
 
+/// `table[x]` for each byte x of `v`: two two-register byte permutes (the
+/// table's lower and upper 128 bytes) and a blend on x's top bit.
+///
+/// # Safety
+/// The CPU must support AVX-512 F, BW and VBMI.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
+pub fn lookup_bytes_avx512_vbmi(v: std::arch::x86_64::__m512i, table: &[u8; 256]) -> std::arch::x86_64::__m512i {
+    use std::arch::x86_64::*;
+    // SAFETY: 64-byte loads inside the 256-byte table.
+    let part = |k: usize| unsafe { _mm512_loadu_si512(table.as_ptr().add(64 * k).cast()) };
+    _mm512_mask_blend_epi8(
+        _mm512_movepi8_mask(v),
+        _mm512_permutex2var_epi8(part(0), v, part(1)),
+        _mm512_permutex2var_epi8(part(2), v, part(3)),
+    )
+}
+
 /// Whether the CPU has [`has_avx512_vbmi`]'s features and VNNI (byte dot products).
 #[cfg(target_arch = "x86_64")]
 pub fn has_avx512_vbmi_vnni() -> bool {

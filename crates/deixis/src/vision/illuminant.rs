@@ -43,25 +43,54 @@ crate::vision::simd::avx2_build! {
 #[inline(always)]
 fn grey_edge_gains_body(img: &RgbImage) -> ChromaGains {
     let (w, h) = (img.width() as usize, img.height() as usize);
-    let raw = img.as_raw();
-    let stride = w * 3;
-    let mut sum = [0f64; 3];
-    let mut n = 0u64;
-    for y in (0..h.saturating_sub(SAMPLE_STEP)).step_by(SAMPLE_STEP) {
-        let (row, below) = (&raw[y * stride..(y + 1) * stride], &raw[(y + SAMPLE_STEP) * stride..(y + SAMPLE_STEP + 1) * stride]);
-        for x in (0..w.saturating_sub(SAMPLE_STEP)).step_by(SAMPLE_STEP) {
-            let i = 3 * x;
-            let (p, right, down) = (&row[i..i + 3], &row[i + 3 * SAMPLE_STEP..i + 3 * SAMPLE_STEP + 3], &below[i..i + 3]);
-            if p.iter().any(|&c| c >= CLIPPED_LEVEL) {
-                continue;
+    let (raw, stride) = (img.as_raw(), w * 3);
+    // A sample's right neighbour is the next sample of its row, and its
+    // lower one the same sample of the next sampled row: each sampled row
+    // is split into channel planes once (one more sample for the last
+    // right neighbour). The squared gradients are 0 at a pixel with a
+    // clipped channel (it adds nothing); their square roots are summed on
+    // vector lanes: each is of an integer as f32, 0 or at least 1, so a
+    // multiple of 2⁻²³, and the sums stay below 2²⁵, so every sum is exact
+    // in f64 whatever the order.
+    const LANES: usize = 8;
+    let samples = w.saturating_sub(SAMPLE_STEP).div_ceil(SAMPLE_STEP);
+    let padded = samples.div_ceil(LANES) * LANES;
+    let planes_of = |y: usize, planes: &mut [Vec<i32>; 3]| {
+        let row = &raw[y * stride..(y + 1) * stride];
+        for (c, plane) in planes.iter_mut().enumerate() {
+            for (k, v) in plane[..=samples].iter_mut().enumerate() {
+                *v = row[3 * SAMPLE_STEP * k + c] as i32;
             }
-            for c in 0..3 {
-                let (gx, gy) = (p[c] as f32 - right[c] as f32, p[c] as f32 - down[c] as f32);
-                sum[c] += (gx * gx + gy * gy).sqrt() as f64;
-            }
-            n += 1;
         }
+    };
+    let fresh = || [vec![0i32; padded + 1], vec![0i32; padded + 1], vec![0i32; padded + 1]];
+    let (mut cur, mut next, mut squared) = (fresh(), fresh(), vec![0f32; padded]);
+    let (mut keep, mut sum, mut n) = (vec![false; padded], [[0f64; LANES]; 3], 0u64);
+    if h > SAMPLE_STEP && samples > 0 {
+        planes_of(0, &mut cur);
     }
+    for y in (0..h.saturating_sub(SAMPLE_STEP)).step_by(SAMPLE_STEP) {
+        if samples == 0 {
+            break;
+        }
+        planes_of(y + SAMPLE_STEP, &mut next);
+        let clip = CLIPPED_LEVEL as i32;
+        for (k, kept) in keep[..samples].iter_mut().enumerate() {
+            *kept = (cur[0][k] < clip) & (cur[1][k] < clip) & (cur[2][k] < clip);
+        }
+        n += keep[..samples].iter().filter(|&&k| k).count() as u64;
+        for ((p, below), lanes) in cur.iter().zip(&next).zip(&mut sum) {
+            for (k, sq) in squared[..samples].iter_mut().enumerate() {
+                let (gx, gy) = (p[k] - p[k + 1], p[k] - below[k]);
+                *sq = if keep[k] { (gx * gx + gy * gy) as f32 } else { 0.0 };
+            }
+            for chunk in squared.chunks_exact(LANES) {
+                lanes.iter_mut().zip(chunk).for_each(|(s, &m)| *s += m.sqrt() as f64);
+            }
+        }
+        std::mem::swap(&mut cur, &mut next);
+    }
+    let sum = sum.map(|lanes| lanes.iter().sum::<f64>());
     if n == 0 || sum.iter().any(|&s| s <= 0.0) {
         return ChromaGains::default();
     }
@@ -87,14 +116,27 @@ crate::vision::simd::avx2_build! {
 #[inline(always)]
 fn luma_quantile_body(img: &RgbImage, gains: ChromaGains, q: f64) -> f64 {
     let [gr, gg, gb] = gains.rgb.map(f64::from);
-    let mut hist = [0u32; 256];
+    let k = [0.299 * gr, 0.587 * gg, 0.114 * gb];
+    // Four histograms taken in turn, so that runs of one level (the
+    // curtain) do not wait on one counter; added up after.
+    let mut hists = [[0u32; 256]; 4];
     let w = img.width() as usize;
+    // A row's samples as channel planes first, so the arithmetic runs on
+    // vector lanes (the same operations in the same order per sample).
+    let n = w.div_ceil(4);
+    let (mut planes, mut levels) = ([vec![0f64; n], vec![0f64; n], vec![0f64; n]], vec![0u8; n]);
     for row in img.as_raw().chunks_exact((w * 3).max(1)).step_by(4) {
-        for p in row.chunks_exact(3).step_by(4) {
-            let l = 0.299 * gr * p[0] as f64 + 0.587 * gg * p[1] as f64 + 0.114 * gb * p[2] as f64;
-            hist[l.round().clamp(0.0, 255.0) as usize] += 1;
+        for (i, p) in row.chunks_exact(3).step_by(4).enumerate() {
+            (planes[0][i], planes[1][i], planes[2][i]) = (p[0] as f64, p[1] as f64, p[2] as f64);
+        }
+        for (((l, &r), &g), &b) in levels.iter_mut().zip(&planes[0]).zip(&planes[1]).zip(&planes[2]) {
+            *l = (k[0] * r + k[1] * g + k[2] * b).round().clamp(0.0, 255.0) as u8;
+        }
+        for (i, &l) in levels.iter().enumerate() {
+            hists[i % 4][l as usize] += 1;
         }
     }
+    let hist: [u32; 256] = std::array::from_fn(|l| hists.iter().map(|h| h[l]).sum());
     let total: u32 = hist.iter().sum();
     let mut seen = 0;
     for (l, &c) in hist.iter().enumerate() {
@@ -147,6 +189,82 @@ pub(crate) fn correction_luts(gains: ChromaGains) -> [[u8; 256]; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The gains summed one sample after another, as first written.
+    fn grey_edge_gains_in_order(img: &RgbImage) -> ChromaGains {
+        let (w, h) = (img.width() as usize, img.height() as usize);
+        let (raw, stride) = (img.as_raw(), w * 3);
+        let (mut sum, mut n) = ([0f64; 3], 0u64);
+        for y in (0..h.saturating_sub(SAMPLE_STEP)).step_by(SAMPLE_STEP) {
+            let (row, below) = (&raw[y * stride..(y + 1) * stride], &raw[(y + SAMPLE_STEP) * stride..(y + SAMPLE_STEP + 1) * stride]);
+            for x in (0..w.saturating_sub(SAMPLE_STEP)).step_by(SAMPLE_STEP) {
+                let i = 3 * x;
+                let (p, right, down) = (&row[i..i + 3], &row[i + 3 * SAMPLE_STEP..i + 3 * SAMPLE_STEP + 3], &below[i..i + 3]);
+                if p.iter().any(|&c| c >= CLIPPED_LEVEL) {
+                    continue;
+                }
+                for c in 0..3 {
+                    let (gx, gy) = (p[c] as f32 - right[c] as f32, p[c] as f32 - down[c] as f32);
+                    sum[c] += (gx * gx + gy * gy).sqrt() as f64;
+                }
+                n += 1;
+            }
+        }
+        if n == 0 || sum.iter().any(|&s| s <= 0.0) {
+            return ChromaGains::default();
+        }
+        let mean = (sum[0] + sum[1] + sum[2]) / 3.0;
+        ChromaGains { rgb: sum.map(|s| (mean / s) as f32) }
+    }
+
+    /// The quantile from one histogram filled sample by sample, as first written.
+    fn luma_quantile_one_by_one(img: &RgbImage, gains: ChromaGains, q: f64) -> f64 {
+        let [gr, gg, gb] = gains.rgb.map(f64::from);
+        let mut hist = [0u32; 256];
+        let w = img.width() as usize;
+        for row in img.as_raw().chunks_exact((w * 3).max(1)).step_by(4) {
+            for p in row.chunks_exact(3).step_by(4) {
+                let l = 0.299 * gr * p[0] as f64 + 0.587 * gg * p[1] as f64 + 0.114 * gb * p[2] as f64;
+                hist[l.round().clamp(0.0, 255.0) as usize] += 1;
+            }
+        }
+        let total: u32 = hist.iter().sum();
+        let mut seen = 0;
+        for (l, &c) in hist.iter().enumerate() {
+            seen += c;
+            if seen as f64 >= q * total as f64 && total > 0 {
+                return l as f64;
+            }
+        }
+        0.0
+    }
+
+    /// Frames of the shared data, noise and gradients of awkward sizes.
+    fn frames() -> Vec<RgbImage> {
+        let mut rng = crate::rng::Rng::new(3);
+        let mut out = Vec::new();
+        for (w, h) in [(700, 950), (1, 1), (3, 4), (4, 5), (10, 3), (64, 64), (97, 31)] {
+            out.push(RgbImage::from_fn(w, h, |_, _| image::Rgb([0, 1, 2].map(|_| rng.below(256) as u8))));
+            out.push(RgbImage::from_fn(w, h, |x, y| image::Rgb([(x % 251) as u8, (y % 253) as u8, ((x + y) % 256) as u8])));
+        }
+        let nico = concat!(env!("CARGO_MANIFEST_DIR"), "/../../datasets/nico/skin/images");
+        let mut paths: Vec<_> = std::fs::read_dir(nico).into_iter().flatten().flatten().map(|f| f.path()).collect();
+        paths.sort();
+        out.extend(paths.iter().map(|p| crate::imageio::load_rgb(p).expect("a shared frame")));
+        out
+    }
+
+    #[test]
+    fn vector_forms_equal_the_sample_by_sample_ones() {
+        for img in frames() {
+            let size = img.dimensions();
+            let gains = grey_edge_gains(&img);
+            assert_eq!(gains, grey_edge_gains_in_order(&img), "{size:?}");
+            for q in [0.0, 0.5, 0.9, 1.0] {
+                assert_eq!(luma_quantile(&img, gains, q), luma_quantile_one_by_one(&img, gains, q), "{size:?} q {q}");
+            }
+        }
+    }
 
     /// Grey stripes under a cast: the gains undo the cast on the stripes.
     fn striped(cast: [f32; 3]) -> RgbImage {

@@ -50,8 +50,9 @@ fn grey_edge_gains_body(img: &RgbImage) -> ChromaGains {
     // right neighbour). The squared gradients are 0 at a pixel with a
     // clipped channel (it adds nothing); their square roots are summed on
     // vector lanes: each is of an integer as f32, 0 or at least 1, so a
-    // multiple of 2⁻²³, and the sums stay below 2²⁵, so every sum is exact
-    // in f64 whatever the order.
+    // multiple of 2⁻²³, and f64 holds such sums exactly below 2³⁰ (at most
+    // 361 per sample: 2³⁰ is about three million samples, a 27-megapixel
+    // frame), so the sum does not depend on the order.
     const LANES: usize = 8;
     let samples = w.saturating_sub(SAMPLE_STEP).div_ceil(SAMPLE_STEP);
     let padded = samples.div_ceil(LANES) * LANES;

@@ -137,7 +137,12 @@ fn luma_quantile_body(img: &RgbImage, gains: ChromaGains, q: f64) -> f64 {
             hists[i % 4][l as usize] += 1;
         }
     }
-    let hist: [u32; 256] = std::array::from_fn(|l| hists.iter().map(|h| h[l]).sum());
+    quantile_of(&std::array::from_fn(|l| hists.iter().map(|h| h[l]).sum()), q)
+}
+
+/// The least level whose cumulative count reaches `q` of the total (0 for
+/// an empty histogram).
+fn quantile_of(hist: &[u32; 256], q: f64) -> f64 {
     let total: u32 = hist.iter().sum();
     let mut seen = 0;
     for (l, &c) in hist.iter().enumerate() {
@@ -229,15 +234,7 @@ mod tests {
                 hist[l.round().clamp(0.0, 255.0) as usize] += 1;
             }
         }
-        let total: u32 = hist.iter().sum();
-        let mut seen = 0;
-        for (l, &c) in hist.iter().enumerate() {
-            seen += c;
-            if seen as f64 >= q * total as f64 && total > 0 {
-                return l as f64;
-            }
-        }
-        0.0
+        quantile_of(&hist, q)
     }
 
     /// Frames of the shared data, noise and gradients of awkward sizes.

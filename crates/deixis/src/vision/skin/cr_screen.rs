@@ -1,7 +1,7 @@
 //! A cheap superset test ahead of the skin lookup: whether a pixel's Cr
 //! level can lie in the table's Cr rows, from two byte dot products per
 //! pixel (`vpdpbusd`) instead of the 16-bit transform of both channels.
-//! On the shared frames a fifth of the 64-pixel blocks hold a pixel in the
+//! On the shared frames about one 64-pixel block in six holds a pixel in the
 //! Cr rows of the frame's table, so most blocks are non-skin without the
 //! transform; the rest take the exact path, so the mask is unchanged.
 

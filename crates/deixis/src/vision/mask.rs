@@ -416,15 +416,8 @@ fn shifted_op<const ERODE: bool, const UP: bool>(cur: &[u64], out: &mut [u64], w
 /// when more than one pass is needed.
 #[inline(always)]
 fn windows_op<const ERODE: bool, const UP: bool>(src: &[u64], wpr: usize, len: u32, out: &mut [u64], scratch: &mut Vec<u64>) {
-    let mut spans = Vec::with_capacity(8);
-    let mut span = 1;
-    while 2 * span <= len {
-        spans.push(span);
-        span *= 2;
-    }
-    if len > span {
-        spans.push(len - span);
-    }
+    let (spans, count) = doubling_spans(len as usize);
+    let spans = &spans[..count];
     if spans.is_empty() {
         out.copy_from_slice(src);
         return;
@@ -435,9 +428,9 @@ fn windows_op<const ERODE: bool, const UP: bool>(src: &[u64], wpr: usize, len: u
     // Alternate so that the last pass writes `out`.
     let scratch = &mut scratch[..];
     let (mut a, mut b) = if spans.len() % 2 == 1 { (out, scratch) } else { (scratch, out) };
-    shifted_op::<ERODE, UP>(src, a, wpr, spans[0]);
+    shifted_op::<ERODE, UP>(src, a, wpr, spans[0] as u32);
     for &s in &spans[1..] {
-        shifted_op::<ERODE, UP>(a, b, wpr, s);
+        shifted_op::<ERODE, UP>(a, b, wpr, s as u32);
         std::mem::swap(&mut a, &mut b);
     }
 }
@@ -473,20 +466,36 @@ fn sliding_rows(mut rows: Vec<u64>, wpr: usize, len: usize, op: impl Fn(u64, u64
     let combine = |v: &[u64], rows_apart: usize, into: &mut [u64]| {
         into.iter_mut().zip(v.iter().zip(&v[rows_apart * wpr..])).for_each(|(d, (&a, &b))| *d = op(a, b));
     };
-    let (mut next, mut span) = (vec![0u64; rows.len()], 1);
+    let (spans, count) = doubling_spans(len);
+    let Some((&last, doubling)) = spans[..count].split_last() else {
+        out.copy_from_slice(&rows[..out.len()]);
+        return;
+    };
+    let mut next = vec![0u64; rows.len()];
     // A window of `span` rows leaves `rows − span + 1` valid rows.
     let mut valid = rows.len();
-    while 2 * span <= len {
+    for &span in doubling {
         valid -= span * wpr;
         combine(&rows, span, &mut next[..valid]);
         std::mem::swap(&mut rows, &mut next);
-        span *= 2;
     }
-    if len == span {
-        out.copy_from_slice(&rows[..out.len()]);
-    } else {
-        combine(&rows[..valid], len - span, out);
+    combine(&rows[..valid], last, out);
+}
+
+/// The shifts that make windows of `len` (≥ 1) from windows of 1: 1, 2, 4 …
+/// while doubling fits, then the rest (overlapping); none for `len` 1. At
+/// most one per bit of `len`, plus one.
+fn doubling_spans(len: usize) -> ([usize; usize::BITS as usize + 1], usize) {
+    let (mut spans, mut count, mut span) = ([0; usize::BITS as usize + 1], 0, 1);
+    while 2 * span <= len {
+        spans[count] = span;
+        (count, span) = (count + 1, span * 2);
     }
+    if len > span {
+        spans[count] = len - span;
+        count += 1;
+    }
+    (spans, count)
 }
 
 /// Word `i` of `row` read as if every pixel moved by `dx`: bit k holds pixel
@@ -519,6 +528,19 @@ mod tests {
 
     fn to_rows(m: &BitMask) -> Vec<String> {
         (0..m.height()).map(|y| (0..m.width()).map(|x| if m.get(x, y) { '#' } else { '.' }).collect()).collect()
+    }
+
+    #[test]
+    fn doubling_spans_grow_a_window_to_its_length() {
+        for len in (1..300).chain([1 << 20, usize::MAX / 2]) {
+            let (spans, n) = doubling_spans(len);
+            let mut window = 1usize;
+            for &s in &spans[..n] {
+                assert!(s <= window, "{len}: a shift past the window leaves a gap");
+                window += s;
+            }
+            assert_eq!(window, len, "{len}: {:?}", &spans[..n]);
+        }
     }
 
     #[test]

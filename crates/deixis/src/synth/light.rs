@@ -104,12 +104,7 @@ pub fn luts(condition: &LightCondition) -> [[u8; 256]; 3] {
     std::array::from_fn(|k| std::array::from_fn(|v| linear_to_srgb(srgb_to_linear(v as u8) * g[k])))
 }
 
-/// Looks every pixel's channels up in `luts`, in place.
-pub fn apply_luts(img: &mut RgbImage, luts: &[[u8; 256]; 3]) {
-    for p in img.pixels_mut() {
-        p.0 = std::array::from_fn(|k| luts[k][p.0[k] as usize]);
-    }
-}
+pub use crate::vision::illuminant::apply_luts;
 
 /// `img` as it would look under `condition`.
 pub fn apply(img: &RgbImage, condition: &LightCondition) -> RgbImage {

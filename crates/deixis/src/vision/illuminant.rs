@@ -64,16 +64,14 @@ fn grey_edge_gains_body(img: &RgbImage) -> ChromaGains {
             }
         }
     };
+    if samples == 0 || h <= SAMPLE_STEP {
+        return ChromaGains::default(); // no pixel has both neighbours
+    }
     let fresh = || [vec![0i32; padded + 1], vec![0i32; padded + 1], vec![0i32; padded + 1]];
     let (mut cur, mut next, mut squared) = (fresh(), fresh(), vec![0f32; padded]);
     let (mut keep, mut sum, mut n) = (vec![false; padded], [[0f64; LANES]; 3], 0u64);
-    if h > SAMPLE_STEP && samples > 0 {
-        planes_of(0, &mut cur);
-    }
-    for y in (0..h.saturating_sub(SAMPLE_STEP)).step_by(SAMPLE_STEP) {
-        if samples == 0 {
-            break;
-        }
+    planes_of(0, &mut cur);
+    for y in (0..h - SAMPLE_STEP).step_by(SAMPLE_STEP) {
         planes_of(y + SAMPLE_STEP, &mut next);
         let clip = CLIPPED_LEVEL as i32;
         for (k, kept) in keep[..samples].iter_mut().enumerate() {
@@ -169,22 +167,28 @@ pub fn grey_edge_exposure_gains(img: &RgbImage, reference_luma: f64) -> ChromaGa
     ChromaGains { rgb: rgb.map(|g| g.clamp(lo, hi) as f32) }
 }
 
+/// `img` with `gains` applied per channel (saturating), for stages that
+/// threshold colours themselves (the HSV cube ranges).
+pub fn corrected(img: &RgbImage, gains: ChromaGains) -> RgbImage {
+    let mut out = img.clone();
+    apply_luts(&mut out, &correction_luts(gains));
+    out
+}
+
 crate::vision::simd::avx2_build! {
-    /// `img` with `gains` applied per channel (saturating), for stages that
-    /// threshold colours themselves (the HSV cube ranges).
-    pub fn corrected(img: &RgbImage, gains: ChromaGains) -> RgbImage = corrected_body, features = "avx2"
+    /// Looks every pixel's channels up in `luts`, in place (the frame's
+    /// correction here, a light condition in the re-enactment). Built for
+    /// AVX2 where the CPU has it: the same bytes.
+    pub fn apply_luts(img: &mut RgbImage, luts: &[[u8; 256]; 3]) = apply_luts_body, features = "avx2"
 }
 
 #[inline(always)]
-fn corrected_body(img: &RgbImage, gains: ChromaGains) -> RgbImage {
-    let lut = correction_luts(gains);
-    let mut out = img.clone();
-    for px in out.chunks_exact_mut(3) {
-        px[0] = lut[0][px[0] as usize];
-        px[1] = lut[1][px[1] as usize];
-        px[2] = lut[2][px[2] as usize];
+fn apply_luts_body(img: &mut RgbImage, luts: &[[u8; 256]; 3]) {
+    for px in img.chunks_exact_mut(3) {
+        px[0] = luts[0][px[0] as usize];
+        px[1] = luts[1][px[1] as usize];
+        px[2] = luts[2][px[2] as usize];
     }
-    out
 }
 
 /// Per channel, every level times its gain, rounded and saturated.

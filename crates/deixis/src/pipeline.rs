@@ -18,13 +18,12 @@ use crate::vision::fingertip::{cluster_candidates, hull_triangles, is_extremity,
 use crate::vision::hand::{
     clean_skin, fill_holes, find_hands, finger_width_px, search_window, window_mask, Hand, FINGER_WIDTH_BEHIND_TIP_PX,
 };
+use crate::vision::hsv_pass::ColorPass;
 use crate::vision::hull::{convex_hull_indices, convexity_defects, Defect};
 use crate::vision::landmarks::model::HandModels;
 use crate::vision::landmarks::{HandLandmarks, HandSource, LandmarkTimes, ModelError};
 use crate::vision::mask::BitMask;
-use crate::vision::objects::{
-    clean_color_mask, color_masks, cube_candidates, pick_objects, separate_cubes_from_skin, CubeCandidate, DetectedObject,
-};
+use crate::vision::objects::{clean_color_mask, cube_candidates, pick_objects, separate_cubes_from_skin, CubeCandidate, DetectedObject};
 use crate::vision::pointing_array::{pointing_array, PointingArray};
 use crate::vision::regions::regions;
 use crate::vision::skin::{classify_skin, classify_skin_region, ChromaGains, ChromaNormalization, SkinModel, SkinTable};
@@ -229,6 +228,8 @@ pub struct Analyzer {
     table: SkinTable,
     /// The refit's chroma classes for Θ (cached with `table`).
     refit_classes: Arc<RefitClasses>,
+    /// The objects' HSV pass for `params.objects.colors` (its tables cost ~0.1 ms to make).
+    color_pass: Arc<ColorPass>,
     gwr: Option<Arc<GwrModel>>,
     hand_models: Option<Arc<HandModels>>,
     /// Why the landmark models last failed to load.
@@ -243,7 +244,8 @@ impl Analyzer {
     pub fn new(params: Params, skin: SkinModel) -> Self {
         let table = skin.table(params.skin.theta);
         let refit_classes = Arc::new(RefitClasses::new(&skin, params.skin.theta, &params.skin.refit));
-        Self { params, skin, table, refit_classes, gwr: None, hand_models: None, hand_models_error: None }
+        let color_pass = Arc::new(ColorPass::new(&params.objects.colors));
+        Self { params, skin, table, refit_classes, color_pass, gwr: None, hand_models: None, hand_models_error: None }
     }
 
     /// Loads the landmark models the parameters name (the built-in ones by
@@ -285,6 +287,11 @@ impl Analyzer {
         &self.params
     }
 
+    /// The objects' HSV pass for the parameters' colours.
+    pub fn color_pass(&self) -> &ColorPass {
+        &self.color_pass
+    }
+
     pub fn skin_model(&self) -> &SkinModel {
         &self.skin
     }
@@ -296,6 +303,9 @@ impl Analyzer {
         }
         if !self.refit_classes.fits(params.skin.theta, &params.skin.refit) {
             self.refit_classes = Arc::new(RefitClasses::new(&self.skin, params.skin.theta, &params.skin.refit));
+        }
+        if !self.color_pass.fits(&params.objects.colors) {
+            self.color_pass = Arc::new(ColorPass::new(&params.objects.colors));
         }
         let (a, b) = (&params.landmarks, &self.params.landmarks);
         if a.palm_model != b.palm_model || a.hand_model != b.hand_model {
@@ -404,9 +414,9 @@ impl Analyzer {
     fn candidates(&self, img: &RgbImage, gains: ChromaGains) -> (Vec<BitMask>, Vec<CubeCandidate>) {
         let o = &self.params.objects;
         let raw = if o.correct_light && gains != ChromaGains::default() {
-            crate::vision::hsv_pass::color_masks_corrected(img, &o.colors, gains)
+            self.color_pass.masks_corrected(img, gains)
         } else {
-            color_masks(img, &o.colors)
+            self.color_pass.masks(img)
         };
         let masks: Vec<BitMask> = o.colors.iter().zip(&raw).map(|(c, m)| clean_color_mask(m, c, None)).collect();
         let cands = masks.iter().enumerate().flat_map(|(i, m)| cube_candidates(m, i, o.min_contour_points, &o.shape)).collect();

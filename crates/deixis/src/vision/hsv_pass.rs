@@ -6,34 +6,57 @@ use rayon::prelude::*;
 
 use super::color::HSV_SHIFT;
 use super::hsv_screen::Screen;
+use super::hsv_thresholds::RangeTests;
 use super::mask::BitMask;
 use super::objects::{HsvRange, ObjectColor};
 #[cfg(target_arch = "x86_64")]
-use super::simd::{deinterleave_avx2, deinterleave_avx512_vbmi, pack_flags_avx2, store_planes_avx512};
+use super::simd::{deinterleave_avx2, deinterleave_avx512_vbmi, pack_flags_avx2};
 use super::simd::{deinterleave_scalar, pack_flags_scalar, valid_bits, Planes, BLOCK};
 
 /// One range as lower bound and span per channel (x in range ⇔
 /// x − lo ≤ span in wrapping u8 arithmetic), with its colour.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Debug)]
 struct Bounds {
     color: usize,
     lo: [u8; 3],
     span: [u8; 3],
 }
 
-/// What every row of one pass reads: the colours' ranges and screen, and
-/// the per-channel correction applied to each pixel first (AVX-512 VBMI
-/// rows only; the others are given a corrected frame).
-struct Pass {
-    colors: usize,
+/// What every row of a pass reads, made once per set of colours: the
+/// ranges, the screen and the byte thresholds (which take ~0.1 ms to
+/// tabulate, so a recording keeps one [`ColorPass`] while its colours stay).
+#[derive(Clone, Debug)]
+pub struct ColorPass {
+    colors: Vec<ObjectColor>,
     ranges: Vec<Bounds>,
     screen: Screen,
-    luts: Option<[[u8; 256]; 3]>,
+    thresholds: RangeTests,
 }
 
-impl Pass {
-    fn new(colors: &[ObjectColor]) -> Self {
-        Self { colors: colors.len(), ranges: bounds(colors), screen: Screen::new(colors), luts: None }
+impl ColorPass {
+    pub fn new(colors: &[ObjectColor]) -> Self {
+        Self { colors: colors.to_vec(), ranges: bounds(colors), screen: Screen::new(colors), thresholds: RangeTests::new(colors) }
+    }
+
+    /// Whether the pass was made for `colors`.
+    pub fn fits(&self, colors: &[ObjectColor]) -> bool {
+        self.colors == colors
+    }
+
+    /// The raw in-range mask of every colour (see [`color_masks`]).
+    pub fn masks(&self, img: &RgbImage) -> Vec<BitMask> {
+        masks_of_pass(img, self, None)
+    }
+
+    /// The masks of `illuminant::corrected(img, gains)`: on CPUs with
+    /// AVX-512 VBMI each block is corrected in registers by byte permutes
+    /// (no corrected frame is made, which cost more than the pass itself).
+    pub fn masks_corrected(&self, img: &RgbImage, gains: super::skin::ChromaGains) -> Vec<BitMask> {
+        #[cfg(target_arch = "x86_64")]
+        if super::simd::has_avx512_vbmi() {
+            return masks_of_pass(img, self, Some(&super::illuminant::correction_luts(gains)));
+        }
+        self.masks(&super::illuminant::corrected(img, gains))
     }
 }
 
@@ -131,7 +154,7 @@ fn range_bits_avx512(hsv: &[[u8; BLOCK]; 3], r: &Bounds) -> u64 {
 /// `in_range` gives the bits of a block's pixels inside one range.
 #[inline(always)]
 fn row_body(
-    pass: &Pass,
+    pass: &ColorPass,
     px: &[u8],
     out: &mut [&mut [u64]],
     mut screened: impl FnMut(&[u8], &mut Planes) -> Option<usize>,
@@ -153,7 +176,7 @@ fn row_body(
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn row_avx2(pass: &Pass, px: &[u8], out: &mut [&mut [u64]]) {
+fn row_avx2(pass: &ColorPass, px: &[u8], out: &mut [&mut [u64]]) {
     let screened = |c: &[u8], p: &mut Planes| {
         let n = deinterleave_avx2(c, p);
         pass.screen.may_hold(p, n, |f| pack_flags_avx2(f)).then_some(n)
@@ -165,7 +188,7 @@ fn row_avx2(pass: &Pass, px: &[u8], out: &mut [&mut [u64]]) {
 /// 16 lanes of 32 bits, the screen on 32 of 16 bits with compare masks.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx2")]
-fn row_avx512(pass: &Pass, px: &[u8], out: &mut [&mut [u64]]) {
+fn row_avx512(pass: &ColorPass, px: &[u8], out: &mut [&mut [u64]]) {
     let screened = |c: &[u8], p: &mut Planes| {
         let n = deinterleave_avx2(c, p);
         pass.screen.may_hold_avx512(p, n).then_some(n)
@@ -173,32 +196,30 @@ fn row_avx512(pass: &Pass, px: &[u8], out: &mut [&mut [u64]]) {
     row_body(pass, px, out, screened, |hsv, r| range_bits_avx512(hsv, r))
 }
 
-/// [`row_avx512`] with blocks split by byte permutes and screened in
-/// registers (a row's last, partial block padded); the planes are stored
-/// only for blocks the screen passes.
+/// The row by byte thresholds ([`RangeTests`]): blocks split by byte
+/// permutes (a row's last, partial block padded), each pixel corrected by
+/// `luts` first when given, 64 pixels per compare, no H or S computed.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi,avx2")]
-fn row_avx512_vbmi(pass: &Pass, px: &[u8], out: &mut [&mut [u64]]) {
-    let screened = |c: &[u8], p: &mut Planes| {
-        let n = c.len() / 3;
-        let mut rgb = deinterleave_avx512_vbmi(c);
-        if let Some(luts) = &pass.luts {
+fn row_avx512_vbmi(pass: &ColorPass, luts: Option<&[[u8; 256]; 3]>, px: &[u8], out: &mut [&mut [u64]]) {
+    for (wi, chunk) in px.chunks(BLOCK * 3).enumerate() {
+        let mut rgb = deinterleave_avx512_vbmi(chunk);
+        if let Some(luts) = luts {
             rgb = [0, 1, 2].map(|k| super::simd::lookup_bytes_avx512_vbmi(rgb[k], &luts[k]));
         }
-        (pass.screen.block_lanes_avx512_vbmi(rgb, n) != 0).then(|| {
-            store_planes_avx512(rgb, p);
-            n
-        })
-    };
-    row_body(pass, px, out, screened, |hsv, r| range_bits_avx512(hsv, r))
+        pass.thresholds.block_avx512_vbmi(rgb, chunk.len() / 3, |c, bits| out[c][wi] |= bits);
+    }
 }
 
-fn row(pass: &Pass, px: &[u8], out: &mut [&mut [u64]]) {
+/// One row's masks; `luts` (given on CPUs with AVX-512 VBMI only)
+/// correct each pixel first.
+fn row(pass: &ColorPass, luts: Option<&[[u8; 256]; 3]>, px: &[u8], out: &mut [&mut [u64]]) {
     #[cfg(target_arch = "x86_64")]
     if super::simd::has_avx512_vbmi() {
         // SAFETY: the CPU supports AVX-512 F, BW, VL and VBMI, checked just above.
-        return unsafe { row_avx512_vbmi(pass, px, out) };
+        return unsafe { row_avx512_vbmi(pass, luts, px, out) };
     }
+    debug_assert!(luts.is_none(), "corrected in registers on AVX-512 VBMI only");
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx512f")
         && std::arch::is_x86_feature_detected!("avx512bw")
@@ -221,7 +242,7 @@ fn scalar_in_range(hsv: &[[u8; BLOCK]; 3], r: &Bounds) -> u64 {
 }
 
 /// The portable split and screen.
-fn scalar_screened(pass: &Pass) -> impl Fn(&[u8], &mut Planes) -> Option<usize> + '_ {
+fn scalar_screened(pass: &ColorPass) -> impl Fn(&[u8], &mut Planes) -> Option<usize> + '_ {
     |c, p| {
         let n = deinterleave_scalar(c, p);
         pass.screen.may_hold(p, n, pack_flags_scalar).then_some(n)
@@ -231,28 +252,21 @@ fn scalar_screened(pass: &Pass) -> impl Fn(&[u8], &mut Planes) -> Option<usize> 
 /// The raw in-range mask of every colour (a pixel is in a colour when any of
 /// its ranges holds its H, S and V, bounds included).
 pub fn color_masks(img: &RgbImage, colors: &[ObjectColor]) -> Vec<BitMask> {
-    masks_of_pass(img, Pass::new(colors))
+    ColorPass::new(colors).masks(img)
 }
 
-/// [`color_masks`] of `illuminant::corrected(img, gains)`: on CPUs with
-/// AVX-512 VBMI each block is corrected in registers by byte permutes (no
-/// corrected frame is made, which cost more than the pass itself).
+/// [`color_masks`] of `illuminant::corrected(img, gains)`.
 pub fn color_masks_corrected(img: &RgbImage, colors: &[ObjectColor], gains: super::skin::ChromaGains) -> Vec<BitMask> {
-    #[cfg(target_arch = "x86_64")]
-    if super::simd::has_avx512_vbmi() {
-        let luts = Some(super::illuminant::correction_luts(gains));
-        return masks_of_pass(img, Pass { luts, ..Pass::new(colors) });
-    }
-    color_masks(&super::illuminant::corrected(img, gains), colors)
+    ColorPass::new(colors).masks_corrected(img, gains)
 }
 
-fn masks_of_pass(img: &RgbImage, pass: Pass) -> Vec<BitMask> {
+fn masks_of_pass(img: &RgbImage, pass: &ColorPass, luts: Option<&[[u8; 256]; 3]>) -> Vec<BitMask> {
     let (w, h) = (img.width(), img.height());
-    let mut masks: Vec<BitMask> = (0..pass.colors).map(|_| BitMask::new(w, h)).collect();
-    if w == 0 || h == 0 || pass.colors == 0 {
+    let mut masks: Vec<BitMask> = pass.colors.iter().map(|_| BitMask::new(w, h)).collect();
+    if w == 0 || h == 0 || pass.colors.is_empty() {
         return masks;
     }
-    let (wpr, k) = (masks[0].words_per_row(), pass.colors);
+    let (wpr, k) = (masks[0].words_per_row(), pass.colors.len());
     // The masks' rows in place, image row by image row: colour c of row y at y·k + c.
     let mut by_mask: Vec<_> = masks.iter_mut().map(|m| m.words_mut().chunks_exact_mut(wpr)).collect();
     let mut rows: Vec<&mut [u64]> = Vec::with_capacity(h as usize * k);
@@ -262,7 +276,7 @@ fn masks_of_pass(img: &RgbImage, pass: Pass) -> Vec<BitMask> {
     rows.par_chunks_exact_mut(k)
         .zip(img.as_raw().par_chunks_exact(w as usize * 3))
         .with_min_len(16)
-        .for_each(|(out, px)| row(&pass, px, out));
+        .for_each(|(out, px)| row(pass, luts, px, out));
     masks
 }
 
@@ -356,7 +370,7 @@ mod tests {
                 if std::arch::is_x86_feature_detected!("avx2") {
                     let colors = default_colors();
                     let (k, wpr) = (colors.len(), (img.width() as usize).div_ceil(64));
-                    let pass = Pass::new(&colors);
+                    let pass = ColorPass::new(&colors);
                     let fresh = || vec![vec![0u64; wpr]; k];
                     for px in img.as_raw().chunks_exact(img.width() as usize * 3) {
                         let (mut a, mut b, mut c) = (fresh(), fresh(), fresh());
@@ -372,7 +386,7 @@ mod tests {
                         if crate::vision::simd::has_avx512_vbmi() {
                             let mut d = fresh();
                             // SAFETY: AVX-512 F, BW, VL and VBMI are present, checked above.
-                            unsafe { row_avx512_vbmi(&pass, px, &mut rows(&mut d)) };
+                            unsafe { row_avx512_vbmi(&pass, None, px, &mut rows(&mut d)) };
                             prop_assert_eq!(&a, &d);
                         }
                     }

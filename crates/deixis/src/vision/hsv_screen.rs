@@ -10,6 +10,10 @@
 //! it holds. The one-unit slack covers
 //! OpenCV's rounded division tables (their error stays under 0.81 in H and
 //! 0.56 in S). Everything fits 16-bit lanes.
+//!
+//! The AVX2 and AVX-512 rows screen so; on CPUs with AVX-512 VBMI the pass
+//! decides every pixel exactly by byte thresholds instead
+//! ([`super::hsv_thresholds`]).
 
 use super::objects::{HsvRange, ObjectColor};
 use super::simd::{Planes, BLOCK};
@@ -37,9 +41,6 @@ pub struct Screen {
     /// `255·diff ≤ s_hi·V`.
     s_hi: u16,
     v: [u8; 2],
-    /// `⌈s_min·V / 255⌉` for every V, s_min the least S bound of the
-    /// slots: a pixel with less diff meets no slot's S bound.
-    diff_floor: [u8; 256],
 }
 
 /// The intervals of `x − base` (x = 30·num/diff) where a pixel of sextant
@@ -94,9 +95,7 @@ impl Screen {
         let hue = [0, 1, 2].map(|s| merged(ranges.iter().flat_map(|r| sextant_intervals(r, s)).collect()));
         let s_hi = ranges.iter().map(|r| r.s[1]).max().unwrap_or(255) as u16 + 1;
         let v = [ranges.iter().map(|r| r.v[0]).min().unwrap_or(0), ranges.iter().map(|r| r.v[1]).max().unwrap_or(255)];
-        let s_min = hue.iter().flatten().filter(|s| **s != EMPTY).map(|s| s.s_lo as u32).min().unwrap_or(255);
-        let diff_floor = std::array::from_fn(|v| (s_min * v as u32).div_ceil(255) as u8);
-        Self { hue, s_hi, v, diff_floor }
+        Self { hue, s_hi, v }
     }
 
     /// False when none of the first `n` pixels of `p` can be in a range;
@@ -139,70 +138,6 @@ impl Screen {
         let lanes =
             self.lanes_avx512(low(r), low(g), low(b)) as u64 | (self.lanes_avx512(high::<1>(r), high::<1>(g), high::<1>(b)) as u64) << 32;
         lanes & super::simd::valid_bits(n) != 0
-    }
-
-    /// [`Self::block_may_hold_avx512`] with a byte prefilter: V range and
-    /// the least S bound of any slot (diff ≥ `diff_floor[V]`, looked up by
-    /// byte permutes) decide 64 pixels per operation, and a block whose
-    /// remaining pixels share one sextant tests only that sextant's slots,
-    /// bounds as constants. Blocks of the white wall, the dark clothes and
-    /// the blue table are mostly decided so. Bit for bit the lanes of
-    /// [`Self::lane`].
-    ///
-    /// # Safety
-    /// The CPU must support AVX-512 F, BW and VBMI.
-    #[cfg(target_arch = "x86_64")]
-    #[inline]
-    #[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
-    pub fn block_lanes_avx512_vbmi(&self, [r, g, b]: [std::arch::x86_64::__m512i; 3], n: usize) -> u64 {
-        use std::arch::x86_64::*;
-        let v = _mm512_max_epu8(_mm512_max_epu8(r, g), b);
-        let diff = _mm512_sub_epi8(v, _mm512_min_epu8(_mm512_min_epu8(r, g), b));
-        let floor = super::simd::lookup_bytes_avx512_vbmi(v, &self.diff_floor);
-        let in_v =
-            _mm512_cmpge_epu8_mask(v, _mm512_set1_epi8(self.v[0] as i8)) & _mm512_cmple_epu8_mask(v, _mm512_set1_epi8(self.v[1] as i8));
-        let candidates = _mm512_mask_cmpge_epu8_mask(in_v, diff, floor) & super::simd::valid_bits(n);
-        if candidates == 0 {
-            return 0;
-        }
-        let is_r = _mm512_cmpeq_epi8_mask(v, r);
-        let is_g = !is_r & _mm512_cmpeq_epi8_mask(v, g);
-        let present = [is_r, is_g, !is_r & !is_g].map(|m| m & candidates != 0);
-        use super::simd::halves_avx512 as halves;
-        let ([r0, r1], [g0, g1], [b0, b1], [v0, v1], [d0, d1]) = (halves(r), halves(g), halves(b), halves(v), halves(diff));
-        let lanes = match present {
-            [true, false, false] => [self.sextant_lanes_avx512::<0>(g0, b0, v0, d0), self.sextant_lanes_avx512::<0>(g1, b1, v1, d1)],
-            [false, true, false] => [self.sextant_lanes_avx512::<1>(b0, r0, v0, d0), self.sextant_lanes_avx512::<1>(b1, r1, v1, d1)],
-            [false, false, true] => [self.sextant_lanes_avx512::<2>(r0, g0, v0, d0), self.sextant_lanes_avx512::<2>(r1, g1, v1, d1)],
-            _ => [self.lanes_avx512(r0, g0, b0), self.lanes_avx512(r1, g1, b1)],
-        };
-        (lanes[0] as u64 | (lanes[1] as u64) << 32) & candidates
-    }
-
-    /// [`Self::lane`] of 32 pixels all of sextant `S` (V is R, G, B for
-    /// 0, 1, 2), whose hue numerator is `plus − minus`: G − B, B − R, R − G.
-    #[cfg(target_arch = "x86_64")]
-    #[inline]
-    #[target_feature(enable = "avx512f,avx512bw")]
-    fn sextant_lanes_avx512<const S: usize>(
-        &self,
-        plus: std::arch::x86_64::__m256i,
-        minus: std::arch::x86_64::__m256i,
-        v: std::arch::x86_64::__m256i,
-        diff: std::arch::x86_64::__m256i,
-    ) -> u32 {
-        use std::arch::x86_64::*;
-        let w = |x: __m256i| _mm512_cvtepu8_epi16(x);
-        let (v, diff) = (w(v), w(diff));
-        let t = _mm512_mullo_epi16(_mm512_sub_epi16(w(plus), w(minus)), _mm512_set1_epi16(30));
-        let d255 = _mm512_mullo_epi16(diff, _mm512_set1_epi16(255));
-        let mut hue = 0u32;
-        for slot in self.hue[S] {
-            let (lo, hi) = (_mm512_mullo_epi16(_mm512_set1_epi16(slot.lo), diff), _mm512_mullo_epi16(_mm512_set1_epi16(slot.hi), diff));
-            let m = _mm512_mask_cmple_epi16_mask(_mm512_cmpge_epi16_mask(t, lo), t, hi);
-            hue |= _mm512_mask_cmpge_epu16_mask(m, d255, _mm512_mullo_epi16(_mm512_set1_epi16(slot.s_lo), v));
-        }
-        _mm512_mask_cmple_epu16_mask(hue, d255, _mm512_mullo_epi16(_mm512_set1_epi16(self.s_hi as i16), v))
     }
 
     /// [`Self::lane`] for 32 pixels: bit k set when pixel k may be in a range.
@@ -379,56 +314,6 @@ mod tests {
         (q.r[40], q.g[40], q.b[40]) = (255, 0, 0);
         // SAFETY: AVX-512 F and BW are present, checked above.
         assert!(unsafe { screen.may_hold_avx512(&q, 41) } && !unsafe { screen.may_hold_avx512(&q, 40) });
-    }
-
-    /// The byte-prefiltered block lanes equal the scalar lanes on the whole
-    /// RGB cube, in blocks of one sextant (the constant-bound path) and in
-    /// blocks of cube order (mixed), full and short, for the default colours,
-    /// edge ranges and a colour whose sextants have empty slots.
-    #[cfg(target_arch = "x86_64")]
-    #[test]
-    fn prefiltered_block_lanes_equal_the_scalar_lanes_on_the_whole_cube() {
-        use crate::vision::simd::{has_avx512_vbmi, load_block_avx512, split_block_avx512_vbmi};
-        if !has_avx512_vbmi() {
-            return;
-        }
-        let edge = [
-            HsvRange::new([0, 0], [0, 255], [0, 255]),
-            HsvRange::new([170, 5], [50, 255], [10, 255]),
-            HsvRange::new([89, 91], [0, 40], [250, 255]),
-        ];
-        let one = |ranges: Vec<HsvRange>| vec![ObjectColor { name: "x".into(), ranges, erode: Morph::NONE, dilate: Morph::NONE }];
-        let sets = [default_colors(), one(edge.to_vec()), one(vec![HsvRange::new([100, 110], [1, 255], [0, 255])])];
-        for colors in sets {
-            let screen = Screen::new(&colors);
-            let check = |px: &[u8]| {
-                // SAFETY: the CPU has AVX-512 F, BW and VBMI, checked above.
-                let lanes = unsafe { screen.block_lanes_avx512_vbmi(split_block_avx512_vbmi(load_block_avx512(px)), px.len() / 3) };
-                let want = px.chunks(3).enumerate().fold(0u64, |w, (k, p)| w | (screen.pixel(p[0], p[1], p[2]) as u64) << k);
-                assert_eq!(lanes, want, "block {px:?}");
-            };
-            let mut by_sextant: [Vec<u8>; 3] = Default::default();
-            let mut mixed = Vec::with_capacity(192);
-            for rgb in 0..1u32 << 24 {
-                let [r, g, b, _] = rgb.to_le_bytes();
-                let s = if r >= g && r >= b {
-                    0
-                } else if g >= b {
-                    1
-                } else {
-                    2
-                };
-                for buf in [&mut by_sextant[s], &mut mixed] {
-                    buf.extend([r, g, b]);
-                    if buf.len() == 192 {
-                        check(buf);
-                        buf.clear();
-                    }
-                }
-            }
-            by_sextant.iter().chain([&mixed]).for_each(|b| check(b));
-            check(&[255, 0, 0, 0, 0, 0, 200, 150, 100]);
-        }
     }
 
     fn arbitrary_range() -> impl Strategy<Value = HsvRange> {

@@ -8,6 +8,7 @@ pub mod fingertip;
 pub mod hand;
 pub mod hsv_pass;
 pub mod hsv_screen;
+pub mod hsv_thresholds;
 pub mod hull;
 pub mod illuminant;
 pub mod landmarks;

@@ -325,11 +325,11 @@ pub fn load_planes_avx512(p: &Planes) -> [std::arch::x86_64::__m512i; 3] {
     [&p.r, &p.g, &p.b].map(|plane| unsafe { std::arch::x86_64::_mm512_loadu_si512(plane.as_ptr().cast()) })
 }
 
-/// Stores registers of [`deinterleave_avx512_vbmi`] into planes.
+/// Stores registers of [`deinterleave_avx512_vbmi`] into planes (for the tests).
 ///
 /// # Safety
 /// The CPU must support AVX-512 F.
-#[cfg(target_arch = "x86_64")]
+#[cfg(all(test, target_arch = "x86_64"))]
 #[inline]
 #[target_feature(enable = "avx512f")]
 pub fn store_planes_avx512(rgb: [std::arch::x86_64::__m512i; 3], p: &mut Planes) {

@@ -18,7 +18,6 @@ use crate::imageio::{file_name, load_max_channel, load_rgb};
 use crate::params::Params;
 use crate::pipeline::Analyzer;
 use crate::vision::mask::BitMask;
-use crate::vision::objects::color_masks;
 use crate::vision::regions::regions;
 use crate::vision::skin::builtin_model;
 
@@ -69,7 +68,7 @@ pub fn load_real_frames(images: &[PathBuf], masks_dir: &Path) -> Result<Vec<Real
                 frame: name.clone(),
                 source,
             })?;
-            let raw = color_masks(&image, colors);
+            let raw = analyzer.color_pass().masks(&image);
             let cubes = analyzer
                 .analyze(&image, &[])
                 .objects

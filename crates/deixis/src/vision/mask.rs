@@ -267,13 +267,26 @@ impl BitMask {
         Some([lo, first, hi, last + 1])
     }
 
-    /// First and last row holding any set pixel.
-    fn occupied_rows(&self) -> Option<(u32, u32)> {
+    /// First and last row holding any set pixel: the first and last set
+    /// word of the whole mask, looked for eight words per step (the OR of
+    /// eight vectorises; a row at a time cost ~5 µs a frame-sized mask).
+    pub(crate) fn occupied_rows(&self) -> Option<(u32, u32)> {
+        const STEP: usize = 8;
+        let any = |c: &[u64]| c.iter().fold(0, |a, &w| a | w) != 0;
+        let w = &self.words;
+        let first_chunk = w.chunks(STEP).position(any)?;
+        let first = first_chunk * STEP + w[first_chunk * STEP..].iter().position(|&x| x != 0).unwrap_or(0);
+        // From the end in steps that line up with the end, so one test covers a tail.
+        let tail = w.len() % STEP;
+        let last = if w[w.len() - tail..].iter().any(|&x| x != 0) {
+            w.len() - tail + w[w.len() - tail..].iter().rposition(|&x| x != 0).unwrap_or(0)
+        } else {
+            let body = &w[..w.len() - tail];
+            let c = body.chunks_exact(STEP).rposition(any).unwrap_or(first_chunk);
+            c * STEP + body[c * STEP..(c + 1) * STEP].iter().rposition(|&x| x != 0).unwrap_or(0)
+        };
         let wpr = self.words_per_row.max(1);
-        let occupied = |r: &[u64]| r.iter().any(|&w| w != 0);
-        let first = self.words.chunks_exact(wpr).position(occupied)? as u32;
-        let last = self.words.chunks_exact(wpr).rposition(occupied).unwrap_or(first as usize) as u32;
-        Some((first, last))
+        Some(((first / wpr) as u32, (last / wpr) as u32))
     }
 
     /// Rectangle erosion or dilation: a horizontal pass over the occupied
@@ -717,6 +730,14 @@ mod tests {
             fn erosion_and_dilation_equal_imageproc(m in arbitrary_mask(), kw in 1u32..70, kh in 1u32..45) {
                 prop_assert_eq!(m.erode(kw, kh).to_gray(), theirs(&m, kw, kh, true).to_gray(), "erode {}×{}", kw, kh);
                 prop_assert_eq!(m.dilate(kw, kh).to_gray(), theirs(&m, kw, kh, false).to_gray(), "dilate {}×{}", kw, kh);
+            }
+
+            /// The occupied rows are the first and last rows with a set pixel.
+            #[test]
+            fn occupied_rows_are_those_read_row_by_row(m in banded_mask()) {
+                let set = |y: &u32| (0..m.width()).any(|x| m.get(x, *y));
+                let want = (0..m.height()).find(set).map(|a| (a, (0..m.height()).rev().find(set).unwrap_or(a)));
+                prop_assert_eq!(m.occupied_rows(), want);
             }
 
             /// One pass by the composed rectangle equals the passes one by one.

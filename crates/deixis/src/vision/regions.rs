@@ -99,9 +99,13 @@ fn find(parent: &mut [u32], mut i: u32) -> u32 {
 pub fn regions(mask: &BitMask) -> Vec<Region> {
     let mut runs = Vec::new();
     let mut row_start = Vec::with_capacity(mask.height() as usize + 1);
+    // Rows outside the occupied band hold no runs.
+    let (first, last) = mask.occupied_rows().unwrap_or((mask.height(), 0));
     for y in 0..mask.height() {
         row_start.push(runs.len());
-        row_runs(mask, y, &mut runs);
+        if (first..=last).contains(&y) {
+            row_runs(mask, y, &mut runs);
+        }
     }
     row_start.push(runs.len());
     let mut parent: Vec<u32> = (0..runs.len() as u32).collect();

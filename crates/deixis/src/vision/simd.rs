@@ -155,7 +155,13 @@ pub fn has_avx512_vbmi_vnni() -> bool {
 #[inline]
 #[target_feature(enable = "avx512f,avx512bw")]
 pub fn load_block_avx512(px: &[u8]) -> [std::arch::x86_64::__m512i; 3] {
-    use std::arch::x86_64::_mm512_maskz_loadu_epi8;
+    use std::arch::x86_64::{_mm512_loadu_si512, _mm512_maskz_loadu_epi8};
+    if let Ok(full) = <&[u8; BLOCK * 3]>::try_from(px) {
+        // Plain loads for the full blocks (all but a row's last): the
+        // masks cost more scalar work per block than the loads.
+        // SAFETY: 64-byte loads at 0, 64 and 128 of a 192-byte array.
+        return [0, 1, 2].map(|k| unsafe { _mm512_loadu_si512(full.as_ptr().add(64 * k).cast()) });
+    }
     assert!(px.len() <= BLOCK * 3, "a block holds 64 pixels");
     [0, 1, 2].map(|k| {
         let present = valid_bits(px.len().saturating_sub(64 * k));

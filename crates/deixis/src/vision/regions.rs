@@ -38,6 +38,7 @@ impl Region {
 }
 
 /// The runs of one mask row, left to right.
+#[inline]
 pub fn row_runs(mask: &BitMask, y: u32, out: &mut Vec<Run>) {
     let row = mask.row(y);
     // Most rows of a cube's or hand's mask are empty, most of an inverted
@@ -97,19 +98,20 @@ fn find(parent: &mut [u32], mut i: u32) -> u32 {
 
 /// All 8-connected regions, ordered by their first pixel in raster order.
 pub fn regions(mask: &BitMask) -> Vec<Region> {
-    let mut runs = Vec::new();
-    let mut row_start = Vec::with_capacity(mask.height() as usize + 1);
     // Rows outside the occupied band hold no runs.
-    let (first, last) = mask.occupied_rows().unwrap_or((mask.height(), 0));
-    for y in 0..mask.height() {
+    let Some((first, last)) = mask.occupied_rows() else {
+        return Vec::new();
+    };
+    let mut runs = Vec::new();
+    // Runs of row y (y in the band) start at row_start[y − first].
+    let mut row_start = Vec::with_capacity((last - first + 2) as usize);
+    for y in first..=last {
         row_start.push(runs.len());
-        if (first..=last).contains(&y) {
-            row_runs(mask, y, &mut runs);
-        }
+        row_runs(mask, y, &mut runs);
     }
     row_start.push(runs.len());
     let mut parent: Vec<u32> = (0..runs.len() as u32).collect();
-    for y in 1..mask.height() as usize {
+    for y in 1..row_start.len() - 1 {
         let (prev, cur) = (row_start[y - 1]..row_start[y], row_start[y]..row_start[y + 1]);
         let mut j = prev.start;
         for i in cur {
@@ -132,18 +134,31 @@ pub fn regions(mask: &BitMask) -> Vec<Region> {
 }
 
 fn collect_regions(runs: &[Run], parent: &mut [u32]) -> Vec<Region> {
+    // Regions numbered by first run; each run's region, and the run count
+    // of each, so that every region's runs are allocated once.
     let mut index_of_root = vec![u32::MAX; runs.len()];
-    let mut out: Vec<Region> = Vec::new();
-    for (i, r) in runs.iter().enumerate() {
+    let mut region_of = Vec::with_capacity(runs.len());
+    let mut counts: Vec<usize> = Vec::new();
+    for i in 0..runs.len() {
         let root = find(parent, i as u32) as usize;
         if index_of_root[root] == u32::MAX {
-            index_of_root[root] = out.len() as u32;
-            out.push(Region { runs: Vec::new(), area: 0, min_x: r.x1, min_y: r.y, max_x: r.x2 - 1, max_y: r.y });
+            index_of_root[root] = counts.len() as u32;
+            counts.push(0);
         }
-        let reg = &mut out[index_of_root[root] as usize];
+        let k = index_of_root[root];
+        counts[k as usize] += 1;
+        region_of.push(k);
+    }
+    let mut out: Vec<Region> = counts
+        .iter()
+        .map(|&n| Region { runs: Vec::with_capacity(n), area: 0, min_x: u32::MAX, min_y: u32::MAX, max_x: 0, max_y: 0 })
+        .collect();
+    for (r, &k) in runs.iter().zip(&region_of) {
+        let reg = &mut out[k as usize];
         reg.runs.push(*r);
         reg.area += (r.x2 - r.x1) as u64;
         reg.min_x = reg.min_x.min(r.x1);
+        reg.min_y = reg.min_y.min(r.y);
         reg.max_x = reg.max_x.max(r.x2 - 1);
         reg.max_y = reg.max_y.max(r.y);
     }

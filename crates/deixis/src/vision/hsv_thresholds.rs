@@ -170,7 +170,7 @@ impl RangeTests {
         let floor = std::array::from_fn(|v| ranges.iter().map(|r| r.s[0].at(v as u8).unwrap_or(0)).min().unwrap_or(255));
         let diff_floor = Bound::lower(floor);
         // What the prefilter has tested need not be tested again.
-        let vector = ranges
+        let vector: Vec<RangeTest> = ranges
             .iter()
             .map(|r| RangeTest {
                 v: [if r.v[0] > v[0] { r.v[0] } else { 0 }, if r.v[1] < v[1] { r.v[1] } else { 255 }],
@@ -215,7 +215,9 @@ impl RangeTests {
         let v = _mm512_max_epu8(_mm512_max_epu8(r, g), b);
         let diff = _mm512_sub_epi8(v, _mm512_min_epu8(_mm512_min_epu8(r, g), b));
         let cand = in_v(self.v, v, super::simd::valid_bits(n));
-        let cand = at_least(&self.diff_floor, cand, diff, v);
+        // Tables are read by V (S bounds) and by diff (hue bounds).
+        let (by_v, by_diff) = (TableIndex::new(v), TableIndex::new(diff));
+        let cand = at_least(&self.diff_floor, cand, diff, by_v);
         if cand == 0 {
             return;
         }
@@ -228,14 +230,14 @@ impl RangeTests {
             let mut bits = 0;
             for ((ivs, &lanes), &(pos, neg)) in t.hue.iter().zip(&sextant).zip(&num) {
                 for iv in ivs.iter().filter(|_| lanes != 0) {
-                    let x = at_most(&iv.pos[1], at_least(&iv.pos[0], lanes, pos, diff), pos, diff);
-                    bits |= at_most(&iv.neg[1], at_least(&iv.neg[0], x, neg, diff), neg, diff);
+                    let x = at_most(&iv.pos[1], at_least(&iv.pos[0], lanes, pos, by_diff), pos, by_diff);
+                    bits |= at_most(&iv.neg[1], at_least(&iv.neg[0], x, neg, by_diff), neg, by_diff);
                 }
             }
             if bits == 0 {
                 continue;
             }
-            let bits = at_most(&t.s[1], at_least(&t.s[0], in_v(t.v, v, bits), diff, v), diff, v);
+            let bits = at_most(&t.s[1], at_least(&t.s[0], in_v(t.v, v, bits), diff, by_v), diff, by_v);
             if bits != 0 {
                 emit(t.color, bits);
             }
@@ -261,12 +263,34 @@ fn in_v([lo, hi]: [u8; 2], v: std::arch::x86_64::__m512i, k: u64) -> u64 {
 #[cfg(target_arch = "x86_64")]
 #[inline]
 #[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
-fn bound_lanes(c: &Bound, i: std::arch::x86_64::__m512i) -> Option<std::arch::x86_64::__m512i> {
-    use std::arch::x86_64::_mm512_set1_epi8;
+fn bound_lanes(c: &Bound, i: TableIndex) -> Option<std::arch::x86_64::__m512i> {
+    use std::arch::x86_64::*;
     match c {
         Bound::Any => None,
         Bound::Const(c) => Some(_mm512_set1_epi8(*c as i8)),
-        Bound::Table(t) => Some(super::simd::lookup_bytes_avx512_vbmi(i, t)),
+        // SAFETY: 64-byte loads at bytes 0 and 64 of the 256-byte table.
+        Bound::Table(t) if i.low => Some(unsafe {
+            _mm512_permutex2var_epi8(_mm512_loadu_si512(t.as_ptr().cast()), i.x, _mm512_loadu_si512(t.as_ptr().add(64).cast()))
+        }),
+        Bound::Table(t) => Some(super::simd::lookup_bytes_avx512_vbmi(i.x, t)),
+    }
+}
+
+/// A block's lane bytes that index a table, and whether all are below 128
+/// (then the table's lower half is one two-register permute).
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+struct TableIndex {
+    x: std::arch::x86_64::__m512i,
+    low: bool,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl TableIndex {
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512bw")]
+    fn new(x: std::arch::x86_64::__m512i) -> Self {
+        Self { x, low: std::arch::x86_64::_mm512_movepi8_mask(x) == 0 }
     }
 }
 
@@ -274,7 +298,7 @@ fn bound_lanes(c: &Bound, i: std::arch::x86_64::__m512i) -> Option<std::arch::x8
 #[cfg(target_arch = "x86_64")]
 #[inline]
 #[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
-fn at_least(c: &Bound, k: u64, x: std::arch::x86_64::__m512i, i: std::arch::x86_64::__m512i) -> u64 {
+fn at_least(c: &Bound, k: u64, x: std::arch::x86_64::__m512i, i: TableIndex) -> u64 {
     bound_lanes(c, i).map_or(k, |t| std::arch::x86_64::_mm512_mask_cmpge_epu8_mask(k, x, t))
 }
 
@@ -282,7 +306,7 @@ fn at_least(c: &Bound, k: u64, x: std::arch::x86_64::__m512i, i: std::arch::x86_
 #[cfg(target_arch = "x86_64")]
 #[inline]
 #[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
-fn at_most(c: &Bound, k: u64, x: std::arch::x86_64::__m512i, i: std::arch::x86_64::__m512i) -> u64 {
+fn at_most(c: &Bound, k: u64, x: std::arch::x86_64::__m512i, i: TableIndex) -> u64 {
     bound_lanes(c, i).map_or(k, |t| std::arch::x86_64::_mm512_mask_cmple_epu8_mask(k, x, t))
 }
 

@@ -34,43 +34,57 @@ fn support(counts: &[u32]) -> Option<[usize; 4]> {
 /// Counts of the bins `[cb1, cr1, cb2, cr2]` (inclusive), 0 elsewhere: a
 /// frame's histograms are counted only where the table will read them, so
 /// no 256×256 array is zeroed per frame.
+///
+/// Samples alternate between two copies of the counts, summed when read:
+/// neighbouring pixels mostly share a bin, and one copy made each increment
+/// wait for the store of the one before.
 #[derive(Clone, Debug, PartialEq)]
 pub(in crate::vision) struct WindowCounts {
     cb0: usize,
     cr0: usize,
     width: usize,
+    /// Bins of one copy.
+    len: usize,
+    /// Two copies of `len` bins.
     counts: Vec<u32>,
+    /// Offset of the copy the next sample goes to (0 or `len`).
+    next: usize,
 }
 
 impl WindowCounts {
     pub fn new([cb1, cr1, cb2, cr2]: [usize; 4]) -> Self {
         let (width, height) = (cb2 + 1 - cb1, cr2 + 1 - cr1);
-        Self { cb0: cb1, cr0: cr1, width, counts: vec![0; width * height] }
+        Self { cb0: cb1, cr0: cr1, width, len: width * height, counts: vec![0; 2 * width * height], next: 0 }
     }
 
     /// Counts over every bin.
     #[cfg(test)]
     pub fn whole(counts: &[u32]) -> Self {
-        Self { cb0: 0, cr0: 0, width: BINS, counts: counts.to_vec() }
+        let mut w = Self::new([0, 0, BINS - 1, BINS - 1]);
+        w.counts[..counts.len()].copy_from_slice(counts);
+        w
     }
 
     /// One more sample in bin `i` (= cr·256 + cb), which must lie in the window.
     #[inline]
     pub fn add(&mut self, i: usize) {
         let (cb, cr) = (i % BINS, i / BINS);
-        self.counts[(cr - self.cr0) * self.width + cb - self.cb0] += 1;
+        self.counts[self.next + (cr - self.cr0) * self.width + cb - self.cb0] += 1;
+        self.next = self.len - self.next;
     }
 
     /// Row `cr`'s counts of bins `cb0..cb0 + out.len()` (which may reach
     /// past either side of the histogram) into `out`, as f64.
     fn read_row(&self, cr: i64, cb0: i64, out: &mut [f64]) {
         out.fill(0.0);
-        let height = self.counts.len() / self.width.max(1);
+        let height = self.len / self.width.max(1);
         let Some(row) = usize::try_from(cr - self.cr0 as i64).ok().filter(|&r| r < height) else { return };
-        let src = &self.counts[row * self.width..(row + 1) * self.width];
+        let at = row * self.width;
+        let (a, b) = (&self.counts[at..at + self.width], &self.counts[self.len + at..self.len + at + self.width]);
         let (lo, hi) = ((self.cb0 as i64).max(cb0), ((self.cb0 + self.width) as i64).min(cb0 + out.len() as i64));
         for cb in lo..hi {
-            out[(cb - cb0) as usize] = src[(cb - self.cb0 as i64) as usize] as f64;
+            let k = (cb - self.cb0 as i64) as usize;
+            out[(cb - cb0) as usize] = (a[k] + b[k]) as f64;
         }
     }
 }

@@ -107,15 +107,19 @@ fn blur_body(counts: &WindowCounts, kernel: &[f64], win: Window) -> Vec<f64> {
     for (ri, row) in padded.chunks_exact_mut(pw).enumerate() {
         counts.read_row(win.cr0 as i64 + ri as i64 - r as i64, win.cb0 as i64 - r as i64, row);
     }
+    // Rows without counts blur to +0 and add +0 (sums of non-negative
+    // terms, never −0), so skipping them changes no bit; the skin's
+    // support leaves 2r rows of its padded window empty.
+    let occupied: Vec<bool> = padded.chunks_exact(pw).map(|row| row.iter().any(|&x| x != 0.0)).collect();
     let mut along_cb = vec![0.0; w * (h + 2 * r)];
-    for (src, dst) in padded.chunks_exact(pw).zip(along_cb.chunks_exact_mut(w)) {
+    for ((src, dst), _) in padded.chunks_exact(pw).zip(along_cb.chunks_exact_mut(w)).zip(&occupied).filter(|(_, &o)| o) {
         for (k, &wt) in kernel.iter().enumerate() {
             dst.iter_mut().zip(&src[k..k + w]).for_each(|(d, &x)| *d += wt * x);
         }
     }
     let mut out = vec![0.0; w * h];
     for (ri, dst) in out.chunks_exact_mut(w).enumerate() {
-        for (k, &wt) in kernel.iter().enumerate() {
+        for (k, &wt) in kernel.iter().enumerate().filter(|&(k, _)| occupied[ri + k]) {
             dst.iter_mut().zip(&along_cb[(ri + k) * w..(ri + k + 1) * w]).for_each(|(d, &x)| *d += wt * x);
         }
     }

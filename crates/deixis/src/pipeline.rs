@@ -678,3 +678,20 @@ impl Tracker {
         fa
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn changed_colours_rebuild_the_hsv_pass() {
+        let mut analyzer = Analyzer::new(Params::default(), crate::vision::skin::builtin_model());
+        let mut p = Params::default();
+        p.objects.colors[0].ranges[0].h = [100, 110];
+        assert!(!analyzer.color_pass().fits(&p.objects.colors));
+        analyzer.set_params(p.clone());
+        assert!(analyzer.color_pass().fits(&p.objects.colors));
+        let img = RgbImage::from_fn(90, 7, |x, y| image::Rgb([(x * 3) as u8, (y * 40) as u8, 255 - x as u8]));
+        assert_eq!(analyzer.color_pass().masks(&img), crate::vision::hsv_pass::color_masks(&img, &p.objects.colors));
+    }
+}

@@ -37,54 +37,35 @@ impl Region {
     }
 }
 
-/// The runs of one mask row, left to right.
+/// The runs of one mask row, left to right: the set bits of
+/// `w ^ (w << 1 | carry)` are where the row turns on or off, so each run
+/// costs two bit scans and empty or full words none.
 #[inline]
 pub fn row_runs(mask: &BitMask, y: u32, out: &mut Vec<Run>) {
     let row = mask.row(y);
-    // Most rows of a cube's or hand's mask are empty, most of an inverted
-    // one's full: both decided by one pass of word compares.
+    // Most rows of a cube's or hand's mask are empty: one pass of ORs.
     if row.iter().fold(0, |a, &w| a | w) == 0 {
         return;
     }
-    let tail = mask.width() % 64;
-    let full_last = if tail == 0 { u64::MAX } else { (1u64 << tail) - 1 };
-    let full = row.split_last().is_some_and(|(&last, rest)| last == full_last && rest.iter().all(|&w| w == u64::MAX));
-    if full {
-        out.push(Run { y, x1: 0, x2: mask.width() });
-        return;
-    }
-    let mut start: Option<u32> = None;
-    for (wi, &word) in row.iter().enumerate() {
-        let base = wi as u32 * 64;
-        let mut w = word;
-        let mut pos = 0u32;
-        // Walk alternating stretches of ones and zeros inside the word.
-        while pos < 64 {
-            match start {
-                None => {
-                    if w == 0 {
-                        break;
-                    }
-                    let tz = w.trailing_zeros();
-                    pos += tz;
-                    w >>= tz;
-                    start = Some(base + pos);
-                }
-                Some(s) => {
-                    let ones = (!w).trailing_zeros();
-                    pos += ones;
-                    if pos >= 64 {
-                        break;
-                    }
-                    w = if ones >= 64 { 0 } else { w >> ones };
-                    out.push(Run { y, x1: s, x2: base + pos });
-                    start = None;
-                }
+    let (mut start, mut inside, mut carry) = (0u32, false, 0u64);
+    for (wi, &w) in row.iter().enumerate() {
+        // Bits past the row's width are clear, so a run reaching the last
+        // word's end closes at the width or after the loop.
+        let mut edges = w ^ ((w << 1) | carry);
+        carry = w >> 63;
+        while edges != 0 {
+            let x = wi as u32 * 64 + edges.trailing_zeros();
+            if inside {
+                out.push(Run { y, x1: start, x2: x });
+            } else {
+                start = x;
             }
+            inside = !inside;
+            edges &= edges - 1;
         }
     }
-    if let Some(s) = start {
-        out.push(Run { y, x1: s, x2: mask.width() });
+    if inside {
+        out.push(Run { y, x1: start, x2: mask.width() });
     }
 }
 

@@ -228,7 +228,7 @@ pub struct Analyzer {
     table: SkinTable,
     /// The refit's chroma classes for Θ (cached with `table`).
     refit_classes: Arc<RefitClasses>,
-    /// The objects' HSV pass for `params.objects.colors` (its tables cost ~0.1 ms to make).
+    /// The objects' HSV pass for `params.objects.colors` (its tables cost ~0.15 ms to make).
     color_pass: Arc<ColorPass>,
     gwr: Option<Arc<GwrModel>>,
     hand_models: Option<Arc<HandModels>>,

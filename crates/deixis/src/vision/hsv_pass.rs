@@ -1,5 +1,7 @@
 //! The in-range masks of all object colours in one pass over a frame, with
-//! OpenCV's exact 8-bit HSV arithmetic, written so the compiler vectorises it.
+//! OpenCV's exact 8-bit HSV arithmetic: on CPUs with AVX-512 VBMI as byte
+//! thresholds ([`super::hsv_thresholds`]), elsewhere a block screen and the
+//! conversion itself, written so the compiler vectorises it.
 
 use image::RgbImage;
 use rayon::prelude::*;
@@ -23,7 +25,7 @@ struct Bounds {
 }
 
 /// What every row of a pass reads, made once per set of colours: the
-/// ranges, the screen and the byte thresholds (which take ~0.1 ms to
+/// ranges, the screen and the byte thresholds (which take ~0.15 ms to
 /// tabulate, so a recording keeps one [`ColorPass`] while its colours stay).
 #[derive(Clone, Debug)]
 pub struct ColorPass {

@@ -213,7 +213,7 @@ impl Screen {
 mod tests {
     use super::*;
     use crate::vision::color::rgb_to_hsv;
-    use crate::vision::objects::{default_colors, Morph};
+    use crate::vision::objects::{arbitrary_range, default_colors, Morph};
     use proptest::prelude::*;
 
     fn in_any(colors: &[ObjectColor], r: u8, g: u8, b: u8) -> bool {
@@ -314,11 +314,6 @@ mod tests {
         (q.r[40], q.g[40], q.b[40]) = (255, 0, 0);
         // SAFETY: AVX-512 F and BW are present, checked above.
         assert!(unsafe { screen.may_hold_avx512(&q, 41) } && !unsafe { screen.may_hold_avx512(&q, 40) });
-    }
-
-    fn arbitrary_range() -> impl Strategy<Value = HsvRange> {
-        let pair = |max: u8| (0..=max, 0..=max).prop_map(|(a, b)| [a.min(b), a.max(b)]);
-        (pair(180), pair(255), pair(255)).prop_map(|(h, s, v)| HsvRange::new(h, s, v))
     }
 
     proptest! {

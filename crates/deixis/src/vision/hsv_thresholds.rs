@@ -181,7 +181,9 @@ impl RangeTests {
         Self { ranges, vector, v, diff_floor }
     }
 
-    /// Bit c set where the pixel is in a range of colour c (colours < 64).
+    /// Bit c set where the pixel is in a range of colour c (colours < 64):
+    /// the vector blocks' reference.
+    #[cfg(test)]
     pub fn pixel(&self, r: u8, g: u8, b: u8) -> u64 {
         let v = r.max(g).max(b);
         let diff = v - r.min(g).min(b);
@@ -202,8 +204,8 @@ impl RangeTests {
     }
 
     /// The first `n` pixels of a block split into R, G, B: `emit(c, bits)`
-    /// for each range of colour c holding a pixel, bit k for pixel k. Bit
-    /// for bit [`Self::pixel`].
+    /// for each range of colour c holding a pixel, bit k for pixel k (bit
+    /// for bit the scalar reference of the tests).
     ///
     /// # Safety
     /// The CPU must support AVX-512 F, BW and VBMI.
@@ -314,7 +316,7 @@ fn at_most(c: &Bound, k: u64, x: std::arch::x86_64::__m512i, i: TableIndex) -> u
 mod tests {
     use super::*;
     use crate::vision::color::rgb_to_hsv;
-    use crate::vision::objects::{default_colors, Morph};
+    use crate::vision::objects::{arbitrary_range, default_colors, Morph};
     use proptest::prelude::*;
 
     fn colours_of(colors: &[ObjectColor], r: u8, g: u8, b: u8) -> u64 {
@@ -412,11 +414,6 @@ mod tests {
             by_sextant.iter().chain([&mixed]).for_each(|b| check(b));
             check(&[255, 0, 0, 0, 0, 0, 200, 150, 100]);
         }
-    }
-
-    fn arbitrary_range() -> impl Strategy<Value = HsvRange> {
-        let pair = |max: u8| (0..=max, 0..=max).prop_map(|(a, b)| [a.min(b), a.max(b)]);
-        (pair(180), pair(255), pair(255)).prop_map(|(h, s, v)| HsvRange::new(h, s, v))
     }
 
     proptest! {

@@ -269,7 +269,8 @@ impl BitMask {
 
     /// First and last row holding any set pixel: the first and last set
     /// word of the whole mask, looked for eight words per step (the OR of
-    /// eight vectorises; a row at a time cost ~5 µs a frame-sized mask).
+    /// eight vectorises: an empty 700×950 mask 3.2 → 2.1 µs against rows
+    /// one at a time).
     pub(crate) fn occupied_rows(&self) -> Option<(u32, u32)> {
         const STEP: usize = 8;
         let any = |c: &[u64]| c.iter().fold(0, |a, &w| a | w) != 0;

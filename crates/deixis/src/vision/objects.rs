@@ -26,6 +26,15 @@ impl HsvRange {
     }
 }
 
+/// Any range that passes validation (lo ≤ hi in each channel, H ≤ 180),
+/// for property tests.
+#[cfg(test)]
+pub(crate) fn arbitrary_range() -> impl proptest::strategy::Strategy<Value = HsvRange> {
+    use proptest::prelude::*;
+    let pair = |max: u8| (0..=max, 0..=max).prop_map(|(a, b)| [a.min(b), a.max(b)]);
+    (pair(180), pair(255), pair(255)).prop_map(|(h, s, v)| HsvRange::new(h, s, v))
+}
+
 /// A repeated rectangular erosion or dilation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -83,9 +83,8 @@ struct RangeTest {
 /// any range, diff at least the least S bound) that decides most blocks.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RangeTests {
+    /// Each range less the bounds the prefilter already tests.
     ranges: Vec<RangeTest>,
-    /// `ranges` less the bounds the prefilter tests, for the vector blocks.
-    vector: Vec<RangeTest>,
     v: [u8; 2],
     diff_floor: Bound,
 }
@@ -154,7 +153,7 @@ fn saturation_bounds([s0, s1]: [u8; 2]) -> [Bound; 2] {
 
 impl RangeTests {
     pub fn new(colors: &[ObjectColor]) -> Self {
-        let ranges: Vec<RangeTest> = colors
+        let full: Vec<RangeTest> = colors
             .iter()
             .enumerate()
             .flat_map(|(c, col)| col.ranges.iter().map(move |r| (c, r)))
@@ -166,19 +165,19 @@ impl RangeTests {
                 hue: [0, 1, 2].map(|k| hue_intervals(k, r.h)),
             })
             .collect();
-        let v = [ranges.iter().map(|r| r.v[0]).min().unwrap_or(255), ranges.iter().map(|r| r.v[1]).max().unwrap_or(0)];
-        let floor = std::array::from_fn(|v| ranges.iter().map(|r| r.s[0].at(v as u8).unwrap_or(0)).min().unwrap_or(255));
+        let v = [full.iter().map(|r| r.v[0]).min().unwrap_or(255), full.iter().map(|r| r.v[1]).max().unwrap_or(0)];
+        let floor = std::array::from_fn(|v| full.iter().map(|r| r.s[0].at(v as u8).unwrap_or(0)).min().unwrap_or(255));
         let diff_floor = Bound::lower(floor);
         // What the prefilter has tested need not be tested again.
-        let vector: Vec<RangeTest> = ranges
-            .iter()
+        let ranges = full
+            .into_iter()
             .map(|r| RangeTest {
                 v: [if r.v[0] > v[0] { r.v[0] } else { 0 }, if r.v[1] < v[1] { r.v[1] } else { 255 }],
                 s: [if r.s[0] == diff_floor { Bound::Any } else { r.s[0].clone() }, r.s[1].clone()],
-                ..r.clone()
+                ..r
             })
             .collect();
-        Self { ranges, vector, v, diff_floor }
+        Self { ranges, v, diff_floor }
     }
 
     /// Bit c set where the pixel is in a range of colour c (colours < 64):
@@ -196,6 +195,10 @@ impl RangeTests {
         };
         let (pos, neg) = (plus.saturating_sub(minus), minus.saturating_sub(plus));
         let within = |x: u8, [lo, hi]: &[Bound; 2], i: u8| lo.at(i).is_none_or(|t| x >= t) && hi.at(i).is_none_or(|t| x <= t);
+        // The prefilter, then each range's remaining bounds, as the vector blocks.
+        if !(self.v[0]..=self.v[1]).contains(&v) || self.diff_floor.at(v).is_some_and(|t| diff < t) {
+            return 0;
+        }
         self.ranges
             .iter()
             .filter(|t| (t.v[0]..=t.v[1]).contains(&v) && within(diff, &t.s, v))
@@ -228,7 +231,7 @@ impl RangeTests {
         let sextant = [is_r, is_g, cand & !is_r & !is_g];
         let num = [(g, b), (b, r), (r, g)].map(|(p, m)| (_mm512_subs_epu8(p, m), _mm512_subs_epu8(m, p)));
         // Hue first: it rejects the most (the blue table, skin, the wall).
-        for t in &self.vector {
+        for t in &self.ranges {
             let mut bits = 0;
             for ((ivs, &lanes), &(pos, neg)) in t.hue.iter().zip(&sextant).zip(&num) {
                 for iv in ivs.iter().filter(|_| lanes != 0) {
@@ -266,14 +269,11 @@ fn in_v([lo, hi]: [u8; 2], v: std::arch::x86_64::__m512i, k: u64) -> u64 {
 #[inline]
 #[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
 fn bound_lanes(c: &Bound, i: TableIndex) -> Option<std::arch::x86_64::__m512i> {
-    use std::arch::x86_64::*;
+    use std::arch::x86_64::_mm512_set1_epi8;
     match c {
         Bound::Any => None,
         Bound::Const(c) => Some(_mm512_set1_epi8(*c as i8)),
-        // SAFETY: 64-byte loads at bytes 0 and 64 of the 256-byte table.
-        Bound::Table(t) if i.low => Some(unsafe {
-            _mm512_permutex2var_epi8(_mm512_loadu_si512(t.as_ptr().cast()), i.x, _mm512_loadu_si512(t.as_ptr().add(64).cast()))
-        }),
+        Bound::Table(t) if i.low => Some(super::simd::lookup_low_bytes_avx512_vbmi(i.x, t)),
         Bound::Table(t) => Some(super::simd::lookup_bytes_avx512_vbmi(i.x, t)),
     }
 }

@@ -140,6 +140,21 @@ pub fn lookup_bytes_avx512_vbmi(v: std::arch::x86_64::__m512i, table: &[u8; 256]
     )
 }
 
+/// [`lookup_bytes_avx512_vbmi`] for bytes below 128 only (their top bit
+/// clear): one two-register permute of the table's lower half.
+///
+/// # Safety
+/// The CPU must support AVX-512 F, BW and VBMI.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
+pub fn lookup_low_bytes_avx512_vbmi(v: std::arch::x86_64::__m512i, table: &[u8; 256]) -> std::arch::x86_64::__m512i {
+    use std::arch::x86_64::*;
+    // SAFETY: 64-byte loads at bytes 0 and 64 of the 256-byte table.
+    let part = |k: usize| unsafe { _mm512_loadu_si512(table.as_ptr().add(64 * k).cast()) };
+    _mm512_permutex2var_epi8(part(0), v, part(1))
+}
+
 /// Whether the CPU has [`has_avx512_vbmi`]'s features and VNNI (byte dot products).
 #[cfg(target_arch = "x86_64")]
 pub fn has_avx512_vbmi_vnni() -> bool {

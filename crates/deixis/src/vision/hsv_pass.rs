@@ -4,7 +4,6 @@
 //! conversion itself, written so the compiler vectorises it.
 
 use image::RgbImage;
-use rayon::prelude::*;
 
 use super::color::HSV_SHIFT;
 use super::hsv_screen::Screen;
@@ -275,10 +274,7 @@ fn masks_of_pass(img: &RgbImage, pass: &ColorPass, luts: Option<&[[u8; 256]; 3]>
     for _ in 0..h {
         rows.extend(by_mask.iter_mut().filter_map(|m| m.next()));
     }
-    rows.par_chunks_exact_mut(k)
-        .zip(img.as_raw().par_chunks_exact(w as usize * 3))
-        .with_min_len(16)
-        .for_each(|(out, px)| row(pass, luts, px, out));
+    super::rows::zip_rows(&mut rows, k, img.as_raw(), w as usize * 3, 16, |out, px| row(pass, luts, px, out));
     masks
 }
 

@@ -16,6 +16,7 @@ pub mod mask;
 pub mod objects;
 pub mod pointing_array;
 pub mod regions;
+pub mod rows;
 pub mod simd;
 pub mod skin;
 pub mod skin_adapt;

@@ -16,7 +16,6 @@
 //!   paper blames for its a4 failures; training applies the same shift.
 
 use image::RgbImage;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::color::luma;
@@ -478,11 +477,8 @@ pub fn classify_skin_mut(img: &RgbImage, table: &SkinTable, gains: ChromaGains, 
     if width == 0 || img.height() == 0 {
         return;
     }
-    mask.words_mut()
-        .par_chunks_exact_mut(words_per_row)
-        .zip(img.as_raw().par_chunks_exact(width * 3))
-        .with_min_len(32)
-        .for_each(|(row_bits, px)| classify_row(table, px, &transform, screen.as_ref(), row_bits));
+    let classify = |row_bits: &mut [u64], px: &[u8]| classify_row(table, px, &transform, screen.as_ref(), row_bits);
+    super::rows::zip_rows(mask.words_mut(), words_per_row, img.as_raw(), width * 3, 32, classify);
 }
 
 /// [`classify_skin`] inside `[x1, y1, x2, y2)` only (whole 64-pixel blocks
@@ -500,16 +496,12 @@ pub fn classify_skin_region(img: &RgbImage, table: &SkinTable, gains: ChromaGain
     let (w, wpr) = (img.width() as usize, mask.words_per_row());
     let (b1, b2) = (x1 as usize / BLOCK, (x2 as usize).div_ceil(BLOCK));
     let rows = y1 as usize..y2 as usize;
-    mask.words_mut()
-        .par_chunks_exact_mut(wpr)
-        .zip(img.as_raw().par_chunks_exact(w * 3))
-        .skip(rows.start)
-        .take(rows.len())
-        .with_min_len(16)
-        .for_each(|(row_bits, px)| {
-            let bytes = &px[b1 * BLOCK * 3..(b2 * BLOCK * 3).min(px.len())];
-            classify_row(table, bytes, &transform, screen.as_ref(), &mut row_bits[b1..b2]);
-        });
+    let out = &mut mask.words_mut()[rows.start * wpr..rows.end * wpr];
+    let src = &img.as_raw()[rows.start * w * 3..rows.end * w * 3];
+    super::rows::zip_rows(out, wpr, src, w * 3, 16, |row_bits, px| {
+        let bytes = &px[b1 * BLOCK * 3..(b2 * BLOCK * 3).min(px.len())];
+        classify_row(table, bytes, &transform, screen.as_ref(), &mut row_bits[b1..b2]);
+    });
     mask
 }
 

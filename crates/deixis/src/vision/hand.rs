@@ -114,13 +114,9 @@ pub fn find_hands(cleaned: &BitMask, params: &HandParams) -> Vec<Hand> {
 /// the border along its row or column), and background touching the box's
 /// edge reaches the border the same way: so the box alone is searched.
 pub fn fill_holes(mask: &mut BitMask) {
-    let Some([x1, y1, x2, y2]) = mask.bounding_box() else { return };
-    let (w, h) = (x2 - x1, y2 - y1);
-    for hole in regions(&mask.cropped(x1, y1, x2, y2).inverted()) {
-        let touches_edge = hole.min_x == 0 || hole.min_y == 0 || hole.max_x + 1 == w || hole.max_y + 1 == h;
-        if !touches_edge {
-            hole.runs.iter().for_each(|r| mask.set_span(r.y + y1, r.x1 + x1, r.x2 + x1));
-        }
+    let Some(bbox) = mask.bounding_box() else { return };
+    for r in super::regions::enclosed_gaps(mask, bbox) {
+        mask.set_span(r.y, r.x1, r.x2);
     }
 }
 

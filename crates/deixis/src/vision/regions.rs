@@ -47,26 +47,87 @@ pub fn row_runs(mask: &BitMask, y: u32, out: &mut Vec<Run>) {
     if row.iter().fold(0, |a, &w| a | w) == 0 {
         return;
     }
-    let (mut start, mut inside, mut carry) = (0u32, false, 0u64);
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the CPU supports AVX-512 F, checked just above.
+        return unsafe { row_runs_avx512(row, y, mask.width(), out) };
+    }
+    row_runs_scalar(row, y, mask.width(), out);
+}
+
+/// [`row_runs`] word by word.
+fn row_runs_scalar(row: &[u64], y: u32, width: u32, out: &mut Vec<Run>) {
+    let (mut edges, mut carry) = (Edges::new(y), 0u64);
     for (wi, &w) in row.iter().enumerate() {
-        // Bits past the row's width are clear, so a run reaching the last
-        // word's end closes at the width or after the loop.
-        let mut edges = w ^ ((w << 1) | carry);
+        edges.word(wi, w ^ ((w << 1) | carry), out);
         carry = w >> 63;
+    }
+    edges.close(width, out);
+}
+
+/// A row's on/off edges, word by word, made into runs.
+struct Edges {
+    y: u32,
+    start: u32,
+    inside: bool,
+}
+
+impl Edges {
+    fn new(y: u32) -> Self {
+        Self { y, start: 0, inside: false }
+    }
+
+    /// The edges of word `wi` (bit k: pixel 64·wi + k differs from the one before it).
+    #[inline]
+    fn word(&mut self, wi: usize, mut edges: u64, out: &mut Vec<Run>) {
         while edges != 0 {
             let x = wi as u32 * 64 + edges.trailing_zeros();
-            if inside {
-                out.push(Run { y, x1: start, x2: x });
+            if self.inside {
+                out.push(Run { y: self.y, x1: self.start, x2: x });
             } else {
-                start = x;
+                self.start = x;
             }
-            inside = !inside;
+            self.inside = !self.inside;
             edges &= edges - 1;
         }
     }
-    if inside {
-        out.push(Run { y, x1: start, x2: mask.width() });
+
+    /// Bits past the row's width are clear, so a run still open reaches the width.
+    fn close(self, width: u32, out: &mut Vec<Run>) {
+        if self.inside {
+            out.push(Run { y: self.y, x1: self.start, x2: width });
+        }
     }
+}
+
+/// [`row_runs`] of a row with set pixels: the edges of 8 words per step,
+/// and only words with an edge visited (most words of a mask row have none).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn row_runs_avx512(row: &[u64], y: u32, width: u32, out: &mut Vec<Run>) {
+    use std::arch::x86_64::*;
+    let (mut edges, mut before, mut buf) = (Edges::new(y), _mm512_setzero_si512(), [0u64; 8]);
+    for (c, eight) in row.chunks(8).enumerate() {
+        let lanes = super::simd::valid_bits(eight.len()) as u8;
+        // SAFETY: a masked load of the chunk's words only.
+        let w = unsafe { _mm512_maskz_loadu_epi64(lanes, eight.as_ptr().cast()) };
+        // Each word's predecessor: the previous chunk's last word, then this chunk's.
+        let prev = _mm512_alignr_epi64::<7>(w, before);
+        let e = _mm512_xor_si512(w, _mm512_or_si512(_mm512_slli_epi64::<1>(w), _mm512_srli_epi64::<63>(prev)));
+        let mut live = _mm512_test_epi64_mask(e, e);
+        before = w;
+        if live == 0 {
+            continue;
+        }
+        // SAFETY: a 64-byte store into the 8 words of `buf`.
+        unsafe { _mm512_storeu_si512(buf.as_mut_ptr().cast(), e) };
+        while live != 0 {
+            let k = live.trailing_zeros() as usize;
+            edges.word(8 * c + k, buf[k], out);
+            live &= live - 1;
+        }
+    }
+    edges.close(width, out);
 }
 
 fn find(parent: &mut [u32], mut i: u32) -> u32 {
@@ -91,8 +152,16 @@ pub fn regions(mask: &BitMask) -> Vec<Region> {
         row_runs(mask, y, &mut runs);
     }
     row_start.push(runs.len());
+    let mut parent = linked(&runs, &row_start);
+    collect_regions(&runs, &mut parent)
+}
+
+/// Union-find parents of `runs` (row by row, row k's from `row_start[k]`,
+/// consecutive rows) with 8-connected runs of neighbouring rows joined;
+/// each root is its set's first run.
+fn linked(runs: &[Run], row_start: &[usize]) -> Vec<u32> {
     let mut parent: Vec<u32> = (0..runs.len() as u32).collect();
-    for y in 1..row_start.len() - 1 {
+    for y in 1..row_start.len().saturating_sub(1) {
         let (prev, cur) = (row_start[y - 1]..row_start[y], row_start[y]..row_start[y + 1]);
         let mut j = prev.start;
         for i in cur {
@@ -101,17 +170,56 @@ pub fn regions(mask: &BitMask) -> Vec<Region> {
             while j < prev.end && runs[j].x2 < r.x1 {
                 j += 1;
             }
-            let mut k = j;
+            // Run i's root: itself until joined below (it joins nothing before).
+            let (mut root, mut k) = (i as u32, j);
             while k < prev.end && runs[k].x1 <= r.x2 {
-                let (a, b) = (find(&mut parent, i as u32), find(&mut parent, k as u32));
-                if a != b {
-                    parent[a.max(b) as usize] = a.min(b);
+                let other = find(&mut parent, k as u32);
+                if other != root {
+                    parent[root.max(other) as usize] = root.min(other);
+                    root = root.min(other);
                 }
                 k += 1;
             }
         }
     }
-    collect_regions(&runs, &mut parent)
+    parent
+}
+
+/// The runs of unset pixels inside `[x1, y1, x2, y2)` that no 8-connected
+/// path of unset pixels joins to that box's edge (the mask's holes when the
+/// box is its set pixels' box), row by row. The gaps between a row's runs
+/// are labelled directly: no inverted copy, no regions built.
+pub fn enclosed_gaps(mask: &BitMask, [x1, y1, x2, y2]: [u32; 4]) -> Vec<Run> {
+    let (x2, y2) = (x2.min(mask.width()), y2.min(mask.height()));
+    if x1 >= x2 || y1 >= y2 {
+        return Vec::new();
+    }
+    let (mut gaps, mut set) = (Vec::new(), Vec::new());
+    let mut row_start = Vec::with_capacity((y2 - y1 + 1) as usize);
+    for y in y1..y2 {
+        row_start.push(gaps.len());
+        set.clear();
+        row_runs(mask, y, &mut set);
+        let mut x = x1;
+        for r in set.iter().filter(|r| r.x2 > x1 && r.x1 < x2) {
+            if r.x1 > x {
+                gaps.push(Run { y, x1: x, x2: r.x1 });
+            }
+            x = r.x2.min(x2);
+        }
+        if x < x2 {
+            gaps.push(Run { y, x1: x, x2 });
+        }
+    }
+    row_start.push(gaps.len());
+    let mut parent = linked(&gaps, &row_start);
+    let mut open = vec![false; gaps.len()];
+    for (i, g) in gaps.iter().enumerate() {
+        if g.x1 == x1 || g.x2 == x2 || g.y == y1 || g.y + 1 == y2 {
+            open[find(&mut parent, i as u32) as usize] = true;
+        }
+    }
+    (0..gaps.len()).filter(|&i| !open[find(&mut parent, i as u32) as usize]).map(|i| gaps[i]).collect()
 }
 
 fn collect_regions(runs: &[Run], parent: &mut [u32]) -> Vec<Region> {
@@ -221,20 +329,35 @@ mod tests {
 
         proptest! {
             #![proptest_config(ProptestConfig::with_cases(300))]
-            /// Empty, full and mixed rows of any width (whole and ragged last words).
+            /// Empty, full and mixed rows of any width (whole and ragged last
+            /// words; past 512 pixels the vector rows carry across steps).
             #[test]
-            fn row_runs_equal_the_runs_read_pixel_by_pixel(w in 1u32..200, kind in 0u8..4, seed in any::<u64>()) {
+            fn row_runs_equal_the_runs_read_pixel_by_pixel(w in 1u32..1200, kind in 0u8..4, seed in any::<u64>()) {
                 let mut rng = crate::rng::Rng::new(seed);
                 let mut m = BitMask::new(w, 1);
                 for x in 0..w {
                     let on = match kind { 0 => false, 1 => true, 2 => rng.below(2) == 0, _ => rng.below(20) != 0 };
                     m.set(x, 0, on);
                 }
-                let mut runs = Vec::new();
+                let (mut runs, mut scalar) = (Vec::new(), Vec::new());
                 row_runs(&m, 0, &mut runs);
-                prop_assert_eq!(runs, runs_by_pixel(&m, 0));
+                row_runs_scalar(m.row(0), 0, w, &mut scalar);
+                prop_assert_eq!(&runs, &runs_by_pixel(&m, 0));
+                prop_assert_eq!(scalar, runs);
             }
         }
+    }
+
+    #[test]
+    fn enclosed_gaps_are_the_unset_pixels_cut_off_from_the_box_edge() {
+        // A ring with a one-pixel hole, a diagonal leak (8-connected) and a bay.
+        let m = mask(&["#####.", "#.#.#.", "#####.", "###.#.", "####.#", "#.###."]);
+        assert_eq!(enclosed_gaps(&m, [0, 0, 6, 6]), vec![Run { y: 1, x1: 1, x2: 2 }, Run { y: 1, x1: 3, x2: 4 }]);
+        // In a box one column narrower the gaps in column 5 touch its edge; the others stay.
+        assert_eq!(enclosed_gaps(&m, [0, 0, 5, 6]), vec![Run { y: 1, x1: 1, x2: 2 }, Run { y: 1, x1: 3, x2: 4 }]);
+        // Boxes past the mask are clipped; empty boxes have no gaps.
+        assert_eq!(enclosed_gaps(&m, [0, 0, 60, 60]).len(), 2);
+        assert!(enclosed_gaps(&m, [3, 3, 3, 9]).is_empty());
     }
 
     #[test]

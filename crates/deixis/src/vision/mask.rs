@@ -4,6 +4,8 @@
 //! 700×950 frame touches ~10 k words instead of 665 k bytes. Bit `k` of word
 //! `w` in a row is pixel `x = 64·w + k`; bits past the width stay zero.
 
+mod scratch;
+
 use image::GrayImage;
 use serde::{Deserialize, Serialize};
 
@@ -314,12 +316,12 @@ impl BitMask {
             horizontal_pass(&self.words[from..to], wpr, kw, erode, last_word, &mut out.words[from..to]);
             return out;
         }
-        let mut rows = vec![0u64; (y1 - y0 + kh) as usize * wpr];
-        if erode {
-            for (j, dst) in rows.chunks_exact_mut(wpr).enumerate() {
-                if !(0..height).contains(&(src0 + j as i64)) {
-                    dst.fill(u64::MAX); // beyond the image: neutral
-                }
+        let mut rows = scratch::words((y1 - y0 + kh) as usize * wpr);
+        for (j, dst) in rows.chunks_exact_mut(wpr).enumerate() {
+            let y = src0 + j as i64;
+            // Rows beyond the image are neutral; empty rows stay empty (the band is written below).
+            if !(first as i64..=last as i64).contains(&y) {
+                dst.fill(if erode && !(0..height).contains(&y) { u64::MAX } else { 0 });
             }
         }
         // The occupied rows, one flat run of words in both.
@@ -335,9 +337,9 @@ impl BitMask {
         }
         let band = &mut out.words[y0 as usize * wpr..(y1 as usize + 1) * wpr];
         if erode {
-            sliding_rows(rows, wpr, kh as usize, |a, b| a & b, band);
+            sliding_rows(&mut rows, wpr, kh as usize, |a, b| a & b, band);
         } else {
-            sliding_rows(rows, wpr, kh as usize, |a, b| a | b, band);
+            sliding_rows(&mut rows, wpr, kh as usize, |a, b| a | b, band);
         }
         band.chunks_exact_mut(wpr).for_each(|r| r[wpr - 1] &= last_word);
         out
@@ -429,18 +431,14 @@ fn shifted_op<const ERODE: bool, const UP: bool>(cur: &[u64], out: &mut [u64], w
 /// doubling, into `out`; `scratch` becomes a buffer of the same length
 /// when more than one pass is needed.
 #[inline(always)]
-fn windows_op<const ERODE: bool, const UP: bool>(src: &[u64], wpr: usize, len: u32, out: &mut [u64], scratch: &mut Vec<u64>) {
+fn windows_op<const ERODE: bool, const UP: bool>(src: &[u64], wpr: usize, len: u32, out: &mut [u64], scratch: &mut [u64]) {
     let (spans, count) = doubling_spans(len as usize);
     let spans = &spans[..count];
     if spans.is_empty() {
         out.copy_from_slice(src);
         return;
     }
-    if spans.len() > 1 {
-        scratch.resize(src.len(), 0);
-    }
     // Alternate so that the last pass writes `out`.
-    let scratch = &mut scratch[..];
     let (mut a, mut b) = if spans.len() % 2 == 1 { (out, scratch) } else { (scratch, out) };
     shifted_op::<ERODE, UP>(src, a, wpr, spans[0] as u32);
     for &s in &spans[1..] {
@@ -457,18 +455,19 @@ fn horizontal_pass_op<const ERODE: bool>(src: &[u64], wpr: usize, kw: u32, last:
         return;
     }
     // Erosion reads the bits past the width as set (neutral).
-    let src: std::borrow::Cow<[u64]> = if ERODE {
-        let mut v = src.to_vec();
+    let mut padded = None;
+    if ERODE {
+        let mut v = scratch::words(src.len());
+        v.copy_from_slice(src);
         v.chunks_exact_mut(wpr).for_each(|r| r[wpr - 1] |= !last);
-        v.into()
-    } else {
-        src.into()
-    };
+        padded = Some(v);
+    }
+    let src = padded.as_deref().unwrap_or(src);
     let anchor = kw / 2;
-    let (mut up, mut scratch) = (vec![0u64; src.len()], Vec::new());
-    windows_op::<ERODE, true>(&src, wpr, kw - anchor, &mut up, &mut scratch);
-    windows_op::<ERODE, false>(&src, wpr, anchor + 1, dst, &mut scratch);
-    dst.iter_mut().zip(&up).for_each(|(d, &u)| *d = morph_op::<ERODE>(*d, u));
+    let (mut up, mut scratch) = (scratch::words(src.len()), scratch::words(src.len()));
+    windows_op::<ERODE, true>(src, wpr, kw - anchor, &mut up, &mut scratch);
+    windows_op::<ERODE, false>(src, wpr, anchor + 1, dst, &mut scratch);
+    dst.iter_mut().zip(up.iter()).for_each(|(d, &u)| *d = morph_op::<ERODE>(*d, u));
     dst.chunks_exact_mut(wpr).for_each(|r| r[wpr - 1] &= last);
 }
 
@@ -476,7 +475,7 @@ fn horizontal_pass_op<const ERODE: bool>(src: &[u64], wpr: usize, kw: u32, last:
 /// words; `out` has at most `rows` − len + 1 rows): windows of 1, 2, 4 …
 /// rows by doubling, then two overlapping ones into `out`, each pass one
 /// flat loop over the words.
-fn sliding_rows(mut rows: Vec<u64>, wpr: usize, len: usize, op: impl Fn(u64, u64) -> u64 + Copy, out: &mut [u64]) {
+fn sliding_rows(rows: &mut [u64], wpr: usize, len: usize, op: impl Fn(u64, u64) -> u64 + Copy, out: &mut [u64]) {
     let combine = |v: &[u64], rows_apart: usize, into: &mut [u64]| {
         into.iter_mut().zip(v.iter().zip(&v[rows_apart * wpr..])).for_each(|(d, (&a, &b))| *d = op(a, b));
     };
@@ -485,12 +484,13 @@ fn sliding_rows(mut rows: Vec<u64>, wpr: usize, len: usize, op: impl Fn(u64, u64
         out.copy_from_slice(&rows[..out.len()]);
         return;
     };
-    let mut next = vec![0u64; rows.len()];
+    let mut next_words = scratch::words(rows.len());
+    let (mut rows, mut next) = (rows, &mut next_words[..]);
     // A window of `span` rows leaves `rows − span + 1` valid rows.
     let mut valid = rows.len();
     for &span in doubling {
         valid -= span * wpr;
-        combine(&rows, span, &mut next[..valid]);
+        combine(rows, span, &mut next[..valid]);
         std::mem::swap(&mut rows, &mut next);
     }
     combine(&rows[..valid], last, out);

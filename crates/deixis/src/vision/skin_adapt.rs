@@ -97,9 +97,15 @@ fn sample(img: &RgbImage, gains: ChromaGains) -> Samples {
     let t = ChromaTransform::new(gains);
     let (width, height) = (img.width().div_ceil(STEP), img.height().div_ceil(STEP));
     let row_bytes = img.width() as usize * 3;
-    let mut index = vec![0u16; width as usize * height as usize];
+    let mut index = Vec::with_capacity(width as usize * height as usize);
     let rows = img.as_raw().chunks_exact(row_bytes.max(1)).step_by(STEP as usize);
-    for (row, out) in rows.zip(index.chunks_exact_mut(width.max(1) as usize)) {
+    for row in rows {
+        // Grown row by row: the zeros are written where the row's indices
+        // overwrite them next, in the first-level cache (one 332 KB zeroing
+        // of a 700×950 frame's samples cost ~8 µs).
+        let at = index.len();
+        index.resize(at + width as usize, 0);
+        let out = &mut index[at..];
         #[cfg(target_arch = "x86_64")]
         if super::simd::has_avx512_vbmi() {
             // SAFETY: the CPU supports AVX-512 F, BW, VL and VBMI, checked just above.

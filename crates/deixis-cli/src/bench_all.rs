@@ -67,7 +67,16 @@ fn all(a: &AllBenchArgs) -> anyhow::Result<Value> {
     let frame = FrameBenchArgs { image: a.image.clone(), skin: a.skin.clone(), repeats, json: true, hand_source: None };
     let pipeline = section("pipeline, every core", || bench::bench_frame(&frame))?;
     let one = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
-    let pipeline_one_core = section("pipeline, one core", || one.install(|| bench::bench_frame(&frame)))?;
+    let mut pipeline_one_core = section("pipeline, one core", || {
+        one.install(|| {
+            let pinned = crate::memory::pin_to_current_cpu();
+            bench::bench_frame(&frame).map(|mut v| {
+                v["pinned_to_one_cpu"] = json!(pinned);
+                v
+            })
+        })
+    })?;
+    pipeline_one_core["threads"] = json!(1);
     let (frames, changes) = if a.quick { (10, 4) } else { (150, 40) };
     let viewer_on = |name: &str, recording: Option<PathBuf>| match cfg!(feature = "app") {
         true => section(name, || bench::bench_viewer(&ViewerBenchArgs { recording, frames, changes, json: true })),

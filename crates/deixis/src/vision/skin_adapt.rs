@@ -469,27 +469,37 @@ fn table_from_masks(
 /// Bit k set where sample k's bin lies in `[cb1, cr1, cb2, cr2]` (inclusive).
 fn within(chunk: &[u16], [cb1, cr1, cb2, cr2]: [usize; 4]) -> u64 {
     #[cfg(target_arch = "x86_64")]
-    if chunk.len() == 64 && std::arch::is_x86_feature_detected!("avx512bw") {
+    if std::arch::is_x86_feature_detected!("avx512bw") {
         // SAFETY: the CPU supports AVX-512 F and BW (BW implies F), checked just above.
-        return unsafe { within_avx512(chunk.try_into().unwrap_or_else(|_| unreachable!("64 samples")), [cb1, cr1, cb2, cr2]) };
+        return unsafe { within_avx512(chunk, [cb1, cr1, cb2, cr2]) };
     }
+    within_scalar(chunk, [cb1, cr1, cb2, cr2])
+}
+
+/// [`within`] sample by sample.
+fn within_scalar(chunk: &[u16], [cb1, cr1, cb2, cr2]: [usize; 4]) -> u64 {
     let inside = |i: u16| (cb1..=cb2).contains(&(i as usize % BINS)) && (cr1..=cr2).contains(&(i as usize / BINS));
     chunk.iter().enumerate().fold(0u64, |m, (k, &i)| m | (inside(i) as u64) << k)
 }
 
-/// [`within`] of 64 samples with 16-bit compares.
+/// [`within`] of up to 64 samples with 16-bit compares (a row's last,
+/// short chunk by masked loads: it was a sixth of the counting's time).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bw")]
-fn within_avx512(chunk: &[u16; 64], window: [usize; 4]) -> u64 {
+fn within_avx512(chunk: &[u16], window: [usize; 4]) -> u64 {
     use std::arch::x86_64::*;
+    assert!(chunk.len() <= 64, "a word holds 64 samples");
     let [cb1, cr1, cb2, cr2] = window.map(|v| v as i16);
+    let valid = super::simd::valid_bits(chunk.len());
     let half = |h: usize| {
-        // SAFETY: a 64-byte load of 32 of the 64 samples.
-        let v = unsafe { _mm512_loadu_si512(chunk.as_ptr().add(32 * h).cast()) };
+        let lanes = (valid >> (32 * h)) as u32;
+        // SAFETY: a masked load of the samples 32h … 32h+31 that the chunk
+        // has (masked-off lanes read nothing and are zero).
+        let v = unsafe { _mm512_maskz_loadu_epi16(lanes, chunk.as_ptr().wrapping_add(32 * h).cast()) };
         let (cb, cr) = (_mm512_and_si512(v, _mm512_set1_epi16(0xFF)), _mm512_srli_epi16::<8>(v));
         let span =
             |x: __m512i, lo: i16, hi: i16| _mm512_cmple_epu16_mask(_mm512_sub_epi16(x, _mm512_set1_epi16(lo)), _mm512_set1_epi16(hi - lo));
-        (span(cb, cb1, cb2) & span(cr, cr1, cr2)) as u64
+        (span(cb, cb1, cb2) & span(cr, cr1, cr2) & lanes) as u64
     };
     half(0) | half(1) << 32
 }
@@ -683,8 +693,11 @@ mod tests {
                     let (cb, cr) = (i as usize % BINS, i as usize / BINS);
                     m | ((cb1 <= cb && cb <= cb2 && cr1 <= cr && cr <= cr2) as u64) << k
                 });
-                assert_eq!(within(&chunk, window), want, "{window:?}");
-                assert_eq!(within(&chunk[..63], window), want & (u64::MAX >> 1), "{window:?}, scalar");
+                for len in [64, 63, 33, 32, 31, 1, 0] {
+                    let short = want & crate::vision::simd::valid_bits(len);
+                    assert_eq!(within(&chunk[..len], window), short, "{window:?}, {len} samples");
+                    assert_eq!(within_scalar(&chunk[..len], window), short, "{window:?}, {len} samples, scalar");
+                }
             }
         }
     }

@@ -186,11 +186,24 @@ pub(super) fn frame_table_counted(c: &Counts, ratios: &[f32], sigma_bins: f64, p
 /// `frame · base^w ≥ bar`, with the power taken only where it can change
 /// the answer: for w ≥ 0 a base ratio ≥ 1 cannot lower the product, one ≤ 1
 /// cannot raise it (`powf` of 1 is exactly 1 and rounding keeps the side).
+/// For w = ½ (the default) the square root decides unless the product lies
+/// within 10⁻¹² of the bar: `sqrt` is correctly rounded and `powf(·, ½)`
+/// within an ulp of it, so their products differ by a few ulps (~10⁻¹⁶),
+/// and only near a tie does `powf` decide. (It was ~60 % of the decisions'
+/// time on frame1: 580 powers.)
 #[inline]
 fn decide(frame: f64, base: f64, w: f64, bar: f64) -> bool {
     match (w >= 0.0, frame >= bar) {
         (true, true) if base >= 1.0 => true,
         (true, false) if base <= 1.0 => false,
+        _ if w == 0.5 => {
+            let p = frame * base.sqrt();
+            if (p - bar).abs() > bar * 1e-12 {
+                p >= bar
+            } else {
+                frame * base.powf(w) >= bar
+            }
+        }
         _ => frame * base.powf(w) >= bar,
     }
 }
@@ -258,6 +271,28 @@ mod tests {
                         assert_eq!(decide(frame, base, w, bar), frame * base.powf(w) >= bar, "{frame} {base} {w} {bar}");
                     }
                 }
+            }
+        }
+    }
+
+    /// w = ½: random products far from and at a hair's breadth of the bar,
+    /// over bases and frames of every magnitude the table meets.
+    #[test]
+    fn the_square_root_decides_as_the_power_does() {
+        let mut rng = crate::rng::Rng::new(9);
+        for _ in 0..200_000 {
+            let (frame, base) = (10f64.powf(rng.range(-6.0, 6.0)), 10f64.powf(rng.range(-9.0, 9.0)));
+            let exact = frame * base.powf(0.5);
+            let bar = match rng.below(3) {
+                0 => 10f64.powf(rng.range(-6.0, 6.0)),
+                1 => exact * (1.0 + rng.range(-1e-11, 1e-11)),
+                _ => f64::from_bits((exact.to_bits() as i64 + rng.below(9) as i64 - 4) as u64),
+            };
+            assert_eq!(decide(frame, base, 0.5, bar), exact >= bar, "{frame} {base} {bar}");
+        }
+        for (frame, base) in [(0.0, 4.0), (2.0, 0.0), (2.0, f64::INFINITY), (1e-300, 1e-300)] {
+            for bar in [1e-9, 0.5, 1.0, 2.0] {
+                assert_eq!(decide(frame, base, 0.5, bar), frame * base.powf(0.5) >= bar, "{frame} {base} {bar}");
             }
         }
     }

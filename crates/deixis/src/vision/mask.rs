@@ -292,6 +292,16 @@ impl BitMask {
         Some(((first / wpr) as u32, (last / wpr) as u32))
     }
 
+    /// The rows a kernel `kh` high can make non-empty: `None` for an empty mask.
+    fn result_band(&self, kh: u32) -> Option<Band> {
+        let (first, last) = self.occupied_rows()?;
+        let (height, kh) = (self.height as i64, kh as i64);
+        let above = kh / 2;
+        // Result rows y0..=y1 read source rows y0 − above … y1 + kh − 1 − above.
+        let (y0, y1) = ((first as i64 - (kh - 1 - above)).max(0), (last as i64 + above).min(height - 1));
+        Some(Band { first, last, y0, y1, above })
+    }
+
     /// Rectangle erosion or dilation: a horizontal pass over the occupied
     /// rows (masks of cubes and hands are mostly empty rows), then a
     /// vertical one by doubling windows over the rows the occupied band can
@@ -304,13 +314,10 @@ impl BitMask {
             return self.morph_small(kw, kh, erode);
         }
         let mut out = BitMask::new(self.width, self.height);
-        let Some((first, last)) = self.occupied_rows() else {
+        let Some(Band { first, last, y0, y1, above }) = self.result_band(kh) else {
             return out;
         };
         let (wpr, height, kh) = (self.words_per_row, self.height as i64, kh as i64);
-        let above = kh / 2;
-        // Result rows y0..=y1, from source rows y0 − above … y1 + kh − 1 − above.
-        let (y0, y1) = ((first as i64 - (kh - 1 - above)).max(0), (last as i64 + above).min(height - 1));
         let src0 = y0 - above;
         let (from, to) = (first as usize * wpr, (last as usize + 1) * wpr);
         let last_word = self.last_word_mask();
@@ -353,16 +360,13 @@ impl BitMask {
     /// from its neighbours in one flat pass over the occupied rows (row ends
     /// mended after), then each result row from at most three of those.
     /// Against the doubling passes, a 3×3 dilation of frame1's green mask
-    /// 17 → 7 µs.
+    /// 17 → 10 µs.
     fn morph_small(&self, kw: u32, kh: u32, erode: bool) -> BitMask {
         let mut out = BitMask::new(self.width, self.height);
-        let Some((first, last)) = self.occupied_rows() else {
+        let Some(Band { y0, y1, above, .. }) = self.result_band(kh) else {
             return out;
         };
         let (wpr, height, kh) = (self.words_per_row, self.height as i64, kh as i64);
-        let above = kh / 2;
-        // Result rows y0..=y1 read source rows y0 − above … y1 + kh − 1 − above.
-        let (y0, y1) = ((first as i64 - (kh - 1 - above)).max(0), (last as i64 + above).min(height - 1));
         let (s0, s1) = ((y0 - above).max(0), (y1 + kh - 1 - above).min(height - 1));
         let src = &self.words[s0 as usize * wpr..(s1 as usize + 1) * wpr];
         let mut across = scratch::words(src.len());
@@ -450,6 +454,16 @@ fn horizontal_pass_body(src: &[u64], wpr: usize, kw: u32, erode: bool, last: u64
     } else {
         horizontal_pass_op::<false>(src, wpr, kw, last, dst)
     }
+}
+
+/// The occupied rows `first..=last` of a mask and the result rows
+/// `y0..=y1` a kernel with `above` rows above its anchor reaches from them.
+struct Band {
+    first: u32,
+    last: u32,
+    y0: i64,
+    y1: i64,
+    above: i64,
 }
 
 /// Each pixel of `src` (rows of `wpr` words) made the AND (`ERODE`) or OR

@@ -173,3 +173,46 @@ fn image_and_video_formats_open_as_the_same_recording() {
         "no partial output left"
     );
 }
+
+/// The objects stage of a recording re-checks only the 64-pixel blocks that
+/// changed since the last frame and keeps the cleaning of colours whose
+/// masks stayed: on every frame of a re-enactment recording, rendered
+/// (sensor noise: few blocks repeat) and as MPEG-4 video (most blocks
+/// repeat byte for byte), it finds what the whole-frame stage finds, and
+/// the rest of the pipeline with it.
+#[test]
+fn the_objects_recheck_equals_the_whole_frame_stage_on_recordings() {
+    use deixis::pipeline::Tracker;
+    let dir = common::temp_dir("objects-recheck");
+    for format in ["scenario", "video"] {
+        let o = deixis(&["synth", "-o", &s(&dir), "--format", format, "--only", "amb2_o3_r1_li1", "--no-edge-cases"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let analyzer = Analyzer::new(Default::default(), deixis::vision::skin::builtin_model());
+    for name in ["amb2_o3_r1_li1.scenario.json", "amb2_o3_r1_li1.avi"] {
+        let rec = deixis::recording::open(&dir.join(name)).unwrap();
+        let (mut rechecking, mut whole) = (Tracker::new(), Tracker::without_objects_memory());
+        let (mut changed, mut blocks, mut colours_kept) = (0, 0, 0);
+        for n in 0..rec.info().frames.min(60) {
+            let img = rec.frame(n).unwrap();
+            let (a, b) = (rechecking.step(&analyzer, &img), whole.step(&analyzer, &img));
+            let stage = |fa: &deixis::pipeline::FrameAnalysis| fa.object_candidates.as_ref().map(|o| o.candidates.clone());
+            assert_eq!((&a.object_masks, stage(&a), &a.objects), (&b.object_masks, stage(&b), &b.objects), "{name} frame {n}");
+            assert_eq!((&a.skin, &a.hands, &a.array), (&b.skin, &b.hands, &b.array), "{name} frame {n}");
+            assert_eq!(a.object_masks, analyzer.candidates(&img, a.chroma_gains).0, "{name} frame {n}: the whole-frame stage");
+            assert!(!a.objects.is_empty(), "{name} frame {n}: the cubes are found");
+            let r = rechecking.last_recheck().unwrap();
+            if !r.fresh {
+                (changed, blocks) = (changed + r.blocks_changed, blocks + r.blocks);
+                colours_kept += (0..a.object_masks.len()).filter(|&c| !r.color_changed(c)).count();
+            }
+            assert!(whole.last_recheck().is_none());
+        }
+        let share = changed as f64 / blocks.max(1) as f64;
+        eprintln!("{name}: {:.1} % of the compared blocks decided again, {colours_kept} colour cleanings kept", 100.0 * share);
+        if name.ends_with(".avi") {
+            assert!(blocks > 0 && share < 0.5, "{name}: the video repeats most blocks ({share:.2} decided again)");
+            assert!(colours_kept > 0, "{name}: some colour's mask stays from frame to frame");
+        }
+    }
+}

@@ -30,7 +30,9 @@ use crate::vision::skin::{classify_skin, classify_skin_region, ChromaGains, Chro
 use crate::vision::skin_adapt::{refit_table_seeded, refit_table_with, RefitClasses, RefitReport, SkinAdaptation};
 
 mod landmark_hands;
+mod objects_memory;
 pub use landmark_hands::{fused_hand, landmark_hand, outline as landmark_outline, skin_near, FUSED_HULL_MARGIN_PX, FUSED_TIP_MAX_PX};
+pub use objects_memory::ObjectsMemory;
 
 /// What the pointing-intention stage found on the hand.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -329,7 +331,13 @@ impl Analyzer {
 
     /// [`Self::analyze`] with what a recording knows from earlier frames.
     pub fn analyze_in(&self, img: &RgbImage, ctx: &FrameContext) -> FrameAnalysis {
-        let mut fa = self.analyze_vision_in(img, ctx);
+        self.analyze_remembering(img, ctx, None)
+    }
+
+    /// [`Self::analyze_in`] with a recording's memory of its objects stage
+    /// (see [`Self::analyze_vision_remembering`]).
+    pub fn analyze_remembering(&self, img: &RgbImage, ctx: &FrameContext, objects: Option<&mut ObjectsMemory>) -> FrameAnalysis {
+        let mut fa = self.analyze_vision_remembering(img, ctx, objects);
         self.attach_gwr(&mut fa);
         fa
     }
@@ -399,24 +407,39 @@ impl Analyzer {
 
     /// The objects stage (cleaned colour masks and cube candidates): that of
     /// `earlier` when made from the same parameters and gains (the caller
-    /// vouches it is of this frame), else anew.
-    fn objects_stage(&self, img: &RgbImage, gains: ChromaGains, earlier: Option<&FrameAnalysis>) -> (Vec<BitMask>, Arc<ObjectCandidates>) {
+    /// vouches it is of this frame), else anew; with `memory` (a
+    /// recording's), remade only where the frame changed since its last one.
+    fn objects_stage(
+        &self,
+        img: &RgbImage,
+        gains: ChromaGains,
+        earlier: Option<&FrameAnalysis>,
+        memory: Option<&mut ObjectsMemory>,
+    ) -> (Vec<BitMask>, Arc<ObjectCandidates>) {
         let params = &self.params.objects;
         let reusable = |o: &&Arc<ObjectCandidates>| o.params == *params && o.gains == gains && o.size_px == img.dimensions();
         if let Some((fa, o)) = earlier.and_then(|fa| fa.object_candidates.as_ref().filter(reusable).map(|o| (fa, o))) {
             return (fa.object_masks.clone(), Arc::clone(o));
         }
-        let (masks, candidates) = self.candidates(img, gains);
+        let (masks, candidates) = match memory {
+            Some(m) => m.stage(&self.color_pass, params, img, self.object_light(gains)),
+            None => self.candidates(img, gains),
+        };
         (masks, Arc::new(ObjectCandidates { params: params.clone(), gains, size_px: img.dimensions(), candidates }))
     }
 
-    /// Cube candidates of every colour, with the cleaned colour masks.
-    fn candidates(&self, img: &RgbImage, gains: ChromaGains) -> (Vec<BitMask>, Vec<CubeCandidate>) {
+    /// The gains the cubes' colours are corrected by, if any.
+    fn object_light(&self, gains: ChromaGains) -> Option<ChromaGains> {
+        (self.params.objects.correct_light && gains != ChromaGains::default()).then_some(gains)
+    }
+
+    /// The objects stage on the whole frame under the skin stage's `gains`:
+    /// the cleaned mask of every colour and the cube candidates in them.
+    pub fn candidates(&self, img: &RgbImage, gains: ChromaGains) -> (Vec<BitMask>, Vec<CubeCandidate>) {
         let o = &self.params.objects;
-        let raw = if o.correct_light && gains != ChromaGains::default() {
-            self.color_pass.masks_corrected(img, gains)
-        } else {
-            self.color_pass.masks(img)
+        let raw = match self.object_light(gains) {
+            Some(gains) => self.color_pass.masks_corrected(img, gains),
+            None => self.color_pass.masks(img),
         };
         let masks: Vec<BitMask> = o.colors.iter().zip(&raw).map(|(c, m)| clean_color_mask(m, c, None)).collect();
         let cands = masks.iter().enumerate().flat_map(|(i, m)| cube_candidates(m, i, o.min_contour_points, &o.shape)).collect();
@@ -451,6 +474,13 @@ impl Analyzer {
 
     /// [`Self::analyze_vision`] with what a recording knows from earlier frames.
     pub fn analyze_vision_in(&self, img: &RgbImage, ctx: &FrameContext) -> FrameAnalysis {
+        self.analyze_vision_remembering(img, ctx, None)
+    }
+
+    /// [`Self::analyze_vision_in`]; with `objects` (the recording's memory
+    /// of its last frame) the objects stage is remade only where the frame
+    /// changed (the same result).
+    pub fn analyze_vision_remembering(&self, img: &RgbImage, ctx: &FrameContext, objects: Option<&mut ObjectsMemory>) -> FrameAnalysis {
         let last_hand_boxes = ctx.last_hand_boxes;
         let p = &self.params;
         let (width, height) = img.dimensions();
@@ -467,7 +497,7 @@ impl Analyzer {
         let (chroma_gains, skin_stage) = (adapted_skin.gains, adapted_skin.report.clone());
         times.skin_ms = ms_since(t);
         let t = Instant::now();
-        let (object_masks, object_candidates) = self.objects_stage(img, chroma_gains, ctx.same_frame);
+        let (object_masks, object_candidates) = self.objects_stage(img, chroma_gains, ctx.same_frame, objects);
         let cands = object_candidates.candidates.clone();
         times.objects_ms = ms_since(t);
 
@@ -624,11 +654,25 @@ pub struct Tracker {
     recent_alpha_deg: VecDeque<f64>,
     landmarks: Vec<HandLandmarks>,
     frame_index: usize,
+    objects: ObjectsMemory,
+    /// The objects stage runs on every whole frame (for comparisons).
+    no_objects_memory: bool,
 }
 
 impl Tracker {
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// A tracker whose objects stage runs on every whole frame instead of
+    /// remaking only what changed (the results are the same).
+    pub fn without_objects_memory() -> Self {
+        Self { no_objects_memory: true, ..Self::default() }
+    }
+
+    /// What the objects stage's re-check did on the last frame.
+    pub fn last_recheck(&self) -> Option<crate::vision::hsv_recheck::Recheck> {
+        self.objects.last_recheck
     }
 
     /// Analyses the next frame of a recording.
@@ -642,7 +686,8 @@ impl Tracker {
             frame_index: self.frame_index,
             same_frame: None,
         };
-        let mut fa = analyzer.analyze_vision_in(img, &ctx);
+        let objects = (!self.no_objects_memory).then_some(&mut self.objects);
+        let mut fa = analyzer.analyze_vision_remembering(img, &ctx, objects);
         self.landmarks = fa.landmarks.clone();
         self.frame_index += 1;
         self.skin = fa.adapted_skin.clone();

@@ -19,7 +19,7 @@ use image::RgbImage;
 
 use crate::gwr::model_file::GwrModel;
 use crate::params::Params;
-use crate::pipeline::{Analyzer, FrameAnalysis, FrameContext};
+use crate::pipeline::{Analyzer, FrameAnalysis, FrameContext, ObjectsMemory};
 use crate::recording::Recording;
 use crate::vision::skin::SkinModel;
 
@@ -87,7 +87,17 @@ impl<T: Send + 'static> AnalysisWorker<T> {
         let _ = analyzer.ensure_hand_models();
         let (commands, inbox) = channel();
         let (outbox, events) = channel();
-        let worker = Worker { recording, analyzer, generation: 0, results: VecDeque::new(), outbox, present, wake, last_analysed: None };
+        let worker = Worker {
+            recording,
+            analyzer,
+            generation: 0,
+            results: VecDeque::new(),
+            outbox,
+            present,
+            wake,
+            last_analysed: None,
+            objects: ObjectsMemory::default(),
+        };
         let thread = std::thread::Builder::new().name("deixis-analysis".into()).spawn(move || worker.run(inbox)).ok();
         Self { commands: Some(commands), events, thread }
     }
@@ -131,6 +141,9 @@ struct Worker<T> {
     /// timeline scan, may have let it go) and, when the objects' parameters
     /// stayed, reuses its objects stage.
     last_analysed: Option<LastAnalysed>,
+    /// The objects stage's memory of the last frame analysed (any frame:
+    /// only what differs from it is remade).
+    objects: ObjectsMemory,
 }
 
 struct LastAnalysed {
@@ -237,7 +250,7 @@ impl<T> Worker<T> {
             same_frame: same.map(|l| l.analysis.as_ref()),
             ..Default::default()
         };
-        let analysis = Arc::new(self.analyzer.analyze_in(&image, &ctx));
+        let analysis = Arc::new(self.analyzer.analyze_remembering(&image, &ctx, Some(&mut self.objects)));
         self.last_analysed = Some(LastAnalysed { frame: n, image: image.clone(), analysis: analysis.clone() });
         let r = Analysed { frame: n, generation: self.generation, image, analysis, elapsed_ms: t.elapsed().as_secs_f64() * 1e3 };
         self.results.push_front(r.clone());

@@ -44,6 +44,15 @@ impl ColorPass {
         self.colors == colors
     }
 
+    pub fn colors(&self) -> &[ObjectColor] {
+        &self.colors
+    }
+
+    /// The byte thresholds every pixel is decided by on AVX-512 VBMI.
+    pub(super) fn thresholds(&self) -> &RangeTests {
+        &self.thresholds
+    }
+
     /// The raw in-range mask of every colour (see [`color_masks`]).
     pub fn masks(&self, img: &RgbImage) -> Vec<BitMask> {
         masks_of_pass(img, self, None)
@@ -214,7 +223,7 @@ fn row_avx512_vbmi(pass: &ColorPass, luts: Option<&[[u8; 256]; 3]>, px: &[u8], o
 
 /// One row's masks; `luts` (given on CPUs with AVX-512 VBMI only)
 /// correct each pixel first.
-fn row(pass: &ColorPass, luts: Option<&[[u8; 256]; 3]>, px: &[u8], out: &mut [&mut [u64]]) {
+pub(super) fn row(pass: &ColorPass, luts: Option<&[[u8; 256]; 3]>, px: &[u8], out: &mut [&mut [u64]]) {
     #[cfg(target_arch = "x86_64")]
     if super::simd::has_avx512_vbmi() {
         // SAFETY: the CPU supports AVX-512 F, BW, VL and VBMI, checked just above.

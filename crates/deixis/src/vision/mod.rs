@@ -7,6 +7,7 @@ pub mod features;
 pub mod fingertip;
 pub mod hand;
 pub mod hsv_pass;
+pub mod hsv_recheck;
 pub mod hsv_screen;
 pub mod hsv_thresholds;
 pub mod hull;

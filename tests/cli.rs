@@ -168,6 +168,8 @@ fn bench_all_reports_every_section_with_the_machine() {
         ("gwr", "ms_per_epoch"),
         ("render", "frames_per_s"),
         ("live", "analysed_fps"),
+        ("objects_recording", "objects_ms_whole"),
+        ("objects_recording", "objects_ms_rechecked"),
     ] {
         assert!(v[section][field].as_f64().is_some_and(|x| x > 0.0), "{section}.{field}: {v}");
     }
@@ -179,6 +181,24 @@ fn bench_all_reports_every_section_with_the_machine() {
     assert!(v["eval"].is_null() && v["quick"] == true, "{v}");
     let o = deixis(&["bench", "all", "--repeats", "0"]);
     assert_clean_error(&o, "--repeats");
+}
+
+/// `bench objects` times the stage both ways on a video that repeats
+/// blocks, and refuses a recording too short to compare.
+#[test]
+fn bench_objects_compares_whole_and_rechecked() {
+    let o = deixis(&["bench", "objects", "--frames", "12", "--rounds", "1", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["objects_ms_whole"].as_f64().unwrap() > 0.0 && v["objects_ms_rechecked"].as_f64().unwrap() > 0.0, "{v}");
+    assert!(v["frames_compared"].as_u64().unwrap() >= 8, "the video's frames repeat most blocks: {v}");
+    assert!(v["blocks_decided_again"].as_f64().unwrap() < 0.5, "{v}");
+    assert_eq!((v["threads"].as_u64(), v["frames"].as_u64()), (Some(1), Some(12)), "{v}");
+    assert_clean_error(&deixis(&["bench", "objects", "--frames", "1"]), "--frames");
+    assert_clean_error(&deixis(&["bench", "objects", "--rounds", "0"]), "--rounds");
+    let frames = common::temp_dir("bench-objects-one");
+    image::RgbImage::new(8, 8).save(frames.join("a.png")).unwrap();
+    assert_clean_error(&deixis(&["bench", "objects", frames.to_str().unwrap()]), "at least 2");
 }
 
 #[test]

@@ -30,6 +30,8 @@ pub enum BenchWhat {
     Eval(EvalBenchArgs),
     /// The viewer without a window: parameter change → redrawn frame, and playback with every layer on.
     Viewer(ViewerBenchArgs),
+    /// The objects stage on a recording, on one core: run on every whole frame against re-checked where the frame changed.
+    Objects(super::bench_objects::ObjectsBenchArgs),
     /// Rendering a recording with every layer to video (analysis + drawing + encoding): frames/s.
     Render(super::bench_output::RenderBenchArgs),
     /// A live 30 frames/s source: frames/s analysed, frames dropped, latency.
@@ -152,6 +154,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         Some(BenchWhat::Viewer(v)) => print_json(&bench_viewer(&v)?, v.json),
         Some(BenchWhat::Long(l)) => print_json(&bench_long(&l)?, l.json),
         Some(BenchWhat::Render(r)) => print_json(&bench_render(&r)?, r.json),
+        Some(BenchWhat::Objects(o)) => print_json(&super::bench_objects::bench_objects(&o)?, o.json),
         Some(BenchWhat::Live(l)) => print_json(&bench_live(&l)?, l.json),
         Some(BenchWhat::All(all)) => super::bench_all::run(&all),
         None => print_json(&bench_frame(&a.frame)?, a.frame.json),

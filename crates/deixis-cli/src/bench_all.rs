@@ -109,6 +109,10 @@ fn all(a: &AllBenchArgs) -> anyhow::Result<Value> {
         json: true,
     };
     let video = section("video decoding", || bench::bench_video(&video_args))?;
+    let objects = section("objects stage on the sample as an MPEG-4 video", || {
+        let (frames, rounds) = if a.quick { (20, 1) } else { (150, 4) };
+        super::bench_objects::bench_objects(&super::bench_objects::ObjectsBenchArgs::new(None, frames, rounds))
+    })?;
     let gwr = section("GWR training", || bench::bench_gwr(&GwrBenchArgs { json: true }))?;
     let eval = if a.quick {
         Value::Null
@@ -141,6 +145,7 @@ fn all(a: &AllBenchArgs) -> anyhow::Result<Value> {
         "viewer_folder": viewer_folder,
         "viewer_video": viewer_video,
         "video": video,
+        "objects_recording": objects,
         "gwr": gwr,
         "eval": eval,
         "render": render,
@@ -155,7 +160,7 @@ fn all(a: &AllBenchArgs) -> anyhow::Result<Value> {
 /// gives it: left free, the pool's one thread moved between this machine's
 /// two cores and lost its caches (1.12 against 1.05 ms pinned). Returns
 /// whether the kernel took it.
-fn pin_to_current_cpu() -> bool {
+pub(crate) fn pin_to_current_cpu() -> bool {
     #[cfg(target_os = "linux")]
     {
         // SAFETY: sched_getcpu takes no argument and returns the calling
@@ -227,6 +232,11 @@ pub fn table(r: &Value) -> String {
         ("  hand stage", format!("{} ms", f(&p1["stages"]["hand_ms"])), x(&p1["stages"]["hand_ms"])),
         ("per-frame pipeline, every core", format!("{} ms", f(&p["frame_ms"])), x(&p["frame_ms"])),
         (
+            "objects stage on a video, one core: whole → re-checked",
+            format!("{} → {} ms", f(&r["objects_recording"]["objects_ms_whole"]), f(&r["objects_recording"]["objects_ms_rechecked"])),
+            String::new(),
+        ),
+        (
             "the authors' code over deixis, one core, in ms",
             format!("{}–{}×", f(&r["authors"]["over_deixis_one_core"][0]), f(&r["authors"]["over_deixis_one_core"][1])),
             String::new(),
@@ -255,10 +265,10 @@ pub fn table(r: &Value) -> String {
         ("GWR training, per epoch", format!("{} ms", f(&r["gwr"]["ms_per_epoch"])), String::new()),
     ];
     if !vv.is_null() {
-        rows.insert(9, ("playback, every layer, sample as video", format!("{} frames/s", f(&vv["playback_fps"])), String::new()));
+        rows.insert(10, ("playback, every layer, sample as video", format!("{} frames/s", f(&vv["playback_fps"])), String::new()));
     }
     if !vf.is_null() {
-        rows.insert(9, ("playback, every layer, frame's folder", format!("{} frames/s", f(&vf["playback_fps"])), String::new()));
+        rows.insert(10, ("playback, every layer, frame's folder", format!("{} frames/s", f(&vf["playback_fps"])), String::new()));
     }
     let mut out = format!(
         "deixis {} · {} · {} cores ({}) · grayscale yardstick {} ms (one core)\n\n| figure | measured | × grayscale |\n| --- | --- | --- |\n",

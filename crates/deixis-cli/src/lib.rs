@@ -4,6 +4,7 @@ mod analyze;
 mod annotations;
 mod bench;
 mod bench_all;
+mod bench_objects;
 mod bench_output;
 mod dataset;
 mod eval;

@@ -66,6 +66,16 @@ pub type Wake = Arc<dyn Fn() + Send + Sync>;
 /// thread with its current analyser (the viewer builds its draw data here).
 pub type Present<T> = Box<dyn FnMut(Analysed, &Analyzer) -> T + Send>;
 
+/// Threads the worker analyses a frame on: all cores but one, which the
+/// receiver (the viewer's UI thread) keeps. With one thread the stages'
+/// row passes run on it directly ([`crate::vision::rows::zip_rows`]): on a
+/// 2-core machine the global pool's hand-offs between the worker and two
+/// pool threads made a frame slower than one core alone (1.2–1.7 against
+/// 0.9–1.1 ms) and put more thread wake-ups in each parameter change.
+pub fn analysis_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get().saturating_sub(1).max(1))
+}
+
 pub struct AnalysisWorker<T = Analysed> {
     commands: Option<Sender<Command>>,
     events: Receiver<Event<T>>,
@@ -98,7 +108,13 @@ impl<T: Send + 'static> AnalysisWorker<T> {
             last_analysed: None,
             objects: ObjectsMemory::default(),
         };
-        let thread = std::thread::Builder::new().name("deixis-analysis".into()).spawn(move || worker.run(inbox)).ok();
+        let threads = analysis_threads();
+        let run = move || match rayon::ThreadPoolBuilder::new().num_threads(threads).thread_name(|i| format!("deixis-analysis-{i}")).build()
+        {
+            Ok(pool) => pool.install(|| worker.run(inbox)),
+            Err(_) => worker.run(inbox),
+        };
+        let thread = std::thread::Builder::new().name("deixis-analysis".into()).spawn(run).ok();
         Self { commands: Some(commands), events, thread }
     }
 
@@ -403,6 +419,30 @@ mod tests {
         w.send(Command::Show(4));
         let again = ready(&w);
         assert!(Arc::ptr_eq(&again.analysis, &last.analysis), "served from the result cache");
+    }
+
+    /// Frames are analysed and presented on a pool of all cores but one
+    /// (at least one), not on the global pool, and tracked frames equal
+    /// those a tracker makes on the global pool.
+    #[test]
+    fn analysis_runs_on_its_own_pool() {
+        let r = paper_dataset(1).remove(20);
+        let rec: Arc<dyn Recording> = Arc::new(SyntheticRecording::new(r.scenario, "test"));
+        let present: Present<(Analysed, usize, Option<usize>)> =
+            Box::new(|a, _| (a, rayon::current_num_threads(), rayon::current_thread_index()));
+        let analyzer = Analyzer::new(Params::default(), crate::vision::skin::builtin_model());
+        let w = AnalysisWorker::spawn_with(rec.clone(), analyzer.clone(), present, Arc::new(|| {}));
+        let mut tracker = crate::pipeline::Tracker::new();
+        for n in 0..3 {
+            w.send(Command::Show(n));
+            let Some(Event::Ready((a, threads, index))) = w.wait(Duration::from_secs(30)) else { panic!("no answer for {n}") };
+            assert_eq!((threads, index.is_some()), (analysis_threads(), true), "frame {n}");
+            let want = tracker.step(&analyzer, &rec.frame(n).expect("a frame"));
+            assert_eq!(a.analysis.objects, want.objects, "frame {n}");
+            assert_eq!(a.analysis.hands, want.hands, "frame {n}");
+        }
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        assert_eq!(analysis_threads(), cores.saturating_sub(1).max(1));
     }
 
     #[test]

@@ -362,9 +362,8 @@ impl BitMask {
     /// Against the doubling passes, a 3×3 dilation of frame1's green mask
     /// 17 → 10 µs.
     fn morph_small(&self, kw: u32, kh: u32, erode: bool) -> BitMask {
-        let mut out = BitMask::new(self.width, self.height);
         let Some(Band { y0, y1, above, .. }) = self.result_band(kh) else {
-            return out;
+            return BitMask::new(self.width, self.height);
         };
         let (wpr, height, kh) = (self.words_per_row, self.height as i64, kh as i64);
         let (s0, s1) = ((y0 - above).max(0), (y1 + kh - 1 - above).min(height - 1));
@@ -376,37 +375,41 @@ impl BitMask {
         } else {
             small_windows::<false>(src, wpr, kw, last_word, &mut across);
         }
-        // Result rows whose source rows are all in the image, as one flat
-        // run of words; the (at most two) others row by row, the rows
-        // beyond the image left out (neutral).
+        // The result is written row after row, never zeroed first: the rows
+        // outside the band are zeros, those whose source rows are all in the
+        // image one flat run of words, the (at most two) others row by row,
+        // the rows beyond the image left out (neutral).
         let (yi0, yi1) = (y0.max(s0 + above), y1.min(s1 - (kh - 1 - above)));
         let at = |y: i64| y as usize * wpr;
-        if yi0 <= yi1 {
-            let dst = &mut out.words[at(yi0)..at(yi1 + 1)];
-            let len = dst.len();
-            let from = |k: i64| &across[at(yi0 - above - s0 + k)..][..len];
-            match (kh, erode) {
-                (1, _) => dst.copy_from_slice(from(0)),
-                (2, true) => dst.iter_mut().zip(from(0).iter().zip(from(1))).for_each(|(d, (&a, &b))| *d = a & b),
-                (2, false) => dst.iter_mut().zip(from(0).iter().zip(from(1))).for_each(|(d, (&a, &b))| *d = a | b),
-                (_, true) => dst.iter_mut().zip(from(0).iter().zip(from(1)).zip(from(2))).for_each(|(d, ((&a, &b), &c))| *d = a & b & c),
-                (_, false) => dst.iter_mut().zip(from(0).iter().zip(from(1)).zip(from(2))).for_each(|(d, ((&a, &b), &c))| *d = a | b | c),
-            }
-        }
-        for y in (y0..=y1).filter(|y| !(yi0..=yi1).contains(y)) {
-            let dst = &mut out.words[at(y)..at(y + 1)];
-            let rows = (y - above..y - above + kh).filter(|r| (0..height).contains(r));
-            for (k, r) in rows.enumerate() {
+        let mut words = Vec::with_capacity(wpr * height as usize);
+        words.resize(at(y0), 0);
+        let edge_row = |y: i64, words: &mut Vec<u64>| {
+            let start = words.len();
+            for (k, r) in (y - above..y - above + kh).filter(|r| (0..height).contains(r)).enumerate() {
                 let row = &across[at(r - s0)..at(r - s0 + 1)];
                 match (k, erode) {
-                    (0, _) => dst.copy_from_slice(row),
-                    (_, true) => dst.iter_mut().zip(row).for_each(|(d, &a)| *d &= a),
-                    (_, false) => dst.iter_mut().zip(row).for_each(|(d, &a)| *d |= a),
+                    (0, _) => words.extend_from_slice(row),
+                    (_, true) => words[start..].iter_mut().zip(row).for_each(|(d, &a)| *d &= a),
+                    (_, false) => words[start..].iter_mut().zip(row).for_each(|(d, &a)| *d |= a),
                 }
             }
+        };
+        (y0..yi0.min(y1 + 1)).for_each(|y| edge_row(y, &mut words));
+        if yi0 <= yi1 {
+            let len = at(yi1 + 1) - at(yi0);
+            let from = |k: i64| &across[at(yi0 - above - s0 + k)..][..len];
+            match (kh, erode) {
+                (1, _) => words.extend_from_slice(from(0)),
+                (2, true) => words.extend(from(0).iter().zip(from(1)).map(|(&a, &b)| a & b)),
+                (2, false) => words.extend(from(0).iter().zip(from(1)).map(|(&a, &b)| a | b)),
+                (_, true) => words.extend(from(0).iter().zip(from(1)).zip(from(2)).map(|((&a, &b), &c)| a & b & c)),
+                (_, false) => words.extend(from(0).iter().zip(from(1)).zip(from(2)).map(|((&a, &b), &c)| a | b | c)),
+            }
         }
-        out.words[at(y0)..at(y1 + 1)].chunks_exact_mut(wpr).for_each(|r| r[wpr - 1] &= last_word);
-        out
+        (yi1.max(yi0 - 1) + 1..=y1).for_each(|y| edge_row(y, &mut words));
+        words[at(y0)..at(y1 + 1)].chunks_exact_mut(wpr).for_each(|r| r[wpr - 1] &= last_word);
+        words.resize(wpr * height as usize, 0);
+        BitMask { width: self.width, height: self.height, words_per_row: wpr, words }
     }
 
     /// Horizontal pass of one row for kernels wider than a word: each pixel

@@ -178,8 +178,9 @@ fn image_and_video_formats_open_as_the_same_recording() {
 /// changed since the last frame and keeps the cleaning of colours whose
 /// masks stayed: on every frame of a re-enactment recording, rendered
 /// (sensor noise: few blocks repeat) and as MPEG-4 video (most blocks
-/// repeat byte for byte), it finds what the whole-frame stage finds, and
-/// the rest of the pipeline with it.
+/// repeat byte for byte), and on the authors' 12 real frames as a folder,
+/// it finds what the whole-frame stage finds, and the rest of the pipeline
+/// with it.
 #[test]
 fn the_objects_recheck_equals_the_whole_frame_stage_on_recordings() {
     use deixis::pipeline::Tracker;
@@ -189,8 +190,15 @@ fn the_objects_recheck_equals_the_whole_frame_stage_on_recordings() {
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
     let analyzer = Analyzer::new(Default::default(), deixis::vision::skin::builtin_model());
-    for name in ["amb2_o3_r1_li1.scenario.json", "amb2_o3_r1_li1.avi"] {
-        let rec = deixis::recording::open(&dir.join(name)).unwrap();
+    let mut recordings: Vec<(String, Box<dyn deixis::recording::Recording>)> = ["amb2_o3_r1_li1.scenario.json", "amb2_o3_r1_li1.avi"]
+        .iter()
+        .map(|name| (name.to_string(), deixis::recording::open(&dir.join(name)).unwrap()))
+        .collect();
+    // The authors' 12 real frames as a folder, where no block repeats.
+    if let Some(nico) = common::nico_dir() {
+        recordings.push(("nico frames".into(), deixis::recording::open(&nico.join("skin/images")).unwrap()));
+    }
+    for (name, rec) in recordings {
         let (mut rechecking, mut whole) = (Tracker::new(), Tracker::without_objects_memory());
         let (mut changed, mut blocks, mut colours_kept) = (0, 0, 0);
         for n in 0..rec.info().frames.min(60) {
@@ -200,7 +208,7 @@ fn the_objects_recheck_equals_the_whole_frame_stage_on_recordings() {
             assert_eq!((&a.object_masks, stage(&a), &a.objects), (&b.object_masks, stage(&b), &b.objects), "{name} frame {n}");
             assert_eq!((&a.skin, &a.hands, &a.array), (&b.skin, &b.hands, &b.array), "{name} frame {n}");
             assert_eq!(a.object_masks, analyzer.candidates(&img, a.chroma_gains).0, "{name} frame {n}: the whole-frame stage");
-            assert!(!a.objects.is_empty(), "{name} frame {n}: the cubes are found");
+            assert!(name.starts_with("nico") || !a.objects.is_empty(), "{name} frame {n}: the cubes are found");
             let r = rechecking.last_recheck().unwrap();
             if !r.fresh {
                 (changed, blocks) = (changed + r.blocks_changed, blocks + r.blocks);

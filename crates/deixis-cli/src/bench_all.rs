@@ -154,7 +154,6 @@ fn all(a: &AllBenchArgs) -> anyhow::Result<Value> {
     }))
 }
 
-/// Cores, CPU model and the kernel's idea of the load when the run began.
 /// Keeps the calling thread on the CPU it runs on (Linux; elsewhere a
 /// no-op). The one-core pipeline figure is one core, as `taskset -c N`
 /// gives it: left free, the pool's one thread moved between this machine's
@@ -183,6 +182,7 @@ pub(crate) fn pin_to_current_cpu() -> bool {
     }
 }
 
+/// Cores, CPU model and the kernel's idea of the load when the run began.
 fn machine() -> Value {
     let cpuinfo = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
     let cpu = cpuinfo.lines().find_map(|l| l.strip_prefix("model name").and_then(|r| r.split_once(':')).map(|(_, m)| m.trim().to_string()));
@@ -286,11 +286,13 @@ pub fn table(r: &Value) -> String {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
     #[cfg(target_os = "linux")]
     #[test]
     fn a_pinned_thread_stays_on_its_cpu() {
         let on = std::thread::spawn(|| {
-            assert!(super::pin_to_current_cpu());
+            assert!(pin_to_current_cpu());
             // SAFETY: as in pin_to_current_cpu.
             let cpu = unsafe { libc::sched_getcpu() };
             (0..200).all(|_| {
@@ -301,8 +303,6 @@ mod tests {
         });
         assert!(on.join().expect("the thread ran"), "the thread moved");
     }
-
-    use super::*;
 
     #[test]
     fn civil_dates() {

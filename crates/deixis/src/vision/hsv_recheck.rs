@@ -19,8 +19,8 @@ use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use image::RgbImage;
 
 use super::hsv_pass::{row, ColorPass};
-use super::illuminant::correction_luts;
-use super::mask::BitMask;
+use super::illuminant::{apply_luts, correction_luts};
+use super::mask::{scratch, BitMask};
 use super::objects::ObjectColor;
 use super::simd::BLOCK;
 use super::skin::ChromaGains;
@@ -221,19 +221,25 @@ fn recheck_row_whole(pass: &ColorPass, luts: Option<&[[u8; 256]; 3]>, new: &[u8]
     }
     let blocks = new.chunks(BLOCK * 3).zip(old.chunks(BLOCK * 3)).filter(|(a, b)| a != b).count();
     old.copy_from_slice(new);
-    let before: Vec<Vec<u64>> = out.iter().map(|r| r.to_vec()).collect();
-    out.iter_mut().for_each(|r| r.fill(0));
+    // The row's words before, colour after colour, in a reused buffer.
+    let wpr = out.first().map_or(0, |r| r.len());
+    let mut before = scratch::words(out.len() * wpr);
+    for (b, r) in before.chunks_exact_mut(wpr.max(1)).zip(out.iter_mut()) {
+        b.copy_from_slice(r);
+        r.fill(0);
+    }
     match luts {
         Some(luts) => {
-            let mut px = new.to_vec();
-            for p in px.chunks_exact_mut(3) {
-                (p[0], p[1], p[2]) = (luts[0][p[0] as usize], luts[1][p[1] as usize], luts[2][p[2] as usize]);
-            }
-            row(pass, None, &px, out);
+            let mut words = scratch::words(new.len().div_ceil(8));
+            let px = &mut bytemuck::cast_slice_mut::<u64, u8>(&mut words)[..new.len()];
+            px.copy_from_slice(new);
+            apply_luts(px, luts);
+            row(pass, None, px, out);
         }
         None => row(pass, None, new, out),
     }
-    let colors = before.iter().zip(out.iter()).enumerate().filter(|(_, (a, b))| a[..] != b[..]).fold(0, |m, (c, _)| m | color_bit(c));
+    let changed = |(c, r): (usize, &&mut [u64])| before[c * wpr..(c + 1) * wpr] != r[..];
+    let colors = out.iter().enumerate().filter(|&p| changed(p)).fold(0, |m, (c, _)| m | color_bit(c));
     RowChange { blocks, colors }
 }
 
@@ -382,7 +388,9 @@ mod tests {
     }
 
     fn lut_row(px: &[u8], luts: &[[u8; 256]; 3]) -> Vec<u8> {
-        px.chunks_exact(3).flat_map(|p| [luts[0][p[0] as usize], luts[1][p[1] as usize], luts[2][p[2] as usize]]).collect()
+        let mut px = px.to_vec();
+        apply_luts(&mut px, luts);
+        px
     }
 
     /// Frames that change everywhere are never remembered, still ones

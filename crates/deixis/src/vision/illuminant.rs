@@ -176,15 +176,16 @@ pub fn corrected(img: &RgbImage, gains: ChromaGains) -> RgbImage {
 }
 
 crate::vision::simd::avx2_build! {
-    /// Looks every pixel's channels up in `luts`, in place (the frame's
-    /// correction here, a light condition in the re-enactment). Built for
-    /// AVX2 where the CPU has it: the same bytes.
-    pub fn apply_luts(img: &mut RgbImage, luts: &[[u8; 256]; 3]) = apply_luts_body, features = "avx2"
+    /// Looks every pixel's channels up in `luts`, in place, in an image or
+    /// a row of RGB bytes (the frame's correction here and in the objects'
+    /// re-check, a light condition in the re-enactment). Built for AVX2
+    /// where the CPU has it: the same bytes.
+    pub fn apply_luts(rgb: &mut [u8], luts: &[[u8; 256]; 3]) = apply_luts_body, features = "avx2"
 }
 
 #[inline(always)]
-fn apply_luts_body(img: &mut RgbImage, luts: &[[u8; 256]; 3]) {
-    for px in img.chunks_exact_mut(3) {
+fn apply_luts_body(rgb: &mut [u8], luts: &[[u8; 256]; 3]) {
+    for px in rgb.chunks_exact_mut(3) {
         px[0] = luts[0][px[0] as usize];
         px[1] = luts[1][px[1] as usize];
         px[2] = luts[2][px[2] as usize];

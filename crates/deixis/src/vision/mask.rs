@@ -4,7 +4,7 @@
 //! 700×950 frame touches ~10 k words instead of 665 k bytes. Bit `k` of word
 //! `w` in a row is pixel `x = 64·w + k`; bits past the width stay zero.
 
-mod scratch;
+pub(crate) mod scratch;
 
 use image::GrayImage;
 use serde::{Deserialize, Serialize};

@@ -1,4 +1,5 @@
-//! Word buffers that morphology's passes reuse, one small pool per thread.
+//! Word buffers that the mask passes reuse (morphology, the objects'
+//! re-check on other CPUs than AVX-512 VBMI), one small pool per thread.
 //!
 //! The passes write every word of a buffer before they read it, so a
 //! buffer is handed out as it was left, not zeroed: a frame's morphology
@@ -17,13 +18,13 @@ thread_local! {
 }
 
 /// `len` words of unspecified content, back to the pool when dropped.
-pub(super) struct Words {
+pub(crate) struct Words {
     buf: Vec<u64>,
     len: usize,
 }
 
 /// A buffer of `len` words whose content the caller must write before reading.
-pub(super) fn words(len: usize) -> Words {
+pub(crate) fn words(len: usize) -> Words {
     let mut buf = POOL.try_with(|p| p.borrow_mut().pop()).ok().flatten().unwrap_or_default();
     if buf.len() < len {
         buf.resize(len, 0);

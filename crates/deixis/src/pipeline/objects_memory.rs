@@ -38,9 +38,10 @@ impl ObjectsMemory {
     ) -> (Vec<BitMask>, Vec<CubeCandidate>) {
         let recheck = pass.masks_rechecked(img, gains, &mut self.hsv);
         self.last_recheck = Some(recheck);
-        let made_with = Some((params.clone(), gains));
-        if self.made_with != made_with || !self.hsv.remembers() {
-            // Nothing of this frame will be compared with the next: keep nothing.
+        let kept = self.made_with.as_ref().is_some_and(|(p, g)| p == params && *g == gains);
+        if !kept || !self.hsv.remembers() {
+            // Made with other parameters, or nothing of this frame will be
+            // compared with the next: keep nothing.
             (self.made_with, self.cleaned, self.candidates) = (None, Vec::new(), Vec::new());
         }
         let mut cleaned = std::mem::take(&mut self.cleaned);
@@ -62,7 +63,10 @@ impl ObjectsMemory {
             self.candidates.clear();
             return (cleaned, candidates);
         }
-        (self.made_with, self.cleaned) = (made_with, cleaned.clone());
+        if self.made_with.is_none() {
+            self.made_with = Some((params.clone(), gains));
+        }
+        self.cleaned = cleaned.clone();
         (cleaned, candidates)
     }
 }

@@ -36,6 +36,12 @@ struct Key {
     size_px: (u32, u32),
 }
 
+/// Whether `key` was made with these (compared in place: no copy of the
+/// colours per frame).
+fn fits(key: &Option<Key>, colors: &[ObjectColor], gains: Option<ChromaGains>, size_px: (u32, u32)) -> bool {
+    key.as_ref().is_some_and(|k| k.colors == colors && k.gains == gains && k.size_px == size_px)
+}
+
 /// The last frame the pass saw and its raw masks.
 #[derive(Clone, Debug, Default)]
 pub struct HsvMemory {
@@ -89,12 +95,12 @@ impl HsvMemory {
         self.key.is_some()
     }
 
-    /// Keeps the sampled rows of `img` (made with `key`); whether most of
-    /// their blocks equal those of the rows kept before.
-    fn sample_repeats(&mut self, img: &RgbImage, key: Key) -> bool {
+    /// Keeps the sampled rows of `img`; whether most of their blocks equal
+    /// those of the rows kept before, when those are `comparable` (made
+    /// with the same colours, gains and size).
+    fn sample_repeats(&mut self, img: &RgbImage, comparable: bool) -> bool {
         let row_bytes = img.width() as usize * 3;
         let rows = img.as_raw().chunks_exact(row_bytes).step_by(SAMPLE_EVERY_ROWS);
-        let comparable = self.sample_key.as_ref() == Some(&key);
         let (mut changed, mut blocks) = (0, 0);
         if comparable {
             for (new, old) in rows.clone().zip(self.sample.chunks_exact(row_bytes)) {
@@ -105,7 +111,6 @@ impl HsvMemory {
         }
         self.sample.clear();
         rows.for_each(|r| self.sample.extend_from_slice(r));
-        self.sample_key = Some(key);
         comparable && 2 * changed <= blocks
     }
 
@@ -145,13 +150,16 @@ impl ColorPass {
             memory.raw = self.plain(img, gains);
             return whole;
         }
-        let key = Key { colors: self.colors().to_vec(), gains, size_px: (w, h) };
-        if memory.key.as_ref() != Some(&key) {
+        if !fits(&memory.key, self.colors(), gains, (w, h)) {
             memory.key = None;
             memory.raw = self.plain(img, gains);
-            if memory.sample_repeats(img, key.clone()) {
+            let comparable = fits(&memory.sample_key, self.colors(), gains, (w, h));
+            if !comparable {
+                memory.sample_key = Some(Key { colors: self.colors().to_vec(), gains, size_px: (w, h) });
+            }
+            if memory.sample_repeats(img, comparable) {
                 memory.remember(img);
-                (memory.key, memory.busy_frames) = (Some(key), 0);
+                (memory.key, memory.busy_frames) = (memory.sample_key.clone(), 0);
             }
             return whole;
         }
@@ -159,8 +167,8 @@ impl ColorPass {
         memory.busy_frames = if 2 * change.blocks > blocks { memory.busy_frames + 1 } else { 0 };
         if memory.busy_frames >= 2 {
             // Plain passes from the next frame on, sampled against this one.
-            memory.key = None;
-            memory.sample_repeats(img, key);
+            memory.sample_key = memory.key.take();
+            memory.sample_repeats(img, false);
         }
         Recheck { blocks, blocks_changed: change.blocks, colors_changed: change.colors, fresh: false }
     }

@@ -179,6 +179,16 @@ fn bench_all_reports_every_section_with_the_machine() {
     assert!(v["authors"]["over_deixis_one_core_in_yardsticks"][0].as_f64().is_some(), "{v}");
     // --quick skips the evaluation (minutes), and says so by a null.
     assert!(v["eval"].is_null() && v["quick"] == true, "{v}");
+    // Batch sections take huge pages where the kernel allows; the viewer's
+    // and the live source's keep to small pages, as `deixis view` does.
+    assert!(v["pipeline_one_core"]["small_pages_only"].is_boolean() && v["render"]["small_pages_only"].is_boolean(), "{v}");
+    if cfg!(target_os = "linux") {
+        assert_eq!(
+            (&v["viewer"]["small_pages_only"], &v["live"]["small_pages_only"]),
+            (&serde_json::json!(true), &serde_json::json!(true)),
+            "{v}"
+        );
+    }
     let o = deixis(&["bench", "all", "--repeats", "0"]);
     assert_clean_error(&o, "--repeats");
 }
@@ -210,4 +220,17 @@ fn bench_prints_its_fields() {
     for s in ["skin_ms", "hand_ms", "objects_ms", "intention_ms", "array_ms", "features_ms"] {
         assert!(v["stages"][s].as_f64().is_some(), "{s}");
     }
+    // The pipeline's benchmark runs as `deixis analyze` does, with huge pages
+    // where the kernel allows (unless this test's own process has them off,
+    // which children inherit); the viewer's keeps to small pages.
+    if let Some(inherited_off) = thp_off_here() {
+        assert_eq!(v["small_pages_only"], inherited_off, "{v}");
+    }
+}
+
+/// Whether transparent huge pages are off for this process (Linux's
+/// `THP_enabled` in /proc/self/status), `None` where that is not told.
+fn thp_off_here() -> Option<bool> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    status.lines().find_map(|l| l.strip_prefix("THP_enabled:")).map(|v| v.trim() == "0")
 }

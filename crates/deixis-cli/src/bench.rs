@@ -20,6 +20,13 @@ pub struct BenchArgs {
     frame: FrameBenchArgs,
 }
 
+impl BenchArgs {
+    /// The viewer's, the live source's and the long viewer run's benchmarks.
+    pub(crate) fn is_interactive(&self) -> bool {
+        matches!(self.what, Some(BenchWhat::Viewer(_) | BenchWhat::Live(_) | BenchWhat::Long(_)))
+    }
+}
+
 #[derive(clap::Subcommand, Debug)]
 pub enum BenchWhat {
     /// GWR training speed on a fixed set: 5000 samples, 40 Gaussian clusters in [0,1]^5, σ 0.03, a_T 0.9, 10 epochs.
@@ -355,6 +362,7 @@ pub(crate) fn bench_frame(a: &FrameBenchArgs) -> anyhow::Result<serde_json::Valu
         "height": img.height(),
         "repeats": a.repeats,
         "threads": rayon::current_num_threads(),
+        "small_pages_only": crate::memory::small_pages_only(),
         "hand_source": analyzer.params().hand.source,
         "landmarks": landmarks,
     }))

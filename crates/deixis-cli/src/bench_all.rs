@@ -56,13 +56,14 @@ fn section(name: &str, f: impl FnOnce() -> anyhow::Result<Value>) -> anyhow::Res
     let mut v = f().map_err(|e| e.context(format!("bench all: {name}")))?;
     if let Value::Object(m) = &mut v {
         m.insert("bench_s".into(), json!(t.elapsed().as_secs_f64()));
+        m.insert("small_pages_only".into(), json!(crate::memory::small_pages_only()));
     }
     Ok(v)
 }
 
 fn all(a: &AllBenchArgs) -> anyhow::Result<Value> {
     anyhow::ensure!(a.repeats >= 1, "--repeats must be at least 1");
-    let start = Instant::now();
+    let (start, machine) = (Instant::now(), machine());
     let repeats = if a.quick { a.repeats.min(20) } else { a.repeats };
     let frame = FrameBenchArgs { image: a.image.clone(), skin: a.skin.clone(), repeats, json: true, hand_source: None };
     let pipeline = section("pipeline, every core", || bench::bench_frame(&frame))?;
@@ -77,6 +78,31 @@ fn all(a: &AllBenchArgs) -> anyhow::Result<Value> {
         })
     })?;
     pipeline_one_core["threads"] = json!(1);
+    let video_args = VideoBenchArgs {
+        video: None,
+        codec: BenchCodec::Mpeg4,
+        gop: 12,
+        frames: if a.quick { 30 } else { 300 },
+        seeks: if a.quick { 10 } else { 100 },
+        json: true,
+    };
+    let video = section("video decoding", || bench::bench_video(&video_args))?;
+    let objects = section("objects stage on the sample as an MPEG-4 video", || {
+        let (frames, rounds) = if a.quick { (20, 1) } else { (150, 4) };
+        super::bench_objects::bench_objects(&super::bench_objects::ObjectsBenchArgs::new(None, frames, rounds))
+    })?;
+    let gwr = section("GWR training", || bench::bench_gwr(&GwrBenchArgs { json: true }))?;
+    let eval = if a.quick {
+        Value::Null
+    } else {
+        section("evaluation (extraction and grid)", || bench::bench_eval(&EvalBenchArgs { dataset: None, json: true }))?
+    };
+    let render = section("render", || {
+        bench_output::bench_render(&RenderBenchArgs { recording: None, frames: if a.quick { 10 } else { 150 }, json: true })
+    })?;
+    // The batch sections above take huge pages where the kernel allows;
+    // the viewer and the live source run as `deixis view` does (see `memory`).
+    crate::memory::use_small_pages();
     let (frames, changes) = if a.quick { (10, 4) } else { (150, 40) };
     let viewer_on = |name: &str, recording: Option<PathBuf>| match cfg!(feature = "app") {
         true => section(name, || bench::bench_viewer(&ViewerBenchArgs { recording, frames, changes, json: true })),
@@ -100,28 +126,6 @@ fn all(a: &AllBenchArgs) -> anyhow::Result<Value> {
         }
         false => viewer_on("viewer, the sample as an MPEG-4 video", None)?,
     };
-    let video_args = VideoBenchArgs {
-        video: None,
-        codec: BenchCodec::Mpeg4,
-        gop: 12,
-        frames: if a.quick { 30 } else { 300 },
-        seeks: if a.quick { 10 } else { 100 },
-        json: true,
-    };
-    let video = section("video decoding", || bench::bench_video(&video_args))?;
-    let objects = section("objects stage on the sample as an MPEG-4 video", || {
-        let (frames, rounds) = if a.quick { (20, 1) } else { (150, 4) };
-        super::bench_objects::bench_objects(&super::bench_objects::ObjectsBenchArgs::new(None, frames, rounds))
-    })?;
-    let gwr = section("GWR training", || bench::bench_gwr(&GwrBenchArgs { json: true }))?;
-    let eval = if a.quick {
-        Value::Null
-    } else {
-        section("evaluation (extraction and grid)", || bench::bench_eval(&EvalBenchArgs { dataset: None, json: true }))?
-    };
-    let render = section("render", || {
-        bench_output::bench_render(&RenderBenchArgs { recording: None, frames: if a.quick { 10 } else { 150 }, json: true })
-    })?;
     let live =
         section("live", || bench_output::bench_live(&LiveBenchArgs { live: None, frames: if a.quick { 30 } else { 300 }, json: true }))?;
     let gray = pipeline_one_core["grayscale_ms"].as_f64().unwrap_or(f64::NAN);
@@ -129,7 +133,7 @@ fn all(a: &AllBenchArgs) -> anyhow::Result<Value> {
     Ok(json!({
         "deixis": env!("CARGO_PKG_VERSION"),
         "measured_utc": utc_now(),
-        "machine": machine(),
+        "machine": machine,
         "quick": a.quick,
         "grayscale_ms": gray,
         "authors": {
@@ -193,7 +197,7 @@ fn machine() -> Value {
         "os": std::env::consts::OS,
         "arch": std::env::consts::ARCH,
         "load_1min_at_start": load,
-        "transparent_huge_pages_off": crate::memory::small_pages_only(),
+        "transparent_huge_pages": std::fs::read_to_string("/sys/kernel/mm/transparent_hugepage/enabled").ok().map(|s| s.trim().to_string()),
     })
 }
 

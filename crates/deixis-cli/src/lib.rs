@@ -62,6 +62,19 @@ pub enum Command {
     View(view::ViewArgs),
 }
 
+impl Command {
+    /// Whether the command serves a person waiting on each frame (the
+    /// viewer, a live source, their benchmarks): it keeps to small pages
+    /// (see [`memory`]). `bench all` switches before its viewer sections.
+    fn is_interactive(&self) -> bool {
+        match self {
+            Command::View(_) => true,
+            Command::Bench(b) => b.is_interactive(),
+            _ => false,
+        }
+    }
+}
+
 /// Where a skin model comes from: a deixis JSON model, a folder with the
 /// authors' `cr_cb_skin.npy` and `cr_cb_no_skin.npy`, or the built-in one.
 pub fn load_skin_model(path: Option<&PathBuf>) -> anyhow::Result<deixis::vision::skin::SkinModel> {
@@ -100,8 +113,12 @@ pub fn main() -> i32 {
         }
     };
     let Some(command) = cli.command else {
+        memory::use_small_pages();
         return report(view::run(view::ViewArgs::default()));
     };
+    if command.is_interactive() {
+        memory::use_small_pages();
+    }
     let result = match command {
         Command::Skin(c) => skin::run(c),
         Command::Gwr(c) => gwr::run(c),
@@ -125,6 +142,28 @@ fn report(result: anyhow::Result<()>) -> i32 {
         Err(e) => {
             eprintln!("deixis: error: {}", format!("{e:#}").replace('\n', " "));
             1
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The viewer, the live source and their benchmarks keep to small
+    /// pages; batch commands take what the kernel allows.
+    #[test]
+    fn interactive_commands_are_the_viewer_and_live_ones() {
+        let interactive = |args: &[&str]| {
+            let cli = Cli::try_parse_from(std::iter::once("deixis").chain(args.iter().copied())).expect("parses");
+            cli.command.expect("a command").is_interactive()
+        };
+        for args in [&["view"][..], &["bench", "viewer"], &["bench", "live"], &["bench", "long"]] {
+            assert!(interactive(args), "{args:?}");
+        }
+        for args in [&["bench"][..], &["bench", "all"], &["bench", "objects"], &["bench", "render"], &["analyze", "x.mp4"], &["eval", "d"]]
+        {
+            assert!(!interactive(args), "{args:?}");
         }
     }
 }

@@ -9,6 +9,5 @@
 static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 fn main() {
-    deixis_cli::memory::use_small_pages();
     std::process::exit(deixis_cli::main());
 }

@@ -1,12 +1,19 @@
 //! How the `deixis` process takes memory from the kernel.
 
-/// Turns transparent huge pages off for this process (Linux; elsewhere a
-/// no-op). mimalloc asks for them on its arenas; with the kernel's usual
-/// `defrag=madvise` a fault on such a region may compact memory first, and
-/// on this project's 2-core machines that stalled single parameter changes
-/// for 30–100 ms and held playback at ~120 frames/s (`deixis bench viewer`:
-/// with small pages, at most 5–9 ms and 180–220 frames/s). The pipeline's
-/// own speed did not change. Returns whether the kernel took it.
+//!
+//! mimalloc asks for transparent huge pages on its arenas. Batch work (the
+//! pipeline over a recording, extraction, rendering) gains from them: on
+//! this project's 2-core VMs the per-frame pipeline ran 4 % faster with them
+//! (fewer TLB misses, each a two-level walk under a hypervisor). Interactive
+//! work loses: with the kernel's usual `defrag=madvise` a fault on such a
+//! region may compact memory first, which stalled single parameter changes
+//! for 30–100 ms and held playback at ~120 frames/s. So the viewer, the live
+//! source and their benchmarks keep to small pages, and the rest takes what
+//! the kernel allows.
+
+/// Turns transparent huge pages off for this process from now on (Linux;
+/// elsewhere a no-op): later faults map small pages, and pages already
+/// mapped stay as they are. Returns whether the kernel took it.
 pub fn use_small_pages() -> bool {
     #[cfg(target_os = "linux")]
     {

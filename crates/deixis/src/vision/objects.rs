@@ -159,7 +159,13 @@ pub fn region_overlap(region: &Region, mask: &BitMask) -> u64 {
     region.runs.iter().map(|r| mask.count_span(r.y, r.x1, r.x2)).sum()
 }
 
+/// Pixels of `r` inside the box `b` (`[x1, y1, x2, y2)`); regions whose
+/// bounds miss the box are answered without reading their runs (a noisy
+/// skin mask has thousands of regions, each candidate reads them all).
 fn inside(r: &Region, b: [u32; 4]) -> u64 {
+    if r.max_x < b[0] || r.min_x >= b[2] || r.max_y < b[1] || r.min_y >= b[3] {
+        return 0;
+    }
     r.runs.iter().filter(|run| run.y >= b[1] && run.y < b[3]).map(|run| run.x2.min(b[2]).saturating_sub(run.x1.max(b[0])) as u64).sum()
 }
 
@@ -244,6 +250,27 @@ pub fn detect_object(cleaned: &BitMask, color: &ObjectColor, min_contour_points:
 mod tests {
     use super::*;
     use image::RgbImage;
+
+    proptest::proptest! {
+        /// The bounds shortcut of `inside` gives what the runs give, for
+        /// regions of random masks against random boxes.
+        #[test]
+        fn inside_equals_the_sum_over_runs(
+            bits in proptest::collection::vec(proptest::prelude::any::<bool>(), 24 * 18),
+            b in (0u32..30, 0u32..22, 0u32..30, 0u32..22),
+        ) {
+            let mut m = BitMask::new(24, 18);
+            for (i, _) in bits.iter().enumerate().filter(|(_, &on)| on) {
+                m.set(i as u32 % 24, i as u32 / 24, true);
+            }
+            let bx = [b.0.min(b.2), b.1.min(b.3), b.0.max(b.2), b.1.max(b.3)];
+            for r in regions(&m) {
+                let by_runs: u64 = r.runs.iter().filter(|run| run.y >= bx[1] && run.y < bx[3])
+                    .map(|run| run.x2.min(bx[2]).saturating_sub(run.x1.max(bx[0])) as u64).sum();
+                proptest::prop_assert_eq!(inside(&r, bx), by_runs);
+            }
+        }
+    }
 
     #[test]
     fn finds_each_cube_and_ignores_the_hand_box() {

@@ -21,9 +21,10 @@ pub struct BenchArgs {
 }
 
 impl BenchArgs {
-    /// The viewer's, the live source's and the long viewer run's benchmarks.
-    pub(crate) fn is_interactive(&self) -> bool {
-        matches!(self.what, Some(BenchWhat::Viewer(_) | BenchWhat::Live(_) | BenchWhat::Long(_)))
+    /// The benchmarks of what keeps to small pages: the viewer, the live
+    /// source, the long viewer run and rendering.
+    pub(crate) fn small_pages(&self) -> bool {
+        matches!(self.what, Some(BenchWhat::Viewer(_) | BenchWhat::Live(_) | BenchWhat::Long(_) | BenchWhat::Render(_)))
     }
 }
 

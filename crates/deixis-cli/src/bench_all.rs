@@ -97,12 +97,12 @@ fn all(a: &AllBenchArgs) -> anyhow::Result<Value> {
     } else {
         section("evaluation (extraction and grid)", || bench::bench_eval(&EvalBenchArgs { dataset: None, json: true }))?
     };
+    // The sections above take huge pages where the kernel allows; render,
+    // the viewer and the live source run as their commands do (see `memory`).
+    crate::memory::use_small_pages();
     let render = section("render", || {
         bench_output::bench_render(&RenderBenchArgs { recording: None, frames: if a.quick { 10 } else { 150 }, json: true })
     })?;
-    // The batch sections above take huge pages where the kernel allows;
-    // the viewer and the live source run as `deixis view` does (see `memory`).
-    crate::memory::use_small_pages();
     let (frames, changes) = if a.quick { (10, 4) } else { (150, 40) };
     let viewer_on = |name: &str, recording: Option<PathBuf>| match cfg!(feature = "app") {
         true => section(name, || bench::bench_viewer(&ViewerBenchArgs { recording, frames, changes, json: true })),

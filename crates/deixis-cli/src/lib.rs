@@ -63,13 +63,14 @@ pub enum Command {
 }
 
 impl Command {
-    /// Whether the command serves a person waiting on each frame (the
-    /// viewer, a live source, their benchmarks): it keeps to small pages
-    /// (see [`memory`]). `bench all` switches before its viewer sections.
-    fn is_interactive(&self) -> bool {
+    /// Whether the command keeps to small pages (see [`memory`]): the
+    /// viewer and a live source (a person waits on each frame) and
+    /// rendering (12 % slower with huge pages), with their benchmarks.
+    /// `bench all` switches before its render, viewer and live sections.
+    fn small_pages(&self) -> bool {
         match self {
-            Command::View(_) => true,
-            Command::Bench(b) => b.is_interactive(),
+            Command::View(_) | Command::Render(_) => true,
+            Command::Bench(b) => b.small_pages(),
             _ => false,
         }
     }
@@ -116,7 +117,7 @@ pub fn main() -> i32 {
         memory::use_small_pages();
         return report(view::run(view::ViewArgs::default()));
     };
-    if command.is_interactive() {
+    if command.small_pages() {
         memory::use_small_pages();
     }
     let result = match command {
@@ -150,20 +151,29 @@ fn report(result: anyhow::Result<()>) -> i32 {
 mod tests {
     use super::*;
 
-    /// The viewer, the live source and their benchmarks keep to small
-    /// pages; batch commands take what the kernel allows.
+    /// The viewer, the live source, rendering and their benchmarks keep to
+    /// small pages; the rest takes what the kernel allows.
     #[test]
-    fn interactive_commands_are_the_viewer_and_live_ones() {
-        let interactive = |args: &[&str]| {
+    fn small_pages_for_the_viewer_live_and_rendering() {
+        let small = |args: &[&str]| {
             let cli = Cli::try_parse_from(std::iter::once("deixis").chain(args.iter().copied())).expect("parses");
-            cli.command.expect("a command").is_interactive()
+            cli.command.expect("a command").small_pages()
         };
-        for args in [&["view"][..], &["bench", "viewer"], &["bench", "live"], &["bench", "long"]] {
-            assert!(interactive(args), "{args:?}");
+        let keep: [&[&str]; 6] = [
+            &["view"],
+            &["render", "x.mp4", "-o", "y.mp4"],
+            &["bench", "viewer"],
+            &["bench", "live"],
+            &["bench", "long"],
+            &["bench", "render"],
+        ];
+        for args in keep {
+            assert!(small(args), "{args:?}");
         }
-        for args in [&["bench"][..], &["bench", "all"], &["bench", "objects"], &["bench", "render"], &["analyze", "x.mp4"], &["eval", "d"]]
-        {
-            assert!(!interactive(args), "{args:?}");
+        let allow: [&[&str]; 6] =
+            [&["bench"], &["bench", "all"], &["bench", "objects"], &["bench", "eval"], &["analyze", "x.mp4"], &["eval", "d"]];
+        for args in allow {
+            assert!(!small(args), "{args:?}");
         }
     }
 }

@@ -1,15 +1,16 @@
 //! How the `deixis` process takes memory from the kernel.
 
 //!
-//! mimalloc asks for transparent huge pages on its arenas. Batch work (the
-//! pipeline over a recording, extraction, rendering) gains from them: on
-//! this project's 2-core VMs the per-frame pipeline ran 4 % faster with them
-//! (fewer TLB misses, each a two-level walk under a hypervisor). Interactive
-//! work loses: with the kernel's usual `defrag=madvise` a fault on such a
-//! region may compact memory first, which stalled single parameter changes
-//! for 30–100 ms and held playback at ~120 frames/s. So the viewer, the live
-//! source and their benchmarks keep to small pages, and the rest takes what
-//! the kernel allows.
+//! mimalloc asks for transparent huge pages on its arenas. The per-frame
+//! pipeline gains from them: on this project's 2-core VMs it ran 4 % faster
+//! with them (fewer TLB misses, each a two-level walk under a hypervisor).
+//! Interactive work loses: with the kernel's usual `defrag=madvise` a fault
+//! on such a region may compact memory first, which stalled single
+//! parameter changes for 30–100 ms and held playback at ~120 frames/s; and
+//! rendering to video ran 12 % slower with them (three pairs of `bench
+//! render`). So the viewer, a live source, rendering and their benchmarks
+//! keep to small pages, and the rest (analysis, evaluation, training)
+//! takes what the kernel allows.
 
 /// Turns transparent huge pages off for this process from now on (Linux;
 /// elsewhere a no-op): later faults map small pages, and pages already

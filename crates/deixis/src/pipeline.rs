@@ -31,6 +31,7 @@ use crate::vision::skin_adapt::{refit_table_seeded, refit_table_with, RefitClass
 
 mod landmark_hands;
 mod objects_memory;
+mod one_read;
 pub use landmark_hands::{fused_hand, landmark_hand, outline as landmark_outline, skin_near, FUSED_HULL_MARGIN_PX, FUSED_TIP_MAX_PX};
 pub use objects_memory::ObjectsMemory;
 
@@ -345,9 +346,7 @@ impl Analyzer {
     /// The skin correction for `img`: the previous frame's while hands are
     /// tracked and it is younger than `skin.refit_every_frames`, else fitted anew.
     fn adapted_skin(&self, img: &RgbImage, ctx: &FrameContext, hulls: &[Vec<Point>]) -> AdaptedSkin {
-        let every = self.params.skin.refit_every_frames;
-        let reuse = ctx.previous_skin.filter(|s| !ctx.last_hand_boxes.is_empty() && s.report.age_frames + 1 < every);
-        match reuse {
+        match self.carried_skin(ctx) {
             Some(s) => {
                 let mut s = s.clone();
                 s.report.age_frames += 1;
@@ -358,6 +357,12 @@ impl Analyzer {
                 AdaptedSkin { gains, table: table.map(Arc::new), report }
             }
         }
+    }
+
+    /// The previous frame's skin correction when it carries over to this one.
+    fn carried_skin<'a>(&self, ctx: &FrameContext<'a>) -> Option<&'a AdaptedSkin> {
+        let every = self.params.skin.refit_every_frames;
+        ctx.previous_skin.filter(|s| !ctx.last_hand_boxes.is_empty() && s.report.age_frames + 1 < every)
     }
 
     /// The GWR verdict from the hand's features (α smoothed where a
@@ -481,6 +486,19 @@ impl Analyzer {
     /// of its last frame) the objects stage is remade only where the frame
     /// changed (the same result).
     pub fn analyze_vision_remembering(&self, img: &RgbImage, ctx: &FrameContext, objects: Option<&mut ObjectsMemory>) -> FrameAnalysis {
+        self.analyze_vision_with(img, ctx, objects, true)
+    }
+
+    /// [`Self::analyze_vision_remembering`]; `one_read` lets the skin and
+    /// objects stages share one read of the frame where they can (tests
+    /// compare against `false`, the stages apart).
+    fn analyze_vision_with(
+        &self,
+        img: &RgbImage,
+        ctx: &FrameContext,
+        objects: Option<&mut ObjectsMemory>,
+        one_read: bool,
+    ) -> FrameAnalysis {
         let last_hand_boxes = ctx.last_hand_boxes;
         let p = &self.params;
         let (width, height) = img.dimensions();
@@ -492,14 +510,20 @@ impl Analyzer {
         times.landmarks_ms = ms_since(t);
         let hulls: Vec<Vec<Point>> =
             if source == HandSource::Fused { landmarks.iter().map(|l| landmark_outline(l, &p.landmarks)).collect() } else { Vec::new() };
-        let t = Instant::now();
-        let adapted_skin = Arc::new(self.adapted_skin(img, ctx, &hulls));
+        let (adapted_skin, object_masks, object_candidates) = if one_read && self.one_read_applies(ctx, &hulls, objects.is_some()) {
+            self.skin_and_objects_in_one_read(img, &mut times)
+        } else {
+            let t = Instant::now();
+            let adapted_skin = self.adapted_skin(img, ctx, &hulls);
+            times.skin_ms = ms_since(t);
+            let t = Instant::now();
+            let (masks, candidates) = self.objects_stage(img, adapted_skin.gains, ctx.same_frame, objects);
+            times.objects_ms = ms_since(t);
+            (adapted_skin, masks, candidates)
+        };
+        let adapted_skin = Arc::new(adapted_skin);
         let (chroma_gains, skin_stage) = (adapted_skin.gains, adapted_skin.report.clone());
-        times.skin_ms = ms_since(t);
-        let t = Instant::now();
-        let (object_masks, object_candidates) = self.objects_stage(img, chroma_gains, ctx.same_frame, objects);
         let cands = object_candidates.candidates.clone();
-        times.objects_ms = ms_since(t);
 
         // In a recording, skin is classified in the search windows around
         // the last hands only (as the authors do); the whole frame when that fails.

@@ -13,6 +13,8 @@ use super::objects::{HsvRange, ObjectColor};
 #[cfg(target_arch = "x86_64")]
 use super::simd::{deinterleave_avx2, deinterleave_avx512_vbmi, pack_flags_avx2};
 use super::simd::{deinterleave_scalar, pack_flags_scalar, valid_bits, Planes, BLOCK};
+use super::skin::{ChromaGains, ChromaTransform};
+use super::skin_adapt::{self, Samples};
 
 /// One range as lower bound and span per channel (x in range ⇔
 /// x − lo ≤ span in wrapping u8 arithmetic), with its colour.
@@ -56,6 +58,26 @@ impl ColorPass {
     /// The raw in-range mask of every colour (see [`color_masks`]).
     pub fn masks(&self, img: &RgbImage) -> Vec<BitMask> {
         masks_of_pass(img, self, None)
+    }
+
+    /// [`Self::masks`], or [`Self::masks_corrected`] under `light`, and
+    /// the skin refit's samples of the frame as taken
+    /// (`skin_adapt::sample(img, sample_gains)`), the same as the two
+    /// passes: on CPUs with AVX-512 VBMI in one read of the frame, each
+    /// sampled row's blocks split into planes once for both (the separate
+    /// sampling pass cost ~35 µs more a 700×950 frame on one core).
+    pub fn masks_and_samples(&self, img: &RgbImage, light: Option<ChromaGains>, sample_gains: ChromaGains) -> (Vec<BitMask>, Samples) {
+        #[cfg(target_arch = "x86_64")]
+        if super::simd::has_avx512_vbmi() {
+            let luts = light.map(super::illuminant::correction_luts);
+            // SAFETY: the CPU supports AVX-512 F, BW, VL and VBMI, checked just above.
+            return unsafe { masks_and_samples_of_pass(img, self, luts.as_ref(), &ChromaTransform::new(sample_gains)) };
+        }
+        let masks = match light {
+            Some(gains) => self.masks_corrected(img, gains),
+            None => self.masks(img),
+        };
+        (masks, skin_adapt::sample(img, sample_gains))
     }
 
     /// The masks of `illuminant::corrected(img, gains)`: on CPUs with
@@ -221,6 +243,31 @@ fn row_avx512_vbmi(pass: &ColorPass, luts: Option<&[[u8; 256]; 3]>, px: &[u8], o
     }
 }
 
+/// [`row_avx512_vbmi`] of a row the skin refit samples, its samples
+/// (`skin_adapt::sample`'s, of the uncorrected pixels) taken from the same
+/// split planes into `samples`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi,avx2")]
+fn sampled_row_avx512_vbmi(
+    pass: &ColorPass,
+    luts: Option<&[[u8; 256]; 3]>,
+    t: &ChromaTransform,
+    px: &[u8],
+    out: &mut [&mut [u64]],
+    samples: &mut [u16],
+) {
+    // The body of `row_avx512_vbmi` again: the mask writes stay inlined
+    // only where the closure is made in the row's own loop.
+    for (wi, (chunk, dst)) in px.chunks(BLOCK * 3).zip(samples.chunks_mut(BLOCK / 2)).enumerate() {
+        let mut rgb = deinterleave_avx512_vbmi(chunk);
+        skin_adapt::store_block_samples_avx512(t, super::simd::even_lanes_avx512_vbmi(rgb), dst);
+        if let Some(luts) = luts {
+            rgb = [0, 1, 2].map(|k| super::simd::lookup_bytes_avx512_vbmi(rgb[k], &luts[k]));
+        }
+        pass.thresholds.block_avx512_vbmi(rgb, chunk.len() / 3, |c, bits| out[c][wi] |= bits);
+    }
+}
+
 /// One row's masks; `luts` (given on CPUs with AVX-512 VBMI only)
 /// correct each pixel first.
 pub(super) fn row(pass: &ColorPass, luts: Option<&[[u8; 256]; 3]>, px: &[u8], out: &mut [&mut [u64]]) {
@@ -276,15 +323,58 @@ fn masks_of_pass(img: &RgbImage, pass: &ColorPass, luts: Option<&[[u8; 256]; 3]>
     if w == 0 || h == 0 || pass.colors.is_empty() {
         return masks;
     }
-    let (wpr, k) = (masks[0].words_per_row(), pass.colors.len());
-    // The masks' rows in place, image row by image row: colour c of row y at y·k + c.
+    let k = pass.colors.len();
+    super::rows::zip_rows(&mut mask_rows(&mut masks, h), k, img.as_raw(), w as usize * 3, 16, |out, px| row(pass, luts, px, out));
+    masks
+}
+
+/// The masks' rows in place, image row by image row: colour c of row y at y·k + c.
+fn mask_rows(masks: &mut [BitMask], height: u32) -> Vec<&mut [u64]> {
+    let wpr = masks.first().map_or(1, |m| m.words_per_row().max(1));
     let mut by_mask: Vec<_> = masks.iter_mut().map(|m| m.words_mut().chunks_exact_mut(wpr)).collect();
-    let mut rows: Vec<&mut [u64]> = Vec::with_capacity(h as usize * k);
-    for _ in 0..h {
+    let mut rows: Vec<&mut [u64]> = Vec::with_capacity(height as usize * by_mask.len());
+    for _ in 0..height {
         rows.extend(by_mask.iter_mut().filter_map(|m| m.next()));
     }
-    super::rows::zip_rows(&mut rows, k, img.as_raw(), w as usize * 3, 16, |out, px| row(pass, luts, px, out));
-    masks
+    rows
+}
+
+/// [`masks_of_pass`] that also takes the skin refit's samples on the rows
+/// it samples (row pairs: the first sampled, the second not).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi,avx2")]
+fn masks_and_samples_of_pass(
+    img: &RgbImage,
+    pass: &ColorPass,
+    luts: Option<&[[u8; 256]; 3]>,
+    t: &ChromaTransform,
+) -> (Vec<BitMask>, Samples) {
+    use rayon::prelude::*;
+    let (w, h) = (img.width(), img.height());
+    let mut masks: Vec<BitMask> = pass.colors.iter().map(|_| BitMask::new(w, h)).collect();
+    let mut samples = Samples::for_frame(w, h);
+    if w == 0 || h == 0 || pass.colors.is_empty() {
+        return (masks, skin_adapt::sample_with(img, t, samples));
+    }
+    let (k, row_bytes) = (pass.colors.len(), w as usize * 3);
+    let mut rows = mask_rows(&mut masks, h);
+    let pairs = rows.chunks_mut(2 * k).zip(img.as_raw().chunks(2 * row_bytes));
+    let pair = |out: &mut [&mut [u64]], px: &[u8], dst: &mut [u16]| {
+        let (first, second) = out.split_at_mut(k);
+        sampled_row_avx512_vbmi(pass, luts, t, &px[..row_bytes], first, dst);
+        if px.len() > row_bytes {
+            row_avx512_vbmi(pass, luts, &px[row_bytes..], second);
+        }
+    };
+    if rayon::current_num_threads() <= 1 {
+        pairs.for_each(|(out, px)| pair(out, px, samples.next_row()));
+    } else {
+        let len = samples.row_len();
+        let all = samples.all_rows();
+        let par = rows.par_chunks_mut(2 * k).zip(img.as_raw().par_chunks(2 * row_bytes)).zip(all.par_chunks_mut(len));
+        par.with_min_len(8).for_each(|((out, px), dst)| pair(out, px, dst));
+    }
+    (masks, samples)
 }
 
 #[cfg(test)]
@@ -339,7 +429,7 @@ mod tests {
         /// An image of any size up to 150×6 (words crossed, ragged tails)
         /// with any pixels.
         fn arbitrary_image() -> impl Strategy<Value = RgbImage> {
-            (1u32..150, 1u32..6).prop_flat_map(|(w, h)| {
+            (1u32..150, 1u32..7).prop_flat_map(|(w, h)| {
                 proptest::collection::vec(any::<u8>(), (w * h * 3) as usize)
                     .prop_map(move |v| RgbImage::from_raw(w, h, v).expect("w·h·3 bytes"))
             })
@@ -367,6 +457,29 @@ mod tests {
                 let (colors, gains) = (default_colors(), crate::vision::skin::ChromaGains { rgb: gains });
                 let want = color_masks(&crate::vision::illuminant::corrected(&img, gains), &colors);
                 prop_assert_eq!(color_masks_corrected(&img, &colors, gains), want);
+            }
+
+            /// The fused pass gives the two passes' masks and samples, with
+            /// and without light, on one thread and on two (sizes with odd
+            /// rows and ragged blocks).
+            #[test]
+            fn masks_and_samples_equal_the_two_passes(
+                img in arbitrary_image(),
+                gains in [0.25f32..1.95, 0.25f32..1.95, 0.25f32..1.95],
+                light in any::<bool>(),
+            ) {
+                let (colors, gains) = (default_colors(), ChromaGains { rgb: gains });
+                let pass = ColorPass::new(&colors);
+                let light = light.then_some(gains);
+                let masks = match light {
+                    Some(g) => pass.masks_corrected(&img, g),
+                    None => pass.masks(&img),
+                };
+                let want = (masks, skin_adapt::sample(&img, gains));
+                for threads in [1, 2] {
+                    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a pool");
+                    prop_assert_eq!(&pool.install(|| pass.masks_and_samples(&img, light, gains)), &want, "{} thread(s)", threads);
+                }
             }
 
             /// The AVX2 and AVX-512 rows equal the scalar row word for word.

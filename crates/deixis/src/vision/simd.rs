@@ -212,6 +212,31 @@ pub fn deinterleave_even_avx512_vbmi(px: &[u8]) -> [std::arch::x86_64::__m256i; 
     split_avx512_vbmi(load_block_avx512(px), &EVEN_PERMUTES).map(|v| std::arch::x86_64::_mm512_castsi512_si256(v))
 }
 
+/// The even lanes 0, 2 … 62 of three planes (as split by
+/// [`split_block_avx512_vbmi`]): the pixels [`deinterleave_even_avx512_vbmi`]
+/// takes from the same block, one byte permute per plane.
+///
+/// # Safety
+/// The CPU must support AVX-512 F, BW and VBMI.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
+pub fn even_lanes_avx512_vbmi(planes: [std::arch::x86_64::__m512i; 3]) -> [std::arch::x86_64::__m256i; 3] {
+    use std::arch::x86_64::*;
+    const EVEN: [u8; BLOCK] = {
+        let mut i = [0u8; BLOCK];
+        let mut k = 0;
+        while k < BLOCK / 2 {
+            i[k] = 2 * k as u8;
+            k += 1;
+        }
+        i
+    };
+    // SAFETY: a 64-byte load of the 64-byte index array.
+    let index = unsafe { _mm512_loadu_si512(EVEN.as_ptr().cast()) };
+    planes.map(|p| _mm512_castsi512_si256(_mm512_permutexvar_epi8(index, p)))
+}
+
 /// A block loaded by [`load_block_avx512`] split into R, G and B, as
 /// [`deinterleave_avx512_vbmi`] splits it.
 ///

@@ -86,41 +86,93 @@ pub struct RefitReport {
     pub background_samples: u64,
 }
 
-/// The lookup index of every sampled pixel, row by row.
-struct Samples {
+/// The refit's statistics of a frame: the chroma lookup index of every
+/// `STEP`th pixel of every `STEP`th row, row by row.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Samples {
     width: u32,
     height: u32,
     index: Vec<u16>,
 }
 
-fn sample(img: &RgbImage, gains: ChromaGains) -> Samples {
-    let t = ChromaTransform::new(gains);
-    let (width, height) = (img.width().div_ceil(STEP), img.height().div_ceil(STEP));
-    let row_bytes = img.width() as usize * 3;
-    let mut index = Vec::with_capacity(width as usize * height as usize);
-    let rows = img.as_raw().chunks_exact(row_bytes.max(1)).step_by(STEP as usize);
-    for row in rows {
-        // Grown row by row: the zeros are written where the row's indices
-        // overwrite them next, in the first-level cache (one 332 KB zeroing
-        // of a 700×950 frame's samples cost ~8 µs).
-        let at = index.len();
-        index.resize(at + width as usize, 0);
-        let out = &mut index[at..];
-        #[cfg(target_arch = "x86_64")]
-        if super::simd::has_avx512_vbmi() {
-            // SAFETY: the CPU supports AVX-512 F, BW, VL and VBMI, checked just above.
-            unsafe { sample_row_avx512_vbmi(&t, row, out) };
-            continue;
-        }
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2, checked just above.
-            unsafe { sample_row_avx2(&t, row, out) };
-            continue;
-        }
-        sample_row_scalar(&t, row, out);
+impl Samples {
+    /// Room for the samples of a `width × height` frame, none taken yet.
+    pub(crate) fn for_frame(width: u32, height: u32) -> Self {
+        let (width, height) = (width.div_ceil(STEP), height.div_ceil(STEP));
+        Samples { width, height, index: Vec::with_capacity(width as usize * height as usize) }
     }
-    Samples { width, height, index }
+
+    /// The next sampled row's slots (zeros until written): grown row by
+    /// row, so the zeros are written where the row's indices overwrite them
+    /// next, in the first-level cache (one 332 KB zeroing of a 700×950
+    /// frame's samples cost ~8 µs).
+    pub(crate) fn next_row(&mut self) -> &mut [u16] {
+        let at = self.index.len();
+        self.index.resize(at + self.width as usize, 0);
+        &mut self.index[at..]
+    }
+
+    /// All slots at once, zeros (for passes that fill rows in parallel).
+    pub(crate) fn all_rows(&mut self) -> &mut [u16] {
+        self.index.resize(self.width as usize * self.height as usize, 0);
+        &mut self.index
+    }
+
+    pub(crate) fn row_len(&self) -> usize {
+        self.width as usize
+    }
+}
+
+/// The samples of `img`, chroma computed with `gains`.
+pub fn sample(img: &RgbImage, gains: ChromaGains) -> Samples {
+    sample_with(img, &ChromaTransform::new(gains), Samples::for_frame(img.width(), img.height()))
+}
+
+/// [`sample`] by transform `t` into `s` (made for the frame, empty).
+pub(crate) fn sample_with(img: &RgbImage, t: &ChromaTransform, mut s: Samples) -> Samples {
+    let row_bytes = img.width() as usize * 3;
+    for row in img.as_raw().chunks_exact(row_bytes.max(1)).step_by(STEP as usize) {
+        sample_row(t, row, s.next_row());
+    }
+    s
+}
+
+/// The samples of one frame row into `out` (one per sample).
+fn sample_row(t: &ChromaTransform, row: &[u8], out: &mut [u16]) {
+    #[cfg(target_arch = "x86_64")]
+    if super::simd::has_avx512_vbmi() {
+        // SAFETY: the CPU supports AVX-512 F, BW, VL and VBMI, checked just above.
+        return unsafe { sample_row_avx512_vbmi(t, row, out) };
+    }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { sample_row_avx2(t, row, out) };
+    }
+    sample_row_scalar(t, row, out);
+}
+
+/// The samples of one block's even pixels (its planes, split) as stored by
+/// [`sample_row_avx512_vbmi`]: `dst` holds 32, or fewer for a row's last block.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi,avx2")]
+pub(crate) fn store_block_samples_avx512(t: &ChromaTransform, even: [std::arch::x86_64::__m256i; 3], dst: &mut [u16]) {
+    use super::simd::BLOCK;
+    use std::arch::x86_64::*;
+    const { assert!(STEP == 2, "the split keeps every 2nd pixel") };
+    let [cb, cr] = t.chroma_avx512(even);
+    let index = _mm512_or_si512(_mm512_slli_epi16::<8>(cr), cb);
+    if dst.len() == BLOCK / 2 {
+        // SAFETY: a 64-byte store of 32 u16 into `dst`, which holds 32.
+        unsafe { _mm512_storeu_si512(dst.as_mut_ptr().cast(), index) };
+    } else {
+        let mut buf = [0u16; BLOCK / 2];
+        // SAFETY: a 64-byte store into the 32 u16 of the buffer.
+        unsafe { _mm512_storeu_si512(buf.as_mut_ptr().cast(), index) };
+        let n = dst.len().min(BLOCK / 2);
+        dst[..n].copy_from_slice(&buf[..n]);
+    }
 }
 
 /// The index of every `STEP`th pixel of one row into `out` (one per sample).
@@ -154,20 +206,8 @@ fn sample_row_avx2(t: &ChromaTransform, row: &[u8], out: &mut [u16]) {
 #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi,avx2")]
 fn sample_row_avx512_vbmi(t: &ChromaTransform, row: &[u8], out: &mut [u16]) {
     use super::simd::{deinterleave_even_avx512_vbmi, BLOCK};
-    use std::arch::x86_64::*;
-    const { assert!(STEP == 2, "the split keeps every 2nd pixel") };
-    let mut even = [0u16; BLOCK / 2];
     for (chunk, dst) in row.chunks(BLOCK * 3).zip(out.chunks_mut(BLOCK / 2)) {
-        let [cb, cr] = t.chroma_avx512(deinterleave_even_avx512_vbmi(chunk));
-        let index = _mm512_or_si512(_mm512_slli_epi16::<8>(cr), cb);
-        if dst.len() == BLOCK / 2 {
-            // SAFETY: a 64-byte store of 32 u16 into `dst`, which holds 32.
-            unsafe { _mm512_storeu_si512(dst.as_mut_ptr().cast(), index) };
-        } else {
-            // SAFETY: a 64-byte store into the 32 u16 of the buffer.
-            unsafe { _mm512_storeu_si512(even.as_mut_ptr().cast(), index) };
-            dst.copy_from_slice(&even[..dst.len()]);
-        }
+        store_block_samples_avx512(t, deinterleave_even_avx512_vbmi(chunk), dst);
     }
 }
 
@@ -357,8 +397,22 @@ pub fn refit_table_with(
     if !classes.fits(theta, p) {
         return refit_table(img, model, gains, theta, p);
     }
+    refit_table_from_samples(&sample(img, gains), model, classes, theta, p)
+}
+
+/// [`refit_table_with`] from the frame's samples, taken with the frame's
+/// gains ([`sample`], or a pass that takes them on its way).
+pub fn refit_table_from_samples(
+    s: &Samples,
+    model: &SkinModel,
+    classes: &RefitClasses,
+    theta: f64,
+    p: &RefitParams,
+) -> (Option<SkinTable>, RefitReport) {
+    if !classes.fits(theta, p) {
+        return refit_table_from_samples(s, model, &RefitClasses::new(model, theta, p), theta, p);
+    }
     let ratios = model.ratios();
-    let s = sample(img, gains);
     let [seed, sure, faint] = s.class_masks(&classes.classes);
     let seed = seed.open(3, 3);
     let area_scale = (STEP * STEP) as u64;
@@ -376,7 +430,7 @@ pub fn refit_table_with(
     sure.or_assign(&holes);
     core.and_assign(&sure);
     let background = faint.dilate(kernel(p.background_gap_px), kernel(p.background_gap_px)).inverted();
-    table_from_masks(&s, ratios, &core, &background, theta, p)
+    table_from_masks(s, ratios, &core, &background, theta, p)
 }
 
 /// The frame-adapted table learnt from known hands: skin inside each

@@ -179,12 +179,11 @@ fn bench_all_reports_every_section_with_the_machine() {
     assert!(v["authors"]["over_deixis_one_core_in_yardsticks"][0].as_f64().is_some(), "{v}");
     // --quick skips the evaluation (minutes), and says so by a null.
     assert!(v["eval"].is_null() && v["quick"] == true, "{v}");
-    // The pipeline's sections take huge pages where the kernel allows;
-    // render, the viewer and the live source keep to small pages, as their
-    // commands do.
-    assert!(v["pipeline_one_core"]["small_pages_only"].is_boolean() && v["gwr"]["small_pages_only"].is_boolean(), "{v}");
+    // The pipeline's sections take huge pages where the kernel allows; the
+    // rest keeps to small pages, as their commands do.
+    assert!(v["pipeline_one_core"]["small_pages_only"].is_boolean() && v["objects_recording"]["small_pages_only"].is_boolean(), "{v}");
     if cfg!(target_os = "linux") {
-        for section in ["render", "viewer", "live"] {
+        for section in ["video", "gwr", "render", "viewer", "live"] {
             assert_eq!(v[section]["small_pages_only"], serde_json::json!(true), "{section}: {v}");
         }
     }

@@ -21,10 +21,10 @@ pub struct BenchArgs {
 }
 
 impl BenchArgs {
-    /// The benchmarks of what keeps to small pages: the viewer, the live
-    /// source, the long viewer run and rendering.
-    pub(crate) fn small_pages(&self) -> bool {
-        matches!(self.what, Some(BenchWhat::Viewer(_) | BenchWhat::Live(_) | BenchWhat::Long(_) | BenchWhat::Render(_)))
+    /// The per-frame pipeline's benchmarks (a frame, the objects stage on a
+    /// recording in memory) and `all`, which switches after them.
+    pub(crate) fn takes_huge_pages(&self) -> bool {
+        matches!(self.what, None | Some(BenchWhat::Objects(_) | BenchWhat::All(_)))
     }
 }
 

@@ -78,31 +78,13 @@ fn all(a: &AllBenchArgs) -> anyhow::Result<Value> {
         })
     })?;
     pipeline_one_core["threads"] = json!(1);
-    let video_args = VideoBenchArgs {
-        video: None,
-        codec: BenchCodec::Mpeg4,
-        gop: 12,
-        frames: if a.quick { 30 } else { 300 },
-        seeks: if a.quick { 10 } else { 100 },
-        json: true,
-    };
-    let video = section("video decoding", || bench::bench_video(&video_args))?;
     let objects = section("objects stage on the sample as an MPEG-4 video", || {
         let (frames, rounds) = if a.quick { (20, 1) } else { (150, 4) };
         super::bench_objects::bench_objects(&super::bench_objects::ObjectsBenchArgs::new(None, frames, rounds))
     })?;
-    let gwr = section("GWR training", || bench::bench_gwr(&GwrBenchArgs { json: true }))?;
-    let eval = if a.quick {
-        Value::Null
-    } else {
-        section("evaluation (extraction and grid)", || bench::bench_eval(&EvalBenchArgs { dataset: None, json: true }))?
-    };
-    // The sections above take huge pages where the kernel allows; render,
-    // the viewer and the live source run as their commands do (see `memory`).
+    // The pipeline's sections above take huge pages where the kernel
+    // allows; the rest runs as its commands do, on small pages (see `memory`).
     crate::memory::use_small_pages();
-    let render = section("render", || {
-        bench_output::bench_render(&RenderBenchArgs { recording: None, frames: if a.quick { 10 } else { 150 }, json: true })
-    })?;
     let (frames, changes) = if a.quick { (10, 4) } else { (150, 40) };
     let viewer_on = |name: &str, recording: Option<PathBuf>| match cfg!(feature = "app") {
         true => section(name, || bench::bench_viewer(&ViewerBenchArgs { recording, frames, changes, json: true })),
@@ -126,6 +108,24 @@ fn all(a: &AllBenchArgs) -> anyhow::Result<Value> {
         }
         false => viewer_on("viewer, the sample as an MPEG-4 video", None)?,
     };
+    let video_args = VideoBenchArgs {
+        video: None,
+        codec: BenchCodec::Mpeg4,
+        gop: 12,
+        frames: if a.quick { 30 } else { 300 },
+        seeks: if a.quick { 10 } else { 100 },
+        json: true,
+    };
+    let video = section("video decoding", || bench::bench_video(&video_args))?;
+    let gwr = section("GWR training", || bench::bench_gwr(&GwrBenchArgs { json: true }))?;
+    let eval = if a.quick {
+        Value::Null
+    } else {
+        section("evaluation (extraction and grid)", || bench::bench_eval(&EvalBenchArgs { dataset: None, json: true }))?
+    };
+    let render = section("render", || {
+        bench_output::bench_render(&RenderBenchArgs { recording: None, frames: if a.quick { 10 } else { 150 }, json: true })
+    })?;
     let live =
         section("live", || bench_output::bench_live(&LiveBenchArgs { live: None, frames: if a.quick { 30 } else { 300 }, json: true }))?;
     let gray = pipeline_one_core["grayscale_ms"].as_f64().unwrap_or(f64::NAN);

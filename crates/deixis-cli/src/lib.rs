@@ -63,14 +63,14 @@ pub enum Command {
 }
 
 impl Command {
-    /// Whether the command keeps to small pages (see [`memory`]): the
-    /// viewer and a live source (a person waits on each frame) and
-    /// rendering (12 % slower with huge pages), with their benchmarks.
-    /// `bench all` switches before its render, viewer and live sections.
-    fn small_pages(&self) -> bool {
+    /// Whether the command runs the per-frame pipeline on frames in memory
+    /// (`analyze`, `skin`, the frame and objects benchmarks) and so takes the
+    /// huge pages the kernel allows; every other keeps to small pages (see
+    /// [`memory`]). `bench all` switches after its pipeline sections.
+    fn takes_huge_pages(&self) -> bool {
         match self {
-            Command::View(_) | Command::Render(_) => true,
-            Command::Bench(b) => b.small_pages(),
+            Command::Analyze(_) | Command::Skin(_) => true,
+            Command::Bench(b) => b.takes_huge_pages(),
             _ => false,
         }
     }
@@ -117,7 +117,7 @@ pub fn main() -> i32 {
         memory::use_small_pages();
         return report(view::run(view::ViewArgs::default()));
     };
-    if command.small_pages() {
+    if !command.takes_huge_pages() {
         memory::use_small_pages();
     }
     let result = match command {
@@ -151,29 +151,36 @@ fn report(result: anyhow::Result<()>) -> i32 {
 mod tests {
     use super::*;
 
-    /// The viewer, the live source, rendering and their benchmarks keep to
-    /// small pages; the rest takes what the kernel allows.
+    /// The pipeline's commands take huge pages, every other keeps to small ones.
     #[test]
-    fn small_pages_for_the_viewer_live_and_rendering() {
-        let small = |args: &[&str]| {
+    fn huge_pages_for_the_pipeline_on_frames_in_memory() {
+        let huge = |args: &[&str]| {
             let cli = Cli::try_parse_from(std::iter::once("deixis").chain(args.iter().copied())).expect("parses");
-            cli.command.expect("a command").small_pages()
+            cli.command.expect("a command").takes_huge_pages()
         };
-        let keep: [&[&str]; 6] = [
+        let take: [&[&str]; 5] = [
+            &["analyze", "x.mp4"],
+            &["bench"],
+            &["bench", "objects"],
+            &["bench", "all"],
+            &["skin", "eval", "--model", "m", "--images", "i", "--masks", "k"],
+        ];
+        for args in take {
+            assert!(huge(args), "{args:?}");
+        }
+        let keep: [&[&str]; 9] = [
             &["view"],
             &["render", "x.mp4", "-o", "y.mp4"],
+            &["eval", "d"],
             &["bench", "viewer"],
             &["bench", "live"],
             &["bench", "long"],
             &["bench", "render"],
+            &["bench", "eval"],
+            &["bench", "gwr"],
         ];
         for args in keep {
-            assert!(small(args), "{args:?}");
-        }
-        let allow: [&[&str]; 6] =
-            [&["bench"], &["bench", "all"], &["bench", "objects"], &["bench", "eval"], &["analyze", "x.mp4"], &["eval", "d"]];
-        for args in allow {
-            assert!(!small(args), "{args:?}");
+            assert!(!huge(args), "{args:?}");
         }
     }
 }

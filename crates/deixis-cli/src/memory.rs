@@ -2,15 +2,16 @@
 
 //!
 //! mimalloc asks for transparent huge pages on its arenas. The per-frame
-//! pipeline gains from them: on this project's 2-core VMs it ran 4 % faster
-//! with them (fewer TLB misses, each a two-level walk under a hypervisor).
-//! Interactive work loses: with the kernel's usual `defrag=madvise` a fault
-//! on such a region may compact memory first, which stalled single
-//! parameter changes for 30–100 ms and held playback at ~120 frames/s; and
-//! rendering to video ran 12 % slower with them (three pairs of `bench
-//! render`). So the viewer, a live source, rendering and their benchmarks
-//! keep to small pages, and the rest (analysis, evaluation, training)
-//! takes what the kernel allows.
+//! pipeline on frames in memory gains from them: on this project's 2-core
+//! VMs it ran 4 % faster with them (fewer TLB misses, each a two-level walk
+//! under a hypervisor). Other work loses or does not gain: with the
+//! kernel's usual `defrag=madvise` a fault on such a region may compact
+//! memory first, which stalled single parameter changes of the viewer for
+//! 30–100 ms and held playback at ~120 frames/s; rendering to video ran
+//! 12 % slower with them and feature extraction no faster (`bench render`,
+//! `bench eval`, alternated pairs). So `analyze`, `skin` and the pipeline's
+//! benchmarks take what the kernel allows, and every other command keeps
+//! to small pages.
 
 /// Turns transparent huge pages off for this process from now on (Linux;
 /// elsewhere a no-op): later faults map small pages, and pages already

@@ -179,10 +179,13 @@ fn bench_all_reports_every_section_with_the_machine() {
     assert!(v["authors"]["over_deixis_one_core_in_yardsticks"][0].as_f64().is_some(), "{v}");
     // --quick skips the evaluation (minutes), and says so by a null.
     assert!(v["eval"].is_null() && v["quick"] == true, "{v}");
-    // The pipeline's sections take huge pages where the kernel allows; the
-    // rest keeps to small pages, as their commands do.
-    assert!(v["pipeline_one_core"]["small_pages_only"].is_boolean() && v["objects_recording"]["small_pages_only"].is_boolean(), "{v}");
+    // The pipeline's sections run as children with huge pages where the
+    // kernel allows; the rest keeps to small pages, as their commands do.
     if cfg!(target_os = "linux") {
+        for section in ["pipeline", "pipeline_one_core", "objects_recording"] {
+            assert_eq!(v[section]["small_pages_only"], serde_json::json!(false), "{section}: {v}");
+        }
+        assert_eq!(v["pipeline_one_core"]["pinned_to_one_cpu"], true, "{v}");
         for section in ["video", "gwr", "render", "viewer", "live"] {
             assert_eq!(v[section]["small_pages_only"], serde_json::json!(true), "{section}: {v}");
         }
@@ -218,17 +221,17 @@ fn bench_prints_its_fields() {
     for s in ["skin_ms", "hand_ms", "objects_ms", "intention_ms", "array_ms", "features_ms"] {
         assert!(v["stages"][s].as_f64().is_some(), "{s}");
     }
-    // The pipeline's benchmark runs as `deixis analyze` does, with huge pages
-    // where the kernel allows (unless this test's own process has them off,
-    // which children inherit); the viewer's keeps to small pages.
-    if let Some(inherited_off) = thp_off_here() {
-        assert_eq!(v["small_pages_only"], inherited_off, "{v}");
+    // The pipeline's benchmark runs as `deixis analyze` does, with huge
+    // pages where the kernel allows (whatever its parent chose).
+    if cfg!(target_os = "linux") {
+        assert_eq!(v["small_pages_only"], false, "{v}");
     }
-}
-
-/// Whether transparent huge pages are off for this process (Linux's
-/// `THP_enabled` in /proc/self/status), `None` where that is not told.
-fn thp_off_here() -> Option<bool> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    status.lines().find_map(|l| l.strip_prefix("THP_enabled:")).map(|v| v.trim() == "0")
+    // --one-core: a one-thread pool pinned to its CPU.
+    let o = deixis(&["bench", "--json", "--repeats", "2", "--one-core"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["threads"], 1, "{v}");
+    if cfg!(target_os = "linux") {
+        assert_eq!(v["pinned_to_one_cpu"], true, "{v}");
+    }
 }

@@ -22,9 +22,9 @@ pub struct BenchArgs {
 
 impl BenchArgs {
     /// The per-frame pipeline's benchmarks (a frame, the objects stage on a
-    /// recording in memory) and `all`, which switches after them.
+    /// recording in memory); `all` runs them as child processes.
     pub(crate) fn takes_huge_pages(&self) -> bool {
-        matches!(self.what, None | Some(BenchWhat::Objects(_) | BenchWhat::All(_)))
+        matches!(self.what, None | Some(BenchWhat::Objects(_)))
     }
 }
 
@@ -138,6 +138,10 @@ pub struct FrameBenchArgs {
     /// a tracked frame (hand model only, from the last frame's landmarks).
     #[arg(long, value_parser = super::parse_hand_source)]
     pub(crate) hand_source: Option<deixis::vision::landmarks::HandSource>,
+    /// On one core: a one-thread pool pinned to the CPU it starts on, as
+    /// `taskset -c N` would give it.
+    #[arg(long)]
+    pub(crate) one_core: bool,
 }
 
 /// One line of JSON, or pretty JSON for people.
@@ -317,6 +321,21 @@ pub(crate) fn bench_eval(a: &EvalBenchArgs) -> anyhow::Result<serde_json::Value>
 }
 
 pub(crate) fn bench_frame(a: &FrameBenchArgs) -> anyhow::Result<serde_json::Value> {
+    if !a.one_core {
+        return bench_frame_here(a);
+    }
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
+    one.install(|| {
+        let pinned = super::bench_all::pin_to_current_cpu();
+        bench_frame_here(a).map(|mut v| {
+            v["pinned_to_one_cpu"] = json!(pinned);
+            v
+        })
+    })
+}
+
+/// [`bench_frame`] on the calling thread and its pool.
+fn bench_frame_here(a: &FrameBenchArgs) -> anyhow::Result<serde_json::Value> {
     anyhow::ensure!(a.repeats >= 1, "--repeats must be at least 1");
     let img = match &a.image {
         Some(p) => load_rgb(p)?,

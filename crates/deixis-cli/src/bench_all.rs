@@ -2,13 +2,14 @@
 //! beside the machine's core count and the grayscale yardstick of the same
 //! run, so a table measured on another day or machine can be compared.
 
+use std::ffi::OsString;
 use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
 use serde_json::{json, Value};
 
-use super::bench::{self, BenchCodec, EvalBenchArgs, FrameBenchArgs, GwrBenchArgs, VideoBenchArgs, ViewerBenchArgs};
+use super::bench::{self, BenchCodec, EvalBenchArgs, GwrBenchArgs, VideoBenchArgs, ViewerBenchArgs};
 use super::bench_output::{self, LiveBenchArgs, RenderBenchArgs};
 
 /// The authors' Python/OpenCV pipeline on one core of this machine kind, a
@@ -56,7 +57,8 @@ fn section(name: &str, f: impl FnOnce() -> anyhow::Result<Value>) -> anyhow::Res
     let mut v = f().map_err(|e| e.context(format!("bench all: {name}")))?;
     if let Value::Object(m) = &mut v {
         m.insert("bench_s".into(), json!(t.elapsed().as_secs_f64()));
-        m.insert("small_pages_only".into(), json!(crate::memory::small_pages_only()));
+        // A child's own word stands (it ran with its own pages).
+        m.entry("small_pages_only").or_insert(json!(crate::memory::small_pages_only()));
     }
     Ok(v)
 }
@@ -65,26 +67,22 @@ fn all(a: &AllBenchArgs) -> anyhow::Result<Value> {
     anyhow::ensure!(a.repeats >= 1, "--repeats must be at least 1");
     let (start, machine) = (Instant::now(), machine());
     let repeats = if a.quick { a.repeats.min(20) } else { a.repeats };
-    let frame = FrameBenchArgs { image: a.image.clone(), skin: a.skin.clone(), repeats, json: true, hand_source: None };
-    let pipeline = section("pipeline, every core", || bench::bench_frame(&frame))?;
-    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
-    let mut pipeline_one_core = section("pipeline, one core", || {
-        one.install(|| {
-            let pinned = pin_to_current_cpu();
-            bench::bench_frame(&frame).map(|mut v| {
-                v["pinned_to_one_cpu"] = json!(pinned);
-                v
-            })
-        })
-    })?;
+    // The pipeline's sections run as `deixis bench` runs them, in a child
+    // process of their own: with huge pages where the kernel allows, while
+    // this process (the viewer's sections) keeps to small pages from its
+    // start (see `memory`; the viewer stalled on memory left by the others).
+    let mut frame: Vec<OsString> = vec!["bench".into()];
+    frame.extend(a.image.iter().map(|p| p.clone().into_os_string()));
+    frame.extend(a.skin.iter().flat_map(|p| ["--skin".into(), p.clone().into_os_string()]));
+    frame.extend(["--repeats".into(), repeats.to_string().into(), "--json".into()]);
+    let pipeline = section("pipeline, every core", || child(&frame))?;
+    frame.push("--one-core".into());
+    let mut pipeline_one_core = section("pipeline, one core", || child(&frame))?;
     pipeline_one_core["threads"] = json!(1);
     let objects = section("objects stage on the sample as an MPEG-4 video", || {
         let (frames, rounds) = if a.quick { (20, 1) } else { (150, 4) };
-        super::bench_objects::bench_objects(&super::bench_objects::ObjectsBenchArgs::new(None, frames, rounds))
+        child(&["bench", "objects", "--frames", &frames.to_string(), "--rounds", &rounds.to_string(), "--json"].map(OsString::from))
     })?;
-    // The pipeline's sections above take huge pages where the kernel
-    // allows; the rest runs as its commands do, on small pages (see `memory`).
-    crate::memory::use_small_pages();
     let (frames, changes) = if a.quick { (10, 4) } else { (150, 40) };
     let viewer_on = |name: &str, recording: Option<PathBuf>| match cfg!(feature = "app") {
         true => section(name, || bench::bench_viewer(&ViewerBenchArgs { recording, frames, changes, json: true })),
@@ -184,6 +182,21 @@ pub(crate) fn pin_to_current_cpu() -> bool {
     {
         false
     }
+}
+
+/// `deixis ARGS` run as a child process (memory as its command takes it),
+/// its one line of JSON on stdout; its progress goes to our stderr.
+fn child(args: &[OsString]) -> anyhow::Result<Value> {
+    use anyhow::Context;
+    let exe = std::env::current_exe().context("the path of this deixis")?;
+    let shown = || args.iter().map(|a| a.to_string_lossy()).collect::<Vec<_>>().join(" ");
+    let out = std::process::Command::new(&exe)
+        .args(args)
+        .stderr(std::process::Stdio::inherit())
+        .output()
+        .with_context(|| format!("running `deixis {}`", shown()))?;
+    anyhow::ensure!(out.status.success(), "`deixis {}` failed ({})", shown(), out.status);
+    serde_json::from_slice(&out.stdout).with_context(|| format!("the JSON of `deixis {}`", shown()))
 }
 
 /// Cores, CPU model and the kernel's idea of the load when the run began.

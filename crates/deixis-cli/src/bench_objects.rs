@@ -25,12 +25,6 @@ pub struct ObjectsBenchArgs {
     pub(crate) json: bool,
 }
 
-impl ObjectsBenchArgs {
-    pub fn new(recording: Option<PathBuf>, frames: usize, rounds: usize) -> Self {
-        Self { recording, frames, rounds, json: true }
-    }
-}
-
 /// Per way: the objects stage's and all stages' mean time per frame, the
 /// median over rounds; for the re-check, the share of compared blocks
 /// decided again and of colours whose cleaning was kept.
@@ -62,6 +56,7 @@ pub fn bench_objects(a: &ObjectsBenchArgs) -> anyhow::Result<Value> {
         "rounds": a.rounds,
         "threads": 1,
         "pinned_to_one_cpu": pinned,
+        "small_pages_only": crate::memory::small_pages_only(),
         "objects_ms_whole": median(0, |p| p.objects_ms),
         "objects_ms_rechecked": median(1, |p| p.objects_ms),
         "stages_ms_whole": median(0, |p| p.stages_ms),

@@ -66,7 +66,7 @@ impl Command {
     /// Whether the command runs the per-frame pipeline on frames in memory
     /// (`analyze`, `skin`, the frame and objects benchmarks) and so takes the
     /// huge pages the kernel allows; every other keeps to small pages (see
-    /// [`memory`]). `bench all` switches after its pipeline sections.
+    /// [`memory`]). `bench all` runs the pipeline's sections as children.
     fn takes_huge_pages(&self) -> bool {
         match self {
             Command::Analyze(_) | Command::Skin(_) => true,
@@ -117,7 +117,9 @@ pub fn main() -> i32 {
         memory::use_small_pages();
         return report(view::run(view::ViewArgs::default()));
     };
-    if !command.takes_huge_pages() {
+    if command.takes_huge_pages() {
+        memory::allow_huge_pages();
+    } else {
         memory::use_small_pages();
     }
     let result = match command {
@@ -162,13 +164,13 @@ mod tests {
             &["analyze", "x.mp4"],
             &["bench"],
             &["bench", "objects"],
-            &["bench", "all"],
+            &["bench", "--one-core"],
             &["skin", "eval", "--model", "m", "--images", "i", "--masks", "k"],
         ];
         for args in take {
             assert!(huge(args), "{args:?}");
         }
-        let keep: [&[&str]; 9] = [
+        let keep: [&[&str]; 10] = [
             &["view"],
             &["render", "x.mp4", "-o", "y.mp4"],
             &["eval", "d"],
@@ -178,6 +180,7 @@ mod tests {
             &["bench", "render"],
             &["bench", "eval"],
             &["bench", "gwr"],
+            &["bench", "all"],
         ];
         for args in keep {
             assert!(!huge(args), "{args:?}");

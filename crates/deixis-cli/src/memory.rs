@@ -30,6 +30,21 @@ pub fn use_small_pages() -> bool {
     }
 }
 
+/// Lets this process take transparent huge pages again, as the kernel
+/// allows them (a parent's [`use_small_pages`] is inherited). Returns
+/// whether the kernel took it.
+pub fn allow_huge_pages() -> bool {
+    #[cfg(target_os = "linux")]
+    {
+        // SAFETY: as in use_small_pages, with 0 to clear the flag.
+        unsafe { libc::prctl(libc::PR_SET_THP_DISABLE, 0, 0, 0, 0) == 0 }
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        false
+    }
+}
+
 /// Whether transparent huge pages are off for this process.
 pub fn small_pages_only() -> bool {
     #[cfg(target_os = "linux")]

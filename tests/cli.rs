@@ -186,7 +186,8 @@ fn bench_all_reports_every_section_with_the_machine() {
             assert_eq!(v[section]["small_pages_only"], serde_json::json!(false), "{section}: {v}");
         }
         assert_eq!(v["pipeline_one_core"]["pinned_to_one_cpu"], true, "{v}");
-        for section in ["video", "gwr", "render", "viewer", "live"] {
+        // (A build without the viewer reports its sections as skipped.)
+        for section in ["video", "gwr", "render", "viewer", "live"].into_iter().filter(|s| !v[*s]["skipped"].is_string()) {
             assert_eq!(v[section]["small_pages_only"], serde_json::json!(true), "{section}: {v}");
         }
     }

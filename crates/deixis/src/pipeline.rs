@@ -441,12 +441,17 @@ impl Analyzer {
     /// The objects stage on the whole frame under the skin stage's `gains`:
     /// the cleaned mask of every colour and the cube candidates in them.
     pub fn candidates(&self, img: &RgbImage, gains: ChromaGains) -> (Vec<BitMask>, Vec<CubeCandidate>) {
-        let o = &self.params.objects;
         let raw = match self.object_light(gains) {
             Some(gains) => self.color_pass.masks_corrected(img, gains),
             None => self.color_pass.masks(img),
         };
-        let masks: Vec<BitMask> = o.colors.iter().zip(&raw).map(|(c, m)| clean_color_mask(m, c, None)).collect();
+        self.cleaned_candidates(&raw)
+    }
+
+    /// Each colour's raw mask cleaned, and the cube candidates in them.
+    fn cleaned_candidates(&self, raw: &[BitMask]) -> (Vec<BitMask>, Vec<CubeCandidate>) {
+        let o = &self.params.objects;
+        let masks: Vec<BitMask> = o.colors.iter().zip(raw).map(|(c, m)| clean_color_mask(m, c, None)).collect();
         let cands = masks.iter().enumerate().flat_map(|(i, m)| cube_candidates(m, i, o.min_contour_points, &o.shape)).collect();
         (masks, cands)
     }

@@ -18,7 +18,6 @@ use image::RgbImage;
 use super::{ms_since, AdaptedSkin, Analyzer, FrameContext, ObjectCandidates, SkinStageReport, StageTimes};
 use crate::geometry::Point;
 use crate::vision::mask::BitMask;
-use crate::vision::objects::{clean_color_mask, cube_candidates};
 use crate::vision::skin_adapt::{refit_table_from_samples, SkinAdaptation};
 
 impl Analyzer {
@@ -54,8 +53,7 @@ impl Analyzer {
         let skin = AdaptedSkin { gains, table: table.map(Arc::new), report };
         times.skin_ms += ms_since(t);
         let t = Instant::now();
-        let masks: Vec<BitMask> = o.colors.iter().zip(&raw).map(|(c, m)| clean_color_mask(m, c, None)).collect();
-        let candidates = masks.iter().enumerate().flat_map(|(i, m)| cube_candidates(m, i, o.min_contour_points, &o.shape)).collect();
+        let (masks, candidates) = self.cleaned_candidates(&raw);
         let objects = Arc::new(ObjectCandidates { params: o.clone(), gains, size_px: img.dimensions(), candidates });
         times.objects_ms += ms_since(t);
         (skin, masks, objects)

@@ -326,7 +326,7 @@ pub(crate) fn bench_frame(a: &FrameBenchArgs) -> anyhow::Result<serde_json::Valu
     }
     let one = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
     one.install(|| {
-        let pinned = super::bench_all::pin_to_current_cpu();
+        let pinned = pin_to_current_cpu();
         bench_frame_here(a).map(|mut v| {
             v["pinned_to_one_cpu"] = json!(pinned);
             v
@@ -430,14 +430,60 @@ fn bench_landmarks(analyzer: &Analyzer, img: &image::RgbImage, repeats: usize) -
     }))
 }
 
+/// Keeps the calling thread on the CPU it runs on (Linux; elsewhere a
+/// no-op). The one-core pipeline figure is one core, as `taskset -c N`
+/// gives it: left free, the pool's one thread moved between this machine's
+/// two cores and lost its caches (1.12 against 1.05 ms pinned). Returns
+/// whether the kernel took it.
+pub(crate) fn pin_to_current_cpu() -> bool {
+    #[cfg(target_os = "linux")]
+    {
+        // SAFETY: sched_getcpu takes no argument and returns the calling
+        // thread's CPU, or −1 on failure.
+        let cpu = unsafe { libc::sched_getcpu() };
+        let Some(cpu) = usize::try_from(cpu).ok().filter(|&c| c < libc::CPU_SETSIZE as usize) else { return false };
+        // SAFETY: a zeroed cpu_set_t is a valid empty set; CPU_SET sets bit
+        // `cpu` (< CPU_SETSIZE, checked above) inside it; the call reads
+        // size_of::<cpu_set_t>() bytes of the set and changes only the
+        // calling thread's (pid 0) affinity.
+        unsafe {
+            let mut set: libc::cpu_set_t = std::mem::zeroed();
+            libc::CPU_SET(cpu, &mut set);
+            libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) == 0
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        false
+    }
+}
+
 #[cfg(test)]
 mod tests {
+    use super::*;
+
     #[test]
     fn a_bench_folder_is_removed_with_what_it_holds() {
-        let dir = super::bench_dir("unit-guard").unwrap();
+        let dir = bench_dir("unit-guard").unwrap();
         std::fs::write(dir.path().join("input.avi"), b"x").unwrap();
         let path = dir.path().to_path_buf();
         drop(dir);
         assert!(!path.exists());
+    }
+
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn a_pinned_thread_stays_on_its_cpu() {
+        let on = std::thread::spawn(|| {
+            assert!(pin_to_current_cpu());
+            // SAFETY: as in pin_to_current_cpu.
+            let cpu = unsafe { libc::sched_getcpu() };
+            (0..200).all(|_| {
+                std::thread::yield_now();
+                // SAFETY: as above.
+                unsafe { libc::sched_getcpu() == cpu }
+            })
+        });
+        assert!(on.join().expect("the thread ran"), "the thread moved");
     }
 }

@@ -43,7 +43,7 @@ pub fn bench_objects(a: &ObjectsBenchArgs) -> anyhow::Result<Value> {
     let analyzer = Analyzer::new(Params::default(), deixis::vision::skin::builtin_model());
     let one = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
     let (pinned, rounds) = one.install(|| {
-        let pinned = super::bench_all::pin_to_current_cpu();
+        let pinned = super::bench::pin_to_current_cpu();
         let rounds: Vec<[Pass; 2]> =
             (0..a.rounds).map(|_| [Tracker::without_objects_memory(), Tracker::new()].map(|t| pass(t, &analyzer, &frames))).collect();
         (pinned, rounds)

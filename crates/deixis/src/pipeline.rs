@@ -407,7 +407,13 @@ impl Analyzer {
                 (t, Some(r))
             }
         };
-        (gains, table, SkinStageReport { normalization, adaptation: sp.adaptation, refit, theta: sp.theta, age_frames: 0 })
+        (gains, table, self.fresh_skin_report(normalization, refit))
+    }
+
+    /// The report of a skin correction fitted on this frame.
+    fn fresh_skin_report(&self, normalization: ChromaNormalization, refit: Option<RefitReport>) -> SkinStageReport {
+        let sp = &self.params.skin;
+        SkinStageReport { normalization, adaptation: sp.adaptation, refit, theta: sp.theta, age_frames: 0 }
     }
 
     /// The objects stage (cleaned colour masks and cube candidates): that of
@@ -430,7 +436,12 @@ impl Analyzer {
             Some(m) => m.stage(&self.color_pass, params, img, self.object_light(gains)),
             None => self.candidates(img, gains),
         };
-        (masks, Arc::new(ObjectCandidates { params: params.clone(), gains, size_px: img.dimensions(), candidates }))
+        (masks, self.object_candidates(img, gains, candidates))
+    }
+
+    /// The candidates of `img` under `gains`, with what they were made from.
+    fn object_candidates(&self, img: &RgbImage, gains: ChromaGains, candidates: Vec<CubeCandidate>) -> Arc<ObjectCandidates> {
+        Arc::new(ObjectCandidates { params: self.params.objects.clone(), gains, size_px: img.dimensions(), candidates })
     }
 
     /// The gains the cubes' colours are corrected by, if any.

@@ -15,7 +15,7 @@ use std::time::Instant;
 
 use image::RgbImage;
 
-use super::{ms_since, AdaptedSkin, Analyzer, FrameContext, ObjectCandidates, SkinStageReport, StageTimes};
+use super::{ms_since, AdaptedSkin, Analyzer, FrameContext, ObjectCandidates, StageTimes};
 use crate::geometry::Point;
 use crate::vision::mask::BitMask;
 use crate::vision::skin_adapt::{refit_table_from_samples, SkinAdaptation};
@@ -39,7 +39,7 @@ impl Analyzer {
         img: &RgbImage,
         times: &mut StageTimes,
     ) -> (AdaptedSkin, Vec<BitMask>, Arc<ObjectCandidates>) {
-        let (sp, o) = (&self.params.skin, &self.params.objects);
+        let sp = &self.params.skin;
         let t = Instant::now();
         let normalization = self.normalization();
         let gains = self.skin.gains_with(normalization, img);
@@ -49,12 +49,11 @@ impl Analyzer {
         times.objects_ms += ms_since(t);
         let t = Instant::now();
         let (table, refit) = refit_table_from_samples(&samples, &self.skin, &self.refit_classes, sp.theta, &sp.refit);
-        let report = SkinStageReport { normalization, adaptation: sp.adaptation, refit: Some(refit), theta: sp.theta, age_frames: 0 };
-        let skin = AdaptedSkin { gains, table: table.map(Arc::new), report };
+        let skin = AdaptedSkin { gains, table: table.map(Arc::new), report: self.fresh_skin_report(normalization, Some(refit)) };
         times.skin_ms += ms_since(t);
         let t = Instant::now();
         let (masks, candidates) = self.cleaned_candidates(&raw);
-        let objects = Arc::new(ObjectCandidates { params: o.clone(), gains, size_px: img.dimensions(), candidates });
+        let objects = self.object_candidates(img, gains, candidates);
         times.objects_ms += ms_since(t);
         (skin, masks, objects)
     }

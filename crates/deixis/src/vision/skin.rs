@@ -266,27 +266,36 @@ impl ChromaTransform {
     #[target_feature(enable = "avx2")]
     pub fn index_block_avx2(&self, p: &Planes, idx: &mut [u16; BLOCK]) {
         use std::arch::x86_64::*;
-        let k = |v: i16| _mm256_set1_epi16(v);
-        let (cb, cr) = (self.cb.map(k), self.cr.map(k));
-        let (round, mid, lo, hi) = (_mm256_set1_epi16(64), _mm256_set1_epi16(128), _mm256_setzero_si256(), _mm256_set1_epi16(255));
         for q in 0..BLOCK / 16 {
             // SAFETY: 16-byte loads and 32-byte stores inside 64-element arrays.
             unsafe {
-                let load =
-                    |plane: &[u8; BLOCK]| _mm256_slli_epi16(_mm256_cvtepu8_epi16(_mm_loadu_si128(plane.as_ptr().add(16 * q).cast())), 7);
-                let (r, g, b) = (load(&p.r), load(&p.g), load(&p.b));
-                let channel = |c: &[__m256i; 3]| {
-                    let sum = _mm256_add_epi16(
-                        _mm256_add_epi16(_mm256_mulhrs_epi16(r, c[0]), _mm256_mulhrs_epi16(g, c[1])),
-                        _mm256_mulhrs_epi16(b, c[2]),
-                    );
-                    let level = _mm256_add_epi16(_mm256_srai_epi16(_mm256_add_epi16(sum, round), 7), mid);
-                    _mm256_min_epi16(_mm256_max_epi16(level, lo), hi)
-                };
-                let index = _mm256_or_si256(_mm256_slli_epi16(channel(&cr), 8), channel(&cb));
+                let load = |plane: &[u8; BLOCK]| _mm256_cvtepu8_epi16(_mm_loadu_si128(plane.as_ptr().add(16 * q).cast()));
+                let index = self.index_lanes_avx2([load(&p.r), load(&p.g), load(&p.b)]);
                 _mm256_storeu_si256(idx.as_mut_ptr().add(16 * q).cast(), index);
             }
         }
+    }
+
+    /// [`Self::index`] of 16 pixels whose R, G, B are 16-bit lanes (0–255).
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(crate) fn index_lanes_avx2(&self, rgb: [std::arch::x86_64::__m256i; 3]) -> std::arch::x86_64::__m256i {
+        use std::arch::x86_64::*;
+        let [r, g, b] = rgb.map(|c| _mm256_slli_epi16::<7>(c));
+        let channel = |c: &[i16; 3]| {
+            let k = |i: usize| _mm256_set1_epi16(c[i]);
+            let sum = _mm256_add_epi16(
+                _mm256_add_epi16(_mm256_mulhrs_epi16(r, k(0)), _mm256_mulhrs_epi16(g, k(1))),
+                _mm256_mulhrs_epi16(b, k(2)),
+            );
+            let level = _mm256_add_epi16(_mm256_srai_epi16::<7>(_mm256_add_epi16(sum, _mm256_set1_epi16(64))), _mm256_set1_epi16(128));
+            _mm256_min_epi16(_mm256_max_epi16(level, _mm256_setzero_si256()), _mm256_set1_epi16(255))
+        };
+        _mm256_or_si256(_mm256_slli_epi16::<8>(channel(&self.cr)), channel(&self.cb))
     }
 }
 
@@ -547,29 +556,25 @@ fn classify_row_avx2(px: &[u8], table: &SkinTable, t: &ChromaTransform, out: &mu
         let d = _mm256_sub_epi16(x, lo);
         _mm256_cmpeq_epi16(_mm256_min_epu16(d, span), d)
     };
-    let mut idx = [0u16; BLOCK];
     let mut planes = Planes::default();
     for (wi, chunk) in px.chunks(BLOCK * 3).enumerate() {
         let n = deinterleave_avx2(chunk, &mut planes);
-        t.index_block_avx2(&planes, &mut idx);
         let mut word = 0u64;
         for q in 0..BLOCK / 16 {
-            // SAFETY: a 32-byte load of 16 u16 inside the 64-element array.
-            let v = unsafe { _mm256_loadu_si256(idx.as_ptr().add(16 * q).cast()) };
+            // SAFETY: 16-byte loads at 16q < 64 inside the 64-byte planes.
+            let load = |plane: &[u8; BLOCK]| _mm256_cvtepu8_epi16(unsafe { _mm_loadu_si128(plane.as_ptr().add(16 * q).cast()) });
+            // Kept in registers: a store read back by narrower loads had to wait for it.
+            let v = t.index_lanes_avx2([load(&planes.r), load(&planes.g), load(&planes.b)]);
             let (cb, cr) = (_mm256_and_si256(v, _mm256_set1_epi16(0xFF)), _mm256_srli_epi16::<8>(v));
             if _mm256_movemask_epi8(_mm256_and_si256(within(cb, cb_lo, cb_span), within(cr, cr_lo, cr_span))) == 0 {
                 continue;
             }
-            for h in 0..2 {
+            for (h, half) in [_mm256_castsi256_si128(v), _mm256_extracti128_si256::<1>(v)].into_iter().enumerate() {
                 // SAFETY: indices are < 65536 and the table has 3 bytes of
                 // padding past them, so every 4-byte gather stays inside it.
-                let m = unsafe {
-                    let i = _mm256_cvtepu16_epi32(_mm_loadu_si128(idx.as_ptr().add(16 * q + 8 * h).cast()));
-                    let g = _mm256_i32gather_epi32::<1>(padded.as_ptr().cast(), i);
-                    let on = _mm256_cmpgt_epi32(_mm256_and_si256(g, _mm256_set1_epi32(0xFF)), _mm256_setzero_si256());
-                    _mm256_movemask_ps(_mm256_castsi256_ps(on)) as u32 as u64
-                };
-                word |= m << (16 * q + 8 * h);
+                let g = unsafe { _mm256_i32gather_epi32::<1>(padded.as_ptr().cast(), _mm256_cvtepu16_epi32(half)) };
+                let on = _mm256_cmpgt_epi32(_mm256_and_si256(g, _mm256_set1_epi32(0xFF)), _mm256_setzero_si256());
+                word |= (_mm256_movemask_ps(_mm256_castsi256_ps(on)) as u32 as u64) << (16 * q + 8 * h);
             }
         }
         out[wi] = word & super::simd::valid_bits(n);

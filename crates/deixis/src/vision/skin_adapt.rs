@@ -182,19 +182,33 @@ fn sample_row_scalar(t: &ChromaTransform, row: &[u8], out: &mut [u16]) {
     }
 }
 
-/// [`sample_row_scalar`] 16 pixels per step: every pixel of a block is
-/// transformed and every `STEP`th kept (blocks are 64 wide, so the kept
-/// columns stay the even ones of the row).
+/// [`sample_row_scalar`] 16 samples per step: the even pixels of a block's
+/// split planes are the low bytes of their 16-bit words, so only they are
+/// transformed (blocks are 64 wide, so the kept columns stay the even ones
+/// of the row), and their indices go straight into `out` (through a buffer
+/// for a row's last, short block).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn sample_row_avx2(t: &ChromaTransform, row: &[u8], out: &mut [u16]) {
     use super::simd::{deinterleave_avx2, Planes, BLOCK};
-    const { assert!(BLOCK.is_multiple_of(STEP as usize), "blocks keep the sampled columns") };
-    let (mut planes, mut idx) = (Planes::default(), [0u16; BLOCK]);
-    for (chunk, dst) in row.chunks(BLOCK * 3).zip(out.chunks_mut(BLOCK / STEP as usize)) {
+    use std::arch::x86_64::*;
+    const { assert!(STEP == 2, "the low bytes are every 2nd pixel") };
+    let mut planes = Planes::default();
+    let low_bytes = _mm256_set1_epi16(0xFF);
+    for (chunk, dst) in row.chunks(BLOCK * 3).zip(out.chunks_mut(BLOCK / 2)) {
         deinterleave_avx2(chunk, &mut planes);
-        t.index_block_avx2(&planes, &mut idx);
-        dst.iter_mut().zip(idx.iter().step_by(STEP as usize)).for_each(|(d, &i)| *d = i);
+        let mut buf = [0u16; BLOCK / 2];
+        for h in 0..2 {
+            // SAFETY: 32-byte loads at 32h < 64 inside the 64-byte planes, a
+            // 32-byte store of 16 u16 at 16h inside the 32 of the buffer.
+            unsafe {
+                let even = |c: &[u8; BLOCK]| _mm256_and_si256(_mm256_loadu_si256(c.as_ptr().add(32 * h).cast()), low_bytes);
+                let index = t.index_lanes_avx2([even(&planes.r), even(&planes.g), even(&planes.b)]);
+                _mm256_storeu_si256(buf.as_mut_ptr().add(16 * h).cast(), index);
+            }
+        }
+        let n = dst.len().min(BLOCK / 2);
+        dst[..n].copy_from_slice(&buf[..n]);
     }
 }
 

@@ -211,7 +211,8 @@ fn row_body(
 fn row_avx2(pass: &ColorPass, px: &[u8], out: &mut [&mut [u64]]) {
     let screened = |c: &[u8], p: &mut Planes| {
         let n = deinterleave_avx2(c, p);
-        pass.screen.may_hold(p, n, |f| pack_flags_avx2(f)).then_some(n)
+        // A closure here has the function's AVX2: the call is safe.
+        pass.screen.may_hold_avx2(p, n).then_some(n)
     };
     row_body(pass, px, out, screened, |hsv, r| range_bits_packed(hsv, r, |f| pack_flags_avx2(f)))
 }

@@ -11,9 +11,12 @@
 //! OpenCV's rounded division tables (their error stays under 0.81 in H and
 //! 0.56 in S). Everything fits 16-bit lanes.
 //!
-//! The AVX2 and AVX-512 rows screen so; on CPUs with AVX-512 VBMI the pass
-//! decides every pixel exactly by byte thresholds instead
-//! ([`super::hsv_thresholds`]).
+//! The AVX-512 rows and the portable one screen so; the AVX2 rows use the
+//! slots coarsened to bit tables read by byte shuffles ([`coarse`]), and on
+//! CPUs with AVX-512 VBMI the pass decides every pixel exactly by byte
+//! thresholds instead ([`super::hsv_thresholds`]).
+
+mod coarse;
 
 use super::objects::{HsvRange, ObjectColor};
 use super::simd::{Planes, BLOCK};
@@ -41,6 +44,8 @@ pub struct Screen {
     /// `255·diff ≤ s_hi·V`.
     s_hi: u16,
     v: [u8; 2],
+    /// The slots coarsened to bit tables, tried first on CPUs with AVX2 only.
+    coarse: coarse::CoarseScreen,
 }
 
 /// The intervals of `x − base` (x = 30·num/diff) where a pixel of sextant
@@ -95,7 +100,7 @@ impl Screen {
         let hue = [0, 1, 2].map(|s| merged(ranges.iter().flat_map(|r| sextant_intervals(r, s)).collect()));
         let s_hi = ranges.iter().map(|r| r.s[1]).max().unwrap_or(255) as u16 + 1;
         let v = [ranges.iter().map(|r| r.v[0]).min().unwrap_or(0), ranges.iter().map(|r| r.v[1]).max().unwrap_or(255)];
-        Self { hue, s_hi, v }
+        Self { hue, s_hi, v, coarse: coarse::CoarseScreen::new(&hue) }
     }
 
     /// False when none of the first `n` pixels of `p` can be in a range;
@@ -176,6 +181,20 @@ impl Screen {
         let in_s = _mm512_mask_cmple_epu16_mask(hue, d255, s_hi);
         let in_v = _mm512_mask_cmpge_epi16_mask(in_s, v, _mm512_set1_epi16(self.v[0] as i16));
         _mm512_mask_cmple_epi16_mask(in_v, v, _mm512_set1_epi16(self.v[1] as i16))
+    }
+
+    /// A looser [`Self::may_hold`] for CPUs with AVX2 only: the coarse
+    /// tables alone, 32 pixels per shuffle. They clear three blocks in four
+    /// of the authors' frames (the 16-bit test five in six), and deciding a
+    /// block they pass exactly costs less than the 16-bit test of it.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub fn may_hold_avx2(&self, p: &Planes, n: usize) -> bool {
+        self.coarse.may_hold_avx2(p, n)
     }
 
     /// Whether one pixel may be in a range.

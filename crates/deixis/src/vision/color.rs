@@ -94,6 +94,24 @@ pub fn rgb_to_hsv(r: u8, g: u8, b: u8) -> Hsv {
     Hsv { h: h as u8, s: s as u8, v: v as u8 }
 }
 
+/// OpenCV's HSV sextant of a pixel: V, its spread diff (V less the least
+/// channel), the sextant k (0, 1, 2 where V is R, G, B, in that priority)
+/// and the channels whose difference is the hue numerator (`plus − minus`).
+/// The byte screens' scalar references share it.
+#[cfg(test)]
+pub(crate) fn sextant_of(r: u8, g: u8, b: u8) -> (u8, u8, usize, u8, u8) {
+    let v = r.max(g).max(b);
+    let diff = v - r.min(g).min(b);
+    let (k, plus, minus) = if v == r {
+        (0, g, b)
+    } else if v == g {
+        (1, b, r)
+    } else {
+        (2, r, g)
+    };
+    (v, diff, k, plus, minus)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

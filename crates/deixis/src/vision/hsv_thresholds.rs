@@ -184,15 +184,7 @@ impl RangeTests {
     /// the vector blocks' reference.
     #[cfg(test)]
     pub fn pixel(&self, r: u8, g: u8, b: u8) -> u64 {
-        let v = r.max(g).max(b);
-        let diff = v - r.min(g).min(b);
-        let (k, plus, minus) = if v == r {
-            (0, g, b)
-        } else if v == g {
-            (1, b, r)
-        } else {
-            (2, r, g)
-        };
+        let (v, diff, k, plus, minus) = super::color::sextant_of(r, g, b);
         let (pos, neg) = (plus.saturating_sub(minus), minus.saturating_sub(plus));
         let within = |x: u8, [lo, hi]: &[Bound; 2], i: u8| lo.at(i).is_none_or(|t| x >= t) && hi.at(i).is_none_or(|t| x <= t);
         // The prefilter, then each range's remaining bounds, as the vector blocks.

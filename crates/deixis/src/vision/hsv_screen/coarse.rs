@@ -88,16 +88,7 @@ impl CoarseScreen {
     /// Whether one pixel passes (the vector lanes' reference).
     #[cfg(test)]
     pub(super) fn pixel(&self, r: u8, g: u8, b: u8) -> bool {
-        let v = r.max(g).max(b);
-        let diff = v - r.min(g).min(b);
-        // OpenCV's sextants, R before G before B, and their numerators.
-        let (k, plus, minus) = if v == r {
-            (0, g, b)
-        } else if v == g {
-            (1, b, r)
-        } else {
-            (2, r, g)
-        };
+        let (v, diff, k, plus, minus) = crate::vision::color::sextant_of(r, g, b);
         let h = h_of(plus as i32 - minus as i32) as u8;
         let t = &self.sextants[k];
         get(&t.hue, diff, h) && get(&t.s, v, diff)

@@ -44,7 +44,7 @@ pub struct Screen {
     /// `255·diff ≤ s_hi·V`.
     s_hi: u16,
     v: [u8; 2],
-    /// The slots coarsened to bit tables, tried first on CPUs with AVX2 only.
+    /// The slots coarsened to bit tables: the AVX2 rows' screen.
     coarse: coarse::CoarseScreen,
 }
 

@@ -1,7 +1,8 @@
 //! The screen coarsened to bit tables over 16-wide bins of bytes, read by
-//! byte shuffles, 32 pixels per AVX2 vector: a block none of whose pixels
-//! passes needs no 16-bit screen. On CPUs with AVX2 only the 16-bit screen
-//! was most of the HSV pass (its 2×128-bit units halve 16-bit throughput).
+//! byte shuffles, 32 pixels per AVX2 vector: the AVX2 rows skip a block
+//! none of whose pixels passes. The 16-bit screen had been two thirds of
+//! the HSV pass on a CPU with AVX2 only (2×128-bit units halve its lanes'
+//! throughput); these tables pass a few more blocks at a fraction of it.
 //!
 //! Per sextant, the hue test is a 16 × 16 bit table over the bins of diff
 //! and of `h = 128 + ⌊num / 2⌋` (the byte average of the sextant's `plus`
@@ -37,6 +38,7 @@ fn set(bits: &mut Bits, row: usize, col: usize) {
     bits[row][col >> 3] |= 1 << (col & 7);
 }
 
+/// The bit of the bins of bytes `row` and `col`.
 #[cfg(test)]
 fn get(bits: &Bits, row: u8, col: u8) -> bool {
     bits[row as usize >> 4][col as usize >> 7] >> ((col >> 4) & 7) & 1 == 1

@@ -258,13 +258,15 @@ impl ChromaTransform {
         ((i & 255) as u8, (i >> 8) as u8)
     }
 
-    /// [`Self::index`] of a whole block of planes, 16 pixels per step.
+    /// [`Self::index`] of a whole block of planes, 16 pixels per step: the
+    /// vector rows' arithmetic ([`Self::index_lanes_avx2`]) checked against
+    /// the scalar one in the tests.
     ///
     /// # Safety
     /// The CPU must support AVX2.
-    #[cfg(target_arch = "x86_64")]
+    #[cfg(all(test, target_arch = "x86_64"))]
     #[target_feature(enable = "avx2")]
-    pub fn index_block_avx2(&self, p: &Planes, idx: &mut [u16; BLOCK]) {
+    fn index_block_avx2(&self, p: &Planes, idx: &mut [u16; BLOCK]) {
         use std::arch::x86_64::*;
         for q in 0..BLOCK / 16 {
             // SAFETY: 16-byte loads and 32-byte stores inside 64-element arrays.
@@ -302,7 +304,7 @@ impl ChromaTransform {
 #[cfg(target_arch = "x86_64")]
 impl ChromaTransform {
     /// The Cb and Cr levels of 32 pixels (bytes widened to 16 bits), as
-    /// [`Self::index_block_avx2`] computes them.
+    /// [`Self::index_lanes_avx2`] computes them.
     #[inline]
     #[target_feature(enable = "avx512f,avx512bw")]
     pub(crate) fn chroma_avx512(&self, [r, g, b]: [std::arch::x86_64::__m256i; 3]) -> [std::arch::x86_64::__m512i; 2] {

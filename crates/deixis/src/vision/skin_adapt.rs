@@ -185,8 +185,8 @@ fn sample_row_scalar(t: &ChromaTransform, row: &[u8], out: &mut [u16]) {
 /// [`sample_row_scalar`] 16 samples per step: the even pixels of a block's
 /// split planes are the low bytes of their 16-bit words, so only they are
 /// transformed (blocks are 64 wide, so the kept columns stay the even ones
-/// of the row), and their indices go straight into `out` (through a buffer
-/// for a row's last, short block).
+/// of the row); a block's 32 indices go into `out` through a buffer, which
+/// also serves a row's last, short block.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn sample_row_avx2(t: &ChromaTransform, row: &[u8], out: &mut [u16]) {

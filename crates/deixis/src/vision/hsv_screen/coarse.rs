@@ -13,8 +13,9 @@
 
 use super::{Slot, SLOTS};
 
-/// Bit `x & 7` of row `y`'s byte `x >> 3` of 16 × 16 bits.
-type Bits = [[u8; 2]; 16];
+/// 16 × 16 bits as the shuffles read them: column bin c of row bin r is
+/// bit `c & 7` of byte r of half `c >> 3` (low or high columns).
+type Bits = [[u8; 16]; 2];
 
 /// One sextant's tables.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -29,19 +30,16 @@ struct SextantBits {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct CoarseScreen {
     sextants: [SextantBits; 3],
-    /// The shuffle operands: per sextant, hue's and S's bytes of low and
-    /// of high columns, one per row.
-    rows: [[[[u8; 16]; 2]; 2]; 3],
 }
 
 fn set(bits: &mut Bits, row: usize, col: usize) {
-    bits[row][col >> 3] |= 1 << (col & 7);
+    bits[col >> 3][row] |= 1 << (col & 7);
 }
 
 /// The bit of the bins of bytes `row` and `col`.
 #[cfg(test)]
 fn get(bits: &Bits, row: u8, col: u8) -> bool {
-    bits[row as usize >> 4][col as usize >> 7] >> ((col >> 4) & 7) & 1 == 1
+    bits[col as usize >> 7][row as usize >> 4] >> ((col >> 4) & 7) & 1 == 1
 }
 
 /// h of a numerator: `128 + ⌊num / 2⌋`.
@@ -51,7 +49,7 @@ fn h_of(num: i32) -> i32 {
 
 impl SextantBits {
     fn new(slots: &[Slot; SLOTS]) -> Self {
-        let (mut hue, mut s) = ([[0u8; 2]; 16], [[0u8; 2]; 16]);
+        let (mut hue, mut s) = ([[0u8; 16]; 2], [[0u8; 16]; 2]);
         for diff in 0..=255i32 {
             for slot in slots {
                 // The numerators of the slot at this diff: 30·num within [lo·diff, hi·diff].
@@ -59,8 +57,10 @@ impl SextantBits {
                 let hi = (slot.hi as i32 * diff).div_euclid(30) + 1;
                 let (lo, hi) = (lo.max(-diff), hi.min(diff));
                 let ok = |num: i32| 30 * num >= slot.lo as i32 * diff && 30 * num <= slot.hi as i32 * diff;
-                let nums: Vec<i32> = (lo..=hi).filter(|&n| ok(n)).collect();
-                if let (Some(&a), Some(&b)) = (nums.first(), nums.last()) {
+                // They form an interval: its ends are the first and the last.
+                let mut nums = (lo..=hi).filter(|&n| ok(n));
+                if let Some(a) = nums.next() {
+                    let b = nums.next_back().unwrap_or(a);
                     for hb in (h_of(a) >> 4)..=(h_of(b) >> 4) {
                         set(&mut hue, diff as usize >> 4, hb as usize);
                     }
@@ -82,9 +82,7 @@ impl SextantBits {
 
 impl CoarseScreen {
     pub(super) fn new(hue: &[[Slot; SLOTS]; 3]) -> Self {
-        let sextants = hue.map(|slots| SextantBits::new(&slots));
-        let rows = |bits: &Bits| [0, 1].map(|half| std::array::from_fn(|row| bits[row][half]));
-        Self { sextants, rows: sextants.map(|t| [rows(&t.hue), rows(&t.s)]) }
+        Self { sextants: hue.map(|slots| SextantBits::new(&slots)) }
     }
 
     /// Whether one pixel passes (the vector lanes' reference).
@@ -121,8 +119,8 @@ impl CoarseScreen {
         _mm256_testz_si256(any, any) == 0
     }
 
-    /// The tables as shuffle operands: per sextant, hue's and S's rows of
-    /// low and of high bytes, each 16 rows broadcast to both lanes.
+    /// The tables as shuffle operands: per sextant, hue's and S's bytes of
+    /// low and of high columns, each 16 rows broadcast to both lanes.
     #[cfg(target_arch = "x86_64")]
     #[inline]
     #[target_feature(enable = "avx2")]
@@ -130,7 +128,7 @@ impl CoarseScreen {
         use std::arch::x86_64::*;
         // SAFETY: 16-byte loads of 16-byte arrays.
         let load = |b: &[u8; 16]| _mm256_broadcastsi128_si256(unsafe { _mm_loadu_si128(b.as_ptr().cast()) });
-        Registers { hue: self.rows.map(|[hue, _]| hue.map(|b| load(&b))), s: self.rows.map(|[_, s]| s.map(|b| load(&b))) }
+        Registers { hue: self.sextants.map(|t| t.hue.map(|b| load(&b))), s: self.sextants.map(|t| t.s.map(|b| load(&b))) }
     }
 }
 

@@ -125,25 +125,84 @@ fn hdiv(d: i32) -> i32 {
     rounded_quotient::<{ 30 << HSV_SHIFT }>(d)
 }
 
+/// H, S, V of one pixel, OpenCV's 8-bit arithmetic.
+#[inline(always)]
+fn hsv_pixel(r: u8, g: u8, b: u8) -> [u8; 3] {
+    let round = 1 << (HSV_SHIFT - 1);
+    let (r, g, b) = (r as i32, g as i32, b as i32);
+    let v = r.max(g).max(b);
+    let diff = v - r.min(g).min(b);
+    // OpenCV's division tables, computed in registers (table lookups
+    // would be gathers, which the compiler will not vectorise).
+    let s = (diff * sdiv(v) + round) >> HSV_SHIFT;
+    // Branch-free selects, as OpenCV: all-ones masks where V is R or G.
+    let (is_r, is_g) = (-((v == r) as i32), -((v == g) as i32));
+    let num = (is_r & (g - b)) | (!is_r & ((is_g & (b - r + 2 * diff)) | (!is_g & (r - g + 4 * diff))));
+    let h = (num * hdiv(diff) + round) >> HSV_SHIFT;
+    [(h + ((h >> 31) & 180)) as u8, s as u8, v as u8]
+}
+
 /// H, S, V of one block of planes into `hsv` (three planes of 64).
 #[inline(always)]
-#[expect(clippy::needless_range_loop, reason = "indexing six arrays by lane keeps the loop vectorisable")]
 fn hsv_block(p: &Planes, hsv: &mut [[u8; BLOCK]; 3]) {
-    let round = 1 << (HSV_SHIFT - 1);
     for k in 0..BLOCK {
-        let (r, g, b) = (p.r[k] as i32, p.g[k] as i32, p.b[k] as i32);
-        let v = r.max(g).max(b);
-        let diff = v - r.min(g).min(b);
-        // OpenCV's division tables, computed in registers (table lookups
-        // would be gathers, which the compiler will not vectorise).
-        let s = (diff * sdiv(v) + round) >> HSV_SHIFT;
-        // Branch-free selects, as OpenCV: all-ones masks where V is R or G.
-        let (is_r, is_g) = (-((v == r) as i32), -((v == g) as i32));
-        let num = (is_r & (g - b)) | (!is_r & ((is_g & (b - r + 2 * diff)) | (!is_g & (r - g + 4 * diff))));
-        let h = (num * hdiv(diff) + round) >> HSV_SHIFT;
-        hsv[0][k] = (h + ((h >> 31) & 180)) as u8;
-        hsv[1][k] = s as u8;
-        hsv[2][k] = v as u8;
+        [hsv[0][k], hsv[1][k], hsv[2][k]] = hsv_pixel(p.r[k], p.g[k], p.b[k]);
+    }
+}
+
+/// [`hsv_block`] of the groups of 8 pixels that hold a bit of `pixels`
+/// only; the other groups' entries are left as they were. The AVX2 screen
+/// passes about a quarter of the blocks but fewer of their groups.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx2")]
+fn hsv_groups_avx2(p: &Planes, hsv: &mut [[u8; BLOCK]; 3], pixels: u64) {
+    for g in (0..BLOCK / 8).filter(|g| (pixels >> (8 * g)) as u8 != 0) {
+        hsv_group_avx2(p, 8 * g, hsv);
+    }
+}
+
+/// [`hsv_pixel`] of the 8 pixels from `at` (at most 56), in 32-bit lanes:
+/// the same integer and f32 operations, so the same bytes.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx2")]
+fn hsv_group_avx2(p: &Planes, at: usize, hsv: &mut [[u8; BLOCK]; 3]) {
+    use std::arch::x86_64::*;
+    assert!(at + 8 <= BLOCK, "a group inside the block");
+    // SAFETY: 8-byte loads at `at` ≤ 56 inside the 64-byte planes (asserted).
+    let [r, g, b] = [&p.r, &p.g, &p.b].map(|c| _mm256_cvtepu8_epi32(unsafe { _mm_loadl_epi64(c.as_ptr().add(at).cast()) }));
+    let v = _mm256_max_epi32(_mm256_max_epi32(r, g), b);
+    let diff = _mm256_sub_epi32(v, _mm256_min_epi32(_mm256_min_epi32(r, g), b));
+    // round(NUM / d) as `rounded_quotient`: d clamped to 1 (it is ≤ 255).
+    let quotient = |num: i32, d: __m256i| {
+        let d = _mm256_cvtepi32_ps(_mm256_max_epi32(d, _mm256_set1_epi32(1)));
+        _mm256_cvttps_epi32(_mm256_add_ps(_mm256_div_ps(_mm256_set1_ps(num as f32), d), _mm256_set1_ps(0.5)))
+    };
+    let round = _mm256_set1_epi32(1 << (HSV_SHIFT - 1));
+    let scaled = |x: __m256i, q: __m256i| _mm256_srai_epi32::<HSV_SHIFT>(_mm256_add_epi32(_mm256_mullo_epi32(x, q), round));
+    let s = scaled(diff, quotient(255 << HSV_SHIFT, v));
+    let (is_r, is_g) = (_mm256_cmpeq_epi32(v, r), _mm256_cmpeq_epi32(v, g));
+    let at_b = _mm256_add_epi32(_mm256_sub_epi32(r, g), _mm256_slli_epi32::<2>(diff));
+    let at_g = _mm256_add_epi32(_mm256_sub_epi32(b, r), _mm256_slli_epi32::<1>(diff));
+    let num = _mm256_blendv_epi8(_mm256_blendv_epi8(at_b, at_g, is_g), _mm256_sub_epi32(g, b), is_r);
+    let h = scaled(num, quotient(30 << HSV_SHIFT, diff));
+    let h = _mm256_add_epi32(h, _mm256_and_si256(_mm256_srai_epi32::<31>(h), _mm256_set1_epi32(180)));
+    // Bytes h0–3 s0–3 v0–3 v0–3 | h4–7 s4–7 v4–7 v4–7, then h, s, v in order.
+    let bytes = _mm256_packus_epi16(_mm256_packus_epi32(h, s), _mm256_packus_epi32(v, v));
+    let hsv8 = _mm256_permutevar8x32_epi32(bytes, _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7));
+    let (low, high) = (_mm256_castsi256_si128(hsv8), _mm256_extracti128_si256::<1>(hsv8));
+    // SAFETY: 8-byte stores at `at` ≤ 56 inside the 64-byte planes (asserted).
+    unsafe {
+        _mm_storel_epi64(hsv[0].as_mut_ptr().add(at).cast(), low);
+        _mm_storel_epi64(hsv[1].as_mut_ptr().add(at).cast(), _mm_unpackhi_epi64(low, low));
+        _mm_storel_epi64(hsv[2].as_mut_ptr().add(at).cast(), high);
     }
 }
 
@@ -181,29 +240,38 @@ fn range_bits_avx512(hsv: &[[u8; BLOCK]; 3], r: &Bounds) -> u64 {
 }
 
 /// One row's masks into `out` (a zeroed row per colour): `screened` splits a block into
-/// `planes` and returns its pixel count, or `None` when the screen clears
-/// it (the planes then need not be written); such blocks are skipped.
-/// `in_range` gives the bits of a block's pixels inside one range.
+/// `planes` and returns its pixel count and the bits of the pixels that may
+/// be in a range, or `None` when the screen clears the block (the planes
+/// then need not be written); such blocks are skipped. `convert` writes
+/// the H, S and V of at least those pixels, and `in_range` gives the bits
+/// of a block's pixels inside one range.
 #[inline(always)]
 fn row_body(
     pass: &ColorPass,
     px: &[u8],
     out: &mut [&mut [u64]],
-    mut screened: impl FnMut(&[u8], &mut Planes) -> Option<usize>,
+    mut screened: impl FnMut(&[u8], &mut Planes) -> Option<(usize, u64)>,
+    convert: impl Fn(&Planes, &mut [[u8; BLOCK]; 3], u64),
     in_range: impl Fn(&[[u8; BLOCK]; 3], &Bounds) -> u64,
 ) {
     let mut hsv = [[0u8; BLOCK]; 3];
     let mut planes = Planes::default();
     for (wi, chunk) in px.chunks(BLOCK * 3).enumerate() {
-        let Some(n) = screened(chunk, &mut planes) else {
+        let Some((n, pixels)) = screened(chunk, &mut planes) else {
             continue;
         };
-        hsv_block(&planes, &mut hsv);
+        convert(&planes, &mut hsv, pixels);
         for (c, words) in out.iter_mut().enumerate() {
             let bits = pass.ranges.iter().filter(|r| r.color == c).fold(0, |w, r| w | in_range(&hsv, r));
-            words[wi] = bits & valid_bits(n);
+            words[wi] = bits & valid_bits(n) & pixels;
         }
     }
+}
+
+/// A block screen's answer as [`row_body`] takes it: every pixel, or none.
+#[inline(always)]
+fn whole_block(n: usize, may_hold: bool) -> Option<(usize, u64)> {
+    may_hold.then_some((n, u64::MAX))
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -212,9 +280,12 @@ fn row_avx2(pass: &ColorPass, px: &[u8], out: &mut [&mut [u64]]) {
     let screened = |c: &[u8], p: &mut Planes| {
         let n = deinterleave_avx2(c, p);
         // A closure here has the function's AVX2: the call is safe.
-        pass.screen.may_hold_avx2(p, n).then_some(n)
+        let pixels = pass.screen.passing_avx2(p, n);
+        (pixels != 0).then_some((n, pixels))
     };
-    row_body(pass, px, out, screened, |hsv, r| range_bits_packed(hsv, r, |f| pack_flags_avx2(f)))
+    let in_range = |hsv: &[[u8; BLOCK]; 3], r: &Bounds| range_bits_packed(hsv, r, |f| pack_flags_avx2(f));
+    // A closure here has the function's AVX2: the call is safe.
+    row_body(pass, px, out, screened, |p, hsv, pixels| hsv_groups_avx2(p, hsv, pixels), in_range)
 }
 
 /// [`row_avx2`] compiled for AVX-512: the per-pixel arithmetic runs on
@@ -224,9 +295,9 @@ fn row_avx2(pass: &ColorPass, px: &[u8], out: &mut [&mut [u64]]) {
 fn row_avx512(pass: &ColorPass, px: &[u8], out: &mut [&mut [u64]]) {
     let screened = |c: &[u8], p: &mut Planes| {
         let n = deinterleave_avx2(c, p);
-        pass.screen.may_hold_avx512(p, n).then_some(n)
+        whole_block(n, pass.screen.may_hold_avx512(p, n))
     };
-    row_body(pass, px, out, screened, |hsv, r| range_bits_avx512(hsv, r))
+    row_body(pass, px, out, screened, |p, hsv, _| hsv_block(p, hsv), |hsv, r| range_bits_avx512(hsv, r))
 }
 
 /// The row by byte thresholds ([`RangeTests`]): blocks split by byte
@@ -291,7 +362,7 @@ pub(super) fn row(pass: &ColorPass, luts: Option<&[[u8; 256]; 3]>, px: &[u8], ou
         // SAFETY: the CPU supports AVX2, checked just above.
         return unsafe { row_avx2(pass, px, out) };
     }
-    row_body(pass, px, out, scalar_screened(pass), scalar_in_range)
+    row_body(pass, px, out, scalar_screened(pass), |p, hsv, _| hsv_block(p, hsv), scalar_in_range)
 }
 
 /// The portable range test.
@@ -300,10 +371,10 @@ fn scalar_in_range(hsv: &[[u8; BLOCK]; 3], r: &Bounds) -> u64 {
 }
 
 /// The portable split and screen.
-fn scalar_screened(pass: &ColorPass) -> impl Fn(&[u8], &mut Planes) -> Option<usize> + '_ {
+fn scalar_screened(pass: &ColorPass) -> impl Fn(&[u8], &mut Planes) -> Option<(usize, u64)> + '_ {
     |c, p| {
         let n = deinterleave_scalar(c, p);
-        pass.screen.may_hold(p, n, pack_flags_scalar).then_some(n)
+        whole_block(n, pass.screen.may_hold(p, n, pack_flags_scalar))
     }
 }
 
@@ -419,6 +490,35 @@ mod tests {
         }
     }
 
+    /// The 8-lane conversion equals `rgb_to_hsv` (OpenCV's tables) on the
+    /// whole RGB cube, each group written where it belongs and nowhere else.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn group_conversion_equals_opencv_on_the_whole_cube() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let mut p = Planes::default();
+        for first in (0..1u32 << 24).step_by(64) {
+            for k in 0..64 {
+                [p.r[k], p.g[k], p.b[k], _] = (first + k as u32).to_le_bytes();
+            }
+            // Groups 1 and 6 only: the others keep their marker bytes.
+            let mut hsv = [[7u8; BLOCK]; 3];
+            // SAFETY: AVX2 is present, checked above.
+            unsafe { hsv_groups_avx2(&p, &mut hsv, 1 << 8 | 1 << 55) };
+            for k in 0..64 {
+                let want = if (8..16).contains(&k) || (48..56).contains(&k) {
+                    let c = rgb_to_hsv(p.r[k], p.g[k], p.b[k]);
+                    [c.h, c.s, c.v]
+                } else {
+                    [7; 3]
+                };
+                assert_eq!([hsv[0][k], hsv[1][k], hsv[2][k]], want, "rgb {:06x}", first + k as u32);
+            }
+        }
+    }
+
     mod props {
         use super::*;
         use proptest::prelude::*;
@@ -495,7 +595,7 @@ mod tests {
                     let fresh = || vec![vec![0u64; wpr]; k];
                     for px in img.as_raw().chunks_exact(img.width() as usize * 3) {
                         let (mut a, mut b, mut c) = (fresh(), fresh(), fresh());
-                        row_body(&pass, px, &mut rows(&mut a), scalar_screened(&pass), scalar_in_range);
+                        row_body(&pass, px, &mut rows(&mut a), scalar_screened(&pass), |p, hsv, _| hsv_block(p, hsv), scalar_in_range);
                         // SAFETY: AVX2 is present, checked above.
                         unsafe { row_avx2(&pass, px, &mut rows(&mut b)) };
                         prop_assert_eq!(&a, &b);

@@ -183,18 +183,19 @@ impl Screen {
         _mm512_mask_cmple_epi16_mask(in_v, v, _mm512_set1_epi16(self.v[1] as i16))
     }
 
-    /// A looser [`Self::may_hold`] for CPUs with AVX2 only: the coarse
-    /// tables alone, 32 pixels per shuffle. They clear three blocks in four
-    /// of the authors' frames (the 16-bit test five in six), and deciding a
-    /// block they pass exactly costs less than the 16-bit test of it.
+    /// A looser [`Self::may_hold`] for CPUs with AVX2 only, per pixel: the
+    /// coarse tables alone, 32 pixels per shuffle, bit k set where pixel k
+    /// of the first `n` may be in a range. They clear three blocks in four
+    /// of the authors' frames (the 16-bit test five in six), and deciding
+    /// the pixels they pass exactly costs less than the 16-bit test.
     ///
     /// # Safety
     /// The CPU must support AVX2.
     #[cfg(target_arch = "x86_64")]
     #[inline]
     #[target_feature(enable = "avx2")]
-    pub fn may_hold_avx2(&self, p: &Planes, n: usize) -> bool {
-        self.coarse.may_hold_avx2(p, n)
+    pub fn passing_avx2(&self, p: &Planes, n: usize) -> u64 {
+        self.coarse.passing_avx2(p, n)
     }
 
     /// Whether one pixel may be in a range.

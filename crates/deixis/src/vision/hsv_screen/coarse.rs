@@ -94,29 +94,26 @@ impl CoarseScreen {
         get(&t.hue, diff, h) && get(&t.s, v, diff)
     }
 
-    /// Whether any of the first `n` pixels of the block passes.
+    /// Bit k set where pixel k of the block passes, for the first `n`
+    /// pixels (the bits past `n` are clear).
     ///
     /// # Safety
     /// The CPU must support AVX2.
     #[cfg(target_arch = "x86_64")]
     #[inline]
     #[target_feature(enable = "avx2")]
-    pub(super) fn may_hold_avx2(&self, p: &super::Planes, n: usize) -> bool {
+    pub(super) fn passing_avx2(&self, p: &super::Planes, n: usize) -> u64 {
         use std::arch::x86_64::*;
         let n = n.min(super::BLOCK);
         let tables = self.registers();
-        let mut any = _mm256_setzero_si256();
+        let mut bits = 0u64;
         for half in 0..n.div_ceil(32) {
             // SAFETY: 32-byte loads at 32·half < 64 inside the 64-byte planes.
             let [r, g, b] = [&p.r, &p.g, &p.b].map(|c| unsafe { _mm256_loadu_si256(c.as_ptr().add(32 * half).cast()) });
-            let index = _mm256_setr_epi8(
-                0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31,
-            );
-            // Lanes at or past `n` (left from an earlier block) do not count.
-            let valid = _mm256_cmpgt_epi8(_mm256_set1_epi8((n - 32 * half) as i8), index);
-            any = _mm256_or_si256(any, _mm256_and_si256(lanes_avx2(&tables, r, g, b), valid));
+            bits |= (_mm256_movemask_epi8(lanes_avx2(&tables, r, g, b)) as u32 as u64) << (32 * half);
         }
-        _mm256_testz_si256(any, any) == 0
+        // Lanes at or past `n` (left from an earlier block) do not count.
+        bits & crate::vision::simd::valid_bits(n)
     }
 
     /// The tables as shuffle operands: per sextant, hue's and S's bytes of
@@ -244,13 +241,15 @@ mod tests {
                 assert_eq!(got, want, "pixels from {first:06x}");
             }
         }
-        // The block test: both halves' lanes, past `n` ignored, on the wall.
+        // The block's bits: both halves' lanes, past `n` ignored, on the wall.
         let coarse = Screen::new(&default_colors()).coarse;
         let mut q = Planes { r: [215; 64], g: [220; 64], b: [225; 64] };
         for k in [0, 31, 32, 40, 63] {
             (q.g[k], q.b[k]) = (0, 0);
             // SAFETY: AVX2 is present, checked above.
-            assert!(unsafe { coarse.may_hold_avx2(&q, k + 1) } && !unsafe { coarse.may_hold_avx2(&q, k) }, "pixel {k}");
+            assert_eq!(unsafe { coarse.passing_avx2(&q, k + 1) }, 1 << k, "pixel {k}");
+            // SAFETY: as above.
+            assert_eq!(unsafe { coarse.passing_avx2(&q, k) }, 0, "pixel {k}");
             (q.g[k], q.b[k]) = (220, 225);
         }
     }

@@ -287,17 +287,36 @@ impl ChromaTransform {
     #[target_feature(enable = "avx2")]
     pub(crate) fn index_lanes_avx2(&self, rgb: [std::arch::x86_64::__m256i; 3]) -> std::arch::x86_64::__m256i {
         use std::arch::x86_64::*;
-        let [r, g, b] = rgb.map(|c| _mm256_slli_epi16::<7>(c));
-        let channel = |c: &[i16; 3]| {
-            let k = |i: usize| _mm256_set1_epi16(c[i]);
-            let sum = _mm256_add_epi16(
-                _mm256_add_epi16(_mm256_mulhrs_epi16(r, k(0)), _mm256_mulhrs_epi16(g, k(1))),
-                _mm256_mulhrs_epi16(b, k(2)),
-            );
-            let level = _mm256_add_epi16(_mm256_srai_epi16::<7>(_mm256_add_epi16(sum, _mm256_set1_epi16(64))), _mm256_set1_epi16(128));
-            _mm256_min_epi16(_mm256_max_epi16(level, _mm256_setzero_si256()), _mm256_set1_epi16(255))
-        };
-        _mm256_or_si256(_mm256_slli_epi16::<8>(channel(&self.cr)), channel(&self.cb))
+        let scaled = Self::scaled_lanes_avx2(rgb);
+        _mm256_or_si256(_mm256_slli_epi16::<8>(Self::level_lanes_avx2(&self.cr, scaled)), Self::level_lanes_avx2(&self.cb, scaled))
+    }
+
+    /// R, G, B lanes (0–255) times 2⁷, as [`Self::level_lanes_avx2`] takes them.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(crate) fn scaled_lanes_avx2(rgb: [std::arch::x86_64::__m256i; 3]) -> [std::arch::x86_64::__m256i; 3] {
+        rgb.map(|c| std::arch::x86_64::_mm256_slli_epi16::<7>(c))
+    }
+
+    /// One channel's levels ([`Self::channel`] with weights `c`) of 16
+    /// pixels scaled by [`Self::scaled_lanes_avx2`].
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(crate) fn level_lanes_avx2(c: &[i16; 3], [r, g, b]: [std::arch::x86_64::__m256i; 3]) -> std::arch::x86_64::__m256i {
+        use std::arch::x86_64::*;
+        let k = |i: usize| _mm256_set1_epi16(c[i]);
+        let sum =
+            _mm256_add_epi16(_mm256_add_epi16(_mm256_mulhrs_epi16(r, k(0)), _mm256_mulhrs_epi16(g, k(1))), _mm256_mulhrs_epi16(b, k(2)));
+        let level = _mm256_add_epi16(_mm256_srai_epi16::<7>(_mm256_add_epi16(sum, _mm256_set1_epi16(64))), _mm256_set1_epi16(128));
+        _mm256_min_epi16(_mm256_max_epi16(level, _mm256_setzero_si256()), _mm256_set1_epi16(255))
     }
 }
 
@@ -566,11 +585,18 @@ fn classify_row_avx2(px: &[u8], table: &SkinTable, t: &ChromaTransform, out: &mu
             // SAFETY: 16-byte loads at 16q < 64 inside the 64-byte planes.
             let load = |plane: &[u8; BLOCK]| _mm256_cvtepu8_epi16(unsafe { _mm_loadu_si128(plane.as_ptr().add(16 * q).cast()) });
             // Kept in registers: a store read back by narrower loads had to wait for it.
-            let v = t.index_lanes_avx2([load(&planes.r), load(&planes.g), load(&planes.b)]);
-            let (cb, cr) = (_mm256_and_si256(v, _mm256_set1_epi16(0xFF)), _mm256_srli_epi16::<8>(v));
-            if _mm256_movemask_epi8(_mm256_and_si256(within(cb, cb_lo, cb_span), within(cr, cr_lo, cr_span))) == 0 {
+            let scaled = ChromaTransform::scaled_lanes_avx2([load(&planes.r), load(&planes.g), load(&planes.b)]);
+            // Cr first: most pixels' Cr is outside the window, and then Cb is not needed.
+            let cr = ChromaTransform::level_lanes_avx2(&t.cr, scaled);
+            let in_cr = within(cr, cr_lo, cr_span);
+            if _mm256_movemask_epi8(in_cr) == 0 {
                 continue;
             }
+            let cb = ChromaTransform::level_lanes_avx2(&t.cb, scaled);
+            if _mm256_movemask_epi8(_mm256_and_si256(within(cb, cb_lo, cb_span), in_cr)) == 0 {
+                continue;
+            }
+            let v = _mm256_or_si256(_mm256_slli_epi16::<8>(cr), cb);
             for (h, half) in [_mm256_castsi256_si128(v), _mm256_extracti128_si256::<1>(v)].into_iter().enumerate() {
                 // SAFETY: indices are < 65536 and the table has 3 bytes of
                 // padding past them, so every 4-byte gather stays inside it.

@@ -144,6 +144,7 @@ fn hsv_pixel(r: u8, g: u8, b: u8) -> [u8; 3] {
 
 /// H, S, V of one block of planes into `hsv` (three planes of 64).
 #[inline(always)]
+#[expect(clippy::needless_range_loop, reason = "indexing six arrays by lane keeps the loop vectorisable")]
 fn hsv_block(p: &Planes, hsv: &mut [[u8; BLOCK]; 3]) {
     for k in 0..BLOCK {
         [hsv[0][k], hsv[1][k], hsv[2][k]] = hsv_pixel(p.r[k], p.g[k], p.b[k]);
@@ -507,7 +508,7 @@ mod tests {
             let mut hsv = [[7u8; BLOCK]; 3];
             // SAFETY: AVX2 is present, checked above.
             unsafe { hsv_groups_avx2(&p, &mut hsv, 1 << 8 | 1 << 55) };
-            for k in 0..64 {
+            (0..BLOCK).for_each(|k| {
                 let want = if (8..16).contains(&k) || (48..56).contains(&k) {
                     let c = rgb_to_hsv(p.r[k], p.g[k], p.b[k]);
                     [c.h, c.s, c.v]
@@ -515,7 +516,7 @@ mod tests {
                     [7; 3]
                 };
                 assert_eq!([hsv[0][k], hsv[1][k], hsv[2][k]], want, "rgb {:06x}", first + k as u32);
-            }
+            });
         }
     }
 

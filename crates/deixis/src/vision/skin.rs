@@ -126,6 +126,18 @@ pub(crate) fn bin_bounds(set: impl Fn(usize) -> bool) -> Option<[usize; 4]> {
     })
 }
 
+/// [`bin_bounds`] of the bins of a 256×256 table that are not 0, row by
+/// row (a Θ change makes a table on the worker before the frame).
+fn window_of(bits: &[u8]) -> Option<[u8; 4]> {
+    let mut window: Option<[usize; 4]> = None;
+    for (cr, row) in bits.chunks_exact(BINS).enumerate() {
+        let Some(first) = row.iter().position(|&b| b != 0) else { continue };
+        let last = row.iter().rposition(|&b| b != 0).unwrap_or(first);
+        window = Some(window.map_or([first, cr, last, cr], |[a, c, d, _]| [a.min(first), c, d.max(last), cr]));
+    }
+    window.map(|b| b.map(|v| v as u8))
+}
+
 /// The normalised Gaussian of σ `sigma_bins` sampled out to ⌈3σ⌉ bins each
 /// side (the identity `[1.0]` for σ ≤ 0).
 pub(crate) fn gaussian_kernel(sigma_bins: f64) -> Vec<f64> {
@@ -422,7 +434,7 @@ impl SkinModel {
     /// The decision table for threshold Θ (65 536 comparisons, ~20 µs).
     pub fn table(&self, theta: f64) -> SkinTable {
         let theta = theta as f32;
-        SkinTable::from_fn(|i| self.ratio[i] >= theta)
+        SkinTable::from_bytes(self.ratio.iter().map(|&r| if r >= theta { 0xFF } else { 0 }).collect())
     }
 
     /// The colour correction this model applies to `img`.
@@ -466,8 +478,12 @@ impl SkinTable {
     /// A table that marks bin `cr · 256 + cb` as skin where `skin(bin)`;
     /// three bytes of padding follow, as vector gathers read four bytes.
     pub fn from_fn(skin: impl Fn(usize) -> bool) -> SkinTable {
-        let mut bits: Vec<u8> = (0..BINS * BINS).map(|i| if skin(i) { 0xFF } else { 0 }).collect();
-        let window = bin_bounds(|i| bits[i] != 0).map(|b| b.map(|v| v as u8));
+        Self::from_bytes((0..BINS * BINS).map(|i| if skin(i) { 0xFF } else { 0 }).collect())
+    }
+
+    /// The table of 256×256 bytes (0 or 0xFF), padded here.
+    fn from_bytes(mut bits: Vec<u8>) -> SkinTable {
+        let window = window_of(&bits);
         bits.extend([0; TABLE_PADDING]);
         SkinTable { bits, window }
     }
@@ -805,6 +821,20 @@ mod tests {
         let s = h.smoothed(2.0);
         assert!((s.total() - 1.0).abs() < 1e-9);
         assert!(s.get(129, 128) > 0.0);
+    }
+
+    #[test]
+    fn the_table_window_bounds_its_skin_bins() {
+        let mut rng = crate::rng::Rng::new(3);
+        for n in [0usize, 1, 2, 40, 3000] {
+            let on: Vec<bool> = {
+                let mut v = vec![false; BINS * BINS];
+                (0..n).for_each(|_| v[rng.below(BINS * BINS)] = true);
+                v
+            };
+            let t = SkinTable::from_fn(|i| on[i]);
+            assert_eq!(t.window, bin_bounds(|i| on[i]).map(|b| b.map(|v| v as u8)), "{n} bins");
+        }
     }
 
     #[test]

@@ -47,33 +47,45 @@ pub struct ViewerBench {
 }
 
 /// A parameter change from command to redrawn frame, in parts that add up
-/// to the whole: the worker fetching the frame (a synthetic recording
-/// renders it), the pipeline, the present step (overlay primitives, mask
-/// images), the UI pass that uploads the textures and draws, and the rest
-/// (the command reaching the worker, the result waking the UI). In playback
-/// the worker makes the next frame while one is drawn, so there the parts
-/// overlap and the rest is what was left to wait for (often nothing).
+/// to the whole: the command reaching the worker and the worker taking in
+/// the new parameters (tables made for them), the worker fetching the frame
+/// (a synthetic recording renders it), the pipeline, the present step
+/// (overlay primitives, mask images), the result waiting for the UI pass
+/// that takes it (the wake-up, or the end of a pass that was running), that
+/// UI pass (texture upload, drawing), and the rest (what none of these
+/// covers). In playback the worker makes the next frame while one is drawn,
+/// so there the worker's parts overlap the others: the wait counts from the
+/// command, and the rest is often nothing.
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct ChangeSplit {
+    pub to_worker: f64,
     pub frame_fetch: f64,
     pub pipeline: f64,
     pub present: f64,
+    pub wake_up: f64,
     pub ui_pass_drawing_it: f64,
-    pub queue_and_wake_up: f64,
+    pub rest: f64,
 }
 
 impl ChangeSplit {
-    /// The parts of one change that took `total_ms`, from what was shown.
-    fn of(total_ms: f64, shown: &crate::jobs::present::Presented, last_pass_ms: f64) -> Self {
+    /// The parts of one change sent at `sent` that took `total_ms`, from
+    /// what was shown and the start and length of the pass that drew it.
+    fn of(sent: Instant, total_ms: f64, shown: &crate::jobs::present::Presented, last_pass: (Instant, f64)) -> Self {
+        let ms = |d: Duration| d.as_secs_f64() * 1e3;
         let pipeline = shown.analysis.times.total_ms();
         let frame_fetch = (shown.analysis_ms - pipeline).max(0.0);
-        let known = shown.analysis_ms + shown.present_ms + last_pass_ms;
+        let worker_ms = shown.analysis_ms + shown.present_ms;
+        let to_worker = (ms(shown.made_at.saturating_duration_since(sent)) - worker_ms).max(0.0);
+        let wake_up = ms(last_pass.0.saturating_duration_since(shown.made_at.max(sent)));
+        let known = to_worker + worker_ms + wake_up + last_pass.1;
         Self {
+            to_worker,
             frame_fetch,
             pipeline,
             present: shown.present_ms,
-            ui_pass_drawing_it: last_pass_ms,
-            queue_and_wake_up: (total_ms - known).max(0.0),
+            wake_up,
+            ui_pass_drawing_it: last_pass.1,
+            rest: (total_ms - known).max(0.0),
         }
     }
 
@@ -81,11 +93,13 @@ impl ChangeSplit {
     fn medians(all: &[ChangeSplit]) -> Self {
         let m = |f: fn(&ChangeSplit) -> f64| median(all.iter().map(f).collect());
         Self {
+            to_worker: m(|s| s.to_worker),
             frame_fetch: m(|s| s.frame_fetch),
             pipeline: m(|s| s.pipeline),
             present: m(|s| s.present),
+            wake_up: m(|s| s.wake_up),
             ui_pass_drawing_it: m(|s| s.ui_pass_drawing_it),
-            queue_and_wake_up: m(|s| s.queue_and_wake_up),
+            rest: m(|s| s.rest),
         }
     }
 }
@@ -152,17 +166,17 @@ impl Headless {
     /// [`Self::until_fresh`] after a command sent at `sent`: the time until
     /// the frame was drawn and where it went, or `None` when it was not in time.
     fn timed_until_fresh(&self, app: &mut DeixisApp, timeout: Duration, sent: Instant) -> Option<(f64, Option<ChangeSplit>)> {
-        let mut last_pass_ms = 0.0;
+        let mut last_pass = (sent, 0.0);
         let timed = |h: &Self, app: &mut DeixisApp| {
             let t = Instant::now();
             h.pass(app);
-            last_pass_ms = t.elapsed().as_secs_f64() * 1e3;
+            last_pass = (t, t.elapsed().as_secs_f64() * 1e3);
         };
         if !self.until_fresh_with(app, timeout, timed) {
             return None;
         }
         let total = sent.elapsed().as_secs_f64() * 1e3;
-        let split = app.doc.as_ref().and_then(|d| d.shown.as_ref()).map(|shown| ChangeSplit::of(total, shown, last_pass_ms));
+        let split = app.doc.as_ref().and_then(|d| d.shown.as_ref()).map(|shown| ChangeSplit::of(sent, total, shown, last_pass));
         Some((total, split))
     }
 

@@ -26,6 +26,8 @@ pub struct Presented {
     pub analysis_ms: f64,
     /// Building the overlay and the images.
     pub present_ms: f64,
+    /// When the present step ended (the result was ready for the UI).
+    pub made_at: Instant,
 }
 
 pub type Presentation = Event<Box<Presented>>;
@@ -61,5 +63,6 @@ pub fn present(a: Analysed, analyzer: &Analyzer, last_image: &mut Option<Arc<Rgb
         images: Some(images),
         analysis_ms: a.elapsed_ms,
         present_ms: t.elapsed().as_secs_f64() * 1e3,
+        made_at: Instant::now(),
     })
 }

@@ -10,7 +10,7 @@ use image::RgbImage;
 use crate::deixis_app::PaintedPoints;
 use crate::jobs::present::Presented;
 use crate::overlays::masks::{frame_image, MaskPatch};
-use crate::panels::pixel::chroma_plane_image;
+use crate::panels::pixel::{chroma_plane_at, plane_levels};
 use crate::state::document::Document;
 use deixis::vision::skin::SkinModel;
 
@@ -103,6 +103,9 @@ impl FrameTextures {
 /// The Cb/Cr plane of the skin model at Θ.
 pub struct ChromaPlaneTexture {
     key: (u64, u64),
+    /// The model's brightness per bin (kept while the model stays: a change
+    /// of Θ alone redraws the region and its boundary only).
+    levels: Vec<u8>,
     pub texture: TextureHandle,
 }
 
@@ -111,11 +114,21 @@ impl ChromaPlaneTexture {
     /// whenever the skin model does.
     pub fn sync(slot: &mut Option<Self>, ctx: &Context, model: &SkinModel, model_id: u64, theta: f64) {
         let key = (model_id, theta.to_bits());
-        if slot.as_ref().is_some_and(|t| t.key == key) {
-            return;
+        match slot {
+            Some(t) if t.key == key => {}
+            Some(t) => {
+                if t.key.0 != model_id {
+                    t.levels = plane_levels(model);
+                }
+                t.texture.set(chroma_plane_at(&t.levels, model, theta), options());
+                t.key = key;
+            }
+            None => {
+                let levels = plane_levels(model);
+                let texture = ctx.load_texture("chroma_plane", chroma_plane_at(&levels, model, theta), options());
+                *slot = Some(Self { key, levels, texture });
+            }
         }
-        let texture = ctx.load_texture("chroma_plane", chroma_plane_image(model, theta), options());
-        *slot = Some(Self { key, texture });
     }
 }
 

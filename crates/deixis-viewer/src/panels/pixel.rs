@@ -42,31 +42,45 @@ pub fn readout(img: &RgbImage, x_px: u32, y_px: u32, gains: ChromaGains, model: 
 /// The skin model over the Cb (x) / Cr (y, up) plane: log likelihood ratio
 /// as brightness, the region at or over Θ tinted, and its boundary drawn.
 pub fn chroma_plane_image(model: &SkinModel, theta: f64) -> ColorImage {
-    let mut img = ColorImage::filled([256, 256], Color32::BLACK);
-    let skin = |cb: usize, cr: usize| model.ratio(cb as u8, cr as u8) as f64 >= theta;
-    for cr in 0..256usize {
-        for cb in 0..256usize {
+    chroma_plane_at(&plane_levels(model), model, theta)
+}
+
+/// The brightness of each bin of the plane (its log likelihood ratio), in
+/// image order: what does not depend on Θ, made once per model (65 536
+/// logarithms, most of the plane's cost).
+pub fn plane_levels(model: &SkinModel) -> Vec<u8> {
+    (0..256 * 256)
+        .map(|i| {
+            // Cr grows upwards on screen.
+            let (cb, cr) = (i % 256, 255 - i / 256);
             let r = model.ratio(cb as u8, cr as u8).max(1e-6) as f64;
             let level = ((r.ln() + 8.0) / 16.0).clamp(0.0, 1.0);
-            let v = (40.0 + 180.0 * level) as u8;
-            let inside = skin(cb, cr);
-            let edge = inside
-                && [(1, 0), (-1, 0), (0, 1), (0, -1)].iter().any(|&(dx, dy): &(i32, i32)| {
-                    let (x, y) = (cb as i32 + dx, cr as i32 + dy);
-                    !(0..256).contains(&x) || !(0..256).contains(&y) || !skin(x as usize, y as usize)
-                });
-            let c = if edge {
+            (40.0 + 180.0 * level) as u8
+        })
+        .collect()
+}
+
+/// [`chroma_plane_image`] from the model's [`plane_levels`].
+pub fn chroma_plane_at(levels: &[u8], model: &SkinModel, theta: f64) -> ColorImage {
+    // Image order: row y holds Cr = 255 − y.
+    let inside: Vec<bool> = (0..256 * 256).map(|i| model.ratio((i % 256) as u8, (255 - i / 256) as u8) as f64 >= theta).collect();
+    let at = |x: usize, y: usize| inside[y * 256 + x];
+    let pixels = (0..256 * 256)
+        .map(|i| {
+            let (x, y, v) = (i % 256, i / 256, levels.get(i).copied().unwrap_or(40));
+            if !inside[i] {
+                return Color32::from_gray(v / 2);
+            }
+            // The boundary: a bin at or over Θ beside one under it or the plane's edge.
+            let edge = x == 0 || y == 0 || x == 255 || y == 255 || !at(x - 1, y) || !at(x + 1, y) || !at(x, y - 1) || !at(x, y + 1);
+            if edge {
                 Color32::from_rgb(255, 230, 0)
-            } else if inside {
-                Color32::from_rgb(v, v / 2, v / 3)
             } else {
-                Color32::from_gray(v / 2)
-            };
-            // Cr grows upwards on screen.
-            img.pixels[(255 - cr) * 256 + cb] = c;
-        }
-    }
-    img
+                Color32::from_rgb(v, v / 2, v / 3)
+            }
+        })
+        .collect();
+    ColorImage { size: [256, 256], source_size: egui::Vec2::new(256.0, 256.0), pixels }
 }
 
 #[cfg(test)]
@@ -93,5 +107,30 @@ mod tests {
         let edges = |i: &ColorImage| i.pixels.iter().filter(|c| **c == Color32::from_rgb(255, 230, 0)).count();
         assert!(edges(&low) > 0);
         assert!(edges(&low) != edges(&high));
+    }
+
+    /// The plane as it was drawn bin by bin (Cr up, the 4-neighbour boundary),
+    /// pixel for pixel.
+    #[test]
+    fn the_plane_equals_its_bin_by_bin_definition() {
+        let m = builtin_model();
+        for theta in [0.5, 5.0, 40.0] {
+            let skin = |cb: i32, cr: i32| (0..256).contains(&cb) && (0..256).contains(&cr) && m.ratio(cb as u8, cr as u8) as f64 >= theta;
+            let img = chroma_plane_image(&m, theta);
+            for cr in 0..256i32 {
+                for cb in 0..256i32 {
+                    let r = m.ratio(cb as u8, cr as u8).max(1e-6) as f64;
+                    let v = (40.0 + 180.0 * ((r.ln() + 8.0) / 16.0).clamp(0.0, 1.0)) as u8;
+                    let inside = skin(cb, cr);
+                    let edge = inside && [(1, 0), (-1, 0), (0, 1), (0, -1)].iter().any(|&(dx, dy)| !skin(cb + dx, cr + dy));
+                    let want = match (inside, edge) {
+                        (_, true) => Color32::from_rgb(255, 230, 0),
+                        (true, false) => Color32::from_rgb(v, v / 2, v / 3),
+                        _ => Color32::from_gray(v / 2),
+                    };
+                    assert_eq!(img.pixels[(255 - cr as usize) * 256 + cb as usize], want, "Θ {theta}: ({cb}, {cr})");
+                }
+            }
+        }
     }
 }

@@ -287,8 +287,9 @@ impl Document {
 
     pub fn set_params(&mut self, p: Params) {
         self.editor.colors = box_colors(&p);
-        self.analyzer.set_params(p.clone());
-        self.changed(Command::SetParams(Box::new(p)));
+        // The worker first: this thread's copy remakes the same tables.
+        self.changed(Command::SetParams(Box::new(p.clone())));
+        self.analyzer.set_params(p);
     }
 
     /// A new base model: used as it is, or taught again when there are labels.

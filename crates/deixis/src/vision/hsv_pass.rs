@@ -63,15 +63,30 @@ impl ColorPass {
     /// [`Self::masks`], or [`Self::masks_corrected`] under `light`, and
     /// the skin refit's samples of the frame as taken
     /// (`skin_adapt::sample(img, sample_gains)`), the same as the two
-    /// passes: on CPUs with AVX-512 VBMI in one read of the frame, each
-    /// sampled row's blocks split into planes once for both (the separate
-    /// sampling pass cost ~35 µs more a 700×950 frame on one core).
+    /// passes: on CPUs with AVX-512 VBMI, and with AVX2 when there is no
+    /// correction, in one read of the frame, each sampled row's blocks
+    /// split into planes once for both (the separate sampling pass cost
+    /// ~35 µs more a 700×950 frame on one core with VBMI).
     pub fn masks_and_samples(&self, img: &RgbImage, light: Option<ChromaGains>, sample_gains: ChromaGains) -> (Vec<BitMask>, Samples) {
         #[cfg(target_arch = "x86_64")]
-        if super::simd::has_avx512_vbmi() {
-            let luts = light.map(super::illuminant::correction_luts);
-            // SAFETY: the CPU supports AVX-512 F, BW, VL and VBMI, checked just above.
-            return unsafe { masks_and_samples_of_pass(img, self, luts.as_ref(), &ChromaTransform::new(sample_gains)) };
+        {
+            let t = ChromaTransform::new(sample_gains);
+            if super::simd::has_avx512_vbmi() {
+                let luts = light.map(super::illuminant::correction_luts);
+                let luts = luts.as_ref();
+                // SAFETY (both): the CPU supports AVX-512 F, BW, VL and VBMI, checked just above.
+                let sampled =
+                    |px: &[u8], out: &mut [&mut [u64]], dst: &mut [u16]| unsafe { sampled_row_avx512_vbmi(self, luts, &t, px, out, dst) };
+                let plain = |px: &[u8], out: &mut [&mut [u64]]| unsafe { row_avx512_vbmi(self, luts, px, out) };
+                return masks_and_samples_of_pass(img, self, &t, sampled, plain);
+            }
+            // Uncorrected frames only: a correction makes a corrected frame first.
+            if light.is_none() && std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY (both): the CPU supports AVX2, checked just above.
+                let sampled = |px: &[u8], out: &mut [&mut [u64]], dst: &mut [u16]| unsafe { sampled_row_avx2(self, &t, px, out, dst) };
+                let plain = |px: &[u8], out: &mut [&mut [u64]]| unsafe { row_avx2(self, px, out) };
+                return masks_and_samples_of_pass(img, self, &t, sampled, plain);
+            }
         }
         let masks = match light {
             Some(gains) => self.masks_corrected(img, gains),
@@ -153,7 +168,7 @@ fn hsv_block(p: &Planes, hsv: &mut [[u8; BLOCK]; 3]) {
 
 /// [`hsv_block`] of the groups of 8 pixels that hold a bit of `pixels`
 /// only; the other groups' entries are left as they were. The AVX2 screen
-/// passes about a quarter of the blocks but fewer of their groups.
+/// passes about a quarter of the blocks, and not every group of them.
 ///
 /// # Safety
 /// The CPU must support AVX2.
@@ -199,7 +214,7 @@ fn hsv_group_avx2(p: &Planes, at: usize, hsv: &mut [[u8; BLOCK]; 3]) {
     let bytes = _mm256_packus_epi16(_mm256_packus_epi32(h, s), _mm256_packus_epi32(v, v));
     let hsv8 = _mm256_permutevar8x32_epi32(bytes, _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7));
     let (low, high) = (_mm256_castsi256_si128(hsv8), _mm256_extracti128_si256::<1>(hsv8));
-    // SAFETY: 8-byte stores at `at` ≤ 56 inside the 64-byte planes (asserted).
+    // SAFETY: 8-byte stores at `at` ≤ 56 inside the 64-byte rows of `hsv` (asserted).
     unsafe {
         _mm_storel_epi64(hsv[0].as_mut_ptr().add(at).cast(), low);
         _mm_storel_epi64(hsv[1].as_mut_ptr().add(at).cast(), _mm_unpackhi_epi64(low, low));
@@ -286,6 +301,26 @@ fn row_avx2(pass: &ColorPass, px: &[u8], out: &mut [&mut [u64]]) {
     };
     let in_range = |hsv: &[[u8; BLOCK]; 3], r: &Bounds| range_bits_packed(hsv, r, |f| pack_flags_avx2(f));
     // A closure here has the function's AVX2: the call is safe.
+    row_body(pass, px, out, screened, |p, hsv, pixels| hsv_groups_avx2(p, hsv, pixels), in_range)
+}
+
+/// [`row_avx2`] of a row the skin refit samples, its samples
+/// (`skin_adapt::sample`'s) taken from the same split planes into `samples`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn sampled_row_avx2(pass: &ColorPass, t: &ChromaTransform, px: &[u8], out: &mut [&mut [u64]], samples: &mut [u16]) {
+    // The screen sees every block in turn, skipped ones too.
+    let mut dst = samples.chunks_mut(BLOCK / 2);
+    let screened = |c: &[u8], p: &mut Planes| {
+        let n = deinterleave_avx2(c, p);
+        // Closures here have the function's AVX2: the calls are safe.
+        if let Some(d) = dst.next() {
+            skin_adapt::store_block_samples_avx2(t, p, d);
+        }
+        let pixels = pass.screen.passing_avx2(p, n);
+        (pixels != 0).then_some((n, pixels))
+    };
+    let in_range = |hsv: &[[u8; BLOCK]; 3], r: &Bounds| range_bits_packed(hsv, r, |f| pack_flags_avx2(f));
     row_body(pass, px, out, screened, |p, hsv, pixels| hsv_groups_avx2(p, hsv, pixels), in_range)
 }
 
@@ -413,14 +448,15 @@ fn mask_rows(masks: &mut [BitMask], height: u32) -> Vec<&mut [u64]> {
 }
 
 /// [`masks_of_pass`] that also takes the skin refit's samples on the rows
-/// it samples (row pairs: the first sampled, the second not).
+/// it samples (row pairs: the first by `sampled`, which also takes its
+/// samples, the second by `plain`).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi,avx2")]
 fn masks_and_samples_of_pass(
     img: &RgbImage,
     pass: &ColorPass,
-    luts: Option<&[[u8; 256]; 3]>,
     t: &ChromaTransform,
+    sampled: impl Fn(&[u8], &mut [&mut [u64]], &mut [u16]) + Sync,
+    plain: impl Fn(&[u8], &mut [&mut [u64]]) + Sync,
 ) -> (Vec<BitMask>, Samples) {
     use rayon::prelude::*;
     let (w, h) = (img.width(), img.height());
@@ -434,9 +470,9 @@ fn masks_and_samples_of_pass(
     let pairs = rows.chunks_mut(2 * k).zip(img.as_raw().chunks(2 * row_bytes));
     let pair = |out: &mut [&mut [u64]], px: &[u8], dst: &mut [u16]| {
         let (first, second) = out.split_at_mut(k);
-        sampled_row_avx512_vbmi(pass, luts, t, &px[..row_bytes], first, dst);
+        sampled(&px[..row_bytes], first, dst);
         if px.len() > row_bytes {
-            row_avx512_vbmi(pass, luts, &px[row_bytes..], second);
+            plain(&px[row_bytes..], second);
         }
     };
     if rayon::current_num_threads() <= 1 {

@@ -310,7 +310,7 @@ impl ChromaTransform {
     #[cfg(target_arch = "x86_64")]
     #[inline]
     #[target_feature(enable = "avx2")]
-    pub(crate) fn scaled_lanes_avx2(rgb: [std::arch::x86_64::__m256i; 3]) -> [std::arch::x86_64::__m256i; 3] {
+    fn scaled_lanes_avx2(rgb: [std::arch::x86_64::__m256i; 3]) -> [std::arch::x86_64::__m256i; 3] {
         rgb.map(|c| std::arch::x86_64::_mm256_slli_epi16::<7>(c))
     }
 
@@ -322,7 +322,7 @@ impl ChromaTransform {
     #[cfg(target_arch = "x86_64")]
     #[inline]
     #[target_feature(enable = "avx2")]
-    pub(crate) fn level_lanes_avx2(c: &[i16; 3], [r, g, b]: [std::arch::x86_64::__m256i; 3]) -> std::arch::x86_64::__m256i {
+    fn level_lanes_avx2(c: &[i16; 3], [r, g, b]: [std::arch::x86_64::__m256i; 3]) -> std::arch::x86_64::__m256i {
         use std::arch::x86_64::*;
         let k = |i: usize| _mm256_set1_epi16(c[i]);
         let sum =

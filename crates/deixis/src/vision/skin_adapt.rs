@@ -191,25 +191,36 @@ fn sample_row_scalar(t: &ChromaTransform, row: &[u8], out: &mut [u16]) {
 #[target_feature(enable = "avx2")]
 fn sample_row_avx2(t: &ChromaTransform, row: &[u8], out: &mut [u16]) {
     use super::simd::{deinterleave_avx2, Planes, BLOCK};
-    use std::arch::x86_64::*;
-    const { assert!(STEP == 2, "the low bytes are every 2nd pixel") };
     let mut planes = Planes::default();
-    let low_bytes = _mm256_set1_epi16(0xFF);
     for (chunk, dst) in row.chunks(BLOCK * 3).zip(out.chunks_mut(BLOCK / 2)) {
         deinterleave_avx2(chunk, &mut planes);
-        let mut buf = [0u16; BLOCK / 2];
-        for h in 0..2 {
-            // SAFETY: 32-byte loads at 32h < 64 inside the 64-byte planes, a
-            // 32-byte store of 16 u16 at 16h inside the 32 of the buffer.
-            unsafe {
-                let even = |c: &[u8; BLOCK]| _mm256_and_si256(_mm256_loadu_si256(c.as_ptr().add(32 * h).cast()), low_bytes);
-                let index = t.index_lanes_avx2([even(&planes.r), even(&planes.g), even(&planes.b)]);
-                _mm256_storeu_si256(buf.as_mut_ptr().add(16 * h).cast(), index);
-            }
-        }
-        let n = dst.len().min(BLOCK / 2);
-        dst[..n].copy_from_slice(&buf[..n]);
+        store_block_samples_avx2(t, &planes, dst);
     }
+}
+
+/// The samples of one block's even pixels from its split planes, as
+/// [`sample_row_avx2`] stores them: `dst` holds 32, or fewer for a row's
+/// last block.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx2")]
+pub(crate) fn store_block_samples_avx2(t: &ChromaTransform, planes: &super::simd::Planes, dst: &mut [u16]) {
+    use super::simd::BLOCK;
+    use std::arch::x86_64::*;
+    const { assert!(STEP == 2, "the low bytes are every 2nd pixel") };
+    let low_bytes = _mm256_set1_epi16(0xFF);
+    let mut buf = [0u16; BLOCK / 2];
+    for h in 0..2 {
+        // SAFETY: 32-byte loads at 32h < 64 inside the 64-byte planes, a
+        // 32-byte store of 16 u16 at 16h inside the 32 of the buffer.
+        unsafe {
+            let even = |c: &[u8; BLOCK]| _mm256_and_si256(_mm256_loadu_si256(c.as_ptr().add(32 * h).cast()), low_bytes);
+            let index = t.index_lanes_avx2([even(&planes.r), even(&planes.g), even(&planes.b)]);
+            _mm256_storeu_si256(buf.as_mut_ptr().add(16 * h).cast(), index);
+        }
+    }
+    let n = dst.len().min(BLOCK / 2);
+    dst[..n].copy_from_slice(&buf[..n]);
 }
 
 /// [`sample_row_avx2`] with the even pixels of a block (a row's last one

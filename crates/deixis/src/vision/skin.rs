@@ -255,8 +255,7 @@ impl ChromaTransform {
     #[inline(always)]
     fn channel(c: &[i16; 3], r: u8, g: u8, b: u8) -> i32 {
         let t = |v: u8, k: i16| mulhrs((v as i16) << 7, k);
-        let sum = t(r, c[0]).wrapping_add(t(g, c[1])).wrapping_add(t(b, c[2]));
-        (((sum as i32 + 64) >> 7) + 128).clamp(0, 255)
+        level_of_sum(t(r, c[0]).wrapping_add(t(g, c[1])).wrapping_add(t(b, c[2])))
     }
 
     /// The lookup index `cr · 256 + cb` of one pixel.
@@ -322,14 +321,54 @@ impl ChromaTransform {
     #[cfg(target_arch = "x86_64")]
     #[inline]
     #[target_feature(enable = "avx2")]
-    fn level_lanes_avx2(c: &[i16; 3], [r, g, b]: [std::arch::x86_64::__m256i; 3]) -> std::arch::x86_64::__m256i {
+    fn level_lanes_avx2(c: &[i16; 3], scaled: [std::arch::x86_64::__m256i; 3]) -> std::arch::x86_64::__m256i {
+        Self::level_of_sum_avx2(Self::sum_lanes_avx2(c, scaled))
+    }
+
+    /// The sum of one channel's terms ([`Self::channel`]'s `sum`) of 16
+    /// pixels scaled by [`Self::scaled_lanes_avx2`].
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn sum_lanes_avx2(c: &[i16; 3], [r, g, b]: [std::arch::x86_64::__m256i; 3]) -> std::arch::x86_64::__m256i {
         use std::arch::x86_64::*;
         let k = |i: usize| _mm256_set1_epi16(c[i]);
-        let sum =
-            _mm256_add_epi16(_mm256_add_epi16(_mm256_mulhrs_epi16(r, k(0)), _mm256_mulhrs_epi16(g, k(1))), _mm256_mulhrs_epi16(b, k(2)));
+        _mm256_add_epi16(_mm256_add_epi16(_mm256_mulhrs_epi16(r, k(0)), _mm256_mulhrs_epi16(g, k(1))), _mm256_mulhrs_epi16(b, k(2)))
+    }
+
+    /// The levels of 16 sums ([`level_of_sum`] in lanes).
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn level_of_sum_avx2(sum: std::arch::x86_64::__m256i) -> std::arch::x86_64::__m256i {
+        use std::arch::x86_64::*;
         let level = _mm256_add_epi16(_mm256_srai_epi16::<7>(_mm256_add_epi16(sum, _mm256_set1_epi16(64))), _mm256_set1_epi16(128));
         _mm256_min_epi16(_mm256_max_epi16(level, _mm256_setzero_si256()), _mm256_set1_epi16(255))
     }
+}
+
+/// A channel's level from the sum of its terms: whole levels, offset by
+/// 128, clamped to bytes (sums stay within ±0.7·255·2⁷, so `sum + 64`
+/// cannot overflow 16 bits).
+fn level_of_sum(sum: i16) -> i32 {
+    (((sum as i32 + 64) >> 7) + 128).clamp(0, 255)
+}
+
+/// The sums whose level lies in `lo..=hi`, as `(first, span)`: a sum s is
+/// in them where `s − first`, wrapped to 16 bits, is at most `span`
+/// (levels rise with the sum, so they are one interval).
+#[cfg(any(test, target_arch = "x86_64"))]
+fn sum_window(lo: u8, hi: u8) -> (i16, u16) {
+    // level ≥ lo ⇔ s + 64 ≥ 128 (lo − 128); level ≤ hi ⇔ s + 64 < 128 (hi − 127).
+    let first = if lo == 0 { i16::MIN as i32 } else { 128 * (lo as i32 - 128) - 64 };
+    let last = if hi == 255 { i16::MAX as i32 } else { 128 * (hi as i32 - 127) - 65 };
+    (first as i16, (last - first).max(0) as u16)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -588,7 +627,9 @@ fn classify_row_avx2(px: &[u8], table: &SkinTable, t: &ChromaTransform, out: &mu
     };
     // A lane is in the window where (x − lo) ≤ span, unsigned.
     let (cb_lo, cb_span) = (_mm256_set1_epi16(cb1 as i16), _mm256_set1_epi16((cb2 - cb1) as i16));
-    let (cr_lo, cr_span) = (_mm256_set1_epi16(cr1 as i16), _mm256_set1_epi16((cr2 - cr1) as i16));
+    // Cr is tested on the sums of its terms, before they become levels.
+    let (cr_first, cr_span) = sum_window(cr1, cr2);
+    let (cr_lo, cr_span) = (_mm256_set1_epi16(cr_first), _mm256_set1_epi16(cr_span as i16));
     let within = |x: __m256i, lo: __m256i, span: __m256i| {
         let d = _mm256_sub_epi16(x, lo);
         _mm256_cmpeq_epi16(_mm256_min_epu16(d, span), d)
@@ -603,11 +644,12 @@ fn classify_row_avx2(px: &[u8], table: &SkinTable, t: &ChromaTransform, out: &mu
             // Kept in registers: a store read back by narrower loads had to wait for it.
             let scaled = ChromaTransform::scaled_lanes_avx2([load(&planes.r), load(&planes.g), load(&planes.b)]);
             // Cr first: most pixels' Cr is outside the window, and then Cb is not needed.
-            let cr = ChromaTransform::level_lanes_avx2(&t.cr, scaled);
-            let in_cr = within(cr, cr_lo, cr_span);
+            let cr_sum = ChromaTransform::sum_lanes_avx2(&t.cr, scaled);
+            let in_cr = within(cr_sum, cr_lo, cr_span);
             if _mm256_movemask_epi8(in_cr) == 0 {
                 continue;
             }
+            let cr = ChromaTransform::level_of_sum_avx2(cr_sum);
             let cb = ChromaTransform::level_lanes_avx2(&t.cb, scaled);
             if _mm256_movemask_epi8(_mm256_and_si256(within(cb, cb_lo, cb_span), in_cr)) == 0 {
                 continue;
@@ -834,6 +876,23 @@ mod tests {
             };
             let t = SkinTable::from_fn(|i| on[i]);
             assert_eq!(t.window, bin_bounds(|i| on[i]).map(|b| b.map(|v| v as u8)), "{n} bins");
+        }
+    }
+
+    /// A sum is in a window's sums exactly where its level is in the window
+    /// (every 16-bit sum, windows at the ends and inside).
+    #[test]
+    fn the_sum_window_holds_the_sums_of_the_window_levels() {
+        for (lo, hi) in [(0, 255), (0, 0), (255, 255), (0, 140), (120, 255), (135, 184), (128, 128), (200, 201)] {
+            let (first, span) = sum_window(lo, hi);
+            for s in i16::MIN..=i16::MAX {
+                // Sums past ±0.7·255·2⁷ do not occur, and `sum + 64` would overflow there.
+                if (s as i32).abs() > 22848 {
+                    continue;
+                }
+                let inside = (lo as i32..=hi as i32).contains(&level_of_sum(s));
+                assert_eq!((s.wrapping_sub(first) as u16) <= span, inside, "{lo}–{hi}: sum {s}");
+            }
         }
     }
 

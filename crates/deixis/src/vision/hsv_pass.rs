@@ -293,15 +293,7 @@ fn whole_block(n: usize, may_hold: bool) -> Option<(usize, u64)> {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn row_avx2(pass: &ColorPass, px: &[u8], out: &mut [&mut [u64]]) {
-    let screened = |c: &[u8], p: &mut Planes| {
-        let n = deinterleave_avx2(c, p);
-        // A closure here has the function's AVX2: the call is safe.
-        let pixels = pass.screen.passing_avx2(p, n);
-        (pixels != 0).then_some((n, pixels))
-    };
-    let in_range = |hsv: &[[u8; BLOCK]; 3], r: &Bounds| range_bits_packed(hsv, r, |f| pack_flags_avx2(f));
-    // A closure here has the function's AVX2: the call is safe.
-    row_body(pass, px, out, screened, |p, hsv, pixels| hsv_groups_avx2(p, hsv, pixels), in_range)
+    row_avx2_sampling(pass, px, out, None)
 }
 
 /// [`row_avx2`] of a row the skin refit samples, its samples
@@ -309,12 +301,24 @@ fn row_avx2(pass: &ColorPass, px: &[u8], out: &mut [&mut [u64]]) {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn sampled_row_avx2(pass: &ColorPass, t: &ChromaTransform, px: &[u8], out: &mut [&mut [u64]], samples: &mut [u16]) {
-    // The screen sees every block in turn, skipped ones too.
-    let mut dst = samples.chunks_mut(BLOCK / 2);
+    row_avx2_sampling(pass, px, out, Some((t, samples)))
+}
+
+/// [`row_avx2`], and with `sampling` the row's samples by its transform
+/// into its destination.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx2")]
+fn row_avx2_sampling(pass: &ColorPass, px: &[u8], out: &mut [&mut [u64]], sampling: Option<(&ChromaTransform, &mut [u16])>) {
+    let (t, mut dst) = match sampling {
+        // The screen sees every block in turn, skipped ones too.
+        Some((t, samples)) => (Some(t), Some(samples.chunks_mut(BLOCK / 2))),
+        None => (None, None),
+    };
     let screened = |c: &[u8], p: &mut Planes| {
         let n = deinterleave_avx2(c, p);
         // Closures here have the function's AVX2: the calls are safe.
-        if let Some(d) = dst.next() {
+        if let (Some(t), Some(d)) = (t, dst.as_mut().and_then(Iterator::next)) {
             skin_adapt::store_block_samples_avx2(t, p, d);
         }
         let pixels = pass.screen.passing_avx2(p, n);

@@ -360,14 +360,20 @@ fn level_of_sum(sum: i16) -> i32 {
     (((sum as i32 + 64) >> 7) + 128).clamp(0, 255)
 }
 
-/// The sums whose level lies in `lo..=hi`, as `(first, span)`: a sum s is
-/// in them where `s − first`, wrapped to 16 bits, is at most `span`
-/// (levels rise with the sum, so they are one interval).
+/// The least and the greatest sum whose level lies in `lo..=hi` (`None`:
+/// no bound on that side); levels rise with the sum, so the sums of a
+/// window of levels are one interval.
+fn sum_bounds(lo: u8, hi: u8) -> [Option<i32>; 2] {
+    // level ≥ lo ⇔ s + 64 ≥ 128 (lo − 128); level ≤ hi ⇔ s + 64 < 128 (hi − 127).
+    [(lo > 0).then(|| 128 * (lo as i32 - 128) - 64), (hi < 255).then(|| 128 * (hi as i32 - 127) - 65)]
+}
+
+/// [`sum_bounds`] as `(first, span)`: a sum s is in them where `s − first`,
+/// wrapped to 16 bits, is at most `span`.
 #[cfg(any(test, target_arch = "x86_64"))]
 fn sum_window(lo: u8, hi: u8) -> (i16, u16) {
-    // level ≥ lo ⇔ s + 64 ≥ 128 (lo − 128); level ≤ hi ⇔ s + 64 < 128 (hi − 127).
-    let first = if lo == 0 { i16::MIN as i32 } else { 128 * (lo as i32 - 128) - 64 };
-    let last = if hi == 255 { i16::MAX as i32 } else { 128 * (hi as i32 - 127) - 65 };
+    let [first, last] = sum_bounds(lo, hi);
+    let (first, last) = (first.unwrap_or(i16::MIN as i32), last.unwrap_or(i16::MAX as i32));
     (first as i16, (last - first).max(0) as u16)
 }
 

@@ -35,9 +35,10 @@ impl CrScreen {
         }
         let r: [i32; 3] = std::array::from_fn(|i| k[i] - 256 * q[i]);
         let bytes = |w: [i32; 3]| i32::from_le_bytes([w[0] as i8 as u8, w[1] as i8 as u8, w[2] as i8 as u8, 0]);
-        // s ≥ 128 (cr1 − 128) − 64 and s ≤ 128 (cr2 − 127) − 65, with s within 1.5 of P / 256.
-        let lo = if cr1 == 0 { i32::MIN } else { 256 * (128 * (cr1 as i32 - 128) - 64) - 384 };
-        let hi = if cr2 == 255 { i32::MAX } else { 256 * (128 * (cr2 as i32 - 127) - 65) + 383 };
+        // The sums of the rows' levels, with s within 1.5 of P / 256.
+        let [first, last] = super::sum_bounds(cr1, cr2);
+        let lo = first.map_or(i32::MIN, |s| 256 * s - 384);
+        let hi = last.map_or(i32::MAX, |s| 256 * s + 383);
         Some(Self { high: bytes(q), low: bytes(r), lo, hi })
     }
 

@@ -350,8 +350,9 @@ fn bench_frame_here(a: &FrameBenchArgs) -> anyhow::Result<serde_json::Value> {
     // Alternate blocks of each, so both see the same machine; within a block
     // frames run back to back, as in a recording. (Short blocks measure the
     // hypervisor waking the idle second core, not the pipeline.)
-    let (mut total, mut stages, mut gray) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut total, mut stages, mut gray, mut blocks) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     while total.len() < a.repeats {
+        let (first_frame, first_gray) = (total.len(), gray.len());
         for _ in 0..BLOCK.min(a.repeats - total.len()) {
             let t = Instant::now();
             let fa = std::hint::black_box(analyzer.analyze(&img, &[]));
@@ -363,6 +364,7 @@ fn bench_frame_here(a: &FrameBenchArgs) -> anyhow::Result<serde_json::Value> {
             std::hint::black_box(image::imageops::grayscale(&img));
             gray.push(t.elapsed().as_secs_f64() * 1e3);
         }
+        blocks.push(BlockPair { frame_ms: median(total[first_frame..].to_vec()), grayscale_ms: median(gray[first_gray..].to_vec()) });
     }
     let stage = |f: fn(&deixis::pipeline::StageTimes) -> f64| median(stages.iter().map(f).collect());
     let (frame_ms, grayscale_ms) = (median(total), median(gray));
@@ -377,7 +379,8 @@ fn bench_frame_here(a: &FrameBenchArgs) -> anyhow::Result<serde_json::Value> {
             "features_ms": stage(|s| s.features_ms),
         },
         "grayscale_ms": grayscale_ms,
-        "frame_over_grayscale": frame_ms / grayscale_ms,
+        "frame_over_grayscale": in_yardsticks(&blocks),
+        "blocks": blocks,
         "width": img.width(),
         "height": img.height(),
         "repeats": a.repeats,
@@ -386,6 +389,22 @@ fn bench_frame_here(a: &FrameBenchArgs) -> anyhow::Result<serde_json::Value> {
         "hand_source": analyzer.params().hand.source,
         "landmarks": landmarks,
     }))
+}
+
+/// The medians of one block of frames and of the yardstick block after it.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+struct BlockPair {
+    frame_ms: f64,
+    grayscale_ms: f64,
+}
+
+/// The frame time in yardsticks: the median over the blocks of a block's
+/// frame time over its yardstick's. The VMs switch between two speeds
+/// within seconds, so the medians of the whole run may come from
+/// different speeds (a 1.08 ms frame beside a 1.18 ms yardstick), while
+/// a block and the one after it (~0.2 s) mostly see the same.
+fn in_yardsticks(blocks: &[BlockPair]) -> f64 {
+    median(blocks.iter().map(|b| b.frame_ms / b.grayscale_ms).collect())
 }
 
 /// The landmark front end's cost on `img`: a frame that needs the palm
@@ -461,6 +480,20 @@ pub(crate) fn pin_to_current_cpu() -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn yardsticks_pair_each_block_with_its_own_yardstick() {
+        // A run whose machine slowed down between the frames and the
+        // yardstick of its second block: the frames ran fast in two blocks
+        // of three, the yardstick slow in two, so the run's medians compare
+        // a fast frame (0.6 ms) with a slow yardstick (1.6 ms): 0.375.
+        let b = |frame_ms, grayscale_ms| BlockPair { frame_ms, grayscale_ms };
+        let blocks = [b(0.6, 1.2), b(0.6, 1.6), b(1.0, 1.6)];
+        assert!((in_yardsticks(&blocks) - 0.5).abs() < 1e-12);
+        assert!((in_yardsticks(&[b(1.0, 1.6)]) - 0.625).abs() < 1e-12);
+        let json = serde_json::to_value(b(0.5, 1.0)).unwrap();
+        assert_eq!(json, serde_json::json!({"frame_ms": 0.5, "grayscale_ms": 1.0}));
+    }
 
     #[test]
     fn a_bench_folder_is_removed_with_what_it_holds() {

@@ -128,6 +128,7 @@ fn all(a: &AllBenchArgs) -> anyhow::Result<Value> {
         section("live", || bench_output::bench_live(&LiveBenchArgs { live: None, frames: if a.quick { 30 } else { 300 }, json: true }))?;
     let gray = pipeline_one_core["grayscale_ms"].as_f64().unwrap_or(f64::NAN);
     let frame_one = pipeline_one_core["frame_ms"].as_f64().unwrap_or(f64::NAN);
+    let frame_one_in_yardsticks = pipeline_one_core["frame_over_grayscale"].as_f64().unwrap_or(frame_one / gray);
     Ok(json!({
         "deixis": env!("CARGO_PKG_VERSION"),
         "measured_utc": utc_now(),
@@ -139,7 +140,7 @@ fn all(a: &AllBenchArgs) -> anyhow::Result<Value> {
             "source": "the authors' Python/OpenCV pipeline on one core of this machine kind, a real 700×950 frame (project brief); not re-run",
             "grayscale_ms": AUTHORS_GRAYSCALE_MS,
             "over_deixis_one_core": AUTHORS_MS_ONE_CORE.map(|ms| ms / frame_one),
-            "over_deixis_one_core_in_yardsticks": AUTHORS_MS_ONE_CORE.map(|ms| (ms / AUTHORS_GRAYSCALE_MS) / (frame_one / gray)),
+            "over_deixis_one_core_in_yardsticks": AUTHORS_MS_ONE_CORE.map(|ms| (ms / AUTHORS_GRAYSCALE_MS) / frame_one_in_yardsticks),
         },
         "pipeline": pipeline,
         "pipeline_one_core": pipeline_one_core,
@@ -212,10 +213,12 @@ pub fn table(r: &Value) -> String {
     let f = |v: &Value| v.as_f64().map_or("–".to_string(), |x| format!("{x:.2}"));
     let g = r["grayscale_ms"].as_f64().unwrap_or(f64::NAN);
     let x = |v: &Value| v.as_f64().map_or("–".to_string(), |ms| format!("{:.2}×", ms / g));
+    // A pipeline's own block-paired figure where it has one.
+    let yardsticks = |p: &Value| p["frame_over_grayscale"].as_f64().map_or_else(|| x(&p["frame_ms"]), |r| format!("{r:.2}×"));
     let (p1, p, v, vf, vv) = (&r["pipeline_one_core"], &r["pipeline"], &r["viewer"], &r["viewer_folder"], &r["viewer_video"]);
     let m = &r["machine"];
     let mut rows = vec![
-        ("per-frame pipeline, one core", format!("{} ms", f(&p1["frame_ms"])), x(&p1["frame_ms"])),
+        ("per-frame pipeline, one core", format!("{} ms", f(&p1["frame_ms"])), yardsticks(p1)),
         ("  skin stage", format!("{} ms", f(&p1["stages"]["skin_ms"])), x(&p1["stages"]["skin_ms"])),
         ("  objects stage", format!("{} ms", f(&p1["stages"]["objects_ms"])), x(&p1["stages"]["objects_ms"])),
         ("  hand stage", format!("{} ms", f(&p1["stages"]["hand_ms"])), x(&p1["stages"]["hand_ms"])),
@@ -290,5 +293,8 @@ mod tests {
         let t = table(&r);
         assert!(t.contains("| per-frame pipeline, one core | 3.00 ms | 1.50× |"), "{t}");
         assert!(t.contains("| feature extraction, re-enactment | – frames/s |"), "{t}");
+        // The pipeline's block-paired figure is shown as it is.
+        let r = json!({"grayscale_ms": 2.0, "pipeline_one_core": {"frame_ms": 3.0, "frame_over_grayscale": 1.25, "stages": {}}});
+        assert!(table(&r).contains("| per-frame pipeline, one core | 3.00 ms | 1.25× |"), "{}", table(&r));
     }
 }

@@ -219,6 +219,11 @@ fn bench_prints_its_fields() {
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!(v["frame_ms"].as_f64().unwrap() > 0.0 && v["grayscale_ms"].as_f64().unwrap() > 0.0);
+    // Three repeats are one block of frames and its yardstick block.
+    let blocks = v["blocks"].as_array().expect("blocks");
+    assert_eq!(blocks.len(), 1, "{v}");
+    let ratio = blocks[0]["frame_ms"].as_f64().unwrap() / blocks[0]["grayscale_ms"].as_f64().unwrap();
+    assert_eq!(v["frame_over_grayscale"].as_f64(), Some(ratio), "{v}");
     for s in ["skin_ms", "hand_ms", "objects_ms", "intention_ms", "array_ms", "features_ms"] {
         assert!(v["stages"][s].as_f64().is_some(), "{s}");
     }

@@ -297,23 +297,39 @@ fn class_words_avx2(chunk: &[u16], classes: &[u8]) -> [u64; 3] {
 }
 
 /// [`class_words_scalar`] with 16 samples per gather, each class bit
-/// tested straight into a mask register (a short chunk's missing lanes masked off).
+/// tested straight into a mask register (a short chunk's missing lanes
+/// masked off). With `SCREEN`, only samples inside `window` (`[cb1, cr1,
+/// cb2, cr2]`, which holds every bin whose class is not 0) are looked up,
+/// and a quarter with none is skipped.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bw,avx512vl")]
-fn class_words_avx512(chunk: &[u16], classes: &[u8]) -> [u64; 3] {
+fn class_words_avx512<const SCREEN: bool>(chunk: &[u16], classes: &[u8], window: [usize; 4]) -> [u64; 3] {
     use std::arch::x86_64::*;
     assert!(classes.len() >= BINS * BINS + CLASS_PADDING, "class table without its gather padding");
     assert!(chunk.len() <= 64, "a word holds 64 samples");
+    let [cb1, cr1, cb2, cr2] = window.map(|v| v as i16);
+    let span =
+        |x: __m256i, lo: i16, hi: i16| _mm256_cmple_epu16_mask(_mm256_sub_epi16(x, _mm256_set1_epi16(lo)), _mm256_set1_epi16(hi - lo));
     let mut words = [0u64; 3];
     for q in 0..chunk.len().div_ceil(16) {
-        let lanes = super::simd::valid_bits(chunk.len() - 16 * q) as u16;
+        let valid = super::simd::valid_bits(chunk.len() - 16 * q) as u16;
         // SAFETY: the masked load reads only the chunk's samples 16q … 16q+15
-        // that exist; the indices are < 65536 and the table has 3 bytes of
+        // that exist.
+        let index = unsafe { _mm256_maskz_loadu_epi16(valid, chunk.as_ptr().add(16 * q).cast()) };
+        let lanes = if SCREEN {
+            let (cb, cr) = (_mm256_and_si256(index, _mm256_set1_epi16(0xFF)), _mm256_srli_epi16::<8>(index));
+            valid & span(cb, cb1, cb2) & span(cr, cr1, cr2)
+        } else {
+            valid
+        };
+        if SCREEN && lanes == 0 {
+            continue;
+        }
+        // SAFETY: the indices are < 65536 and the table has 3 bytes of
         // padding past them (asserted above), so each 4-byte gather stays
-        // inside it, and masked-off lanes load nothing.
+        // inside it; masked-off lanes load nothing.
         let g = unsafe {
-            let i = _mm512_cvtepu16_epi32(_mm256_maskz_loadu_epi16(lanes, chunk.as_ptr().add(16 * q).cast()));
-            _mm512_mask_i32gather_epi32::<1>(_mm512_setzero_si512(), lanes, i, classes.as_ptr().cast())
+            _mm512_mask_i32gather_epi32::<1>(_mm512_setzero_si512(), lanes, _mm512_cvtepu16_epi32(index), classes.as_ptr().cast())
         };
         for (bit, w) in words.iter_mut().enumerate() {
             *w |= (_mm512_mask_test_epi32_mask(lanes, g, _mm512_set1_epi32(1 << bit)) as u64) << (16 * q);
@@ -322,11 +338,19 @@ fn class_words_avx512(chunk: &[u16], classes: &[u8]) -> [u64; 3] {
     words
 }
 
-fn class_words(chunk: &[u16], classes: &[u8]) -> [u64; 3] {
+/// The three class bits of up to 64 samples; `screen`, where given, holds
+/// every bin whose class is not 0 (the AVX-512 path looks up only samples
+/// inside it).
+fn class_words(chunk: &[u16], classes: &[u8], screen: Option<[usize; 4]>) -> [u64; 3] {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx512bw") && std::arch::is_x86_feature_detected!("avx512vl") {
         // SAFETY: the CPU supports AVX-512 F, BW and VL (BW implies F), checked just above.
-        return unsafe { class_words_avx512(chunk, classes) };
+        return unsafe {
+            match screen {
+                Some(window) => class_words_avx512::<true>(chunk, classes, window),
+                None => class_words_avx512::<false>(chunk, classes, [0; 4]),
+            }
+        };
     }
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
@@ -337,13 +361,16 @@ fn class_words(chunk: &[u16], classes: &[u8]) -> [u64; 3] {
 }
 
 impl Samples {
-    /// The masks of samples whose class has bit 0, 1 and 2, packed word by word.
-    fn class_masks(&self, classes: &[u8]) -> [BitMask; 3] {
+    /// The masks of samples whose class has bit 0, 1 and 2, packed word by
+    /// word (no sample has a class when no bin has one).
+    fn class_masks(&self, classes: &RefitClasses) -> [BitMask; 3] {
         let mut m = std::array::from_fn(|_| BitMask::new(self.width, self.height));
+        let Some(window) = classes.window else { return m };
+        let screen = (!within_window(window, NEUTRAL)).then_some(window);
         let w = self.width as usize;
         for (y, row) in self.index.chunks_exact(w.max(1)).enumerate() {
             for (wi, chunk) in row.chunks(64).enumerate() {
-                for (mask, word) in m.iter_mut().zip(class_words(chunk, classes)) {
+                for (mask, word) in m.iter_mut().zip(class_words(chunk, &classes.classes, screen)) {
                     mask.row_mut(y as u32)[wi] = word;
                 }
             }
@@ -390,11 +417,19 @@ pub struct RefitClasses {
     theta: f64,
     factors: [f64; 2],
     classes: Vec<u8>,
+    /// The bounds `[cb1, cr1, cb2, cr2]` of the bins whose class is not 0.
+    /// The built-in model's holds 3 % of frame 1's samples, and the lookups
+    /// of the others are skipped; a window that holds the neutral chroma
+    /// (the reference model's: 99 %) screens next to nothing, and testing
+    /// it cost more than it saved.
+    window: Option<[usize; 4]>,
 }
 
 impl RefitClasses {
     pub fn new(model: &SkinModel, theta: f64, p: &RefitParams) -> Self {
-        Self { theta, factors: [p.core_theta_factor, p.seed_theta_factor], classes: threshold_classes(model.ratios(), theta, p) }
+        let classes = threshold_classes(model.ratios(), theta, p);
+        let window = super::skin::window_of(&classes[..BINS * BINS]).map(|w| w.map(usize::from));
+        Self { theta, factors: [p.core_theta_factor, p.seed_theta_factor], classes, window }
     }
 
     /// Whether these are the classes of Θ and `p` (for the model they were made from).
@@ -438,7 +473,7 @@ pub fn refit_table_from_samples(
         return refit_table_from_samples(s, model, &RefitClasses::new(model, theta, p), theta, p);
     }
     let ratios = model.ratios();
-    let [seed, sure, faint] = s.class_masks(&classes.classes);
+    let [seed, sure, faint] = s.class_masks(classes);
     let seed = seed.open(3, 3);
     let area_scale = (STEP * STEP) as u64;
     let large = large_regions(&seed, p.min_region_px / area_scale);
@@ -545,6 +580,14 @@ fn table_from_masks(
     (Some(table), report)
 }
 
+/// The bin `[cb, cr]` of grey and white, where most of a scene's pixels fall.
+const NEUTRAL: [usize; 2] = [128, 128];
+
+/// Whether bin `[cb, cr]` lies in `[cb1, cr1, cb2, cr2]` (inclusive).
+fn within_window([cb1, cr1, cb2, cr2]: [usize; 4], [cb, cr]: [usize; 2]) -> bool {
+    (cb1..=cb2).contains(&cb) && (cr1..=cr2).contains(&cr)
+}
+
 /// Bit k set where sample k's bin lies in `[cb1, cr1, cb2, cr2]` (inclusive).
 fn within(chunk: &[u16], [cb1, cr1, cb2, cr2]: [usize; 4]) -> u64 {
     #[cfg(target_arch = "x86_64")]
@@ -557,7 +600,7 @@ fn within(chunk: &[u16], [cb1, cr1, cb2, cr2]: [usize; 4]) -> u64 {
 
 /// [`within`] sample by sample.
 fn within_scalar(chunk: &[u16], [cb1, cr1, cb2, cr2]: [usize; 4]) -> u64 {
-    let inside = |i: u16| (cb1..=cb2).contains(&(i as usize % BINS)) && (cr1..=cr2).contains(&(i as usize / BINS));
+    let inside = |i: u16| within_window([cb1, cr1, cb2, cr2], [i as usize % BINS, i as usize / BINS]);
     chunk.iter().enumerate().fold(0u64, |m, (k, &i)| m | (inside(i) as u64) << k)
 }
 
@@ -684,12 +727,38 @@ mod tests {
         let s = sample(&img, ChromaGains::default());
         let (theta, p) = (0.02, RefitParams::default());
         let at = |k: u16| model.ratios()[k as usize] as f64;
-        let [seed, sure, faint] = s.class_masks(&threshold_classes(model.ratios(), theta, &p));
+        let classes = RefitClasses::new(&model, theta, &p);
+        let window = classes.window.expect("some bins reach the faint threshold");
+        assert!(!within_window(window, NEUTRAL), "the lookups are screened by the window {window:?}");
+        let [seed, sure, faint] = s.class_masks(&classes);
         let want_seed = s.mask(|k| at(k) >= theta);
         assert!(want_seed.count_ones() > 0, "the test reaches the thresholds");
         assert_eq!(seed, want_seed);
         assert_eq!(sure, s.mask(|k| at(k) >= theta * p.core_theta_factor));
         assert_eq!(faint, s.mask(|k| at(k) >= theta * p.seed_theta_factor));
+    }
+
+    /// On a real frame, with the built-in model (whose window screens the
+    /// lookups) and with the reference model (whose window holds the neutral
+    /// chroma), the class masks are the thresholds of the ratios.
+    #[test]
+    fn class_masks_of_a_real_frame_are_the_thresholds() {
+        let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../datasets/nico");
+        let img = crate::imageio::load_rgb(&std::path::Path::new(root).join("skin/images/frame1.jpg")).expect("a shared frame");
+        let reference = std::path::Path::new(root).join("reference-skin");
+        let (theta, p) = (crate::params::Params::default().skin.theta, RefitParams::default());
+        for (model, screened) in [(None, true), (Some(reference.as_path()), false)] {
+            let model = crate::vision::skin_file::load_any(model).expect("a skin model");
+            let classes = RefitClasses::new(&model, theta, &p);
+            assert_eq!(classes.window.is_some_and(|w| !within_window(w, NEUTRAL)), screened);
+            let s = sample(&img, model.gains_for(&img));
+            let at = |k: u16| model.ratios()[k as usize] as f64;
+            let [seed, sure, faint] = s.class_masks(&classes);
+            assert!(faint.count_ones() > 1000, "the frame has skin-like samples");
+            assert_eq!(seed, s.mask(|k| at(k) >= theta));
+            assert_eq!(sure, s.mask(|k| at(k) >= theta * p.core_theta_factor));
+            assert_eq!(faint, s.mask(|k| at(k) >= theta * p.seed_theta_factor));
+        }
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -701,6 +770,11 @@ mod tests {
         let mut rng = crate::rng::Rng::new(3);
         let ratios: Vec<f32> = (0..BINS * BINS).map(|_| rng.below(400) as f32 / 10.0).collect();
         let classes = threshold_classes(&ratios, 5.0, &RefitParams::default());
+        // The same classes inside a window alone, which the AVX-512 path reads.
+        let window = [40, 90, 200, 170];
+        let mut sparse = classes.clone();
+        sparse[..BINS * BINS].iter_mut().enumerate().filter(|(i, _)| within_scalar(&[*i as u16], window) == 0).for_each(|(_, c)| *c = 0);
+        assert_eq!(super::super::skin::window_of(&sparse[..BINS * BINS]), Some(window.map(|v| v as u8)), "the window is tight");
         // Chunks of every length up to a word, with indices up to the last bin.
         for len in 0..=64 {
             let chunk: Vec<u16> = (0..len).map(|k| if k % 7 == 0 { u16::MAX } else { rng.below(BINS * BINS) as u16 }).collect();
@@ -708,7 +782,14 @@ mod tests {
             assert_eq!(unsafe { class_words_avx2(&chunk, &classes) }, class_words_scalar(&chunk, &classes), "{len} samples");
             if std::arch::is_x86_feature_detected!("avx512bw") && std::arch::is_x86_feature_detected!("avx512vl") {
                 // SAFETY: AVX-512 F, BW and VL are present, checked just above.
-                assert_eq!(unsafe { class_words_avx512(&chunk, &classes) }, class_words_scalar(&chunk, &classes), "{len} samples");
+                assert_eq!(
+                    unsafe { class_words_avx512::<false>(&chunk, &classes, [0; 4]) },
+                    class_words_scalar(&chunk, &classes),
+                    "{len} samples"
+                );
+                // SAFETY: as above.
+                let windowed = unsafe { class_words_avx512::<true>(&chunk, &sparse, window) };
+                assert_eq!(windowed, class_words_scalar(&chunk, &sparse), "{len} samples in a window");
             }
         }
     }

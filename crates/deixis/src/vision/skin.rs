@@ -128,7 +128,7 @@ pub(crate) fn bin_bounds(set: impl Fn(usize) -> bool) -> Option<[usize; 4]> {
 
 /// [`bin_bounds`] of the bins of a 256×256 table that are not 0, row by
 /// row (a Θ change makes a table on the worker before the frame).
-pub(crate) fn window_of(bits: &[u8]) -> Option<[u8; 4]> {
+fn window_of(bits: &[u8]) -> Option<[u8; 4]> {
     let mut window: Option<[usize; 4]> = None;
     for (cr, row) in bits.chunks_exact(BINS).enumerate() {
         let Some(first) = row.iter().position(|&b| b != 0) else { continue };

@@ -297,67 +297,118 @@ fn class_words_avx2(chunk: &[u16], classes: &[u8]) -> [u64; 3] {
 }
 
 /// [`class_words_scalar`] with 16 samples per gather, each class bit
-/// tested straight into a mask register (a short chunk's missing lanes
-/// masked off). With `SCREEN`, only samples inside `window` (`[cb1, cr1,
-/// cb2, cr2]`, which holds every bin whose class is not 0) are looked up,
-/// and a quarter with none is skipped.
+/// tested straight into a mask register (a short chunk's missing lanes masked off).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bw,avx512vl")]
-fn class_words_avx512<const SCREEN: bool>(chunk: &[u16], classes: &[u8], window: [usize; 4]) -> [u64; 3] {
+fn class_words_avx512(chunk: &[u16], classes: &[u8]) -> [u64; 3] {
     use std::arch::x86_64::*;
-    assert!(classes.len() >= BINS * BINS + CLASS_PADDING, "class table without its gather padding");
     assert!(chunk.len() <= 64, "a word holds 64 samples");
-    let [cb1, cr1, cb2, cr2] = window.map(|v| v as i16);
-    let span =
-        |x: __m256i, lo: i16, hi: i16| _mm256_cmple_epu16_mask(_mm256_sub_epi16(x, _mm256_set1_epi16(lo)), _mm256_set1_epi16(hi - lo));
     let mut words = [0u64; 3];
     for q in 0..chunk.len().div_ceil(16) {
-        let valid = super::simd::valid_bits(chunk.len() - 16 * q) as u16;
-        // SAFETY: the masked load reads only the chunk's samples 16q … 16q+15
-        // that exist.
-        let index = unsafe { _mm256_maskz_loadu_epi16(valid, chunk.as_ptr().add(16 * q).cast()) };
-        let lanes = if SCREEN {
-            let (cb, cr) = (_mm256_and_si256(index, _mm256_set1_epi16(0xFF)), _mm256_srli_epi16::<8>(index));
-            valid & span(cb, cb1, cb2) & span(cr, cr1, cr2)
-        } else {
-            valid
-        };
-        if SCREEN && lanes == 0 {
-            continue;
-        }
-        // SAFETY: the indices are < 65536 and the table has 3 bytes of
-        // padding past them (asserted above), so each 4-byte gather stays
-        // inside it; masked-off lanes load nothing.
-        let g = unsafe {
-            _mm512_mask_i32gather_epi32::<1>(_mm512_setzero_si512(), lanes, _mm512_cvtepu16_epi32(index), classes.as_ptr().cast())
-        };
-        for (bit, w) in words.iter_mut().enumerate() {
-            *w |= (_mm512_mask_test_epi32_mask(lanes, g, _mm512_set1_epi32(1 << bit)) as u64) << (16 * q);
+        let lanes = super::simd::valid_bits(chunk.len() - 16 * q) as u16;
+        // SAFETY: the masked load reads only the chunk's samples 16q … 16q+15 that exist.
+        let index = unsafe { _mm256_maskz_loadu_epi16(lanes, chunk.as_ptr().add(16 * q).cast()) };
+        let bits = gathered_classes_avx512(index, lanes, classes);
+        words.iter_mut().zip(bits).for_each(|(w, b)| *w |= (b as u64) << (16 * q));
+    }
+    words
+}
+
+/// The three class bits of the 16 samples `index` in `lanes` (the others 0).
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx512f,avx512bw,avx512vl")]
+fn gathered_classes_avx512(index: std::arch::x86_64::__m256i, lanes: u16, classes: &[u8]) -> [u16; 3] {
+    use std::arch::x86_64::*;
+    assert!(classes.len() >= BINS * BINS + CLASS_PADDING, "class table without its gather padding");
+    // SAFETY: the indices are < 65536 and the table has 3 bytes of padding
+    // past them (asserted above), so each 4-byte gather stays inside it;
+    // masked-off lanes load nothing.
+    let g =
+        unsafe { _mm512_mask_i32gather_epi32::<1>(_mm512_setzero_si512(), lanes, _mm512_cvtepu16_epi32(index), classes.as_ptr().cast()) };
+    [0, 1, 2].map(|bit| _mm512_mask_test_epi32_mask(lanes, g, _mm512_set1_epi32(1 << bit)))
+}
+
+/// [`class_words_avx512`] looking up only the samples inside their Cr
+/// row's Cb bounds in `rows` (every other sample is class 0), 32 samples
+/// per screen; a quarter with none inside is not gathered.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi")]
+fn class_words_avx512_vbmi(chunk: &[u16], classes: &[u8], rows: &CbRows) -> [u64; 3] {
+    use super::simd::lookup_bytes_avx512_vbmi;
+    use std::arch::x86_64::*;
+    assert!(chunk.len() <= 64, "a word holds 64 samples");
+    let mut words = [0u64; 3];
+    for h in 0..chunk.len().div_ceil(32) {
+        let valid = super::simd::valid_bits(chunk.len() - 32 * h) as u32;
+        // SAFETY: the masked load reads only the chunk's samples 32h … 32h+31 that exist.
+        let index = unsafe { _mm512_maskz_loadu_epi16(valid, chunk.as_ptr().add(32 * h).cast()) };
+        // A sample's high byte is its Cr: its row's bounds land there, and
+        // move down to meet its Cb in the low byte.
+        let bound = |table: &[u8; BINS]| _mm512_srli_epi16::<8>(lookup_bytes_avx512_vbmi(index, table));
+        let cb = _mm512_and_si512(index, _mm512_set1_epi16(0xFF));
+        let inside = _mm512_mask_cmple_epu16_mask(_mm512_cmpge_epu16_mask(cb, bound(&rows.lo)), cb, bound(&rows.hi)) & valid;
+        for (q, index) in super::simd::halves_avx512(index).into_iter().enumerate() {
+            let lanes = (inside >> (16 * q)) as u16;
+            if lanes != 0 {
+                let bits = gathered_classes_avx512(index, lanes, classes);
+                words.iter_mut().zip(bits).for_each(|(w, b)| *w |= (b as u64) << (32 * h + 16 * q));
+            }
         }
     }
     words
 }
 
-/// The three class bits of up to 64 samples; `screen`, where given, holds
-/// every bin whose class is not 0 (the AVX-512 path looks up only samples
-/// inside it).
-fn class_words(chunk: &[u16], classes: &[u8], screen: Option<[usize; 4]>) -> [u64; 3] {
+/// The three class bits of up to 64 samples; `rows` bound every bin whose
+/// class is not 0 (the AVX-512 VBMI path looks up only samples inside them).
+fn class_words(chunk: &[u16], classes: &[u8], rows: &CbRows) -> [u64; 3] {
+    #[cfg(target_arch = "x86_64")]
+    if super::simd::has_avx512_vbmi() {
+        // SAFETY: the CPU supports AVX-512 F, BW, VL and VBMI, checked just above.
+        return unsafe { class_words_avx512_vbmi(chunk, classes, rows) };
+    }
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx512bw") && std::arch::is_x86_feature_detected!("avx512vl") {
         // SAFETY: the CPU supports AVX-512 F, BW and VL (BW implies F), checked just above.
-        return unsafe {
-            match screen {
-                Some(window) => class_words_avx512::<true>(chunk, classes, window),
-                None => class_words_avx512::<false>(chunk, classes, [0; 4]),
-            }
-        };
+        return unsafe { class_words_avx512(chunk, classes) };
     }
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2, checked just above.
         return unsafe { class_words_avx2(chunk, classes) };
     }
+    let _ = rows;
     class_words_scalar(chunk, classes)
+}
+
+/// Per Cr row, the inclusive Cb bounds of the bins whose class is not 0
+/// (`lo` 255 and `hi` 0 where there is none). Most of a frame's samples
+/// lie outside them: 60–82 % of the 12 shared frames' with the reference
+/// model, though 99 % lie inside the bounding box of all rows.
+#[derive(Clone, Debug, PartialEq)]
+struct CbRows {
+    lo: [u8; BINS],
+    hi: [u8; BINS],
+}
+
+impl CbRows {
+    /// The bounds of a 256×256 class table, `None` where no class is set.
+    fn of(classes: &[u8]) -> Option<Self> {
+        let mut rows = CbRows { lo: [u8::MAX; BINS], hi: [0; BINS] };
+        for (cr, row) in classes.chunks_exact(BINS).enumerate() {
+            if let (Some(lo), Some(hi)) = (row.iter().position(|&c| c != 0), row.iter().rposition(|&c| c != 0)) {
+                (rows.lo[cr], rows.hi[cr]) = (lo as u8, hi as u8);
+            }
+        }
+        rows.lo.iter().zip(&rows.hi).any(|(lo, hi)| lo <= hi).then_some(rows)
+    }
+
+    /// Whether sample `i` (`cr · 256 + cb`) lies inside its row's bounds.
+    #[cfg(test)]
+    fn holds(&self, i: u16) -> bool {
+        let (cb, cr) = (i as usize % BINS, i as usize / BINS);
+        (self.lo[cr]..=self.hi[cr]).contains(&(cb as u8))
+    }
 }
 
 impl Samples {
@@ -365,12 +416,11 @@ impl Samples {
     /// word (no sample has a class when no bin has one).
     fn class_masks(&self, classes: &RefitClasses) -> [BitMask; 3] {
         let mut m = std::array::from_fn(|_| BitMask::new(self.width, self.height));
-        let Some(window) = classes.window else { return m };
-        let screen = (!within_window(window, NEUTRAL)).then_some(window);
+        let Some(rows) = &classes.rows else { return m };
         let w = self.width as usize;
         for (y, row) in self.index.chunks_exact(w.max(1)).enumerate() {
             for (wi, chunk) in row.chunks(64).enumerate() {
-                for (mask, word) in m.iter_mut().zip(class_words(chunk, &classes.classes, screen)) {
+                for (mask, word) in m.iter_mut().zip(class_words(chunk, &classes.classes, rows)) {
                     mask.row_mut(y as u32)[wi] = word;
                 }
             }
@@ -417,19 +467,15 @@ pub struct RefitClasses {
     theta: f64,
     factors: [f64; 2],
     classes: Vec<u8>,
-    /// The bounds `[cb1, cr1, cb2, cr2]` of the bins whose class is not 0.
-    /// The built-in model's holds 3 % of frame 1's samples, and the lookups
-    /// of the others are skipped; a window that holds the neutral chroma
-    /// (the reference model's: 99 %) screens next to nothing, and testing
-    /// it cost more than it saved.
-    window: Option<[usize; 4]>,
+    /// Where the classes are not 0 (`None`: nowhere).
+    rows: Option<Box<CbRows>>,
 }
 
 impl RefitClasses {
     pub fn new(model: &SkinModel, theta: f64, p: &RefitParams) -> Self {
         let classes = threshold_classes(model.ratios(), theta, p);
-        let window = super::skin::window_of(&classes[..BINS * BINS]).map(|w| w.map(usize::from));
-        Self { theta, factors: [p.core_theta_factor, p.seed_theta_factor], classes, window }
+        let rows = CbRows::of(&classes[..BINS * BINS]).map(Box::new);
+        Self { theta, factors: [p.core_theta_factor, p.seed_theta_factor], classes, rows }
     }
 
     /// Whether these are the classes of Θ and `p` (for the model they were made from).
@@ -580,14 +626,6 @@ fn table_from_masks(
     (Some(table), report)
 }
 
-/// The bin `[cb, cr]` of grey and white, where most of a scene's pixels fall.
-const NEUTRAL: [usize; 2] = [128, 128];
-
-/// Whether bin `[cb, cr]` lies in `[cb1, cr1, cb2, cr2]` (inclusive).
-fn within_window([cb1, cr1, cb2, cr2]: [usize; 4], [cb, cr]: [usize; 2]) -> bool {
-    (cb1..=cb2).contains(&cb) && (cr1..=cr2).contains(&cr)
-}
-
 /// Bit k set where sample k's bin lies in `[cb1, cr1, cb2, cr2]` (inclusive).
 fn within(chunk: &[u16], [cb1, cr1, cb2, cr2]: [usize; 4]) -> u64 {
     #[cfg(target_arch = "x86_64")]
@@ -600,7 +638,7 @@ fn within(chunk: &[u16], [cb1, cr1, cb2, cr2]: [usize; 4]) -> u64 {
 
 /// [`within`] sample by sample.
 fn within_scalar(chunk: &[u16], [cb1, cr1, cb2, cr2]: [usize; 4]) -> u64 {
-    let inside = |i: u16| within_window([cb1, cr1, cb2, cr2], [i as usize % BINS, i as usize / BINS]);
+    let inside = |i: u16| (cb1..=cb2).contains(&(i as usize % BINS)) && (cr1..=cr2).contains(&(i as usize / BINS));
     chunk.iter().enumerate().fold(0u64, |m, (k, &i)| m | (inside(i) as u64) << k)
 }
 
@@ -727,10 +765,7 @@ mod tests {
         let s = sample(&img, ChromaGains::default());
         let (theta, p) = (0.02, RefitParams::default());
         let at = |k: u16| model.ratios()[k as usize] as f64;
-        let classes = RefitClasses::new(&model, theta, &p);
-        let window = classes.window.expect("some bins reach the faint threshold");
-        assert!(!within_window(window, NEUTRAL), "the lookups are screened by the window {window:?}");
-        let [seed, sure, faint] = s.class_masks(&classes);
+        let [seed, sure, faint] = s.class_masks(&RefitClasses::new(&model, theta, &p));
         let want_seed = s.mask(|k| at(k) >= theta);
         assert!(want_seed.count_ones() > 0, "the test reaches the thresholds");
         assert_eq!(seed, want_seed);
@@ -738,23 +773,24 @@ mod tests {
         assert_eq!(faint, s.mask(|k| at(k) >= theta * p.seed_theta_factor));
     }
 
-    /// On a real frame, with the built-in model (whose window screens the
-    /// lookups) and with the reference model (whose window holds the neutral
-    /// chroma), the class masks are the thresholds of the ratios.
+    /// On the shared frames with the reference model, most samples lie
+    /// outside their row's bounds (so are not looked up), and the class
+    /// masks are the thresholds of the ratios.
     #[test]
-    fn class_masks_of_a_real_frame_are_the_thresholds() {
-        let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../datasets/nico");
-        let img = crate::imageio::load_rgb(&std::path::Path::new(root).join("skin/images/frame1.jpg")).expect("a shared frame");
-        let reference = std::path::Path::new(root).join("reference-skin");
+    fn class_masks_of_real_frames_are_the_thresholds() {
+        let root = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../datasets/nico"));
+        let model = crate::vision::skin_file::load_any(Some(&root.join("reference-skin"))).expect("the reference model");
         let (theta, p) = (crate::params::Params::default().skin.theta, RefitParams::default());
-        for (model, screened) in [(None, true), (Some(reference.as_path()), false)] {
-            let model = crate::vision::skin_file::load_any(model).expect("a skin model");
-            let classes = RefitClasses::new(&model, theta, &p);
-            assert_eq!(classes.window.is_some_and(|w| !within_window(w, NEUTRAL)), screened);
+        let classes = RefitClasses::new(&model, theta, &p);
+        let rows = classes.rows.as_deref().expect("classes");
+        let at = |k: u16| model.ratios()[k as usize] as f64;
+        for k in [1, 5, 9] {
+            let img = crate::imageio::load_rgb(&root.join(format!("skin/images/frame{k}.jpg"))).expect("a shared frame");
             let s = sample(&img, model.gains_for(&img));
-            let at = |k: u16| model.ratios()[k as usize] as f64;
+            let inside = s.index.iter().filter(|&&i| rows.holds(i)).count();
+            assert!(inside * 2 < s.index.len(), "frame {k}: {inside} of {} samples inside", s.index.len());
             let [seed, sure, faint] = s.class_masks(&classes);
-            assert!(faint.count_ones() > 1000, "the frame has skin-like samples");
+            assert!(faint.count_ones() > 1000, "frame {k} has skin-like samples");
             assert_eq!(seed, s.mask(|k| at(k) >= theta));
             assert_eq!(sure, s.mask(|k| at(k) >= theta * p.core_theta_factor));
             assert_eq!(faint, s.mask(|k| at(k) >= theta * p.seed_theta_factor));
@@ -770,11 +806,16 @@ mod tests {
         let mut rng = crate::rng::Rng::new(3);
         let ratios: Vec<f32> = (0..BINS * BINS).map(|_| rng.below(400) as f32 / 10.0).collect();
         let classes = threshold_classes(&ratios, 5.0, &RefitParams::default());
-        // The same classes inside a window alone, which the AVX-512 path reads.
-        let window = [40, 90, 200, 170];
+        let all_rows = CbRows::of(&classes[..BINS * BINS]).expect("classes");
+        // The same classes in a band around a diagonal alone (each Cr row
+        // its own Cb interval, none in some rows), read by the screened path.
         let mut sparse = classes.clone();
-        sparse[..BINS * BINS].iter_mut().enumerate().filter(|(i, _)| within_scalar(&[*i as u16], window) == 0).for_each(|(_, c)| *c = 0);
-        assert_eq!(super::super::skin::window_of(&sparse[..BINS * BINS]), Some(window.map(|v| v as u8)), "the window is tight");
+        sparse[..BINS * BINS].iter_mut().enumerate().for_each(|(i, c)| {
+            let (cb, cr) = ((i % BINS) as i32, (i / BINS) as i32);
+            *c *= u8::from((cb - cr).abs() < 20 && cr % 9 != 0);
+        });
+        let sparse_rows = CbRows::of(&sparse[..BINS * BINS]).expect("classes");
+        assert_eq!((sparse_rows.lo[100], sparse_rows.hi[100], sparse_rows.lo[9], sparse_rows.hi[9]), (81, 119, 255, 0));
         // Chunks of every length up to a word, with indices up to the last bin.
         for len in 0..=64 {
             let chunk: Vec<u16> = (0..len).map(|k| if k % 7 == 0 { u16::MAX } else { rng.below(BINS * BINS) as u16 }).collect();
@@ -782,14 +823,14 @@ mod tests {
             assert_eq!(unsafe { class_words_avx2(&chunk, &classes) }, class_words_scalar(&chunk, &classes), "{len} samples");
             if std::arch::is_x86_feature_detected!("avx512bw") && std::arch::is_x86_feature_detected!("avx512vl") {
                 // SAFETY: AVX-512 F, BW and VL are present, checked just above.
-                assert_eq!(
-                    unsafe { class_words_avx512::<false>(&chunk, &classes, [0; 4]) },
-                    class_words_scalar(&chunk, &classes),
-                    "{len} samples"
-                );
-                // SAFETY: as above.
-                let windowed = unsafe { class_words_avx512::<true>(&chunk, &sparse, window) };
-                assert_eq!(windowed, class_words_scalar(&chunk, &sparse), "{len} samples in a window");
+                assert_eq!(unsafe { class_words_avx512(&chunk, &classes) }, class_words_scalar(&chunk, &classes), "{len} samples");
+            }
+            if crate::vision::simd::has_avx512_vbmi() {
+                for (classes, rows) in [(&classes, &all_rows), (&sparse, &sparse_rows)] {
+                    // SAFETY: AVX-512 F, BW, VL and VBMI are present, checked just above.
+                    let screened = unsafe { class_words_avx512_vbmi(&chunk, classes, rows) };
+                    assert_eq!(screened, class_words_scalar(&chunk, classes), "{len} samples");
+                }
             }
         }
     }

@@ -222,7 +222,7 @@ pub fn table(r: &Value) -> String {
         ("  skin stage", format!("{} ms", f(&p1["stages"]["skin_ms"])), x(&p1["stages"]["skin_ms"])),
         ("  objects stage", format!("{} ms", f(&p1["stages"]["objects_ms"])), x(&p1["stages"]["objects_ms"])),
         ("  hand stage", format!("{} ms", f(&p1["stages"]["hand_ms"])), x(&p1["stages"]["hand_ms"])),
-        ("per-frame pipeline, every core", format!("{} ms", f(&p["frame_ms"])), x(&p["frame_ms"])),
+        ("per-frame pipeline, every core", format!("{} ms", f(&p["frame_ms"])), yardsticks(p)),
         (
             "objects stage on a video, one core: whole → re-checked",
             format!("{} → {} ms", f(&r["objects_recording"]["objects_ms_whole"]), f(&r["objects_recording"]["objects_ms_rechecked"])),
@@ -296,5 +296,8 @@ mod tests {
         // The pipeline's block-paired figure is shown as it is.
         let r = json!({"grayscale_ms": 2.0, "pipeline_one_core": {"frame_ms": 3.0, "frame_over_grayscale": 1.25, "stages": {}}});
         assert!(table(&r).contains("| per-frame pipeline, one core | 3.00 ms | 1.25× |"), "{}", table(&r));
+        // Each pipeline run against its own yardstick, not the one-core run's.
+        let r = json!({"grayscale_ms": 2.0, "pipeline_one_core": {"frame_ms": 3.0, "stages": {}}, "pipeline": {"frame_ms": 2.0, "frame_over_grayscale": 0.8}});
+        assert!(table(&r).contains("| per-frame pipeline, every core | 2.00 ms | 0.80× |"), "{}", table(&r));
     }
 }

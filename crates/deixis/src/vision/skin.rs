@@ -23,8 +23,10 @@ use super::mask::BitMask;
 #[cfg(target_arch = "x86_64")]
 use super::simd::deinterleave_avx2;
 use super::simd::{deinterleave_scalar, pack_flags_scalar, Planes, BLOCK};
+pub(crate) use cb_rows::CbRows;
 use cr_screen::CrScreen;
 
+mod cb_rows;
 mod cr_screen;
 
 pub const BINS: usize = 256;
@@ -400,13 +402,18 @@ impl ChromaTransform {
     }
 
     /// One full block's skin word: bit k set where pixel k's bin is skin in
-    /// `bits` (a padded byte table), bins outside `window` (`[cb1, cr1, cb2, cr2]`,
-    /// inclusive) being non-skin without a lookup, and halves of the block
-    /// without a bit in `may` (a superset of the skin) not transformed.
+    /// `table`, bins outside its `window` (`[cb1, cr1, cb2, cr2]`, inclusive)
+    /// and then outside their row's bounds (`rows`) being non-skin without a
+    /// lookup (and those inside skin without one where the rows are
+    /// filled), and halves of the block without a bit in `may` (a superset
+    /// of the skin) not transformed.
     #[inline]
-    #[target_feature(enable = "avx512f,avx512bw")]
-    fn lookup_block_avx512(&self, rgb: [std::arch::x86_64::__m512i; 3], bits: &[u8], window: [u8; 4], may: u64) -> u64 {
+    #[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
+    fn lookup_block_avx512_vbmi(&self, rgb: [std::arch::x86_64::__m512i; 3], table: &SkinTable, may: u64) -> u64 {
         use std::arch::x86_64::*;
+        let (Some(window), Some(rows), bits) = (table.window, table.rows.as_deref(), &table.bits) else {
+            return 0;
+        };
         assert!(bits.len() >= BINS * BINS + TABLE_PADDING, "skin table without its gather padding");
         let [cb1, cr1, cb2, cr2] = window.map(|v| v as i16);
         let within =
@@ -419,6 +426,11 @@ impl ChromaTransform {
             let [cb, cr] = self.chroma_avx512(rgb.map(|v| super::simd::halves_avx512(v)[half]));
             let inside = within(cb, cb1, cb2) & within(cr, cr1, cr2);
             if inside == 0 {
+                continue;
+            }
+            let inside = inside & rows.lanes_inside_avx512_vbmi(cb, cr);
+            if rows.filled {
+                word |= (inside as u64) << (32 * half);
                 continue;
             }
             let index = _mm512_or_si512(_mm512_slli_epi16::<8>(cr), cb);
@@ -515,6 +527,11 @@ pub struct SkinTable {
     /// no bin is skin). A frame's own skin fills a small window of the
     /// chroma plane, so most pixels are ruled out before any lookup.
     window: Option<[u8; 4]>,
+    /// Each Cr row's Cb bounds of the skin bins (`None` with the window):
+    /// a third of the pixels inside the window of a shared frame's table
+    /// lie outside them, and where they fill their rows, a pixel inside
+    /// is skin without a lookup.
+    rows: Option<Box<CbRows>>,
 }
 
 const TABLE_PADDING: usize = 3;
@@ -529,8 +546,9 @@ impl SkinTable {
     /// The table of 256×256 bytes (0 or 0xFF), padded here.
     fn from_bytes(mut bits: Vec<u8>) -> SkinTable {
         let window = window_of(&bits);
+        let rows = CbRows::of(&bits).map(Box::new);
         bits.extend([0; TABLE_PADDING]);
-        SkinTable { bits, window }
+        SkinTable { bits, window, rows }
     }
 
     /// [`Self::from_fn`] of a table whose skin bins all lie in the window of
@@ -544,7 +562,8 @@ impl SkinTable {
             bits[cr * BINS + cb] = 0xFF;
             window = Some(window.map_or([cb, cr, cb, cr], |[a, c, d, e]| [a.min(cb), c.min(cr), d.max(cb), e.max(cr)]));
         }
-        SkinTable { bits, window: window.map(|b| b.map(|v| v as u8)) }
+        let rows = CbRows::of_rows(cb0, cr0, skin.chunks(w.max(1)), |&on| on).map(Box::new);
+        SkinTable { bits, window: window.map(|b| b.map(|v| v as u8)), rows }
     }
 
     pub fn is_skin(&self, cb: u8, cr: u8) -> bool {
@@ -681,13 +700,13 @@ fn classify_row_avx2(px: &[u8], table: &SkinTable, t: &ChromaTransform, out: &mu
 #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi,avx2")]
 fn classify_row_avx512_vbmi(px: &[u8], table: &SkinTable, t: &ChromaTransform, out: &mut [u64]) {
     use super::simd::{deinterleave_avx512_vbmi, valid_bits};
-    let Some(window) = table.window else {
+    if table.window.is_none() {
         out.fill(0);
         return;
-    };
+    }
     for (word, chunk) in out.iter_mut().zip(px.chunks(BLOCK * 3)) {
         let n = chunk.len() / 3;
-        let bits = t.lookup_block_avx512(deinterleave_avx512_vbmi(chunk), &table.bits, window, u64::MAX);
+        let bits = t.lookup_block_avx512_vbmi(deinterleave_avx512_vbmi(chunk), table, u64::MAX);
         *word = bits & valid_bits(n);
     }
 }
@@ -699,18 +718,15 @@ fn classify_row_avx512_vbmi(px: &[u8], table: &SkinTable, t: &ChromaTransform, o
 #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi,avx512vnni,avx2")]
 fn classify_row_avx512_vnni(px: &[u8], table: &SkinTable, t: &ChromaTransform, screen: &CrScreen, out: &mut [u64]) {
     use super::simd::{load_block_avx512, split_block_avx512_vbmi, valid_bits};
-    let Some(window) = table.window else {
+    if table.window.is_none() {
         out.fill(0);
         return;
-    };
+    }
     for (word, chunk) in out.iter_mut().zip(px.chunks(BLOCK * 3)) {
         let block = load_block_avx512(chunk);
         let may = screen.block_avx512(block);
-        *word = if may == 0 {
-            0
-        } else {
-            t.lookup_block_avx512(split_block_avx512_vbmi(block), &table.bits, window, may) & valid_bits(chunk.len() / 3)
-        };
+        *word =
+            if may == 0 { 0 } else { t.lookup_block_avx512_vbmi(split_block_avx512_vbmi(block), table, may) & valid_bits(chunk.len() / 3) };
     }
 }
 
@@ -871,6 +887,24 @@ mod tests {
         assert!(s.get(129, 128) > 0.0);
     }
 
+    /// A table made from a window of bins is the table made from all of them.
+    #[test]
+    fn a_window_table_equals_the_whole_table() {
+        let mut rng = crate::rng::Rng::new(7);
+        for (cb0, cr0, w, h, n) in [(0, 0, 1, 1, 1), (100, 120, 30, 40, 200), (200, 250, 56, 6, 300), (10, 10, 20, 20, 0)] {
+            let skin: Vec<bool> = {
+                let mut v = vec![false; w * h];
+                (0..n).for_each(|_| v[rng.below(w * h)] = true);
+                v
+            };
+            let inside = |i: usize| {
+                let (cb, cr) = (i % BINS, i / BINS);
+                (cb0..cb0 + w).contains(&cb) && (cr0..cr0 + h).contains(&cr) && skin[(cr - cr0) * w + cb - cb0]
+            };
+            assert_eq!(SkinTable::from_window(cb0, cr0, w, &skin), SkinTable::from_fn(inside), "{w}×{h} at {cb0}, {cr0}");
+        }
+    }
+
     #[test]
     fn the_table_window_bounds_its_skin_bins() {
         let mut rng = crate::rng::Rng::new(3);
@@ -993,6 +1027,11 @@ mod tests {
             let (cb0, cr0) = t.chroma(SKIN_RGB[0], SKIN_RGB[1], SKIN_RGB[2]);
             // A window of a few bins, a table with no bin, one with every bin.
             let narrow = SkinTable::from_fn(|i| (i % BINS).abs_diff(cb0 as usize) <= 2 && (i / BINS).abs_diff(cr0 as usize) <= 1);
+            // The same with a gap in its rows, and in a diagonal band (rows
+            // of their own bounds).
+            let gapped = SkinTable::from_fn(|i| narrow.bits[i] != 0 && i % BINS != cb0 as usize);
+            let band = SkinTable::from_fn(|i| ((i % BINS) as i64 - (i / BINS) as i64 - (cb0 as i64 - cr0 as i64)).abs() <= 3);
+            assert!(narrow.rows.as_ref().is_some_and(|r| r.filled) && gapped.rows.as_ref().is_some_and(|r| !r.filled));
             let (none, all) = (SkinTable::from_fn(|_| false), SkinTable::from_fn(|_| true));
             assert_eq!(none.window, None);
             assert_eq!(all.window, Some([0, 0, 255, 255]));
@@ -1007,7 +1046,7 @@ mod tests {
                     }
                 })
                 .collect();
-            for table in [&narrow, &none, &all] {
+            for table in [&narrow, &gapped, &band, &none, &all] {
                 let (mut a, mut b) = (vec![0u64; 4], vec![0u64; 4]);
                 let bits: &[u8; BINS * BINS] = table.bits[..BINS * BINS].try_into().unwrap();
                 classify_row_scalar(&px, bits, &t, &mut a);

@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 
 use super::mask::BitMask;
 use super::regions::regions;
-use super::skin::{ChromaGains, ChromaTransform, SkinModel, SkinTable, BINS};
+use super::skin::{CbRows, ChromaGains, ChromaTransform, SkinModel, SkinTable, BINS};
 use frame_model::WindowCounts;
 
 mod frame_model;
@@ -335,7 +335,6 @@ fn gathered_classes_avx512(index: std::arch::x86_64::__m256i, lanes: u16, classe
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi")]
 fn class_words_avx512_vbmi(chunk: &[u16], classes: &[u8], rows: &CbRows) -> [u64; 3] {
-    use super::simd::lookup_bytes_avx512_vbmi;
     use std::arch::x86_64::*;
     assert!(chunk.len() <= 64, "a word holds 64 samples");
     let mut words = [0u64; 3];
@@ -343,11 +342,8 @@ fn class_words_avx512_vbmi(chunk: &[u16], classes: &[u8], rows: &CbRows) -> [u64
         let valid = super::simd::valid_bits(chunk.len() - 32 * h) as u32;
         // SAFETY: the masked load reads only the chunk's samples 32h … 32h+31 that exist.
         let index = unsafe { _mm512_maskz_loadu_epi16(valid, chunk.as_ptr().add(32 * h).cast()) };
-        // A sample's high byte is its Cr: its row's bounds land there, and
-        // move down to meet its Cb in the low byte.
-        let bound = |table: &[u8; BINS]| _mm512_srli_epi16::<8>(lookup_bytes_avx512_vbmi(index, table));
-        let cb = _mm512_and_si512(index, _mm512_set1_epi16(0xFF));
-        let inside = _mm512_mask_cmple_epu16_mask(_mm512_cmpge_epu16_mask(cb, bound(&rows.lo)), cb, bound(&rows.hi)) & valid;
+        let (cb, cr) = (_mm512_and_si512(index, _mm512_set1_epi16(0xFF)), _mm512_srli_epi16::<8>(index));
+        let inside = rows.lanes_inside_avx512_vbmi(cb, cr) & valid;
         for (q, index) in super::simd::halves_avx512(index).into_iter().enumerate() {
             let lanes = (inside >> (16 * q)) as u16;
             if lanes != 0 {
@@ -379,36 +375,6 @@ fn class_words(chunk: &[u16], classes: &[u8], rows: &CbRows) -> [u64; 3] {
     }
     let _ = rows;
     class_words_scalar(chunk, classes)
-}
-
-/// Per Cr row, the inclusive Cb bounds of the bins whose class is not 0
-/// (`lo` 255 and `hi` 0 where there is none). Most of a frame's samples
-/// lie outside them: 60–82 % of the 12 shared frames' with the reference
-/// model, though 99 % lie inside the bounding box of all rows.
-#[derive(Clone, Debug, PartialEq)]
-struct CbRows {
-    lo: [u8; BINS],
-    hi: [u8; BINS],
-}
-
-impl CbRows {
-    /// The bounds of a 256×256 class table, `None` where no class is set.
-    fn of(classes: &[u8]) -> Option<Self> {
-        let mut rows = CbRows { lo: [u8::MAX; BINS], hi: [0; BINS] };
-        for (cr, row) in classes.chunks_exact(BINS).enumerate() {
-            if let (Some(lo), Some(hi)) = (row.iter().position(|&c| c != 0), row.iter().rposition(|&c| c != 0)) {
-                (rows.lo[cr], rows.hi[cr]) = (lo as u8, hi as u8);
-            }
-        }
-        rows.lo.iter().zip(&rows.hi).any(|(lo, hi)| lo <= hi).then_some(rows)
-    }
-
-    /// Whether sample `i` (`cr · 256 + cb`) lies inside its row's bounds.
-    #[cfg(test)]
-    fn holds(&self, i: u16) -> bool {
-        let (cb, cr) = (i as usize % BINS, i as usize / BINS);
-        (self.lo[cr]..=self.hi[cr]).contains(&(cb as u8))
-    }
 }
 
 impl Samples {
@@ -787,7 +753,7 @@ mod tests {
         for k in [1, 5, 9] {
             let img = crate::imageio::load_rgb(&root.join(format!("skin/images/frame{k}.jpg"))).expect("a shared frame");
             let s = sample(&img, model.gains_for(&img));
-            let inside = s.index.iter().filter(|&&i| rows.holds(i)).count();
+            let inside = s.index.iter().filter(|&&i| rows.holds(i as usize)).count();
             assert!(inside * 2 < s.index.len(), "frame {k}: {inside} of {} samples inside", s.index.len());
             let [seed, sure, faint] = s.class_masks(&classes);
             assert!(faint.count_ones() > 1000, "frame {k} has skin-like samples");

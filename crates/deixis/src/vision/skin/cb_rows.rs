@@ -1,0 +1,101 @@
+//! Per Cr row of a 256×256 chroma table, the Cb bounds of its set bins: a
+//! screen for lookups that is much tighter than the table's bounding box
+//! (a frame's grey and white pixels sit inside the box of a model's
+//! skin-like bins, but outside most of its rows).
+
+use super::BINS;
+
+/// Per Cr row, the inclusive Cb bounds of the set bins (`lo` 255 and `hi`
+/// 0 in a row without any), and whether every row's bins fill their
+/// bounds (then a bin inside them is set, without a lookup).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) struct CbRows {
+    pub lo: [u8; BINS],
+    pub hi: [u8; BINS],
+    pub filled: bool,
+}
+
+impl CbRows {
+    /// The bounds of a table of 256 rows of 256 bins (bytes past them are
+    /// ignored), set where not 0; `None` when no bin is set.
+    pub fn of(table: &[u8]) -> Option<Self> {
+        Self::of_rows(0, 0, table.chunks_exact(BINS), |&b| b != 0)
+    }
+
+    /// The bounds of the rows from Cr `cr0` whose bins start at Cb `cb0`,
+    /// set where `set`; `None` when none is.
+    pub fn of_rows<'a, T: 'a>(cb0: usize, cr0: usize, rows: impl Iterator<Item = &'a [T]>, set: impl Fn(&T) -> bool) -> Option<Self> {
+        let mut out = CbRows { lo: [u8::MAX; BINS], hi: [0; BINS], filled: true };
+        let mut any = false;
+        for (k, row) in rows.enumerate() {
+            let (Some(lo), Some(hi)) = (row.iter().position(&set), row.iter().rposition(&set)) else { continue };
+            (out.lo[cr0 + k], out.hi[cr0 + k]) = ((cb0 + lo) as u8, (cb0 + hi) as u8);
+            out.filled &= row[lo..=hi].iter().all(&set);
+            any = true;
+        }
+        any.then_some(out)
+    }
+
+    /// Whether bin `i` (`cr · 256 + cb`) lies inside its row's bounds.
+    #[cfg(test)]
+    pub fn holds(&self, i: usize) -> bool {
+        let (cb, cr) = (i % BINS, i / BINS);
+        (self.lo[cr]..=self.hi[cr]).contains(&(cb as u8))
+    }
+
+    /// The lanes of 32 bins whose Cb `cb` (16-bit lanes, < 256) lies inside
+    /// the bounds of their Cr `cr` (likewise).
+    #[cfg(target_arch = "x86_64")]
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
+    pub fn lanes_inside_avx512_vbmi(&self, cb: std::arch::x86_64::__m512i, cr: std::arch::x86_64::__m512i) -> u32 {
+        use std::arch::x86_64::*;
+        // A lane's low byte indexes the table; its high byte, 0, reads entry 0.
+        let bound = |table: &[u8; BINS]| _mm512_and_si512(super::super::simd::lookup_bytes_avx512_vbmi(cr, table), _mm512_set1_epi16(0xFF));
+        _mm512_mask_cmple_epu16_mask(_mm512_cmpge_epu16_mask(cb, bound(&self.lo)), cb, bound(&self.hi))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_bound_the_set_bins_and_say_whether_they_fill_them() {
+        let mut t = vec![0u8; BINS * BINS + 3];
+        assert_eq!(CbRows::of(&t), None);
+        t[10 * BINS + 3..=10 * BINS + 7].fill(1);
+        t[200 * BINS + 255] = 9;
+        let rows = CbRows::of(&t).expect("set bins");
+        assert_eq!((rows.lo[10], rows.hi[10], rows.lo[200], rows.hi[200], rows.lo[11], rows.hi[11]), (3, 7, 255, 255, 255, 0));
+        assert!(rows.filled);
+        assert!(rows.holds(10 * BINS + 5) && rows.holds(200 * BINS + 255) && !rows.holds(10 * BINS + 8) && !rows.holds(11 * BINS + 255));
+        t[10 * BINS + 5] = 0;
+        assert!(!CbRows::of(&t).expect("set bins").filled, "a gap in row 10");
+        // The rows of a window are the whole table's.
+        let window: Vec<u8> = (0..20).flat_map(|cr| t[cr * BINS + 2..cr * BINS + 9].to_vec()).collect();
+        assert_eq!(CbRows::of_rows(2, 0, window.chunks(7), |&b| b != 0), CbRows::of(&t[..20 * BINS]));
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn vector_lanes_inside_equal_holds() {
+        if !super::super::super::simd::has_avx512_vbmi() {
+            return;
+        }
+        use std::arch::x86_64::*;
+        let mut rng = crate::rng::Rng::new(11);
+        let t: Vec<u8> = (0..BINS * BINS).map(|i| u8::from((i % BINS).abs_diff(i / BINS) < 30 && rng.below(4) > 0)).collect();
+        let rows = CbRows::of(&t).expect("set bins");
+        for _ in 0..500 {
+            let bins: [u16; 32] = std::array::from_fn(|_| rng.below(BINS * BINS) as u16);
+            let (cb, cr): (Vec<u16>, Vec<u16>) = bins.iter().map(|&i| (i % BINS as u16, i / BINS as u16)).unzip();
+            // SAFETY: AVX-512 F, BW, VL and VBMI are present, checked above;
+            // 64-byte loads of 32 u16.
+            let got =
+                unsafe { rows.lanes_inside_avx512_vbmi(_mm512_loadu_si512(cb.as_ptr().cast()), _mm512_loadu_si512(cr.as_ptr().cast())) };
+            let want = bins.iter().enumerate().fold(0u32, |m, (k, &i)| m | (rows.holds(i as usize) as u32) << k);
+            assert_eq!(got, want);
+        }
+    }
+}

@@ -373,7 +373,7 @@ fn class_words(chunk: &[u16], classes: &[u8], rows: &CbRows) -> [u64; 3] {
         // SAFETY: the CPU supports AVX2, checked just above.
         return unsafe { class_words_avx2(chunk, classes) };
     }
-    let _ = rows;
+    let _ = rows; // Only the AVX-512 VBMI path screens.
     class_words_scalar(chunk, classes)
 }
 

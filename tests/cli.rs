@@ -223,7 +223,11 @@ fn bench_prints_its_fields() {
     let blocks = v["blocks"].as_array().expect("blocks");
     assert_eq!(blocks.len(), 1, "{v}");
     let ratio = blocks[0]["frame_ms"].as_f64().unwrap() / blocks[0]["grayscale_ms"].as_f64().unwrap();
-    assert_eq!(v["frame_over_grayscale"].as_f64(), Some(ratio), "{v}");
+    // serde_json parses floats to within an ulp (without its
+    // `float_roundtrip` feature), so the ratio of the parsed figures may
+    // differ from the printed one in its last bit.
+    let printed = v["frame_over_grayscale"].as_f64().expect("frame_over_grayscale");
+    assert!((printed - ratio).abs() <= 1e-12 * ratio, "{printed} against {ratio}: {v}");
     for s in ["skin_ms", "hand_ms", "objects_ms", "intention_ms", "array_ms", "features_ms"] {
         assert!(v["stages"][s].as_f64().is_some(), "{s}");
     }

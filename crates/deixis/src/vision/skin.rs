@@ -128,18 +128,6 @@ pub(crate) fn bin_bounds(set: impl Fn(usize) -> bool) -> Option<[usize; 4]> {
     })
 }
 
-/// [`bin_bounds`] of the bins of a 256×256 table that are not 0, row by
-/// row (a Θ change makes a table on the worker before the frame).
-fn window_of(bits: &[u8]) -> Option<[u8; 4]> {
-    let mut window: Option<[usize; 4]> = None;
-    for (cr, row) in bits.chunks_exact(BINS).enumerate() {
-        let Some(first) = row.iter().position(|&b| b != 0) else { continue };
-        let last = row.iter().rposition(|&b| b != 0).unwrap_or(first);
-        window = Some(window.map_or([first, cr, last, cr], |[a, c, d, _]| [a.min(first), c, d.max(last), cr]));
-    }
-    window.map(|b| b.map(|v| v as u8))
-}
-
 /// The normalised Gaussian of σ `sigma_bins` sampled out to ⌈3σ⌉ bins each
 /// side (the identity `[1.0]` for σ ≤ 0).
 pub(crate) fn gaussian_kernel(sigma_bins: f64) -> Vec<f64> {
@@ -527,7 +515,8 @@ pub struct SkinTable {
     /// no bin is skin). A frame's own skin fills a small window of the
     /// chroma plane, so most pixels are ruled out before any lookup.
     window: Option<[u8; 4]>,
-    /// Each Cr row's Cb bounds of the skin bins (`None` with the window):
+    /// Each Cr row's Cb bounds of the skin bins (`None` with the window,
+    /// which is their bounding box):
     /// a third of the pixels inside the window of a shared frame's table
     /// lie outside them, and where they fill their rows, a pixel inside
     /// is skin without a lookup.
@@ -545,10 +534,9 @@ impl SkinTable {
 
     /// The table of 256×256 bytes (0 or 0xFF), padded here.
     fn from_bytes(mut bits: Vec<u8>) -> SkinTable {
-        let window = window_of(&bits);
         let rows = CbRows::of(&bits).map(Box::new);
         bits.extend([0; TABLE_PADDING]);
-        SkinTable { bits, window, rows }
+        SkinTable { bits, window: rows.as_ref().map(|r| r.window()), rows }
     }
 
     /// [`Self::from_fn`] of a table whose skin bins all lie in the window of
@@ -556,14 +544,11 @@ impl SkinTable {
     /// row by row, made without visiting the bins outside it.
     pub(crate) fn from_window(cb0: usize, cr0: usize, w: usize, skin: &[bool]) -> SkinTable {
         let mut bits = vec![0u8; BINS * BINS + TABLE_PADDING];
-        let mut window: Option<[usize; 4]> = None;
         for (k, _) in skin.iter().enumerate().filter(|(_, &on)| on) {
-            let (cb, cr) = (cb0 + k % w, cr0 + k / w);
-            bits[cr * BINS + cb] = 0xFF;
-            window = Some(window.map_or([cb, cr, cb, cr], |[a, c, d, e]| [a.min(cb), c.min(cr), d.max(cb), e.max(cr)]));
+            bits[(cr0 + k / w) * BINS + cb0 + k % w] = 0xFF;
         }
         let rows = CbRows::of_rows(cb0, cr0, skin.chunks(w.max(1)), |&on| on).map(Box::new);
-        SkinTable { bits, window: window.map(|b| b.map(|v| v as u8)), rows }
+        SkinTable { bits, window: rows.as_ref().map(|r| r.window()), rows }
     }
 
     pub fn is_skin(&self, cb: u8, cr: u8) -> bool {

@@ -36,6 +36,14 @@ impl CbRows {
         any.then_some(out)
     }
 
+    /// The bounding box `[cb1, cr1, cb2, cr2]` (inclusive) of the set bins.
+    pub fn window(&self) -> [u8; 4] {
+        let rows = || (0..BINS).filter(|&cr| self.lo[cr] <= self.hi[cr]);
+        let (cr1, cr2) = (rows().next().unwrap_or(0), rows().next_back().unwrap_or(0));
+        let (cb1, cb2) = rows().fold((u8::MAX, 0), |(a, b), cr| (a.min(self.lo[cr]), b.max(self.hi[cr])));
+        [cb1, cr1 as u8, cb2, cr2 as u8]
+    }
+
     /// Whether bin `i` (`cr · 256 + cb`) lies inside its row's bounds.
     #[cfg(test)]
     pub fn holds(&self, i: usize) -> bool {
@@ -69,6 +77,7 @@ mod tests {
         let rows = CbRows::of(&t).expect("set bins");
         assert_eq!((rows.lo[10], rows.hi[10], rows.lo[200], rows.hi[200], rows.lo[11], rows.hi[11]), (3, 7, 255, 255, 255, 0));
         assert!(rows.filled);
+        assert_eq!(rows.window(), [3, 10, 255, 200]);
         assert!(rows.holds(10 * BINS + 5) && rows.holds(200 * BINS + 255) && !rows.holds(10 * BINS + 8) && !rows.holds(11 * BINS + 255));
         t[10 * BINS + 5] = 0;
         assert!(!CbRows::of(&t).expect("set bins").filled, "a gap in row 10");

@@ -218,8 +218,8 @@ impl RangeTests {
         if cand == 0 {
             return;
         }
-        let is_r = _mm512_mask_cmpeq_epi8_mask(cand, v, r);
-        let is_g = _mm512_mask_cmpeq_epi8_mask(cand & !is_r, v, g);
+        let is_r = cand & _mm512_cmpeq_epi8_mask(v, r);
+        let is_g = cand & !is_r & _mm512_cmpeq_epi8_mask(v, g);
         let sextant = [is_r, is_g, cand & !is_r & !is_g];
         let num = [(g, b), (b, r), (r, g)].map(|(p, m)| (_mm512_subs_epu8(p, m), _mm512_subs_epu8(m, p)));
         // Hue first: it rejects the most (the blue table, skin, the wall).
@@ -248,9 +248,9 @@ impl RangeTests {
 #[target_feature(enable = "avx512f,avx512bw")]
 fn in_v([lo, hi]: [u8; 2], v: std::arch::x86_64::__m512i, k: u64) -> u64 {
     use std::arch::x86_64::*;
-    let k = if lo > 0 { _mm512_mask_cmpge_epu8_mask(k, v, _mm512_set1_epi8(lo as i8)) } else { k };
+    let k = if lo > 0 { k & _mm512_cmpge_epu8_mask(v, _mm512_set1_epi8(lo as i8)) } else { k };
     if hi < 255 {
-        _mm512_mask_cmple_epu8_mask(k, v, _mm512_set1_epi8(hi as i8))
+        k & _mm512_cmple_epu8_mask(v, _mm512_set1_epi8(hi as i8))
     } else {
         k
     }
@@ -288,12 +288,16 @@ impl TableIndex {
     }
 }
 
-/// Lanes of `k` whose `x` is at least the bound.
+/// Lanes of `k` whose `x` is at least the bound. The compares here and in
+/// [`at_most`] and [`in_v`] are unmasked, their masks ANDed after: a compare
+/// masked by `k` waits for the test before it, chaining every test of a
+/// block through the mask registers, while these run side by side (the
+/// objects' pass took a fifth less on frame 1, interleaved in one process).
 #[cfg(target_arch = "x86_64")]
 #[inline]
 #[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
 fn at_least(c: &Bound, k: u64, x: std::arch::x86_64::__m512i, i: TableIndex) -> u64 {
-    bound_lanes(c, i).map_or(k, |t| std::arch::x86_64::_mm512_mask_cmpge_epu8_mask(k, x, t))
+    bound_lanes(c, i).map_or(k, |t| k & std::arch::x86_64::_mm512_cmpge_epu8_mask(x, t))
 }
 
 /// Lanes of `k` whose `x` is at most the bound.
@@ -301,7 +305,7 @@ fn at_least(c: &Bound, k: u64, x: std::arch::x86_64::__m512i, i: TableIndex) -> 
 #[inline]
 #[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
 fn at_most(c: &Bound, k: u64, x: std::arch::x86_64::__m512i, i: TableIndex) -> u64 {
-    bound_lanes(c, i).map_or(k, |t| std::arch::x86_64::_mm512_mask_cmple_epu8_mask(k, x, t))
+    bound_lanes(c, i).map_or(k, |t| k & std::arch::x86_64::_mm512_cmple_epu8_mask(x, t))
 }
 
 #[cfg(test)]

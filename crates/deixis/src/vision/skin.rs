@@ -399,11 +399,11 @@ impl ChromaTransform {
     #[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
     fn lookup_block_avx512_vbmi(&self, rgb: [std::arch::x86_64::__m512i; 3], table: &SkinTable, may: u64) -> u64 {
         use std::arch::x86_64::*;
-        let (Some(window), Some(rows), bits) = (table.window, table.rows.as_deref(), &table.bits) else {
+        let (Some(rows), bits) = (table.rows.as_deref(), &table.bits) else {
             return 0;
         };
         assert!(bits.len() >= BINS * BINS + TABLE_PADDING, "skin table without its gather padding");
-        let [cb1, cr1, cb2, cr2] = window.map(|v| v as i16);
+        let [cb1, cr1, cb2, cr2] = rows.window.map(|v| v as i16);
         let within =
             |x: __m512i, lo: i16, hi: i16| _mm512_cmple_epu16_mask(_mm512_sub_epi16(x, _mm512_set1_epi16(lo)), _mm512_set1_epi16(hi - lo));
         let mut word = 0u64;
@@ -511,15 +511,12 @@ pub fn likelihood_ratio(skin: &ChromaHistogram, non_skin: &ChromaHistogram, sigm
 pub struct SkinTable {
     /// 256×256 bytes, then [`TABLE_PADDING`] zero bytes.
     bits: Vec<u8>,
-    /// The inclusive bounds `[cb1, cr1, cb2, cr2]` of the skin bins (`None`:
-    /// no bin is skin). A frame's own skin fills a small window of the
-    /// chroma plane, so most pixels are ruled out before any lookup.
-    window: Option<[u8; 4]>,
-    /// Each Cr row's Cb bounds of the skin bins (`None` with the window,
-    /// which is their bounding box):
-    /// a third of the pixels inside the window of a shared frame's table
-    /// lie outside them, and where they fill their rows, a pixel inside
-    /// is skin without a lookup.
+    /// Each Cr row's Cb bounds of the skin bins and their bounding box, the
+    /// table's window (`None`: no bin is skin). A frame's own skin fills a
+    /// small window of the chroma plane, so most pixels are ruled out
+    /// before any lookup; a third of the pixels inside the window of a
+    /// shared frame's table lie outside the rows, and where they fill their
+    /// rows, a pixel inside is skin without a lookup.
     rows: Option<Box<CbRows>>,
 }
 
@@ -536,7 +533,7 @@ impl SkinTable {
     fn from_bytes(mut bits: Vec<u8>) -> SkinTable {
         let rows = CbRows::of(&bits).map(Box::new);
         bits.extend([0; TABLE_PADDING]);
-        SkinTable { bits, window: rows.as_ref().map(|r| r.window()), rows }
+        SkinTable { bits, rows }
     }
 
     /// [`Self::from_fn`] of a table whose skin bins all lie in the window of
@@ -548,7 +545,12 @@ impl SkinTable {
             bits[(cr0 + k / w) * BINS + cb0 + k % w] = 0xFF;
         }
         let rows = CbRows::of_rows(cb0, cr0, skin.chunks(w.max(1)), |&on| on).map(Box::new);
-        SkinTable { bits, window: rows.as_ref().map(|r| r.window()), rows }
+        SkinTable { bits, rows }
+    }
+
+    /// The inclusive bounds `[cb1, cr1, cb2, cr2]` of the skin bins (`None`: no bin is skin).
+    pub(crate) fn window(&self) -> Option<[u8; 4]> {
+        self.rows.as_ref().map(|r| r.window)
     }
 
     pub fn is_skin(&self, cb: u8, cr: u8) -> bool {
@@ -631,7 +633,7 @@ fn classify_row_avx2(px: &[u8], table: &SkinTable, t: &ChromaTransform, out: &mu
     let padded = &table.bits;
     // The gathers below rely on this; checked in release too (once per row).
     assert!(padded.len() >= BINS * BINS + TABLE_PADDING, "skin table without its gather padding");
-    let Some([cb1, cr1, cb2, cr2]) = table.window else {
+    let Some([cb1, cr1, cb2, cr2]) = table.window() else {
         out.fill(0);
         return;
     };
@@ -685,7 +687,7 @@ fn classify_row_avx2(px: &[u8], table: &SkinTable, t: &ChromaTransform, out: &mu
 #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi,avx2")]
 fn classify_row_avx512_vbmi(px: &[u8], table: &SkinTable, t: &ChromaTransform, out: &mut [u64]) {
     use super::simd::{deinterleave_avx512_vbmi, valid_bits};
-    if table.window.is_none() {
+    if table.rows.is_none() {
         out.fill(0);
         return;
     }
@@ -703,7 +705,7 @@ fn classify_row_avx512_vbmi(px: &[u8], table: &SkinTable, t: &ChromaTransform, o
 #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi,avx512vnni,avx2")]
 fn classify_row_avx512_vnni(px: &[u8], table: &SkinTable, t: &ChromaTransform, screen: &CrScreen, out: &mut [u64]) {
     use super::simd::{load_block_avx512, split_block_avx512_vbmi, valid_bits};
-    if table.window.is_none() {
+    if table.rows.is_none() {
         out.fill(0);
         return;
     }
@@ -718,7 +720,7 @@ fn classify_row_avx512_vnni(px: &[u8], table: &SkinTable, t: &ChromaTransform, s
 /// The Cr screen of a table's window for a transform (`None`: no window,
 /// or a transform the screen cannot bound).
 fn cr_screen(table: &SkinTable, t: &ChromaTransform) -> Option<CrScreen> {
-    table.window.and_then(|[_, cr1, _, cr2]| CrScreen::new(t, [cr1, cr2]))
+    table.window().and_then(|[_, cr1, _, cr2]| CrScreen::new(t, [cr1, cr2]))
 }
 
 fn classify_row(table: &SkinTable, px: &[u8], t: &ChromaTransform, screen: Option<&CrScreen>, out: &mut [u64]) {
@@ -900,7 +902,7 @@ mod tests {
                 v
             };
             let t = SkinTable::from_fn(|i| on[i]);
-            assert_eq!(t.window, bin_bounds(|i| on[i]).map(|b| b.map(|v| v as u8)), "{n} bins");
+            assert_eq!(t.window(), bin_bounds(|i| on[i]).map(|b| b.map(|v| v as u8)), "{n} bins");
         }
     }
 
@@ -1018,8 +1020,8 @@ mod tests {
             let band = SkinTable::from_fn(|i| ((i % BINS) as i64 - (i / BINS) as i64 - (cb0 as i64 - cr0 as i64)).abs() <= 3);
             assert!(narrow.rows.as_ref().is_some_and(|r| r.filled) && gapped.rows.as_ref().is_some_and(|r| !r.filled));
             let (none, all) = (SkinTable::from_fn(|_| false), SkinTable::from_fn(|_| true));
-            assert_eq!(none.window, None);
-            assert_eq!(all.window, Some([0, 0, 255, 255]));
+            assert_eq!(none.window(), None);
+            assert_eq!(all.window(), Some([0, 0, 255, 255]));
             let mut x = 9u32;
             let px: Vec<u8> = (0..200 * 3)
                 .map(|i| {

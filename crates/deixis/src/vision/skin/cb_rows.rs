@@ -6,13 +6,16 @@
 use super::BINS;
 
 /// Per Cr row, the inclusive Cb bounds of the set bins (`lo` 255 and `hi`
-/// 0 in a row without any), and whether every row's bins fill their
-/// bounds (then a bin inside them is set, without a lookup).
+/// 0 in a row without any), whether every row's bins fill their bounds
+/// (then a bin inside them is set, without a lookup), and their bounding
+/// box.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub(crate) struct CbRows {
     pub lo: [u8; BINS],
     pub hi: [u8; BINS],
     pub filled: bool,
+    /// The bounding box `[cb1, cr1, cb2, cr2]` (inclusive) of the set bins.
+    pub window: [u8; 4],
 }
 
 impl CbRows {
@@ -25,23 +28,19 @@ impl CbRows {
     /// The bounds of the rows from Cr `cr0` whose bins start at Cb `cb0`,
     /// set where `set`; `None` when none is.
     pub fn of_rows<'a, T: 'a>(cb0: usize, cr0: usize, rows: impl Iterator<Item = &'a [T]>, set: impl Fn(&T) -> bool) -> Option<Self> {
-        let mut out = CbRows { lo: [u8::MAX; BINS], hi: [0; BINS], filled: true };
+        let mut out = CbRows { lo: [u8::MAX; BINS], hi: [0; BINS], filled: true, window: [u8::MAX, u8::MAX, 0, 0] };
         let mut any = false;
         for (k, row) in rows.enumerate() {
-            let (Some(lo), Some(hi)) = (row.iter().position(&set), row.iter().rposition(&set)) else { continue };
-            (out.lo[cr0 + k], out.hi[cr0 + k]) = ((cb0 + lo) as u8, (cb0 + hi) as u8);
-            out.filled &= row[lo..=hi].iter().all(&set);
+            let (Some(first), Some(last)) = (row.iter().position(&set), row.iter().rposition(&set)) else { continue };
+            out.filled &= row[first..=last].iter().all(&set);
+            let (lo, hi, cr) = ((cb0 + first) as u8, (cb0 + last) as u8, cr0 + k);
+            (out.lo[cr], out.hi[cr]) = (lo, hi);
+            // Rows come in order: the last one seen is the box's last.
+            let [cb1, cr1, cb2, _] = out.window;
+            out.window = [cb1.min(lo), cr1.min(cr as u8), cb2.max(hi), cr as u8];
             any = true;
         }
         any.then_some(out)
-    }
-
-    /// The bounding box `[cb1, cr1, cb2, cr2]` (inclusive) of the set bins.
-    pub fn window(&self) -> [u8; 4] {
-        let rows = || (0..BINS).filter(|&cr| self.lo[cr] <= self.hi[cr]);
-        let (cr1, cr2) = (rows().next().unwrap_or(0), rows().next_back().unwrap_or(0));
-        let (cb1, cb2) = rows().fold((u8::MAX, 0), |(a, b), cr| (a.min(self.lo[cr]), b.max(self.hi[cr])));
-        [cb1, cr1 as u8, cb2, cr2 as u8]
     }
 
     /// Whether bin `i` (`cr · 256 + cb`) lies inside its row's bounds.
@@ -77,7 +76,7 @@ mod tests {
         let rows = CbRows::of(&t).expect("set bins");
         assert_eq!((rows.lo[10], rows.hi[10], rows.lo[200], rows.hi[200], rows.lo[11], rows.hi[11]), (3, 7, 255, 255, 255, 0));
         assert!(rows.filled);
-        assert_eq!(rows.window(), [3, 10, 255, 200]);
+        assert_eq!(rows.window, [3, 10, 255, 200]);
         assert!(rows.holds(10 * BINS + 5) && rows.holds(200 * BINS + 255) && !rows.holds(10 * BINS + 8) && !rows.holds(11 * BINS + 255));
         t[10 * BINS + 5] = 0;
         assert!(!CbRows::of(&t).expect("set bins").filled, "a gap in row 10");

@@ -1,18 +1,23 @@
-//! Per Cr row of a 256×256 chroma table, the Cb bounds of its set bins: a
-//! screen for lookups that is much tighter than the table's bounding box
-//! (a frame's grey and white pixels sit inside the box of a model's
-//! skin-like bins, but outside most of its rows).
+//! Per Cr row of a 256×256 chroma table, the Cb bounds of its set bins,
+//! and per Cb column their Cr bounds: a screen for lookups that is much
+//! tighter than the table's bounding box (a frame's grey and white pixels
+//! sit inside the box of a model's skin-like bins, but outside most of its
+//! rows), the columns cutting what the rows leave where a row's bins are
+//! several runs (on the 12 shared frames the refit's lookups fell from
+//! 40–54 % of its 16-sample groups to 14–34 %).
 
 use super::BINS;
 
 /// Per Cr row, the inclusive Cb bounds of the set bins (`lo` 255 and `hi`
-/// 0 in a row without any), whether every row's bins fill their bounds
-/// (then a bin inside them is set, without a lookup), and their bounding
-/// box.
+/// 0 in a row without any), per Cb column their Cr bounds (`cr_lo`,
+/// `cr_hi`, likewise), whether every row's bins fill their bounds (then a
+/// bin inside them is set, without a lookup), and their bounding box.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub(crate) struct CbRows {
     pub lo: [u8; BINS],
     pub hi: [u8; BINS],
+    pub cr_lo: [u8; BINS],
+    pub cr_hi: [u8; BINS],
     pub filled: bool,
     /// The bounding box `[cb1, cr1, cb2, cr2]` (inclusive) of the set bins.
     pub window: [u8; 4],
@@ -28,12 +33,27 @@ impl CbRows {
     /// The bounds of the rows from Cr `cr0` whose bins start at Cb `cb0`,
     /// set where `set`; `None` when none is.
     pub fn of_rows<'a, T: 'a>(cb0: usize, cr0: usize, rows: impl Iterator<Item = &'a [T]>, set: impl Fn(&T) -> bool) -> Option<Self> {
-        let mut out = CbRows { lo: [u8::MAX; BINS], hi: [0; BINS], filled: true, window: [u8::MAX, u8::MAX, 0, 0] };
+        let mut out = CbRows {
+            lo: [u8::MAX; BINS],
+            hi: [0; BINS],
+            cr_lo: [u8::MAX; BINS],
+            cr_hi: [0; BINS],
+            filled: true,
+            window: [u8::MAX, u8::MAX, 0, 0],
+        };
         let mut any = false;
         for (k, row) in rows.enumerate() {
             let (Some(first), Some(last)) = (row.iter().position(&set), row.iter().rposition(&set)) else { continue };
-            out.filled &= row[first..=last].iter().all(&set);
             let (lo, hi, cr) = ((cb0 + first) as u8, (cb0 + last) as u8, cr0 + k);
+            for (cb, bin) in (cb0 + first..).zip(&row[first..=last]) {
+                if set(bin) {
+                    // Rows come in order: a column's first row is its lowest.
+                    out.cr_lo[cb] = out.cr_lo[cb].min(cr as u8);
+                    out.cr_hi[cb] = cr as u8;
+                } else {
+                    out.filled = false;
+                }
+            }
             (out.lo[cr], out.hi[cr]) = (lo, hi);
             // Rows come in order: the last one seen is the box's last.
             let [cb1, cr1, cb2, _] = out.window;
@@ -43,23 +63,28 @@ impl CbRows {
         any.then_some(out)
     }
 
-    /// Whether bin `i` (`cr · 256 + cb`) lies inside its row's bounds.
+    /// Whether bin `i` (`cr · 256 + cb`) lies inside its row's bounds and
+    /// its column's.
     #[cfg(test)]
     pub fn holds(&self, i: usize) -> bool {
         let (cb, cr) = (i % BINS, i / BINS);
-        (self.lo[cr]..=self.hi[cr]).contains(&(cb as u8))
+        (self.lo[cr]..=self.hi[cr]).contains(&(cb as u8)) && (self.cr_lo[cb]..=self.cr_hi[cb]).contains(&(cr as u8))
     }
 
     /// The lanes of 32 bins whose Cb `cb` (16-bit lanes, < 256) lies inside
-    /// the bounds of their Cr `cr` (likewise).
+    /// the bounds of their Cr `cr` (likewise), and `cr` inside those of `cb`.
     #[cfg(target_arch = "x86_64")]
     #[inline]
     #[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
     pub fn lanes_inside_avx512_vbmi(&self, cb: std::arch::x86_64::__m512i, cr: std::arch::x86_64::__m512i) -> u32 {
         use std::arch::x86_64::*;
         // A lane's low byte indexes the table; its high byte, 0, reads entry 0.
-        let bound = |table: &[u8; BINS]| _mm512_and_si512(super::super::simd::lookup_bytes_avx512_vbmi(cr, table), _mm512_set1_epi16(0xFF));
-        _mm512_mask_cmple_epu16_mask(_mm512_cmpge_epu16_mask(cb, bound(&self.lo)), cb, bound(&self.hi))
+        let bound = |table: &[u8; BINS], by: __m512i| {
+            _mm512_and_si512(super::super::simd::lookup_bytes_avx512_vbmi(by, table), _mm512_set1_epi16(0xFF))
+        };
+        // Unmasked compares ANDed after: they run side by side (see `hsv_thresholds::at_least`).
+        let row = _mm512_cmpge_epu16_mask(cb, bound(&self.lo, cr)) & _mm512_cmple_epu16_mask(cb, bound(&self.hi, cr));
+        row & _mm512_cmpge_epu16_mask(cr, bound(&self.cr_lo, cb)) & _mm512_cmple_epu16_mask(cr, bound(&self.cr_hi, cb))
     }
 }
 
@@ -75,7 +100,18 @@ mod tests {
         t[200 * BINS + 255] = 9;
         let rows = CbRows::of(&t).expect("set bins");
         assert_eq!((rows.lo[10], rows.hi[10], rows.lo[200], rows.hi[200], rows.lo[11], rows.hi[11]), (3, 7, 255, 255, 255, 0));
+        assert_eq!(
+            (rows.cr_lo[5], rows.cr_hi[5], rows.cr_lo[255], rows.cr_hi[255], rows.cr_lo[8], rows.cr_hi[8]),
+            (10, 10, 200, 200, 255, 0)
+        );
         assert!(rows.filled);
+        // Row 12 with a bin in column 5 alone: the column reaches it, the
+        // rows between stay outside.
+        t[12 * BINS + 5] = 1;
+        let two = CbRows::of(&t).expect("set bins");
+        assert_eq!((two.cr_lo[5], two.cr_hi[5], two.cr_lo[4], two.cr_hi[4]), (10, 12, 10, 10));
+        assert!(two.holds(12 * BINS + 5) && !two.holds(11 * BINS + 5) && !two.holds(12 * BINS + 4));
+        t[12 * BINS + 5] = 0;
         assert_eq!(rows.window, [3, 10, 255, 200]);
         assert!(rows.holds(10 * BINS + 5) && rows.holds(200 * BINS + 255) && !rows.holds(10 * BINS + 8) && !rows.holds(11 * BINS + 255));
         t[10 * BINS + 5] = 0;
@@ -93,7 +129,13 @@ mod tests {
         }
         use std::arch::x86_64::*;
         let mut rng = crate::rng::Rng::new(11);
-        let t: Vec<u8> = (0..BINS * BINS).map(|i| u8::from((i % BINS).abs_diff(i / BINS) < 30 && rng.below(4) > 0)).collect();
+        // A band with gaps, and a second blob: rows of several runs, columns too.
+        let t: Vec<u8> = (0..BINS * BINS)
+            .map(|i| {
+                let (cb, cr) = (i % BINS, i / BINS);
+                u8::from((cb.abs_diff(cr) < 30 && rng.below(4) > 0) || (cb.abs_diff(200) < 10 && cr.abs_diff(40) < 15))
+            })
+            .collect();
         let rows = CbRows::of(&t).expect("set bins");
         for _ in 0..500 {
             let bins: [u16; 32] = std::array::from_fn(|_| rng.below(BINS * BINS) as u16);

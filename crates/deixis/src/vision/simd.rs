@@ -115,7 +115,10 @@ macro_rules! avx2_build {
 pub(crate) use avx2_build;
 
 /// Whether the CPU has AVX-512 F, BW, VL and VBMI (byte permutes).
+/// Inlined: some callers ask per 64-sample chunk (the four cached feature
+/// bits are then a few loads instead of a call).
 #[cfg(target_arch = "x86_64")]
+#[inline]
 pub fn has_avx512_vbmi() -> bool {
     use std::arch::is_x86_feature_detected as has;
     has!("avx512f") && has!("avx512bw") && has!("avx512vl") && has!("avx512vbmi")
@@ -157,6 +160,7 @@ pub fn lookup_low_bytes_avx512_vbmi(v: std::arch::x86_64::__m512i, table: &[u8; 
 
 /// Whether the CPU has [`has_avx512_vbmi`]'s features and VNNI (byte dot products).
 #[cfg(target_arch = "x86_64")]
+#[inline]
 pub fn has_avx512_vbmi_vnni() -> bool {
     has_avx512_vbmi() && std::arch::is_x86_feature_detected!("avx512vnni")
 }

@@ -393,8 +393,9 @@ impl ChromaTransform {
     /// `table`, bins outside its `window` (`[cb1, cr1, cb2, cr2]`, inclusive)
     /// and then outside their row's bounds (`rows`) being non-skin without a
     /// lookup (and those inside skin without one where the rows are
-    /// filled), and halves of the block without a bit in `may` (a superset
-    /// of the skin) not transformed.
+    /// filled; else those outside their column's bounds non-skin too), and
+    /// halves of the block without a bit in `may` (a superset of the skin)
+    /// not transformed.
     #[inline]
     #[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
     fn lookup_block_avx512_vbmi(&self, rgb: [std::arch::x86_64::__m512i; 3], table: &SkinTable, may: u64) -> u64 {
@@ -416,11 +417,11 @@ impl ChromaTransform {
             if inside == 0 {
                 continue;
             }
-            let inside = inside & rows.lanes_inside_avx512_vbmi(cb, cr);
             if rows.filled {
-                word |= (inside as u64) << (32 * half);
+                word |= ((inside & rows.lanes_in_rows_avx512_vbmi(cb, cr)) as u64) << (32 * half);
                 continue;
             }
+            let inside = inside & rows.lanes_inside_avx512_vbmi(cb, cr);
             let index = _mm512_or_si512(_mm512_slli_epi16::<8>(cr), cb);
             for q in 0..2 {
                 let lanes = (inside >> (16 * q)) as u16;

@@ -68,7 +68,14 @@ impl CbRows {
     #[cfg(test)]
     pub fn holds(&self, i: usize) -> bool {
         let (cb, cr) = (i % BINS, i / BINS);
-        (self.lo[cr]..=self.hi[cr]).contains(&(cb as u8)) && (self.cr_lo[cb]..=self.cr_hi[cb]).contains(&(cr as u8))
+        self.in_rows(i) && (self.cr_lo[cb]..=self.cr_hi[cb]).contains(&(cr as u8))
+    }
+
+    /// Whether bin `i` lies inside its row's bounds.
+    #[cfg(test)]
+    pub fn in_rows(&self, i: usize) -> bool {
+        let (cb, cr) = (i % BINS, i / BINS);
+        (self.lo[cr]..=self.hi[cr]).contains(&(cb as u8))
     }
 
     /// The lanes of 32 bins whose Cb `cb` (16-bit lanes, < 256) lies inside
@@ -78,14 +85,30 @@ impl CbRows {
     #[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
     pub fn lanes_inside_avx512_vbmi(&self, cb: std::arch::x86_64::__m512i, cr: std::arch::x86_64::__m512i) -> u32 {
         use std::arch::x86_64::*;
-        // A lane's low byte indexes the table; its high byte, 0, reads entry 0.
-        let bound = |table: &[u8; BINS], by: __m512i| {
-            _mm512_and_si512(super::super::simd::lookup_bytes_avx512_vbmi(by, table), _mm512_set1_epi16(0xFF))
-        };
-        // Unmasked compares ANDed after: they run side by side (see `hsv_thresholds::at_least`).
-        let row = _mm512_cmpge_epu16_mask(cb, bound(&self.lo, cr)) & _mm512_cmple_epu16_mask(cb, bound(&self.hi, cr));
-        row & _mm512_cmpge_epu16_mask(cr, bound(&self.cr_lo, cb)) & _mm512_cmple_epu16_mask(cr, bound(&self.cr_hi, cb))
+        let column = _mm512_cmpge_epu16_mask(cr, bound(&self.cr_lo, cb)) & _mm512_cmple_epu16_mask(cr, bound(&self.cr_hi, cb));
+        self.lanes_in_rows_avx512_vbmi(cb, cr) & column
     }
+
+    /// [`Self::lanes_inside_avx512_vbmi`] by the rows' bounds alone: where
+    /// the rows are `filled`, exactly the set bins (the columns add nothing).
+    #[cfg(target_arch = "x86_64")]
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
+    pub fn lanes_in_rows_avx512_vbmi(&self, cb: std::arch::x86_64::__m512i, cr: std::arch::x86_64::__m512i) -> u32 {
+        use std::arch::x86_64::*;
+        // Unmasked compares ANDed after: they run side by side (see `hsv_thresholds::at_least`).
+        _mm512_cmpge_epu16_mask(cb, bound(&self.lo, cr)) & _mm512_cmple_epu16_mask(cb, bound(&self.hi, cr))
+    }
+}
+
+/// `table[by]` in each 16-bit lane of `by` (< 256): its low byte indexes
+/// the table, its high byte, 0, reads entry 0 and is cleared.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
+fn bound(table: &[u8; BINS], by: std::arch::x86_64::__m512i) -> std::arch::x86_64::__m512i {
+    use std::arch::x86_64::*;
+    _mm512_and_si512(super::super::simd::lookup_bytes_avx512_vbmi(by, table), _mm512_set1_epi16(0xFF))
 }
 
 #[cfg(test)]
@@ -146,6 +169,11 @@ mod tests {
                 unsafe { rows.lanes_inside_avx512_vbmi(_mm512_loadu_si512(cb.as_ptr().cast()), _mm512_loadu_si512(cr.as_ptr().cast())) };
             let want = bins.iter().enumerate().fold(0u32, |m, (k, &i)| m | (rows.holds(i as usize) as u32) << k);
             assert_eq!(got, want);
+            // SAFETY: as above.
+            let in_rows =
+                unsafe { rows.lanes_in_rows_avx512_vbmi(_mm512_loadu_si512(cb.as_ptr().cast()), _mm512_loadu_si512(cr.as_ptr().cast())) };
+            let want = bins.iter().enumerate().fold(0u32, |m, (k, &i)| m | (rows.in_rows(i as usize) as u32) << k);
+            assert_eq!(in_rows, want);
         }
     }
 }

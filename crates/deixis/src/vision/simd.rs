@@ -340,6 +340,16 @@ const fn permute(channel: usize, stride: usize) -> Permute {
     p
 }
 
+/// The positions of the set bits of `word`, lowest first.
+#[inline]
+pub fn set_bits(mut word: u64) -> impl Iterator<Item = usize> {
+    std::iter::from_fn(move || {
+        let k = (word != 0).then(|| word.trailing_zeros() as usize)?;
+        word &= word - 1;
+        Some(k)
+    })
+}
+
 /// The bits of a block's first `n` pixels.
 #[inline]
 pub fn valid_bits(n: usize) -> u64 {

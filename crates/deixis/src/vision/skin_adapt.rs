@@ -551,11 +551,7 @@ fn table_from_masks(
     let mut skin_samples = Vec::with_capacity(report.core_samples as usize);
     for (y, row) in rows() {
         for (chunk, &bits) in row.chunks(64).zip(core.row(y as u32)) {
-            let mut bits = valid(chunk, bits);
-            while bits != 0 {
-                skin_samples.push(chunk[bits.trailing_zeros() as usize]);
-                bits &= bits - 1;
-            }
+            skin_samples.extend(super::simd::set_bits(valid(chunk, bits)).map(|k| chunk[k]));
         }
     }
     let skin_total = skin_samples.len() as u64;
@@ -567,7 +563,7 @@ fn table_from_masks(
     // two blur radii around it for non-skin (the rest counts towards the
     // total alone).
     let mut skin_n = WindowCounts::new(support.unwrap_or([0; 4]));
-    skin_samples.iter().for_each(|&i| skin_n.add(i as usize));
+    skin_n.add_all(skin_samples.iter().copied());
     let reach = 2 * (super::skin::gaussian_kernel(p.smoothing_bins).len() / 2);
     let near = support
         .map(|[a, b, c, d]| [a.saturating_sub(reach), b.saturating_sub(reach), (c + reach).min(BINS - 1), (d + reach).min(BINS - 1)]);
@@ -579,11 +575,7 @@ fn table_from_masks(
             let bits = valid(chunk, b[wi] & !c[wi]);
             non_skin_total += bits.count_ones() as u64;
             let Some(near) = near.filter(|_| bits != 0) else { continue };
-            let mut bits = bits & within(chunk, near);
-            while bits != 0 {
-                non_skin_n.add(chunk[bits.trailing_zeros() as usize] as usize);
-                bits &= bits - 1;
-            }
+            non_skin_n.add_all(super::simd::set_bits(bits & within(chunk, near)).map(|k| chunk[k]));
         }
     }
     let counts = frame_model::Counts { skin: &skin_n, non_skin: &non_skin_n, skin_total, non_skin_total, skin_support: support };

@@ -35,9 +35,11 @@ fn support(counts: &[u32]) -> Option<[usize; 4]> {
 /// frame's histograms are counted only where the table will read them, so
 /// no 256×256 array is zeroed per frame.
 ///
-/// Samples alternate between two copies of the counts, summed when read:
-/// neighbouring pixels mostly share a bin, and one copy made each increment
-/// wait for the store of the one before.
+/// Neighbouring pixels mostly share a bin (the refit's non-skin samples
+/// near the skin repeat the one before 38–89 % of the time on the 12 shared
+/// frames), and an increment waits for the store of the one before to the
+/// same bin: so a run of equal bins is added at once, and the runs
+/// alternate between two copies of the counts, summed when read.
 #[derive(Clone, Debug, PartialEq)]
 pub(in crate::vision) struct WindowCounts {
     cb0: usize,
@@ -47,7 +49,7 @@ pub(in crate::vision) struct WindowCounts {
     len: usize,
     /// Two copies of `len` bins.
     counts: Vec<u32>,
-    /// Offset of the copy the next sample goes to (0 or `len`).
+    /// Offset of the copy the next run goes to (0 or `len`).
     next: usize,
 }
 
@@ -65,12 +67,32 @@ impl WindowCounts {
         w
     }
 
-    /// One more sample in bin `i` (= cr·256 + cb), which must lie in the window.
+    /// One more sample in each bin `i` (= cr·256 + cb) of `samples`, which
+    /// must lie in the window.
     #[inline]
-    pub fn add(&mut self, i: usize) {
-        let (cb, cr) = (i % BINS, i / BINS);
-        self.counts[self.next + (cr - self.cr0) * self.width + cb - self.cb0] += 1;
-        self.next = self.len - self.next;
+    pub fn add_all(&mut self, samples: impl IntoIterator<Item = u16>) {
+        let mut samples = samples.into_iter();
+        let Some(mut bin) = samples.next() else { return };
+        // The bookkeeping in locals and the counts a slice (which cannot
+        // alias them), so nothing is reloaded after an increment.
+        let (cb0, cr0, width, len, mut next) = (self.cb0, self.cr0, self.width, self.len, self.next);
+        let counts = &mut self.counts[..];
+        let mut add = |i: u16, n: u32| {
+            let (cb, cr) = (i as usize % BINS, i as usize / BINS);
+            counts[next + (cr - cr0) * width + cb - cb0] += n;
+            next = len - next;
+        };
+        let mut run = 1;
+        for i in samples {
+            if i == bin {
+                run += 1;
+            } else {
+                add(bin, run);
+                (bin, run) = (i, 1);
+            }
+        }
+        add(bin, run);
+        self.next = next;
     }
 
     /// Row `cr`'s counts of bins `cb0..cb0 + out.len()` (which may reach
@@ -311,5 +333,29 @@ mod tests {
         c[10 * BINS + 200] = 1;
         c[40 * BINS + 7] = 3;
         assert_eq!(support(&c), Some([7, 10, 200, 40]));
+    }
+
+    /// Runs of equal bins, alternating bins and single samples, over calls:
+    /// each bin's count (both copies summed) is how often it came.
+    #[test]
+    fn counts_in_runs_are_the_samples_counted() {
+        let mut w = WindowCounts::new([3, 5, 9, 8]);
+        let bin = |cb: u16, cr: u16| cr * BINS as u16 + cb;
+        let calls: [Vec<u16>; 4] = [
+            vec![bin(3, 5); 7],
+            vec![bin(4, 6), bin(9, 8), bin(4, 6), bin(9, 8), bin(9, 8)],
+            vec![],
+            vec![bin(4, 6), bin(4, 6), bin(3, 5), bin(9, 8), bin(9, 8), bin(9, 8)],
+        ];
+        calls.iter().for_each(|c| w.add_all(c.iter().copied()));
+        let mut row = vec![0.0; 8];
+        let at = |w: &WindowCounts, row: &mut Vec<f64>, cr: i64| {
+            w.read_row(cr, 2, row);
+            row.clone()
+        };
+        assert_eq!(at(&w, &mut row, 5), [0.0, 8.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        assert_eq!(at(&w, &mut row, 6), [0.0, 0.0, 4.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        assert_eq!(at(&w, &mut row, 8), [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 6.0]);
+        assert_eq!(at(&w, &mut row, 7), [0.0; 8]);
     }
 }

@@ -512,12 +512,13 @@ pub fn likelihood_ratio(skin: &ChromaHistogram, non_skin: &ChromaHistogram, sigm
 pub struct SkinTable {
     /// 256×256 bytes, then [`TABLE_PADDING`] zero bytes.
     bits: Vec<u8>,
-    /// Each Cr row's Cb bounds of the skin bins and their bounding box, the
-    /// table's window (`None`: no bin is skin). A frame's own skin fills a
-    /// small window of the chroma plane, so most pixels are ruled out
-    /// before any lookup; a third of the pixels inside the window of a
-    /// shared frame's table lie outside the rows, and where they fill their
-    /// rows, a pixel inside is skin without a lookup.
+    /// Each Cr row's Cb bounds of the skin bins, each Cb column's Cr
+    /// bounds, and their bounding box, the table's window (`None`: no bin
+    /// is skin). A frame's own skin fills a small window of the chroma
+    /// plane, so most pixels are ruled out before any lookup; a third of
+    /// the pixels inside the window of a shared frame's table lie outside
+    /// the rows, and where they fill their rows, a pixel inside is skin
+    /// without a lookup.
     rows: Option<Box<CbRows>>,
 }
 

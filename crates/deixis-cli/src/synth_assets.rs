@@ -51,9 +51,7 @@ pub fn build_assets(real: &Path, out: &Path) -> anyhow::Result<()> {
         write_atomic(&out.join(format!("plate{i}.jpg")), &bytes)?;
     }
     for (name, atlas) in [("hands.png", &built.hands_atlas), ("cubes.png", &built.cubes_atlas)] {
-        let mut bytes = Vec::new();
-        atlas.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)?;
-        write_atomic(&out.join(name), &bytes)?;
+        write_atomic(&out.join(name), &best_png(atlas)?)?;
     }
     write_atomic(&out.join("photo.json"), serde_json::to_string_pretty(&built.meta)?.as_bytes())?;
     let licence = real.join("../LICENSE");
@@ -71,6 +69,16 @@ pub fn build_assets(real: &Path, out: &Path) -> anyhow::Result<()> {
         built.meta.noise_sigma
     );
     Ok(())
+}
+
+/// `atlas` as a PNG at the best compression: the atlases are committed
+/// (`assets/reenactment`), where image's default (fast) compression
+/// stores them ~15 % larger.
+fn best_png(atlas: &image::RgbaImage) -> anyhow::Result<Vec<u8>> {
+    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    let mut bytes = Vec::new();
+    atlas.write_with_encoder(PngEncoder::new_with_quality(&mut bytes, CompressionType::Best, FilterType::Adaptive))?;
+    Ok(bytes)
 }
 
 #[derive(Serialize)]

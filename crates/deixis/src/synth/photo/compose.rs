@@ -10,7 +10,7 @@
 use image::{RgbImage, RgbaImage};
 
 use super::assets::{HandMeta, PhotoAssets};
-use super::sprite::{alpha_spans, blit_over, blurred_alpha, shade_under, transformed, Sprite};
+use super::sprite::{alpha_spans, blit_over, blurred_alpha, shade_under, transformed, transformed_with_cuts, Sprite, Turned};
 use crate::geometry::Point;
 use crate::synth::gesture::{GestureKind, Scenario};
 use crate::synth::light::{apply_luts, luts, LightCondition};
@@ -52,7 +52,12 @@ pub struct Prepared {
 fn noise_table(len: usize, seed: u64, sigma: f32) -> Vec<i8> {
     let amp = (sigma * 2.45 * 256.0) as i32;
     let seed = (seed ^ (seed >> 32)) as u32;
-    (0..len as u32).map(|i| scaled_noise(i, seed, amp).clamp(-127, 127) as i8).flat_map(|z| [z; 3]).collect()
+    // Filled in place: collecting a flat map pushed byte by byte.
+    let mut out = vec![0i8; 3 * len];
+    for (i, px) in (0..len as u32).zip(out.chunks_exact_mut(3)) {
+        px.fill(scaled_noise(i, seed, amp).clamp(-127, 127) as i8);
+    }
+    out
 }
 
 fn light_rgba(img: &mut RgbaImage, luts: &[[u8; 256]; 3]) {
@@ -127,30 +132,28 @@ fn gesture_sprites(
         let (skin, sleeve) = sampled_colours(hand, meta);
         let pose = HandPose { tip, dir, scale, shape: HandForm::Open };
         let sprite = textured(flat_hand_sprite(&pose, skin, sleeve), hand, meta, sleeve);
-        [sprite.clone(), sprite.clone(), sprite]
+        let spans = alpha_spans(&sprite);
+        let turned: Turned = (sprite, spans);
+        [turned.clone(), turned.clone(), turned]
     } else {
         let angle = dir.y.atan2(dir.x) - meta.finger_dir.y.atan2(meta.finger_dir.x);
         let pivot = meta.tip_px.minus(Point::new(hand.origin_px[0] as f64, hand.origin_px[1] as f64));
+        // The finger cut at a fraction of the way from the knuckles to the
+        // tip: the sprite's first row below that line.
         let cut = |fraction: f64| {
-            let mut img = hand.image.clone();
             let from_y = meta.knuckle_y_px + 3.0 + fraction * (meta.tip_px.y - meta.knuckle_y_px - 3.0);
-            if fraction < 1.0 {
-                for (_, y, p) in img.enumerate_pixels_mut() {
-                    if (y as i32 + hand.origin_px[1]) as f64 > from_y {
-                        p.0[3] = 0;
-                    }
-                }
-            }
-            transformed(&img, pivot, tip, angle, scale)
+            (0..hand.image.height()).find(|&y| (y as i32 + hand.origin_px[1]) as f64 > from_y).unwrap_or(hand.image.height())
         };
-        [cut(0.0), cut(0.5), cut(1.0)]
+        let turned = transformed_with_cuts(&hand.image, pivot, tip, angle, scale, &[cut(0.0), cut(0.5)]);
+        <[Turned; 3]>::try_from(turned).unwrap_or_else(|_| unreachable!("two cut copies and the whole sprite"))
     };
-    for st in &mut stages {
+    for (st, _) in &mut stages {
         light_rgba(&mut st.image, luts);
     }
-    let shadow = blurred_alpha(&stages[2], 7);
-    let (stage_spans, shadow_spans) = (stages.each_ref().map(alpha_spans), alpha_spans(&shadow));
-    GestureSprites { hold_tip: tip, stages, stage_spans, shadow, shadow_spans, other: None }
+    let [(a, a_spans), (b, b_spans), (c, c_spans)] = stages;
+    let shadow = blurred_alpha(&c, 7);
+    let shadow_spans = alpha_spans(&shadow);
+    GestureSprites { hold_tip: tip, stages: [a, b, c], stage_spans: [a_spans, b_spans, c_spans], shadow, shadow_spans, other: None }
 }
 
 /// `s` flipped left to right about the frame's vertical centre line.

@@ -13,16 +13,18 @@ pub struct Sprite {
     pub origin_px: [i32; 2],
 }
 
-/// Premultiplied bilinear sample; outside the image is transparent.
+/// Premultiplied bilinear sample of the first `rows` rows of `img`;
+/// outside them is transparent (a tap left out adds what a transparent one
+/// would: +0).
 #[inline(always)]
-fn sample(img: &RgbaImage, x: f64, y: f64) -> [f32; 4] {
+fn sample(img: &RgbaImage, x: f64, y: f64, rows: u32) -> [f32; 4] {
     let (x0, y0) = ((x - 0.5).floor(), (y - 0.5).floor());
     let (fx, fy) = ((x - 0.5 - x0) as f32, (y - 0.5 - y0) as f32);
     let mut acc = [0f32; 4];
     for (dy, wy) in [(0, 1.0 - fy), (1, fy)] {
         for (dx, wx) in [(0, 1.0 - fx), (1, fx)] {
             let (sx, sy) = (x0 as i64 + dx, y0 as i64 + dy);
-            if sx < 0 || sy < 0 || sx >= img.width() as i64 || sy >= img.height() as i64 {
+            if sx < 0 || sy < 0 || sx >= img.width() as i64 || sy >= rows.min(img.height()) as i64 {
                 continue;
             }
             let p = img.get_pixel(sx as u32, sy as u32).0;
@@ -36,10 +38,97 @@ fn sample(img: &RgbaImage, x: f64, y: f64) -> [f32; 4] {
     acc
 }
 
+/// A premultiplied sample as a pixel; `None` where it is transparent.
+#[inline(always)]
+fn unpremultiplied([r, g, b, a]: [f32; 4]) -> Option<[u8; 4]> {
+    // Colours are at most 255·a, so the +0.5 truncation rounds within u8.
+    (a > 0.0).then(|| [(r / a + 0.5) as u8, (g / a + 0.5) as u8, (b / a + 0.5) as u8, (a * 255.0 + 0.5) as u8])
+}
+
 /// `src` rotated by `angle_rad` and scaled by `scale` about `pivot_src`
 /// (sprite pixels), with the pivot landing on `pivot_frame`.
 pub fn transformed(src: &RgbaImage, pivot_src: Point, pivot_frame: Point, angle_rad: f64, scale: f64) -> Sprite {
     transformed_skipping(src, pivot_src, pivot_frame, angle_rad, scale, true)
+}
+
+/// The turn of a sprite into the frame: the output box and, per output
+/// pixel, the source point it samples.
+struct Turn {
+    pivot_src: Point,
+    pivot_frame: Point,
+    /// cos and sin of the angle, times the scale, and 1 / scale².
+    c: f64,
+    s: f64,
+    k: f64,
+    x1: f64,
+    y1: f64,
+    size: (u32, u32),
+}
+
+impl Turn {
+    #[inline(always)]
+    fn new(src: &RgbaImage, pivot_src: Point, pivot_frame: Point, angle_rad: f64, scale: f64) -> Self {
+        let (c, s) = (angle_rad.cos() * scale, angle_rad.sin() * scale);
+        let to_frame = |p: Point| {
+            let d = p.minus(pivot_src);
+            Point::new(pivot_frame.x + c * d.x - s * d.y, pivot_frame.y + s * d.x + c * d.y)
+        };
+        let (w, h) = (src.width() as f64, src.height() as f64);
+        let corners = [Point::new(0.0, 0.0), Point::new(w, 0.0), Point::new(0.0, h), Point::new(w, h)].map(to_frame);
+        let x1 = corners.iter().map(|p| p.x).fold(f64::MAX, f64::min).floor();
+        let y1 = corners.iter().map(|p| p.y).fold(f64::MAX, f64::min).floor();
+        let x2 = corners.iter().map(|p| p.x).fold(f64::MIN, f64::max).ceil();
+        let y2 = corners.iter().map(|p| p.y).fold(f64::MIN, f64::max).ceil();
+        let size = ((x2 - x1).max(1.0) as u32, (y2 - y1).max(1.0) as u32);
+        Turn { pivot_src, pivot_frame, c, s, k: 1.0 / (scale * scale), x1, y1, size }
+    }
+
+    /// The source point output pixel `(ox, oy)` samples (the inverse
+    /// rotation and scale).
+    #[inline(always)]
+    fn source_of(&self, ox: u32, oy: u32) -> Point {
+        let (c, s, k) = (self.c, self.s, self.k);
+        let d = Point::new(self.x1 + ox as f64 + 0.5 - self.pivot_frame.x, self.y1 + oy as f64 + 0.5 - self.pivot_frame.y);
+        Point::new(self.pivot_src.x + k * (c * d.x + s * d.y), self.pivot_src.y + k * (-s * d.x + c * d.y))
+    }
+
+    fn sprite(&self, image: RgbaImage) -> Sprite {
+        Sprite { image, origin_px: [self.x1 as i32, self.y1 as i32] }
+    }
+}
+
+/// Which output pixels of a turn sample `src`: those whose bilinear taps
+/// may hold an opaque pixel (with `skip`, pixels whose four taps are all
+/// transparent, most of a hand sprite's box, are passed over too).
+struct Sampled<'a> {
+    turn: &'a Turn,
+    size: (f64, f64),
+    /// The columns of each source row that hold opaque pixels.
+    spans: Vec<[usize; 2]>,
+    skip: bool,
+}
+
+impl<'a> Sampled<'a> {
+    fn new(turn: &'a Turn, src: &RgbaImage, skip: bool) -> Self {
+        Sampled { turn, size: (src.width() as f64, src.height() as f64), spans: image_alpha_spans(src), skip }
+    }
+
+    /// The source point of output pixel `(ox, oy)` and its upper taps'
+    /// row, or `None` where it is transparent without sampling. Inlined
+    /// into each turn's own loop, built with its CPU features.
+    #[inline(always)]
+    fn at(&self, ox: u32, oy: u32) -> Option<(Point, i64)> {
+        let q = self.turn.source_of(ox, oy);
+        let (w, h) = self.size;
+        // All four taps off the source (the turned box's corners): transparent.
+        if q.x < -0.5 || q.y < -0.5 || q.x > w + 0.5 || q.y > h + 0.5 {
+            return None;
+        }
+        let (x0, y0) = ((q.x - 0.5).floor() as i64, (q.y - 0.5).floor() as i64);
+        // Whether source row `y` has an opaque pixel in columns `x0`, `x0 + 1`.
+        let opaque = |y: i64| y >= 0 && self.spans.get(y as usize).is_some_and(|&[a, b]| x0 + 1 >= a as i64 && x0 < b as i64);
+        (!self.skip || opaque(y0) || opaque(y0 + 1)).then_some((q, y0))
+    }
 }
 
 crate::vision::simd::avx2_build! {
@@ -51,43 +140,73 @@ crate::vision::simd::avx2_build! {
 
 #[inline(always)]
 fn transformed_body(src: &RgbaImage, pivot_src: Point, pivot_frame: Point, angle_rad: f64, scale: f64, skip: bool) -> Sprite {
-    let (c, s) = (angle_rad.cos() * scale, angle_rad.sin() * scale);
-    let to_frame = |p: Point| {
-        let d = p.minus(pivot_src);
-        Point::new(pivot_frame.x + c * d.x - s * d.y, pivot_frame.y + s * d.x + c * d.y)
-    };
-    let (w, h) = (src.width() as f64, src.height() as f64);
-    let corners = [Point::new(0.0, 0.0), Point::new(w, 0.0), Point::new(0.0, h), Point::new(w, h)].map(to_frame);
-    let x1 = corners.iter().map(|p| p.x).fold(f64::MAX, f64::min).floor();
-    let y1 = corners.iter().map(|p| p.y).fold(f64::MAX, f64::min).floor();
-    let x2 = corners.iter().map(|p| p.x).fold(f64::MIN, f64::max).ceil();
-    let y2 = corners.iter().map(|p| p.y).fold(f64::MIN, f64::max).ceil();
-    let (ow, oh) = ((x2 - x1).max(1.0) as u32, (y2 - y1).max(1.0) as u32);
-    let k = 1.0 / (scale * scale);
-    let spans = image_alpha_spans(src);
-    // Whether source row `y` has an opaque pixel in columns `x`, `x + 1`.
-    let row_opaque = |y: i64, x: i64| y >= 0 && spans.get(y as usize).is_some_and(|&[a, b]| x + 1 >= a as i64 && x < b as i64);
-    let mut out = RgbaImage::new(ow, oh);
+    let turn = Turn::new(src, pivot_src, pivot_frame, angle_rad, scale);
+    let sampled = Sampled::new(&turn, src, skip);
+    let mut out = RgbaImage::new(turn.size.0, turn.size.1);
     for (ox, oy, px) in out.enumerate_pixels_mut() {
-        // Inverse rotation and scale back into the source.
-        let d = Point::new(x1 + ox as f64 + 0.5 - pivot_frame.x, y1 + oy as f64 + 0.5 - pivot_frame.y);
-        let q = Point::new(pivot_src.x + k * (c * d.x + s * d.y), pivot_src.y + k * (-s * d.x + c * d.y));
-        // All four taps off the source (the turned box's corners): transparent.
-        if q.x < -0.5 || q.y < -0.5 || q.x > w + 0.5 || q.y > h + 0.5 {
-            continue;
-        }
-        // All four taps transparent (most of a hand sprite's box): so is the sample.
-        let (x0, y0) = ((q.x - 0.5).floor() as i64, (q.y - 0.5).floor() as i64);
-        if skip && !row_opaque(y0, x0) && !row_opaque(y0 + 1, x0) {
-            continue;
-        }
-        let [r, g, b, a] = sample(src, q.x, q.y);
-        if a > 0.0 {
-            // Colours are at most 255·a, so the +0.5 truncation rounds within u8.
-            px.0 = [(r / a + 0.5) as u8, (g / a + 0.5) as u8, (b / a + 0.5) as u8, (a * 255.0 + 0.5) as u8];
+        let Some((q, _)) = sampled.at(ox, oy) else { continue };
+        if let Some(v) = unpremultiplied(sample(src, q.x, q.y, src.height())) {
+            px.0 = v;
         }
     }
-    Sprite { image: out, origin_px: [x1 as i32, y1 as i32] }
+    turn.sprite(out)
+}
+
+/// Writes pixel `px` at `(ox, oy)`, its row's span widened to it where it
+/// has alpha (pixels come row by row, left to right).
+#[inline(always)]
+fn put_noted(image: &mut RgbaImage, spans: &mut [[usize; 2]], ox: u32, oy: u32, px: [u8; 4]) {
+    image.put_pixel(ox, oy, image::Rgba(px));
+    if px[3] != 0 {
+        let span = &mut spans[oy as usize];
+        *span = [span[0].min(ox as usize), ox as usize + 1];
+    }
+}
+
+/// A turned sprite with its [`alpha_spans`], noted while it was made.
+pub type Turned = (Sprite, Vec<[usize; 2]>);
+
+crate::vision::simd::avx2_build! {
+    /// [`transformed`] of `src` and, in the same pass, of its copies whose
+    /// rows from `cuts[i]` on are transparent (a finger cut back towards
+    /// the knuckles), in the order of `cuts`, then `src`'s own, each with
+    /// its spans. They share the turned box, and a copy's pixel differs
+    /// from the whole sprite's only where a bilinear tap reaches its cut:
+    /// that band, one source row high, is sampled again; past it the copy
+    /// is transparent. The same bytes as turning each copy (tested), at
+    /// about the cost of one turn, and no scan for the spans.
+    pub fn transformed_with_cuts(src: &RgbaImage, pivot_src: Point, pivot_frame: Point, angle_rad: f64, scale: f64, cuts: &[u32]) -> Vec<Turned> = with_cuts_body, features = "avx2,sse4.1"
+}
+
+#[inline(always)]
+fn with_cuts_body(src: &RgbaImage, pivot_src: Point, pivot_frame: Point, angle_rad: f64, scale: f64, cuts: &[u32]) -> Vec<Turned> {
+    let turn = Turn::new(src, pivot_src, pivot_frame, angle_rad, scale);
+    let (ow, oh) = turn.size;
+    let mut images: Vec<RgbaImage> = (0..=cuts.len()).map(|_| RgbaImage::new(ow, oh)).collect();
+    // Per image and row, the first and last-plus-one column with alpha.
+    let mut spans: Vec<Vec<[usize; 2]>> = (0..=cuts.len()).map(|_| vec![[usize::MAX, 0]; oh as usize]).collect();
+    let (copies, whole) = images.split_at_mut(cuts.len());
+    let (copy_spans, whole_spans) = spans.split_at_mut(cuts.len());
+    let sampled = Sampled::new(&turn, src, true);
+    for (oy, ox) in (0..oh).flat_map(|oy| (0..ow).map(move |ox| (oy, ox))) {
+        let Some((q, y0)) = sampled.at(ox, oy) else { continue };
+        // Transparent in the whole sprite: in every copy too (fewer opaque taps).
+        let Some(px) = unpremultiplied(sample(src, q.x, q.y, src.height())) else { continue };
+        put_noted(&mut whole[0], &mut whole_spans[0], ox, oy, px);
+        for ((copy, spans), &cut) in copies.iter_mut().zip(copy_spans.iter_mut()).zip(cuts) {
+            let px = match y0 + 1 < cut as i64 {
+                // Both tap rows above the cut: the whole sprite's sample.
+                true => Some(px),
+                false if y0 < cut as i64 => unpremultiplied(sample(src, q.x, q.y, cut)),
+                false => None,
+            };
+            if let Some(px) = px {
+                put_noted(copy, spans, ox, oy, px);
+            }
+        }
+    }
+    let empty_as_zero = |s: Vec<[usize; 2]>| s.into_iter().map(|[a, b]| if b == 0 { [0, 0] } else { [a, b] }).collect();
+    images.into_iter().zip(spans).map(|(image, s)| (turn.sprite(image), empty_as_zero(s))).collect()
 }
 
 /// Frame pixels a sprite placed at `offset` covers: `(x range, y range)`
@@ -110,17 +229,32 @@ pub fn alpha_spans(s: &Sprite) -> Vec<[usize; 2]> {
 
 fn image_alpha_spans(image: &RgbaImage) -> Vec<[usize; 2]> {
     let w = image.width() as usize;
-    image
-        .as_raw()
-        .chunks_exact(4 * w.max(1))
-        .map(|row| {
-            let opaque = |px: &[u8]| px[3] != 0;
-            match row.chunks_exact(4).position(opaque) {
-                Some(first) => [first, w - row.chunks_exact(4).rev().position(opaque).unwrap_or(0)],
-                None => [0, 0],
-            }
-        })
-        .collect()
+    image.as_raw().chunks_exact(4 * w.max(1)).map(row_alpha_span).collect()
+}
+
+/// Pixels per block of [`row_alpha_span`]'s scan.
+const SPAN_BLOCK: usize = 16;
+
+/// `[first, end)` of the pixels of an RGBA row whose alpha is not zero,
+/// `[0, 0]` when none: blocks of 16 pixels tested at once (their bytes
+/// ORed as words, the alpha bytes masked) from each end, then the pixels of
+/// the first block that holds one (most of a turned sprite's rows are long
+/// transparent margins).
+fn row_alpha_span(row: &[u8]) -> [usize; 2] {
+    const ALPHA: u64 = 0xFF00_0000_FF00_0000;
+    let any = |block: &[u8]| {
+        let words = block.chunks_exact(8);
+        let tail = words.remainder().get(3).copied().unwrap_or(0);
+        words.fold(0, |a, w| a | u64::from_le_bytes(w.try_into().unwrap_or([0; 8]))) & ALPHA != 0 || tail != 0
+    };
+    let px = row.len() / 4;
+    let blocks = px.div_ceil(SPAN_BLOCK);
+    let block = |b: usize| &row[4 * b * SPAN_BLOCK..4 * ((b + 1) * SPAN_BLOCK).min(px)];
+    let Some(first_block) = (0..blocks).find(|&b| any(block(b))) else { return [0, 0] };
+    let last_block = (first_block..blocks).rev().find(|&b| any(block(b))).unwrap_or(first_block);
+    let first = block(first_block).chunks_exact(4).position(|p| p[3] != 0).unwrap_or(0);
+    let last = block(last_block).chunks_exact(4).rposition(|p| p[3] != 0).unwrap_or(0);
+    [first_block * SPAN_BLOCK + first, last_block * SPAN_BLOCK + last + 1]
 }
 
 /// The frame columns of row `row` of the overlap whose sprite pixels may
@@ -261,35 +395,43 @@ pub fn shade_under(frame: &mut RgbImage, s: &Sprite, spans: &[[usize; 2]], offse
 }
 
 /// The alpha of `s` box-blurred by `radius_px`, as a sprite of its own
-/// (colour black), one pixel of margin per blur pixel.
+/// (colour black), one pixel of margin per blur pixel: a running sum along
+/// each row, divided by the box side, then one down each column, likewise
+/// (outside the sprite counts as 0).
 pub fn blurred_alpha(s: &Sprite, radius_px: u32) -> Sprite {
-    let r = radius_px as i64;
-    let (w, h) = (s.image.width() as i64 + 2 * r, s.image.height() as i64 + 2 * r);
-    let alpha = |x: i64, y: i64| -> u32 {
-        let (sx, sy) = (x - r, y - r);
-        if sx < 0 || sy < 0 || sx >= s.image.width() as i64 || sy >= s.image.height() as i64 {
-            0
-        } else {
-            s.image.get_pixel(sx as u32, sy as u32).0[3] as u32
-        }
-    };
-    // Horizontal then vertical running sums.
-    let n = (2 * r + 1) as u32;
-    let mut horiz = vec![0u32; (w * h) as usize];
-    for y in 0..h {
-        let mut sum: u32 = (-r..=r).map(|x| alpha(x, y)).sum();
-        for x in 0..w {
-            horiz[(y * w + x) as usize] = sum / n;
-            sum = sum + alpha(x + r + 1, y) - alpha(x - r, y);
+    let r = radius_px as usize;
+    let (sw, sh) = (s.image.width() as usize, s.image.height() as usize);
+    let (w, h, n) = (sw + 2 * r, sh + 2 * r, (2 * r + 1) as u32);
+    // Row sums: each output row's window reads `line`, the sprite row
+    // between 2r zeros on each side (output x is line index x … x + 2r).
+    let mut horiz = vec![0u32; w * h];
+    let mut line = vec![0u32; w + 2 * r];
+    for (sy, src) in s.image.as_raw().chunks_exact(4 * sw.max(1)).enumerate().take(sh) {
+        line[2 * r..2 * r + sw].iter_mut().zip(src.chunks_exact(4)).for_each(|(l, p)| *l = p[3] as u32);
+        let out = &mut horiz[(sy + r) * w..(sy + r + 1) * w];
+        let mut sum: u32 = line[..=2 * r].iter().sum();
+        for (x, o) in out.iter_mut().enumerate() {
+            *o = sum / n;
+            sum = sum + line.get(x + 2 * r + 1).copied().unwrap_or(0) - line[x];
         }
     }
-    let at = |x: i64, y: i64| if y < 0 || y >= h { 0 } else { horiz[(y * w + x) as usize] };
+    // Column sums, a row at a time: `sums` holds rows y − r … y + r.
+    let row = |y: isize| (0..h as isize).contains(&y).then(|| &horiz[y as usize * w..(y as usize + 1) * w]);
+    let mut sums = vec![0u32; w];
+    for y in -(r as isize)..=r as isize {
+        if let Some(hr) = row(y) {
+            sums.iter_mut().zip(hr).for_each(|(a, &v)| *a += v);
+        }
+    }
     let mut out = RgbaImage::new(w as u32, h as u32);
-    for x in 0..w {
-        let mut sum: u32 = (-r..=r).map(|y| at(x, y)).sum();
-        for y in 0..h {
-            out.get_pixel_mut(x as u32, y as u32).0 = [0, 0, 0, (sum / n) as u8];
-            sum = sum + at(x, y + r + 1) - at(x, y - r);
+    for (y, dst) in out.chunks_exact_mut(4 * w.max(1)).enumerate().take(h) {
+        dst.chunks_exact_mut(4).zip(&sums).for_each(|(p, &a)| p[3] = (a / n) as u8);
+        let y = y as isize;
+        if let Some(add) = row(y + r as isize + 1) {
+            sums.iter_mut().zip(add).for_each(|(a, &v)| *a += v);
+        }
+        if let Some(sub) = row(y - r as isize) {
+            sums.iter_mut().zip(sub).for_each(|(a, &v)| *a -= v);
         }
     }
     Sprite { image: out, origin_px: [s.origin_px[0] - r as i32, s.origin_px[1] - r as i32] }
@@ -401,6 +543,87 @@ mod tests {
                     transformed_skipping(&src, p, at, angle, scale, true),
                     transformed_skipping(&src, p, at, angle, scale, false)
                 );
+            }
+        }
+
+        /// The blur as first written: each pixel's window read through
+        /// bounds-checked lookups.
+        fn blurred_alpha_reference(s: &Sprite, radius_px: u32) -> Sprite {
+            let r = radius_px as i64;
+            let (w, h) = (s.image.width() as i64 + 2 * r, s.image.height() as i64 + 2 * r);
+            let alpha = |x: i64, y: i64| -> u32 {
+                let (sx, sy) = (x - r, y - r);
+                if sx < 0 || sy < 0 || sx >= s.image.width() as i64 || sy >= s.image.height() as i64 {
+                    0
+                } else {
+                    s.image.get_pixel(sx as u32, sy as u32).0[3] as u32
+                }
+            };
+            let n = (2 * r + 1) as u32;
+            let mut horiz = vec![0u32; (w * h) as usize];
+            for y in 0..h {
+                let mut sum: u32 = (-r..=r).map(|x| alpha(x, y)).sum();
+                for x in 0..w {
+                    horiz[(y * w + x) as usize] = sum / n;
+                    sum = sum + alpha(x + r + 1, y) - alpha(x - r, y);
+                }
+            }
+            let at = |x: i64, y: i64| if y < 0 || y >= h { 0 } else { horiz[(y * w + x) as usize] };
+            let mut out = RgbaImage::new(w as u32, h as u32);
+            for x in 0..w {
+                let mut sum: u32 = (-r..=r).map(|y| at(x, y)).sum();
+                for y in 0..h {
+                    out.get_pixel_mut(x as u32, y as u32).0 = [0, 0, 0, (sum / n) as u8];
+                    sum = sum + at(x, y + r + 1) - at(x, y - r);
+                }
+            }
+            Sprite { image: out, origin_px: [s.origin_px[0] - r as i32, s.origin_px[1] - r as i32] }
+        }
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(80))]
+            /// The blur on slices equals the per-pixel one, and the spans
+            /// scanned by blocks equal a pixel-by-pixel scan.
+            #[test]
+            fn blur_and_spans_equal_their_per_pixel_forms(
+                (w, h, alpha) in (1u32..40, 0u32..20).prop_flat_map(|(w, h)| (Just(w), Just(h), proptest::collection::vec(prop_oneof![3 => Just(0u8), 1 => any::<u8>()], (w * h) as usize))),
+                radius in 0u32..9,
+            ) {
+                let image = RgbaImage::from_fn(w, h, |x, y| image::Rgba([9, 8, 7, alpha[(y * w + x) as usize]]));
+                let s = Sprite { image, origin_px: [3, -2] };
+                prop_assert_eq!(blurred_alpha(&s, radius), blurred_alpha_reference(&s, radius));
+                let by_pixel: Vec<[usize; 2]> = (0..h).map(|y| {
+                    let on: Vec<u32> = (0..w).filter(|&x| s.image.get_pixel(x, y).0[3] != 0).collect();
+                    on.first().zip(on.last()).map_or([0, 0], |(&a, &b)| [a as usize, b as usize + 1])
+                }).collect();
+                prop_assert_eq!(alpha_spans(&s), by_pixel);
+            }
+        }
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(80))]
+            /// Turning a sprite with cuts gives, byte for byte, the turns of
+            /// its copies cut (rows from the cut on transparent), then its
+            /// own, each with its spans.
+            #[test]
+            fn turns_with_cuts_equal_the_turns_of_cut_copies(
+                (w, h, alpha) in (1u32..24, 1u32..20).prop_flat_map(|(w, h)| (Just(w), Just(h), proptest::collection::vec(prop_oneof![1 => Just(0u8), 3 => any::<u8>()], (w * h) as usize))),
+                cuts in proptest::collection::vec(0u32..24, 0..4),
+                angle in -3.2f64..3.2,
+                scale in 0.4f64..2.5,
+                pivot in (-3.0f64..27.0, -3.0f64..23.0),
+            ) {
+                let src = RgbaImage::from_fn(w, h, |x, y| image::Rgba([(x * 37) as u8, (y * 53) as u8, 90, alpha[(y * w + x) as usize]]));
+                let (p, at) = (Point::new(pivot.0, pivot.1), Point::new(40.0, 30.0));
+                let cut_copy = |cut: u32| {
+                    let mut c = src.clone();
+                    c.enumerate_pixels_mut().filter(|(_, y, _)| *y >= cut).for_each(|(_, _, px)| px.0[3] = 0);
+                    transformed(&c, p, at, angle, scale)
+                };
+                let mut want: Vec<Sprite> = cuts.iter().map(|&c| cut_copy(c)).collect();
+                want.push(transformed(&src, p, at, angle, scale));
+                let want: Vec<Turned> = want.into_iter().map(|s| { let spans = alpha_spans(&s); (s, spans) }).collect();
+                prop_assert_eq!(transformed_with_cuts(&src, p, at, angle, scale, &cuts), want);
             }
         }
 

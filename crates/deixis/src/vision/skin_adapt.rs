@@ -591,6 +591,11 @@ fn within(chunk: &[u16], [cb1, cr1, cb2, cr2]: [usize; 4]) -> u64 {
         // SAFETY: the CPU supports AVX-512 F and BW (BW implies F), checked just above.
         return unsafe { within_avx512(chunk, [cb1, cr1, cb2, cr2]) };
     }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { within_avx2(chunk, [cb1, cr1, cb2, cr2]) };
+    }
     within_scalar(chunk, [cb1, cr1, cb2, cr2])
 }
 
@@ -620,6 +625,42 @@ fn within_avx512(chunk: &[u16], window: [usize; 4]) -> u64 {
         (span(cb, cb1, cb2) & span(cr, cr1, cr2) & lanes) as u64
     };
     half(0) | half(1) << 32
+}
+
+/// [`within`] of up to 64 samples, 16 per 16-bit compare (the scalar test
+/// was half of the refit's counting on CPUs without AVX-512). A short
+/// chunk is copied into a zeroed word first; its missing lanes are masked.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn within_avx2(chunk: &[u16], window: [usize; 4]) -> u64 {
+    use std::arch::x86_64::*;
+    assert!(chunk.len() <= 64, "a word holds 64 samples");
+    let mut padded = [0u16; 64];
+    let full: &[u16] = if chunk.len() == 64 {
+        chunk
+    } else {
+        padded[..chunk.len()].copy_from_slice(chunk);
+        &padded
+    };
+    let [cb1, cr1, cb2, cr2] = window.map(|v| v as i16);
+    // x − lo ≤ hi − lo as unsigned 16-bit: the minimum of the two is x − lo.
+    let span = |x: __m256i, lo: i16, hi: i16| {
+        let d = _mm256_sub_epi16(x, _mm256_set1_epi16(lo));
+        _mm256_cmpeq_epi16(_mm256_min_epu16(d, _mm256_set1_epi16(hi.wrapping_sub(lo))), d)
+    };
+    let lanes = |q: usize| {
+        // SAFETY: `full` holds 64 samples, so 16q … 16q+15 (q < 4) are in it.
+        let v = unsafe { _mm256_loadu_si256(full.as_ptr().add(16 * q).cast()) };
+        let (cb, cr) = (_mm256_and_si256(v, _mm256_set1_epi16(0xFF)), _mm256_srli_epi16::<8>(v));
+        _mm256_and_si256(span(cb, cb1, cb2), span(cr, cr1, cr2))
+    };
+    // Packing two 16-lane masks interleaves their 128-bit halves; the
+    // permute puts the 32 bytes back in sample order.
+    let bits = |q: usize| {
+        let packed = _mm256_permute4x64_epi64::<0b11_01_10_00>(_mm256_packs_epi16(lanes(q), lanes(q + 1)));
+        _mm256_movemask_epi8(packed) as u32 as u64
+    };
+    (bits(0) | bits(2) << 32) & super::simd::valid_bits(chunk.len())
 }
 
 #[cfg(test)]
@@ -856,6 +897,11 @@ mod tests {
                     let short = want & crate::vision::simd::valid_bits(len);
                     assert_eq!(within(&chunk[..len], window), short, "{window:?}, {len} samples");
                     assert_eq!(within_scalar(&chunk[..len], window), short, "{window:?}, {len} samples, scalar");
+                    #[cfg(target_arch = "x86_64")]
+                    if std::arch::is_x86_feature_detected!("avx2") {
+                        // SAFETY: AVX2 is present, checked just above.
+                        assert_eq!(unsafe { within_avx2(&chunk[..len], window) }, short, "{window:?}, {len} samples, AVX2");
+                    }
                 }
             }
         }

@@ -328,6 +328,29 @@ fn row_avx2_sampling(pass: &ColorPass, px: &[u8], out: &mut [&mut [u64]], sampli
     row_body(pass, px, out, screened, |p, hsv, pixels| hsv_groups_avx2(p, hsv, pixels), in_range)
 }
 
+/// One block (up to 64 pixels) as the AVX2 rows decide it: `put(c, word)`
+/// for every colour c, in order (a word of 0 where the screen clears it).
+/// The re-check of a recording's changed blocks on CPUs without AVX-512 VBMI.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+pub(super) fn block_avx2(pass: &ColorPass, px: &[u8], mut put: impl FnMut(usize, u64)) {
+    let mut planes = Planes::default();
+    let n = deinterleave_avx2(px, &mut planes);
+    let pixels = pass.screen.passing_avx2(&planes, n);
+    let mut hsv = [[0u8; BLOCK]; 3];
+    if pixels != 0 {
+        hsv_groups_avx2(&planes, &mut hsv, pixels);
+    }
+    for c in 0..pass.colors().len() {
+        let in_range = |r: &Bounds| range_bits_packed(&hsv, r, |f| pack_flags_avx2(f));
+        let bits = if pixels == 0 { 0 } else { pass.ranges.iter().filter(|r| r.color == c).fold(0, |w, r| w | in_range(r)) };
+        put(c, bits & valid_bits(n) & pixels);
+    }
+}
+
 /// [`row_avx2`] compiled for AVX-512: the per-pixel arithmetic runs on
 /// 16 lanes of 32 bits, the screen on 32 of 16 bits with compare masks.
 #[cfg(target_arch = "x86_64")]

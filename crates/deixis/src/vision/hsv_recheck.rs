@@ -217,7 +217,50 @@ fn recheck_row(pass: &ColorPass, luts: Option<&[[u8; 256]; 3]>, new: &[u8], old:
         // SAFETY: the CPU supports AVX-512 F, BW, VL and VBMI, checked just above.
         return unsafe { recheck_row_avx512_vbmi(pass, luts, new, old, out) };
     }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { recheck_row_avx2(pass, luts, new, old, out) };
+    }
     recheck_row_whole(pass, luts, new, old, out)
+}
+
+/// [`recheck_row`] block by block on AVX2: a changed block (compared as
+/// bytes) decided as the AVX2 rows decide it. Deciding whole rows, as
+/// before, cost more than the plain pass on video, whose noise changes
+/// some block of nearly every row (1.04 → 1.10 ms a frame on the sample
+/// as MPEG-4, AMD EPYC Zen 3).
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn recheck_row_avx2(pass: &ColorPass, luts: Option<&[[u8; 256]; 3]>, new: &[u8], old: &mut [u8], out: &mut [&mut [u64]]) -> RowChange {
+    let mut change = RowChange::default();
+    for (wi, (px, was)) in new.chunks(BLOCK * 3).zip(old.chunks_mut(BLOCK * 3)).enumerate() {
+        if px == was {
+            continue;
+        }
+        was.copy_from_slice(px);
+        change.blocks += 1;
+        let mut corrected = [0u8; BLOCK * 3];
+        let px = match luts {
+            Some(luts) => {
+                let c = &mut corrected[..px.len()];
+                c.copy_from_slice(px);
+                apply_luts(c, luts);
+                &*c
+            }
+            None => px,
+        };
+        super::hsv_pass::block_avx2(pass, px, |c, bits| {
+            if out[c][wi] != bits {
+                change.colors |= color_bit(c);
+            }
+            out[c][wi] = bits;
+        });
+    }
+    change
 }
 
 /// [`recheck_row`] a row at a time: a row with any changed byte is decided
@@ -371,8 +414,9 @@ mod tests {
         }
     }
 
-    /// The row-at-a-time form (other CPUs) gives the words and changes of
-    /// the block-by-block one, with and without gains.
+    /// The row-at-a-time form (CPUs without AVX2) gives the words and
+    /// changes of the block-by-block one (AVX-512 VBMI or AVX2), with and
+    /// without gains.
     #[test]
     fn whole_row_recheck_equals_block_recheck() {
         let pass = ColorPass::new(&default_colors());

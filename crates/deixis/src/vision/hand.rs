@@ -213,6 +213,16 @@ fn unpack_bits(bits: u64, out: &mut [f32]) {
         // SAFETY: the CPU supports AVX-512 F, checked just above.
         return unsafe { unpack_bits_avx512(bits, out) };
     }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { unpack_bits_avx2(bits, out) };
+    }
+    unpack_bits_scalar(bits, out)
+}
+
+/// [`unpack_bits`] pixel by pixel.
+fn unpack_bits_scalar(bits: u64, out: &mut [f32]) {
     out.iter_mut().enumerate().for_each(|(i, v)| *v = (bits >> i & 1) as f32 * 255.0);
 }
 
@@ -223,7 +233,54 @@ fn pack_at_least(values: &[f32], at_least: f32) -> u64 {
         // SAFETY: the CPU supports AVX-512 F, checked just above.
         return unsafe { pack_at_least_avx512(values, at_least) };
     }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { pack_at_least_avx2(values, at_least) };
+    }
+    pack_at_least_scalar(values, at_least)
+}
+
+/// [`pack_at_least`] value by value.
+fn pack_at_least_scalar(values: &[f32], at_least: f32) -> u64 {
     values.iter().enumerate().fold(0u64, |b, (i, &v)| b | ((v >= at_least) as u64) << i)
+}
+
+/// [`unpack_bits`] 8 pixels per compare and masked store (pixel by pixel
+/// they were a twentieth of extraction on an AVX2-only CPU).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn unpack_bits_avx2(bits: u64, out: &mut [f32]) {
+    use std::arch::x86_64::*;
+    assert!(out.len() <= 64, "a word's pixels");
+    let lane_bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+    let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    for (q, chunk) in out.chunks_mut(8).enumerate() {
+        let byte = _mm256_set1_epi32((bits >> (8 * q)) as u8 as i32);
+        let on = _mm256_cmpeq_epi32(_mm256_and_si256(byte, lane_bits), lane_bits);
+        let v = _mm256_and_ps(_mm256_castsi256_ps(on), _mm256_set1_ps(255.0));
+        let keep = _mm256_cmpgt_epi32(_mm256_set1_epi32(chunk.len() as i32), lanes);
+        // SAFETY: a store of the chunk's chunk.len() ≤ 8 floats (the other lanes masked off).
+        unsafe { _mm256_maskstore_ps(chunk.as_mut_ptr(), keep, v) };
+    }
+}
+
+/// [`pack_at_least`] 8 values per compare (NaN is not ≥, as in the scalar test).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn pack_at_least_avx2(values: &[f32], at_least: f32) -> u64 {
+    use std::arch::x86_64::*;
+    assert!(values.len() <= 64, "a word's values");
+    let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    let mut word = 0u64;
+    for (q, chunk) in values.chunks(8).enumerate() {
+        let keep = _mm256_cmpgt_epi32(_mm256_set1_epi32(chunk.len() as i32), lanes);
+        // SAFETY: a load of the chunk's chunk.len() ≤ 8 floats (the other lanes masked off, read as 0).
+        let v = unsafe { _mm256_maskload_ps(chunk.as_ptr(), keep) };
+        let on = _mm256_and_ps(_mm256_cmp_ps::<_CMP_GE_OQ>(v, _mm256_set1_ps(at_least)), _mm256_castsi256_ps(keep));
+        word |= (_mm256_movemask_ps(on) as u32 as u64) << (8 * q);
+    }
+    word
 }
 
 /// [`unpack_bits`] 16 pixels per masked move.
@@ -313,6 +370,32 @@ pub fn gaussian_kernel(size: u32) -> Vec<f32> {
 
 #[cfg(test)]
 mod tests {
+    /// The vector unpacking and thresholding equal the scalar forms at
+    /// every length of a word's piece.
+    #[test]
+    fn vector_bits_and_thresholds_equal_scalar() {
+        use super::{pack_at_least, pack_at_least_scalar, unpack_bits, unpack_bits_scalar};
+        let bits = 0xA5F0_0FF1_8001_7E3Cu64;
+        let values: Vec<f32> = (0..64).map(|k| [0.0, 127.4, 127.5, 255.0, f32::NAN, 200.0][k % 6]).collect();
+        for len in 0..=64 {
+            let (mut a, mut b) = (vec![-1.0f32; len], vec![-1.0f32; len]);
+            unpack_bits_scalar(bits, &mut a);
+            unpack_bits(bits, &mut b);
+            assert_eq!(a, b, "{len} pixels");
+            let want = pack_at_least_scalar(&values[..len], 127.5);
+            assert_eq!(pack_at_least(&values[..len], 127.5), want, "{len} values");
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                let mut c = vec![-1.0f32; len];
+                // SAFETY: AVX2 is present, checked just above.
+                unsafe { super::unpack_bits_avx2(bits, &mut c) };
+                assert_eq!(a, c, "{len} pixels, AVX2");
+                // SAFETY: as above.
+                assert_eq!(unsafe { super::pack_at_least_avx2(&values[..len], 127.5) }, want, "{len} values, AVX2");
+            }
+        }
+    }
+
     /// The blur as it was written first: one column at a time, through
     /// closures; the vectorised one must equal it bit for bit.
     fn blur_reference(plane: &mut [f32], w: usize, h: usize, kernel: &[f32]) {

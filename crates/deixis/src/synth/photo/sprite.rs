@@ -290,6 +290,11 @@ fn blend_row(d: &mut [u8], s: &[u8], k: u32, gain: u16) {
         // SAFETY: the CPU supports AVX-512 F, BW, VL and VBMI, checked just above.
         return unsafe { blend_row_avx512_vbmi(d, s, k, gain) };
     }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { blend_row_avx2(d, s, k, gain) };
+    }
     blend_row_scalar(d, s, k, gain)
 }
 
@@ -369,6 +374,58 @@ fn blend_row_avx512_vbmi(d: &mut [u8], s: &[u8], k: u32, gain: u16) {
     blend_row_scalar(&mut d[48 * full..], &s[64 * full..], k, gain);
 }
 
+/// [`blend_row_avx512_vbmi`] on AVX2, 8 pixels at a time: byte shuffles
+/// work within 16-byte lanes, so each lane holds 4 pixels, its RGB bytes
+/// loaded from where they start (12 bytes apart, 16 read) and stored back
+/// with the 4 bytes after them as they were. Pixel by pixel the blend was a
+/// tenth of extraction on an AVX2-only CPU.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn blend_row_avx2(d: &mut [u8], s: &[u8], k: u32, gain: u16) {
+    use std::arch::x86_64::*;
+    let n = (d.len() / 3).min(s.len() / 4);
+    // 8 pixels a step, while the second lane's 16-byte load and store (24
+    // bytes of pixels, 4 after) stay inside `d`.
+    let steps = if n >= 10 { (n - 2) / 8 } else { 0 };
+    // SAFETY: 16-byte loads of the first 16 bytes of 64-byte arrays.
+    let [spread, gather, alpha] =
+        [&BLEND_SPREAD, &BLEND_GATHER, &BLEND_ALPHA].map(|a| _mm256_broadcastsi128_si256(unsafe { _mm_loadu_si128(a.as_ptr().cast()) }));
+    let (kv, gv) = (_mm256_set1_epi16(k as i16), _mm256_set1_epi16(gain as i16));
+    let (c255, c127, one) = (_mm256_set1_epi16(255), _mm256_set1_epi16(127), _mm256_set1_epi16(1));
+    // The first 12 bytes of each lane are the result's; the rest stay.
+    let ours = _mm256_broadcastsi128_si256(_mm_setr_epi8(-1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, 0, 0, 0, 0));
+    for i in 0..steps {
+        // SAFETY: pixels 8i..8i+8 are inside both rows; the loads and stores
+        // of `d` cover bytes 24i..24i+28 < 3n (8i + 10 ≤ n), those of `s`
+        // bytes 32i..32i+32 ≤ 4n.
+        unsafe {
+            let (sp, dp) = (s.as_ptr().add(32 * i), d.as_mut_ptr().add(24 * i));
+            let src = _mm256_loadu_si256(sp.cast());
+            let was = _mm256_inserti128_si256::<1>(_mm256_castsi128_si256(_mm_loadu_si128(dp.cast())), _mm_loadu_si128(dp.add(12).cast()));
+            let dst = _mm256_shuffle_epi8(was, spread);
+            let a8 = _mm256_shuffle_epi8(src, alpha);
+            let half = |v: __m256i, h: usize| {
+                _mm256_cvtepu8_epi16(if h == 0 { _mm256_castsi256_si128(v) } else { _mm256_extracti128_si256::<1>(v) })
+            };
+            let blend = |h: usize| {
+                let a = _mm256_srli_epi16::<8>(_mm256_mullo_epi16(half(a8, h), kv));
+                let v = _mm256_min_epu16(_mm256_mulhi_epu16(_mm256_slli_epi16::<8>(half(src, h)), gv), c255);
+                let x = _mm256_add_epi16(
+                    _mm256_add_epi16(_mm256_mullo_epi16(half(dst, h), _mm256_sub_epi16(c255, a)), _mm256_mullo_epi16(v, a)),
+                    c127,
+                );
+                _mm256_srli_epi16::<8>(_mm256_add_epi16(_mm256_add_epi16(x, one), _mm256_srli_epi16::<8>(x)))
+            };
+            // Packing interleaves the halves' lanes; the permute puts pixels 0–3 low, 4–7 high.
+            let out = _mm256_permute4x64_epi64::<0b11_01_10_00>(_mm256_packus_epi16(blend(0), blend(1)));
+            let rgb = _mm256_blendv_epi8(was, _mm256_shuffle_epi8(out, gather), ours);
+            _mm_storeu_si128(dp.cast(), _mm256_castsi256_si128(rgb));
+            _mm_storeu_si128(dp.add(12).cast(), _mm256_extracti128_si256::<1>(rgb));
+        }
+    }
+    blend_row_scalar(&mut d[24 * steps..], &s[32 * steps..], k, gain);
+}
+
 /// Darkens `frame` under the alpha of `s` moved by `offset`, by up to
 /// `strength` (0–1), where `receives` says a pixel can take a shadow;
 /// `spans` are the sprite's [`alpha_spans`].
@@ -446,9 +503,7 @@ mod blend_tests {
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn vector_blend_equals_scalar_blend() {
-        if !crate::vision::simd::has_avx512_vbmi() {
-            return;
-        }
+        let (vbmi, avx2) = (crate::vision::simd::has_avx512_vbmi(), std::arch::is_x86_feature_detected!("avx2"));
         let mut rng = crate::rng::Rng::new(17);
         for n in 0..70 {
             for (k, gain) in [(256, 256), (0, 300), (1, 129), (128, 383), (255, 256), (256, 383)] {
@@ -456,9 +511,17 @@ mod blend_tests {
                 let s: Vec<u8> = (0..4 * n).map(|i| if i % 4 == 3 && i % 3 == 0 { 0 } else { rng.below(256) as u8 }).collect();
                 let (mut a, mut b) = (d.clone(), d.clone());
                 blend_row_scalar(&mut a, &s, k, gain);
-                // SAFETY: AVX-512 F, BW, VL and VBMI are present, checked above.
-                unsafe { blend_row_avx512_vbmi(&mut b, &s, k, gain) };
-                assert_eq!(a, b, "{n} pixels, k {k}, gain {gain}");
+                if vbmi {
+                    // SAFETY: AVX-512 F, BW, VL and VBMI are present, checked above.
+                    unsafe { blend_row_avx512_vbmi(&mut b, &s, k, gain) };
+                    assert_eq!(a, b, "{n} pixels, k {k}, gain {gain}");
+                }
+                if avx2 {
+                    let mut c = d.clone();
+                    // SAFETY: AVX2 is present, checked above.
+                    unsafe { blend_row_avx2(&mut c, &s, k, gain) };
+                    assert_eq!(a, c, "{n} pixels, k {k}, gain {gain}, AVX2");
+                }
             }
         }
     }

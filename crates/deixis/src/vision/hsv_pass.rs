@@ -277,11 +277,36 @@ fn row_body(
             continue;
         };
         convert(&planes, &mut hsv, pixels);
-        for (c, words) in out.iter_mut().enumerate() {
-            let bits = pass.ranges.iter().filter(|r| r.color == c).fold(0, |w, r| w | in_range(&hsv, r));
-            words[wi] = bits & valid_bits(n) & pixels;
-        }
+        colour_words(pass, &hsv, n, pixels, out.len(), &in_range, |c, word| out[c][wi] = word);
     }
+}
+
+/// `put(c, word)` for colours 0..`colours` in order: the bits of the `pixels`
+/// among a block's first `n` whose H, S and V (`hsv`) lie in one of the
+/// colour's ranges by `in_range`.
+#[inline(always)]
+fn colour_words(
+    pass: &ColorPass,
+    hsv: &[[u8; BLOCK]; 3],
+    n: usize,
+    pixels: u64,
+    colours: usize,
+    in_range: impl Fn(&[[u8; BLOCK]; 3], &Bounds) -> u64,
+    mut put: impl FnMut(usize, u64),
+) {
+    for c in 0..colours {
+        let bits = pass.ranges.iter().filter(|r| r.color == c).fold(0, |w, r| w | in_range(hsv, r));
+        put(c, bits & valid_bits(n) & pixels);
+    }
+}
+
+/// [`range_bits_packed`] with the AVX2 flag packing: the AVX2 rows' and
+/// blocks' range test.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx2")]
+fn range_bits_avx2(hsv: &[[u8; BLOCK]; 3], r: &Bounds) -> u64 {
+    range_bits_packed(hsv, r, |f| pack_flags_avx2(f))
 }
 
 /// A block screen's answer as [`row_body`] takes it: every pixel, or none.
@@ -324,8 +349,7 @@ fn row_avx2_sampling(pass: &ColorPass, px: &[u8], out: &mut [&mut [u64]], sampli
         let pixels = pass.screen.passing_avx2(p, n);
         (pixels != 0).then_some((n, pixels))
     };
-    let in_range = |hsv: &[[u8; BLOCK]; 3], r: &Bounds| range_bits_packed(hsv, r, |f| pack_flags_avx2(f));
-    row_body(pass, px, out, screened, |p, hsv, pixels| hsv_groups_avx2(p, hsv, pixels), in_range)
+    row_body(pass, px, out, screened, |p, hsv, pixels| hsv_groups_avx2(p, hsv, pixels), |hsv, r| range_bits_avx2(hsv, r))
 }
 
 /// One block (up to 64 pixels) as the AVX2 rows decide it: `put(c, word)`
@@ -340,15 +364,14 @@ pub(super) fn block_avx2(pass: &ColorPass, px: &[u8], mut put: impl FnMut(usize,
     let mut planes = Planes::default();
     let n = deinterleave_avx2(px, &mut planes);
     let pixels = pass.screen.passing_avx2(&planes, n);
+    let colours = pass.colors().len();
+    if pixels == 0 {
+        (0..colours).for_each(|c| put(c, 0));
+        return;
+    }
     let mut hsv = [[0u8; BLOCK]; 3];
-    if pixels != 0 {
-        hsv_groups_avx2(&planes, &mut hsv, pixels);
-    }
-    for c in 0..pass.colors().len() {
-        let in_range = |r: &Bounds| range_bits_packed(&hsv, r, |f| pack_flags_avx2(f));
-        let bits = if pixels == 0 { 0 } else { pass.ranges.iter().filter(|r| r.color == c).fold(0, |w, r| w | in_range(r)) };
-        put(c, bits & valid_bits(n) & pixels);
-    }
+    hsv_groups_avx2(&planes, &mut hsv, pixels);
+    colour_words(pass, &hsv, n, pixels, colours, |hsv, r| range_bits_avx2(hsv, r), put);
 }
 
 /// [`row_avx2`] compiled for AVX-512: the per-pixel arithmetic runs on

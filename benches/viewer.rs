@@ -17,8 +17,10 @@ fn viewer(c: &mut Criterion) {
     let fa = analyzer.analyze(&img, &[]);
     let names: Vec<String> = Params::default().objects.colors.iter().map(|c| c.name.clone()).collect();
     c.bench_function("viewer/overlay_for", |b| b.iter(|| overlay_for(black_box(&fa))));
-    c.bench_function("viewer/frame_images", |b| b.iter(|| frame_images(black_box(&img), &fa, &names, false)));
-    c.bench_function("viewer/mask_images_same_frame", |b| b.iter(|| frame_images(black_box(&img), &fa, &names, true)));
+    c.bench_function("viewer/frame_images", |b| b.iter(|| frame_images(black_box(&img), &fa, &names, false, false)));
+    c.bench_function("viewer/mask_images_same_frame", |b| b.iter(|| frame_images(black_box(&img), &fa, &names, true, false)));
+    // A change of Θ: the frame and the objects' masks stay.
+    c.bench_function("viewer/skin_images_same_objects", |b| b.iter(|| frame_images(black_box(&img), &fa, &names, true, true)));
 }
 
 criterion_group! {

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use image::RgbImage;
 
-use crate::overlays::masks::{frame_images, FrameImages};
+use crate::overlays::masks::{frame_images, FrameImages, ObjectsShown};
 use deixis::overlay::{overlay_for, Overlay};
 use deixis::pipeline::{Analyzer, FrameAnalysis};
 use deixis::recording::Recording;
@@ -19,6 +19,8 @@ pub struct Presented {
     pub generation: u64,
     pub image: Arc<RgbImage>,
     pub analysis: Arc<FrameAnalysis>,
+    /// The object colours' names, in the order of the analysis's masks.
+    pub color_names: Vec<String>,
     pub overlay: Overlay,
     /// Taken by the UI when it uploads them.
     pub images: Option<FrameImages>,
@@ -38,27 +40,40 @@ pub fn spawn_presenter(recording: Arc<dyn Recording>, analyzer: Analyzer, wake: 
     AnalysisWorker::spawn_with(recording, analyzer, presenter(), wake)
 }
 
-/// The present step for a worker's thread (it remembers the last image, to
-/// skip converting an unchanged one).
-pub fn presenter() -> Present<Box<Presented>> {
-    let mut last_image = None;
-    Box::new(move |a, analyzer| present(a, analyzer, &mut last_image))
+/// What the present step made last, so that what did not change since is
+/// not made again.
+#[derive(Default)]
+pub struct LastPresented {
+    image: Option<Arc<RgbImage>>,
+    objects: Option<ObjectsShown>,
 }
 
-/// Turns one analysed frame into draw data; the frame image is converted
-/// only when it differs from `last_image`.
-pub fn present(a: Analysed, analyzer: &Analyzer, last_image: &mut Option<Arc<RgbImage>>) -> Box<Presented> {
+/// The present step for a worker's thread (it remembers what it presented
+/// last, to skip converting an unchanged image or object masks).
+pub fn presenter() -> Present<Box<Presented>> {
+    let mut last = LastPresented::default();
+    Box::new(move |a, analyzer| present(a, analyzer, &mut last))
+}
+
+/// Turns one analysed frame into draw data; the frame image and the object
+/// masks' patch are made only when they differ from those of `last` (a
+/// parameter change other than the objects' leaves both as they were; the
+/// objects' patch spans most of a frame and was ~60 % of the step).
+pub fn present(a: Analysed, analyzer: &Analyzer, last: &mut LastPresented) -> Box<Presented> {
     let t = Instant::now();
     let names: Vec<String> = analyzer.params().objects.colors.iter().map(|c| c.name.clone()).collect();
     let overlay = overlay_for(&a.analysis);
-    let same = last_image.as_ref().is_some_and(|l| Arc::ptr_eq(l, &a.image));
-    let images = frame_images(&a.image, &a.analysis, &names, same);
-    *last_image = Some(a.image.clone());
+    let same_image = last.image.as_ref().is_some_and(|l| Arc::ptr_eq(l, &a.image));
+    let objects = ObjectsShown { analysis: a.analysis.clone(), color_names: names.clone() };
+    let same_objects = last.objects.as_ref().is_some_and(|l| l.shows_the_same(&objects));
+    let images = frame_images(&a.image, &a.analysis, &names, same_image, same_objects);
+    (last.image, last.objects) = (Some(a.image.clone()), Some(objects));
     Box::new(Presented {
         frame: a.frame,
         generation: a.generation,
         image: a.image,
         analysis: a.analysis,
+        color_names: names,
         overlay,
         images: Some(images),
         analysis_ms: a.elapsed_ms,

@@ -1,11 +1,13 @@
 //! Mask layers and the frame as images ready to upload as textures, built
 //! off the UI thread. Opacity is applied at draw time as a tint.
 
+use std::sync::Arc;
+
 use egui::{Color32, ColorImage};
 use image::RgbImage;
 
 use crate::overlays::color32;
-use deixis::overlay::masks::{for_each_set, mask_layers};
+use deixis::overlay::masks::{for_each_set, mask_layers, MaskLayer};
 use deixis::pipeline::FrameAnalysis;
 use deixis::vision::mask::BitMask;
 
@@ -17,8 +19,31 @@ pub struct FrameImages {
     pub frame: Option<ColorImage>,
     pub skin_raw: MaskPatch,
     pub skin_clean: MaskPatch,
-    /// All object colours in one patch, each in its cube's colour.
-    pub objects: MaskPatch,
+    /// All object colours in one patch, each in its cube's colour; `None`
+    /// when they are those presented just before (only the skin's or the
+    /// hand's parameters changed): their texture stays.
+    pub objects: Option<MaskPatch>,
+}
+
+/// The object masks a patch shows: an analysis's, in its colours' names.
+#[derive(Clone)]
+pub struct ObjectsShown {
+    pub analysis: Arc<FrameAnalysis>,
+    pub color_names: Vec<String>,
+}
+
+impl ObjectsShown {
+    /// Whether both make the same patch (the same masks in the same colours).
+    pub fn shows_the_same(&self, other: &ObjectsShown) -> bool {
+        self.color_names == other.color_names
+            && (Arc::ptr_eq(&self.analysis, &other.analysis) || self.analysis.object_masks == other.analysis.object_masks)
+    }
+
+    /// The patch of these masks.
+    pub fn patch(&self) -> MaskPatch {
+        let [.., objects] = mask_layers(&self.analysis, &self.color_names);
+        layer_patch(&self.analysis, &objects)
+    }
 }
 
 /// A mask layer painted over the box its set pixels span; everything
@@ -74,14 +99,22 @@ pub fn frame_image(img: &RgbImage) -> ColorImage {
     ColorImage::from_rgb([img.width() as usize, img.height() as usize], img.as_raw())
 }
 
-/// The frame and the core's mask layers ([`mask_layers`]) as images.
-pub fn frame_images(img: &RgbImage, fa: &FrameAnalysis, color_names: &[String], same_frame: bool) -> FrameImages {
-    let size = [fa.width as usize, fa.height as usize];
-    let [raw, clean, objects] = mask_layers(fa, color_names).map(|layer| {
-        let masks: Vec<(&BitMask, Color32)> = layer.masks.iter().map(|(m, c)| (*m, color32(*c))).collect();
-        MaskPatch::of(size, &masks)
-    });
-    FrameImages { frame: (!same_frame).then(|| frame_image(img)), skin_raw: raw, skin_clean: clean, objects }
+/// The frame and the core's mask layers ([`mask_layers`]) as images, the
+/// frame left out when `same_frame` and the objects when `same_objects`.
+pub fn frame_images(img: &RgbImage, fa: &FrameAnalysis, color_names: &[String], same_frame: bool, same_objects: bool) -> FrameImages {
+    let [raw, clean, objects] = mask_layers(fa, color_names);
+    FrameImages {
+        frame: (!same_frame).then(|| frame_image(img)),
+        skin_raw: layer_patch(fa, &raw),
+        skin_clean: layer_patch(fa, &clean),
+        objects: (!same_objects).then(|| layer_patch(fa, &objects)),
+    }
+}
+
+/// One mask layer of `fa` as a patch.
+fn layer_patch(fa: &FrameAnalysis, layer: &MaskLayer) -> MaskPatch {
+    let masks: Vec<(&BitMask, Color32)> = layer.masks.iter().map(|(m, c)| (*m, color32(*c))).collect();
+    MaskPatch::of([fa.width as usize, fa.height as usize], &masks)
 }
 
 #[cfg(test)]

@@ -9,7 +9,7 @@ use image::RgbImage;
 
 use crate::deixis_app::PaintedPoints;
 use crate::jobs::present::Presented;
-use crate::overlays::masks::{frame_image, MaskPatch};
+use crate::overlays::masks::{frame_image, MaskPatch, ObjectsShown};
 use crate::panels::pixel::{chroma_plane_at, plane_levels};
 use crate::state::document::Document;
 use deixis::vision::skin::SkinModel;
@@ -20,6 +20,8 @@ pub struct FrameTextures {
     pub frame: TextureHandle,
     pub skin_raw: MaskTexture,
     pub skin_clean: MaskTexture,
+    /// The object masks the objects texture shows.
+    objects_of: ObjectsShown,
     pub objects: MaskTexture,
 }
 
@@ -77,6 +79,13 @@ impl FrameTextures {
             None if !slot.as_ref().is_some_and(|t| Arc::ptr_eq(&t.frame_of, &shown.image)) => Some(frame_image(&shown.image)),
             None => None,
         };
+        let objects_of = ObjectsShown { analysis: shown.analysis.clone(), color_names: shown.color_names.clone() };
+        // Likewise the objects' patch.
+        let objects = match images.objects {
+            Some(p) => Some(p),
+            None if !slot.as_ref().is_some_and(|t| t.objects_of.shows_the_same(&objects_of)) => Some(objects_of.patch()),
+            None => None,
+        };
         match slot {
             Some(t) => {
                 if let Some(f) = frame {
@@ -85,7 +94,10 @@ impl FrameTextures {
                 }
                 t.skin_raw.show(images.skin_raw);
                 t.skin_clean.show(images.skin_clean);
-                t.objects.show(images.objects);
+                if let Some(p) = objects {
+                    t.objects.show(p);
+                }
+                t.objects_of = objects_of;
             }
             None => {
                 *slot = Some(Self {
@@ -93,7 +105,8 @@ impl FrameTextures {
                     frame: ctx.load_texture("frame", frame.unwrap_or_else(|| frame_image(&shown.image)), options()),
                     skin_raw: MaskTexture::new(ctx, "skin_raw", images.skin_raw),
                     skin_clean: MaskTexture::new(ctx, "skin_clean", images.skin_clean),
-                    objects: MaskTexture::new(ctx, "objects", images.objects),
+                    objects: MaskTexture::new(ctx, "objects", objects.unwrap_or_else(|| objects_of.patch())),
+                    objects_of,
                 });
             }
         }
@@ -249,5 +262,45 @@ mod tests {
         apply_deltas(&ctx, &tex.handle, &mut gpu);
         assert_eq!(gpu.size, [20, 10]);
         assert_eq!(gpu.pixels, patch_with([20, 10], &[[1, 1, 4, 4]]).to_full_image().pixels);
+    }
+
+    /// The objects' patch is left out where it repeats the last one, and
+    /// the texture still follows the masks when the UI skipped the
+    /// presentations that changed them.
+    #[test]
+    fn objects_texture_follows_the_masks_across_left_out_and_skipped_patches() {
+        use crate::jobs::present::{present, LastPresented};
+        use deixis::pipeline::Analyzer;
+        use deixis::worker::Analysed;
+        let img = Arc::new(RgbImage::from_fn(70, 40, |x, y| {
+            image::Rgb(if (10..30).contains(&x) && (5..25).contains(&y) { [220, 30, 30] } else { [60, 90, 200] })
+        }));
+        let analyzer = Analyzer::new(deixis::params::Params::default(), deixis::vision::skin::builtin_model());
+        let first = analyzer.analyze(&img, &[]);
+        let mut moved = first.clone();
+        moved.object_masks[0] = BitMask::new(70, 40);
+        (0..10).for_each(|y| moved.object_masks[0].set_span(y, 40, 60));
+        let mut last = LastPresented::default();
+        let mut show = |fa: &deixis::pipeline::FrameAnalysis| {
+            let a = Analysed { frame: 0, generation: 0, image: img.clone(), analysis: Arc::new(fa.clone()), elapsed_ms: 0.0 };
+            present(a, &analyzer, &mut last)
+        };
+        let mut shown = [show(&first), show(&first), show(&moved), show(&moved)];
+        let has_objects = shown.iter().map(|p| p.images.as_ref().is_some_and(|i| i.objects.is_some())).collect::<Vec<_>>();
+        assert_eq!(has_objects, [true, false, true, false], "made only when the masks changed");
+        let ctx = Context::default();
+        let mut slot = None;
+        FrameTextures::sync(&mut slot, &ctx, &mut shown[0]);
+        let handle = slot.as_ref().map(|t| t.objects.handle.clone()).expect("textures");
+        let mut gpu = ColorImage::filled([70, 40], Color32::BLACK);
+        apply_deltas(&ctx, &handle, &mut gpu);
+        let want =
+            |p: &Presented| ObjectsShown { analysis: p.analysis.clone(), color_names: p.color_names.clone() }.patch().to_full_image();
+        assert!(gpu.pixels == want(&shown[0]).pixels);
+        // The second and third presentations were never drawn.
+        FrameTextures::sync(&mut slot, &ctx, &mut shown[3]);
+        apply_deltas(&ctx, &handle, &mut gpu);
+        assert!(gpu.pixels == want(&shown[3]).pixels, "the moved masks, made on the UI thread");
+        assert!(want(&shown[3]).pixels != want(&shown[0]).pixels);
     }
 }

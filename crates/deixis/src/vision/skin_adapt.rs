@@ -242,15 +242,24 @@ fn sample_row_avx512_vbmi(t: &ChromaTransform, row: &[u8], out: &mut [u16]) {
 /// zero bytes of padding let a vector gather read 4 bytes at any index.
 fn threshold_classes(ratios: &[f32], theta: f64, p: &RefitParams) -> Vec<u8> {
     let (core, faint) = (theta * p.core_theta_factor, theta * p.seed_theta_factor);
-    let mut classes: Vec<u8> = ratios
-        .iter()
-        .map(|&r| {
-            let r = r as f64;
-            (r >= theta) as u8 | ((r >= core) as u8) << 1 | ((r >= faint) as u8) << 2
-        })
-        .collect();
+    // Compared in f32, the same as in f64 (see `least_f32_at_least`), so
+    // that the loop vectorises: it was ~50 µs of each change of Θ.
+    let [theta, core, faint] = [theta, core, faint].map(least_f32_at_least);
+    let mut classes = Vec::with_capacity(ratios.len() + CLASS_PADDING);
+    classes.extend(ratios.iter().map(|&r| (r >= theta) as u8 | ((r >= core) as u8) << 1 | ((r >= faint) as u8) << 2));
     classes.extend([0; CLASS_PADDING]);
     classes
+}
+
+/// The least f32 at least `x` (NaN for NaN): for every f32 `r`,
+/// `r >= least_f32_at_least(x)` exactly when `r as f64 >= x`.
+fn least_f32_at_least(x: f64) -> f32 {
+    let t = x as f32;
+    if (t as f64) < x {
+        t.next_up()
+    } else {
+        t
+    }
 }
 
 const CLASS_PADDING: usize = 3;
@@ -793,6 +802,28 @@ mod tests {
             assert_eq!(seed, s.mask(|k| at(k) >= theta));
             assert_eq!(sure, s.mask(|k| at(k) >= theta * p.core_theta_factor));
             assert_eq!(faint, s.mask(|k| at(k) >= theta * p.seed_theta_factor));
+        }
+    }
+
+    /// Thresholds compared in f32 decide every ratio as in f64: ratios at,
+    /// next to and between the thresholds, thresholds between two f32s, on
+    /// one, at the ends of the range, infinite and NaN.
+    #[test]
+    fn f32_thresholds_equal_f64_comparisons() {
+        let mut rng = crate::rng::Rng::new(5);
+        let mut xs: Vec<f64> =
+            vec![0.0, -0.0, 1.0, 5.0, 0.1, 1.0 / 3.0, f32::MAX as f64, f64::MAX, f64::INFINITY, f64::NEG_INFINITY, f64::NAN];
+        xs.extend((0..200).map(|_| rng.below(1 << 30) as f64 / 1e6));
+        xs.extend([1e-40, f32::MIN_POSITIVE as f64 / 3.0, -1e-40]);
+        for &x in &xs {
+            let t = least_f32_at_least(x);
+            let near = (x as f32, t);
+            let mut rs =
+                vec![near.0, near.1, near.0.next_up(), near.0.next_down(), t.next_down(), t.next_up(), 0.0, -0.0, f32::INFINITY, f32::NAN];
+            rs.extend((0..50).map(|_| rng.below(1 << 30) as f32 / 1e6));
+            for r in rs {
+                assert_eq!(r >= t, r as f64 >= x, "ratio {r:e} against {x:e} (f32 {t:e})");
+            }
         }
     }
 

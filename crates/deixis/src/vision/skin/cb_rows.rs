@@ -43,21 +43,33 @@ impl CbRows {
         };
         let mut any = false;
         for (k, row) in rows.enumerate() {
-            let (Some(first), Some(last)) = (row.iter().position(&set), row.iter().rposition(&set)) else { continue };
-            let (lo, hi, cr) = ((cb0 + first) as u8, (cb0 + last) as u8, cr0 + k);
-            for (cb, bin) in (cb0 + first..).zip(&row[first..=last]) {
-                if set(bin) {
-                    // Rows come in order: a column's first row is its lowest.
-                    out.cr_lo[cb] = out.cr_lo[cb].min(cr as u8);
-                    out.cr_hi[cb] = cr as u8;
-                } else {
-                    out.filled = false;
-                }
+            let cr = (cr0 + k) as u8;
+            let columns = cb0..cb0 + row.len();
+            let (cr_lo, cr_hi) = (&mut out.cr_lo[columns.clone()], &mut out.cr_hi[columns]);
+            // One pass of selects over the whole row, no branch or early exit,
+            // so that it vectorises (the bounds of a model's table took ~70 µs
+            // this way, twice per change of Θ).
+            let (mut first, mut last, mut count, mut cb) = (u8::MAX, 0u8, 0u16, cb0 as u8);
+            for ((bin, l), h) in row.iter().zip(cr_lo).zip(cr_hi) {
+                // All ones where the bin is set: masks, which the compiler
+                // keeps as vector selects (`if` became branches).
+                let on = 0u8.wrapping_sub(set(bin) as u8);
+                // Rows come in order: a column's first row is its lowest.
+                *l = (*l & !on) | ((*l).min(cr) & on);
+                *h = (*h & !on) | (cr & on);
+                first = first.min(cb | !on);
+                last = last.max(cb & on);
+                count += (on & 1) as u16;
+                cb = cb.wrapping_add(1);
             }
-            (out.lo[cr], out.hi[cr]) = (lo, hi);
+            if count == 0 {
+                continue;
+            }
+            out.filled &= count == u16::from(last - first) + 1;
+            (out.lo[cr as usize], out.hi[cr as usize]) = (first, last);
             // Rows come in order: the last one seen is the box's last.
             let [cb1, cr1, cb2, _] = out.window;
-            out.window = [cb1.min(lo), cr1.min(cr as u8), cb2.max(hi), cr as u8];
+            out.window = [cb1.min(first), cr1.min(cr), cb2.max(last), cr];
             any = true;
         }
         any.then_some(out)
@@ -142,6 +154,46 @@ mod tests {
         // The rows of a window are the whole table's.
         let window: Vec<u8> = (0..20).flat_map(|cr| t[cr * BINS + 2..cr * BINS + 9].to_vec()).collect();
         assert_eq!(CbRows::of_rows(2, 0, window.chunks(7), |&b| b != 0), CbRows::of(&t[..20 * BINS]));
+    }
+
+    /// The bounds as the definitions say, bin by bin.
+    fn reference(t: &[u8]) -> Option<CbRows> {
+        let set: Vec<(usize, usize)> = (0..BINS * BINS).filter(|&i| t[i] != 0).map(|i| (i % BINS, i / BINS)).collect();
+        let (&(cb0, cr0), _) = (set.first()?, ());
+        let mut r = CbRows {
+            lo: [255; BINS],
+            hi: [0; BINS],
+            cr_lo: [255; BINS],
+            cr_hi: [0; BINS],
+            filled: true,
+            window: [cb0 as u8, cr0 as u8, 0, 0],
+        };
+        for &(cb, cr) in &set {
+            (r.lo[cr], r.hi[cr]) = (r.lo[cr].min(cb as u8), r.hi[cr].max(cb as u8));
+            (r.cr_lo[cb], r.cr_hi[cb]) = (r.cr_lo[cb].min(cr as u8), r.cr_hi[cb].max(cr as u8));
+            r.window = [r.window[0].min(cb as u8), r.window[1].min(cr as u8), r.window[2].max(cb as u8), r.window[3].max(cr as u8)];
+        }
+        r.filled = (0..BINS).filter(|&cr| r.lo[cr] <= r.hi[cr]).all(|cr| (r.lo[cr]..=r.hi[cr]).all(|cb| t[cr * BINS + cb as usize] != 0));
+        Some(r)
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+        /// Tables of blobs and scattered bins, gapless or not, at the plane's edges too.
+        #[test]
+        fn bounds_equal_the_definitions(
+            blobs in proptest::collection::vec((0usize..256, 0usize..256, 0usize..40, 0usize..40), 0..4),
+            scattered in proptest::collection::vec(0usize..BINS * BINS, 0..30),
+        ) {
+            let mut t = vec![0u8; BINS * BINS];
+            for (cb, cr, w, h) in blobs {
+                for y in cr..(cr + h).min(BINS) {
+                    t[y * BINS + cb..y * BINS + (cb + w).min(BINS)].fill(3);
+                }
+            }
+            scattered.iter().for_each(|&i| t[i] = 1);
+            proptest::prop_assert_eq!(CbRows::of(&t), reference(&t));
+        }
     }
 
     #[cfg(target_arch = "x86_64")]

@@ -35,7 +35,7 @@ pub fn readout(img: &RgbImage, x_px: u32, y_px: u32, gains: ChromaGains, model: 
         corrected_cb: cb,
         corrected_cr: cr,
         skin_ratio: ratio,
-        is_skin: ratio as f64 >= theta,
+        is_skin: model.is_skin_at(cb, cr, theta),
     })
 }
 
@@ -62,8 +62,9 @@ pub fn plane_levels(model: &SkinModel) -> Vec<u8> {
 
 /// [`chroma_plane_image`] from the model's [`plane_levels`].
 pub fn chroma_plane_at(levels: &[u8], model: &SkinModel, theta: f64) -> ColorImage {
-    // Image order: row y holds Cr = 255 − y.
-    let inside: Vec<bool> = (0..256 * 256).map(|i| model.ratio((i % 256) as u8, (255 - i / 256) as u8) as f64 >= theta).collect();
+    // The analyser's decision at Θ, so that the plane shows what is
+    // classified as skin, ties included. Image order: row y holds Cr = 255 − y.
+    let inside: Vec<bool> = (0..256 * 256).map(|i| model.is_skin_at((i % 256) as u8, (255 - i / 256) as u8, theta)).collect();
     let at = |x: usize, y: usize| inside[y * 256 + x];
     let pixels = (0..256 * 256)
         .map(|i| {
@@ -110,12 +111,17 @@ mod tests {
     }
 
     /// The plane as it was drawn bin by bin (Cr up, the 4-neighbour boundary),
-    /// pixel for pixel.
+    /// pixel for pixel, inside where the analyser's table at Θ says skin.
     #[test]
     fn the_plane_equals_its_bin_by_bin_definition() {
         let m = builtin_model();
-        for theta in [0.5, 5.0, 40.0] {
-            let skin = |cb: i32, cr: i32| (0..256).contains(&cb) && (0..256).contains(&cr) && m.ratio(cb as u8, cr as u8) as f64 >= theta;
+        // Θ just above a bin's ratio, by less than an f32 step: the table
+        // (which rounds Θ to f32) holds the bin, so the plane must too.
+        let tie = m.ratio(94, 162) as f64 * (1.0 + 1e-12);
+        assert!(m.table(tie).is_skin(94, 162), "the tie is a tie");
+        for theta in [0.5, 5.0, 40.0, tie] {
+            let table = m.table(theta);
+            let skin = |cb: i32, cr: i32| (0..256).contains(&cb) && (0..256).contains(&cr) && table.is_skin(cb as u8, cr as u8);
             let img = chroma_plane_image(&m, theta);
             for cr in 0..256i32 {
                 for cb in 0..256i32 {

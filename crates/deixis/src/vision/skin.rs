@@ -477,10 +477,16 @@ impl SkinModel {
         self.ratio[cr as usize * BINS + cb as usize]
     }
 
+    /// Whether bin (cb, cr) is skin at threshold Θ: the decision
+    /// [`Self::table`] tabulates (readouts and plots use it, so that they
+    /// show what is classified, ties included).
+    pub fn is_skin_at(&self, cb: u8, cr: u8, theta: f64) -> bool {
+        skin_at(self.ratio(cb, cr), theta)
+    }
+
     /// The decision table for threshold Θ (65 536 comparisons, ~20 µs).
     pub fn table(&self, theta: f64) -> SkinTable {
-        let theta = theta as f32;
-        SkinTable::from_bytes(self.ratio.iter().map(|&r| if r >= theta { 0xFF } else { 0 }).collect())
+        SkinTable::from_bytes(self.ratio.iter().map(|&r| if skin_at(r, theta) { 0xFF } else { 0 }).collect())
     }
 
     /// The colour correction this model applies to `img`.
@@ -496,6 +502,12 @@ impl SkinModel {
             ChromaNormalization::GreyEdge => super::illuminant::grey_edge_exposure_gains(img, self.reference_luma),
         }
     }
+}
+
+/// A bin of ratio `r` is skin at Θ: compared with Θ in f32, the ratios' type.
+#[inline(always)]
+fn skin_at(r: f32, theta: f64) -> bool {
+    r >= theta as f32
 }
 
 /// P(CbCr|skin) / P(CbCr|¬skin) per bin after smoothing both (see the module docs).

@@ -159,7 +159,7 @@ mod tests {
     /// The bounds as the definitions say, bin by bin.
     fn reference(t: &[u8]) -> Option<CbRows> {
         let set: Vec<(usize, usize)> = (0..BINS * BINS).filter(|&i| t[i] != 0).map(|i| (i % BINS, i / BINS)).collect();
-        let (&(cb0, cr0), _) = (set.first()?, ());
+        let &(cb0, cr0) = set.first()?;
         let mut r = CbRows {
             lo: [255; BINS],
             hi: [0; BINS],

@@ -182,23 +182,35 @@ pub fn window_mask(skin_raw: &BitMask, window: [u32; 4], params: &HandParams) ->
     let (mw, mh) = (skin_raw.width(), skin_raw.height());
     let (xa, xb) = (x1.min(mw) as usize, x2.min(mw) as usize);
     let mut plane = vec![0f32; w * h];
-    for (y, row) in (y1..y2.min(mh)).zip(plane.chunks_exact_mut(w)) {
+    // The columns of each row's set bits: the blur skips what they do not reach.
+    let mut extents = vec![None; h];
+    for ((y, row), extent) in (y1..y2.min(mh)).zip(plane.chunks_exact_mut(w)).zip(&mut extents) {
         let words = skin_raw.row(y);
-        // Word by word, so the inner loop is a plain shift per pixel.
+        // Word by word, so the inner loop is a plain shift per pixel; the
+        // plane holds zeros where a piece has no bit set.
         for (wi, bits) in word_pieces(xa, xb) {
-            unpack_bits(words[wi] >> bits.start, &mut row[wi * 64 + bits.start - x1 as usize..wi * 64 + bits.end - x1 as usize]);
+            let piece = words[wi] >> bits.start & (u64::MAX >> (64 - bits.len()));
+            if piece != 0 {
+                let at = wi * 64 + bits.start - x1 as usize;
+                unpack_bits(piece, &mut row[at..at + bits.len()]);
+                let (a, b) = (at + piece.trailing_zeros() as usize, at + 64 - piece.leading_zeros() as usize);
+                *extent = Some(extent.map_or((a, b), |(first, _)| (first, b)));
+            }
         }
     }
-    if params.track_blur_px > 1 {
-        blur_separable(&mut plane, w, h, &gaussian_kernel(params.track_blur_px));
-    }
+    let reached = match params.track_blur_px > 1 {
+        true => blur_within(&mut plane, w, h, &gaussian_kernel(params.track_blur_px), &extents),
+        false => extents,
+    };
     // The authors blur 8-bit images: the rounded value must exceed the
     // threshold. The blur of 0s and 255s is ≥ 0, where round(v) > t for a
-    // whole t ⇔ v ≥ t + 0.5 (without a call to `round` per pixel).
+    // whole t ⇔ v ≥ t + 0.5 (without a call to `round` per pixel); the
+    // zeros outside what the blur reached stay below it.
     let at_least = params.track_threshold as f32 + 0.5;
-    for (y, row) in (y1..y2.min(mh)).zip(plane.chunks_exact(w)) {
+    for ((y, row), reach) in (y1..y2.min(mh)).zip(plane.chunks_exact(w)).zip(reached) {
+        let Some((lo, hi)) = reach else { continue };
         let words = out.row_mut(y);
-        for (wi, bits) in word_pieces(xa, xb) {
+        for (wi, bits) in word_pieces(x1 as usize + lo, (x1 as usize + hi).min(xb)) {
             let values = &row[wi * 64 + bits.start - x1 as usize..wi * 64 + bits.end - x1 as usize];
             words[wi] |= pack_at_least(values, at_least) << bits.start;
         }
@@ -317,45 +329,76 @@ fn word_pieces(xa: usize, xb: usize) -> impl Iterator<Item = (usize, std::ops::R
     words.map(move |wi| (wi, xa.max(wi * 64) - wi * 64..xb.min(wi * 64 + 64) - wi * 64))
 }
 
+/// In-place separable convolution with `kernel` (odd length), edges
+/// replicated (as imageproc's `separable_filter`). Each output is the sum
+/// over the kernel in kernel order starting from −0 (as `Iterator::sum`),
+/// rows first, then columns.
+pub fn blur_separable(plane: &mut [f32], w: usize, h: usize, kernel: &[f32]) {
+    let nonzero = |v: &f32| v.to_bits() != 0;
+    let extent = |row: &[f32]| Some((row.iter().position(nonzero)?, row.iter().rposition(nonzero)? + 1));
+    let extents: Vec<_> = plane.chunks_exact(w.max(1)).take(h).map(extent).collect();
+    blur_within(plane, w, h, kernel, &extents);
+}
+
 super::simd::avx2_build! {
-    /// In-place separable convolution with `kernel` (odd length), edges
-    /// replicated (as imageproc's `separable_filter`). Each output is the sum
-    /// over the kernel in kernel order starting from −0 (as `Iterator::sum`),
-    /// rows first, then columns; the loops run across pixels so they vectorise,
-    /// and the column pass reads whole rows. Built for AVX2: separate
-    /// multiplies and adds, as on every path (Rust never fuses them), so the
-    /// sums are the same bit for bit. Not on AVX-512: extraction ran 837
-    /// against 857 frames/s over seven interleaved pairs with it.
-    pub fn blur_separable(plane: &mut [f32], w: usize, h: usize, kernel: &[f32]) = blur_body, features = "avx2"
+    /// [`blur_separable`] given each row's extent: the columns `[a, b)`
+    /// outside which it holds only +0 (`None`: only +0). With finite,
+    /// sign-positive taps an output whose window holds only +0 is +0, as its
+    /// input is, so each row is convolved only over the columns its extent
+    /// reaches (a search window is mostly empty around the hand); the
+    /// others are left. Returns the columns each output row was convolved
+    /// over (outside them it is +0). The loops run across pixels so they
+    /// vectorise, and the column pass reads rows. Built for AVX2:
+    /// separate multiplies and adds, as on every path (Rust never fuses
+    /// them), so the sums are the same bit for bit. Not on AVX-512:
+    /// extraction ran 837 against 857 frames/s over seven interleaved pairs
+    /// with it.
+    fn blur_within(plane: &mut [f32], w: usize, h: usize, kernel: &[f32], extents: &[Option<(usize, usize)>]) -> Vec<Option<(usize, usize)>> = blur_body, features = "avx2"
 }
 
 #[inline(always)]
-fn blur_body(plane: &mut [f32], w: usize, h: usize, kernel: &[f32]) {
+fn blur_body(plane: &mut [f32], w: usize, h: usize, kernel: &[f32], extents: &[Option<(usize, usize)>]) -> Vec<Option<(usize, usize)>> {
     if w == 0 || h == 0 {
-        return;
+        return vec![None; h];
     }
     let r = kernel.len() / 2;
+    let skips = kernel.iter().all(|k| k.is_finite() && k.is_sign_positive());
+    let reach = |y: usize| match skips {
+        true => extents.get(y).copied().flatten().map(|(a, b)| (a.saturating_sub(r), (b + r).min(w))),
+        false => Some((0, w)),
+    };
     let mut line = vec![0f32; w + 2 * r];
     let mut acc = vec![0f32; w];
-    for row in plane.chunks_exact_mut(w).take(h) {
+    let spans: Vec<_> = (0..h).map(reach).collect();
+    for (row, span) in plane.chunks_exact_mut(w).take(h).zip(&spans) {
+        let Some((lo, hi)) = *span else { continue };
         // The row with its edge pixels replicated r times on each side.
         line[..r].fill(row[0]);
         line[r..r + w].copy_from_slice(row);
         line[r + w..].fill(row[w - 1]);
+        let acc = &mut acc[lo..hi];
         acc.fill(-0.0);
         for (k, &kv) in kernel.iter().enumerate() {
-            acc.iter_mut().zip(&line[k..k + w]).for_each(|(a, &v)| *a += kv * v);
+            acc.iter_mut().zip(&line[k + lo..k + hi]).for_each(|(a, &v)| *a += kv * v);
         }
-        row.copy_from_slice(&acc);
+        row[lo..hi].copy_from_slice(acc);
     }
     let rows = plane[..w * h].to_vec();
+    let source = |y: usize, k: usize| (y + k).saturating_sub(r).min(h - 1);
+    let mut reached = Vec::with_capacity(h);
     for (y, out) in plane.chunks_exact_mut(w).take(h).enumerate() {
+        // The columns any of the rows under the kernel reaches.
+        let span = (0..kernel.len()).filter_map(|k| spans[source(y, k)]).reduce(|(a, b), (c, d)| (a.min(c), b.max(d)));
+        reached.push(span);
+        let Some((lo, hi)) = span else { continue };
+        let out = &mut out[lo..hi];
         out.fill(-0.0);
         for (k, &kv) in kernel.iter().enumerate() {
-            let sy = (y + k).saturating_sub(r).min(h - 1);
-            out.iter_mut().zip(&rows[sy * w..(sy + 1) * w]).for_each(|(a, &v)| *a += kv * v);
+            let sy = source(y, k);
+            out.iter_mut().zip(&rows[sy * w + lo..sy * w + hi]).for_each(|(a, &v)| *a += kv * v);
         }
     }
+    reached
 }
 
 /// OpenCV's Gaussian kernel for an odd size with σ derived from it.
@@ -436,7 +479,7 @@ mod tests {
             let (w, h) = ((x2 - x1) as usize, (y2 - y1) as usize);
             let mut plane: Vec<f32> =
                 (y1..y2).flat_map(|y| (x1..x2).map(move |x| (y, x))).map(|(y, x)| if m.get(x, y) { 255.0 } else { 0.0 }).collect();
-            blur_separable(&mut plane, w, h, &gaussian_kernel(p.track_blur_px));
+            super::blur_reference(&mut plane, w, h, &gaussian_kernel(p.track_blur_px));
             for (i, v) in plane.iter().enumerate() {
                 out.set(x1 + (i % w) as u32, y1 + (i / w) as u32, v.round() > p.track_threshold as f32);
             }
@@ -454,6 +497,26 @@ mod tests {
                 let mut m = BitMask::new(w, h);
                 bits.iter().enumerate().for_each(|(i, &b)| m.set(i as u32 % w, i as u32 / w, b));
                 let p = HandParams { track_threshold: threshold as _, ..HandParams::default() };
+                let window = [window.0, window.1, window.0 + window.2, window.1 + window.3];
+                prop_assert_eq!(window_mask(&m, window, &p), window_reference(&m, window, &p));
+            }
+
+            /// The same on mostly empty masks (boxes and single pixels, some
+            /// at the mask's and window's edges), where the blur skips what
+            /// no set pixel reaches; blur sizes 0 to 21.
+            #[test]
+            fn sparse_window_masks_equal_the_pixel_by_pixel_one(
+                (w, h) in (1u32..200, 1u32..60),
+                boxes in proptest::collection::vec((0u32..200, 0u32..60, 1u32..40, 1u32..20), 0..4),
+                window in (0u32..210, 0u32..70, 0u32..210, 0u32..70),
+                blur in prop::sample::select(vec![0u32, 1, 3, 11, 21]),
+                threshold in 0u8..255,
+            ) {
+                let mut m = BitMask::new(w, h);
+                for (x, y, bw, bh) in boxes {
+                    (y..(y + bh).min(h)).for_each(|yy| (x..(x + bw).min(w)).for_each(|xx| m.set(xx, yy, true)));
+                }
+                let p = HandParams { track_threshold: threshold as _, track_blur_px: blur, ..HandParams::default() };
                 let window = [window.0, window.1, window.0 + window.2, window.1 + window.3];
                 prop_assert_eq!(window_mask(&m, window, &p), window_reference(&m, window, &p));
             }
@@ -507,6 +570,31 @@ mod tests {
             ) {
                 let values: Vec<f32> = bits.iter().enumerate().map(|(i, &b)| if wide { (i % 7) as f32 * 36.5 - 20.0 } else if b { 255.0 } else { 0.0 }).collect();
                 let kernel = gaussian_kernel(size);
+                let (mut a, mut b) = (values.clone(), values);
+                blur_separable(&mut a, w, h, &kernel);
+                super::blur_reference(&mut b, w, h, &kernel);
+                prop_assert_eq!(a.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), b.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
+            }
+
+            /// Mostly empty planes (the spans the blur skips): a few boxes
+            /// of one value (255, −0, a negative, NaN) on +0, with Gaussian
+            /// kernels and with taps that forbid skipping (negative, −0).
+            #[test]
+            fn sparse_planes_blur_as_the_reference(
+                (w, h) in (1usize..60, 1usize..40),
+                boxes in proptest::collection::vec((0usize..60, 0usize..40, 1usize..12, 1usize..9, 0usize..4), 0..4),
+                kernel in prop::sample::select(vec![
+                    gaussian_kernel(3), gaussian_kernel(11), gaussian_kernel(21),
+                    vec![0.25, -0.0, 0.5], vec![-0.1, 1.2, -0.1], vec![1.0],
+                ]),
+            ) {
+                let mut values = vec![0f32; w * h];
+                for (x, y, bw, bh, kind) in boxes {
+                    let v = [255.0, -0.0, -3.5, f32::NAN][kind];
+                    for yy in (y..y + bh).filter(|&yy| yy < h) {
+                        values[yy * w..(yy + 1) * w].iter_mut().skip(x).take(bw).for_each(|p| *p = v);
+                    }
+                }
                 let (mut a, mut b) = (values.clone(), values);
                 blur_separable(&mut a, w, h, &kernel);
                 super::blur_reference(&mut b, w, h, &kernel);

@@ -367,38 +367,56 @@ fn blur_body(plane: &mut [f32], w: usize, h: usize, kernel: &[f32], extents: &[O
         true => extents.get(y).copied().flatten().map(|(a, b)| (a.saturating_sub(r), (b + r).min(w))),
         false => Some((0, w)),
     };
-    let mut line = vec![0f32; w + 2 * r];
-    let mut acc = vec![0f32; w];
     let spans: Vec<_> = (0..h).map(reach).collect();
-    for (row, span) in plane.chunks_exact_mut(w).take(h).zip(&spans) {
-        let Some((lo, hi)) = *span else { continue };
-        // The row with its edge pixels replicated r times on each side.
-        line[..r].fill(row[0]);
-        line[r..r + w].copy_from_slice(row);
-        line[r + w..].fill(row[w - 1]);
-        let acc = &mut acc[lo..hi];
-        acc.fill(-0.0);
-        for (k, &kv) in kernel.iter().enumerate() {
-            acc.iter_mut().zip(&line[k + lo..k + hi]).for_each(|(a, &v)| *a += kv * v);
-        }
-        row[lo..hi].copy_from_slice(acc);
-    }
-    let rows = plane[..w * h].to_vec();
+    // Row-pass results of rows y − r ..= y + r (row k in slot k mod n),
+    // made just before the column pass needs them: output row y is written
+    // once input rows up to y + r are read, so no copy of the plane is kept.
+    let n = kernel.len().min(h);
+    let mut ring = vec![0f32; n * w];
+    let mut line = vec![0f32; w + 2 * r];
     let source = |y: usize, k: usize| (y + k).saturating_sub(r).min(h - 1);
+    let mut made = 0;
     let mut reached = Vec::with_capacity(h);
-    for (y, out) in plane.chunks_exact_mut(w).take(h).enumerate() {
+    for y in 0..h {
+        for row in made..(y + r + 1).min(h) {
+            let out = &mut ring[(row % n) * w..(row % n + 1) * w];
+            row_pass(&plane[row * w..(row + 1) * w], spans[row], kernel, &mut line, out);
+        }
+        made = made.max((y + r + 1).min(h));
         // The columns any of the rows under the kernel reaches.
         let span = (0..kernel.len()).filter_map(|k| spans[source(y, k)]).reduce(|(a, b), (c, d)| (a.min(c), b.max(d)));
         reached.push(span);
         let Some((lo, hi)) = span else { continue };
-        let out = &mut out[lo..hi];
+        let out = &mut plane[y * w + lo..y * w + hi];
         out.fill(-0.0);
         for (k, &kv) in kernel.iter().enumerate() {
-            let sy = source(y, k);
-            out.iter_mut().zip(&rows[sy * w + lo..sy * w + hi]).for_each(|(a, &v)| *a += kv * v);
+            let slot = source(y, k) % n;
+            out.iter_mut().zip(&ring[slot * w + lo..slot * w + hi]).for_each(|(a, &v)| *a += kv * v);
         }
     }
     reached
+}
+
+/// The row pass of [`blur_body`] for one row into `out` (its width): the
+/// convolution over `span`, the row's own values elsewhere (+0 there).
+#[inline(always)]
+fn row_pass(row: &[f32], span: Option<(usize, usize)>, kernel: &[f32], line: &mut [f32], out: &mut [f32]) {
+    let (w, r) = (row.len(), kernel.len() / 2);
+    let Some((lo, hi)) = span else {
+        out.copy_from_slice(row);
+        return;
+    };
+    // The row with its edge pixels replicated r times on each side.
+    line[..r].fill(row[0]);
+    line[r..r + w].copy_from_slice(row);
+    line[r + w..].fill(row[w - 1]);
+    out[..lo].copy_from_slice(&row[..lo]);
+    out[hi..].copy_from_slice(&row[hi..]);
+    let acc = &mut out[lo..hi];
+    acc.fill(-0.0);
+    for (k, &kv) in kernel.iter().enumerate() {
+        acc.iter_mut().zip(&line[k + lo..k + hi]).for_each(|(a, &v)| *a += kv * v);
+    }
 }
 
 /// OpenCV's Gaussian kernel for an odd size with σ derived from it.

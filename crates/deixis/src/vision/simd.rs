@@ -43,7 +43,11 @@ pub fn deinterleave_avx2(px: &[u8], p: &mut Planes) -> usize {
         return deinterleave_scalar(px, p);
     }
     const Z: i8 = -1; // shuffle index that yields zero
-    let m = |v: [i8; 16]| unsafe { _mm_loadu_si128(v.as_ptr().cast()) };
+    // The 16-byte pattern in both lanes: each lane splits its own 16 pixels.
+    let m = |v: [i8; 16]| {
+        // SAFETY: a 16-byte load of a 16-byte array.
+        _mm256_broadcastsi128_si256(unsafe { _mm_loadu_si128(v.as_ptr().cast()) })
+    };
     let (ra, rb, rc) = (
         m([0, 3, 6, 9, 12, 15, Z, Z, Z, Z, Z, Z, Z, Z, Z, Z]),
         m([Z, Z, Z, Z, Z, Z, 2, 5, 8, 11, 14, Z, Z, Z, Z, Z]),
@@ -59,28 +63,24 @@ pub fn deinterleave_avx2(px: &[u8], p: &mut Planes) -> usize {
         m([Z, Z, Z, Z, Z, 1, 4, 7, 10, 13, Z, Z, Z, Z, Z, Z]),
         m([Z, Z, Z, Z, Z, Z, Z, Z, Z, Z, 0, 3, 6, 9, 12, 15]),
     );
-    // Two 16-pixel quarters per 32-byte store: the colour passes read the
-    // planes back 32 bytes at a time, and a load wider than the store it
-    // reads from cannot be forwarded (it would wait for the store to retire).
+    // 32 pixels per half: the low lanes hold the bytes of pixels 0–15, the
+    // high lanes those of 16–31, so each shuffle splits two quarters and
+    // the planes come out in order. One 32-byte store per plane and half:
+    // the colour passes read the planes back 32 bytes at a time, and a load
+    // wider than the store it reads from cannot be forwarded.
     for half in 0..2 {
-        // SAFETY: px holds 192 bytes, so bytes 96h..96h+96 are in bounds;
-        // stores go to 32-byte slices of the 64-byte planes.
+        // SAFETY: px holds 192 bytes (asserted), so bytes 96h..96h+96 are
+        // in bounds; stores go to 32-byte slices of the 64-byte planes.
         unsafe {
-            let quarter = |q: usize| {
-                let src = px.as_ptr().add(48 * q);
-                let a = _mm_loadu_si128(src.cast());
-                let b = _mm_loadu_si128(src.add(16).cast());
-                let c = _mm_loadu_si128(src.add(32).cast());
-                let split = |x: __m128i, y: __m128i, z: __m128i| {
-                    _mm_or_si128(_mm_or_si128(_mm_shuffle_epi8(a, x), _mm_shuffle_epi8(b, y)), _mm_shuffle_epi8(c, z))
-                };
-                [split(ra, rb, rc), split(ga, gb, gc), split(ba, bb, bc)]
+            let src = px.as_ptr().add(96 * half);
+            let lanes = |at: usize| _mm256_loadu2_m128i(src.add(48 + at).cast(), src.add(at).cast());
+            let (a, b, c) = (lanes(0), lanes(16), lanes(32));
+            let split = |x: __m256i, y: __m256i, z: __m256i| {
+                _mm256_or_si256(_mm256_or_si256(_mm256_shuffle_epi8(a, x), _mm256_shuffle_epi8(b, y)), _mm256_shuffle_epi8(c, z))
             };
-            let (lo, hi) = (quarter(2 * half), quarter(2 * half + 1));
-            let join = |i: usize| _mm256_inserti128_si256::<1>(_mm256_castsi128_si256(lo[i]), hi[i]);
-            _mm256_storeu_si256(p.r.as_mut_ptr().add(32 * half).cast(), join(0));
-            _mm256_storeu_si256(p.g.as_mut_ptr().add(32 * half).cast(), join(1));
-            _mm256_storeu_si256(p.b.as_mut_ptr().add(32 * half).cast(), join(2));
+            _mm256_storeu_si256(p.r.as_mut_ptr().add(32 * half).cast(), split(ra, rb, rc));
+            _mm256_storeu_si256(p.g.as_mut_ptr().add(32 * half).cast(), split(ga, gb, gc));
+            _mm256_storeu_si256(p.b.as_mut_ptr().add(32 * half).cast(), split(ba, bb, bc));
         }
     }
     BLOCK

@@ -42,7 +42,8 @@ pub fn deinterleave_avx2(px: &[u8], p: &mut Planes) -> usize {
     if px.len() < BLOCK * 3 {
         return deinterleave_scalar(px, p);
     }
-    const Z: i8 = -1; // shuffle index that yields zero
+    // The shuffle index that yields zero.
+    const Z: i8 = -1;
     // The 16-byte pattern in both lanes: each lane splits its own 16 pixels.
     let m = |v: [i8; 16]| {
         // SAFETY: a 16-byte load of a 16-byte array.

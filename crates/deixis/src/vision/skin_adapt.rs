@@ -209,18 +209,23 @@ pub(crate) fn store_block_samples_avx2(t: &ChromaTransform, planes: &super::simd
     use std::arch::x86_64::*;
     const { assert!(STEP == 2, "the low bytes are every 2nd pixel") };
     let low_bytes = _mm256_set1_epi16(0xFF);
+    // A full block's 32 samples go straight into `dst`; a row's last, short
+    // one through a buffer (a copy of varying length is a call to memcpy).
     let mut buf = [0u16; BLOCK / 2];
+    let out: &mut [u16] = if dst.len() >= BLOCK / 2 { &mut dst[..BLOCK / 2] } else { &mut buf };
     for h in 0..2 {
         // SAFETY: 32-byte loads at 32h < 64 inside the 64-byte planes, a
-        // 32-byte store of 16 u16 at 16h inside the 32 of the buffer.
+        // 32-byte store of 16 u16 at 16h inside the 32 of `out`.
         unsafe {
             let even = |c: &[u8; BLOCK]| _mm256_and_si256(_mm256_loadu_si256(c.as_ptr().add(32 * h).cast()), low_bytes);
             let index = t.index_lanes_avx2([even(&planes.r), even(&planes.g), even(&planes.b)]);
-            _mm256_storeu_si256(buf.as_mut_ptr().add(16 * h).cast(), index);
+            _mm256_storeu_si256(out.as_mut_ptr().add(16 * h).cast(), index);
         }
     }
-    let n = dst.len().min(BLOCK / 2);
-    dst[..n].copy_from_slice(&buf[..n]);
+    if dst.len() < BLOCK / 2 {
+        let n = dst.len();
+        dst.copy_from_slice(&buf[..n]);
+    }
 }
 
 /// [`sample_row_avx2`] with the even pixels of a block (a row's last one

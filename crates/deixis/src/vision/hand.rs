@@ -181,41 +181,53 @@ pub fn window_mask(skin_raw: &BitMask, window: [u32; 4], params: &HandParams) ->
     // A window reaching past the mask reads zeros there (and writes nothing).
     let (mw, mh) = (skin_raw.width(), skin_raw.height());
     let (xa, xb) = (x1.min(mw) as usize, x2.min(mw) as usize);
-    let mut plane = vec![0f32; w * h];
     // The columns of each row's set bits: the blur skips what they do not reach.
-    let mut extents = vec![None; h];
-    for ((y, row), extent) in (y1..y2.min(mh)).zip(plane.chunks_exact_mut(w)).zip(&mut extents) {
-        let words = skin_raw.row(y);
-        // Word by word, so the inner loop is a plain shift per pixel; the
-        // plane holds zeros where a piece has no bit set.
-        for (wi, bits) in word_pieces(xa, xb) {
-            let piece = words[wi] >> bits.start & (u64::MAX >> (64 - bits.len()));
-            if piece != 0 {
+    let extents: Vec<_> = (y1..y2).map(|y| (y < mh).then(|| set_extent(skin_raw.row(y), xa, xb, x1 as usize)).flatten()).collect();
+    // Row by row from the bits to the bits: no plane of the window is made.
+    // Every column on the mask is written; those past it (and rows below it) read 0.
+    let unpacked = |y: usize, row: &mut [f32]| {
+        let y = y1 + y as u32;
+        row[if y < mh { xb.saturating_sub(x1 as usize) } else { 0 }..].fill(0.0);
+        if y < mh {
+            let words = skin_raw.row(y);
+            for (wi, bits) in word_pieces(xa, xb) {
                 let at = wi * 64 + bits.start - x1 as usize;
-                unpack_bits(piece, &mut row[at..at + bits.len()]);
-                let (a, b) = (at + piece.trailing_zeros() as usize, at + 64 - piece.leading_zeros() as usize);
-                *extent = Some(extent.map_or((a, b), |(first, _)| (first, b)));
+                unpack_bits(words[wi] >> bits.start, &mut row[at..at + bits.len()]);
             }
         }
-    }
-    let reached = match params.track_blur_px > 1 {
-        true => blur_within(&mut plane, w, h, &gaussian_kernel(params.track_blur_px), &extents),
-        false => extents,
     };
     // The authors blur 8-bit images: the rounded value must exceed the
     // threshold. The blur of 0s and 255s is ≥ 0, where round(v) > t for a
     // whole t ⇔ v ≥ t + 0.5 (without a call to `round` per pixel); the
     // zeros outside what the blur reached stay below it.
     let at_least = params.track_threshold as f32 + 0.5;
-    for ((y, row), reach) in (y1..y2.min(mh)).zip(plane.chunks_exact(w)).zip(reached) {
-        let Some((lo, hi)) = reach else { continue };
-        let words = out.row_mut(y);
-        for (wi, bits) in word_pieces(x1 as usize + lo, (x1 as usize + hi).min(xb)) {
-            let values = &row[wi * 64 + bits.start - x1 as usize..wi * 64 + bits.end - x1 as usize];
-            words[wi] |= pack_at_least(values, at_least) << bits.start;
+    let packed = |y: usize, row: &[f32], (lo, hi): (usize, usize)| {
+        if y1 + (y as u32) < mh {
+            let words = out.row_mut(y1 + y as u32);
+            for (wi, bits) in word_pieces(x1 as usize + lo, (x1 as usize + hi).min(xb)) {
+                let values = &row[wi * 64 + bits.start - x1 as usize..wi * 64 + bits.end - x1 as usize];
+                words[wi] |= pack_at_least(values, at_least) << bits.start;
+            }
+        }
+    };
+    // Sizes 0 and 1 are the kernel [1]: the values themselves.
+    blur_rows(w, h, &gaussian_kernel(params.track_blur_px), &extents, unpacked, packed);
+    out
+}
+
+/// The first and one past the last set column of `words` in `xa..xb`,
+/// counted from `x1`.
+fn set_extent(words: &[u64], xa: usize, xb: usize, x1: usize) -> Option<(usize, usize)> {
+    let mut found: Option<(usize, usize)> = None;
+    for (wi, bits) in word_pieces(xa, xb) {
+        let piece = words[wi] >> bits.start & (u64::MAX >> (64 - bits.len()));
+        if piece != 0 {
+            let at = wi * 64 + bits.start - x1;
+            let (a, b) = (at + piece.trailing_zeros() as usize, at + 64 - piece.leading_zeros() as usize);
+            found = Some(found.map_or((a, b), |(first, _)| (first, b)));
         }
     }
-    out
+    found
 }
 
 /// `out[i]` = 255 where bit i of `bits` is set, else 0 (`out` ≤ 64 long).
@@ -337,29 +349,49 @@ pub fn blur_separable(plane: &mut [f32], w: usize, h: usize, kernel: &[f32]) {
     let nonzero = |v: &f32| v.to_bits() != 0;
     let extent = |row: &[f32]| Some((row.iter().position(nonzero)?, row.iter().rposition(nonzero)? + 1));
     let extents: Vec<_> = plane.chunks_exact(w.max(1)).take(h).map(extent).collect();
-    blur_within(plane, w, h, kernel, &extents);
+    let input = plane.to_vec();
+    let read = |y: usize, row: &mut [f32]| row.copy_from_slice(&input[y * w..(y + 1) * w]);
+    let write = |y: usize, row: &[f32], (lo, hi): (usize, usize)| plane[y * w + lo..y * w + hi].copy_from_slice(&row[lo..hi]);
+    blur_rows(w, h, kernel, &extents, read, write);
 }
 
 super::simd::avx2_build! {
-    /// [`blur_separable`] given each row's extent: the columns `[a, b)`
-    /// outside which it holds only +0 (`None`: only +0). With finite,
-    /// sign-positive taps an output whose window holds only +0 is +0, as its
-    /// input is, so each row is convolved only over the columns its extent
-    /// reaches (a search window is mostly empty around the hand); the
-    /// others are left. Returns the columns each output row was convolved
-    /// over (outside them it is +0). The loops run across pixels so they
-    /// vectorise, and the column pass reads rows. Built for AVX2:
-    /// separate multiplies and adds, as on every path (Rust never fuses
-    /// them), so the sums are the same bit for bit. Not on AVX-512:
-    /// extraction ran 837 against 857 frames/s over seven interleaved pairs
-    /// with it.
-    fn blur_within(plane: &mut [f32], w: usize, h: usize, kernel: &[f32], extents: &[Option<(usize, usize)>]) -> Vec<Option<(usize, usize)>> = blur_body, features = "avx2"
+    /// [`blur_separable`] row by row: `read(y, row)` fills input row y,
+    /// whose extent `extents[y]` is the columns `[a, b)` outside which it
+    /// holds only +0 (`None`: only +0, and it is not read), and
+    /// `write(y, row, [lo, hi))` takes output row y over the columns it was
+    /// convolved over (+0 outside them; rows of only +0 are not written).
+    /// With finite, sign-positive taps an output whose window holds only +0
+    /// is +0, so each row is convolved only over the columns its extent
+    /// reaches (a search window is mostly empty around the hand). The rows'
+    /// results sit in a ring of the kernel's height, each made just before
+    /// the column pass needs it, and output row y is written once the rows
+    /// up to y + r are read. The loops run across pixels so they
+    /// vectorise. Built for AVX2: separate multiplies and adds, as on every
+    /// path (Rust never fuses them), so the sums are the same bit for bit.
+    /// Not on AVX-512: extraction ran 837 against 857 frames/s over seven
+    /// interleaved pairs with it.
+    fn blur_rows(
+        w: usize,
+        h: usize,
+        kernel: &[f32],
+        extents: &[Option<(usize, usize)>],
+        read: impl FnMut(usize, &mut [f32]),
+        write: impl FnMut(usize, &[f32], (usize, usize)),
+    ) = blur_body, features = "avx2"
 }
 
 #[inline(always)]
-fn blur_body(plane: &mut [f32], w: usize, h: usize, kernel: &[f32], extents: &[Option<(usize, usize)>]) -> Vec<Option<(usize, usize)>> {
+fn blur_body(
+    w: usize,
+    h: usize,
+    kernel: &[f32],
+    extents: &[Option<(usize, usize)>],
+    mut read: impl FnMut(usize, &mut [f32]),
+    mut write: impl FnMut(usize, &[f32], (usize, usize)),
+) {
     if w == 0 || h == 0 {
-        return vec![None; h];
+        return;
     }
     let r = kernel.len() / 2;
     let skips = kernel.iter().all(|k| k.is_finite() && k.is_sign_positive());
@@ -368,44 +400,42 @@ fn blur_body(plane: &mut [f32], w: usize, h: usize, kernel: &[f32], extents: &[O
         false => Some((0, w)),
     };
     let spans: Vec<_> = (0..h).map(reach).collect();
-    // Row-pass results of rows y − r ..= y + r (row k in slot k mod n),
-    // made just before the column pass needs them: output row y is written
-    // once input rows up to y + r are read, so no copy of the plane is kept.
+    // Row-pass results of rows y − r ..= y + r, row k in slot k mod n.
     let n = kernel.len().min(h);
     let mut ring = vec![0f32; n * w];
-    let mut line = vec![0f32; w + 2 * r];
+    let (mut input, mut line, mut out) = (vec![0f32; w], vec![0f32; w + 2 * r], vec![0f32; w]);
     let source = |y: usize, k: usize| (y + k).saturating_sub(r).min(h - 1);
     let mut made = 0;
-    let mut reached = Vec::with_capacity(h);
     for y in 0..h {
         for row in made..(y + r + 1).min(h) {
-            let out = &mut ring[(row % n) * w..(row % n + 1) * w];
-            row_pass(&plane[row * w..(row + 1) * w], spans[row], kernel, &mut line, out);
+            let slot = &mut ring[(row % n) * w..(row % n + 1) * w];
+            match spans[row] {
+                Some(span) => {
+                    read(row, &mut input);
+                    row_pass(&input, span, kernel, &mut line, slot);
+                }
+                None => slot.fill(0.0),
+            }
         }
         made = made.max((y + r + 1).min(h));
         // The columns any of the rows under the kernel reaches.
         let span = (0..kernel.len()).filter_map(|k| spans[source(y, k)]).reduce(|(a, b), (c, d)| (a.min(c), b.max(d)));
-        reached.push(span);
         let Some((lo, hi)) = span else { continue };
-        let out = &mut plane[y * w + lo..y * w + hi];
-        out.fill(-0.0);
+        let acc = &mut out[lo..hi];
+        acc.fill(-0.0);
         for (k, &kv) in kernel.iter().enumerate() {
             let slot = source(y, k) % n;
-            out.iter_mut().zip(&ring[slot * w + lo..slot * w + hi]).for_each(|(a, &v)| *a += kv * v);
+            acc.iter_mut().zip(&ring[slot * w + lo..slot * w + hi]).for_each(|(a, &v)| *a += kv * v);
         }
+        write(y, &out, (lo, hi));
     }
-    reached
 }
 
 /// The row pass of [`blur_body`] for one row into `out` (its width): the
-/// convolution over `span`, the row's own values elsewhere (+0 there).
+/// convolution over `(lo, hi)`, the row's own values elsewhere (+0 there).
 #[inline(always)]
-fn row_pass(row: &[f32], span: Option<(usize, usize)>, kernel: &[f32], line: &mut [f32], out: &mut [f32]) {
+fn row_pass(row: &[f32], (lo, hi): (usize, usize), kernel: &[f32], line: &mut [f32], out: &mut [f32]) {
     let (w, r) = (row.len(), kernel.len() / 2);
-    let Some((lo, hi)) = span else {
-        out.copy_from_slice(row);
-        return;
-    };
     // The row with its edge pixels replicated r times on each side.
     line[..r].fill(row[0]);
     line[r..r + w].copy_from_slice(row);

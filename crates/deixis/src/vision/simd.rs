@@ -70,7 +70,7 @@ pub fn deinterleave_avx2(px: &[u8], p: &mut Planes) -> usize {
     // the colour passes read the planes back 32 bytes at a time, and a load
     // wider than the store it reads from cannot be forwarded.
     for half in 0..2 {
-        // SAFETY: px holds 192 bytes (asserted), so bytes 96h..96h+96 are
+        // SAFETY: px holds 192 bytes (checked above), so bytes 96h..96h+96 are
         // in bounds; stores go to 32-byte slices of the 64-byte planes.
         unsafe {
             let src = px.as_ptr().add(96 * half);

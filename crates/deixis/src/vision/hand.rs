@@ -192,7 +192,12 @@ pub fn window_mask(skin_raw: &BitMask, window: [u32; 4], params: &HandParams) ->
             let words = skin_raw.row(y);
             for (wi, bits) in word_pieces(xa, xb) {
                 let at = wi * 64 + bits.start - x1 as usize;
-                unpack_bits(words[wi] >> bits.start, &mut row[at..at + bits.len()]);
+                let (piece, values) = (words[wi] >> bits.start, &mut row[at..at + bits.len()]);
+                // Most of a window's words are empty: zeros are a plain fill.
+                match piece & (u64::MAX >> (64 - bits.len())) {
+                    0 => values.fill(0.0),
+                    _ => unpack_bits(piece, values),
+                }
             }
         }
     };

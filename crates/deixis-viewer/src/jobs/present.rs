@@ -19,8 +19,10 @@ pub struct Presented {
     pub generation: u64,
     pub image: Arc<RgbImage>,
     pub analysis: Arc<FrameAnalysis>,
-    /// The object colours' names, in the order of the analysis's masks.
-    pub color_names: Vec<String>,
+    /// The analysis (and colours' names) whose object masks these are: the
+    /// one that first showed them, kept while they repeat, so that the UI
+    /// knows its texture by identity.
+    pub objects: ObjectsShown,
     pub overlay: Overlay,
     /// Taken by the UI when it uploads them.
     pub images: Option<FrameImages>,
@@ -64,16 +66,18 @@ pub fn present(a: Analysed, analyzer: &Analyzer, last: &mut LastPresented) -> Bo
     let names: Vec<String> = analyzer.params().objects.colors.iter().map(|c| c.name.clone()).collect();
     let overlay = overlay_for(&a.analysis);
     let same_image = last.image.as_ref().is_some_and(|l| Arc::ptr_eq(l, &a.image));
-    let objects = ObjectsShown { analysis: a.analysis.clone(), color_names: names.clone() };
-    let same_objects = last.objects.as_ref().is_some_and(|l| l.shows_the_same(&objects));
+    let fresh = ObjectsShown { analysis: a.analysis.clone(), color_names: names.clone() };
+    let kept = last.objects.take().filter(|l| l.shows_the_same(&fresh));
+    let same_objects = kept.is_some();
+    let objects = kept.unwrap_or(fresh);
     let images = frame_images(&a.image, &a.analysis, &names, same_image, same_objects);
-    (last.image, last.objects) = (Some(a.image.clone()), Some(objects));
+    (last.image, last.objects) = (Some(a.image.clone()), Some(objects.clone()));
     Box::new(Presented {
         frame: a.frame,
         generation: a.generation,
         image: a.image,
         analysis: a.analysis,
-        color_names: names,
+        objects,
         overlay,
         images: Some(images),
         analysis_ms: a.elapsed_ms,

@@ -39,6 +39,12 @@ impl ObjectsShown {
             && (Arc::ptr_eq(&self.analysis, &other.analysis) || self.analysis.object_masks == other.analysis.object_masks)
     }
 
+    /// Whether both are the same analysis in the same names (no masks
+    /// compared: a presented patch keeps the analysis that first showed it).
+    pub fn is(&self, other: &ObjectsShown) -> bool {
+        Arc::ptr_eq(&self.analysis, &other.analysis) && self.color_names == other.color_names
+    }
+
     /// The patch of these masks.
     pub fn patch(&self) -> MaskPatch {
         let [.., objects] = mask_layers(&self.analysis, &self.color_names);

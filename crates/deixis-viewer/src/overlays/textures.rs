@@ -79,11 +79,11 @@ impl FrameTextures {
             None if !slot.as_ref().is_some_and(|t| Arc::ptr_eq(&t.frame_of, &shown.image)) => Some(frame_image(&shown.image)),
             None => None,
         };
-        let objects_of = ObjectsShown { analysis: shown.analysis.clone(), color_names: shown.color_names.clone() };
-        // Likewise the objects' patch.
+        let objects_of = shown.objects.clone();
+        // Likewise the objects' patch, known by the analysis it was made from.
         let objects = match images.objects {
             Some(p) => Some(p),
-            None if !slot.as_ref().is_some_and(|t| t.objects_of.shows_the_same(&objects_of)) => Some(objects_of.patch()),
+            None if !slot.as_ref().is_some_and(|t| t.objects_of.is(&objects_of)) => Some(objects_of.patch()),
             None => None,
         };
         match slot {
@@ -294,8 +294,9 @@ mod tests {
         let handle = slot.as_ref().map(|t| t.objects.handle.clone()).expect("textures");
         let mut gpu = ColorImage::filled([70, 40], Color32::BLACK);
         apply_deltas(&ctx, &handle, &mut gpu);
-        let want =
-            |p: &Presented| ObjectsShown { analysis: p.analysis.clone(), color_names: p.color_names.clone() }.patch().to_full_image();
+        let want = |p: &Presented| {
+            ObjectsShown { analysis: p.analysis.clone(), color_names: p.objects.color_names.clone() }.patch().to_full_image()
+        };
         assert!(gpu.pixels == want(&shown[0]).pixels);
         // The second and third presentations were never drawn.
         FrameTextures::sync(&mut slot, &ctx, &mut shown[3]);
